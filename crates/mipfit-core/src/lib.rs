@@ -1,0 +1,8 @@
+//! mipfit-core: the maths of non-linearly optimized MIP chains (US 7,973,799 B2). No I/O.
+#![forbid(unsafe_code)]
+
+pub mod chain;
+pub mod lobe;
+
+pub use chain::{level_count, level_size, ChainInfo, LobeMap, ParamChain};
+pub use lobe::Lobe;
