@@ -2,7 +2,10 @@
 #![forbid(unsafe_code)]
 
 pub mod chain;
+pub mod error;
+pub mod footprint;
 pub mod lobe;
+pub mod target;
 
 pub use chain::{level_count, level_size, ChainInfo, LobeMap, ParamChain};
 pub use lobe::Lobe;

@@ -1,0 +1,273 @@
+//! The target lobe of a coarse texel, `T(H) = Σ a_i f_i(H) / Σ a_i`, as a compact mixture.
+//!
+//! Based on: SPEC §3 (the target is linear in the footprint); the moment-matching merge of
+//! directional lobes used for vMF mixtures (Han et al. 2007, "Frequency domain normal map
+//! filtering", §5), written for Blinn-Phong lobes: a lobe `(N·H)^p` normalized over the
+//! hemisphere about `N` has mean resultant length `r(p) = (p+1)/(p+2)`, so two lobes merge into
+//! the one with the same energy and the same energy-weighted mean direction vector, whose power
+//! is `p = (2R − 1)/(1 − R)`.
+//!
+//! Representation and its error bound: a texel's target keeps every distinct lobe of its
+//! footprint while there are at most [`MAX_COMPONENTS`] of them (exact: levels 1 and 2 of any
+//! chain, and every level of maps with few distinct lobes such as stripes). Beyond that the
+//! components are clustered (farthest-point seeds in a width-relative metric, then nearest-seed
+//! assignment) and each cluster is merged by moment matching, which preserves the target's
+//! energy and its first directional moment exactly and changes its shape only within a cluster
+//! (components closer than the cluster radius, in units of lobe width). The remaining shape
+//! error is not bounded a priori; `mipfit eval` measures every chain against the exact level-0
+//! target with an independent estimator, and the quality table in `docs/quality.md` records it.
+//!
+//! Levels are built from the level below when the subdivisions nest and from level 0 otherwise
+//! (see [`crate::footprint::LevelPlan`]), so the target at each level is the coverage-weighted
+//! mixture of exactly the level-0 lobes under the footprint, up to the merges.
+
+use crate::chain::LobeMap;
+use crate::footprint::LevelPlan;
+
+/// Most components kept per texel. 16 keeps levels 1 and 2 exact and costs at most 17 pair
+/// integrals per error evaluation.
+pub const MAX_COMPONENTS: usize = 16;
+
+/// One component of a target mixture: `c · max(0, n·H)^p`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Comp {
+    pub n: [f64; 3],
+    pub p: f64,
+    pub c: f64,
+}
+
+impl Comp {
+    /// Energy `∫ c (n·H)^p dω` over the hemisphere about `n`: `2π c / (p + 1)`.
+    pub fn energy(&self) -> f64 {
+        std::f64::consts::TAU * self.c / (self.p + 1.0)
+    }
+}
+
+/// Mean resultant length of a normalized `(N·H)^p` lobe: `(p + 1)/(p + 2)`.
+fn resultant(p: f64) -> f64 {
+    (p + 1.0) / (p + 2.0)
+}
+
+/// Inverse of [`resultant`].
+fn power_of_resultant(r: f64) -> f64 {
+    let r = r.min(1.0 - 1e-15);
+    ((2.0 * r - 1.0) / (1.0 - r)).clamp(crate::lobe::MIN_POWER, crate::lobe::MAX_POWER)
+}
+
+/// Merges components by moment matching (energy and energy-weighted mean direction vector).
+/// Identical components merge exactly into themselves.
+pub fn merge(comps: &[Comp]) -> Comp {
+    if comps.len() == 1 {
+        return comps[0];
+    }
+    if comps.iter().all(|c| c.n == comps[0].n && c.p == comps[0].p) {
+        let c = comps.iter().map(|c| c.c).sum();
+        return Comp { c, ..comps[0] };
+    }
+    let mut e_sum = 0.0;
+    let mut m = [0.0; 3];
+    for c in comps {
+        let e = c.energy();
+        let r = resultant(c.p);
+        e_sum += e;
+        for i in 0..3 {
+            m[i] += e * r * c.n[i];
+        }
+    }
+    if e_sum <= 0.0 {
+        return Comp { c: 0.0, ..comps[0] };
+    }
+    for v in &mut m {
+        *v /= e_sum;
+    }
+    let len = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+    let n = if len > 0.0 { [m[0] / len, m[1] / len, m[2] / len] } else { comps[0].n };
+    let p = power_of_resultant(len);
+    Comp { n, p, c: e_sum * (p + 1.0) / std::f64::consts::TAU }
+}
+
+/// Distance between two components in units of their widths: the squared angle between them
+/// times the harmonic power, plus the squared log-ratio of their powers.
+#[inline]
+fn distance(a: &Comp, b: &Comp) -> f64 {
+    let cosang = a.n[0] * b.n[0] + a.n[1] * b.n[1] + a.n[2] * b.n[2];
+    let hp = a.p * b.p / (a.p + b.p);
+    let lr = (a.p / b.p).ln();
+    2.0 * hp * (1.0 - cosang).max(0.0) + 0.25 * lr * lr
+}
+
+/// Reduces `comps` to at most `max` components (see the module docs). Deterministic: ties go
+/// to the lower index.
+pub fn compress(comps: &mut Vec<Comp>, max: usize) {
+    // Exact duplicates first (common: quantized 8-bit normals, constant power).
+    if comps.len() > max {
+        let mut out: Vec<Comp> = Vec::with_capacity(comps.len());
+        'outer: for c in comps.iter() {
+            for o in out.iter_mut() {
+                if o.n == c.n && o.p == c.p {
+                    o.c += c.c;
+                    continue 'outer;
+                }
+            }
+            out.push(*c);
+            if out.len() > 4 * max {
+                // Many distinct components: stop deduplicating (quadratic) and cluster instead.
+                out.extend_from_slice(&comps[out.len()..]);
+                break;
+            }
+        }
+        if out.len() <= comps.len() {
+            *comps = out;
+        }
+    }
+    if comps.len() <= max {
+        return;
+    }
+    // Farthest-point seeds, weighted by sqrt(energy) so faint outliers do not take seeds.
+    let energy: Vec<f64> = comps.iter().map(|c| c.energy().max(0.0).sqrt()).collect();
+    let first = (0..comps.len()).fold(0, |best, i| if energy[i] > energy[best] { i } else { best });
+    let mut seeds = vec![first];
+    let mut dmin: Vec<f64> = comps.iter().map(|c| distance(c, &comps[first])).collect();
+    let mut owner = vec![0usize; comps.len()];
+    while seeds.len() < max {
+        let mut best = usize::MAX;
+        let mut best_score = 0.0;
+        for i in 0..comps.len() {
+            let s = dmin[i] * energy[i];
+            if s > best_score {
+                best_score = s;
+                best = i;
+            }
+        }
+        if best == usize::MAX {
+            break;
+        }
+        let si = seeds.len();
+        seeds.push(best);
+        for i in 0..comps.len() {
+            let d = distance(&comps[i], &comps[best]);
+            if d < dmin[i] {
+                dmin[i] = d;
+                owner[i] = si;
+            }
+        }
+    }
+    let mut groups: Vec<Vec<Comp>> = vec![Vec::new(); seeds.len()];
+    for (i, c) in comps.iter().enumerate() {
+        groups[owner[i]].push(*c);
+    }
+    *comps = groups.iter().filter(|g| !g.is_empty()).map(|g| merge(g)).collect();
+}
+
+/// The targets of every texel of one level, stored compactly (offsets into one array).
+#[derive(Clone, Debug, Default)]
+pub struct TargetLevel {
+    pub width: u32,
+    pub height: u32,
+    offsets: Vec<u32>,
+    comps: Vec<Comp>,
+}
+
+impl TargetLevel {
+    /// The target of texel `i` (row-major).
+    pub fn get(&self, i: usize) -> &[Comp] {
+        &self.comps[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    }
+
+    /// Number of texels.
+    pub fn len(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
+    /// True when the level has no texels.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Level 0: one component per texel, `c = k p`.
+    pub fn from_lobes(map: &LobeMap) -> Self {
+        let comps: Vec<Comp> = map
+            .lobes
+            .iter()
+            .map(|l| Comp {
+                n: [l.n[0] as f64, l.n[1] as f64, l.n[2] as f64],
+                p: l.p as f64,
+                c: l.k as f64 * l.p as f64,
+            })
+            .collect();
+        TargetLevel {
+            width: map.width,
+            height: map.height,
+            offsets: (0..=comps.len() as u32).collect(),
+            comps,
+        }
+    }
+
+    /// Builds a level from `source` (the level named by `plan.source_level`).
+    pub fn build(plan: &LevelPlan, source: &TargetLevel) -> Self {
+        let per_texel: Vec<Vec<Comp>> = plan.map(|i| {
+            let mut v = Vec::new();
+            plan.for_each_source(i, |j, w| {
+                for c in source.get(j) {
+                    v.push(Comp { c: c.c * w, ..*c });
+                }
+            });
+            compress(&mut v, MAX_COMPONENTS);
+            v
+        });
+        let mut offsets = Vec::with_capacity(per_texel.len() + 1);
+        let mut comps = Vec::with_capacity(per_texel.iter().map(Vec::len).sum());
+        offsets.push(0u32);
+        for v in per_texel {
+            comps.extend_from_slice(&v);
+            offsets.push(comps.len() as u32);
+        }
+        TargetLevel { width: plan.dst_w, height: plan.dst_h, offsets, comps }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn comp(n: [f64; 3], p: f64) -> Comp {
+        let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        Comp { n: [n[0] / l, n[1] / l, n[2] / l], p, c: p }
+    }
+
+    #[test]
+    fn merging_identical_lobes_is_exact() {
+        let a = comp([0.2, 0.1, 1.0], 40.0);
+        let m = merge(&[a, a, a]);
+        assert_eq!(m.n, a.n);
+        assert_eq!(m.p, a.p);
+        assert!((m.c - 3.0 * a.c).abs() < 1e-12);
+    }
+
+    #[test]
+    fn merge_preserves_energy_and_broadens() {
+        let a = comp([0.1, 0.0, 1.0], 100.0);
+        let b = comp([-0.1, 0.0, 1.0], 100.0);
+        let m = merge(&[a, b]);
+        assert!((m.energy() - a.energy() - b.energy()).abs() < 1e-9 * m.energy());
+        assert!(m.p < 100.0 && m.p > 10.0, "{}", m.p);
+        assert!(m.n[0].abs() < 1e-12);
+    }
+
+    #[test]
+    fn compress_keeps_distinct_clusters() {
+        // Two tight clusters of 20 lobes each reduce to few components near each cluster.
+        let mut v = Vec::new();
+        for i in 0..20 {
+            let e = i as f64 * 1e-4;
+            v.push(comp([0.5 + e, 0.0, 1.0], 500.0));
+            v.push(comp([-0.5 - e, 0.0, 1.0], 500.0));
+        }
+        let e0: f64 = v.iter().map(Comp::energy).sum();
+        compress(&mut v, 4);
+        assert!(v.len() <= 4);
+        let e1: f64 = v.iter().map(Comp::energy).sum();
+        assert!((e0 - e1).abs() < 1e-9 * e0);
+        assert!(v.iter().any(|c| c.n[0] > 0.4) && v.iter().any(|c| c.n[0] < -0.4));
+    }
+}

@@ -1,0 +1,178 @@
+//! Reading an image file into memory and decoding it with `image`, shared by the normal-map and
+//! scalar-map readers.
+//!
+//! Based on: SPEC §3 (maps are data, decoded linearly) and STYLE.md §6 (errors by who is at
+//! fault). The file is read whole first, so that a file-system failure ([`IoError::Io`]) is told
+//! apart from bad content ([`IoError::Decode`], [`IoError::Unsupported`]). The format is guessed
+//! from the content (magic bytes) and only then from the extension (TGA has no magic).
+//!
+//! Limitations: only the formats compiled into `image` here (PNG, JPEG, TGA, OpenEXR) decode;
+//! others that `image` recognizes (BMP, GIF, WebP, ...) fail as [`IoError::Unsupported`]. An
+//! image may need at most [`MAX_DECODE_BYTES`] of memory. Only PNG colour-space chunks are
+//! inspected for the "declares sRGB/gamma" warning.
+
+use std::io::Cursor;
+use std::path::Path;
+
+use image::{DynamicImage, ImageFormat, ImageReader};
+
+use crate::error::{from_image_error, IoError};
+
+/// Largest decoded image, in bytes, that the readers accept (`image`'s own default is 512 MiB,
+/// which a 16-bit RGBA 8K map already exceeds).
+pub const MAX_DECODE_BYTES: u64 = 4 << 30;
+
+/// Reads a whole file. Failures are [`IoError::Io`] (missing file, directory, permission).
+pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, IoError> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => {
+            return Err(IoError::io(
+                path,
+                "read",
+                std::io::Error::new(std::io::ErrorKind::IsADirectory, "is a directory"),
+            ))
+        }
+        Ok(_) => {}
+        Err(e) => return Err(IoError::io(path, "read", e)),
+    }
+    std::fs::read(path).map_err(|e| IoError::io(path, "read", e))
+}
+
+/// Samples of a decoded image, borrowed from the `DynamicImage`.
+pub(crate) enum Samples<'a> {
+    U8(&'a [u8]),
+    U16(&'a [u16]),
+    F32(&'a [f32]),
+}
+
+/// A decoded image as interleaved channels. Integer samples read as `code / max` in `[0, 1]`;
+/// float samples as they are.
+pub(crate) struct Pixels<'a> {
+    pub width: u32,
+    pub height: u32,
+    /// Channels per texel: 2 (grey + alpha), 3 (RGB) or 4 (RGBA); 1 for grey.
+    pub channels: usize,
+    /// True for floating-point samples (OpenEXR).
+    pub float: bool,
+    samples: Samples<'a>,
+}
+
+impl Pixels<'_> {
+    /// Channel `c` of texel `t` (row-major index): `code / max` for integer samples.
+    #[inline]
+    pub fn value(&self, t: usize, c: usize) -> f32 {
+        let i = t * self.channels + c;
+        match self.samples {
+            Samples::U8(s) => s[i] as f32 / 255.0,
+            Samples::U16(s) => s[i] as f32 / 65535.0,
+            Samples::F32(s) => s[i],
+        }
+    }
+
+    /// Channel `c` of texel `t` in double precision (`code / max` computed in f64).
+    #[inline]
+    pub fn value_f64(&self, t: usize, c: usize) -> f64 {
+        let i = t * self.channels + c;
+        match self.samples {
+            Samples::U8(s) => s[i] as f64 / 255.0,
+            Samples::U16(s) => s[i] as f64 / 65535.0,
+            Samples::F32(s) => s[i] as f64,
+        }
+    }
+
+    /// Number of texels.
+    pub fn len(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+}
+
+/// Views a decoded image as [`Pixels`].
+///
+/// # Errors
+/// [`IoError::Unsupported`] for a pixel layout other than 8/16-bit grey, grey+alpha, RGB, RGBA
+/// or 32-bit float RGB/RGBA.
+pub(crate) fn pixels<'a>(path: &Path, img: &'a DynamicImage) -> Result<Pixels<'a>, IoError> {
+    let (width, height) = (img.width(), img.height());
+    let (channels, float, samples) = match img {
+        DynamicImage::ImageLuma8(b) => (1, false, Samples::U8(b.as_raw())),
+        DynamicImage::ImageLumaA8(b) => (2, false, Samples::U8(b.as_raw())),
+        DynamicImage::ImageRgb8(b) => (3, false, Samples::U8(b.as_raw())),
+        DynamicImage::ImageRgba8(b) => (4, false, Samples::U8(b.as_raw())),
+        DynamicImage::ImageLuma16(b) => (1, false, Samples::U16(b.as_raw())),
+        DynamicImage::ImageLumaA16(b) => (2, false, Samples::U16(b.as_raw())),
+        DynamicImage::ImageRgb16(b) => (3, false, Samples::U16(b.as_raw())),
+        DynamicImage::ImageRgba16(b) => (4, false, Samples::U16(b.as_raw())),
+        DynamicImage::ImageRgb32F(b) => (3, true, Samples::F32(b.as_raw())),
+        DynamicImage::ImageRgba32F(b) => (4, true, Samples::F32(b.as_raw())),
+        other => {
+            return Err(IoError::unsupported(
+                path,
+                format!("pixel layout {:?}", other.color()),
+            ))
+        }
+    };
+    Ok(Pixels { width, height, channels, float, samples })
+}
+
+/// Reads and decodes an image file.
+///
+/// Returns the image and warnings (at most one: a PNG that declares sRGB or a non-linear gamma,
+/// which mipfit nevertheless decodes as linear data).
+///
+/// # Errors
+/// - [`IoError::Io`]: the file cannot be read.
+/// - [`IoError::Decode`]: empty, truncated or corrupt file.
+/// - [`IoError::Unsupported`]: the format is not recognized or not compiled in.
+/// - [`IoError::InvalidInput`]: zero-size image, or larger than [`MAX_DECODE_BYTES`].
+pub(crate) fn decode_image(path: &Path) -> Result<(DynamicImage, Vec<String>), IoError> {
+    let bytes = read_bytes(path)?;
+    if bytes.is_empty() {
+        return Err(IoError::decode(path, "empty file"));
+    }
+    let mut reader = ImageReader::new(Cursor::new(&bytes[..]));
+    if let Ok(format) = ImageFormat::from_path(path) {
+        reader.set_format(format);
+    }
+    // Content wins over the extension; the extension remains for formats without magic bytes.
+    let reader = reader.with_guessed_format().map_err(|e| IoError::decode(path, e.to_string()))?;
+    let Some(format) = reader.format() else {
+        return Err(IoError::unsupported(
+            path,
+            "unrecognized image format (mipfit reads PNG, JPEG, TGA and OpenEXR)",
+        ));
+    };
+    let mut reader = reader;
+    let mut limits = image::Limits::default();
+    limits.max_alloc = Some(MAX_DECODE_BYTES);
+    reader.limits(limits);
+    let img = reader.decode().map_err(|e| from_image_error(path, e))?;
+    if img.width() == 0 || img.height() == 0 {
+        return Err(IoError::invalid(
+            path,
+            format!("zero-size image ({}x{})", img.width(), img.height()),
+        ));
+    }
+    let mut warnings = Vec::new();
+    if format == ImageFormat::Png && png_declares_nonlinear(&bytes) {
+        warnings.push(format!(
+            "{}: file declares sRGB/gamma; decoded as linear data",
+            path.display()
+        ));
+    }
+    Ok((img, warnings))
+}
+
+/// True when a PNG carries an `sRGB`, `iCCP` or `cICP` chunk, or a `gAMA` chunk other than
+/// exactly 1.0 (linear). Chunks after the first `IDAT` are not looked at (the PNG specification
+/// puts colour-space chunks before it).
+fn png_declares_nonlinear(bytes: &[u8]) -> bool {
+    let mut decoder = png::Decoder::new(Cursor::new(bytes));
+    decoder.set_ignore_text_chunk(true);
+    let Ok(reader) = decoder.read_info() else { return false };
+    let info = reader.info();
+    let gamma_nonlinear = info.gama_chunk.is_some_and(|g| g.into_scaled() != 100_000);
+    info.srgb.is_some()
+        || info.icc_profile.is_some()
+        || info.coding_independent_code_points.is_some()
+        || gamma_nonlinear
+}

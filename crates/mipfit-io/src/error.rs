@@ -1,0 +1,186 @@
+//! The one error type of `mipfit-io`, grouped by who is at fault.
+//!
+//! Based on: STYLE.md §6 (errors say who is at fault; the CLI maps them to exit codes 2 = I/O,
+//! 3 = invalid input) and the grouping of image-rs/image (decode, unsupported, parameter, I/O).
+//!
+//! Every variant carries the path it is about, and its `Display` is one self-contained line,
+//! `<path>: <problem>`. Because the underlying `std::io::Error` text is already part of that
+//! line, [`IoError`] reports no `source()`: printing an `anyhow` chain with `{:#}` therefore does
+//! not repeat it.
+//!
+//! Limitations: a path that is not valid UTF-8 is shown lossily (`Path::display`).
+
+use std::path::{Path, PathBuf};
+
+/// Who is at fault, as far as the exit code is concerned.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ErrorKind {
+    /// The environment: a file that cannot be read or written (missing, a directory, permission,
+    /// disk full). Exit code 2.
+    Io,
+    /// The user's data or request: corrupt, unsupported or inconsistent input, or an output that
+    /// must not be overwritten. Exit code 3.
+    InvalidInput,
+}
+
+impl ErrorKind {
+    /// The documented `mipfit` exit code: 2 for [`ErrorKind::Io`], 3 for
+    /// [`ErrorKind::InvalidInput`].
+    pub fn exit_code(self) -> i32 {
+        match self {
+            ErrorKind::Io => 2,
+            ErrorKind::InvalidInput => 3,
+        }
+    }
+}
+
+/// An error of reading or writing one file. `Display` is one line: `<path>: <problem>`.
+#[derive(Debug, thiserror::Error)]
+pub enum IoError {
+    /// The file system refused: missing file, a directory where a file was expected, permission,
+    /// disk full. `op` says what was attempted ("read", "create temporary file", ...).
+    #[error("{}: cannot {op}: {error}", path.display())]
+    Io {
+        path: PathBuf,
+        op: &'static str,
+        error: std::io::Error,
+    },
+    /// The file was read but its content is corrupt, truncated or empty.
+    #[error("{}: {message}", path.display())]
+    Decode { path: PathBuf, message: String },
+    /// The file is in a format, or has a pixel layout, that mipfit does not read.
+    #[error("{}: unsupported: {message}", path.display())]
+    Unsupported { path: PathBuf, message: String },
+    /// The file decodes but its content cannot be used: zero-size image, sizes that do not match,
+    /// invalid normals or powers, inconsistent KTX2 content.
+    #[error("{}: {message}", path.display())]
+    InvalidInput { path: PathBuf, message: String },
+    /// The output exists and overwriting it was not requested.
+    #[error("{}: output exists (use --force to overwrite)", path.display())]
+    OutputExists { path: PathBuf },
+    /// The output would overwrite one of the inputs.
+    #[error("{}: output is the same file as the input {}", path.display(), input.display())]
+    SameAsInput { path: PathBuf, input: PathBuf },
+}
+
+impl IoError {
+    /// Who is at fault: only [`IoError::Io`] is [`ErrorKind::Io`]; everything else is
+    /// [`ErrorKind::InvalidInput`].
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            IoError::Io { .. } => ErrorKind::Io,
+            IoError::Decode { .. }
+            | IoError::Unsupported { .. }
+            | IoError::InvalidInput { .. }
+            | IoError::OutputExists { .. }
+            | IoError::SameAsInput { .. } => ErrorKind::InvalidInput,
+        }
+    }
+
+    /// The path the error is about.
+    pub fn path(&self) -> &Path {
+        match self {
+            IoError::Io { path, .. }
+            | IoError::Decode { path, .. }
+            | IoError::Unsupported { path, .. }
+            | IoError::InvalidInput { path, .. }
+            | IoError::OutputExists { path }
+            | IoError::SameAsInput { path, .. } => path,
+        }
+    }
+
+    pub(crate) fn io(path: &Path, op: &'static str, error: std::io::Error) -> Self {
+        IoError::Io { path: path.to_path_buf(), op, error }
+    }
+
+    pub(crate) fn decode(path: &Path, message: impl Into<String>) -> Self {
+        IoError::Decode { path: path.to_path_buf(), message: one_line(message.into()) }
+    }
+
+    pub(crate) fn unsupported(path: &Path, message: impl Into<String>) -> Self {
+        IoError::Unsupported { path: path.to_path_buf(), message: one_line(message.into()) }
+    }
+
+    pub(crate) fn invalid(path: &Path, message: impl Into<String>) -> Self {
+        IoError::InvalidInput { path: path.to_path_buf(), message: one_line(message.into()) }
+    }
+}
+
+/// Refuses an output path that names the same file as one of the inputs (also through symbolic
+/// links or `..`), before anything is written.
+///
+/// The output need not exist; when its parent directory does not exist either, it cannot be an
+/// input and the check passes.
+///
+/// # Errors
+/// [`IoError::SameAsInput`] naming the output and the input.
+pub fn check_not_same_file(output: &Path, inputs: &[&Path]) -> Result<(), IoError> {
+    let Some(out) = resolve(output) else { return Ok(()) };
+    for input in inputs {
+        if resolve(input).is_some_and(|i| i == out) {
+            return Err(IoError::SameAsInput {
+                path: output.to_path_buf(),
+                input: input.to_path_buf(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Canonical form of a path whose parent exists (the file itself may not).
+fn resolve(path: &Path) -> Option<PathBuf> {
+    if let Ok(p) = std::fs::canonicalize(path) {
+        return Some(p);
+    }
+    let name = path.file_name()?;
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    Some(std::fs::canonicalize(parent).ok()?.join(name))
+}
+
+/// Messages from decoders sometimes span lines; keep the error one line.
+fn one_line(s: String) -> String {
+    if s.contains(['\n', '\r']) {
+        s.split(['\n', '\r']).filter(|l| !l.trim().is_empty()).collect::<Vec<_>>().join("; ")
+    } else {
+        s
+    }
+}
+
+/// Maps an `image` error raised while decoding bytes already in memory. An `IoError` there means
+/// the data ended early, so it is a decode error, not a file-system one.
+pub(crate) fn from_image_error(path: &Path, e: image::ImageError) -> IoError {
+    use image::ImageError as E;
+    match e {
+        E::Unsupported(u) => IoError::unsupported(path, u.to_string()),
+        E::Limits(l) => IoError::invalid(path, format!("image too large: {l}")),
+        E::IoError(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
+            IoError::decode(path, "truncated image data (unexpected end of file)")
+        }
+        E::IoError(io) => IoError::decode(path, format!("corrupt image data: {io}")),
+        E::Decoding(d) => IoError::decode(path, format!("cannot decode image: {d}")),
+        other => IoError::decode(path, format!("cannot decode image: {other}")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn display_is_one_line_with_path() {
+        let e = IoError::decode(Path::new("a/b.png"), "line one\nline two");
+        assert_eq!(e.to_string(), "a/b.png: line one; line two");
+        assert_eq!(e.kind(), ErrorKind::InvalidInput);
+        let e = IoError::io(
+            Path::new("x.png"),
+            "read",
+            std::io::Error::new(std::io::ErrorKind::NotFound, "gone"),
+        );
+        assert_eq!(e.to_string(), "x.png: cannot read: gone");
+        assert_eq!(e.kind().exit_code(), 2);
+        assert!(std::error::Error::source(&e).is_none());
+    }
+}

@@ -1,0 +1,375 @@
+//! The parameter chain as a KTX2 file: an exact, minimal KTX2 writer for uncompressed
+//! 32-bit float data with a full MIP chain.
+//!
+//! Based on: SPEC §5 (one KTX2 file, vkFormat 109 = `VK_FORMAT_R32G32B32A32_SFLOAT`, full chain,
+//! level 0 = the decoded input, rgba = (n.x, n.y, n.z, p), canonical +Y), the KTX 2.0
+//! specification (file layout, alignment, key/value data) and KTX-Software's
+//! `lib/dfdutils/createdfd.c` (the data format descriptor libktx writes).
+//!
+//! File layout, in order (all little-endian):
+//! 1. The 80-byte header: vkFormat 109, typeSize 4, pixelWidth/Height = level 0, pixelDepth 0,
+//!    layerCount 0, faceCount 1, levelCount = number of levels, supercompressionScheme 0,
+//!    sgdByteOffset/Length 0.
+//! 2. The level index, 24 bytes per level, **level 0 first**.
+//! 3. The data format descriptor: `u32` total size (92), then one basic block as
+//!    `createDFDUnpacked(0, 4, 4, 0, s_SFLOAT)` makes it: version 2, colour model RGBSDA,
+//!    primaries BT.709, transfer linear, straight alpha, 1×1×1×1 texel block, bytesPlane0 16,
+//!    four 32-bit samples R, G, B, A at bit offsets 0/32/64/96 with qualifiers SIGNED|FLOAT,
+//!    sampleLower `0xBF800000` (−1.0f) and sampleUpper `0x3F800000` (1.0f). Built with
+//!    [`ktx2::dfd::Basic::from_format_with`] and checked byte for byte in the tests.
+//! 4. Key/value data, entries sorted by key bytes, each `u32 length | key NUL value NUL |` zero
+//!    padding to 4: `KTXorientation` = `rd`, `KTXwriter` = `mipfit <version>`, `mipfit.error`,
+//!    `mipfit.input`, `mipfit.ks` (the uniform k as shortest round-trip decimal text, or
+//!    `per-texel`), `mipfit.method`, `mipfit.power`, `mipfit.version`.
+//! 5. Level data, **smallest level first**, each level starting at a multiple of
+//!    lcm(texel size, 4) = 16 bytes, zero padding in between; level 0 ends the file.
+//!
+//! When `k` is not uniform, it goes into a companion file `<stem>.k.ktx2` with the same layout,
+//! vkFormat 100 (`VK_FORMAT_R32_SFLOAT`, 4-byte alignment), keys `KTXorientation`, `KTXwriter`,
+//! `mipfit.content` = `k` and `mipfit.version`.
+//!
+//! Limitations: 2-D textures only (no arrays, cube maps or 3-D); no supercompression; metadata
+//! strings have NUL characters removed (a NUL would end the value).
+
+use std::path::{Path, PathBuf};
+
+use ktx2::dfd::{Basic, Block};
+use ktx2::{ColorPrimaries, Format, Header, Index, LevelIndex, TransferFunction};
+use mipfit_core::chain::{level_count, level_size};
+use mipfit_core::ParamChain;
+
+use crate::atomic::write_files_atomic;
+use crate::error::IoError;
+
+/// `VK_FORMAT_R32G32B32A32_SFLOAT`: the chain's format (rgb = normal, a = power).
+pub const VK_FORMAT_R32G32B32A32_SFLOAT: u32 = 109;
+/// `VK_FORMAT_R32_SFLOAT`: the format of the per-texel `k` companion file.
+pub const VK_FORMAT_R32_SFLOAT: u32 = 100;
+/// Value of `mipfit.ks` when `k` is stored per texel in the companion file.
+pub const KS_PER_TEXEL: &str = "per-texel";
+/// `KTXwriter` value: `mipfit <version>`.
+pub const WRITER: &str = concat!("mipfit ", env!("CARGO_PKG_VERSION"));
+
+/// The KTX2 file identifier.
+pub(crate) const MAGIC: [u8; 12] = ktx2::MAGIC;
+
+/// Checks that a chain can be written: at least one level, level 0 not empty, level sizes as
+/// SPEC §3 (`max(1, floor(size0 / 2^L))`), no more levels than a full chain, and
+/// `width × height` lobes per level.
+///
+/// # Errors
+/// A one-line description of the first problem.
+pub fn check_chain(chain: &ParamChain) -> Result<(), String> {
+    let Some(first) = chain.levels.first() else {
+        return Err("chain has no levels".into());
+    };
+    let (w0, h0) = (first.width, first.height);
+    if w0 == 0 || h0 == 0 {
+        return Err(format!("level 0 is {w0}x{h0}"));
+    }
+    let full = level_count(w0, h0) as usize;
+    if chain.levels.len() > full {
+        return Err(format!(
+            "{} levels, but a {w0}x{h0} chain has at most {full}",
+            chain.levels.len()
+        ));
+    }
+    for (l, level) in chain.levels.iter().enumerate() {
+        let (w, h) = (level_size(w0, l as u32), level_size(h0, l as u32));
+        if (level.width, level.height) != (w, h) {
+            return Err(format!(
+                "level {l} is {}x{}, expected {w}x{h}",
+                level.width, level.height
+            ));
+        }
+        if level.lobes.len() != w as usize * h as usize {
+            return Err(format!(
+                "level {l} has {} lobes, expected {}",
+                level.lobes.len(),
+                w as usize * h as usize
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The uniform `k` of a chain (every lobe of every level equal), if it has one.
+pub fn chain_uniform_k(chain: &ParamChain) -> Option<f32> {
+    let k = chain.levels.first()?.uniform_k()?;
+    chain.levels.iter().all(|l| l.uniform_k() == Some(k)).then_some(k)
+}
+
+/// Encodes a chain as a KTX2 file, vkFormat 109 (see the module documentation for the layout).
+///
+/// `mipfit.ks` is the uniform `k` (see [`chain_uniform_k`]) or `per-texel`; in the latter case
+/// also write [`encode_k_ktx2`].
+///
+/// # Panics
+/// If [`check_chain`] fails (a malformed chain is a programming error; [`write_chain`] checks
+/// first and returns an error instead).
+pub fn encode_chain_ktx2(chain: &ParamChain) -> Vec<u8> {
+    if let Err(e) = check_chain(chain) {
+        panic!("encode_chain_ktx2: malformed chain: {e}");
+    }
+    let levels: Vec<Vec<u8>> = chain
+        .levels
+        .iter()
+        .map(|level| {
+            let mut data = Vec::with_capacity(level.lobes.len() * 16);
+            for lobe in &level.lobes {
+                for v in [lobe.n[0], lobe.n[1], lobe.n[2], lobe.p] {
+                    data.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+            data
+        })
+        .collect();
+    let ks = match chain_uniform_k(chain) {
+        Some(k) => format!("{k}"),
+        None => KS_PER_TEXEL.to_string(),
+    };
+    let info = &chain.info;
+    let kv = vec![
+        ("mipfit.error", info.error_integral.clone()),
+        ("mipfit.input", info.input_convention.clone()),
+        ("mipfit.ks", ks),
+        ("mipfit.method", info.method.clone()),
+        ("mipfit.power", info.power_source.clone()),
+        ("mipfit.version", env!("CARGO_PKG_VERSION").to_string()),
+    ];
+    let first = &chain.levels[0];
+    encode(Format::R32G32B32A32_SFLOAT, first.width, first.height, &levels, kv)
+}
+
+/// Encodes the per-texel `k` of a chain as a KTX2 file, vkFormat 100 (`R32_SFLOAT`), same
+/// layout as [`encode_chain_ktx2`].
+///
+/// # Panics
+/// If [`check_chain`] fails.
+pub fn encode_k_ktx2(chain: &ParamChain) -> Vec<u8> {
+    if let Err(e) = check_chain(chain) {
+        panic!("encode_k_ktx2: malformed chain: {e}");
+    }
+    let levels: Vec<Vec<u8>> = chain
+        .levels
+        .iter()
+        .map(|level| level.lobes.iter().flat_map(|l| l.k.to_le_bytes()).collect())
+        .collect();
+    let kv = vec![
+        ("mipfit.content", "k".to_string()),
+        ("mipfit.version", env!("CARGO_PKG_VERSION").to_string()),
+    ];
+    let first = &chain.levels[0];
+    encode(Format::R32_SFLOAT, first.width, first.height, &levels, kv)
+}
+
+/// The companion file of `path` that holds per-texel `k`: `<stem>.k.ktx2` in the same
+/// directory (`out.ktx2` → `out.k.ktx2`).
+pub fn k_companion_path(path: &Path) -> PathBuf {
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    path.with_file_name(format!("{stem}.k.ktx2"))
+}
+
+/// Writes a chain to `path` (and its per-texel `k` to [`k_companion_path`] when `k` is not
+/// uniform), atomically (see [`crate::atomic`]). Returns the files written.
+///
+/// # Errors
+/// - [`IoError::InvalidInput`]: the chain fails [`check_chain`].
+/// - [`IoError::OutputExists`]: a destination exists and `force` is false (nothing is written).
+/// - [`IoError::Io`]: the file system refused.
+pub fn write_chain(path: &Path, chain: &ParamChain, force: bool) -> Result<Vec<PathBuf>, IoError> {
+    check_chain(chain).map_err(|e| IoError::invalid(path, format!("cannot write chain: {e}")))?;
+    let main = encode_chain_ktx2(chain);
+    if chain_uniform_k(chain).is_some() {
+        write_files_atomic(&[(path, &main)], force)?;
+        Ok(vec![path.to_path_buf()])
+    } else {
+        let kpath = k_companion_path(path);
+        let k = encode_k_ktx2(chain);
+        write_files_atomic(&[(path, &main), (&kpath, &k)], force)?;
+        Ok(vec![path.to_path_buf(), kpath])
+    }
+}
+
+/// The data format descriptor (with its leading `u32` total size) libktx writes for `format`.
+pub(crate) fn dfd_bytes(format: Format) -> (Vec<u8>, u32) {
+    let (basic, type_size) = Basic::from_format_with(
+        format,
+        false,
+        Some(TransferFunction::Linear),
+        Some(ColorPrimaries::BT709),
+        None,
+    )
+    .expect("uncompressed float formats have a DFD");
+    let block = Block::Basic(basic).to_vec();
+    let mut out = Vec::with_capacity(4 + block.len());
+    out.extend_from_slice(&(4 + block.len() as u32).to_le_bytes());
+    out.extend_from_slice(&block);
+    (out, type_size)
+}
+
+/// Bytes per texel of the uncompressed formats mipfit writes.
+pub(crate) fn texel_bytes(format: Format) -> Option<u64> {
+    match format.value() {
+        VK_FORMAT_R32G32B32A32_SFLOAT => Some(16),
+        VK_FORMAT_R32_SFLOAT => Some(4),
+        _ => None,
+    }
+}
+
+pub(crate) fn lcm(a: u64, b: u64) -> u64 {
+    fn gcd(mut a: u64, mut b: u64) -> u64 {
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a
+    }
+    if a == 0 || b == 0 {
+        return a.max(b);
+    }
+    a / gcd(a, b) * b
+}
+
+pub(crate) fn align_up(x: u64, a: u64) -> u64 {
+    x.div_ceil(a) * a
+}
+
+/// Serializes key/value entries, sorted by key bytes.
+fn encode_kvd(mut entries: Vec<(&str, String)>) -> Vec<u8> {
+    entries.sort_by(|a, b| a.0.as_bytes().cmp(b.0.as_bytes()));
+    let mut out = Vec::new();
+    for (key, value) in entries {
+        let value = value.replace('\0', "");
+        let len = key.len() + 1 + value.len() + 1;
+        out.extend_from_slice(&(len as u32).to_le_bytes());
+        out.extend_from_slice(key.as_bytes());
+        out.push(0);
+        out.extend_from_slice(value.as_bytes());
+        out.push(0);
+        out.resize(align_up(out.len() as u64, 4) as usize, 0);
+    }
+    out
+}
+
+/// Lays out one KTX2 file. `levels[0]` is the largest level.
+fn encode(
+    format: Format,
+    width: u32,
+    height: u32,
+    levels: &[Vec<u8>],
+    mut kv: Vec<(&str, String)>,
+) -> Vec<u8> {
+    let (dfd, type_size) = dfd_bytes(format);
+    kv.push(("KTXorientation", "rd".to_string()));
+    kv.push(("KTXwriter", WRITER.to_string()));
+    let kvd = encode_kvd(kv);
+
+    let n = levels.len();
+    let dfd_offset = Header::LENGTH + n * LevelIndex::LENGTH;
+    let kvd_offset = dfd_offset + dfd.len();
+    let align = lcm(texel_bytes(format).expect("mipfit writes 109 or 100"), 4);
+
+    // Level data, smallest level first.
+    let mut index = vec![LevelIndex { byte_offset: 0, byte_length: 0, uncompressed_byte_length: 0 }; n];
+    let mut offset = (kvd_offset + kvd.len()) as u64;
+    for l in (0..n).rev() {
+        offset = align_up(offset, align);
+        let len = levels[l].len() as u64;
+        index[l] = LevelIndex { byte_offset: offset, byte_length: len, uncompressed_byte_length: len };
+        offset += len;
+    }
+    let total = offset as usize;
+
+    let header = Header {
+        format: Some(format),
+        type_size,
+        pixel_width: width,
+        pixel_height: height,
+        pixel_depth: 0,
+        layer_count: 0,
+        face_count: 1,
+        level_count: n as u32,
+        supercompression_scheme: None,
+        index: Index {
+            dfd_byte_offset: dfd_offset as u32,
+            dfd_byte_length: dfd.len() as u32,
+            kvd_byte_offset: kvd_offset as u32,
+            kvd_byte_length: kvd.len() as u32,
+            sgd_byte_offset: 0,
+            sgd_byte_length: 0,
+        },
+    };
+
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(&header.as_bytes());
+    for entry in &index {
+        out.extend_from_slice(&entry.as_bytes());
+    }
+    out.extend_from_slice(&dfd);
+    out.extend_from_slice(&kvd);
+    for l in (0..n).rev() {
+        out.resize(index[l].byte_offset as usize, 0);
+        out.extend_from_slice(&levels[l]);
+    }
+    debug_assert_eq!(out.len(), total);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The DFD that KTX-Software's createDFDUnpacked(0, 4, 4, 0, s_SFLOAT) produces, written out
+    /// word by word from khr_df.h, independently of the `ktx2` crate.
+    fn libktx_dfd_rgba32f() -> Vec<u8> {
+        let mut words: Vec<u32> = vec![
+            92,                     // dfdTotalSize
+            0,                      // vendorId 0 (Khronos) | descriptorType 0 (basic) << 17
+            2 | (88 << 16),         // versionNumber 2 (1.3) | descriptorBlockSize 88
+            1 | (1 << 8) | (1 << 16), // model RGBSDA | primaries BT709 | transfer linear | flags 0
+            0,                      // texelBlockDimension 1x1x1x1 (stored minus one)
+            16,                     // bytesPlane0 = 16
+            0,                      // bytesPlane4..7
+        ];
+        for (c, channel) in [0u32, 1, 2, 15].iter().enumerate() {
+            let qualifiers = 0x80 | 0x40; // FLOAT | SIGNED
+            words.push((32 * c as u32) | (31 << 16) | ((channel | qualifiers) << 24));
+            words.push(0); // sample position
+            words.push((-1.0f32).to_bits());
+            words.push(1.0f32.to_bits());
+        }
+        words.iter().flat_map(|w| w.to_le_bytes()).collect()
+    }
+
+    #[test]
+    fn dfd_matches_libktx() {
+        let (dfd, type_size) = dfd_bytes(Format::R32G32B32A32_SFLOAT);
+        assert_eq!(type_size, 4);
+        assert_eq!(dfd, libktx_dfd_rgba32f());
+        assert_eq!(&dfd[28 + 8..28 + 16], &[0, 0, 0x80, 0xBF, 0, 0, 0x80, 0x3F]);
+        let (dfd, type_size) = dfd_bytes(Format::R32_SFLOAT);
+        assert_eq!((dfd.len(), type_size), (44, 4));
+    }
+
+    #[test]
+    fn kvd_is_sorted_nul_terminated_and_padded() {
+        let kvd = encode_kvd(vec![("b", "x".into()), ("KTXa", "yy".into()), ("a", "".into())]);
+        // "KTXa\0yy\0" (8), "a\0\0" (3 + 1 pad), "b\0x\0" (4)
+        let expect: Vec<u8> = [
+            &8u32.to_le_bytes()[..],
+            b"KTXa\0yy\0",
+            &3u32.to_le_bytes()[..],
+            b"a\0\0\0",
+            &4u32.to_le_bytes()[..],
+            b"b\0x\0",
+        ]
+        .concat();
+        assert_eq!(kvd, expect);
+    }
+
+    #[test]
+    fn companion_path() {
+        assert_eq!(k_companion_path(Path::new("d/out.ktx2")), Path::new("d/out.k.ktx2"));
+        assert_eq!(k_companion_path(Path::new("out")), Path::new("out.k.ktx2"));
+    }
+}

@@ -1,0 +1,270 @@
+//! Scalar maps (specular power, roughness, gloss) and the level-0 lobes made from a normal map
+//! plus a power source.
+//!
+//! Based on: SPEC §3 (level 0 = the decoded input; `f_i(H) = k_i p_i max(0, N_i·H)^(p_i)`) and
+//! the roughness convention of `mipfit_core::lobe::power_from_roughness` (`α = ρ²`,
+//! `p = 2/α² − 2`, the map of Unity HDRP, Unreal and TheRealMJP/SpecularAA).
+//!
+//! Values: 8/16-bit files read as `code / max` in `[0, 1]`, linearly (a PNG declaring sRGB gets
+//! one warning, as for normal maps); OpenEXR float files as stored. The power sources map values
+//! to powers as follows, then clamp to `[MIN_POWER, MAX_POWER]`:
+//! - power map: `p = value · scale`;
+//! - roughness map: `p = power_from_roughness(ρ)`, `ρ = min(value, 1)`;
+//! - gloss map: `ρ = 1 − min(value, 1)`, then as roughness.
+//!
+//! Limitations: one channel per map; a map must have exactly the normal map's size (no
+//! resampling).
+
+use std::path::{Path, PathBuf};
+
+use mipfit_core::lobe::{power_from_roughness, MAX_POWER, MIN_POWER};
+use mipfit_core::{Lobe, LobeMap};
+
+use crate::decode::{decode_image, pixels, Pixels};
+use crate::error::IoError;
+use crate::normal_map::{read_normal_map, NormalReadOptions};
+
+/// Which channel of a map file holds the value.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum MapChannel {
+    /// Grey images: the grey channel. Colour images: red, with a warning when R, G and B differ
+    /// by more than 8/255 somewhere (the map is then probably packed, e.g. ORM).
+    #[default]
+    Auto,
+    /// Red (the grey channel of a grey image).
+    R,
+    /// Green (the grey channel of a grey image).
+    G,
+    /// Blue (the grey channel of a grey image).
+    B,
+    /// Alpha; an error for images without alpha.
+    A,
+}
+
+/// A decoded one-channel map, row-major from the file's first row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScalarMap {
+    pub width: u32,
+    pub height: u32,
+    /// `width × height` values: in `[0, 1]` for integer files, as stored for float files.
+    pub values: Vec<f32>,
+    /// Non-fatal remarks, each one line naming the file.
+    pub warnings: Vec<String>,
+}
+
+/// Largest difference between R, G and B (in `[0, 1]` units) that [`MapChannel::Auto`] accepts
+/// silently.
+const AUTO_CHANNEL_TOLERANCE: f32 = 8.0 / 255.0;
+
+/// Reads one channel of a map file (PNG 8/16-bit grey or colour, JPEG, TGA, OpenEXR float).
+///
+/// # Errors
+/// - [`IoError::Io`], [`IoError::Decode`], [`IoError::Unsupported`]: as for
+///   [`read_normal_map`](crate::read_normal_map).
+/// - [`IoError::InvalidInput`]: zero-size image; [`MapChannel::A`] on an image without alpha;
+///   a non-finite value in a float file.
+pub fn read_scalar_map(path: &Path, channel: MapChannel) -> Result<ScalarMap, IoError> {
+    let (img, mut warnings) = decode_image(path)?;
+    let px = pixels(path, &img)?;
+    let colour = px.channels >= 3;
+    let has_alpha = px.channels == 2 || px.channels == 4;
+    let c = match channel {
+        MapChannel::Auto | MapChannel::R => 0,
+        MapChannel::G if colour => 1,
+        MapChannel::B if colour => 2,
+        MapChannel::G | MapChannel::B => 0,
+        MapChannel::A if has_alpha => px.channels - 1,
+        MapChannel::A => {
+            return Err(IoError::invalid(
+                path,
+                "--map-channel a: image has no alpha channel",
+            ))
+        }
+    };
+    if channel == MapChannel::Auto && colour {
+        if let Some(t) = first_colour_texel(&px) {
+            let w = px.width as usize;
+            warnings.push(format!(
+                "{}: R, G and B differ by more than 8/255 (first at texel ({}, {})); using R \
+                 (choose the channel with --map-channel)",
+                path.display(),
+                t % w,
+                t / w
+            ));
+        }
+    }
+    let n = px.len();
+    let mut values = Vec::with_capacity(n);
+    for t in 0..n {
+        let v = px.value(t, c);
+        if !v.is_finite() {
+            let w = px.width as usize;
+            return Err(IoError::invalid(
+                path,
+                format!("value {v} at texel ({}, {}) is not finite", t % w, t / w),
+            ));
+        }
+        values.push(v);
+    }
+    Ok(ScalarMap { width: px.width, height: px.height, values, warnings })
+}
+
+fn first_colour_texel(px: &Pixels<'_>) -> Option<usize> {
+    (0..px.len()).find(|&t| {
+        let (r, g, b) = (px.value(t, 0), px.value(t, 1), px.value(t, 2));
+        (r - g).abs() > AUTO_CHANNEL_TOLERANCE
+            || (r - b).abs() > AUTO_CHANNEL_TOLERANCE
+            || (g - b).abs() > AUTO_CHANNEL_TOLERANCE
+    })
+}
+
+/// Where the level-0 specular powers come from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PowerSource {
+    /// One power for every texel (finite, `> 0`).
+    Constant(f32),
+    /// A map of powers: `p = value · scale` (`scale` finite, `> 0`; e.g. 10000 for a `[0, 1]`
+    /// 16-bit map of powers up to 10000).
+    PowerMap { path: PathBuf, scale: f32, channel: MapChannel },
+    /// A perceptual-roughness map: `p = power_from_roughness(ρ)`.
+    RoughnessMap { path: PathBuf, channel: MapChannel },
+    /// A gloss (smoothness) map: `ρ = 1 − gloss`, then as roughness.
+    GlossMap { path: PathBuf, channel: MapChannel },
+}
+
+impl PowerSource {
+    /// A short description for chain metadata (`ChainInfo::power_source`), e.g. `power=64`,
+    /// `power-map=p.png*10000`, `roughness-map=r.png`, `gloss-map=g.png:a`.
+    pub fn describe(&self) -> String {
+        fn ch(c: MapChannel) -> &'static str {
+            match c {
+                MapChannel::Auto => "",
+                MapChannel::R => ":r",
+                MapChannel::G => ":g",
+                MapChannel::B => ":b",
+                MapChannel::A => ":a",
+            }
+        }
+        match self {
+            PowerSource::Constant(p) => format!("power={p}"),
+            PowerSource::PowerMap { path, scale, channel } => {
+                format!("power-map={}{}*{scale}", path.display(), ch(*channel))
+            }
+            PowerSource::RoughnessMap { path, channel } => {
+                format!("roughness-map={}{}", path.display(), ch(*channel))
+            }
+            PowerSource::GlossMap { path, channel } => {
+                format!("gloss-map={}{}", path.display(), ch(*channel))
+            }
+        }
+    }
+}
+
+/// Builds the level-0 lobes: normals from `normal`, powers from `power`, `k = ks` everywhere.
+///
+/// Powers are clamped to `[MIN_POWER, MAX_POWER]` (after the mapping of the module docs).
+/// Returns the map, the warnings of all files read, and the number of invalid normals replaced
+/// (see [`NormalReadOptions::fix_invalid`]).
+///
+/// # Errors
+/// Everything [`read_normal_map`] and [`read_scalar_map`] return, and [`IoError::InvalidInput`]
+/// for: a constant power or `scale` that is not finite and `> 0`; `ks` not finite and `> 0`
+/// (these name the normal map's path); a map whose size differs from the normal map's (naming
+/// both sizes); a negative map value.
+pub fn load_lobes(
+    normal: &Path,
+    nopts: &NormalReadOptions,
+    power: &PowerSource,
+    ks: f32,
+) -> Result<(LobeMap, Vec<String>, usize), IoError> {
+    if !(ks.is_finite() && ks > 0.0) {
+        return Err(IoError::invalid(
+            normal,
+            format!("specular scale ks must be finite and > 0 (got {ks})"),
+        ));
+    }
+    match power {
+        PowerSource::Constant(p) if !(p.is_finite() && *p > 0.0) => {
+            return Err(IoError::invalid(
+                normal,
+                format!("specular power must be finite and > 0 (got {p})"),
+            ));
+        }
+        PowerSource::PowerMap { scale, .. } if !(scale.is_finite() && *scale > 0.0) => {
+            return Err(IoError::invalid(
+                normal,
+                format!("power map scale must be finite and > 0 (got {scale})"),
+            ));
+        }
+        _ => {}
+    }
+
+    let normals = read_normal_map(normal, nopts)?;
+    let mut warnings = normals.warnings;
+    let n = normals.normals.len();
+    let clamp = |p: f64| p.clamp(MIN_POWER, MAX_POWER) as f32;
+
+    let powers: Vec<f32> = match power {
+        PowerSource::Constant(p) => vec![clamp(*p as f64); n],
+        PowerSource::PowerMap { path, scale, channel } => {
+            let map = read_matching(path, *channel, normal, normals.width, normals.height)?;
+            warnings.extend(map.warnings.iter().cloned());
+            map.values.iter().map(|&v| clamp(v as f64 * *scale as f64)).collect()
+        }
+        PowerSource::RoughnessMap { path, channel } => {
+            let map = read_matching(path, *channel, normal, normals.width, normals.height)?;
+            warnings.extend(map.warnings.iter().cloned());
+            map.values
+                .iter()
+                .map(|&v| clamp(power_from_roughness((v as f64).min(1.0))))
+                .collect()
+        }
+        PowerSource::GlossMap { path, channel } => {
+            let map = read_matching(path, *channel, normal, normals.width, normals.height)?;
+            warnings.extend(map.warnings.iter().cloned());
+            map.values
+                .iter()
+                .map(|&v| clamp(power_from_roughness(1.0 - (v as f64).min(1.0))))
+                .collect()
+        }
+    };
+
+    let lobes = normals
+        .normals
+        .iter()
+        .zip(&powers)
+        .map(|(&n, &p)| Lobe { n, k: ks, p })
+        .collect();
+    let map = LobeMap { width: normals.width, height: normals.height, lobes };
+    Ok((map, warnings, normals.fixed_invalid))
+}
+
+/// Reads a scalar map and checks its size against the normal map and its values for sign.
+fn read_matching(
+    path: &Path,
+    channel: MapChannel,
+    normal: &Path,
+    width: u32,
+    height: u32,
+) -> Result<ScalarMap, IoError> {
+    let map = read_scalar_map(path, channel)?;
+    if (map.width, map.height) != (width, height) {
+        return Err(IoError::invalid(
+            path,
+            format!(
+                "map is {}x{} but the normal map {} is {width}x{height}",
+                map.width,
+                map.height,
+                normal.display()
+            ),
+        ));
+    }
+    if let Some(t) = map.values.iter().position(|&v| v < 0.0) {
+        let w = map.width as usize;
+        return Err(IoError::invalid(
+            path,
+            format!("negative value {} at texel ({}, {})", map.values[t], t % w, t / w),
+        ));
+    }
+    Ok(map)
+}
