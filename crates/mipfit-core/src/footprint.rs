@@ -159,20 +159,38 @@ impl FootprintStats {
     }
 }
 
-/// Footprint moments of every level (index 0 = the lobes themselves).
+/// Footprint moments of level `plan.dst` from its source: the level-0 lobes themselves when
+/// `plan.source_level == 0`, else `prev` (the moments of the level below).
+///
+/// # Panics
+/// If `plan.source_level > 0` and `prev` is `None`.
+pub fn level_stats(
+    level0: &LobeMap,
+    plan: &LevelPlan,
+    prev: Option<&[FootprintStats]>,
+) -> Vec<FootprintStats> {
+    plan.map(|i| {
+        let mut s = FootprintStats::default();
+        if plan.source_level == 0 {
+            plan.for_each_source(i, |j, w| s.add_scaled(&FootprintStats::of_lobe(&level0.lobes[j]), w));
+        } else {
+            let prev = prev.expect("level_stats: moments of the level below are needed");
+            plan.for_each_source(i, |j, w| s.add_scaled(&prev[j], w));
+        }
+        s
+    })
+}
+
+/// Footprint moments of every level (index 0 = the lobes themselves). Convenience for small
+/// maps and tests; the fitter keeps only two levels in memory.
 pub fn chain_stats(level0: &LobeMap) -> Vec<Vec<FootprintStats>> {
     let (w0, h0) = (level0.width, level0.height);
     let n_levels = crate::chain::level_count(w0, h0);
     let mut out: Vec<Vec<FootprintStats>> = Vec::with_capacity(n_levels as usize);
-    out.push(level0.lobes.par_iter().map(FootprintStats::of_lobe).collect());
+    out.push(level0.lobes.iter().map(FootprintStats::of_lobe).collect());
     for level in 1..n_levels {
         let plan = LevelPlan::new(w0, h0, level);
-        let src = &out[plan.source_level as usize];
-        let next = plan.map(|i| {
-            let mut s = FootprintStats::default();
-            plan.for_each_source(i, |j, w| s.add_scaled(&src[j], w));
-            s
-        });
+        let next = level_stats(level0, &plan, Some(&out[level as usize - 1]));
         out.push(next);
     }
     out

@@ -102,7 +102,8 @@ pub fn compress(comps: &mut Vec<Comp>, max: usize) {
     // Exact duplicates first (common: quantized 8-bit normals, constant power).
     if comps.len() > max {
         let mut out: Vec<Comp> = Vec::with_capacity(comps.len());
-        'outer: for c in comps.iter() {
+        let mut rest = comps.len();
+        'outer: for (idx, c) in comps.iter().enumerate() {
             for o in out.iter_mut() {
                 if o.n == c.n && o.p == c.p {
                     o.c += c.c;
@@ -112,13 +113,12 @@ pub fn compress(comps: &mut Vec<Comp>, max: usize) {
             out.push(*c);
             if out.len() > 4 * max {
                 // Many distinct components: stop deduplicating (quadratic) and cluster instead.
-                out.extend_from_slice(&comps[out.len()..]);
+                rest = idx + 1;
                 break;
             }
         }
-        if out.len() <= comps.len() {
-            *comps = out;
-        }
+        out.extend_from_slice(&comps[rest.min(comps.len())..]);
+        *comps = out;
     }
     if comps.len() <= max {
         return;
@@ -159,19 +159,50 @@ pub fn compress(comps: &mut Vec<Comp>, max: usize) {
     *comps = groups.iter().filter(|g| !g.is_empty()).map(|g| merge(g)).collect();
 }
 
-/// The targets of every texel of one level, stored compactly (offsets into one array).
+/// Where a level's targets are aggregated from.
+#[derive(Clone, Copy, Debug)]
+pub enum Source<'a> {
+    /// The level-0 lobes (one component each, `c = k p`).
+    Level0(&'a LobeMap),
+    /// An already built level.
+    Level(&'a TargetLevel),
+}
+
+/// The component of one level-0 lobe: `c = k p`.
+pub fn comp_of_lobe(l: &crate::lobe::Lobe) -> Comp {
+    Comp { n: [l.n[0] as f64, l.n[1] as f64, l.n[2] as f64], p: l.p as f64, c: l.k as f64 * l.p as f64 }
+}
+
+/// The targets of every texel of one level, stored compactly in `f32` (offsets into one
+/// array) so that level 1 of a 4096² map fits in a few hundred MB.
 #[derive(Clone, Debug, Default)]
 pub struct TargetLevel {
     pub width: u32,
     pub height: u32,
     offsets: Vec<u32>,
-    comps: Vec<Comp>,
+    comps: Vec<[f32; 5]>,
+}
+
+fn pack(c: &Comp) -> [f32; 5] {
+    [c.n[0] as f32, c.n[1] as f32, c.n[2] as f32, c.p as f32, c.c as f32]
+}
+
+fn unpack(v: &[f32; 5]) -> Comp {
+    Comp { n: [v[0] as f64, v[1] as f64, v[2] as f64], p: v[3] as f64, c: v[4] as f64 }
 }
 
 impl TargetLevel {
+    /// The target of texel `i` (row-major), appended to `out`.
+    pub fn get_into(&self, i: usize, out: &mut Vec<Comp>) {
+        let r = self.offsets[i] as usize..self.offsets[i + 1] as usize;
+        out.extend(self.comps[r].iter().map(unpack));
+    }
+
     /// The target of texel `i` (row-major).
-    pub fn get(&self, i: usize) -> &[Comp] {
-        &self.comps[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    pub fn get(&self, i: usize) -> Vec<Comp> {
+        let mut v = Vec::new();
+        self.get_into(i, &mut v);
+        v
     }
 
     /// Number of texels.
@@ -184,36 +215,12 @@ impl TargetLevel {
         self.len() == 0
     }
 
-    /// Level 0: one component per texel, `c = k p`.
-    pub fn from_lobes(map: &LobeMap) -> Self {
-        let comps: Vec<Comp> = map
-            .lobes
-            .iter()
-            .map(|l| Comp {
-                n: [l.n[0] as f64, l.n[1] as f64, l.n[2] as f64],
-                p: l.p as f64,
-                c: l.k as f64 * l.p as f64,
-            })
-            .collect();
-        TargetLevel {
-            width: map.width,
-            height: map.height,
-            offsets: (0..=comps.len() as u32).collect(),
-            comps,
-        }
-    }
-
-    /// Builds a level from `source` (the level named by `plan.source_level`).
-    pub fn build(plan: &LevelPlan, source: &TargetLevel) -> Self {
-        let per_texel: Vec<Vec<Comp>> = plan.map(|i| {
-            let mut v = Vec::new();
-            plan.for_each_source(i, |j, w| {
-                for c in source.get(j) {
-                    v.push(Comp { c: c.c * w, ..*c });
-                }
-            });
-            compress(&mut v, MAX_COMPONENTS);
-            v
+    /// Builds the level described by `plan` from `source` (the level named by
+    /// `plan.source_level`).
+    pub fn build(plan: &LevelPlan, source: Source<'_>) -> Self {
+        let per_texel: Vec<Vec<[f32; 5]>> = plan.map(|i| {
+            let v = Self::gather(plan, source, i);
+            v.iter().map(pack).collect()
         });
         let mut offsets = Vec::with_capacity(per_texel.len() + 1);
         let mut comps = Vec::with_capacity(per_texel.iter().map(Vec::len).sum());
@@ -223,6 +230,25 @@ impl TargetLevel {
             offsets.push(comps.len() as u32);
         }
         TargetLevel { width: plan.dst_w, height: plan.dst_h, offsets, comps }
+    }
+
+    /// The compressed target of destination texel `i` of `plan`, in `f64`.
+    pub fn gather(plan: &LevelPlan, source: Source<'_>, i: usize) -> Vec<Comp> {
+        let mut v = Vec::new();
+        let mut tmp = Vec::new();
+        plan.for_each_source(i, |j, w| match source {
+            Source::Level0(map) => {
+                let c = comp_of_lobe(&map.lobes[j]);
+                v.push(Comp { c: c.c * w, ..c });
+            }
+            Source::Level(level) => {
+                tmp.clear();
+                level.get_into(j, &mut tmp);
+                v.extend(tmp.iter().map(|c| Comp { c: c.c * w, ..*c }));
+            }
+        });
+        compress(&mut v, MAX_COMPONENTS);
+        v
     }
 }
 

@@ -1,0 +1,70 @@
+//! mipfit-io: the file formats of mipfit — normal, power, roughness and gloss maps in; KTX2
+//! parameter chains and PNG previews out.
+//!
+//! Based on: SPEC §3 (decoding conventions) and §5 (the parameter chain file), STYLE.md §6
+//! (errors by who is at fault) and §10 (a bad-input corpus and a fuzz target for every parser).
+//!
+//! # The pipeline, as far as files go
+//! 1. **Normal map → unit normals** ([`read_normal_map`]): PNG 8/16-bit, JPEG, TGA, OpenEXR;
+//!    `N = 2v − 1`, renormalized, +Y up (DirectX maps flip green with [`NormalY::Down`]);
+//!    grey+alpha maps reconstruct z. Values are data: decoded linearly whatever the file says.
+//! 2. **Power source → level-0 lobes** ([`load_lobes`]): a constant power, or a power,
+//!    roughness or gloss map of the same size ([`PowerSource`], [`read_scalar_map`]), and a
+//!    uniform `ks`, give the `LobeMap` that `mipfit-core` fits.
+//! 3. **Chain → KTX2** ([`write_chain`], [`encode_chain_ktx2`]): vkFormat 109
+//!    (R32G32B32A32_SFLOAT), rgba = (n, p), full chain, exactly as the KTX 2.0 specification and
+//!    libktx lay it out, with the chain's provenance in `mipfit.*` metadata; per-texel `k` goes
+//!    into a companion `<stem>.k.ktx2`. Writes are atomic ([`write_atomic`]).
+//! 4. **KTX2 → chain** ([`read_chain`], [`decode_chain_ktx2`]), bit for bit, plus a summary
+//!    ([`ktx2_info`]) and mipfit's own structural validator ([`validate_ktx2`]); CI also runs
+//!    KTX-Software's `ktx2check` and the `ktx-parse` reader on written files (`tools/ktx/`).
+//! 5. **Chain → previews** ([`write_previews`]): per level, an RGB8 normal image and a 16-bit
+//!    log-scale power image.
+//!
+//! Every error is an [`IoError`] whose `Display` is one line, `<path>: <problem>`, and whose
+//! [`IoError::kind`] maps to the CLI's exit codes (2 = I/O, 3 = invalid input).
+//!
+//! # Example
+//! ```
+//! use mipfit_core::{ChainInfo, Lobe, LobeMap, ParamChain};
+//! use mipfit_io::{decode_chain_ktx2, encode_chain_ktx2, validate_ktx2};
+//!
+//! let lobe = Lobe { n: [0.0, 0.0, 1.0], k: 1.0, p: 64.0 };
+//! let chain = ParamChain {
+//!     levels: vec![LobeMap::filled(2, 2, lobe), LobeMap::filled(1, 1, lobe)],
+//!     info: ChainInfo {
+//!         method: "linear".into(),
+//!         error_integral: "none".into(),
+//!         input_convention: "normal-y=up".into(),
+//!         power_source: "power=64".into(),
+//!     },
+//! };
+//! let bytes = encode_chain_ktx2(&chain);
+//! assert!(validate_ktx2(&bytes).is_empty());
+//! assert_eq!(decode_chain_ktx2(&bytes).unwrap(), chain);
+//! ```
+#![forbid(unsafe_code)]
+
+pub mod atomic;
+mod decode;
+pub mod error;
+pub mod ktx2_read;
+pub mod ktx2_write;
+pub mod normal_map;
+pub mod preview;
+pub mod scalar_map;
+
+pub use atomic::{write_atomic, write_files_atomic};
+pub use decode::MAX_DECODE_BYTES;
+pub use error::{check_not_same_file, ErrorKind, IoError};
+pub use ktx2_read::{
+    decode_chain_ktx2, decode_chain_ktx2_with_k, ktx2_info, read_chain, validate_ktx2,
+    DfdBasicInfo, DfdSampleInfo, Ktx2Info, Ktx2LevelInfo,
+};
+pub use ktx2_write::{
+    chain_uniform_k, check_chain, encode_chain_ktx2, encode_k_ktx2, k_companion_path,
+    write_chain,
+};
+pub use normal_map::{read_normal_map, DecodedNormals, NormalReadOptions, NormalY};
+pub use preview::write_previews;
+pub use scalar_map::{load_lobes, read_scalar_map, MapChannel, PowerSource, ScalarMap};

@@ -16,7 +16,9 @@
 //! itself, `K(K+1)/2` pairs) is computed once per texel; each evaluation costs `K + 1` pair
 //! integrals, independent of the footprint's size.
 //!
-//! Accuracy: `|Δe| ≲ 10⁻⁵ A` (the accuracy test below, against brute force). The error is a
+//! Accuracy: `|Δe| ≲ 10⁻⁵ A`, and `10⁻⁴ A` where a lobe has `p < 2` (its clamp at `N·H = 0`
+//! is a kink the hemisphere grid resolves more slowly); see the tests below, against brute
+//! force and against a dense quadrature over 200 random configurations. The error is a
 //! difference of terms of size `A`, so a fit whose error is below about `10⁻³ A` is resolved
 //! only to that absolute level; such texels are already nearly homogeneous.
 //!
@@ -69,7 +71,7 @@ pub struct QuadratureOptions {
 
 impl Default for QuadratureOptions {
     fn default() -> Self {
-        QuadratureOptions { lobe: (6, 6), hemisphere: (16, 24) }
+        QuadratureOptions { lobe: (3, 4), hemisphere: (16, 24) }
     }
 }
 
@@ -142,6 +144,11 @@ pub(crate) fn clamped_pow(c: f64, p: f64) -> f64 {
 /// below `e^{−18} ≈ 1.5·10⁻⁸` of its peak at the horizon, so clipping there costs nothing.
 const SHARP_MARGIN: f64 = 18.0;
 
+/// Pairs whose peaks are further apart than this (in `2ab/(a+b)·(1 − cos γ)`, the exponent of
+/// the product's attenuation) are skipped: their product is below `e^{−20}` of its coincident
+/// value.
+const SEPARATION_CUTOFF: f64 = 40.0;
+
 /// Visits quadrature nodes `(H, weight)` for the integral over `H_z > 0` of the product of two
 /// lobes `(A·H)^a (B·H)^b`. Sharp products get a patch around the spherical-Gaussian product
 /// axis `aA + bB` (see [`super::quadrature`]); broad ones, and ones that reach the horizon, get
@@ -158,15 +165,31 @@ pub(crate) fn for_pair_nodes(
     let r = [a * a_dir[0] + b * b_dir[0], a * a_dir[1] + b * b_dir[1], a * a_dir[2] + b * b_dir[2]];
     let lambda = dot(r, r).sqrt();
     let z = if lambda > 0.0 { [r[0] / lambda, r[1] / lambda, r[2] / lambda] } else { [0.0, 0.0, 1.0] };
-    let t_last = gauss_laguerre(quad.lobe.0).last().map_or(0.0, |n| n.0);
+    // Separation of the two lobes in units of their widths: the product's peak is about
+    // `e^{−sep/2}` of that of coincident lobes. Far-apart pairs contribute nothing measurable.
+    let cos_ab = dot(a_dir, b_dir).clamp(-1.0, 1.0);
+    let sep = 2.0 * a * b / (a + b).max(1e-300) * (1.0 - cos_ab);
+    if sep > SEPARATION_CUTOFF {
+        return;
+    }
+    // Products of moderately sharp or well-separated lobes are anisotropic and less Gaussian:
+    // give them more nodes (thresholds from `default_quadrature_agrees_with_a_dense_one`).
+    let n = if lambda >= 1000.0 && sep < 4.0 {
+        quad.lobe.0
+    } else if lambda >= 150.0 && sep < 8.0 {
+        quad.lobe.0 + 2
+    } else {
+        quad.lobe.0 + 4
+    };
+    let n_phi = quad.lobe.1 + (n - quad.lobe.0);
+    let t_last = gauss_laguerre(n).last().map_or(0.0, |n| n.0);
     let to_horizon = 1.0 - (1.0 - z[2] * z[2]).max(0.0).sqrt();
     let sharp = z[2] > 0.0 && lambda * to_horizon > SHARP_MARGIN && 2.0 * lambda > 1.5 * t_last;
     if sharp {
         let (e1, e2) = frame(z);
-        let n_phi = quad.lobe.1;
         let dphi = std::f64::consts::TAU / n_phi as f64;
         let trig = azimuths(n_phi);
-        for_radial_nodes(lambda, quad.lobe.0, |u, wr| {
+        for_radial_nodes(lambda, n, |u, wr| {
             let rr = (1.0 - u * u).max(0.0).sqrt();
             for &(sp, cp) in trig {
                 let h = [
@@ -383,6 +406,44 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn default_quadrature_agrees_with_a_dense_one() {
+        // Pseudo-random sharp and broad configurations: the default node counts agree with
+        // 16×16 / 48×64 nodes to better than 10⁻⁵ of A.
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let dense = QuadratureOptions { lobe: (16, 16), hemisphere: (48, 64) };
+        let mut worst: f64 = 0.0;
+        for _ in 0..200 {
+            let k = 1 + (rnd() * 4.0) as usize;
+            let comps: Vec<Comp> = (0..k)
+                .map(|_| comp([rnd() - 0.5, rnd() - 0.5, 1.0], (10.0f64).powf(rnd() * 4.0)))
+                .collect();
+            let n = normalize([rnd() - 0.5, rnd() - 0.5, 1.0]);
+            let p = (10.0f64).powf(rnd() * 4.0);
+            let a = TexelProblem::new(&comps, ErrorIntegral::Eq4, QuadratureOptions::default());
+            let b = TexelProblem::new(&comps, ErrorIntegral::Eq4, dense);
+            let ea = a.moments(n, p, [[0.0; 3]; 2]).error(1.0);
+            let eb = b.moments(n, p, [[0.0; 3]; 2]).error(1.0);
+            // Lobes with p ≈ 1 are clamped at N·H = 0 with a kink that the hemisphere grid
+            // resolves to about 10⁻⁴; everything sharper to 10⁻⁵.
+            let broad = comps.iter().any(|c| c.p < 2.0) || p < 2.0;
+            let d = (ea - eb).abs() / b.target_energy() / if broad { 10.0 } else { 1.0 };
+            if d > 1e-5 {
+                let lam: Vec<String> = comps.iter().map(|c| {
+                    let r = [c.p * c.n[0] + p * n[0], c.p * c.n[1] + p * n[1], c.p * c.n[2] + p * n[2]];
+                    format!("{:.0}/{:.2}", dot(r, r).sqrt(), (dot(c.n, n)).acos())
+                }).collect();
+                eprintln!("Δ {d:.2e}: lambda/sep {lam:?} ps {:?} p {p:.1}", comps.iter().map(|c| c.p as i64).collect::<Vec<_>>());
+            }
+            worst = worst.max(d);
+        }
+        assert!(worst < 1e-5, "worst |Δe|/A = {worst:.2e}");
     }
 
     #[test]

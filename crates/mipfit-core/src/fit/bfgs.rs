@@ -1,0 +1,146 @@
+//! BFGS quasi-Newton minimization in three variables, with a backtracking Armijo line search.
+//!
+//! Based on: Nocedal & Wright, "Numerical Optimization" (2nd ed.), Algorithm 6.1 (BFGS),
+//! eq. 6.17 (inverse-Hessian update), eq. 6.20 (initial scaling), Algorithm 3.1 (backtracking).
+//! The patent names BFGS (US 7,973,799 B2, FIG. 6 step 42). Written by hand: the problem has
+//! three variables and runs millions of times, so a fixed-size, allocation-free loop matters
+//! more than a general optimizer crate's flexibility.
+
+/// Stopping rules.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BfgsOptions {
+    /// Most iterations (line searches).
+    pub max_iter: usize,
+    /// Converged when the largest gradient component is below this.
+    pub gtol: f64,
+    /// Converged when an iteration lowers the objective by less than this (absolute) and moves
+    /// less than `xtol`.
+    pub ftol: f64,
+    pub xtol: f64,
+}
+
+impl Default for BfgsOptions {
+    fn default() -> Self {
+        BfgsOptions { max_iter: 60, gtol: 1e-7, ftol: 1e-11, xtol: 1e-7 }
+    }
+}
+
+/// Result of [`minimize`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BfgsResult {
+    pub x: [f64; 3],
+    pub f: f64,
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub converged: bool,
+}
+
+fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn mat_vec(h: &[[f64; 3]; 3], v: &[f64; 3]) -> [f64; 3] {
+    [dot(&h[0], v), dot(&h[1], v), dot(&h[2], v)]
+}
+
+/// Minimizes `f` from `x0`. `f(x)` returns the value and the gradient.
+pub fn minimize(
+    x0: [f64; 3],
+    mut f: impl FnMut(&[f64; 3]) -> (f64, [f64; 3]),
+    opts: &BfgsOptions,
+) -> BfgsResult {
+    let mut x = x0;
+    let (mut fx, mut g) = f(&x);
+    let mut evals = 1;
+    let identity = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let mut h = identity;
+    let mut first_update = true;
+    let mut converged = false;
+    let mut iter = 0;
+    while iter < opts.max_iter {
+        if g.iter().all(|v| v.abs() < opts.gtol) {
+            converged = true;
+            break;
+        }
+        iter += 1;
+        let mut d = mat_vec(&h, &g).map(|v| -v);
+        let mut slope = dot(&g, &d);
+        if slope >= 0.0 || !slope.is_finite() {
+            h = identity;
+            first_update = true;
+            d = g.map(|v| -v);
+            slope = dot(&g, &d);
+        }
+        // First step of the first iteration: move at most 0.5 in any variable.
+        let dmax = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let mut alpha = if first_update && dmax > 0.5 { 0.5 / dmax } else { 1.0 };
+        let mut accepted = None;
+        for _ in 0..40 {
+            let xn = [x[0] + alpha * d[0], x[1] + alpha * d[1], x[2] + alpha * d[2]];
+            let (fnew, gnew) = f(&xn);
+            evals += 1;
+            if fnew.is_finite() && fnew <= fx + 1e-4 * alpha * slope {
+                accepted = Some((xn, fnew, gnew));
+                break;
+            }
+            alpha *= 0.5;
+        }
+        let Some((xn, fnew, gnew)) = accepted else {
+            // No decrease along a descent direction: at a minimum to working precision.
+            converged = g.iter().all(|v| v.abs() < opts.gtol.sqrt());
+            break;
+        };
+        let s = [xn[0] - x[0], xn[1] - x[1], xn[2] - x[2]];
+        let y = [gnew[0] - g[0], gnew[1] - g[1], gnew[2] - g[2]];
+        let sy = dot(&s, &y);
+        let small_step = s.iter().all(|v| v.abs() < opts.xtol) && (fx - fnew).abs() < opts.ftol;
+        x = xn;
+        fx = fnew;
+        g = gnew;
+        if small_step {
+            converged = true;
+            break;
+        }
+        if sy > 1e-16 {
+            if first_update {
+                let scale = sy / dot(&y, &y);
+                h = identity.map(|r| r.map(|v| v * scale));
+                first_update = false;
+            }
+            // H ← (I − ρ s yᵀ) H (I − ρ y sᵀ) + ρ s sᵀ
+            let rho = 1.0 / sy;
+            let hy = mat_vec(&h, &y);
+            let yhy = dot(&y, &hy);
+            let mut hn = h;
+            for i in 0..3 {
+                for j in 0..3 {
+                    hn[i][j] = h[i][j] - rho * (s[i] * hy[j] + hy[i] * s[j])
+                        + (rho * rho * yhy + rho) * s[i] * s[j];
+                }
+            }
+            h = hn;
+        }
+    }
+    if !converged && g.iter().all(|v| v.abs() < opts.gtol) {
+        converged = true;
+    }
+    BfgsResult { x, f: fx, iterations: iter, evaluations: evals, converged }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimizes_rosenbrock_like_quadratic() {
+        let f = |x: &[f64; 3]| {
+            let a = x[0] - 1.0;
+            let b = x[1] - x[0] * x[0];
+            let c = x[2] + 2.0;
+            (a * a + 10.0 * b * b + 3.0 * c * c, [2.0 * a - 40.0 * b * x[0], 20.0 * b, 6.0 * c])
+        };
+        let r = minimize([-1.0, 1.0, 0.0], f, &BfgsOptions::default());
+        assert!(r.converged, "{r:?}");
+        assert!((r.x[0] - 1.0).abs() < 1e-5 && (r.x[1] - 1.0).abs() < 1e-5 && (r.x[2] + 2.0).abs() < 1e-5);
+    }
+}

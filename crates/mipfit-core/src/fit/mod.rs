@@ -1,0 +1,277 @@
+//! The patent's non-linearly optimized MIP chain: fit every texel of every level ≥ 1, fine to
+//! coarse, so that it shades like the average of the level-0 lobes under it.
+//!
+//! Based on: US 7,973,799 B2 FIG. 3 block 16, FIG. 6, claims 1–9; SPEC §2 B.
+//!
+//! Per level: (1) aggregate the footprint moments and the compact target mixtures
+//! ([`crate::footprint`], [`crate::target`]); (2) fit the ≈5% table texels from the standard
+//! start and build the initial-guess table ([`init_table`]); (3) fit every texel from the best
+//! of its candidate starts ([`texel`]). With `InitMode::Table` (default) the candidates are the
+//! table's answer, the fitted lobes of the level below under the footprint (the patent's
+//! fine-to-coarse order, offered as starts), and the closed-form baselines (linear, Toksvig,
+//! vMF); BFGS only lowers the error of its start, so the fit is never worse than those
+//! baselines under the fitter's error. `InitMode::Toksvig` and `InitMode::Standard` start from
+//! that one lobe alone, for comparison.
+//!
+//! Deterministic: every texel is computed independently from the previous level, in parallel
+//! with rayon, and statistics are reduced in texel order afterwards.
+
+pub mod bfgs;
+pub mod init_table;
+pub mod texel;
+
+use crate::baseline;
+use crate::chain::{level_count, level_size, ChainInfo, LobeMap, ParamChain};
+use crate::error::{ErrorIntegral, QuadratureOptions, TexelProblem};
+use crate::footprint::{level_stats, FootprintStats, LevelPlan};
+use crate::lobe::{narrow, normalize, widen, Lobe};
+use crate::target::{Source, TargetLevel};
+use bfgs::BfgsOptions;
+use init_table::{is_sample, Answer, FootprintFrame, InitTable};
+use rayon::prelude::*;
+use texel::{fit_texel, KMode, LobeParams, TexelFit};
+
+/// How coarse levels are made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Method {
+    /// The patent's per-texel fit (default).
+    #[default]
+    Fit,
+    /// Eq. 2: normalized mean normal, mean power.
+    Linear,
+    /// Toksvig 2005.
+    Toksvig,
+    /// vMF / Filament `roughness-prefilter`.
+    Vmf,
+    /// CLEAN (isotropic LEAN).
+    Clean,
+}
+
+impl Method {
+    /// Name used on the command line and in KTX2 metadata.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Fit => "fit",
+            Method::Linear => "linear",
+            Method::Toksvig => "toksvig",
+            Method::Vmf => "vmf",
+            Method::Clean => "clean",
+        }
+    }
+
+    /// The closed-form lobe function of the baselines (`None` for `Fit`).
+    pub fn closed_form(self) -> Option<fn(&FootprintStats) -> Lobe> {
+        match self {
+            Method::Fit => None,
+            Method::Linear => Some(baseline::linear::lobe),
+            Method::Toksvig => Some(baseline::toksvig::lobe),
+            Method::Vmf => Some(baseline::vmf::lobe),
+            Method::Clean => Some(baseline::clean::lobe),
+        }
+    }
+
+    /// Parses a method name (`fit`, `linear`, `toksvig`, `vmf`, `clean`).
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Method::Fit, Method::Linear, Method::Toksvig, Method::Vmf, Method::Clean].into_iter().find(|m| m.name() == name)
+    }
+}
+
+/// Where the fit of each texel starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum InitMode {
+    /// The patent's table, plus the previous level's answers and the closed-form baselines.
+    #[default]
+    Table,
+    /// Toksvig's lobe alone.
+    Toksvig,
+    /// The linear lobe alone (the patent's "standard initial guess").
+    Standard,
+}
+
+/// Options of [`build_chain`]. `Default` gives the documented defaults.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FitOptions {
+    pub method: Method,
+    /// Error integral minimized (default eq. 4).
+    pub error: ErrorIntegral,
+    pub init: InitMode,
+    /// Fit `k` too (default: `k` is the footprint mean of `k_i`).
+    pub fit_k: bool,
+    /// Fraction of each level fitted precisely for the table (default 0.05).
+    pub table_fraction: f64,
+    pub quadrature: QuadratureOptions,
+    pub bfgs: BfgsOptions,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            method: Method::Fit,
+            error: ErrorIntegral::Eq4,
+            init: InitMode::Table,
+            fit_k: false,
+            table_fraction: 0.05,
+            quadrature: QuadratureOptions::default(),
+            bfgs: BfgsOptions::default(),
+        }
+    }
+}
+
+/// What happened at one level.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LevelReport {
+    pub level: u32,
+    pub width: u32,
+    pub height: u32,
+    /// Mean and largest error `e` (the fitter's own estimate; `mipfit eval` measures
+    /// independently). Zero for baselines, which are not evaluated here.
+    pub mean_error: f64,
+    pub max_error: f64,
+    /// Mean and largest `e / ∫T²`.
+    pub mean_relative_error: f64,
+    pub max_relative_error: f64,
+    pub mean_iterations: f64,
+    pub not_converged: usize,
+    pub table_entries: usize,
+}
+
+/// Progress of a long build: called with the number of texels just finished. Must be cheap
+/// and thread-safe.
+pub type ProgressFn<'a> = &'a (dyn Fn(u64) + Sync);
+
+/// Total number of texels in levels ≥ 1 (the units of progress).
+pub fn work_units(width: u32, height: u32) -> u64 {
+    (1..level_count(width, height)).map(|l| level_size(width, l) as u64 * level_size(height, l) as u64).sum()
+}
+
+/// Builds the whole chain of `level0` with `opts.method`.
+///
+/// `level0` must hold unit normals and positive powers (as `mipfit-io` decodes them).
+pub fn build_chain(level0: &LobeMap, opts: &FitOptions, progress: ProgressFn<'_>) -> (ParamChain, Vec<LevelReport>) {
+    let (w0, h0) = (level0.width, level0.height);
+    let n_levels = level_count(w0, h0);
+    let mut levels = vec![level0.clone()];
+    let mut reports = Vec::new();
+    let mut prev_stats: Vec<FootprintStats> = Vec::new();
+    let mut prev_targets: Option<TargetLevel> = None;
+    for level in 1..n_levels {
+        let plan = LevelPlan::new(w0, h0, level);
+        let stats = level_stats(level0, &plan, (plan.source_level > 0).then_some(&prev_stats[..]));
+        let (lobes, report) = if let Some(lobe_of) = opts.method.closed_form() {
+            let lobes: Vec<Lobe> = stats.par_iter().map(lobe_of).collect();
+            progress(lobes.len() as u64);
+            (lobes, LevelReport { level, width: plan.dst_w, height: plan.dst_h, ..Default::default() })
+        } else {
+            let source = match (&prev_targets, plan.source_level) {
+                (Some(t), s) if s > 0 => Source::Level(t),
+                _ => Source::Level0(level0),
+            };
+            let targets = TargetLevel::build(&plan, source);
+            let out = fit_level(level, &plan, &stats, &targets, &levels[level as usize - 1], opts, progress);
+            prev_targets = Some(targets);
+            out
+        };
+        levels.push(LobeMap { width: plan.dst_w, height: plan.dst_h, lobes });
+        reports.push(report);
+        prev_stats = stats;
+    }
+    let info = ChainInfo {
+        method: opts.method.name().to_string(),
+        error_integral: if opts.method == Method::Fit { opts.error.name().to_string() } else { "none".to_string() },
+        input_convention: String::new(),
+        power_source: String::new(),
+    };
+    (ParamChain { levels, info }, reports)
+}
+
+fn params(l: &Lobe) -> LobeParams {
+    LobeParams { n: widen(l.n), p: l.p as f64 }
+}
+
+fn fit_level(
+    level: u32,
+    plan: &LevelPlan,
+    stats: &[FootprintStats],
+    targets: &TargetLevel,
+    finer: &LobeMap,
+    opts: &FitOptions,
+    progress: ProgressFn<'_>,
+) -> (Vec<Lobe>, LevelReport) {
+    let problem = |i: usize| TexelProblem::new(&targets.get(i), opts.error, opts.quadrature);
+    let k_mode = |s: &FootprintStats| if opts.fit_k { KMode::Fit } else { KMode::Fixed(s.k_mean) };
+    let standard = |s: &FootprintStats| params(&baseline::linear::lobe(s));
+
+    // (2) Precise fits from the standard start on ≈5% of the texels, and the table.
+    let mut table = InitTable::default();
+    let mut sample_fits: Vec<Option<TexelFit>> = vec![None; plan.len()];
+    if opts.init == InitMode::Table {
+        let samples: Vec<usize> = (0..plan.len()).filter(|&i| is_sample(i, opts.table_fraction)).collect();
+        let fits: Vec<TexelFit> = samples
+            .par_iter()
+            .map(|&i| fit_texel(&problem(i), &[standard(&stats[i])], k_mode(&stats[i]), &opts.bfgs))
+            .collect();
+        for (&i, f) in samples.iter().zip(&fits) {
+            let frame = FootprintFrame::new(&stats[i]);
+            table.insert(&frame, Answer::of_fit(&frame, LobeParams { n: f.n, p: f.p }));
+            sample_fits[i] = Some(*f);
+        }
+    }
+
+    // (3) Every texel from its best candidate start.
+    let fits: Vec<TexelFit> = (0..plan.len())
+        .into_par_iter()
+        .map(|i| {
+            let s = &stats[i];
+            let mut starts: Vec<LobeParams> = Vec::with_capacity(8);
+            match opts.init {
+                InitMode::Standard => starts.push(standard(s)),
+                InitMode::Toksvig => starts.push(params(&baseline::toksvig::lobe(s))),
+                InitMode::Table => {
+                    if let Some(a) = table.nearest(&FootprintFrame::new(s)) {
+                        starts.push(a.apply(&FootprintFrame::new(s)));
+                    }
+                    starts.push(standard(s));
+                    starts.push(params(&baseline::toksvig::lobe(s)));
+                    starts.push(params(&baseline::vmf::lobe(s)));
+                    let (x, y) = ((i % plan.dst_w as usize) as u32, (i / plan.dst_w as usize) as u32);
+                    for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                        let fx = (2 * x + dx).min(finer.width - 1);
+                        let fy = (2 * y + dy).min(finer.height - 1);
+                        let c = params(&finer.get(fx, fy));
+                        if !starts.contains(&c) {
+                            starts.push(c);
+                        }
+                    }
+                }
+            }
+            let prob = problem(i);
+            let mut f = fit_texel(&prob, &starts, k_mode(s), &opts.bfgs);
+            if let Some(sf) = sample_fits[i] {
+                if sf.error < f.error {
+                    f = sf;
+                }
+            }
+            progress(1);
+            f
+        })
+        .collect();
+
+    let lobes: Vec<Lobe> = fits
+        .iter()
+        .map(|f| Lobe { n: narrow(normalize(f.n)), k: f.k as f32, p: f.p as f32 })
+        .collect();
+    let n = fits.len().max(1) as f64;
+    let report = LevelReport {
+        level,
+        width: plan.dst_w,
+        height: plan.dst_h,
+        mean_error: fits.iter().map(|f| f.error).sum::<f64>() / n,
+        max_error: fits.iter().map(|f| f.error).fold(0.0, f64::max),
+        mean_relative_error: fits.iter().map(|f| f.relative_error).sum::<f64>() / n,
+        max_relative_error: fits.iter().map(|f| f.relative_error).fold(0.0, f64::max),
+        mean_iterations: fits.iter().map(|f| f.iterations as f64).sum::<f64>() / n,
+        not_converged: fits.iter().filter(|f| !f.converged).count(),
+        table_entries: table.len(),
+    };
+    (lobes, report)
+}

@@ -1,0 +1,146 @@
+//! Fitting one lobe to one texel's target: the parametrization, the candidate starts, BFGS.
+//!
+//! Based on: US 7,973,799 B2 FIG. 6 (steps 40–44): minimize the error integral over the lobe's
+//! normal and power with BFGS, `k` held at the footprint mean (or, with `fit_k`, eliminated in
+//! closed form: the error is quadratic in `k`, so `k* = B/C` and `e = A − B²/C`, a variable
+//! projection that keeps BFGS in three variables).
+//!
+//! Variables: `θ = (u, v, ln p)` with `N = normalize(N₀ + σ (u e₁ + v e₂))`, `(e₁, e₂)` a frame
+//! about the start normal `N₀` and `σ = 1/sqrt(p₀ + 1)` one lobe width, so that a unit step in
+//! any variable changes the lobe by about as much; the objective is divided by `A = ∫T²` so
+//! that it is dimensionless (0 for a perfect fit, 1 for the zero lobe).
+
+use super::bfgs::{minimize, BfgsOptions};
+use crate::error::quadrature::frame;
+use crate::error::TexelProblem;
+use crate::lobe::{MAX_POWER, MIN_POWER};
+
+/// How `k` is chosen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum KMode {
+    /// Held at this value (the footprint mean of `k_i`, as the patent does).
+    Fixed(f64),
+    /// Fitted (closed form at every evaluation).
+    Fit,
+}
+
+/// A lobe in `f64`, as the optimizer sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LobeParams {
+    pub n: [f64; 3],
+    pub p: f64,
+}
+
+/// Outcome of fitting one texel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TexelFit {
+    pub n: [f64; 3],
+    pub p: f64,
+    pub k: f64,
+    /// Absolute error `e` of the result (the fitter's own quadrature).
+    pub error: f64,
+    /// `e / A`.
+    pub relative_error: f64,
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub converged: bool,
+}
+
+struct Chart {
+    n0: [f64; 3],
+    e1: [f64; 3],
+    e2: [f64; 3],
+    sigma: f64,
+}
+
+impl Chart {
+    fn new(start: LobeParams) -> Self {
+        let (e1, e2) = frame(start.n);
+        Chart { n0: start.n, e1, e2, sigma: 1.0 / (start.p.max(MIN_POWER) + 1.0).sqrt() }
+    }
+
+    /// `(N, p, ∂N/∂u, ∂N/∂v, p clamped?)` at θ.
+    fn at(&self, x: &[f64; 3]) -> ([f64; 3], f64, [[f64; 3]; 2], bool) {
+        let s = self.sigma;
+        let m = [
+            self.n0[0] + s * (x[0] * self.e1[0] + x[1] * self.e2[0]),
+            self.n0[1] + s * (x[0] * self.e1[1] + x[1] * self.e2[1]),
+            self.n0[2] + s * (x[0] * self.e1[2] + x[1] * self.e2[2]),
+        ];
+        let l = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+        let n = [m[0] / l, m[1] / l, m[2] / l];
+        let proj = |e: [f64; 3]| {
+            let d = n[0] * e[0] + n[1] * e[1] + n[2] * e[2];
+            [s * (e[0] - n[0] * d) / l, s * (e[1] - n[1] * d) / l, s * (e[2] - n[2] * d) / l]
+        };
+        let p_raw = x[2].exp();
+        let p = p_raw.clamp(MIN_POWER, MAX_POWER);
+        (n, p, [proj(self.e1), proj(self.e2)], p != p_raw)
+    }
+}
+
+/// Normalized error of a lobe (no gradient), for ranking candidate starts.
+pub fn relative_error(problem: &TexelProblem, lobe: LobeParams, k: KMode) -> f64 {
+    let a = problem.target_energy();
+    if a <= 0.0 {
+        return 0.0;
+    }
+    let m = problem.moments(lobe.n, lobe.p.clamp(MIN_POWER, MAX_POWER), [[0.0; 3]; 2]);
+    let kk = match k {
+        KMode::Fixed(v) => v,
+        KMode::Fit => m.best_k(),
+    };
+    m.error(kk) / a
+}
+
+/// Fits one lobe, starting from the best of `starts` (ranked by their error).
+///
+/// # Panics
+/// If `starts` is empty.
+pub fn fit_texel(problem: &TexelProblem, starts: &[LobeParams], k: KMode, opts: &BfgsOptions) -> TexelFit {
+    assert!(!starts.is_empty());
+    let a = problem.target_energy();
+    let mut best = starts[0];
+    let mut best_e = f64::INFINITY;
+    for s in starts {
+        let e = relative_error(problem, *s, k);
+        if e < best_e {
+            best_e = e;
+            best = *s;
+        }
+    }
+    if a <= 0.0 || !a.is_finite() {
+        let kk = if let KMode::Fixed(v) = k { v } else { 0.0 };
+        return TexelFit { n: best.n, p: best.p, k: kk, error: 0.0, relative_error: 0.0, iterations: 0, evaluations: 0, converged: true };
+    }
+    let chart = Chart::new(best);
+    let objective = |x: &[f64; 3]| {
+        let (n, p, dn, clamped) = chart.at(x);
+        let m = problem.moments(n, p, dn);
+        let kk = match k {
+            KMode::Fixed(v) => v,
+            KMode::Fit => m.best_k(),
+        };
+        let mut g = m.gradient(kk);
+        if clamped {
+            g[2] = 0.0;
+        }
+        (m.error(kk) / a, [g[0] / a, g[1] / a, g[2] / a])
+    };
+    let r = minimize([0.0, 0.0, best.p.max(MIN_POWER).ln()], objective, opts);
+    let (n, p, _, _) = chart.at(&r.x);
+    let kk = match k {
+        KMode::Fixed(v) => v,
+        KMode::Fit => problem.moments(n, p, [[0.0; 3]; 2]).best_k(),
+    };
+    TexelFit {
+        n,
+        p,
+        k: kk,
+        error: r.f * a,
+        relative_error: r.f,
+        iterations: r.iterations,
+        evaluations: r.evaluations + starts.len(),
+        converged: r.converged,
+    }
+}

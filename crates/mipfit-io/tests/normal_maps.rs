@@ -1,0 +1,264 @@
+//! Normal-map decoding: 8/16-bit PNG, TGA, JPEG, OpenEXR; Y up and down; two-channel
+//! reconstruction; the sRGB warning; invalid normals.
+
+use std::path::Path;
+
+use image::{ImageBuffer, Luma, LumaA, Rgb, Rgba};
+use mipfit_io::{read_normal_map, ErrorKind, IoError, NormalReadOptions, NormalY};
+
+const UP: NormalReadOptions = NormalReadOptions { y: NormalY::Up, fix_invalid: false };
+const DOWN: NormalReadOptions = NormalReadOptions { y: NormalY::Down, fix_invalid: false };
+
+fn unit(v: [f64; 3]) -> [f64; 3] {
+    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    [v[0] / l, v[1] / l, v[2] / l]
+}
+
+fn assert_close(got: [f32; 3], want: [f64; 3], tol: f64, what: &str) {
+    for c in 0..3 {
+        assert!(
+            (got[c] as f64 - want[c]).abs() <= tol,
+            "{what}: got {got:?}, want {want:?} (tolerance {tol})"
+        );
+    }
+    let len = got.iter().map(|&x| x as f64 * x as f64).sum::<f64>().sqrt();
+    assert!((len - 1.0).abs() < 1e-6, "{what}: not unit ({len})");
+}
+
+/// Test normals: a few directions, in +Y-up tangent space.
+fn directions() -> Vec<[f64; 3]> {
+    vec![
+        [0.0, 0.0, 1.0],
+        unit([0.5, 0.0, 0.8]),
+        unit([0.0, 0.5, 0.8]),
+        unit([-0.3, -0.6, 0.7]),
+        unit([0.7, 0.7, 0.1]),
+        unit([-0.9, 0.2, 0.3]),
+    ]
+}
+
+fn encode8(n: f64) -> u8 {
+    ((n * 0.5 + 0.5) * 255.0).round() as u8
+}
+
+fn encode16(n: f64) -> u16 {
+    ((n * 0.5 + 0.5) * 65535.0).round() as u16
+}
+
+/// Writes the directions as a 3×2 RGB 8-bit image (row-major), with green flipped for DirectX.
+fn write_rgb8(path: &Path, flip_y: bool) {
+    let d = directions();
+    let img = ImageBuffer::from_fn(3, 2, |x, y| {
+        let n = d[(y * 3 + x) as usize];
+        let g = if flip_y { -n[1] } else { n[1] };
+        Rgb([encode8(n[0]), encode8(g), encode8(n[2])])
+    });
+    img.save(path).unwrap();
+}
+
+#[test]
+fn png8_y_up_and_down() {
+    let dir = tempfile::tempdir().unwrap();
+    let gl = dir.path().join("gl.png");
+    let dx = dir.path().join("dx.png");
+    write_rgb8(&gl, false);
+    write_rgb8(&dx, true);
+    for (path, opts) in [(&gl, UP), (&dx, DOWN)] {
+        let dn = read_normal_map(path, &opts).unwrap();
+        assert_eq!((dn.width, dn.height), (3, 2));
+        assert!(dn.warnings.is_empty(), "{:?}", dn.warnings);
+        assert_eq!(dn.fixed_invalid, 0);
+        for (t, want) in directions().into_iter().enumerate() {
+            assert_close(dn.normals[t], want, 1.0 / 255.0, &format!("{} texel {t}", path.display()));
+        }
+    }
+    // Reading a DirectX map as OpenGL mirrors y.
+    let wrong = read_normal_map(&dx, &UP).unwrap();
+    assert!(wrong.normals[2][1] < -0.4);
+}
+
+#[test]
+fn png16_and_rgba_alpha_ignored() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("n16.png");
+    let d = directions();
+    let img: ImageBuffer<Rgba<u16>, Vec<u16>> = ImageBuffer::from_fn(2, 3, |x, y| {
+        let n = d[(y * 2 + x) as usize];
+        Rgba([encode16(n[0]), encode16(n[1]), encode16(n[2]), (x * 1000) as u16])
+    });
+    img.save(&path).unwrap();
+    let dn = read_normal_map(&path, &UP).unwrap();
+    assert_eq!((dn.width, dn.height), (2, 3));
+    for (t, want) in d.iter().enumerate() {
+        assert_close(dn.normals[t], *want, 1.0 / 20000.0, &format!("texel {t}"));
+    }
+    let dn = read_normal_map(&path, &DOWN).unwrap();
+    for (t, want) in d.iter().enumerate() {
+        assert_close(dn.normals[t], [want[0], -want[1], want[2]], 1.0 / 20000.0, &format!("texel {t}"));
+    }
+}
+
+#[test]
+fn tga_and_content_sniffing() {
+    let dir = tempfile::tempdir().unwrap();
+    let tga = dir.path().join("n.tga");
+    write_rgb8(&tga, false);
+    let dn = read_normal_map(&tga, &UP).unwrap();
+    assert_close(dn.normals[3], directions()[3], 1.0 / 255.0, "tga");
+    // A PNG with a .tga name: decoded by content.
+    let png = dir.path().join("p.png");
+    write_rgb8(&png, false);
+    let disguised = dir.path().join("disguised.tga");
+    std::fs::copy(&png, &disguised).unwrap();
+    let dn = read_normal_map(&disguised, &UP).unwrap();
+    assert_close(dn.normals[4], directions()[4], 1.0 / 255.0, "sniffed");
+}
+
+#[test]
+fn jpeg_flat_colour() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("n.jpg");
+    let n = unit([0.3, -0.2, 0.9]);
+    let img = ImageBuffer::from_pixel(16, 16, Rgb([encode8(n[0]), encode8(n[1]), encode8(n[2])]));
+    img.save(&path).unwrap();
+    let dn = read_normal_map(&path, &UP).unwrap();
+    assert_eq!(dn.normals.len(), 256);
+    assert_close(dn.normals[100], n, 4.0 / 255.0, "jpeg");
+}
+
+#[test]
+fn two_channel_reconstructs_z() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("la.png");
+    let d = directions();
+    let img = ImageBuffer::from_fn(3, 2, |x, y| {
+        let n = d[(y * 3 + x) as usize];
+        LumaA([encode8(n[0]), encode8(n[1])])
+    });
+    img.save(&path).unwrap();
+    let dn = read_normal_map(&path, &UP).unwrap();
+    for (t, want) in d.iter().enumerate() {
+        // z = sqrt(1 − x² − y²) amplifies quantization where z is small (texel 4: z = 0.1).
+        let tol = if want[2] < 0.2 { 0.05 } else { 2.0 / 255.0 };
+        assert_close(dn.normals[t], *want, tol, &format!("texel {t}"));
+    }
+    let dn = read_normal_map(&path, &DOWN).unwrap();
+    assert_close(dn.normals[2], [d[2][0], -d[2][1], d[2][2]], 2.0 / 255.0, "la down");
+}
+
+#[test]
+fn grey_is_unsupported() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("grey.png");
+    ImageBuffer::from_pixel(2, 2, Luma([128u8])).save(&path).unwrap();
+    let e = read_normal_map(&path, &UP).unwrap_err();
+    assert!(matches!(e, IoError::Unsupported { .. }), "{e}");
+    assert!(e.to_string().contains("single-channel"), "{e}");
+}
+
+#[test]
+fn srgb_and_gamma_chunks_warn_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, setup: &dyn Fn(&mut png::Encoder<'_, std::io::BufWriter<std::fs::File>>)| {
+        let path = dir.path().join(name);
+        let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+        let mut enc = png::Encoder::new(file, 2, 1);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        setup(&mut enc);
+        let mut w = enc.write_header().unwrap();
+        w.write_image_data(&[128, 128, 255, 255, 128, 128]).unwrap();
+        w.finish().unwrap();
+        path
+    };
+    let srgb = write("srgb.png", &|e| e.set_source_srgb(png::SrgbRenderingIntent::Perceptual));
+    let gamma = write("gamma.png", &|e| e.set_source_gamma(png::ScaledFloat::new(1.0 / 2.2)));
+    let linear = write("linear.png", &|e| e.set_source_gamma(png::ScaledFloat::from_scaled(100_000)));
+    let plain = write("plain.png", &|_| {});
+    for path in [&srgb, &gamma] {
+        let dn = read_normal_map(path, &UP).unwrap();
+        assert_eq!(dn.warnings.len(), 1, "{:?}", dn.warnings);
+        let w = &dn.warnings[0];
+        assert!(w.starts_with(&path.display().to_string()), "{w}");
+        assert!(w.ends_with("file declares sRGB/gamma; decoded as linear data"), "{w}");
+        // Decoded linearly all the same.
+        assert_close(dn.normals[1], unit([1.0, 2.0 * 128.0 / 255.0 - 1.0, 2.0 * 128.0 / 255.0 - 1.0]), 1e-6, "linear");
+    }
+    for path in [&linear, &plain] {
+        assert!(read_normal_map(path, &UP).unwrap().warnings.is_empty(), "{}", path.display());
+    }
+}
+
+fn write_exr(path: &Path, w: u32, h: u32, f: impl Fn(u32, u32) -> [f32; 3]) {
+    let img: ImageBuffer<Rgb<f32>, Vec<f32>> = ImageBuffer::from_fn(w, h, |x, y| Rgb(f(x, y)));
+    image::DynamicImage::ImageRgb32F(img).save(path).unwrap();
+}
+
+#[test]
+fn exr_unsigned_and_signed() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = directions();
+    // [0, 1]-encoded: N = 2v − 1.
+    let enc = dir.path().join("encoded.exr");
+    write_exr(&enc, 3, 2, |x, y| d[(y * 3 + x) as usize].map(|c| (c * 0.5 + 0.5) as f32));
+    let dn = read_normal_map(&enc, &UP).unwrap();
+    for (t, want) in d.iter().enumerate() {
+        assert_close(dn.normals[t], *want, 1e-6, &format!("encoded texel {t}"));
+    }
+    // Signed (some value negative): N = v, and still renormalized.
+    let signed = dir.path().join("signed.exr");
+    write_exr(&signed, 3, 2, |x, y| d[(y * 3 + x) as usize].map(|c| (2.0 * c) as f32));
+    let dn = read_normal_map(&signed, &DOWN).unwrap();
+    for (t, want) in d.iter().enumerate() {
+        assert_close(dn.normals[t], [want[0], -want[1], want[2]], 1e-6, &format!("signed texel {t}"));
+    }
+}
+
+#[test]
+fn invalid_normals_error_or_fix() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("holes.exr");
+    // Signed file (has negatives) with zero vectors at (1, 0) and (0, 2) and a NaN at (2, 2).
+    write_exr(&path, 3, 3, |x, y| match (x, y) {
+        (1, 0) | (0, 2) => [0.0, 0.0, 0.0],
+        (2, 2) => [f32::NAN, 0.0, 1.0],
+        _ => [-0.1, 0.2, 1.0],
+    });
+    let e = read_normal_map(&path, &UP).unwrap_err();
+    assert!(matches!(e, IoError::InvalidInput { .. }), "{e}");
+    assert_eq!(e.kind(), ErrorKind::InvalidInput);
+    assert_eq!(
+        e.to_string(),
+        format!("{}: 3 invalid normals (zero length or not finite), first at texel (1, 0)", path.display())
+    );
+    let dn = read_normal_map(&path, &NormalReadOptions { y: NormalY::Up, fix_invalid: true }).unwrap();
+    assert_eq!(dn.fixed_invalid, 3);
+    assert_eq!(dn.normals[1], [0.0, 0.0, 1.0]);
+    assert_eq!(dn.normals[6], [0.0, 0.0, 1.0]);
+    assert_eq!(dn.normals[8], [0.0, 0.0, 1.0]);
+    assert_close(dn.normals[0], unit([-0.1, 0.2, 1.0]), 1e-6, "valid texel");
+
+    // An unsigned float file whose values are all 0.5 decodes to zero vectors.
+    let half = dir.path().join("half.exr");
+    write_exr(&half, 2, 1, |_, _| [0.5, 0.5, 0.5]);
+    let e = read_normal_map(&half, &UP).unwrap_err();
+    assert!(e.to_string().contains("2 invalid normals"), "{e}");
+}
+
+#[test]
+fn exr_half_float() {
+    use half::f16;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("half.exr");
+    let d = directions();
+    exr::prelude::write_rgb_file(&path, 3, 2, |x, y| {
+        let n = d[y * 3 + x];
+        let e = |c: f64| f16::from_f64(c * 0.5 + 0.5);
+        (e(n[0]), e(n[1]), e(n[2]))
+    })
+    .unwrap();
+    let dn = read_normal_map(&path, &UP).unwrap();
+    for (t, want) in d.iter().enumerate() {
+        assert_close(dn.normals[t], *want, 2e-3, &format!("half texel {t}"));
+    }
+}
