@@ -4,6 +4,7 @@
 pub mod baseline;
 pub mod chain;
 pub mod error;
+pub mod eval;
 pub mod fit;
 pub mod footprint;
 pub mod lobe;

@@ -174,9 +174,9 @@ pub(crate) fn for_pair_nodes(
     }
     // Products of moderately sharp or well-separated lobes are anisotropic and less Gaussian:
     // give them more nodes (thresholds from `default_quadrature_agrees_with_a_dense_one`).
-    let n = if lambda >= 1000.0 && sep < 4.0 {
+    let n = if (lambda >= 1000.0 && sep < 4.0) || (lambda >= 40.0 && sep < 1.0) {
         quad.lobe.0
-    } else if lambda >= 150.0 && sep < 8.0 {
+    } else if lambda >= 100.0 && sep < 8.0 {
         quad.lobe.0 + 2
     } else {
         quad.lobe.0 + 4
@@ -293,6 +293,23 @@ impl TexelProblem {
         self.comps.iter().map(|c| c.c * clamped_pow(dot(c.n, h), c.p)).sum()
     }
 
+    /// `C = ∫ f̂² = p² 2π/(2p + 1)` and `∂C/∂ln p` in closed form, for eq. 4 and a lobe whose
+    /// square is negligible at the horizon (the same test as the sharp product patches); `None`
+    /// otherwise.
+    fn closed_form_self_term(&self, n: [f64; 3], p: f64) -> Option<(f64, f64)> {
+        if self.integral != ErrorIntegral::Eq4 || n[2] <= 0.0 {
+            return None;
+        }
+        let lambda = 2.0 * p;
+        let to_horizon = 1.0 - (1.0 - n[2] * n[2]).max(0.0).sqrt();
+        if lambda * to_horizon <= SHARP_MARGIN {
+            return None;
+        }
+        let tau = std::f64::consts::TAU;
+        let d = 2.0 * p + 1.0;
+        Some((tau * p * p / d, tau * p * (2.0 * p * p + 2.0 * p) / (d * d)))
+    }
+
     /// `A`, `B`, `C` and the gradients of `B`, `C` for the unit-k lobe `f̂ = p (N·H)^p` with
     /// normal `n` and power `p`; `dn[i]` is `∂N/∂θ_i` for the two direction parameters
     /// (θ_2 = ln p).
@@ -312,14 +329,20 @@ impl TexelProblem {
                     return;
                 }
                 let w = w * integral.weight(h[2]);
-                let t = cj.c * clamped_pow(cj_h, cj.p);
-                let fh = p * clamped_pow(c, p);
-                m.b += w * t * fh;
-                let d = df(h, c, fh);
-                for i in 0..3 {
-                    m.db[i] += w * t * d[i];
-                }
+                let ln_c = c.ln();
+                // T·f̂ in one exp: c_j p exp(p_j ln(N_j·H) + p ln(N·H)).
+                let tf = cj.c * p * (cj.p * cj_h.ln() + p * ln_c).exp();
+                m.b += w * tf;
+                let k = p / c;
+                m.db[0] += w * tf * k * dot(h, dn[0]);
+                m.db[1] += w * tf * k * dot(h, dn[1]);
+                m.db[2] += w * tf * (1.0 + p * ln_c);
             });
+        }
+        if let Some((c, dc_dlnp)) = self.closed_form_self_term(n, p) {
+            m.c = c;
+            m.dc = [0.0, 0.0, dc_dlnp];
+            return m;
         }
         for_pair_nodes(n, p, n, p, self.quad, |h, w| {
             let c = dot(n, h);

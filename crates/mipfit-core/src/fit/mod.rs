@@ -8,8 +8,8 @@
 //! start and build the initial-guess table ([`init_table`]); (3) fit every texel from the best
 //! of its candidate starts ([`texel`]). With `InitMode::Table` (default) the candidates are the
 //! table's answer, the fitted lobes of the level below under the footprint (the patent's
-//! fine-to-coarse order, offered as starts), and the closed-form baselines (linear, Toksvig,
-//! vMF); BFGS only lowers the error of its start, so the fit is never worse than those
+//! fine-to-coarse order, offered as starts), the closed-form baselines (linear, Toksvig, vMF)
+//! and the target's strongest components ([`footprint_starts`]); BFGS only lowers the error of its start, so the fit is never worse than those
 //! baselines under the fitter's error. `InitMode::Toksvig` and `InitMode::Standard` start from
 //! that one lobe alone, for comparison.
 //!
@@ -184,6 +184,33 @@ pub fn build_chain(level0: &LobeMap, opts: &FitOptions, progress: ProgressFn<'_>
     (ParamChain { levels, info }, reports)
 }
 
+/// The starts every texel is offered under `InitMode::Table`, besides the table's answer and
+/// the level below's answers: the closed-form baselines (linear = the patent's standard start,
+/// Toksvig, vMF) and the target's strongest components (up to four, strongest first; for a
+/// footprint of a few distinct lobes the best single lobe often sits on one of them, a minimum
+/// that a start at the mean normal cannot reach). A component start takes the power whose peak
+/// `k p` matches the target's value there, so that a half-height spike is offered as a
+/// half-height lobe.
+pub fn footprint_starts(s: &FootprintStats, problem: &TexelProblem) -> Vec<LobeParams> {
+    let comps = problem.comps();
+    let mut starts = vec![
+        params(&baseline::linear::lobe(s)),
+        params(&baseline::toksvig::lobe(s)),
+        params(&baseline::vmf::lobe(s)),
+    ];
+    let mut idx: Vec<usize> = (0..comps.len()).collect();
+    idx.sort_by(|&a, &b| comps[b].energy().total_cmp(&comps[a].energy()).then(a.cmp(&b)));
+    let k = s.k_mean.max(1e-12);
+    for &j in idx.iter().take(4) {
+        let p = (problem.target(comps[j].n) / k).clamp(crate::lobe::MIN_POWER, crate::lobe::MAX_POWER);
+        let c = LobeParams { n: comps[j].n, p };
+        if !starts.contains(&c) {
+            starts.push(c);
+        }
+    }
+    starts
+}
+
 fn params(l: &Lobe) -> LobeParams {
     LobeParams { n: widen(l.n), p: l.p as f64 }
 }
@@ -222,6 +249,7 @@ fn fit_level(
         .into_par_iter()
         .map(|i| {
             let s = &stats[i];
+            let prob = problem(i);
             let mut starts: Vec<LobeParams> = Vec::with_capacity(8);
             match opts.init {
                 InitMode::Standard => starts.push(standard(s)),
@@ -230,11 +258,12 @@ fn fit_level(
                     if let Some(a) = table.nearest(&FootprintFrame::new(s)) {
                         starts.push(a.apply(&FootprintFrame::new(s)));
                     }
-                    starts.push(standard(s));
-                    starts.push(params(&baseline::toksvig::lobe(s)));
-                    starts.push(params(&baseline::vmf::lobe(s)));
+                    starts.extend(footprint_starts(s, &prob));
                     let (x, y) = ((i % plan.dst_w as usize) as u32, (i / plan.dst_w as usize) as u32);
-                    for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    // The answers of the level below (at level 1 these are the inputs, already
+                    // offered as the target's components).
+                    let children: &[(u32, u32)] = if level >= 2 { &[(0, 0), (1, 0), (0, 1), (1, 1)] } else { &[] };
+                    for &(dx, dy) in children {
                         let fx = (2 * x + dx).min(finer.width - 1);
                         let fy = (2 * y + dy).min(finer.height - 1);
                         let c = params(&finer.get(fx, fy));
@@ -244,8 +273,12 @@ fn fit_level(
                     }
                 }
             }
-            let prob = problem(i);
-            let mut f = fit_texel(&prob, &starts, k_mode(s), &opts.bfgs);
+            let mut f = if let [only] = prob.comps() {
+                // A homogeneous footprint (one distinct lobe): that lobe is the exact answer.
+                TexelFit { n: only.n, p: only.p, k: only.c / only.p, error: 0.0, relative_error: 0.0, iterations: 0, evaluations: 0, converged: true }
+            } else {
+                fit_texel(&prob, &starts, k_mode(s), &opts.bfgs)
+            };
             if let Some(sf) = sample_fits[i] {
                 if sf.error < f.error {
                     f = sf;

@@ -1,0 +1,320 @@
+//! The analyzer: error of any chain against the level-0 truth, by an estimator independent of
+//! the one the fitter minimizes (SPEC §6).
+//!
+//! Based on: SPEC §3 (eq. 3, eq. 4), §6; multiple importance sampling with the balance
+//! heuristic (Veach & Guibas 1995), here with deterministic low-discrepancy points (the R2
+//! sequence, Roberts 2018) instead of random ones.
+//!
+//! Independence from the fitter: (1) the target is rebuilt from the level-0 lobes of the
+//! footprint with exact coverage weights, not from the fitter's compressed mixture; identical
+//! lobes are merged exactly, and where a footprint holds more than [`EvalOptions::max_lobes`]
+//! distinct lobes, lobes are binned on a grid of side `δ` in `(N_x, N_y)` and `ln p`, with `δ`
+//! chosen so that `δ·sqrt(p_max) ≤ 0.05` whenever the budget allows (a shape change of order
+//! `(δ√p)²/8 ≈ 3·10⁻⁴` of the lobe); the `δ√p` reached is reported. (2) The directions are
+//! importance samples of the target's squared lobes, of each scored lobe, and of the uniform
+//! hemisphere, mapped from an R2 sequence rotated per texel: none coincides with the fitter's
+//! Gauss–Laguerre nodes, and there are hundreds per texel instead of tens per pair.
+//!
+//! Levels with many texels are scored on a deterministic, evenly spread subset
+//! ([`EvalOptions::max_texels`]).
+
+use crate::chain::{axis_weights, level_size, LobeMap};
+use crate::error::light_view::eq3_weight;
+use crate::error::quadrature::frame;
+use crate::error::ErrorIntegral;
+use crate::lobe::{widen, Lobe};
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+/// Options of [`evaluate_chains`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EvalOptions {
+    pub integral: ErrorIntegral,
+    /// Most texels scored per level (evenly spread); default 48.
+    pub max_texels: usize,
+    /// Most distinct target lobes per texel before binning; default 768.
+    pub max_lobes: usize,
+    /// Samples of the target's lobes, of the uniform hemisphere, and of each scored lobe.
+    pub target_samples: usize,
+    pub uniform_samples: usize,
+    pub lobe_samples: usize,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        EvalOptions {
+            integral: ErrorIntegral::Eq4,
+            max_texels: 48,
+            max_lobes: 768,
+            target_samples: 384,
+            uniform_samples: 128,
+            lobe_samples: 128,
+        }
+    }
+}
+
+/// Scores of several chains at one level.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LevelScore {
+    pub level: u32,
+    pub width: u32,
+    pub height: u32,
+    pub texels_scored: usize,
+    /// Per chain: mean over the scored texels of the error `e`.
+    pub mean_error: Vec<f64>,
+    /// Per chain: mean of `e / ∫T²`.
+    pub mean_relative_error: Vec<f64>,
+    /// Per chain: largest `e / ∫T²`.
+    pub max_relative_error: Vec<f64>,
+    /// Largest `δ·sqrt(p)` of the binning (0 where every footprint was exact).
+    pub binning: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct TLobe {
+    n: [f64; 3],
+    p: f64,
+    c: f64,
+}
+
+/// The exact level-0 target under texel `(x, y)` of `level`, with identical lobes merged and,
+/// beyond `max_lobes` distinct ones, binned (returns the `δ√p` used, 0 if none).
+fn exact_target(level0: &LobeMap, level: u32, x: u32, y: u32, max_lobes: usize) -> (Vec<TLobe>, f64) {
+    let (w0, h0) = (level0.width, level0.height);
+    let wx = &axis_weights(w0, w0, level_size(w0, level))[x as usize];
+    let wy = &axis_weights(h0, h0, level_size(h0, level))[y as usize];
+    let mut exact: HashMap<(u32, u32, u32, u32), (TLobe, f64)> = HashMap::new();
+    let mut order: Vec<(u32, u32, u32, u32)> = Vec::new();
+    let mut p_max: f64 = 0.0;
+    for &(sy, ay) in wy {
+        for &(sx, ax) in wx {
+            let l = level0.lobes[(sy * w0 + sx) as usize];
+            let key = (l.n[0].to_bits(), l.n[1].to_bits(), l.n[2].to_bits(), l.p.to_bits());
+            let w = ax * ay;
+            p_max = p_max.max(l.p as f64);
+            let e = exact.entry(key).or_insert_with(|| {
+                order.push(key);
+                (TLobe { n: widen(l.n), p: l.p as f64, c: 0.0 }, 0.0)
+            });
+            e.0.c += w * l.k as f64 * l.p as f64;
+            e.1 += w;
+        }
+    }
+    let lobes: Vec<TLobe> = order.iter().map(|k| exact[k].0).collect();
+    if lobes.len() <= max_lobes {
+        return (lobes, 0.0);
+    }
+    // Binning, finest first.
+    let mut delta = 0.05 / p_max.max(1.0).sqrt();
+    loop {
+        let mut bins: HashMap<(i64, i64, i64), TLobe> = HashMap::new();
+        let mut border: Vec<(i64, i64, i64)> = Vec::new();
+        for l in &lobes {
+            let key = ((l.n[0] / delta).floor() as i64, (l.n[1] / delta).floor() as i64, (l.p.ln() * 16.0).floor() as i64);
+            let b = bins.entry(key).or_insert_with(|| {
+                border.push(key);
+                TLobe { n: [0.0; 3], p: 0.0, c: 0.0 }
+            });
+            // Energy-weighted mean direction and power.
+            for i in 0..3 {
+                b.n[i] += l.c * l.n[i];
+            }
+            b.p += l.c * l.p;
+            b.c += l.c;
+        }
+        if bins.len() <= max_lobes || delta > 0.5 {
+            let out = border
+                .iter()
+                .map(|k| {
+                    let b = bins[k];
+                    let len = (b.n[0] * b.n[0] + b.n[1] * b.n[1] + b.n[2] * b.n[2]).sqrt();
+                    TLobe { n: [b.n[0] / len, b.n[1] / len, b.n[2] / len], p: b.p / b.c, c: b.c }
+                })
+                .collect();
+            return (out, delta * p_max.sqrt());
+        }
+        delta *= 1.5;
+    }
+}
+
+#[inline]
+fn pow_clamped(c: f64, p: f64) -> f64 {
+    if c <= 0.0 {
+        0.0
+    } else {
+        (p * c.ln()).exp()
+    }
+}
+
+#[inline]
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// R2 low-discrepancy point `i` in `[0,1)²`, rotated by `shift`.
+fn r2(i: usize, shift: [f64; 2]) -> [f64; 2] {
+    const G: f64 = 1.324_717_957_244_746;
+    let a = [1.0 / G, 1.0 / (G * G)];
+    [(shift[0] + a[0] * (i as f64 + 1.0)).fract(), (shift[1] + a[1] * (i as f64 + 1.0)).fract()]
+}
+
+fn hash01(x: u64) -> f64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// Direction with density `(m+1)/(2π) (z·H)^m` about `z` from `u ∈ [0,1)²`.
+fn sample_lobe(z: [f64; 3], m: f64, u: [f64; 2]) -> [f64; 3] {
+    let ct = (1.0 - u[0]).powf(1.0 / (m + 1.0));
+    let st = (1.0 - ct * ct).max(0.0).sqrt();
+    let (sp, cp) = (std::f64::consts::TAU * u[1]).sin_cos();
+    let (e1, e2) = frame(z);
+    [
+        st * (cp * e1[0] + sp * e2[0]) + ct * z[0],
+        st * (cp * e1[1] + sp * e2[1]) + ct * z[1],
+        st * (cp * e1[2] + sp * e2[2]) + ct * z[2],
+    ]
+}
+
+#[inline]
+fn lobe_pdf(z: [f64; 3], m: f64, h: [f64; 3]) -> f64 {
+    (m + 1.0) / std::f64::consts::TAU * pow_clamped(dot(z, h), m)
+}
+
+/// Errors of `lobes[j]` (one candidate per chain) against `target`, by MIS.
+/// Returns `(e_j, ∫T²)`.
+fn score_texel(target: &[TLobe], lobes: &[Lobe], opts: &EvalOptions, seed: u64) -> (Vec<f64>, f64) {
+    let shift = [hash01(seed), hash01(seed ^ 0xABCD)];
+    let energies: Vec<f64> = target.iter().map(|t| t.c * t.c / (2.0 * t.p + 1.0)).collect();
+    let total: f64 = energies.iter().sum();
+    let mut cdf = Vec::with_capacity(target.len());
+    let mut acc = 0.0;
+    for e in &energies {
+        acc += e / total;
+        cdf.push(acc);
+    }
+    let sel: Vec<f64> = energies.iter().map(|e| e / total).collect();
+    let (n_t, n_u, n_l) = (opts.target_samples, opts.uniform_samples, opts.lobe_samples);
+    let mut dirs: Vec<[f64; 3]> = Vec::with_capacity(n_t + n_u + n_l * lobes.len());
+    for i in 0..n_t {
+        // Stratified component choice, then a point in its squared lobe.
+        let xi = ((i as f64 + 0.5) / n_t as f64 + shift[0]).fract();
+        let j = cdf.partition_point(|&c| c < xi).min(target.len() - 1);
+        let u = r2(i, shift);
+        dirs.push(sample_lobe(target[j].n, 2.0 * target[j].p, u));
+    }
+    for i in 0..n_u {
+        let u = r2(i + 7919, shift);
+        dirs.push(sample_lobe([0.0, 0.0, 1.0], 0.0, u));
+    }
+    for (m, l) in lobes.iter().enumerate() {
+        for i in 0..n_l {
+            let u = r2(i + 104_729 * (m + 1), shift);
+            dirs.push(sample_lobe(widen(l.n), 2.0 * l.p as f64, u));
+        }
+    }
+    let mut err = vec![0.0; lobes.len()];
+    let mut tt = 0.0;
+    for h in dirs {
+        if h[2] <= 0.0 {
+            continue;
+        }
+        let mut t = 0.0;
+        let mut q_t = 0.0;
+        for (k, tl) in target.iter().enumerate() {
+            let v = pow_clamped(dot(tl.n, h), tl.p);
+            t += tl.c * v;
+            q_t += sel[k] * (2.0 * tl.p + 1.0) / std::f64::consts::TAU * v * v;
+        }
+        let mut denom = n_t as f64 * q_t + n_u as f64 / std::f64::consts::TAU;
+        let fv: Vec<f64> = lobes
+            .iter()
+            .map(|l| {
+                let ln = widen(l.n);
+                denom += n_l as f64 * lobe_pdf(ln, 2.0 * l.p as f64, h);
+                l.k as f64 * l.p as f64 * pow_clamped(dot(ln, h), l.p as f64)
+            })
+            .collect();
+        let w = match opts.integral {
+            ErrorIntegral::Eq4 => 1.0,
+            ErrorIntegral::Eq3 => eq3_weight(h[2]),
+        } / denom;
+        tt += w * t * t;
+        for (e, f) in err.iter_mut().zip(&fv) {
+            *e += w * (t - f) * (t - f);
+        }
+    }
+    (err, tt)
+}
+
+/// Scores several chains of the same level-0 map, level by level (levels ≥ 1).
+///
+/// `chains[j][level]` is the `LobeMap` of chain `j` at that level; all chains must share
+/// level 0's size and level count.
+pub fn evaluate_chains(level0: &LobeMap, chains: &[&[LobeMap]], opts: &EvalOptions) -> Vec<LevelScore> {
+    let n_levels = chains.iter().map(|c| c.len()).min().unwrap_or(0);
+    let mut out = Vec::new();
+    for level in 1..n_levels as u32 {
+        let (w, h) = (level_size(level0.width, level), level_size(level0.height, level));
+        let n = (w * h) as usize;
+        let picks: Vec<usize> = if n <= opts.max_texels {
+            (0..n).collect()
+        } else {
+            (0..opts.max_texels).map(|k| ((k as f64 + 0.5) * n as f64 / opts.max_texels as f64) as usize).collect()
+        };
+        let rows: Vec<(Vec<f64>, f64, f64)> = picks
+            .par_iter()
+            .map(|&i| {
+                let (x, y) = ((i % w as usize) as u32, (i / w as usize) as u32);
+                let (target, binning) = exact_target(level0, level, x, y, opts.max_lobes);
+                let lobes: Vec<Lobe> = chains.iter().map(|c| c[level as usize].lobes[i]).collect();
+                let (e, tt) = score_texel(&target, &lobes, opts, (level as u64) << 32 | i as u64);
+                (e, tt, binning)
+            })
+            .collect();
+        let m = chains.len();
+        let cnt = rows.len().max(1) as f64;
+        let mut mean = vec![0.0; m];
+        let mut mean_rel = vec![0.0; m];
+        let mut max_rel = vec![0.0f64; m];
+        let mut binning: f64 = 0.0;
+        for (e, tt, b) in &rows {
+            binning = binning.max(*b);
+            for j in 0..m {
+                mean[j] += e[j] / cnt;
+                let r = if *tt > 0.0 { e[j] / tt } else { 0.0 };
+                mean_rel[j] += r / cnt;
+                max_rel[j] = max_rel[j].max(r);
+            }
+        }
+        out.push(LevelScore { level, width: w, height: h, texels_scored: rows.len(), mean_error: mean, mean_relative_error: mean_rel, max_relative_error: max_rel, binning });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::{QuadratureOptions, TexelProblem};
+    use crate::target::Comp;
+
+    #[test]
+    fn estimator_agrees_with_the_fitters_quadrature() {
+        // Two lobes and a candidate between them: the independent estimate and the fitter's
+        // quadrature agree to a fraction of a percent of ∫T².
+        let n1 = [0.3f64, 0.0, (1.0f64 - 0.09).sqrt()];
+        let n2 = [-0.2f64, 0.1, (1.0f64 - 0.05).sqrt()];
+        let target = vec![TLobe { n: n1, p: 80.0, c: 40.0 }, TLobe { n: n2, p: 120.0, c: 60.0 }];
+        let cand = Lobe { n: [0.05, 0.03, (1.0f32 - 0.0034).sqrt()], k: 1.0, p: 30.0 };
+        let opts = EvalOptions { target_samples: 4096, uniform_samples: 1024, lobe_samples: 2048, ..Default::default() };
+        let (e, tt) = score_texel(&target, &[cand], &opts, 1);
+        let comps: Vec<Comp> = target.iter().map(|t| Comp { n: t.n, p: t.p, c: t.c }).collect();
+        let prob = TexelProblem::new(&comps, ErrorIntegral::Eq4, QuadratureOptions::default());
+        let m = prob.moments(widen(cand.n), 30.0, [[0.0; 3]; 2]);
+        let q = m.error(1.0);
+        assert!((tt / prob.target_energy() - 1.0).abs() < 0.01, "∫T²: {tt} vs {}", prob.target_energy());
+        assert!((e[0] - q).abs() < 0.01 * tt, "e: {} vs {q}", e[0]);
+    }
+}
