@@ -1,1 +1,81 @@
-fn main() {}
+//! `mipfit`: fit non-linearly optimized Blinn-Phong MIP chains (US 7,973,799 B2) and measure them.
+//!
+//! A thin binary over `mipfit-core` (maths) and `mipfit-io` (files): one file per subcommand.
+//! Exit codes (documented in the README): 0 success, 1 usage, 2 I/O, 3 invalid input,
+//! 4 internal error.
+
+mod cmd_demo;
+mod cmd_eval;
+mod cmd_fit;
+mod cmd_info;
+mod exit;
+mod material;
+mod output;
+mod progress;
+
+use clap::{Parser, Subcommand};
+use exit::Fail;
+
+/// Non-linearly optimized MIP chains for normal-mapped specular shading.
+#[derive(Parser, Debug)]
+#[command(name = "mipfit", version, about, long_about = None)]
+struct Cli {
+    /// Worker threads (default: all cores). Output bytes do not depend on it.
+    #[arg(long, global = true, value_name = "N")]
+    threads: Option<usize>,
+    /// No progress bar or status messages on stderr.
+    #[arg(long, short, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Fit the MIP chain of a normal map and write it as KTX2.
+    Fit(cmd_fit::FitArgs),
+    /// Score a chain against the level-0 truth, beside linear, Toksvig and vMF.
+    Eval(cmd_eval::EvalArgs),
+    /// Describe and validate a KTX2 chain.
+    Info(cmd_info::InfoArgs),
+    /// Run the whole job on a built-in procedural map (vertical stripes, the patent's FIG. 1B).
+    Demo(cmd_demo::DemoArgs),
+}
+
+fn run(cli: Cli) -> Result<(), Fail> {
+    if let Some(n) = cli.threads {
+        if n == 0 {
+            return Err(Fail::Usage("--threads must be at least 1".into()));
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| Fail::Internal(format!("cannot start {n} threads: {e}")))?;
+    }
+    match cli.command {
+        Command::Fit(a) => cmd_fit::run(&a, cli.quiet),
+        Command::Eval(a) => cmd_eval::run(&a, cli.quiet),
+        Command::Info(a) => cmd_info::run(&a),
+        Command::Demo(a) => cmd_demo::run(&a, cli.quiet),
+    }
+}
+
+fn main() {
+    exit::install_panic_hook();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { exit::USAGE } else { exit::OK };
+            let _ = e.print();
+            std::process::exit(code);
+        }
+    };
+    match run(cli) {
+        Ok(()) => {}
+        Err(Fail::BrokenPipe) => std::process::exit(exit::OK),
+        Err(f) => {
+            eprintln!("mipfit: {f}");
+            std::process::exit(f.code());
+        }
+    }
+}

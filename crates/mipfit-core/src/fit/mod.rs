@@ -18,6 +18,7 @@
 
 pub mod bfgs;
 pub mod init_table;
+pub mod reference;
 pub mod texel;
 
 use crate::baseline;
@@ -101,6 +102,9 @@ pub struct FitOptions {
     pub table_fraction: f64,
     pub quadrature: QuadratureOptions,
     pub bfgs: BfgsOptions,
+    /// Fit the patent's way instead ([`reference`]): eq. 3 by 4-D quadrature, numeric
+    /// gradients, standard start. Orders of magnitude slower; for benchmarks.
+    pub reference: bool,
 }
 
 impl Default for FitOptions {
@@ -113,6 +117,7 @@ impl Default for FitOptions {
             table_fraction: 0.05,
             quadrature: QuadratureOptions::default(),
             bfgs: BfgsOptions::default(),
+            reference: false,
         }
     }
 }
@@ -228,6 +233,18 @@ fn fit_level(
     let k_mode = |s: &FootprintStats| if opts.fit_k { KMode::Fit } else { KMode::Fixed(s.k_mean) };
     let standard = |s: &FootprintStats| params(&baseline::linear::lobe(s));
 
+    if opts.reference {
+        let fits: Vec<TexelFit> = (0..plan.len())
+            .into_par_iter()
+            .map(|i| {
+                let f = reference::fit_texel_reference(&targets.get(i), standard(&stats[i]), stats[i].k_mean, &opts.bfgs);
+                progress(1);
+                f
+            })
+            .collect();
+        return summarize(level, plan, &fits, 0);
+    }
+
     // (2) Precise fits from the standard start on ≈5% of the texels, and the table.
     let mut table = InitTable::default();
     let mut sample_fits: Vec<Option<TexelFit>> = vec![None; plan.len()];
@@ -289,22 +306,27 @@ fn fit_level(
         })
         .collect();
 
+    summarize(level, plan, &fits, table.len())
+}
+
+fn summarize(level: u32, plan: &LevelPlan, fits: &[TexelFit], table_entries: usize) -> (Vec<Lobe>, LevelReport) {
     let lobes: Vec<Lobe> = fits
         .iter()
         .map(|f| Lobe { n: narrow(normalize(f.n)), k: f.k as f32, p: f.p as f32 })
         .collect();
     let n = fits.len().max(1) as f64;
+    let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
     let report = LevelReport {
         level,
         width: plan.dst_w,
         height: plan.dst_h,
         mean_error: fits.iter().map(|f| f.error).sum::<f64>() / n,
         max_error: fits.iter().map(|f| f.error).fold(0.0, f64::max),
-        mean_relative_error: fits.iter().map(|f| f.relative_error).sum::<f64>() / n,
-        max_relative_error: fits.iter().map(|f| f.relative_error).fold(0.0, f64::max),
+        mean_relative_error: fits.iter().map(|f| finite(f.relative_error)).sum::<f64>() / n,
+        max_relative_error: fits.iter().map(|f| finite(f.relative_error)).fold(0.0, f64::max),
         mean_iterations: fits.iter().map(|f| f.iterations as f64).sum::<f64>() / n,
         not_converged: fits.iter().filter(|f| !f.converged).count(),
-        table_entries: table.len(),
+        table_entries,
     };
     (lobes, report)
 }

@@ -1,0 +1,75 @@
+//! `mipfit demo`: the whole job on a built-in procedural map — vertical stripes, as the
+//! patent's FIG. 1B — writing `./mipfit-demo/` (chain, previews, eval table) and saying where.
+
+use crate::cmd_eval::{implied_vmf_constant, score, scores_json, table};
+use crate::cmd_fit::{fit_with_progress, report_table};
+use crate::exit::Fail;
+use crate::output::print;
+use crate::progress::note;
+use clap::Args;
+use mipfit_core::eval::EvalOptions;
+use mipfit_core::procedural::{lobe_map, Pattern};
+use mipfit_core::FitOptions;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    /// Output directory (created; the demo's own files in it are replaced).
+    #[arg(long, value_name = "DIR", default_value = "mipfit-demo")]
+    pub out: PathBuf,
+    /// Size of the procedural map (square).
+    #[arg(long, value_name = "N", default_value_t = 256)]
+    pub size: u32,
+    /// Specular power of the map.
+    #[arg(long, value_name = "P", default_value_t = 128.0)]
+    pub power: f32,
+}
+
+pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
+    if a.size == 0 || a.size > 8192 {
+        return Err(Fail::Usage(format!("--size must be in 1..=8192 (got {})", a.size)));
+    }
+    if !(a.power.is_finite() && a.power > 0.0) {
+        return Err(Fail::Usage(format!("--power must be a finite number > 0 (got {})", a.power)));
+    }
+    let pattern = Pattern::Stripes { period: 16.0, tilt_deg: 30.0 };
+    let level0 = lobe_map(&pattern, a.size, a.size, a.power, 1.0);
+    note(quiet, &format!("demo: {0}x{0} vertical stripes (period 16 texels, ±30°), p = {1}", a.size, a.power));
+    let (mut chain, reports, secs) = fit_with_progress(&level0, &FitOptions::default(), quiet);
+    chain.info.input_convention = "normal-y=up".into();
+    chain.info.power_source = format!("power={} (procedural stripes)", a.power);
+    std::fs::create_dir_all(&a.out).map_err(|e| Fail::Io(format!("{}: cannot create directory: {e}", a.out.display())))?;
+    let chain_path = a.out.join("stripes.ktx2");
+    mipfit_io::write_chain(&chain_path, &chain, true)?;
+    let previews = a.out.join("previews");
+    mipfit_io::write_previews(&previews, &chain, true)?;
+
+    note(quiet, "demo: scoring the chain against the level-0 truth…");
+    let scores = score(&level0, &chain, &EvalOptions::default());
+    let mut text = format!("mipfit demo: {0}x{0} vertical stripes, p = {1}, fitted in {secs:.2} s\n\n", a.size, a.power);
+    text.push_str(&report_table(&reports, mipfit_core::fit::Method::Fit));
+    text.push('\n');
+    text.push_str(&table("fit", &scores));
+    if let Some(c) = implied_vmf_constant(&level0, &chain) {
+        text.push_str(&format!("vMF constant implied by the fit (α'² = α² + c/κ): c ≈ {c:.3} (Filament uses 2, HDRP 0.5)\n"));
+    }
+    mipfit_io::write_atomic(&a.out.join("eval.txt"), text.as_bytes(), true)?;
+    let json = serde_json::json!({
+        "pattern": "stripes", "size": a.size, "power": a.power, "fit_seconds": secs,
+        "chain": chain_path.display().to_string(),
+        "levels": scores_json("fit", &scores),
+    });
+    mipfit_io::write_atomic(&a.out.join("eval.json"), serde_json::to_string_pretty(&json).unwrap_or_default().as_bytes(), true)?;
+    print(&text)?;
+    note(
+        quiet,
+        &format!(
+            "demo: wrote {} (chain), {}/ (per-level previews; level-00-normal.png is the input), {} and {}",
+            chain_path.display(),
+            previews.display(),
+            a.out.join("eval.txt").display(),
+            a.out.join("eval.json").display()
+        ),
+    );
+    Ok(())
+}

@@ -1,0 +1,212 @@
+//! `mipfit fit NORMAL -o OUT.ktx2`: the parameter chain of SPEC §5, all levels.
+
+use crate::exit::Fail;
+use crate::material::MaterialArgs;
+use crate::output::print;
+use crate::progress::{bar, note};
+use clap::{Args, ValueEnum};
+use mipfit_core::error::ErrorIntegral;
+use mipfit_core::fit::{work_units, InitMode, LevelReport, Method};
+use mipfit_core::{build_chain, FitOptions, LobeMap, ParamChain};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// The patent's per-texel non-linear fit (default).
+    Fit,
+    /// Eq. 2: mean normal, mean power (what a GPU does).
+    Linear,
+    /// Toksvig 2005.
+    Toksvig,
+    /// von Mises-Fisher, as Filament's roughness-prefilter.
+    Vmf,
+    /// CLEAN: isotropic Gaussian of slope moments.
+    Clean,
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Fit => Method::Fit,
+            MethodArg::Linear => Method::Linear,
+            MethodArg::Toksvig => Method::Toksvig,
+            MethodArg::Vmf => Method::Vmf,
+            MethodArg::Clean => Method::Clean,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ErrorArg {
+    /// Eq. 4: error over all half vectors (default).
+    Eq4,
+    /// Eq. 3: error over all light and view directions (exact, through the w(H_z) weight).
+    Eq3,
+}
+
+impl From<ErrorArg> for ErrorIntegral {
+    fn from(e: ErrorArg) -> Self {
+        match e {
+            ErrorArg::Eq4 => ErrorIntegral::Eq4,
+            ErrorArg::Eq3 => ErrorIntegral::Eq3,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum InitArg {
+    /// The patent's table of precise fits on 5% of each level, plus the level below's answers
+    /// and the closed-form baselines as candidate starts (default).
+    Table,
+    /// Start every texel from Toksvig's lobe.
+    Toksvig,
+    /// Start every texel from the linear lobe (the patent's "standard initial guess").
+    Standard,
+}
+
+#[derive(Args, Debug)]
+pub struct FitArgs {
+    /// Normal map (PNG 8/16-bit, JPEG, TGA, OpenEXR).
+    pub normal: PathBuf,
+    /// Output chain (.ktx2).
+    #[arg(short, long, value_name = "OUT.ktx2")]
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub material: MaterialArgs,
+    /// How coarse levels are made.
+    #[arg(long, value_enum, default_value_t = MethodArg::Fit)]
+    pub method: MethodArg,
+    /// Error integral the fit minimizes.
+    #[arg(long, value_enum, default_value_t = ErrorArg::Eq4)]
+    pub error: ErrorArg,
+    /// Initial guess of each texel's fit.
+    #[arg(long, value_enum, default_value_t = InitArg::Table)]
+    pub init: InitArg,
+    /// Fit k (ks) too, instead of keeping the footprint mean.
+    #[arg(long)]
+    pub fit_ks: bool,
+    /// Patent-literal fit (eq. 3 by 4-D quadrature, numeric gradients, standard start): slow,
+    /// for benchmarks on small crops.
+    #[arg(long)]
+    pub reference: bool,
+    /// Also write per-level preview PNGs into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub preview: Option<PathBuf>,
+    /// Overwrite existing outputs.
+    #[arg(long)]
+    pub force: bool,
+    /// Print the per-level report as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Options of the core from the flags.
+pub fn fit_options(a: &FitArgs) -> FitOptions {
+    FitOptions {
+        method: a.method.into(),
+        error: a.error.into(),
+        init: match a.init {
+            InitArg::Table => InitMode::Table,
+            InitArg::Toksvig => InitMode::Toksvig,
+            InitArg::Standard => InitMode::Standard,
+        },
+        fit_k: a.fit_ks,
+        reference: a.reference,
+        ..FitOptions::default()
+    }
+}
+
+/// Fits `level0` with a progress bar; returns the chain, the reports and the seconds taken.
+pub fn fit_with_progress(level0: &LobeMap, opts: &FitOptions, quiet: bool) -> (ParamChain, Vec<LevelReport>, f64) {
+    let pb = bar(work_units(level0.width, level0.height), opts.method.name(), quiet);
+    let t = Instant::now();
+    let (chain, reports) = build_chain(level0, opts, &|n| pb.inc(n));
+    pb.finish_and_clear();
+    (chain, reports, t.elapsed().as_secs_f64())
+}
+
+fn check_output(out: &Path, a: &FitArgs) -> Result<(), Fail> {
+    let mut inputs: Vec<&Path> = vec![a.normal.as_path()];
+    inputs.extend(a.material.map_paths());
+    mipfit_io::check_not_same_file(out, &inputs)?;
+    if out.extension().and_then(|e| e.to_str()).map(|e| e.eq_ignore_ascii_case("ktx2")) != Some(true) {
+        return Err(Fail::Usage(format!("{}: output must be a .ktx2 file", out.display())));
+    }
+    if out.exists() && !a.force {
+        return Err(Fail::Invalid(format!("{}: output exists (use --force to overwrite)", out.display())));
+    }
+    Ok(())
+}
+
+/// The per-level report as a table.
+pub fn report_table(reports: &[LevelReport], method: Method) -> String {
+    let mut s = String::new();
+    if method != Method::Fit {
+        s.push_str(&format!("{} levels made with closed-form {} (no fit).\n", reports.len() + 1, method.name()));
+        return s;
+    }
+    s.push_str("level  size        mean e      max e       mean e/∫T²  max e/∫T²  iters  not conv.  table\n");
+    for r in reports {
+        s.push_str(&format!(
+            "{:>5}  {:<10}  {:<10.4e}  {:<10.4e}  {:<10.4}  {:<9.4}  {:>5.1}  {:>9}  {:>5}\n",
+            r.level,
+            format!("{}x{}", r.width, r.height),
+            r.mean_error,
+            r.max_error,
+            r.mean_relative_error,
+            r.max_relative_error,
+            r.mean_iterations,
+            r.not_converged,
+            r.table_entries
+        ));
+    }
+    s
+}
+
+pub fn reports_json(reports: &[LevelReport]) -> serde_json::Value {
+    serde_json::Value::Array(
+        reports
+            .iter()
+            .map(|r| {
+                serde_json::json!({
+                    "level": r.level, "width": r.width, "height": r.height,
+                    "mean_error": r.mean_error, "max_error": r.max_error,
+                    "mean_relative_error": r.mean_relative_error, "max_relative_error": r.max_relative_error,
+                    "mean_iterations": r.mean_iterations, "not_converged": r.not_converged,
+                    "table_entries": r.table_entries,
+                })
+            })
+            .collect(),
+    )
+}
+
+pub fn run(a: &FitArgs, quiet: bool) -> Result<(), Fail> {
+    check_output(&a.output, a)?;
+    let level0 = a.material.load(&a.normal, quiet)?;
+    let opts = fit_options(a);
+    let (mut chain, reports, secs) = fit_with_progress(&level0, &opts, quiet);
+    chain.info.input_convention = a.material.convention();
+    chain.info.power_source = a.material.power_source().describe();
+    let written = mipfit_io::write_chain(&a.output, &chain, a.force)?;
+    if let Some(dir) = &a.preview {
+        mipfit_io::write_previews(dir, &chain, a.force)?;
+    }
+    if a.json {
+        let v = serde_json::json!({
+            "input": a.normal.display().to_string(),
+            "output": written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+            "method": opts.method.name(),
+            "error_integral": chain.info.error_integral,
+            "width": level0.width, "height": level0.height,
+            "levels": chain.levels.len(),
+            "seconds": secs,
+            "per_level": reports_json(&reports),
+        });
+        print(&format!("{}\n", serde_json::to_string_pretty(&v).unwrap_or_default()))?;
+    } else {
+        print(&report_table(&reports, opts.method))?;
+    }
+    note(quiet, &format!("wrote {} ({} levels, {:.2} s)", a.output.display(), chain.levels.len(), secs));
+    Ok(())
+}

@@ -1,0 +1,83 @@
+//! Exit codes and the one error type of the binary.
+//!
+//! | code | meaning |
+//! |---|---|
+//! | 0 | success |
+//! | 1 | usage: bad flags or arguments |
+//! | 2 | I/O: a file cannot be read or written |
+//! | 3 | invalid input: corrupt, unsupported or inconsistent data, or an output that exists |
+//! | 4 | internal error (a bug: please report it) |
+
+use mipfit_io::IoError;
+
+pub const OK: i32 = 0;
+pub const USAGE: i32 = 1;
+pub const IO: i32 = 2;
+pub const INVALID: i32 = 3;
+pub const INTERNAL: i32 = 4;
+
+/// Why a command failed; `Display` is the one line printed after `mipfit: `.
+#[derive(Debug)]
+pub enum Fail {
+    Usage(String),
+    Io(String),
+    Invalid(String),
+    Internal(String),
+    /// stdout was closed (e.g. `mipfit info x | head`): exit quietly with 0.
+    BrokenPipe,
+}
+
+impl Fail {
+    pub fn code(&self) -> i32 {
+        match self {
+            Fail::Usage(_) => USAGE,
+            Fail::Io(_) => IO,
+            Fail::Invalid(_) => INVALID,
+            Fail::Internal(_) => INTERNAL,
+            Fail::BrokenPipe => OK,
+        }
+    }
+}
+
+impl std::fmt::Display for Fail {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Fail::Usage(m) | Fail::Io(m) | Fail::Invalid(m) | Fail::Internal(m) => f.write_str(m),
+            Fail::BrokenPipe => f.write_str("broken pipe"),
+        }
+    }
+}
+
+impl From<IoError> for Fail {
+    fn from(e: IoError) -> Self {
+        match e.kind().exit_code() {
+            IO => Fail::Io(e.to_string()),
+            _ => Fail::Invalid(e.to_string()),
+        }
+    }
+}
+
+impl From<std::io::Error> for Fail {
+    fn from(e: std::io::Error) -> Self {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            Fail::BrokenPipe
+        } else {
+            Fail::Io(format!("standard output: {e}"))
+        }
+    }
+}
+
+/// A panic is a bug: print one line and exit with [`INTERNAL`].
+pub fn install_panic_hook() {
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        let loc = info.location().map(|l| format!(" at {}:{}", l.file(), l.line())).unwrap_or_default();
+        eprintln!("mipfit: internal error: {msg}{loc} (please report this)");
+        std::process::exit(INTERNAL);
+    }));
+}
