@@ -16,7 +16,7 @@ fn main() {
         let tok_s = t.elapsed().as_secs_f64();
         println!("{:8} {size}² p={power}: fit {fit_s:.3}s toksvig {tok_s:.4}s", pat.name());
         for r in &rep {
-            println!("  L{:2} {:4}x{:<4} rel mean {:.4} max {:.4} iters {:.1} nc {} table {}", r.level, r.width, r.height, r.mean_relative_error, r.max_relative_error, r.mean_iterations, r.not_converged, r.table_entries);
+            println!("  L{:2} {:4}x{:<4} rel mean {:.4} max {:.4} iters {:.1} evals {:.1} nc {} table {}", r.level, r.width, r.height, r.mean_relative_error, r.max_relative_error, r.mean_iterations, r.mean_evaluations, r.not_converged, r.table_entries);
         }
         let _ = Pattern::Bumps { period: 1.0 };
     }

@@ -2,5 +2,6 @@
 pub mod half_vector;
 pub mod light_view;
 pub mod quadrature;
+pub mod spherical_gaussian;
 
 pub use half_vector::{ErrorIntegral, Moments, QuadratureOptions, TexelProblem};

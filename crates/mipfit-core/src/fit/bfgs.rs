@@ -17,11 +17,13 @@ pub struct BfgsOptions {
     /// less than `xtol`.
     pub ftol: f64,
     pub xtol: f64,
+    /// Most step halvings in one line search (each costs an evaluation).
+    pub max_backtracks: usize,
 }
 
 impl Default for BfgsOptions {
     fn default() -> Self {
-        BfgsOptions { max_iter: 60, gtol: 1e-7, ftol: 1e-11, xtol: 1e-7 }
+        BfgsOptions { max_iter: 60, gtol: 1e-6, ftol: 1e-10, xtol: 1e-6, max_backtracks: 16 }
     }
 }
 
@@ -75,7 +77,7 @@ pub fn minimize(
         let dmax = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let mut alpha = if first_update && dmax > 0.5 { 0.5 / dmax } else { 1.0 };
         let mut accepted = None;
-        for _ in 0..40 {
+        for _ in 0..opts.max_backtracks {
             let xn = [x[0] + alpha * d[0], x[1] + alpha * d[1], x[2] + alpha * d[2]];
             let (fnew, gnew) = f(&xn);
             evals += 1;

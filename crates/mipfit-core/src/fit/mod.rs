@@ -136,6 +136,8 @@ pub struct LevelReport {
     pub mean_relative_error: f64,
     pub max_relative_error: f64,
     pub mean_iterations: f64,
+    /// Mean number of accurate error evaluations per texel.
+    pub mean_evaluations: f64,
     pub not_converged: usize,
     pub table_entries: usize,
 }
@@ -272,10 +274,11 @@ fn fit_level(
                 InitMode::Standard => starts.push(standard(s)),
                 InitMode::Toksvig => starts.push(params(&baseline::toksvig::lobe(s))),
                 InitMode::Table => {
+                    // Baselines first: `fit_texel` also scores the first three accurately.
+                    starts.extend(footprint_starts(s, &prob));
                     if let Some(a) = table.nearest(&FootprintFrame::new(s)) {
                         starts.push(a.apply(&FootprintFrame::new(s)));
                     }
-                    starts.extend(footprint_starts(s, &prob));
                     let (x, y) = ((i % plan.dst_w as usize) as u32, (i / plan.dst_w as usize) as u32);
                     // The answers of the level below (at level 1 these are the inputs, already
                     // offered as the target's components).
@@ -325,6 +328,7 @@ fn summarize(level: u32, plan: &LevelPlan, fits: &[TexelFit], table_entries: usi
         mean_relative_error: fits.iter().map(|f| finite(f.relative_error)).sum::<f64>() / n,
         max_relative_error: fits.iter().map(|f| finite(f.relative_error)).fold(0.0, f64::max),
         mean_iterations: fits.iter().map(|f| f.iterations as f64).sum::<f64>() / n,
+        mean_evaluations: fits.iter().map(|f| f.evaluations as f64).sum::<f64>() / n,
         not_converged: fits.iter().filter(|f| !f.converged).count(),
         table_entries,
     };

@@ -12,7 +12,8 @@
 
 use super::bfgs::{minimize, BfgsOptions};
 use crate::error::quadrature::frame;
-use crate::error::TexelProblem;
+use crate::error::spherical_gaussian::sg_moments;
+use crate::error::{Moments, TexelProblem};
 use crate::lobe::{MAX_POWER, MIN_POWER};
 
 /// How `k` is chosen.
@@ -93,41 +94,89 @@ pub fn relative_error(problem: &TexelProblem, lobe: LobeParams, k: KMode) -> f64
     m.error(kk) / a
 }
 
-/// Fits one lobe, starting from the best of `starts` (ranked by their error).
+/// Fits one lobe, starting from the best of `starts`.
+///
+/// Two phases: the starts are ranked, and BFGS travels, on the closed-form spherical-Gaussian
+/// error ([`crate::error::spherical_gaussian`]); then BFGS polishes on the accurate quadrature
+/// from the better (by the accurate error) of that answer and the first `accurate_starts`
+/// starts, which are the closed-form baselines in the driver's order. So the result is never
+/// worse, by the accurate error, than those starts.
 ///
 /// # Panics
 /// If `starts` is empty.
 pub fn fit_texel(problem: &TexelProblem, starts: &[LobeParams], k: KMode, opts: &BfgsOptions) -> TexelFit {
+    fit_texel_with(problem, starts, starts.len().min(3), k, opts)
+}
+
+/// [`fit_texel`] with the number of starts that are also scored accurately.
+pub fn fit_texel_with(problem: &TexelProblem, starts: &[LobeParams], accurate_starts: usize, k: KMode, opts: &BfgsOptions) -> TexelFit {
     assert!(!starts.is_empty());
     let a = problem.target_energy();
-    let mut best = starts[0];
-    let mut best_e = f64::INFINITY;
-    for s in starts {
-        let e = relative_error(problem, *s, k);
-        if e < best_e {
-            best_e = e;
-            best = *s;
-        }
-    }
     if a <= 0.0 || !a.is_finite() {
         let kk = if let KMode::Fixed(v) = k { v } else { 0.0 };
-        return TexelFit { n: best.n, p: best.p, k: kk, error: 0.0, relative_error: 0.0, iterations: 0, evaluations: 0, converged: true };
+        return TexelFit { n: starts[0].n, p: starts[0].p, k: kk, error: 0.0, relative_error: 0.0, iterations: 0, evaluations: 0, converged: true };
     }
-    let chart = Chart::new(best);
-    let objective = |x: &[f64; 3]| {
+    let pick_k = |m: &Moments| match k {
+        KMode::Fixed(v) => v,
+        KMode::Fit => m.best_k(),
+    };
+    // Phase 1: closed-form ranking and travel.
+    let sg = |chart: &Chart, x: &[f64; 3]| {
         let (n, p, dn, clamped) = chart.at(x);
-        let m = problem.moments(n, p, dn);
-        let kk = match k {
-            KMode::Fixed(v) => v,
-            KMode::Fit => m.best_k(),
-        };
+        let m = sg_moments(problem.comps(), a, n, p, dn);
+        let kk = pick_k(&m);
         let mut g = m.gradient(kk);
         if clamped {
             g[2] = 0.0;
         }
         (m.error(kk) / a, [g[0] / a, g[1] / a, g[2] / a])
     };
-    let r = minimize([0.0, 0.0, best.p.max(MIN_POWER).ln()], objective, opts);
+    let mut best = starts[0];
+    let mut best_e = f64::INFINITY;
+    for s in starts {
+        let chart = Chart::new(*s);
+        let e = sg(&chart, &[0.0, 0.0, s.p.max(MIN_POWER).ln()]).0;
+        if e < best_e {
+            best_e = e;
+            best = *s;
+        }
+    }
+    let chart = Chart::new(best);
+    let coarse = minimize([0.0, 0.0, best.p.max(MIN_POWER).ln()], |x| sg(&chart, x), opts);
+    let (n1, p1, _, _) = chart.at(&coarse.x);
+    let mut evaluations = 0;
+    // Phase 2: accurate polish from the better of the travelled answer and the baselines.
+    let mut start = LobeParams { n: n1, p: p1 };
+    let mut start_e = relative_error(problem, start, k);
+    evaluations += 1;
+    for s in &starts[..accurate_starts] {
+        let e = relative_error(problem, *s, k);
+        evaluations += 1;
+        if e < start_e {
+            start_e = e;
+            start = *s;
+        }
+    }
+    if start_e < 1e-9 {
+        // Already exact to the quadrature's accuracy (a nearly homogeneous footprint).
+        let kk = match k {
+            KMode::Fixed(v) => v,
+            KMode::Fit => problem.moments(start.n, start.p, [[0.0; 3]; 2]).best_k(),
+        };
+        return TexelFit { n: start.n, p: start.p, k: kk, error: start_e * a, relative_error: start_e, iterations: coarse.iterations, evaluations, converged: true };
+    }
+    let chart = Chart::new(start);
+    let objective = |x: &[f64; 3]| {
+        let (n, p, dn, clamped) = chart.at(x);
+        let m = problem.moments(n, p, dn);
+        let kk = pick_k(&m);
+        let mut g = m.gradient(kk);
+        if clamped {
+            g[2] = 0.0;
+        }
+        (m.error(kk) / a, [g[0] / a, g[1] / a, g[2] / a])
+    };
+    let r = minimize([0.0, 0.0, start.p.max(MIN_POWER).ln()], objective, opts);
     let (n, p, _, _) = chart.at(&r.x);
     let kk = match k {
         KMode::Fixed(v) => v,
@@ -139,8 +188,8 @@ pub fn fit_texel(problem: &TexelProblem, starts: &[LobeParams], k: KMode, opts: 
         k: kk,
         error: r.f * a,
         relative_error: r.f,
-        iterations: r.iterations,
-        evaluations: r.evaluations + starts.len(),
+        iterations: coarse.iterations + r.iterations,
+        evaluations: evaluations + r.evaluations,
         converged: r.converged,
     }
 }
