@@ -17,7 +17,11 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let (path, w, h) = match args.as_slice() {
         [p] => (PathBuf::from(p), 8, 8),
-        [p, w, h] => (PathBuf::from(p), w.parse().expect("width"), h.parse().expect("height")),
+        [p, w, h] => (
+            PathBuf::from(p),
+            w.parse().expect("width"),
+            h.parse().expect("height"),
+        ),
         _ => {
             eprintln!("usage: sample_chain OUT.ktx2 [WIDTH HEIGHT]");
             std::process::exit(1);
@@ -34,10 +38,18 @@ fn main() {
                     let (nx, ny) = (0.5 * u, 0.5 * v);
                     let nz = (1.0 - nx * nx - ny * ny).sqrt();
                     let r = (u * u + v * v).sqrt().min(1.0);
-                    Lobe { n: [nx, ny, nz], k: 1.0, p: 1000.0 * (0.01f32).powf(r) }
+                    Lobe {
+                        n: [nx, ny, nz],
+                        k: 1.0,
+                        p: 1000.0 * (0.01f32).powf(r),
+                    }
                 })
                 .collect();
-            LobeMap { width: lw, height: lh, lobes }
+            LobeMap {
+                width: lw,
+                height: lh,
+                lobes,
+            }
         })
         .collect();
     let chain = ParamChain {

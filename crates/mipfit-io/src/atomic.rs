@@ -59,7 +59,9 @@ fn check_destination(path: &Path, force: bool) -> Result<(), IoError> {
             "write",
             std::io::Error::new(std::io::ErrorKind::IsADirectory, "is a directory"),
         )),
-        Ok(_) if !force => Err(IoError::OutputExists { path: path.to_path_buf() }),
+        Ok(_) if !force => Err(IoError::OutputExists {
+            path: path.to_path_buf(),
+        }),
         _ => Ok(()),
     }
 }
@@ -87,8 +89,11 @@ impl TempFile {
             _ => PathBuf::from("."),
         };
         let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let temp_name =
-            format!(".{}.mipfit-{}-{n}.tmp", name.to_string_lossy(), std::process::id());
+        let temp_name = format!(
+            ".{}.mipfit-{}-{n}.tmp",
+            name.to_string_lossy(),
+            std::process::id()
+        );
         let path = dir.join(temp_name);
         let mut file = OpenOptions::new()
             .write(true)
@@ -96,27 +101,34 @@ impl TempFile {
             .open(&path)
             .map_err(|e| IoError::io(dest, "write", e))?;
         let temp = TempFile { path, live: true };
-        file.write_all(bytes).map_err(|e| IoError::io(dest, "write", e))?;
-        file.sync_all().map_err(|e| IoError::io(dest, "write (fsync)", e))?;
+        file.write_all(bytes)
+            .map_err(|e| IoError::io(dest, "write", e))?;
+        file.sync_all()
+            .map_err(|e| IoError::io(dest, "write (fsync)", e))?;
         Ok(temp)
     }
 
     /// Moves the temporary file to `dest`.
     fn commit(&mut self, dest: &Path, force: bool) -> Result<(), IoError> {
         if force {
-            std::fs::rename(&self.path, dest).map_err(|e| IoError::io(dest, "write (rename)", e))?;
+            std::fs::rename(&self.path, dest)
+                .map_err(|e| IoError::io(dest, "write (rename)", e))?;
         } else {
             match std::fs::hard_link(&self.path, dest) {
                 Ok(()) => {
                     let _ = std::fs::remove_file(&self.path);
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    return Err(IoError::OutputExists { path: dest.to_path_buf() });
+                    return Err(IoError::OutputExists {
+                        path: dest.to_path_buf(),
+                    });
                 }
                 Err(_) => {
                     // No hard links here (FAT, some network file systems): check, then rename.
                     if std::fs::symlink_metadata(dest).is_ok() {
-                        return Err(IoError::OutputExists { path: dest.to_path_buf() });
+                        return Err(IoError::OutputExists {
+                            path: dest.to_path_buf(),
+                        });
                     }
                     std::fs::rename(&self.path, dest)
                         .map_err(|e| IoError::io(dest, "write (rename)", e))?;

@@ -111,7 +111,13 @@ pub(crate) fn pixels<'a>(path: &Path, img: &'a DynamicImage) -> Result<Pixels<'a
             ))
         }
     };
-    Ok(Pixels { width, height, channels, float, samples })
+    Ok(Pixels {
+        width,
+        height,
+        channels,
+        float,
+        samples,
+    })
 }
 
 /// Reads and decodes an image file.
@@ -134,13 +140,20 @@ pub(crate) fn decode_image(path: &Path) -> Result<(DynamicImage, Vec<String>), I
         reader.set_format(format);
     }
     // Content wins over the extension; the extension remains for formats without magic bytes.
-    let reader = reader.with_guessed_format().map_err(|e| IoError::decode(path, e.to_string()))?;
+    let reader = reader
+        .with_guessed_format()
+        .map_err(|e| IoError::decode(path, e.to_string()))?;
     let Some(format) = reader.format() else {
         return Err(IoError::unsupported(
             path,
             "unrecognized image format (mipfit reads PNG, JPEG, TGA and OpenEXR)",
         ));
     };
+    if let Some((w, h)) = header_size(format, &bytes) {
+        if w == 0 || h == 0 {
+            return Err(IoError::invalid(path, format!("zero-size image ({w}x{h})")));
+        }
+    }
     let mut reader = reader;
     let mut limits = image::Limits::default();
     limits.max_alloc = Some(MAX_DECODE_BYTES);
@@ -162,13 +175,32 @@ pub(crate) fn decode_image(path: &Path) -> Result<(DynamicImage, Vec<String>), I
     Ok((img, warnings))
 }
 
+/// Image size from the header of formats whose decoders reject a zero size as corrupt data
+/// (PNG, TGA), so that a zero-size image is reported as such.
+fn header_size(format: ImageFormat, bytes: &[u8]) -> Option<(u32, u32)> {
+    match format {
+        ImageFormat::Png if bytes.get(12..16) == Some(b"IHDR") => {
+            let be =
+                |i: usize| u32::from_be_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+            (bytes.len() >= 24).then(|| (be(16), be(20)))
+        }
+        ImageFormat::Tga if bytes.len() >= 18 => Some((
+            u16::from_le_bytes([bytes[12], bytes[13]]) as u32,
+            u16::from_le_bytes([bytes[14], bytes[15]]) as u32,
+        )),
+        _ => None,
+    }
+}
+
 /// True when a PNG carries an `sRGB`, `iCCP` or `cICP` chunk, or a `gAMA` chunk other than
 /// exactly 1.0 (linear). Chunks after the first `IDAT` are not looked at (the PNG specification
 /// puts colour-space chunks before it).
 fn png_declares_nonlinear(bytes: &[u8]) -> bool {
     let mut decoder = png::Decoder::new(Cursor::new(bytes));
     decoder.set_ignore_text_chunk(true);
-    let Ok(reader) = decoder.read_info() else { return false };
+    let Ok(reader) = decoder.read_info() else {
+        return false;
+    };
     let info = reader.info();
     let gamma_nonlinear = info.gama_chunk.is_some_and(|g| g.into_scaled() != 100_000);
     info.srgb.is_some()

@@ -90,19 +90,32 @@ impl IoError {
     }
 
     pub(crate) fn io(path: &Path, op: &'static str, error: std::io::Error) -> Self {
-        IoError::Io { path: path.to_path_buf(), op, error }
+        IoError::Io {
+            path: path.to_path_buf(),
+            op,
+            error,
+        }
     }
 
     pub(crate) fn decode(path: &Path, message: impl Into<String>) -> Self {
-        IoError::Decode { path: path.to_path_buf(), message: one_line(message.into()) }
+        IoError::Decode {
+            path: path.to_path_buf(),
+            message: one_line(message.into()),
+        }
     }
 
     pub(crate) fn unsupported(path: &Path, message: impl Into<String>) -> Self {
-        IoError::Unsupported { path: path.to_path_buf(), message: one_line(message.into()) }
+        IoError::Unsupported {
+            path: path.to_path_buf(),
+            message: one_line(message.into()),
+        }
     }
 
     pub(crate) fn invalid(path: &Path, message: impl Into<String>) -> Self {
-        IoError::InvalidInput { path: path.to_path_buf(), message: one_line(message.into()) }
+        IoError::InvalidInput {
+            path: path.to_path_buf(),
+            message: one_line(message.into()),
+        }
     }
 }
 
@@ -115,7 +128,9 @@ impl IoError {
 /// # Errors
 /// [`IoError::SameAsInput`] naming the output and the input.
 pub fn check_not_same_file(output: &Path, inputs: &[&Path]) -> Result<(), IoError> {
-    let Some(out) = resolve(output) else { return Ok(()) };
+    let Some(out) = resolve(output) else {
+        return Ok(());
+    };
     for input in inputs {
         if resolve(input).is_some_and(|i| i == out) {
             return Err(IoError::SameAsInput {
@@ -143,7 +158,10 @@ fn resolve(path: &Path) -> Option<PathBuf> {
 /// Messages from decoders sometimes span lines; keep the error one line.
 fn one_line(s: String) -> String {
     if s.contains(['\n', '\r']) {
-        s.split(['\n', '\r']).filter(|l| !l.trim().is_empty()).collect::<Vec<_>>().join("; ")
+        s.split(['\n', '\r'])
+            .filter(|l| !l.trim().is_empty())
+            .collect::<Vec<_>>()
+            .join("; ")
     } else {
         s
     }
@@ -182,5 +200,21 @@ mod tests {
         assert_eq!(e.to_string(), "x.png: cannot read: gone");
         assert_eq!(e.kind().exit_code(), 2);
         assert!(std::error::Error::source(&e).is_none());
+    }
+
+    #[test]
+    fn same_file_is_refused_through_other_spellings() {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("in.png");
+        std::fs::write(&input, b"x").unwrap();
+        let sub = dir.path().join("sub");
+        std::fs::create_dir(&sub).unwrap();
+        let other_spelling = sub.join("../in.png");
+        let e = check_not_same_file(&other_spelling, &[&input]).unwrap_err();
+        assert!(matches!(e, IoError::SameAsInput { .. }), "{e}");
+        assert_eq!(e.kind(), ErrorKind::InvalidInput);
+        assert!(e.to_string().contains("same file as the input"), "{e}");
+        check_not_same_file(&dir.path().join("out.ktx2"), &[&input]).unwrap();
+        check_not_same_file(&dir.path().join("missing/out.ktx2"), &[&input]).unwrap();
     }
 }

@@ -157,7 +157,9 @@ fn dim_at(size0: u32, level: u32) -> u32 {
 pub fn ktx2_info(bytes: &[u8]) -> Result<Ktx2Info, String> {
     let file_len = bytes.len() as u64;
     if file_len < HEADER_LEN {
-        return Err(format!("{file_len} bytes, shorter than the 80-byte KTX2 header"));
+        return Err(format!(
+            "{file_len} bytes, shorter than the 80-byte KTX2 header"
+        ));
     }
     if bytes[..12] != MAGIC {
         return Err("not a KTX2 file (bad file identifier)".into());
@@ -208,10 +210,18 @@ pub fn ktx2_info(bytes: &[u8]) -> Result<Ktx2Info, String> {
             }
         })
         .collect();
-    if let Some(dfd) = get(bytes, info.dfd_byte_offset as u64, info.dfd_byte_length as u64) {
+    if let Some(dfd) = get(
+        bytes,
+        info.dfd_byte_offset as u64,
+        info.dfd_byte_length as u64,
+    ) {
         info.dfd = parse_basic_dfd(dfd);
     }
-    if let Some(kvd) = get(bytes, info.kvd_byte_offset as u64, info.kvd_byte_length as u64) {
+    if let Some(kvd) = get(
+        bytes,
+        info.kvd_byte_offset as u64,
+        info.kvd_byte_length as u64,
+    ) {
         let (entries, _) = parse_kvd(kvd);
         info.key_values = entries
             .into_iter()
@@ -260,16 +270,21 @@ fn parse_basic_dfd(dfd: &[u8]) -> Option<DfdBasicInfo> {
     })
 }
 
+/// One key/value entry: key bytes (without NUL), value bytes as stored.
+type KeyValue<'a> = (&'a [u8], &'a [u8]);
+
 /// Parses key/value data strictly. Returns the well-formed entries before the first problem
 /// (`(key, value)` with the value as stored), and the problems found.
-fn parse_kvd(kvd: &[u8]) -> (Vec<(&[u8], &[u8])>, Vec<String>) {
+fn parse_kvd(kvd: &[u8]) -> (Vec<KeyValue<'_>>, Vec<String>) {
     let mut entries = Vec::new();
     let mut problems = Vec::new();
     let mut off = 0u64;
     let len = kvd.len() as u64;
     while off < len {
         let Some(n) = u32_at(kvd, off) else {
-            problems.push(format!("key/value data: entry at byte {off} is truncated (no length)"));
+            problems.push(format!(
+                "key/value data: entry at byte {off} is truncated (no length)"
+            ));
             break;
         };
         let Some(entry) = get(kvd, off + 4, n as u64) else {
@@ -280,7 +295,9 @@ fn parse_kvd(kvd: &[u8]) -> (Vec<(&[u8], &[u8])>, Vec<String>) {
             break;
         };
         let Some(nul) = entry.iter().position(|&c| c == 0) else {
-            problems.push(format!("key/value data: key at byte {off} is not NUL-terminated"));
+            problems.push(format!(
+                "key/value data: key at byte {off} is not NUL-terminated"
+            ));
             break;
         };
         let (key, value) = (&entry[..nul], &entry[nul + 1..]);
@@ -292,7 +309,9 @@ fn parse_kvd(kvd: &[u8]) -> (Vec<(&[u8], &[u8])>, Vec<String>) {
         let next = align_up(off + 4 + n as u64, 4);
         match get(kvd, off + 4 + n as u64, next - (off + 4 + n as u64)) {
             Some(pad) if pad.iter().all(|&b| b == 0) => {}
-            Some(_) => problems.push(format!("key/value data: non-zero padding after entry at byte {off}")),
+            Some(_) => problems.push(format!(
+                "key/value data: non-zero padding after entry at byte {off}"
+            )),
             None => problems.push(format!(
                 "key/value data: padding of the last entry is missing (kvdByteLength {len} is \
                  not a multiple of 4)"
@@ -334,9 +353,15 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<String> {
     if info.type_size == 0 {
         p.push("typeSize is 0".to_string());
     }
-    let ours = matches!(info.vk_format, VK_FORMAT_R32G32B32A32_SFLOAT | VK_FORMAT_R32_SFLOAT);
+    let ours = matches!(
+        info.vk_format,
+        VK_FORMAT_R32G32B32A32_SFLOAT | VK_FORMAT_R32_SFLOAT
+    );
     if ours && info.type_size != 4 {
-        p.push(format!("typeSize is {}, vkFormat {} needs 4", info.type_size, info.vk_format));
+        p.push(format!(
+            "typeSize is {}, vkFormat {} needs 4",
+            info.type_size, info.vk_format
+        ));
     }
     if info.pixel_depth > 0 && info.pixel_height == 0 {
         p.push("pixelDepth > 0 but pixelHeight is 0".to_string());
@@ -347,8 +372,15 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<String> {
         6 => p.push("faceCount 6 but the faces are not square 2-D images".to_string()),
         n => p.push(format!("faceCount is {n}, must be 1 or 6")),
     }
-    let max_dim = info.pixel_width.max(info.pixel_height).max(info.pixel_depth);
-    let full = if max_dim == 0 { 1 } else { 32 - max_dim.leading_zeros() };
+    let max_dim = info
+        .pixel_width
+        .max(info.pixel_height)
+        .max(info.pixel_depth);
+    let full = if max_dim == 0 {
+        1
+    } else {
+        32 - max_dim.leading_zeros()
+    };
     if info.level_count > full {
         p.push(format!(
             "levelCount is {}, a {}x{}x{} texture has at most {full} levels",
@@ -356,7 +388,10 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<String> {
         ));
     }
     if info.supercompression_scheme > 3 {
-        p.push(format!("unknown supercompressionScheme {}", info.supercompression_scheme));
+        p.push(format!(
+            "unknown supercompressionScheme {}",
+            info.supercompression_scheme
+        ));
     }
 
     // DFD.
@@ -369,7 +404,7 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<String> {
             "dfdByteOffset is {dfd_off}, the DFD must follow the level index at {index_end}"
         ));
     }
-    if dfd_off % 4 != 0 {
+    if !dfd_off.is_multiple_of(4) {
         p.push(format!("dfdByteOffset {dfd_off} is not a multiple of 4"));
     }
     match get(bytes, dfd_off, dfd_len) {
@@ -378,7 +413,9 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<String> {
         )),
         Some(dfd) if dfd_len < 4 + 24 => {
             let _ = dfd;
-            p.push(format!("dfdByteLength is {dfd_len}, too short for a basic DFD block"));
+            p.push(format!(
+                "dfdByteLength is {dfd_len}, too short for a basic DFD block"
+            ));
         }
         Some(dfd) => {
             let before = p.len();
@@ -402,7 +439,9 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<String> {
     let mut meta_end = dfd_off.saturating_add(dfd_len);
     if kvd_len == 0 {
         if kvd_off != 0 {
-            p.push(format!("kvdByteLength is 0 but kvdByteOffset is {kvd_off} (must be 0)"));
+            p.push(format!(
+                "kvdByteLength is 0 but kvdByteOffset is {kvd_off} (must be 0)"
+            ));
         }
     } else {
         if kvd_off != dfd_off.saturating_add(dfd_len) {
@@ -411,7 +450,7 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<String> {
                 dfd_off.saturating_add(dfd_len)
             ));
         }
-        if kvd_off % 4 != 0 {
+        if !kvd_off.is_multiple_of(4) {
             p.push(format!("kvdByteOffset {kvd_off} is not a multiple of 4"));
         }
         match get(bytes, kvd_off, kvd_len) {
@@ -451,7 +490,11 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<String> {
         .filter(|d| dfd_ok && d.texel_block_dimension == [0; 4])
         .map(|d| d.bytes_planes[0] as u64)
         .filter(|&b| b > 0);
-    let align = if uncompressed { texel.map_or(4, |t| lcm(t, 4)) } else { 1 };
+    let align = if uncompressed {
+        texel.map_or(4, |t| lcm(t, 4))
+    } else {
+        1
+    };
     let mut all_in_file = true;
     for lv in &info.levels {
         let l = lv.level;
@@ -464,7 +507,10 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<String> {
             all_in_file = false;
         }
         if lv.byte_offset % align != 0 {
-            p.push(format!("level {l}: byteOffset {} is not a multiple of {align}", lv.byte_offset));
+            p.push(format!(
+                "level {l}: byteOffset {} is not a multiple of {align}",
+                lv.byte_offset
+            ));
         }
         if lv.byte_offset < meta_end {
             p.push(format!(
@@ -481,20 +527,32 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<String> {
                 ));
             }
             if let Some(t) = texel {
+                // Six factors of up to 32 bits each can exceed even u128: multiply checked
+                // (found by the fuzz target, tests/bad/fuzz-level-size-overflow.ktx2).
                 let expect = [
-                    lv.width.max(1) as u128,
-                    lv.height.max(1) as u128,
-                    lv.depth.max(1) as u128,
-                    info.layer_count.max(1) as u128,
-                    info.face_count.max(1) as u128,
-                    t as u128,
+                    lv.width.max(1) as u64,
+                    lv.height.max(1) as u64,
+                    lv.depth.max(1) as u64,
+                    info.layer_count.max(1) as u64,
+                    info.face_count.max(1) as u64,
+                    t,
                 ]
                 .iter()
-                .product::<u128>();
-                if lv.byte_length as u128 != expect {
+                .try_fold(1u64, |acc, &f| acc.checked_mul(f));
+                if expect != Some(lv.byte_length) {
+                    let needs = match expect {
+                        Some(n) => n.to_string(),
+                        None => "more than 2^64 bytes".to_string(),
+                    };
                     p.push(format!(
-                        "level {l}: byteLength {} but a {}x{} level needs {expect}",
-                        lv.byte_length, lv.width, lv.height
+                        "level {l}: byteLength {} but a {}x{}x{} level of {} layers and {} faces \
+                         needs {needs}",
+                        lv.byte_length,
+                        lv.width,
+                        lv.height,
+                        lv.depth.max(1),
+                        info.layer_count.max(1),
+                        info.face_count
                     ));
                 }
             }
@@ -569,10 +627,12 @@ fn check_dfd(dfd: &[u8], p: &mut Vec<String>) {
         };
         let size = u16::from_le_bytes([size_bytes[0], size_bytes[1]]) as u64;
         if size < 8 || get(dfd, off, size).is_none() {
-            p.push(format!("DFD block at byte {off} has size {size}, which does not fit"));
+            p.push(format!(
+                "DFD block at byte {off} has size {size}, which does not fit"
+            ));
             return;
         }
-        if first == 0 && (size < 24 || (size - 24) % 16 != 0) {
+        if first == 0 && (size < 24 || !(size - 24).is_multiple_of(16)) {
             p.push(format!(
                 "basic DFD block has size {size}, must be 24 + 16 x number of samples"
             ));
@@ -599,7 +659,8 @@ fn check_kvd(kvd: &[u8], p: &mut Vec<String>) {
         }
     }
     for (key, value) in &entries {
-        let text_key = key.starts_with(b"KTX") || key.starts_with(b"ktx") || key.starts_with(b"mipfit.");
+        let text_key =
+            key.starts_with(b"KTX") || key.starts_with(b"ktx") || key.starts_with(b"mipfit.");
         if text_key && value.last() != Some(&0) {
             p.push(format!(
                 "key/value data: value of '{}' is not NUL-terminated",
@@ -610,7 +671,10 @@ fn check_kvd(kvd: &[u8], p: &mut Vec<String>) {
             let v = value.strip_suffix(&[0]).unwrap_or(value);
             let ok = !v.is_empty()
                 && v.len() <= 3
-                && [&b"rl"[..], b"du", b"oi"].iter().zip(v).all(|(allowed, c)| allowed.contains(c));
+                && [&b"rl"[..], b"du", b"oi"]
+                    .iter()
+                    .zip(v)
+                    .all(|(allowed, c)| allowed.contains(c));
             if !ok {
                 p.push(format!(
                     "KTXorientation is '{}', expected e.g. 'rd'",
@@ -678,12 +742,17 @@ fn open(bytes: &[u8], vk_format: u32) -> Result<Ktx2Info, ChainError> {
     } else if info.face_count != 1 {
         Some(format!("{} faces", info.face_count))
     } else if info.supercompression_scheme != 0 {
-        Some(format!("supercompression scheme {}", info.supercompression_scheme))
+        Some(format!(
+            "supercompression scheme {}",
+            info.supercompression_scheme
+        ))
     } else {
         None
     };
     if let Some(s) = shape_problem {
-        return Err(ChainError::Unsupported(format!("{s}; mipfit chains are plain 2-D textures")));
+        return Err(ChainError::Unsupported(format!(
+            "{s}; mipfit chains are plain 2-D textures"
+        )));
     }
     let problems = validate_ktx2(bytes);
     if let Some(first) = problems.first() {
@@ -721,7 +790,11 @@ fn decode_chain(bytes: &[u8], k_bytes: Option<&[u8]>) -> Result<ParamChain, Chai
         Some(KS_PER_TEXEL) => None,
         Some(s) => match s.parse::<f32>() {
             Ok(k) if k.is_finite() => Some(k),
-            _ => return Err(ChainError::Invalid(format!("mipfit.ks is '{s}', not a finite number"))),
+            _ => {
+                return Err(ChainError::Invalid(format!(
+                    "mipfit.ks is '{s}', not a finite number"
+                )))
+            }
         },
     };
 
@@ -731,9 +804,18 @@ fn decode_chain(bytes: &[u8], k_bytes: Option<&[u8]>) -> Result<ParamChain, Chai
         let (w, h) = (lv.width, lv.height);
         let mut lobes = Vec::with_capacity(w as usize * h as usize);
         for (t, texel) in data.chunks_exact(16).enumerate() {
-            let v = [f32_at(texel, 0), f32_at(texel, 4), f32_at(texel, 8), f32_at(texel, 12)];
+            let v = [
+                f32_at(texel, 0),
+                f32_at(texel, 4),
+                f32_at(texel, 8),
+                f32_at(texel, 12),
+            ];
             if v.iter().any(|x| !x.is_finite()) || v[3] < 0.0 {
-                let what = if v[3] < 0.0 { "negative power" } else { "non-finite value" };
+                let what = if v[3] < 0.0 {
+                    "negative power"
+                } else {
+                    "non-finite value"
+                };
                 return Err(ChainError::Invalid(format!(
                     "level {} texel ({}, {}): {what} ({}, {}, {}, {})",
                     lv.level,
@@ -745,16 +827,27 @@ fn decode_chain(bytes: &[u8], k_bytes: Option<&[u8]>) -> Result<ParamChain, Chai
                     v[3]
                 )));
             }
-            lobes.push(Lobe { n: [v[0], v[1], v[2]], k: uniform_k.unwrap_or(1.0), p: v[3] });
+            lobes.push(Lobe {
+                n: [v[0], v[1], v[2]],
+                k: uniform_k.unwrap_or(1.0),
+                p: v[3],
+            });
         }
-        levels.push(LobeMap { width: w, height: h, lobes });
+        levels.push(LobeMap {
+            width: w,
+            height: h,
+            lobes,
+        });
     }
 
     if uniform_k.is_none() {
         let k_bytes = k_bytes.ok_or(ChainError::NeedsK)?;
         apply_k(&mut levels, &info, k_bytes).map_err(|e| ChainError::Companion(Box::new(e)))?;
     }
-    Ok(ParamChain { levels, info: chain_info })
+    Ok(ParamChain {
+        levels,
+        info: chain_info,
+    })
 }
 
 fn apply_k(levels: &mut [LobeMap], main: &Ktx2Info, k_bytes: &[u8]) -> Result<(), ChainError> {

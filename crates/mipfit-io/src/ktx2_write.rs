@@ -96,7 +96,11 @@ pub fn check_chain(chain: &ParamChain) -> Result<(), String> {
 /// The uniform `k` of a chain (every lobe of every level equal), if it has one.
 pub fn chain_uniform_k(chain: &ParamChain) -> Option<f32> {
     let k = chain.levels.first()?.uniform_k()?;
-    chain.levels.iter().all(|l| l.uniform_k() == Some(k)).then_some(k)
+    chain
+        .levels
+        .iter()
+        .all(|l| l.uniform_k() == Some(k))
+        .then_some(k)
 }
 
 /// Encodes a chain as a KTX2 file, vkFormat 109 (see the module documentation for the layout).
@@ -138,7 +142,13 @@ pub fn encode_chain_ktx2(chain: &ParamChain) -> Vec<u8> {
         ("mipfit.version", env!("CARGO_PKG_VERSION").to_string()),
     ];
     let first = &chain.levels[0];
-    encode(Format::R32G32B32A32_SFLOAT, first.width, first.height, &levels, kv)
+    encode(
+        Format::R32G32B32A32_SFLOAT,
+        first.width,
+        first.height,
+        &levels,
+        kv,
+    )
 }
 
 /// Encodes the per-texel `k` of a chain as a KTX2 file, vkFormat 100 (`R32_SFLOAT`), same
@@ -166,12 +176,18 @@ pub fn encode_k_ktx2(chain: &ParamChain) -> Vec<u8> {
 /// The companion file of `path` that holds per-texel `k`: `<stem>.k.ktx2` in the same
 /// directory (`out.ktx2` → `out.k.ktx2`).
 pub fn k_companion_path(path: &Path) -> PathBuf {
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     path.with_file_name(format!("{stem}.k.ktx2"))
 }
 
 /// Writes a chain to `path` (and its per-texel `k` to [`k_companion_path`] when `k` is not
 /// uniform), atomically (see [`crate::atomic`]). Returns the files written.
+///
+/// With a uniform `k`, a companion left beside `path` by an earlier per-texel write is not
+/// touched; readers ignore it, because they only look for it when `mipfit.ks` is `per-texel`.
 ///
 /// # Errors
 /// - [`IoError::InvalidInput`]: the chain fails [`check_chain`].
@@ -230,8 +246,9 @@ pub(crate) fn lcm(a: u64, b: u64) -> u64 {
     a / gcd(a, b) * b
 }
 
+/// `x` rounded up to a multiple of `a` (`a > 0`), saturating instead of overflowing.
 pub(crate) fn align_up(x: u64, a: u64) -> u64 {
-    x.div_ceil(a) * a
+    x.div_ceil(a).saturating_mul(a)
 }
 
 /// Serializes key/value entries, sorted by key bytes.
@@ -270,12 +287,23 @@ fn encode(
     let align = lcm(texel_bytes(format).expect("mipfit writes 109 or 100"), 4);
 
     // Level data, smallest level first.
-    let mut index = vec![LevelIndex { byte_offset: 0, byte_length: 0, uncompressed_byte_length: 0 }; n];
+    let mut index = vec![
+        LevelIndex {
+            byte_offset: 0,
+            byte_length: 0,
+            uncompressed_byte_length: 0
+        };
+        n
+    ];
     let mut offset = (kvd_offset + kvd.len()) as u64;
     for l in (0..n).rev() {
         offset = align_up(offset, align);
         let len = levels[l].len() as u64;
-        index[l] = LevelIndex { byte_offset: offset, byte_length: len, uncompressed_byte_length: len };
+        index[l] = LevelIndex {
+            byte_offset: offset,
+            byte_length: len,
+            uncompressed_byte_length: len,
+        };
         offset += len;
     }
     let total = offset as usize;
@@ -323,13 +351,13 @@ mod tests {
     /// word by word from khr_df.h, independently of the `ktx2` crate.
     fn libktx_dfd_rgba32f() -> Vec<u8> {
         let mut words: Vec<u32> = vec![
-            92,                     // dfdTotalSize
-            0,                      // vendorId 0 (Khronos) | descriptorType 0 (basic) << 17
-            2 | (88 << 16),         // versionNumber 2 (1.3) | descriptorBlockSize 88
+            92,                       // dfdTotalSize
+            0,                        // vendorId 0 (Khronos) | descriptorType 0 (basic) << 17
+            2 | (88 << 16),           // versionNumber 2 (1.3) | descriptorBlockSize 88
             1 | (1 << 8) | (1 << 16), // model RGBSDA | primaries BT709 | transfer linear | flags 0
-            0,                      // texelBlockDimension 1x1x1x1 (stored minus one)
-            16,                     // bytesPlane0 = 16
-            0,                      // bytesPlane4..7
+            0,                        // texelBlockDimension 1x1x1x1 (stored minus one)
+            16,                       // bytesPlane0 = 16
+            0,                        // bytesPlane4..7
         ];
         for (c, channel) in [0u32, 1, 2, 15].iter().enumerate() {
             let qualifiers = 0x80 | 0x40; // FLOAT | SIGNED
@@ -353,7 +381,11 @@ mod tests {
 
     #[test]
     fn kvd_is_sorted_nul_terminated_and_padded() {
-        let kvd = encode_kvd(vec![("b", "x".into()), ("KTXa", "yy".into()), ("a", "".into())]);
+        let kvd = encode_kvd(vec![
+            ("b", "x".into()),
+            ("KTXa", "yy".into()),
+            ("a", "".into()),
+        ]);
         // "KTXa\0yy\0" (8), "a\0\0" (3 + 1 pad), "b\0x\0" (4)
         let expect: Vec<u8> = [
             &8u32.to_le_bytes()[..],
@@ -369,7 +401,10 @@ mod tests {
 
     #[test]
     fn companion_path() {
-        assert_eq!(k_companion_path(Path::new("d/out.ktx2")), Path::new("d/out.k.ktx2"));
+        assert_eq!(
+            k_companion_path(Path::new("d/out.ktx2")),
+            Path::new("d/out.k.ktx2")
+        );
         assert_eq!(k_companion_path(Path::new("out")), Path::new("out.k.ktx2"));
     }
 }

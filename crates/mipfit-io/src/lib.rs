@@ -62,8 +62,7 @@ pub use ktx2_read::{
     DfdBasicInfo, DfdSampleInfo, Ktx2Info, Ktx2LevelInfo,
 };
 pub use ktx2_write::{
-    chain_uniform_k, check_chain, encode_chain_ktx2, encode_k_ktx2, k_companion_path,
-    write_chain,
+    chain_uniform_k, check_chain, encode_chain_ktx2, encode_k_ktx2, k_companion_path, write_chain,
 };
 pub use normal_map::{read_normal_map, DecodedNormals, NormalReadOptions, NormalY};
 pub use preview::write_previews;

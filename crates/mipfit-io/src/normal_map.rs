@@ -113,7 +113,11 @@ pub fn read_normal_map(path: &Path, opts: &NormalReadOptions) -> Result<DecodedN
         };
         let x = decode(0);
         let y = decode(1);
-        let z = if two_channel { (1.0 - x * x - y * y).max(0.0).sqrt() } else { decode(2) };
+        let z = if two_channel {
+            (1.0 - x * x - y * y).max(0.0).sqrt()
+        } else {
+            decode(2)
+        };
         let y = y * flip;
         let len = (x * x + y * y + z * z).sqrt();
         if len > 0.0 && len.is_finite() {

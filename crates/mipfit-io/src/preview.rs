@@ -52,7 +52,11 @@ pub fn normal_preview_value(n: f32) -> u8 {
 /// - [`IoError::InvalidInput`]: a malformed chain.
 /// - [`IoError::OutputExists`]: a preview exists and `force` is false (nothing is written).
 /// - [`IoError::Io`]: the directory cannot be created or written.
-pub fn write_previews(dir: &Path, chain: &ParamChain, force: bool) -> Result<Vec<PathBuf>, IoError> {
+pub fn write_previews(
+    dir: &Path,
+    chain: &ParamChain,
+    force: bool,
+) -> Result<Vec<PathBuf>, IoError> {
     check_chain(chain).map_err(|e| IoError::invalid(dir, format!("cannot preview chain: {e}")))?;
     std::fs::create_dir_all(dir).map_err(|e| IoError::io(dir, "create directory", e))?;
     let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::with_capacity(2 * chain.levels.len());
@@ -69,12 +73,27 @@ pub fn write_previews(dir: &Path, chain: &ParamChain, force: bool) -> Result<Vec
             .collect();
         let normal_path = dir.join(format!("level-{l:02}-normal.png"));
         let power_path = dir.join(format!("level-{l:02}-power.png"));
-        let normal_png = encode_png(&normal_path, &normal, level.width, level.height, ExtendedColorType::Rgb8)?;
-        let power_png = encode_png(&power_path, &power, level.width, level.height, ExtendedColorType::L16)?;
+        let normal_png = encode_png(
+            &normal_path,
+            &normal,
+            level.width,
+            level.height,
+            ExtendedColorType::Rgb8,
+        )?;
+        let power_png = encode_png(
+            &power_path,
+            &power,
+            level.width,
+            level.height,
+            ExtendedColorType::L16,
+        )?;
         files.push((normal_path, normal_png));
         files.push((power_path, power_png));
     }
-    let refs: Vec<(&Path, &[u8])> = files.iter().map(|(p, b)| (p.as_path(), b.as_slice())).collect();
+    let refs: Vec<(&Path, &[u8])> = files
+        .iter()
+        .map(|(p, b)| (p.as_path(), b.as_slice()))
+        .collect();
     write_files_atomic(&refs, force)?;
     Ok(files.into_iter().map(|(p, _)| p).collect())
 }

@@ -60,7 +60,7 @@ const AUTO_CHANNEL_TOLERANCE: f32 = 8.0 / 255.0;
 ///
 /// # Errors
 /// - [`IoError::Io`], [`IoError::Decode`], [`IoError::Unsupported`]: as for
-///   [`read_normal_map`](crate::read_normal_map).
+///   [`read_normal_map`].
 /// - [`IoError::InvalidInput`]: zero-size image; [`MapChannel::A`] on an image without alpha;
 ///   a non-finite value in a float file.
 pub fn read_scalar_map(path: &Path, channel: MapChannel) -> Result<ScalarMap, IoError> {
@@ -106,7 +106,12 @@ pub fn read_scalar_map(path: &Path, channel: MapChannel) -> Result<ScalarMap, Io
         }
         values.push(v);
     }
-    Ok(ScalarMap { width: px.width, height: px.height, values, warnings })
+    Ok(ScalarMap {
+        width: px.width,
+        height: px.height,
+        values,
+        warnings,
+    })
 }
 
 fn first_colour_texel(px: &Pixels<'_>) -> Option<usize> {
@@ -125,7 +130,11 @@ pub enum PowerSource {
     Constant(f32),
     /// A map of powers: `p = value · scale` (`scale` finite, `> 0`; e.g. 10000 for a `[0, 1]`
     /// 16-bit map of powers up to 10000).
-    PowerMap { path: PathBuf, scale: f32, channel: MapChannel },
+    PowerMap {
+        path: PathBuf,
+        scale: f32,
+        channel: MapChannel,
+    },
     /// A perceptual-roughness map: `p = power_from_roughness(ρ)`.
     RoughnessMap { path: PathBuf, channel: MapChannel },
     /// A gloss (smoothness) map: `ρ = 1 − gloss`, then as roughness.
@@ -147,7 +156,11 @@ impl PowerSource {
         }
         match self {
             PowerSource::Constant(p) => format!("power={p}"),
-            PowerSource::PowerMap { path, scale, channel } => {
+            PowerSource::PowerMap {
+                path,
+                scale,
+                channel,
+            } => {
                 format!("power-map={}{}*{scale}", path.display(), ch(*channel))
             }
             PowerSource::RoughnessMap { path, channel } => {
@@ -206,10 +219,17 @@ pub fn load_lobes(
 
     let powers: Vec<f32> = match power {
         PowerSource::Constant(p) => vec![clamp(*p as f64); n],
-        PowerSource::PowerMap { path, scale, channel } => {
+        PowerSource::PowerMap {
+            path,
+            scale,
+            channel,
+        } => {
             let map = read_matching(path, *channel, normal, normals.width, normals.height)?;
             warnings.extend(map.warnings.iter().cloned());
-            map.values.iter().map(|&v| clamp(v as f64 * *scale as f64)).collect()
+            map.values
+                .iter()
+                .map(|&v| clamp(v as f64 * *scale as f64))
+                .collect()
         }
         PowerSource::RoughnessMap { path, channel } => {
             let map = read_matching(path, *channel, normal, normals.width, normals.height)?;
@@ -235,7 +255,11 @@ pub fn load_lobes(
         .zip(&powers)
         .map(|(&n, &p)| Lobe { n, k: ks, p })
         .collect();
-    let map = LobeMap { width: normals.width, height: normals.height, lobes };
+    let map = LobeMap {
+        width: normals.width,
+        height: normals.height,
+        lobes,
+    };
     Ok((map, warnings, normals.fixed_invalid))
 }
 
@@ -263,7 +287,12 @@ fn read_matching(
         let w = map.width as usize;
         return Err(IoError::invalid(
             path,
-            format!("negative value {} at texel ({}, {})", map.values[t], t % w, t / w),
+            format!(
+                "negative value {} at texel ({}, {})",
+                map.values[t],
+                t % w,
+                t / w
+            ),
         ));
     }
     Ok(map)

@@ -5,8 +5,8 @@ mod common;
 
 use common::{assert_chains_bit_equal, random_chain, u32_at, u64_at, Rng};
 use mipfit_io::{
-    decode_chain_ktx2, decode_chain_ktx2_with_k, encode_chain_ktx2, encode_k_ktx2, k_companion_path,
-    ktx2_info, read_chain, validate_ktx2, write_chain, ErrorKind, IoError,
+    decode_chain_ktx2, decode_chain_ktx2_with_k, encode_chain_ktx2, encode_k_ktx2,
+    k_companion_path, ktx2_info, read_chain, validate_ktx2, write_chain, ErrorKind, IoError,
 };
 
 fn keys(bytes: &[u8]) -> Vec<(String, String)> {
@@ -32,10 +32,16 @@ fn npot_5x3_round_trips_bit_exactly() {
 fn layout_is_exact() {
     let chain = random_chain(5, 3, 2, |_, _| 0.75);
     let b = encode_chain_ktx2(&chain);
-    assert_eq!(&b[..12], &[0xAB, 0x4B, 0x54, 0x58, 0x20, 0x32, 0x30, 0xBB, 0x0D, 0x0A, 0x1A, 0x0A]);
+    assert_eq!(
+        &b[..12],
+        &[0xAB, 0x4B, 0x54, 0x58, 0x20, 0x32, 0x30, 0xBB, 0x0D, 0x0A, 0x1A, 0x0A]
+    );
     let header: Vec<u32> = (0..13).map(|i| u32_at(&b, 12 + 4 * i)).collect();
     // vkFormat, typeSize, w, h, depth, layers, faces, levels, scheme, dfd off/len.
-    assert_eq!(&header[..11], &[109, 4, 5, 3, 0, 0, 1, 3, 0, 80 + 3 * 24, 92]);
+    assert_eq!(
+        &header[..11],
+        &[109, 4, 5, 3, 0, 0, 1, 3, 0, 80 + 3 * 24, 92]
+    );
     assert_eq!(header[11], 80 + 3 * 24 + 92, "KVD follows the DFD");
     assert_eq!((u64_at(&b, 64), u64_at(&b, 72)), (0, 0), "no SGD");
 
@@ -51,7 +57,10 @@ fn layout_is_exact() {
         assert_eq!((len, ulen), (sizes[l], sizes[l]), "level {l}");
         assert_eq!(off % 16, 0, "level {l} alignment");
     }
-    assert!(idx[2].0 < idx[1].0 && idx[1].0 < idx[0].0, "smallest level stored first");
+    assert!(
+        idx[2].0 < idx[1].0 && idx[1].0 < idx[0].0,
+        "smallest level stored first"
+    );
     let kvd_end = (header[11] + header[12]) as u64;
     assert_eq!(idx[2].0, kvd_end.div_ceil(16) * 16);
     assert_eq!(idx[0].0 + idx[0].1, b.len() as u64);
@@ -59,7 +68,9 @@ fn layout_is_exact() {
     // Level 0 texel (1, 0) = (n, p) of lobe 1, little-endian f32.
     let lobe = chain.levels[0].lobes[1];
     let at = idx[0].0 as usize + 16;
-    let v: Vec<f32> = (0..4).map(|i| f32::from_bits(u32_at(&b, at + 4 * i))).collect();
+    let v: Vec<f32> = (0..4)
+        .map(|i| f32::from_bits(u32_at(&b, at + 4 * i)))
+        .collect();
     assert_eq!(v, vec![lobe.n[0], lobe.n[1], lobe.n[2], lobe.p]);
 
     // Key/value data: sorted by key bytes, NUL-terminated values.
@@ -100,14 +111,20 @@ fn ktx2_crate_reads_our_files() {
         assert_eq!(header.format, Some(ktx2::Format::R32G32B32A32_SFLOAT));
         assert_eq!((header.pixel_width, header.pixel_height), (w, h));
         assert_eq!(header.level_count as usize, chain.levels.len());
-        assert_eq!(reader.transfer_function(), Some(ktx2::TransferFunction::Linear));
+        assert_eq!(
+            reader.transfer_function(),
+            Some(ktx2::TransferFunction::Linear)
+        );
         assert_eq!(reader.color_primaries(), Some(ktx2::ColorPrimaries::BT709));
         for (level, data) in chain.levels.iter().zip(reader.levels()) {
             assert_eq!(data.data.len(), level.lobes.len() * 16);
             let p0 = f32::from_le_bytes(data.data[12..16].try_into().unwrap());
             assert_eq!(p0.to_bits(), level.lobes[0].p.to_bits());
         }
-        assert_eq!(reader.writer().map(|w| w.trim_end_matches('\0')), Some(mipfit_io::ktx2_write::WRITER));
+        assert_eq!(
+            reader.writer().map(|w| w.trim_end_matches('\0')),
+            Some(mipfit_io::ktx2_write::WRITER)
+        );
         assert!(validate_ktx2(&bytes).is_empty(), "{w}x{h}");
         assert_chains_bit_equal(&chain, &decode_chain_ktx2(&bytes).unwrap());
     }
@@ -122,9 +139,15 @@ fn per_texel_k_uses_a_companion_file() {
     assert!(validate_ktx2(&main).is_empty());
     assert_eq!(validate_ktx2(&k), Vec::<String>::new());
     let kinfo = ktx2_info(&k).unwrap();
-    assert_eq!((kinfo.vk_format, kinfo.type_size, kinfo.level_count), (100, 4, 3));
+    assert_eq!(
+        (kinfo.vk_format, kinfo.type_size, kinfo.level_count),
+        (100, 4, 3)
+    );
     assert_eq!(kinfo.levels[0].byte_length, 6 * 3 * 4);
-    assert_eq!(ktx2_info(&main).unwrap().value("mipfit.ks"), Some("per-texel"));
+    assert_eq!(
+        ktx2_info(&main).unwrap().value("mipfit.ks"),
+        Some("per-texel")
+    );
 
     let e = decode_chain_ktx2(&main).unwrap_err();
     assert!(e.contains("per-texel"), "{e}");
@@ -142,7 +165,11 @@ fn per_texel_k_uses_a_companion_file() {
     let other = random_chain(3, 3, 5, |l, t| (l + t) as f32);
     std::fs::write(k_companion_path(&path), encode_k_ktx2(&other)).unwrap();
     let e = read_chain(&path).unwrap_err();
-    assert!(e.to_string().starts_with(&k_companion_path(&path).display().to_string()), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with(&k_companion_path(&path).display().to_string()),
+        "{e}"
+    );
     assert_eq!(e.kind(), ErrorKind::InvalidInput);
 
     // A missing companion is an I/O error on the companion.
@@ -157,7 +184,10 @@ fn write_chain_refuses_existing_and_leaves_nothing_behind() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("out.ktx2");
     let chain = random_chain(4, 4, 6, |_, _| 1.0);
-    assert_eq!(write_chain(&path, &chain, false).unwrap(), vec![path.clone()]);
+    assert_eq!(
+        write_chain(&path, &chain, false).unwrap(),
+        vec![path.clone()]
+    );
     let e = write_chain(&path, &chain, false).unwrap_err();
     assert!(matches!(e, IoError::OutputExists { .. }), "{e}");
     assert_eq!(e.kind(), ErrorKind::InvalidInput);
@@ -198,34 +228,53 @@ fn validator_finds_planted_problems() {
 
     let mut trailing = good.clone();
     trailing.extend_from_slice(&[0; 16]);
-    assert!(validate_ktx2(&trailing).iter().any(|p| p.contains("after the end of level 0")));
+    assert!(validate_ktx2(&trailing)
+        .iter()
+        .any(|p| p.contains("after the end of level 0")));
 
     let mut type_size = good.clone();
     type_size[16] = 2;
-    assert!(validate_ktx2(&type_size).iter().any(|p| p.contains("typeSize")));
+    assert!(validate_ktx2(&type_size)
+        .iter()
+        .any(|p| p.contains("typeSize")));
 
     let mut dfd = good.clone();
     dfd[80 + 3 * 24 + 4 + 10] = 2; // transfer function sRGB
-    assert!(validate_ktx2(&dfd).iter().any(|p| p.contains("DFD differs")));
+    assert!(validate_ktx2(&dfd)
+        .iter()
+        .any(|p| p.contains("DFD differs")));
 
     let mut unsorted = good.clone();
     // Rename the first key "KTXorientation" to "zTXorientation": it now sorts after "KTXwriter".
     let first_key = kvd_off + 4;
     assert_eq!(&unsorted[first_key..first_key + 3], b"KTX");
     unsorted[first_key] = b'z';
-    assert!(validate_ktx2(&unsorted).iter().any(|p| p.contains("not sorted")));
+    assert!(validate_ktx2(&unsorted)
+        .iter()
+        .any(|p| p.contains("not sorted")));
 
     let mut unterminated = good.clone();
     let len = u32_at(&good, kvd_off) as usize; // "KTXorientation\0rd\0" = 18
     unterminated[kvd_off + 4 + len - 1] = b'x';
-    assert!(validate_ktx2(&unterminated).iter().any(|p| p.contains("NUL-terminated")));
+    assert!(validate_ktx2(&unterminated)
+        .iter()
+        .any(|p| p.contains("NUL-terminated")));
 
     let mut misaligned = good.clone();
     let off = u64_at(&good, 80) + 4;
     misaligned[80..88].copy_from_slice(&off.to_le_bytes());
-    assert!(validate_ktx2(&misaligned).iter().any(|p| p.contains("not a multiple of 16")));
+    assert!(validate_ktx2(&misaligned)
+        .iter()
+        .any(|p| p.contains("not a multiple of 16")));
 
-    for bad in [&trailing, &type_size, &dfd, &unsorted, &unterminated, &misaligned] {
+    for bad in [
+        &trailing,
+        &type_size,
+        &dfd,
+        &unsorted,
+        &unterminated,
+        &misaligned,
+    ] {
         assert!(decode_chain_ktx2(bad).is_err());
     }
 }
@@ -235,7 +284,10 @@ fn validator_finds_planted_problems() {
 /// file never decodes.
 #[test]
 fn mutated_files_never_panic() {
-    let chains = [random_chain(5, 3, 10, |_, _| 1.0), random_chain(4, 4, 11, |l, t| (l + t) as f32)];
+    let chains = [
+        random_chain(5, 3, 10, |_, _| 1.0),
+        random_chain(4, 4, 11, |l, t| (l + t) as f32),
+    ];
     let files: Vec<Vec<u8>> = vec![
         encode_chain_ktx2(&chains[0]),
         encode_chain_ktx2(&chains[1]),
@@ -293,12 +345,18 @@ fn info_reports_levels_and_values() {
     let chain = random_chain(6, 3, 13, |_, _| 2.0);
     let bytes = encode_chain_ktx2(&chain);
     let info = ktx2_info(&bytes).unwrap();
-    assert_eq!((info.pixel_width, info.pixel_height, info.level_count), (6, 3, 3));
+    assert_eq!(
+        (info.pixel_width, info.pixel_height, info.level_count),
+        (6, 3, 3)
+    );
     let dims: Vec<(u32, u32)> = info.levels.iter().map(|l| (l.width, l.height)).collect();
     assert_eq!(dims, vec![(6, 3), (3, 1), (1, 1)]);
     assert_eq!(info.value("mipfit.ks"), Some("2"));
     let dfd = info.dfd.as_ref().unwrap();
-    assert_eq!((dfd.color_model, dfd.color_primaries, dfd.transfer_function), (1, 1, 1));
+    assert_eq!(
+        (dfd.color_model, dfd.color_primaries, dfd.transfer_function),
+        (1, 1, 1)
+    );
     assert_eq!(dfd.bytes_planes[0], 16);
     assert_eq!(dfd.samples.len(), 4);
     for (i, s) in dfd.samples.iter().enumerate() {
@@ -309,5 +367,8 @@ fn info_reports_levels_and_values() {
         assert_eq!((s.sample_lower, s.sample_upper), (0xBF80_0000, 0x3F80_0000));
     }
     assert!(ktx2_info(&bytes[..79]).is_err());
-    assert!(ktx2_info(b"not a ktx2 file at all, but long enough to hold a header of eighty bytes!!!!!!!").is_err());
+    assert!(ktx2_info(
+        b"not a ktx2 file at all, but long enough to hold a header of eighty bytes!!!!!!!"
+    )
+    .is_err());
 }

@@ -73,20 +73,39 @@ fn ktx2check_accepts_our_files() {
     let dir = tempfile::tempdir().unwrap();
     let (files, bad) = sample_files(dir.path());
     for file in &files {
-        let out = Command::new(&tool).arg(file).output().expect("run ktx2check");
+        let out = Command::new(&tool)
+            .arg(file)
+            .output()
+            .expect("run ktx2check");
         println!("ktx2check {}: {}", file.display(), show(&out));
-        assert!(out.status.success(), "ktx2check rejected {}:\n{}", file.display(), show(&out));
+        assert!(
+            out.status.success(),
+            "ktx2check rejected {}:\n{}",
+            file.display(),
+            show(&out)
+        );
         let stdout = String::from_utf8_lossy(&out.stdout);
         for line in stdout.lines().map(str::trim) {
             let expected = line.is_empty()
                 || line.starts_with("Issues in: ")
-                || (line.starts_with("WARNING: Custom metadata \"mipfit.") && line.ends_with("\" found."));
-            assert!(expected, "ktx2check reported an issue in {}: {line}", file.display());
+                || (line.starts_with("WARNING: Custom metadata \"mipfit.")
+                    && line.ends_with("\" found."));
+            assert!(
+                expected,
+                "ktx2check reported an issue in {}: {line}",
+                file.display()
+            );
         }
     }
-    let out = Command::new(&tool).arg(&bad).output().expect("run ktx2check");
+    let out = Command::new(&tool)
+        .arg(&bad)
+        .output()
+        .expect("run ktx2check");
     println!("ktx2check {} (must fail): {}", bad.display(), show(&out));
-    assert!(!out.status.success(), "ktx2check accepted a corrupt typeSize");
+    assert!(
+        !out.status.success(),
+        "ktx2check accepted a corrupt typeSize"
+    );
 }
 
 #[test]
@@ -103,10 +122,26 @@ fn ktx_parse_accepts_our_files() {
     }
     let dir = tempfile::tempdir().unwrap();
     let (files, bad) = sample_files(dir.path());
-    let out = Command::new("node").arg(&script).args(&files).output().expect("run node");
+    let out = Command::new("node")
+        .arg(&script)
+        .args(&files)
+        .output()
+        .expect("run node");
     println!("check-ktx-parse: {}", show(&out));
-    assert!(out.status.success(), "check-ktx-parse rejected our files:\n{}", show(&out));
-    let out = Command::new("node").arg(&script).arg(&bad).output().expect("run node");
+    assert!(
+        out.status.success(),
+        "check-ktx-parse rejected our files:\n{}",
+        show(&out)
+    );
+    let out = Command::new("node")
+        .arg(&script)
+        .arg(&bad)
+        .output()
+        .expect("run node");
     println!("check-ktx-parse (must fail): {}", show(&out));
-    assert_eq!(out.status.code(), Some(1), "check-ktx-parse accepted a corrupt typeSize");
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "check-ktx-parse accepted a corrupt typeSize"
+    );
 }

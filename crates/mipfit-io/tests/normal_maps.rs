@@ -6,8 +6,14 @@ use std::path::Path;
 use image::{ImageBuffer, Luma, LumaA, Rgb, Rgba};
 use mipfit_io::{read_normal_map, ErrorKind, IoError, NormalReadOptions, NormalY};
 
-const UP: NormalReadOptions = NormalReadOptions { y: NormalY::Up, fix_invalid: false };
-const DOWN: NormalReadOptions = NormalReadOptions { y: NormalY::Down, fix_invalid: false };
+const UP: NormalReadOptions = NormalReadOptions {
+    y: NormalY::Up,
+    fix_invalid: false,
+};
+const DOWN: NormalReadOptions = NormalReadOptions {
+    y: NormalY::Down,
+    fix_invalid: false,
+};
 
 fn unit(v: [f64; 3]) -> [f64; 3] {
     let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
@@ -69,7 +75,12 @@ fn png8_y_up_and_down() {
         assert!(dn.warnings.is_empty(), "{:?}", dn.warnings);
         assert_eq!(dn.fixed_invalid, 0);
         for (t, want) in directions().into_iter().enumerate() {
-            assert_close(dn.normals[t], want, 1.0 / 255.0, &format!("{} texel {t}", path.display()));
+            assert_close(
+                dn.normals[t],
+                want,
+                1.0 / 255.0,
+                &format!("{} texel {t}", path.display()),
+            );
         }
     }
     // Reading a DirectX map as OpenGL mirrors y.
@@ -84,7 +95,12 @@ fn png16_and_rgba_alpha_ignored() {
     let d = directions();
     let img: ImageBuffer<Rgba<u16>, Vec<u16>> = ImageBuffer::from_fn(2, 3, |x, y| {
         let n = d[(y * 2 + x) as usize];
-        Rgba([encode16(n[0]), encode16(n[1]), encode16(n[2]), (x * 1000) as u16])
+        Rgba([
+            encode16(n[0]),
+            encode16(n[1]),
+            encode16(n[2]),
+            (x * 1000) as u16,
+        ])
     });
     img.save(&path).unwrap();
     let dn = read_normal_map(&path, &UP).unwrap();
@@ -94,7 +110,12 @@ fn png16_and_rgba_alpha_ignored() {
     }
     let dn = read_normal_map(&path, &DOWN).unwrap();
     for (t, want) in d.iter().enumerate() {
-        assert_close(dn.normals[t], [want[0], -want[1], want[2]], 1.0 / 20000.0, &format!("texel {t}"));
+        assert_close(
+            dn.normals[t],
+            [want[0], -want[1], want[2]],
+            1.0 / 20000.0,
+            &format!("texel {t}"),
+        );
     }
 }
 
@@ -143,14 +164,21 @@ fn two_channel_reconstructs_z() {
         assert_close(dn.normals[t], *want, tol, &format!("texel {t}"));
     }
     let dn = read_normal_map(&path, &DOWN).unwrap();
-    assert_close(dn.normals[2], [d[2][0], -d[2][1], d[2][2]], 2.0 / 255.0, "la down");
+    assert_close(
+        dn.normals[2],
+        [d[2][0], -d[2][1], d[2][2]],
+        2.0 / 255.0,
+        "la down",
+    );
 }
 
 #[test]
 fn grey_is_unsupported() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("grey.png");
-    ImageBuffer::from_pixel(2, 2, Luma([128u8])).save(&path).unwrap();
+    ImageBuffer::from_pixel(2, 2, Luma([128u8]))
+        .save(&path)
+        .unwrap();
     let e = read_normal_map(&path, &UP).unwrap_err();
     assert!(matches!(e, IoError::Unsupported { .. }), "{e}");
     assert!(e.to_string().contains("single-channel"), "{e}");
@@ -159,33 +187,52 @@ fn grey_is_unsupported() {
 #[test]
 fn srgb_and_gamma_chunks_warn_once() {
     let dir = tempfile::tempdir().unwrap();
-    let write = |name: &str, setup: &dyn Fn(&mut png::Encoder<'_, std::io::BufWriter<std::fs::File>>)| {
-        let path = dir.path().join(name);
-        let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
-        let mut enc = png::Encoder::new(file, 2, 1);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        setup(&mut enc);
-        let mut w = enc.write_header().unwrap();
-        w.write_image_data(&[128, 128, 255, 255, 128, 128]).unwrap();
-        w.finish().unwrap();
-        path
-    };
-    let srgb = write("srgb.png", &|e| e.set_source_srgb(png::SrgbRenderingIntent::Perceptual));
-    let gamma = write("gamma.png", &|e| e.set_source_gamma(png::ScaledFloat::new(1.0 / 2.2)));
-    let linear = write("linear.png", &|e| e.set_source_gamma(png::ScaledFloat::from_scaled(100_000)));
+    let write =
+        |name: &str, setup: &dyn Fn(&mut png::Encoder<'_, std::io::BufWriter<std::fs::File>>)| {
+            let path = dir.path().join(name);
+            let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+            let mut enc = png::Encoder::new(file, 2, 1);
+            enc.set_color(png::ColorType::Rgb);
+            enc.set_depth(png::BitDepth::Eight);
+            setup(&mut enc);
+            let mut w = enc.write_header().unwrap();
+            w.write_image_data(&[128, 128, 255, 255, 128, 128]).unwrap();
+            w.finish().unwrap();
+            path
+        };
+    let srgb = write("srgb.png", &|e| {
+        e.set_source_srgb(png::SrgbRenderingIntent::Perceptual)
+    });
+    let gamma = write("gamma.png", &|e| {
+        e.set_source_gamma(png::ScaledFloat::new(1.0 / 2.2))
+    });
+    let linear = write("linear.png", &|e| {
+        e.set_source_gamma(png::ScaledFloat::from_scaled(100_000))
+    });
     let plain = write("plain.png", &|_| {});
     for path in [&srgb, &gamma] {
         let dn = read_normal_map(path, &UP).unwrap();
         assert_eq!(dn.warnings.len(), 1, "{:?}", dn.warnings);
         let w = &dn.warnings[0];
         assert!(w.starts_with(&path.display().to_string()), "{w}");
-        assert!(w.ends_with("file declares sRGB/gamma; decoded as linear data"), "{w}");
+        assert!(
+            w.ends_with("file declares sRGB/gamma; decoded as linear data"),
+            "{w}"
+        );
         // Decoded linearly all the same.
-        assert_close(dn.normals[1], unit([1.0, 2.0 * 128.0 / 255.0 - 1.0, 2.0 * 128.0 / 255.0 - 1.0]), 1e-6, "linear");
+        assert_close(
+            dn.normals[1],
+            unit([1.0, 2.0 * 128.0 / 255.0 - 1.0, 2.0 * 128.0 / 255.0 - 1.0]),
+            1e-6,
+            "linear",
+        );
     }
     for path in [&linear, &plain] {
-        assert!(read_normal_map(path, &UP).unwrap().warnings.is_empty(), "{}", path.display());
+        assert!(
+            read_normal_map(path, &UP).unwrap().warnings.is_empty(),
+            "{}",
+            path.display()
+        );
     }
 }
 
@@ -200,17 +247,26 @@ fn exr_unsigned_and_signed() {
     let d = directions();
     // [0, 1]-encoded: N = 2v − 1.
     let enc = dir.path().join("encoded.exr");
-    write_exr(&enc, 3, 2, |x, y| d[(y * 3 + x) as usize].map(|c| (c * 0.5 + 0.5) as f32));
+    write_exr(&enc, 3, 2, |x, y| {
+        d[(y * 3 + x) as usize].map(|c| (c * 0.5 + 0.5) as f32)
+    });
     let dn = read_normal_map(&enc, &UP).unwrap();
     for (t, want) in d.iter().enumerate() {
         assert_close(dn.normals[t], *want, 1e-6, &format!("encoded texel {t}"));
     }
     // Signed (some value negative): N = v, and still renormalized.
     let signed = dir.path().join("signed.exr");
-    write_exr(&signed, 3, 2, |x, y| d[(y * 3 + x) as usize].map(|c| (2.0 * c) as f32));
+    write_exr(&signed, 3, 2, |x, y| {
+        d[(y * 3 + x) as usize].map(|c| (2.0 * c) as f32)
+    });
     let dn = read_normal_map(&signed, &DOWN).unwrap();
     for (t, want) in d.iter().enumerate() {
-        assert_close(dn.normals[t], [want[0], -want[1], want[2]], 1e-6, &format!("signed texel {t}"));
+        assert_close(
+            dn.normals[t],
+            [want[0], -want[1], want[2]],
+            1e-6,
+            &format!("signed texel {t}"),
+        );
     }
 }
 
@@ -229,9 +285,19 @@ fn invalid_normals_error_or_fix() {
     assert_eq!(e.kind(), ErrorKind::InvalidInput);
     assert_eq!(
         e.to_string(),
-        format!("{}: 3 invalid normals (zero length or not finite), first at texel (1, 0)", path.display())
+        format!(
+            "{}: 3 invalid normals (zero length or not finite), first at texel (1, 0)",
+            path.display()
+        )
     );
-    let dn = read_normal_map(&path, &NormalReadOptions { y: NormalY::Up, fix_invalid: true }).unwrap();
+    let dn = read_normal_map(
+        &path,
+        &NormalReadOptions {
+            y: NormalY::Up,
+            fix_invalid: true,
+        },
+    )
+    .unwrap();
     assert_eq!(dn.fixed_invalid, 3);
     assert_eq!(dn.normals[1], [0.0, 0.0, 1.0]);
     assert_eq!(dn.normals[6], [0.0, 0.0, 1.0]);

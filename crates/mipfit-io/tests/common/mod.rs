@@ -48,13 +48,24 @@ pub fn random_chain(w: u32, h: u32, seed: u64, k: impl Fn(usize, usize) -> f32) 
                     let y = rng.f32() * 1.2 - 0.6;
                     let z = (1.0 - x * x - y * y).max(0.05).sqrt();
                     let len = (x * x + y * y + z * z).sqrt();
-                    Lobe { n: [x / len, y / len, z / len], k: k(l as usize, t), p: 1.0 + 1000.0 * rng.f32() }
+                    Lobe {
+                        n: [x / len, y / len, z / len],
+                        k: k(l as usize, t),
+                        p: 1.0 + 1000.0 * rng.f32(),
+                    }
                 })
                 .collect();
-            LobeMap { width: lw, height: lh, lobes }
+            LobeMap {
+                width: lw,
+                height: lh,
+                lobes,
+            }
         })
         .collect();
-    ParamChain { levels, info: info() }
+    ParamChain {
+        levels,
+        info: info(),
+    }
 }
 
 /// Bit-exact comparison of two chains (f32 `==` would hide -0.0 vs 0.0).
@@ -65,7 +76,15 @@ pub fn assert_chains_bit_equal(a: &ParamChain, b: &ParamChain) {
         assert_eq!((x.width, x.height), (y.width, y.height), "level {l}");
         assert_eq!(x.lobes.len(), y.lobes.len(), "level {l}");
         for (t, (p, q)) in x.lobes.iter().zip(&y.lobes).enumerate() {
-            let bits = |l: &Lobe| [l.n[0].to_bits(), l.n[1].to_bits(), l.n[2].to_bits(), l.k.to_bits(), l.p.to_bits()];
+            let bits = |l: &Lobe| {
+                [
+                    l.n[0].to_bits(),
+                    l.n[1].to_bits(),
+                    l.n[2].to_bits(),
+                    l.k.to_bits(),
+                    l.p.to_bits(),
+                ]
+            };
             assert_eq!(bits(p), bits(q), "level {l} texel {t}");
         }
     }
