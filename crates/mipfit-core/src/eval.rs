@@ -8,9 +8,9 @@
 //! Independence from the fitter: (1) the target is rebuilt from the level-0 lobes of the
 //! footprint with exact coverage weights, not from the fitter's compressed mixture; identical
 //! lobes are merged exactly, and where a footprint holds more than [`EvalOptions::max_lobes`]
-//! distinct lobes, lobes are binned on a grid of side `δ` in `(N_x, N_y)` and `ln p`, with `δ`
-//! chosen so that `δ·sqrt(p_max) ≤ 0.05` whenever the budget allows (a shape change of order
-//! `(δ√p)²/8 ≈ 3·10⁻⁴` of the lobe); the `δ√p` reached is reported. (2) The directions are
+//! distinct lobes, lobes are binned in cells of side `β/√p` in `(N_x, N_y)` (a fraction `β` of
+//! each lobe's own width) and 0.1 in `ln p`, with `β` from 0.05 up until the budget is met (a
+//! shape change of order `β²/8` of a lobe); the `β` reached is reported as `binning`. (2) The directions are
 //! importance samples of the target's squared lobes, of each scored lobe, and of the uniform
 //! hemisphere, mapped from an R2 sequence rotated per texel: none coincides with the fitter's
 //! Gauss–Laguerre nodes, and there are hundreds per texel instead of tens per pair.
@@ -32,7 +32,8 @@ pub struct EvalOptions {
     pub integral: ErrorIntegral,
     /// Most texels scored per level (evenly spread); default 48.
     pub max_texels: usize,
-    /// Most distinct target lobes per texel before binning; default 768.
+    /// Most distinct target lobes per texel before binning; default 4096 (binning then stays
+    /// below β ≈ 0.3 on the real maps; at β ≈ 3 the estimate is meaningless).
     pub max_lobes: usize,
     /// Samples of the target's lobes, of the uniform hemisphere, and of each scored lobe.
     pub target_samples: usize,
@@ -45,7 +46,7 @@ impl Default for EvalOptions {
         EvalOptions {
             integral: ErrorIntegral::Eq4,
             max_texels: 48,
-            max_lobes: 768,
+            max_lobes: 4096,
             target_samples: 384,
             uniform_samples: 128,
             lobe_samples: 128,
@@ -104,13 +105,18 @@ fn exact_target(level0: &LobeMap, level: u32, x: u32, y: u32, max_lobes: usize) 
     if lobes.len() <= max_lobes {
         return (lobes, 0.0);
     }
-    // Binning, finest first.
-    let mut delta = 0.05 / p_max.max(1.0).sqrt();
+    // Binning, finest first: cells of side β/√p in (N_x, N_y) — a fixed fraction β of each
+    // lobe's own width, so sharp and broad lobes are binned alike — and 0.1 in ln p.
+    let _ = p_max;
+    let mut beta = 0.05;
     loop {
         let mut bins: HashMap<(i64, i64, i64), TLobe> = HashMap::new();
         let mut border: Vec<(i64, i64, i64)> = Vec::new();
         for l in &lobes {
-            let key = ((l.n[0] / delta).floor() as i64, (l.n[1] / delta).floor() as i64, (l.p.ln() * 16.0).floor() as i64);
+            let lp = (l.p.max(1e-3).ln() / 0.1).floor();
+            // Bin width from the band's lower power, the same for all its members.
+            let cell = beta / (lp * 0.1).exp().max(1.0).sqrt();
+            let key = ((l.n[0] / cell).floor() as i64, (l.n[1] / cell).floor() as i64, lp as i64);
             let b = bins.entry(key).or_insert_with(|| {
                 border.push(key);
                 TLobe { n: [0.0; 3], p: 0.0, c: 0.0 }
@@ -122,7 +128,7 @@ fn exact_target(level0: &LobeMap, level: u32, x: u32, y: u32, max_lobes: usize) 
             b.p += l.c * l.p;
             b.c += l.c;
         }
-        if bins.len() <= max_lobes || delta > 0.5 {
+        if bins.len() <= max_lobes || beta > 4.0 {
             let out = border
                 .iter()
                 .map(|k| {
@@ -131,9 +137,9 @@ fn exact_target(level0: &LobeMap, level: u32, x: u32, y: u32, max_lobes: usize) 
                     TLobe { n: [b.n[0] / len, b.n[1] / len, b.n[2] / len], p: b.p / b.c, c: b.c }
                 })
                 .collect();
-            return (out, delta * p_max.sqrt());
+            return (out, beta);
         }
-        delta *= 1.5;
+        beta *= 1.25;
     }
 }
 

@@ -8,7 +8,7 @@
 //! is `p = (2R − 1)/(1 − R)`.
 //!
 //! Representation and its error bound: a texel's target keeps every distinct lobe of its
-//! footprint while there are at most [`MAX_COMPONENTS`] of them (exact: levels 1 and 2 of any
+//! footprint while there are at most [`components_for_level`] of them (exact: levels 1 and 2 of any
 //! chain, and every level of maps with few distinct lobes such as stripes). Beyond that the
 //! components are clustered (farthest-point seeds in a width-relative metric, then nearest-seed
 //! assignment) and each cluster is merged by moment matching, which preserves the target's
@@ -24,9 +24,18 @@
 use crate::chain::LobeMap;
 use crate::footprint::LevelPlan;
 
-/// Most components kept per texel. 16 keeps levels 1 and 2 exact and costs at most 17 pair
+/// Fewest components kept per texel. 16 keeps levels 1 and 2 exact and costs at most 17 pair
 /// integrals per error evaluation.
 pub const MAX_COMPONENTS: usize = 16;
+/// Most components kept per texel on small levels (see [`components_for_level`]).
+pub const MAX_COMPONENTS_SMALL_LEVELS: usize = 64;
+
+/// Components kept per texel on a level of `texels` texels: [`MAX_COMPONENTS`], raised towards
+/// [`MAX_COMPONENTS_SMALL_LEVELS`] while `texels × K` stays under 2¹⁸, so that coarse levels
+/// (large, varied footprints) keep more of their shape at a bounded cost per level.
+pub fn components_for_level(texels: usize) -> usize {
+    ((1usize << 18) / texels.max(1)).clamp(MAX_COMPONENTS, MAX_COMPONENTS_SMALL_LEVELS)
+}
 
 /// One component of a target mixture: `c · max(0, n·H)^p`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -93,14 +102,16 @@ fn distance(a: &Comp, b: &Comp) -> f64 {
     let cosang = a.n[0] * b.n[0] + a.n[1] * b.n[1] + a.n[2] * b.n[2];
     let hp = a.p * b.p / (a.p + b.p);
     let lr = (a.p / b.p).ln();
-    2.0 * hp * (1.0 - cosang).max(0.0) + 0.25 * lr * lr
+    // A factor e in power is as far as about one lobe width in direction: merging lobes of
+    // different sharpness changes the shape the most.
+    2.0 * hp * (1.0 - cosang).max(0.0) + lr * lr
 }
 
 /// Reduces `comps` to at most `max` components (see the module docs). Deterministic: ties go
 /// to the lower index.
 pub fn compress(comps: &mut Vec<Comp>, max: usize) {
-    // Exact duplicates first (common: quantized 8-bit normals, constant power).
-    if comps.len() > max {
+    // Exact duplicates first (common: quantized 8-bit normals, constant power, flat areas).
+    {
         let mut out: Vec<Comp> = Vec::with_capacity(comps.len());
         let mut rest = comps.len();
         'outer: for (idx, c) in comps.iter().enumerate() {
@@ -123,13 +134,62 @@ pub fn compress(comps: &mut Vec<Comp>, max: usize) {
     if comps.len() <= max {
         return;
     }
-    // Farthest-point seeds, weighted by sqrt(energy) so faint outliers do not take seeds.
+    // Power bands (a factor e^{1/2} wide, widened until there are at most max/2 of them):
+    // clusters never mix lobes of very different sharpness, whose moment-matched merge would
+    // replace a spike on a broad base by one medium lobe.
+    let mut width = 0.5f64;
+    let bands = loop {
+        let mut keys: Vec<i64> = comps.iter().map(|c| (c.p.ln() / width).floor() as i64).collect();
+        keys.sort_unstable();
+        keys.dedup();
+        if keys.len() <= (max / 2).max(1) {
+            break keys;
+        }
+        width *= 2.0;
+    };
+    let band_of = |c: &Comp| bands.binary_search(&((c.p.ln() / width).floor() as i64)).unwrap_or(0);
+    let mut members: Vec<Vec<Comp>> = vec![Vec::new(); bands.len()];
+    for c in comps.iter() {
+        members[band_of(c)].push(*c);
+    }
+    // Budget per band ∝ its energy, at least one each (largest remainder, ties to the lower band).
+    let energy: Vec<f64> = members.iter().map(|m| m.iter().map(Comp::energy).sum::<f64>().max(0.0)).collect();
+    let total: f64 = energy.iter().sum::<f64>().max(1e-300);
+    let spare = max - bands.len();
+    let mut budget: Vec<usize> = energy.iter().map(|e| 1 + (e / total * spare as f64).floor() as usize).collect();
+    let mut left = max - budget.iter().sum::<usize>();
+    let mut order: Vec<usize> = (0..bands.len()).collect();
+    order.sort_by(|&a, &b| {
+        let fa = energy[a] / total * spare as f64;
+        let fb = energy[b] / total * spare as f64;
+        (fb - fb.floor()).total_cmp(&(fa - fa.floor())).then(a.cmp(&b))
+    });
+    for &b in &order {
+        if left == 0 {
+            break;
+        }
+        budget[b] += 1;
+        left -= 1;
+    }
+    let mut out = Vec::with_capacity(max);
+    for (m, k) in members.iter().zip(budget) {
+        cluster_into(m, k.min(m.len()), &mut out);
+    }
+    *comps = out;
+}
+
+/// Clusters `comps` into at most `k` merged components (farthest-point seeds weighted by
+/// sqrt(energy), nearest-seed assignment, one Lloyd step), appending them to `out`.
+fn cluster_into(comps: &[Comp], k: usize, out: &mut Vec<Comp>) {
+    if comps.len() <= k {
+        out.extend_from_slice(comps);
+        return;
+    }
     let energy: Vec<f64> = comps.iter().map(|c| c.energy().max(0.0).sqrt()).collect();
     let first = (0..comps.len()).fold(0, |best, i| if energy[i] > energy[best] { i } else { best });
-    let mut seeds = vec![first];
+    let mut seeds: Vec<Comp> = vec![comps[first]];
     let mut dmin: Vec<f64> = comps.iter().map(|c| distance(c, &comps[first])).collect();
-    let mut owner = vec![0usize; comps.len()];
-    while seeds.len() < max {
+    while seeds.len() < k {
         let mut best = usize::MAX;
         let mut best_score = 0.0;
         for i in 0..comps.len() {
@@ -142,21 +202,31 @@ pub fn compress(comps: &mut Vec<Comp>, max: usize) {
         if best == usize::MAX {
             break;
         }
-        let si = seeds.len();
-        seeds.push(best);
+        seeds.push(comps[best]);
         for i in 0..comps.len() {
-            let d = distance(&comps[i], &comps[best]);
-            if d < dmin[i] {
-                dmin[i] = d;
-                owner[i] = si;
-            }
+            dmin[i] = dmin[i].min(distance(&comps[i], &comps[best]));
         }
     }
-    let mut groups: Vec<Vec<Comp>> = vec![Vec::new(); seeds.len()];
-    for (i, c) in comps.iter().enumerate() {
-        groups[owner[i]].push(*c);
-    }
-    *comps = groups.iter().filter(|g| !g.is_empty()).map(|g| merge(g)).collect();
+    let assign = |seeds: &[Comp]| -> Vec<Vec<Comp>> {
+        let mut groups: Vec<Vec<Comp>> = vec![Vec::new(); seeds.len()];
+        for c in comps {
+            let mut bi = 0;
+            let mut bd = f64::INFINITY;
+            for (si, s) in seeds.iter().enumerate() {
+                let d = distance(c, s);
+                if d < bd {
+                    bd = d;
+                    bi = si;
+                }
+            }
+            groups[bi].push(*c);
+        }
+        groups
+    };
+    let groups = assign(&seeds);
+    let centroids: Vec<Comp> = groups.iter().filter(|g| !g.is_empty()).map(|g| merge(g)).collect();
+    let groups = assign(&centroids);
+    out.extend(groups.iter().filter(|g| !g.is_empty()).map(|g| merge(g)));
 }
 
 /// Where a level's targets are aggregated from.
@@ -247,7 +317,7 @@ impl TargetLevel {
                 v.extend(tmp.iter().map(|c| Comp { c: c.c * w, ..*c }));
             }
         });
-        compress(&mut v, MAX_COMPONENTS);
+        compress(&mut v, components_for_level(plan.len()));
         v
     }
 }

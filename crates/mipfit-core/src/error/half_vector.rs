@@ -27,7 +27,7 @@
 //! evaluated error to the accuracy of the quadrature.
 
 use super::light_view::eq3_weight;
-use super::quadrature::{for_radial_nodes, frame, gauss_laguerre, hemisphere_patch, Node};
+use super::quadrature::{for_radial_nodes, frame, gauss_laguerre, hemisphere_patch, horizon_taper, Node};
 use std::sync::OnceLock;
 use crate::target::Comp;
 
@@ -308,6 +308,56 @@ impl TexelProblem {
         let tau = std::f64::consts::TAU;
         let d = 2.0 * p + 1.0;
         Some((tau * p * p / d, tau * p * (2.0 * p * p + 2.0 * p) / (d * d)))
+    }
+
+    /// Errors `∫ (T − k p (N·H)^p)² w` of several candidate lobes `(N, p, k)`, integrating the
+    /// squared difference directly rather than through `A − 2kB + k²C`, so that each error is
+    /// accurate relative to itself even when it is 10⁻⁸ of `∫T²` (where the expansion cancels
+    /// to noise). Nodes: a 12×12 lobe patch about every target component and every candidate,
+    /// combined by the balance heuristic, plus the hemisphere grid for the horizon. For ranking
+    /// nearly exact fits; about 100× the cost of [`TexelProblem::moments`].
+    pub fn direct_errors(&self, candidates: &[([f64; 3], f64, f64)]) -> Vec<f64> {
+        let axes: Vec<([f64; 3], f64)> = self
+            .comps
+            .iter()
+            .map(|c| (c.n, 2.0 * c.p + 1.0))
+            .chain(candidates.iter().map(|&(n, p, _)| (n, 2.0 * p + 1.0)))
+            .collect();
+        let inv_tau = 1.0 / std::f64::consts::TAU;
+        let density = |h: [f64; 3]| -> f64 {
+            let taper = horizon_taper(h[2]);
+            axes.iter().map(|&(z, l)| l * inv_tau * (l * (dot(z, h) - 1.0)).exp() * taper).sum::<f64>() + inv_tau * (1.0 - taper + 1e-6)
+        };
+        let mut out = vec![0.0; candidates.len()];
+        let mut add = |h: [f64; 3], w: f64| {
+            if h[2] <= 0.0 {
+                return;
+            }
+            let t = self.target(h);
+            let ww = w * self.integral.weight(h[2]);
+            for (o, &(n, p, k)) in out.iter_mut().zip(candidates) {
+                let d = t - k * p * clamped_pow(dot(n, h), p);
+                *o += ww * d * d;
+            }
+        };
+        let mut nodes = Vec::new();
+        for &(z, l) in &axes {
+            nodes.clear();
+            super::quadrature::lobe_patch(z, l, 12, 12, &mut nodes);
+            for nd in &nodes {
+                if nd.h[2] <= 0.0 {
+                    continue;
+                }
+                let own = l * inv_tau * (l * (dot(z, nd.h) - 1.0)).exp() * horizon_taper(nd.h[2]);
+                add(nd.h, nd.w * own / density(nd.h));
+            }
+        }
+        for nd in hemisphere_nodes((32, 48)) {
+            let taper = horizon_taper(nd.h[2]);
+            let own = inv_tau * (1.0 - taper + 1e-6);
+            add(nd.h, nd.w * own / density(nd.h));
+        }
+        out
     }
 
     /// `A`, `B`, `C` and the gradients of `B`, `C` for the unit-k lobe `f̂ = p (N·H)^p` with

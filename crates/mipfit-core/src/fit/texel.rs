@@ -94,6 +94,42 @@ pub fn relative_error(problem: &TexelProblem, lobe: LobeParams, k: KMode) -> f64
     m.error(kk) / a
 }
 
+/// Below this relative error the default quadrature (accurate to about 10⁻⁵ of `∫T²`) cannot
+/// rank lobes; the answer is then chosen with a dense one.
+const NEAR_EXACT: f64 = 1e-4;
+
+/// For a nearly homogeneous footprint: the best of `found` and `baselines` by
+/// [`TexelProblem::direct_errors`], which stays accurate relative to errors far below what
+/// the expansion used by the optimizer resolves, so that the answer is never worse than the
+/// closed-form baselines where all errors are tiny.
+fn near_exact_choice(problem: &TexelProblem, found: &[LobeParams], baselines: &[LobeParams], k: KMode, iterations: usize, evaluations: usize) -> TexelFit {
+    let a = problem.target_energy();
+    let cands: Vec<([f64; 3], f64, f64)> = found
+        .iter()
+        .chain(baselines)
+        .map(|c| {
+            let kk = match k {
+                KMode::Fixed(v) => v,
+                KMode::Fit => problem.moments(c.n, c.p, [[0.0; 3]; 2]).best_k(),
+            };
+            (c.n, c.p, kk)
+        })
+        .collect();
+    let errors = problem.direct_errors(&cands);
+    let (i, e) = errors.iter().enumerate().fold((0, f64::INFINITY), |b, (i, &e)| if e < b.1 { (i, e) } else { b });
+    let (n, p, kk) = cands[i];
+    TexelFit {
+        n,
+        p,
+        k: kk,
+        error: e,
+        relative_error: if a > 0.0 { e / a } else { 0.0 },
+        iterations,
+        evaluations: evaluations + cands.len(),
+        converged: true,
+    }
+}
+
 /// Fits one lobe, starting from the best of `starts`.
 ///
 /// Two phases: the starts are ranked, and BFGS travels, on the closed-form spherical-Gaussian
@@ -158,12 +194,8 @@ pub fn fit_texel_with(problem: &TexelProblem, starts: &[LobeParams], accurate_st
         }
     }
     if start_e < 1e-9 {
-        // Already exact to the quadrature's accuracy (a nearly homogeneous footprint).
-        let kk = match k {
-            KMode::Fixed(v) => v,
-            KMode::Fit => problem.moments(start.n, start.p, [[0.0; 3]; 2]).best_k(),
-        };
-        return TexelFit { n: start.n, p: start.p, k: kk, error: start_e * a, relative_error: start_e, iterations: coarse.iterations, evaluations, converged: true };
+        // Already exact to the default quadrature's accuracy (a nearly homogeneous footprint).
+        return near_exact_choice(problem, &[start], &starts[..accurate_starts], k, coarse.iterations, evaluations);
     }
     let chart = Chart::new(start);
     let objective = |x: &[f64; 3]| {
@@ -178,6 +210,9 @@ pub fn fit_texel_with(problem: &TexelProblem, starts: &[LobeParams], accurate_st
     };
     let r = minimize([0.0, 0.0, start.p.max(MIN_POWER).ln()], objective, opts);
     let (n, p, _, _) = chart.at(&r.x);
+    if r.f < NEAR_EXACT {
+        return near_exact_choice(problem, &[LobeParams { n, p }], &starts[..accurate_starts], k, coarse.iterations + r.iterations, evaluations + r.evaluations);
+    }
     let kk = match k {
         KMode::Fixed(v) => v,
         KMode::Fit => problem.moments(n, p, [[0.0; 3]; 2]).best_k(),
