@@ -27,18 +27,34 @@ pub struct DemoArgs {
 
 pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
     if a.size == 0 || a.size > 8192 {
-        return Err(Fail::Usage(format!("--size must be in 1..=8192 (got {})", a.size)));
+        return Err(Fail::Usage(format!(
+            "--size must be in 1..=8192 (got {})",
+            a.size
+        )));
     }
     if !(a.power.is_finite() && a.power > 0.0) {
-        return Err(Fail::Usage(format!("--power must be a finite number > 0 (got {})", a.power)));
+        return Err(Fail::Usage(format!(
+            "--power must be a finite number > 0 (got {})",
+            a.power
+        )));
     }
-    let pattern = Pattern::Stripes { period: 16.0, tilt_deg: 30.0 };
+    let pattern = Pattern::Stripes {
+        period: 16.0,
+        tilt_deg: 30.0,
+    };
     let level0 = lobe_map(&pattern, a.size, a.size, a.power, 1.0);
-    note(quiet, &format!("demo: {0}x{0} vertical stripes (period 16 texels, ±30°), p = {1}", a.size, a.power));
+    note(
+        quiet,
+        &format!(
+            "demo: {0}x{0} vertical stripes (period 16 texels, ±30°), p = {1}",
+            a.size, a.power
+        ),
+    );
     let (mut chain, reports, secs) = fit_with_progress(&level0, &FitOptions::default(), quiet);
     chain.info.input_convention = "normal-y=up".into();
     chain.info.power_source = format!("power={} (procedural stripes)", a.power);
-    std::fs::create_dir_all(&a.out).map_err(|e| Fail::Io(format!("{}: cannot create directory: {e}", a.out.display())))?;
+    std::fs::create_dir_all(&a.out)
+        .map_err(|e| Fail::Io(format!("{}: cannot create directory: {e}", a.out.display())))?;
     let chain_path = a.out.join("stripes.ktx2");
     mipfit_io::write_chain(&chain_path, &chain, true)?;
     let previews = a.out.join("previews");
@@ -46,7 +62,10 @@ pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
 
     note(quiet, "demo: scoring the chain against the level-0 truth…");
     let scores = score(&level0, &chain, &EvalOptions::default());
-    let mut text = format!("mipfit demo: {0}x{0} vertical stripes, p = {1}, fitted in {secs:.2} s\n\n", a.size, a.power);
+    let mut text = format!(
+        "mipfit demo: {0}x{0} vertical stripes, p = {1}, fitted in {secs:.2} s\n\n",
+        a.size, a.power
+    );
     text.push_str(&report_table(&reports, mipfit_core::fit::Method::Fit));
     text.push('\n');
     text.push_str(&table("fit", &scores));
@@ -59,7 +78,13 @@ pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
         "chain": chain_path.display().to_string(),
         "levels": scores_json("fit", &scores),
     });
-    mipfit_io::write_atomic(&a.out.join("eval.json"), serde_json::to_string_pretty(&json).unwrap_or_default().as_bytes(), true)?;
+    mipfit_io::write_atomic(
+        &a.out.join("eval.json"),
+        serde_json::to_string_pretty(&json)
+            .unwrap_or_default()
+            .as_bytes(),
+        true,
+    )?;
     print(&text)?;
     note(
         quiet,

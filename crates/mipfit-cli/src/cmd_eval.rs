@@ -40,7 +40,17 @@ pub const BASELINES: [Method; 3] = [Method::Linear, Method::Toksvig, Method::Vmf
 pub fn score(level0: &LobeMap, chain: &ParamChain, opts: &EvalOptions) -> Vec<LevelScore> {
     let baselines: Vec<ParamChain> = BASELINES
         .iter()
-        .map(|&m| build_chain(level0, &FitOptions { method: m, ..FitOptions::default() }, &|_| {}).0)
+        .map(|&m| {
+            build_chain(
+                level0,
+                &FitOptions {
+                    method: m,
+                    ..FitOptions::default()
+                },
+                &|_| {},
+            )
+            .0
+        })
         .collect();
     let mut all: Vec<&[LobeMap]> = vec![&chain.levels];
     all.extend(baselines.iter().map(|c| c.levels.as_slice()));
@@ -74,14 +84,21 @@ pub fn implied_vmf_constant(level0: &LobeMap, chain: &ParamChain) -> Option<f64>
 }
 
 pub fn table(method: &str, scores: &[LevelScore]) -> String {
-    let mut s = String::from("Mean error e/∫T² per level (independent estimator; lower is better)\n");
+    let mut s =
+        String::from("Mean error e/∫T² per level (independent estimator; lower is better)\n");
     s.push_str(&format!(
         "level  size        {:<10} linear     toksvig    vmf        ÷linear  ÷toksvig  ÷vmf\n",
         method
     ));
     for l in scores {
         let e = &l.mean_relative_error;
-        let ratio = |b: f64| if b > 0.0 { format!("{:.3}", e[0] / b) } else { "-".into() };
+        let ratio = |b: f64| {
+            if b > 0.0 {
+                format!("{:.3}", e[0] / b)
+            } else {
+                "-".into()
+            }
+        };
         s.push_str(&format!(
             "{:>5}  {:<10}  {:<10.4e} {:<10.4e} {:<10.4e} {:<10.4e} {:<8} {:<9} {}\n",
             l.level,
@@ -146,7 +163,9 @@ pub fn run(a: &EvalArgs, quiet: bool) -> Result<(), Fail> {
         .iter()
         .zip(&level0.lobes)
         .map(|(x, y)| {
-            let dn = (0..3).map(|i| (x.n[i] - y.n[i]).abs()).fold(0.0f32, f32::max);
+            let dn = (0..3)
+                .map(|i| (x.n[i] - y.n[i]).abs())
+                .fold(0.0f32, f32::max);
             dn.max((x.p / y.p).ln().abs())
         })
         .fold(0.0f32, f32::max);
@@ -156,8 +175,19 @@ pub fn run(a: &EvalArgs, quiet: bool) -> Result<(), Fail> {
     if a.texels == 0 {
         return Err(Fail::Usage("--texels must be at least 1".into()));
     }
-    let opts = EvalOptions { integral: a.error.into(), max_texels: a.texels, ..EvalOptions::default() };
-    note(quiet, &format!("scoring {} levels ({} texels per level at most)…", chain.levels.len() - 1, a.texels));
+    let opts = EvalOptions {
+        integral: a.error.into(),
+        max_texels: a.texels,
+        ..EvalOptions::default()
+    };
+    note(
+        quiet,
+        &format!(
+            "scoring {} levels ({} texels per level at most)…",
+            chain.levels.len() - 1,
+            a.texels
+        ),
+    );
     let scores = score(&level0, &chain, &opts);
     let c = implied_vmf_constant(&level0, &chain);
     let method = chain.info.method.clone();
@@ -170,7 +200,10 @@ pub fn run(a: &EvalArgs, quiet: bool) -> Result<(), Fail> {
             "implied_vmf_constant": c,
             "levels": scores_json(&method, &scores),
         });
-        print(&format!("{}\n", serde_json::to_string_pretty(&v).unwrap_or_default()))?;
+        print(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&v).unwrap_or_default()
+        ))?;
     } else {
         let mut s = table(&method, &scores);
         if let Some(c) = c {
@@ -180,4 +213,3 @@ pub fn run(a: &EvalArgs, quiet: bool) -> Result<(), Fail> {
     }
     Ok(())
 }
-

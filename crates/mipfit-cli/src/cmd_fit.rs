@@ -118,8 +118,16 @@ pub fn fit_options(a: &FitArgs) -> FitOptions {
 }
 
 /// Fits `level0` with a progress bar; returns the chain, the reports and the seconds taken.
-pub fn fit_with_progress(level0: &LobeMap, opts: &FitOptions, quiet: bool) -> (ParamChain, Vec<LevelReport>, f64) {
-    let pb = bar(work_units(level0.width, level0.height), opts.method.name(), quiet);
+pub fn fit_with_progress(
+    level0: &LobeMap,
+    opts: &FitOptions,
+    quiet: bool,
+) -> (ParamChain, Vec<LevelReport>, f64) {
+    let pb = bar(
+        work_units(level0.width, level0.height),
+        opts.method.name(),
+        quiet,
+    );
     let t = Instant::now();
     let (chain, reports) = build_chain(level0, opts, &|n| pb.inc(n));
     pb.finish_and_clear();
@@ -130,11 +138,22 @@ fn check_output(out: &Path, a: &FitArgs) -> Result<(), Fail> {
     let mut inputs: Vec<&Path> = vec![a.normal.as_path()];
     inputs.extend(a.material.map_paths());
     mipfit_io::check_not_same_file(out, &inputs)?;
-    if out.extension().and_then(|e| e.to_str()).map(|e| e.eq_ignore_ascii_case("ktx2")) != Some(true) {
-        return Err(Fail::Usage(format!("{}: output must be a .ktx2 file", out.display())));
+    if out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.eq_ignore_ascii_case("ktx2"))
+        != Some(true)
+    {
+        return Err(Fail::Usage(format!(
+            "{}: output must be a .ktx2 file",
+            out.display()
+        )));
     }
     if out.exists() && !a.force {
-        return Err(Fail::Invalid(format!("{}: output exists (use --force to overwrite)", out.display())));
+        return Err(Fail::Invalid(format!(
+            "{}: output exists (use --force to overwrite)",
+            out.display()
+        )));
     }
     Ok(())
 }
@@ -143,7 +162,11 @@ fn check_output(out: &Path, a: &FitArgs) -> Result<(), Fail> {
 pub fn report_table(reports: &[LevelReport], method: Method) -> String {
     let mut s = String::new();
     if method != Method::Fit {
-        s.push_str(&format!("{} levels made with closed-form {} (no fit).\n", reports.len() + 1, method.name()));
+        s.push_str(&format!(
+            "{} levels made with closed-form {} (no fit).\n",
+            reports.len() + 1,
+            method.name()
+        ));
         return s;
     }
     s.push_str("level  size        mean e      max e       mean e/∫T²  max e/∫T²  iters  not conv.  table\n");
@@ -203,10 +226,21 @@ pub fn run(a: &FitArgs, quiet: bool) -> Result<(), Fail> {
             "seconds": secs,
             "per_level": reports_json(&reports),
         });
-        print(&format!("{}\n", serde_json::to_string_pretty(&v).unwrap_or_default()))?;
+        print(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&v).unwrap_or_default()
+        ))?;
     } else {
         print(&report_table(&reports, opts.method))?;
     }
-    note(quiet, &format!("wrote {} ({} levels, {:.2} s)", a.output.display(), chain.levels.len(), secs));
+    note(
+        quiet,
+        &format!(
+            "wrote {} ({} levels, {:.2} s)",
+            a.output.display(),
+            chain.levels.len(),
+            secs
+        ),
+    );
     Ok(())
 }

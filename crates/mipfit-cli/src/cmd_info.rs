@@ -15,14 +15,21 @@ pub struct InfoArgs {
 }
 
 pub fn run(a: &InfoArgs) -> Result<(), Fail> {
-    let bytes = std::fs::read(&a.file).map_err(|e| Fail::Io(format!("{}: cannot read: {e}", a.file.display())))?;
-    let info = mipfit_io::ktx2_info(&bytes).map_err(|e| Fail::Invalid(format!("{}: {e}", a.file.display())))?;
+    let bytes = std::fs::read(&a.file)
+        .map_err(|e| Fail::Io(format!("{}: cannot read: {e}", a.file.display())))?;
+    let info = mipfit_io::ktx2_info(&bytes)
+        .map_err(|e| Fail::Invalid(format!("{}: {e}", a.file.display())))?;
     let issues = mipfit_io::validate_ktx2(&bytes);
     let chain_ok = mipfit_io::decode_chain_ktx2(&bytes).err();
     let kv: Vec<(String, String)> = info
         .key_values
         .iter()
-        .map(|(k, v)| (k.clone(), String::from_utf8_lossy(v.strip_suffix(&[0]).unwrap_or(v)).into_owned()))
+        .map(|(k, v)| {
+            (
+                k.clone(),
+                String::from_utf8_lossy(v.strip_suffix(&[0]).unwrap_or(v)).into_owned(),
+            )
+        })
         .collect();
     if a.json {
         let v = serde_json::json!({
@@ -41,7 +48,10 @@ pub fn run(a: &InfoArgs) -> Result<(), Fail> {
             "mipfit_chain": chain_ok.is_none(),
             "mipfit_chain_error": chain_ok,
         });
-        print(&format!("{}\n", serde_json::to_string_pretty(&v).unwrap_or_default()))?;
+        print(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&v).unwrap_or_default()
+        ))?;
     } else {
         let mut s = format!(
             "{}: KTX2, {} bytes\n  vkFormat {} (typeSize {}), {}x{}, {} levels, supercompression {}\n",
@@ -56,7 +66,13 @@ pub fn run(a: &InfoArgs) -> Result<(), Fail> {
         );
         s.push_str("  level  size        offset      bytes\n");
         for l in &info.levels {
-            s.push_str(&format!("  {:>5}  {:<10}  {:<10}  {}\n", l.level, format!("{}x{}", l.width, l.height), l.byte_offset, l.byte_length));
+            s.push_str(&format!(
+                "  {:>5}  {:<10}  {:<10}  {}\n",
+                l.level,
+                format!("{}x{}", l.width, l.height),
+                l.byte_offset,
+                l.byte_length
+            ));
         }
         s.push_str("  metadata:\n");
         for (k, v) in &kv {
@@ -77,7 +93,11 @@ pub fn run(a: &InfoArgs) -> Result<(), Fail> {
         print(&s)?;
     }
     if !issues.is_empty() {
-        return Err(Fail::Invalid(format!("{}: does not validate ({} issues)", a.file.display(), issues.len())));
+        return Err(Fail::Invalid(format!(
+            "{}: does not validate ({} issues)",
+            a.file.display(),
+            issues.len()
+        )));
     }
     Ok(())
 }

@@ -41,7 +41,12 @@ pub struct MaterialArgs {
     #[arg(long, value_name = "FILE", conflicts_with_all = ["roughness_map", "gloss_map"])]
     pub power_map: Option<PathBuf>,
     /// Scale of --power-map.
-    #[arg(long, value_name = "S", default_value_t = 1000.0, requires = "power_map")]
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 1000.0,
+        requires = "power_map"
+    )]
     pub power_scale: f32,
     /// Perceptual roughness map ρ: α = ρ², p = 2/α² − 2.
     #[arg(long, value_name = "FILE", conflicts_with = "gloss_map")]
@@ -70,11 +75,21 @@ impl MaterialArgs {
             ChannelArg::A => MapChannel::A,
         };
         if let Some(p) = &self.power_map {
-            PowerSource::PowerMap { path: p.clone(), scale: self.power_scale, channel }
+            PowerSource::PowerMap {
+                path: p.clone(),
+                scale: self.power_scale,
+                channel,
+            }
         } else if let Some(p) = &self.roughness_map {
-            PowerSource::RoughnessMap { path: p.clone(), channel }
+            PowerSource::RoughnessMap {
+                path: p.clone(),
+                channel,
+            }
         } else if let Some(p) = &self.gloss_map {
-            PowerSource::GlossMap { path: p.clone(), channel }
+            PowerSource::GlossMap {
+                path: p.clone(),
+                channel,
+            }
         } else {
             PowerSource::Constant(self.power.unwrap_or(DEFAULT_POWER))
         }
@@ -82,37 +97,74 @@ impl MaterialArgs {
 
     /// The input files (for the output-is-an-input check).
     pub fn map_paths(&self) -> Vec<&Path> {
-        [&self.power_map, &self.roughness_map, &self.gloss_map].into_iter().flatten().map(|p| p.as_path()).collect()
+        [&self.power_map, &self.roughness_map, &self.gloss_map]
+            .into_iter()
+            .flatten()
+            .map(|p| p.as_path())
+            .collect()
     }
 
     pub fn normal_options(&self) -> NormalReadOptions {
-        NormalReadOptions { y: if self.normal_y == YArg::Down { NormalY::Down } else { NormalY::Up }, fix_invalid: self.fix_invalid }
+        NormalReadOptions {
+            y: if self.normal_y == YArg::Down {
+                NormalY::Down
+            } else {
+                NormalY::Up
+            },
+            fix_invalid: self.fix_invalid,
+        }
     }
 
     /// `normal-y=up` or `normal-y=down` (recorded in the chain's metadata).
     pub fn convention(&self) -> String {
-        format!("normal-y={}", if self.normal_y == YArg::Down { "down" } else { "up" })
+        format!(
+            "normal-y={}",
+            if self.normal_y == YArg::Down {
+                "down"
+            } else {
+                "up"
+            }
+        )
     }
 
     /// Reads the level-0 lobes, printing warnings (unless `quiet`).
     pub fn load(&self, normal: &Path, quiet: bool) -> Result<LobeMap, Fail> {
         if let Some(p) = self.power {
             if !(p.is_finite() && p > 0.0) {
-                return Err(Fail::Usage(format!("--power must be a finite number > 0 (got {p})")));
+                return Err(Fail::Usage(format!(
+                    "--power must be a finite number > 0 (got {p})"
+                )));
             }
         }
         if !(self.ks.is_finite() && self.ks > 0.0) {
-            return Err(Fail::Usage(format!("--ks must be a finite number > 0 (got {})", self.ks)));
+            return Err(Fail::Usage(format!(
+                "--ks must be a finite number > 0 (got {})",
+                self.ks
+            )));
         }
         if !(self.power_scale.is_finite() && self.power_scale > 0.0) {
-            return Err(Fail::Usage(format!("--power-scale must be a finite number > 0 (got {})", self.power_scale)));
+            return Err(Fail::Usage(format!(
+                "--power-scale must be a finite number > 0 (got {})",
+                self.power_scale
+            )));
         }
-        let (map, warnings, fixed) = load_lobes(normal, &self.normal_options(), &self.power_source(), self.ks)?;
+        let (map, warnings, fixed) = load_lobes(
+            normal,
+            &self.normal_options(),
+            &self.power_source(),
+            self.ks,
+        )?;
         for w in warnings {
             note(quiet, &format!("mipfit: warning: {w}"));
         }
         if fixed > 0 {
-            note(quiet, &format!("mipfit: {}: replaced {fixed} invalid normals with +Z (--fix-invalid)", normal.display()));
+            note(
+                quiet,
+                &format!(
+                    "mipfit: {}: replaced {fixed} invalid normals with +Z (--fix-invalid)",
+                    normal.display()
+                ),
+            );
         }
         Ok(map)
     }

@@ -4,7 +4,11 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 /// A bar of `total` work units (texels), hidden when `quiet`.
 pub fn bar(total: u64, message: &str, quiet: bool) -> ProgressBar {
-    let pb = if quiet { ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden()) } else { ProgressBar::new(total) };
+    let pb = if quiet {
+        ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden())
+    } else {
+        ProgressBar::new(total)
+    };
     pb.set_style(
         ProgressStyle::with_template("{msg:>10} [{bar:32}] {percent:>3}% {human_pos}/{human_len} texels, {elapsed} (eta {eta})")
             .unwrap_or_else(|_| ProgressStyle::default_bar())

@@ -18,7 +18,11 @@ pub struct LobeMap {
 impl LobeMap {
     /// A map filled with one lobe.
     pub fn filled(width: u32, height: u32, lobe: Lobe) -> Self {
-        LobeMap { width, height, lobes: vec![lobe; width as usize * height as usize] }
+        LobeMap {
+            width,
+            height,
+            lobes: vec![lobe; width as usize * height as usize],
+        }
     }
 
     /// The lobe at column `x`, row `y`.

@@ -80,7 +80,13 @@ struct TLobe {
 
 /// The exact level-0 target under texel `(x, y)` of `level`, with identical lobes merged and,
 /// beyond `max_lobes` distinct ones, binned (returns the `δ√p` used, 0 if none).
-fn exact_target(level0: &LobeMap, level: u32, x: u32, y: u32, max_lobes: usize) -> (Vec<TLobe>, f64) {
+fn exact_target(
+    level0: &LobeMap,
+    level: u32,
+    x: u32,
+    y: u32,
+    max_lobes: usize,
+) -> (Vec<TLobe>, f64) {
     let (w0, h0) = (level0.width, level0.height);
     let wx = &axis_weights(w0, w0, level_size(w0, level))[x as usize];
     let wy = &axis_weights(h0, h0, level_size(h0, level))[y as usize];
@@ -90,12 +96,24 @@ fn exact_target(level0: &LobeMap, level: u32, x: u32, y: u32, max_lobes: usize) 
     for &(sy, ay) in wy {
         for &(sx, ax) in wx {
             let l = level0.lobes[(sy * w0 + sx) as usize];
-            let key = (l.n[0].to_bits(), l.n[1].to_bits(), l.n[2].to_bits(), l.p.to_bits());
+            let key = (
+                l.n[0].to_bits(),
+                l.n[1].to_bits(),
+                l.n[2].to_bits(),
+                l.p.to_bits(),
+            );
             let w = ax * ay;
             p_max = p_max.max(l.p as f64);
             let e = exact.entry(key).or_insert_with(|| {
                 order.push(key);
-                (TLobe { n: widen(l.n), p: l.p as f64, c: 0.0 }, 0.0)
+                (
+                    TLobe {
+                        n: widen(l.n),
+                        p: l.p as f64,
+                        c: 0.0,
+                    },
+                    0.0,
+                )
             });
             e.0.c += w * l.k as f64 * l.p as f64;
             e.1 += w;
@@ -116,10 +134,18 @@ fn exact_target(level0: &LobeMap, level: u32, x: u32, y: u32, max_lobes: usize) 
             let lp = (l.p.max(1e-3).ln() / 0.1).floor();
             // Bin width from the band's lower power, the same for all its members.
             let cell = beta / (lp * 0.1).exp().max(1.0).sqrt();
-            let key = ((l.n[0] / cell).floor() as i64, (l.n[1] / cell).floor() as i64, lp as i64);
+            let key = (
+                (l.n[0] / cell).floor() as i64,
+                (l.n[1] / cell).floor() as i64,
+                lp as i64,
+            );
             let b = bins.entry(key).or_insert_with(|| {
                 border.push(key);
-                TLobe { n: [0.0; 3], p: 0.0, c: 0.0 }
+                TLobe {
+                    n: [0.0; 3],
+                    p: 0.0,
+                    c: 0.0,
+                }
             });
             // Energy-weighted mean direction and power.
             for i in 0..3 {
@@ -134,7 +160,11 @@ fn exact_target(level0: &LobeMap, level: u32, x: u32, y: u32, max_lobes: usize) 
                 .map(|k| {
                     let b = bins[k];
                     let len = (b.n[0] * b.n[0] + b.n[1] * b.n[1] + b.n[2] * b.n[2]).sqrt();
-                    TLobe { n: [b.n[0] / len, b.n[1] / len, b.n[2] / len], p: b.p / b.c, c: b.c }
+                    TLobe {
+                        n: [b.n[0] / len, b.n[1] / len, b.n[2] / len],
+                        p: b.p / b.c,
+                        c: b.c,
+                    }
                 })
                 .collect();
             return (out, beta);
@@ -161,7 +191,10 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 fn r2(i: usize, shift: [f64; 2]) -> [f64; 2] {
     const G: f64 = 1.324_717_957_244_746;
     let a = [1.0 / G, 1.0 / (G * G)];
-    [(shift[0] + a[0] * (i as f64 + 1.0)).fract(), (shift[1] + a[1] * (i as f64 + 1.0)).fract()]
+    [
+        (shift[0] + a[0] * (i as f64 + 1.0)).fract(),
+        (shift[1] + a[1] * (i as f64 + 1.0)).fract(),
+    ]
 }
 
 fn hash01(x: u64) -> f64 {
@@ -193,7 +226,10 @@ fn lobe_pdf(z: [f64; 3], m: f64, h: [f64; 3]) -> f64 {
 /// Returns `(e_j, ∫T²)`.
 fn score_texel(target: &[TLobe], lobes: &[Lobe], opts: &EvalOptions, seed: u64) -> (Vec<f64>, f64) {
     let shift = [hash01(seed), hash01(seed ^ 0xABCD)];
-    let energies: Vec<f64> = target.iter().map(|t| t.c * t.c / (2.0 * t.p + 1.0)).collect();
+    let energies: Vec<f64> = target
+        .iter()
+        .map(|t| t.c * t.c / (2.0 * t.p + 1.0))
+        .collect();
     let total: f64 = energies.iter().sum();
     let mut cdf = Vec::with_capacity(target.len());
     let mut acc = 0.0;
@@ -259,16 +295,25 @@ fn score_texel(target: &[TLobe], lobes: &[Lobe], opts: &EvalOptions, seed: u64) 
 ///
 /// `chains[j][level]` is the `LobeMap` of chain `j` at that level; all chains must share
 /// level 0's size and level count.
-pub fn evaluate_chains(level0: &LobeMap, chains: &[&[LobeMap]], opts: &EvalOptions) -> Vec<LevelScore> {
+pub fn evaluate_chains(
+    level0: &LobeMap,
+    chains: &[&[LobeMap]],
+    opts: &EvalOptions,
+) -> Vec<LevelScore> {
     let n_levels = chains.iter().map(|c| c.len()).min().unwrap_or(0);
     let mut out = Vec::new();
     for level in 1..n_levels as u32 {
-        let (w, h) = (level_size(level0.width, level), level_size(level0.height, level));
+        let (w, h) = (
+            level_size(level0.width, level),
+            level_size(level0.height, level),
+        );
         let n = (w * h) as usize;
         let picks: Vec<usize> = if n <= opts.max_texels {
             (0..n).collect()
         } else {
-            (0..opts.max_texels).map(|k| ((k as f64 + 0.5) * n as f64 / opts.max_texels as f64) as usize).collect()
+            (0..opts.max_texels)
+                .map(|k| ((k as f64 + 0.5) * n as f64 / opts.max_texels as f64) as usize)
+                .collect()
         };
         let rows: Vec<(Vec<f64>, f64, f64)> = picks
             .par_iter()
@@ -295,7 +340,16 @@ pub fn evaluate_chains(level0: &LobeMap, chains: &[&[LobeMap]], opts: &EvalOptio
                 max_rel[j] = max_rel[j].max(r);
             }
         }
-        out.push(LevelScore { level, width: w, height: h, texels_scored: rows.len(), mean_error: mean, mean_relative_error: mean_rel, max_relative_error: max_rel, binning });
+        out.push(LevelScore {
+            level,
+            width: w,
+            height: h,
+            texels_scored: rows.len(),
+            mean_error: mean,
+            mean_relative_error: mean_rel,
+            max_relative_error: max_rel,
+            binning,
+        });
     }
     out
 }
@@ -312,15 +366,46 @@ mod tests {
         // quadrature agree to a fraction of a percent of ∫T².
         let n1 = [0.3f64, 0.0, (1.0f64 - 0.09).sqrt()];
         let n2 = [-0.2f64, 0.1, (1.0f64 - 0.05).sqrt()];
-        let target = vec![TLobe { n: n1, p: 80.0, c: 40.0 }, TLobe { n: n2, p: 120.0, c: 60.0 }];
-        let cand = Lobe { n: [0.05, 0.03, (1.0f32 - 0.0034).sqrt()], k: 1.0, p: 30.0 };
-        let opts = EvalOptions { target_samples: 4096, uniform_samples: 1024, lobe_samples: 2048, ..Default::default() };
+        let target = vec![
+            TLobe {
+                n: n1,
+                p: 80.0,
+                c: 40.0,
+            },
+            TLobe {
+                n: n2,
+                p: 120.0,
+                c: 60.0,
+            },
+        ];
+        let cand = Lobe {
+            n: [0.05, 0.03, (1.0f32 - 0.0034).sqrt()],
+            k: 1.0,
+            p: 30.0,
+        };
+        let opts = EvalOptions {
+            target_samples: 4096,
+            uniform_samples: 1024,
+            lobe_samples: 2048,
+            ..Default::default()
+        };
         let (e, tt) = score_texel(&target, &[cand], &opts, 1);
-        let comps: Vec<Comp> = target.iter().map(|t| Comp { n: t.n, p: t.p, c: t.c }).collect();
+        let comps: Vec<Comp> = target
+            .iter()
+            .map(|t| Comp {
+                n: t.n,
+                p: t.p,
+                c: t.c,
+            })
+            .collect();
         let prob = TexelProblem::new(&comps, ErrorIntegral::Eq4, QuadratureOptions::default());
         let m = prob.moments(widen(cand.n), 30.0, [[0.0; 3]; 2]);
         let q = m.error(1.0);
-        assert!((tt / prob.target_energy() - 1.0).abs() < 0.01, "∫T²: {tt} vs {}", prob.target_energy());
+        assert!(
+            (tt / prob.target_energy() - 1.0).abs() < 0.01,
+            "∫T²: {tt} vs {}",
+            prob.target_energy()
+        );
         assert!((e[0] - q).abs() < 0.01 * tt, "e: {} vs {q}", e[0]);
     }
 }

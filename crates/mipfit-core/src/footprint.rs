@@ -36,7 +36,11 @@ impl LevelPlan {
         assert!(level >= 1);
         let (dst_w, dst_h) = (level_size(w0, level), level_size(h0, level));
         let (fw, fh) = (level_size(w0, level - 1), level_size(h0, level - 1));
-        let source_level = if nests(fw, dst_w) && nests(fh, dst_h) { level - 1 } else { 0 };
+        let source_level = if nests(fw, dst_w) && nests(fh, dst_h) {
+            level - 1
+        } else {
+            0
+        };
         let (src_w, src_h) = (level_size(w0, source_level), level_size(h0, source_level));
         LevelPlan {
             source_level,
@@ -172,7 +176,9 @@ pub fn level_stats(
     plan.map(|i| {
         let mut s = FootprintStats::default();
         if plan.source_level == 0 {
-            plan.for_each_source(i, |j, w| s.add_scaled(&FootprintStats::of_lobe(&level0.lobes[j]), w));
+            plan.for_each_source(i, |j, w| {
+                s.add_scaled(&FootprintStats::of_lobe(&level0.lobes[j]), w)
+            });
         } else {
             let prev = prev.expect("level_stats: moments of the level below are needed");
             plan.for_each_source(i, |j, w| s.add_scaled(&prev[j], w));
@@ -207,10 +213,18 @@ mod tests {
                 let x = (i % w) as f32 / w as f32 - 0.5;
                 let y = (i / w) as f32 / h as f32 - 0.5;
                 let l = (x * x + y * y + 1.0).sqrt();
-                Lobe { n: [x / l, y / l, 1.0 / l], k: 1.0, p: 10.0 + i as f32 }
+                Lobe {
+                    n: [x / l, y / l, 1.0 / l],
+                    k: 1.0,
+                    p: 10.0 + i as f32,
+                }
             })
             .collect();
-        LobeMap { width: w, height: h, lobes }
+        LobeMap {
+            width: w,
+            height: h,
+            lobes,
+        }
     }
 
     #[test]
@@ -224,14 +238,20 @@ mod tests {
                 let wx = axis_weights(w, w, level_size(w, level));
                 let wy = axis_weights(h, h, level_size(h, level));
                 for (i, s) in stats[level as usize].iter().enumerate() {
-                    let (x, y) = (i % level_size(w, level) as usize, i / level_size(w, level) as usize);
+                    let (x, y) = (
+                        i % level_size(w, level) as usize,
+                        i / level_size(w, level) as usize,
+                    );
                     let mut d = FootprintStats::default();
                     for &(sy, a) in &wy[y] {
                         for &(sx, b) in &wx[x] {
                             d.add_scaled(&l0[(sy * w + sx) as usize], a * b);
                         }
                     }
-                    assert!((d.p_mean - s.p_mean).abs() < 1e-9 * d.p_mean, "{w}x{h} level {level}");
+                    assert!(
+                        (d.p_mean - s.p_mean).abs() < 1e-9 * d.p_mean,
+                        "{w}x{h} level {level}"
+                    );
                     assert!((d.n_mean[0] - s.n_mean[0]).abs() < 1e-12);
                 }
             }
@@ -240,8 +260,16 @@ mod tests {
 
     #[test]
     fn covariance_of_two_normals() {
-        let a = Lobe { n: [0.6, 0.0, 0.8], k: 1.0, p: 8.0 };
-        let b = Lobe { n: [-0.6, 0.0, 0.8], k: 1.0, p: 8.0 };
+        let a = Lobe {
+            n: [0.6, 0.0, 0.8],
+            k: 1.0,
+            p: 8.0,
+        };
+        let b = Lobe {
+            n: [-0.6, 0.0, 0.8],
+            k: 1.0,
+            p: 8.0,
+        };
         let mut s = FootprintStats::default();
         s.add_scaled(&FootprintStats::of_lobe(&a), 0.5);
         s.add_scaled(&FootprintStats::of_lobe(&b), 0.5);

@@ -1,5 +1,7 @@
 //! mipfit-core: the maths of non-linearly optimized MIP chains (US 7,973,799 B2). No I/O.
 #![forbid(unsafe_code)]
+// Small fixed-size vector maths indexes parallel arrays; index loops read like the formulas.
+#![allow(clippy::needless_range_loop)]
 
 pub mod baseline;
 pub mod chain;

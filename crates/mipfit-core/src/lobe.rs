@@ -100,7 +100,11 @@ mod tests {
 
     #[test]
     fn lobe_peaks_at_normal_and_clamps_behind() {
-        let l = Lobe { n: [0.0, 0.0, 1.0], k: 1.0, p: 16.0 };
+        let l = Lobe {
+            n: [0.0, 0.0, 1.0],
+            k: 1.0,
+            p: 16.0,
+        };
         assert!((l.eval([0.0, 0.0, 1.0]) - 16.0).abs() < 1e-12);
         assert_eq!(l.eval([0.0, 0.0, -1.0]), 0.0);
     }

@@ -19,7 +19,12 @@ pub enum Pattern {
     Bumps { period: f64 },
     /// Value noise with `octaves` octaves, feature size `period` texels, peak slope about
     /// `tilt_deg` degrees; `seed` selects the noise.
-    Noise { period: f64, tilt_deg: f64, octaves: u32, seed: u64 },
+    Noise {
+        period: f64,
+        tilt_deg: f64,
+        octaves: u32,
+        seed: u64,
+    },
 }
 
 impl Pattern {
@@ -54,8 +59,18 @@ fn value_noise(x: f64, y: f64, seed: u64) -> (f64, f64, f64) {
     let (fx, fy) = (x - xi, y - yi);
     let s = |t: f64| t * t * (3.0 - 2.0 * t);
     let ds = |t: f64| 6.0 * t * (1.0 - t);
-    let v = |i: f64, j: f64| hash(seed ^ ((i as i64 as u64).wrapping_mul(73856093) ^ (j as i64 as u64).wrapping_mul(19349663)));
-    let (a, b, c, d) = (v(xi, yi), v(xi + 1.0, yi), v(xi, yi + 1.0), v(xi + 1.0, yi + 1.0));
+    let v = |i: f64, j: f64| {
+        hash(
+            seed ^ ((i as i64 as u64).wrapping_mul(73856093)
+                ^ (j as i64 as u64).wrapping_mul(19349663)),
+        )
+    };
+    let (a, b, c, d) = (
+        v(xi, yi),
+        v(xi + 1.0, yi),
+        v(xi, yi + 1.0),
+        v(xi + 1.0, yi + 1.0),
+    );
     let (sx, sy) = (s(fx), s(fy));
     let val = a + (b - a) * sx + (c - a) * sy + (a - b - c + d) * sx * sy;
     let gx = ds(fx) * ((b - a) + (a - b - c + d) * sy);
@@ -75,7 +90,13 @@ pub fn normal(pattern: &Pattern, x: u32, y: u32) -> [f32; 3] {
         Pattern::Grooves { period, tilt_deg } => {
             let t = (px / period).fract();
             let s = tilt_deg.to_radians().tan();
-            let dh = if t < 0.25 { 0.0 } else if t < 0.625 { -s } else { s };
+            let dh = if t < 0.25 {
+                0.0
+            } else if t < 0.625 {
+                -s
+            } else {
+                s
+            };
             unit([-dh, 0.0, 1.0])
         }
         Pattern::Bumps { period } => {
@@ -92,12 +113,18 @@ pub fn normal(pattern: &Pattern, x: u32, y: u32) -> [f32; 3] {
                 unit([dx / hz, -dy / hz, 1.0])
             }
         }
-        Pattern::Noise { period, tilt_deg, octaves, seed } => {
+        Pattern::Noise {
+            period,
+            tilt_deg,
+            octaves,
+            seed,
+        } => {
             let (mut gx, mut gy) = (0.0, 0.0);
             let mut amp = 1.0;
             let mut freq = 1.0 / period;
             for o in 0..octaves.max(1) {
-                let (_, nx, ny) = value_noise(px * freq, py * freq, seed.wrapping_add(o as u64 * 7919));
+                let (_, nx, ny) =
+                    value_noise(px * freq, py * freq, seed.wrapping_add(o as u64 * 7919));
                 gx += amp * nx * freq;
                 gy += amp * ny * freq;
                 amp *= 0.5;
@@ -115,19 +142,38 @@ pub fn lobe_map(pattern: &Pattern, width: u32, height: u32, p: f32, k: f32) -> L
     let mut lobes = Vec::with_capacity(width as usize * height as usize);
     for y in 0..height {
         for x in 0..width {
-            lobes.push(Lobe { n: normal(pattern, x, y), k, p });
+            lobes.push(Lobe {
+                n: normal(pattern, x, y),
+                k,
+                p,
+            });
         }
     }
-    LobeMap { width, height, lobes }
+    LobeMap {
+        width,
+        height,
+        lobes,
+    }
 }
 
 /// The patterns the tests and the quality table use.
 pub fn standard_patterns() -> Vec<Pattern> {
     vec![
-        Pattern::Stripes { period: 16.0, tilt_deg: 30.0 },
-        Pattern::Grooves { period: 16.0, tilt_deg: 25.0 },
+        Pattern::Stripes {
+            period: 16.0,
+            tilt_deg: 30.0,
+        },
+        Pattern::Grooves {
+            period: 16.0,
+            tilt_deg: 25.0,
+        },
         Pattern::Bumps { period: 24.0 },
-        Pattern::Noise { period: 16.0, tilt_deg: 25.0, octaves: 3, seed: 7 },
+        Pattern::Noise {
+            period: 16.0,
+            tilt_deg: 25.0,
+            octaves: 3,
+            seed: 7,
+        },
     ]
 }
 

@@ -90,9 +90,17 @@ pub fn merge(comps: &[Comp]) -> Comp {
         *v /= e_sum;
     }
     let len = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
-    let n = if len > 0.0 { [m[0] / len, m[1] / len, m[2] / len] } else { comps[0].n };
+    let n = if len > 0.0 {
+        [m[0] / len, m[1] / len, m[2] / len]
+    } else {
+        comps[0].n
+    };
     let p = power_of_resultant(len);
-    Comp { n, p, c: e_sum * (p + 1.0) / std::f64::consts::TAU }
+    Comp {
+        n,
+        p,
+        c: e_sum * (p + 1.0) / std::f64::consts::TAU,
+    }
 }
 
 /// Distance between two components in units of their widths: the squared angle between them
@@ -139,7 +147,10 @@ pub fn compress(comps: &mut Vec<Comp>, max: usize) {
     // replace a spike on a broad base by one medium lobe.
     let mut width = 0.5f64;
     let bands = loop {
-        let mut keys: Vec<i64> = comps.iter().map(|c| (c.p.ln() / width).floor() as i64).collect();
+        let mut keys: Vec<i64> = comps
+            .iter()
+            .map(|c| (c.p.ln() / width).floor() as i64)
+            .collect();
         keys.sort_unstable();
         keys.dedup();
         if keys.len() <= (max / 2).max(1) {
@@ -147,22 +158,34 @@ pub fn compress(comps: &mut Vec<Comp>, max: usize) {
         }
         width *= 2.0;
     };
-    let band_of = |c: &Comp| bands.binary_search(&((c.p.ln() / width).floor() as i64)).unwrap_or(0);
+    let band_of = |c: &Comp| {
+        bands
+            .binary_search(&((c.p.ln() / width).floor() as i64))
+            .unwrap_or(0)
+    };
     let mut members: Vec<Vec<Comp>> = vec![Vec::new(); bands.len()];
     for c in comps.iter() {
         members[band_of(c)].push(*c);
     }
     // Budget per band ∝ its energy, at least one each (largest remainder, ties to the lower band).
-    let energy: Vec<f64> = members.iter().map(|m| m.iter().map(Comp::energy).sum::<f64>().max(0.0)).collect();
+    let energy: Vec<f64> = members
+        .iter()
+        .map(|m| m.iter().map(Comp::energy).sum::<f64>().max(0.0))
+        .collect();
     let total: f64 = energy.iter().sum::<f64>().max(1e-300);
     let spare = max - bands.len();
-    let mut budget: Vec<usize> = energy.iter().map(|e| 1 + (e / total * spare as f64).floor() as usize).collect();
+    let mut budget: Vec<usize> = energy
+        .iter()
+        .map(|e| 1 + (e / total * spare as f64).floor() as usize)
+        .collect();
     let mut left = max - budget.iter().sum::<usize>();
     let mut order: Vec<usize> = (0..bands.len()).collect();
     order.sort_by(|&a, &b| {
         let fa = energy[a] / total * spare as f64;
         let fb = energy[b] / total * spare as f64;
-        (fb - fb.floor()).total_cmp(&(fa - fa.floor())).then(a.cmp(&b))
+        (fb - fb.floor())
+            .total_cmp(&(fa - fa.floor()))
+            .then(a.cmp(&b))
     });
     for &b in &order {
         if left == 0 {
@@ -224,7 +247,11 @@ fn cluster_into(comps: &[Comp], k: usize, out: &mut Vec<Comp>) {
         groups
     };
     let groups = assign(&seeds);
-    let centroids: Vec<Comp> = groups.iter().filter(|g| !g.is_empty()).map(|g| merge(g)).collect();
+    let centroids: Vec<Comp> = groups
+        .iter()
+        .filter(|g| !g.is_empty())
+        .map(|g| merge(g))
+        .collect();
     let groups = assign(&centroids);
     out.extend(groups.iter().filter(|g| !g.is_empty()).map(|g| merge(g)));
 }
@@ -240,7 +267,11 @@ pub enum Source<'a> {
 
 /// The component of one level-0 lobe: `c = k p`.
 pub fn comp_of_lobe(l: &crate::lobe::Lobe) -> Comp {
-    Comp { n: [l.n[0] as f64, l.n[1] as f64, l.n[2] as f64], p: l.p as f64, c: l.k as f64 * l.p as f64 }
+    Comp {
+        n: [l.n[0] as f64, l.n[1] as f64, l.n[2] as f64],
+        p: l.p as f64,
+        c: l.k as f64 * l.p as f64,
+    }
 }
 
 /// The targets of every texel of one level, stored compactly in `f32` (offsets into one
@@ -254,11 +285,21 @@ pub struct TargetLevel {
 }
 
 fn pack(c: &Comp) -> [f32; 5] {
-    [c.n[0] as f32, c.n[1] as f32, c.n[2] as f32, c.p as f32, c.c as f32]
+    [
+        c.n[0] as f32,
+        c.n[1] as f32,
+        c.n[2] as f32,
+        c.p as f32,
+        c.c as f32,
+    ]
 }
 
 fn unpack(v: &[f32; 5]) -> Comp {
-    Comp { n: [v[0] as f64, v[1] as f64, v[2] as f64], p: v[3] as f64, c: v[4] as f64 }
+    Comp {
+        n: [v[0] as f64, v[1] as f64, v[2] as f64],
+        p: v[3] as f64,
+        c: v[4] as f64,
+    }
 }
 
 impl TargetLevel {
@@ -299,7 +340,12 @@ impl TargetLevel {
             comps.extend_from_slice(&v);
             offsets.push(comps.len() as u32);
         }
-        TargetLevel { width: plan.dst_w, height: plan.dst_h, offsets, comps }
+        TargetLevel {
+            width: plan.dst_w,
+            height: plan.dst_h,
+            offsets,
+            comps,
+        }
     }
 
     /// The compressed target of destination texel `i` of `plan`, in `f64`.
@@ -328,7 +374,11 @@ mod tests {
 
     fn comp(n: [f64; 3], p: f64) -> Comp {
         let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-        Comp { n: [n[0] / l, n[1] / l, n[2] / l], p, c: p }
+        Comp {
+            n: [n[0] / l, n[1] / l, n[2] / l],
+            p,
+            c: p,
+        }
     }
 
     #[test]

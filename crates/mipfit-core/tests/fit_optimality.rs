@@ -7,9 +7,9 @@
 
 use mipfit_core::error::quadrature::frame;
 use mipfit_core::error::{ErrorIntegral, QuadratureOptions, TexelProblem};
+use mipfit_core::fit::bfgs::BfgsOptions;
 use mipfit_core::fit::footprint_starts;
 use mipfit_core::fit::texel::{fit_texel, KMode};
-use mipfit_core::fit::bfgs::BfgsOptions;
 use mipfit_core::footprint::FootprintStats;
 use mipfit_core::target::Comp;
 use mipfit_core::Lobe;
@@ -22,7 +22,11 @@ fn unit(v: [f64; 3]) -> [f64; 3] {
 fn brute_force(prob: &TexelProblem, center: [f64; 3]) -> f64 {
     let (e1, e2) = frame(center);
     let err = |u: f64, v: f64, lp: f64| {
-        let n = unit([center[0] + u * e1[0] + v * e2[0], center[1] + u * e1[1] + v * e2[1], center[2] + u * e1[2] + v * e2[2]]);
+        let n = unit([
+            center[0] + u * e1[0] + v * e2[0],
+            center[1] + u * e1[1] + v * e2[1],
+            center[2] + u * e1[2] + v * e2[2],
+        ]);
         prob.moments(n, lp.exp(), [[0.0; 3]; 2]).error(1.0)
     };
     let (mut bu, mut bv, mut bp, mut best) = (0.0, 0.0, 1.0f64.ln(), f64::INFINITY);
@@ -72,9 +76,16 @@ fn stats_of(lobes: &[Lobe]) -> FootprintStats {
 fn check(lobes: &[Lobe]) {
     let comps: Vec<Comp> = lobes
         .iter()
-        .map(|l| Comp { n: [l.n[0] as f64, l.n[1] as f64, l.n[2] as f64], p: l.p as f64, c: (l.k * l.p) as f64 / lobes.len() as f64 })
+        .map(|l| Comp {
+            n: [l.n[0] as f64, l.n[1] as f64, l.n[2] as f64],
+            p: l.p as f64,
+            c: (l.k * l.p) as f64 / lobes.len() as f64,
+        })
         .collect();
-    let dense = QuadratureOptions { lobe: (16, 16), hemisphere: (48, 64) };
+    let dense = QuadratureOptions {
+        lobe: (16, 16),
+        hemisphere: (48, 64),
+    };
     let exact = TexelProblem::new(&comps, ErrorIntegral::Eq4, dense);
     let fitter = TexelProblem::new(&comps, ErrorIntegral::Eq4, QuadratureOptions::default());
     let s = stats_of(lobes);
@@ -85,23 +96,46 @@ fn check(lobes: &[Lobe]) {
     let center = unit(s.n_mean);
     let best = brute_force(&exact, center);
     let a = exact.target_energy();
-    eprintln!("fit {:.6} brute {:.6} (relative to ∫T²: {:.4} / {:.4})", fit_err, best, fit_err / a, best / a);
-    assert!(fit_err <= best * 1.01 + 1e-9 * a, "fit error {fit_err} > 1.01 × brute-force {best}");
+    eprintln!(
+        "fit {:.6} brute {:.6} (relative to ∫T²: {:.4} / {:.4})",
+        fit_err,
+        best,
+        fit_err / a,
+        best / a
+    );
+    assert!(
+        fit_err <= best * 1.01 + 1e-9 * a,
+        "fit error {fit_err} > 1.01 × brute-force {best}"
+    );
 }
 
 fn lobe(n: [f64; 3], p: f32) -> Lobe {
     let n = unit(n);
-    Lobe { n: [n[0] as f32, n[1] as f32, n[2] as f32], k: 1.0, p }
+    Lobe {
+        n: [n[0] as f32, n[1] as f32, n[2] as f32],
+        k: 1.0,
+        p,
+    }
 }
 
 #[test]
 fn two_by_two_stripes_footprint() {
-    check(&[lobe([0.4, 0.0, 1.0], 64.0), lobe([-0.4, 0.0, 1.0], 64.0), lobe([0.4, 0.0, 1.0], 64.0), lobe([-0.4, 0.0, 1.0], 64.0)]);
+    check(&[
+        lobe([0.4, 0.0, 1.0], 64.0),
+        lobe([-0.4, 0.0, 1.0], 64.0),
+        lobe([0.4, 0.0, 1.0], 64.0),
+        lobe([-0.4, 0.0, 1.0], 64.0),
+    ]);
 }
 
 #[test]
 fn two_by_two_mixed_roughness() {
-    check(&[lobe([0.1, 0.05, 1.0], 400.0), lobe([-0.15, 0.0, 1.0], 20.0), lobe([0.0, 0.2, 1.0], 100.0), lobe([0.05, -0.1, 1.0], 8.0)]);
+    check(&[
+        lobe([0.1, 0.05, 1.0], 400.0),
+        lobe([-0.15, 0.0, 1.0], 20.0),
+        lobe([0.0, 0.2, 1.0], 100.0),
+        lobe([0.05, -0.1, 1.0], 8.0),
+    ]);
 }
 
 #[test]
@@ -118,5 +152,10 @@ fn four_by_four_bump() {
 
 #[test]
 fn two_by_two_sharp_and_broad() {
-    check(&[lobe([0.0, 0.0, 1.0], 5000.0), lobe([0.3, 0.0, 1.0], 5000.0), lobe([0.0, 0.3, 1.0], 4.0), lobe([-0.2, -0.2, 1.0], 50.0)]);
+    check(&[
+        lobe([0.0, 0.0, 1.0], 5000.0),
+        lobe([0.3, 0.0, 1.0], 5000.0),
+        lobe([0.0, 0.3, 1.0], 4.0),
+        lobe([-0.2, -0.2, 1.0], 50.0),
+    ]);
 }

@@ -15,5 +15,9 @@ pub fn lobe(s: &FootprintStats) -> Lobe {
     let var_b = ((s.bxx + s.byy - s.b[0] * s.b[0] - s.b[1] * s.b[1]) * 0.5).max(0.0);
     let var = s.inv_p_mean + var_b;
     let p = (1.0 / var.max(1e-12)).clamp(MIN_POWER, MAX_POWER);
-    Lobe { n: narrow(normalize([-s.b[0], -s.b[1], 1.0])), k: s.k_mean as f32, p: p as f32 }
+    Lobe {
+        n: narrow(normalize([-s.b[0], -s.b[1], 1.0])),
+        k: s.k_mean as f32,
+        p: p as f32,
+    }
 }

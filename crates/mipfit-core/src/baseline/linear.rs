@@ -9,5 +9,9 @@ use crate::lobe::{narrow, normalize, Lobe};
 
 /// The linear lobe of a footprint.
 pub fn lobe(s: &FootprintStats) -> Lobe {
-    Lobe { n: narrow(normalize(s.n_mean)), k: s.k_mean as f32, p: s.p_mean as f32 }
+    Lobe {
+        n: narrow(normalize(s.n_mean)),
+        k: s.k_mean as f32,
+        p: s.p_mean as f32,
+    }
 }

@@ -17,5 +17,9 @@ pub fn power(p_mean: f64, r: f64) -> f64 {
 
 /// The Toksvig lobe of a footprint.
 pub fn lobe(s: &FootprintStats) -> Lobe {
-    Lobe { n: narrow(normalize(s.n_mean)), k: s.k_mean as f32, p: power(s.p_mean, s.r()) as f32 }
+    Lobe {
+        n: narrow(normalize(s.n_mean)),
+        k: s.k_mean as f32,
+        p: power(s.p_mean, s.r()) as f32,
+    }
 }

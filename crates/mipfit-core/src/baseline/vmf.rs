@@ -42,5 +42,6 @@ pub fn lobe(s: &FootprintStats) -> Lobe {
 /// or `None` where it is undefined (`r = 1`).
 pub fn implied_constant(p_mean: f64, r: f64, p: f64) -> Option<f64> {
     let k = kappa(r);
-    k.is_finite().then(|| (alpha_sq_from_power(p) - alpha_sq_from_power(p_mean)) * k)
+    k.is_finite()
+        .then(|| (alpha_sq_from_power(p) - alpha_sq_from_power(p_mean)) * k)
 }

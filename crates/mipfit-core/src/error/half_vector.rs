@@ -27,9 +27,11 @@
 //! evaluated error to the accuracy of the quadrature.
 
 use super::light_view::eq3_weight;
-use super::quadrature::{for_radial_nodes, frame, gauss_laguerre, hemisphere_patch, horizon_taper, Node};
-use std::sync::OnceLock;
+use super::quadrature::{
+    for_radial_nodes, frame, gauss_laguerre, hemisphere_patch, horizon_taper, Node,
+};
 use crate::target::Comp;
+use std::sync::OnceLock;
 
 /// Which error integral to minimize or report.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -71,7 +73,10 @@ pub struct QuadratureOptions {
 
 impl Default for QuadratureOptions {
     fn default() -> Self {
-        QuadratureOptions { lobe: (3, 4), hemisphere: (16, 24) }
+        QuadratureOptions {
+            lobe: (3, 4),
+            hemisphere: (16, 24),
+        }
     }
 }
 
@@ -162,9 +167,17 @@ pub(crate) fn for_pair_nodes(
     quad: QuadratureOptions,
     mut visit: impl FnMut([f64; 3], f64),
 ) {
-    let r = [a * a_dir[0] + b * b_dir[0], a * a_dir[1] + b * b_dir[1], a * a_dir[2] + b * b_dir[2]];
+    let r = [
+        a * a_dir[0] + b * b_dir[0],
+        a * a_dir[1] + b * b_dir[1],
+        a * a_dir[2] + b * b_dir[2],
+    ];
     let lambda = dot(r, r).sqrt();
-    let z = if lambda > 0.0 { [r[0] / lambda, r[1] / lambda, r[2] / lambda] } else { [0.0, 0.0, 1.0] };
+    let z = if lambda > 0.0 {
+        [r[0] / lambda, r[1] / lambda, r[2] / lambda]
+    } else {
+        [0.0, 0.0, 1.0]
+    };
     // Separation of the two lobes in units of their widths: the product's peak is about
     // `e^{−sep/2}` of that of coincident lobes. Far-apart pairs contribute nothing measurable.
     let cos_ab = dot(a_dir, b_dir).clamp(-1.0, 1.0);
@@ -224,8 +237,21 @@ fn azimuths(n: usize) -> &'static [(f64, f64)] {
     &t[n.min(64)]
 }
 
+/// Hemisphere grids built so far, by resolution.
+type HemisphereCache = std::sync::Mutex<Vec<((usize, usize), &'static [Node])>>;
+
 fn hemisphere_nodes(res: (usize, usize)) -> &'static [Node] {
-    static T: OnceLock<std::sync::Mutex<Vec<((usize, usize), &'static [Node])>>> = OnceLock::new();
+    // The default resolution is on the fitter's hot path: no lock for it.
+    static DEFAULT: OnceLock<Vec<Node>> = OnceLock::new();
+    let default_res = QuadratureOptions::default().hemisphere;
+    if res == default_res {
+        return DEFAULT.get_or_init(|| {
+            let mut v = Vec::new();
+            hemisphere_patch(default_res.0, default_res.1, &mut v);
+            v
+        });
+    }
+    static T: OnceLock<HemisphereCache> = OnceLock::new();
     let m = T.get_or_init(Default::default);
     let mut g = m.lock().unwrap_or_else(|e| e.into_inner());
     if let Some(&(_, nodes)) = g.iter().find(|(r, _)| *r == res) {
@@ -250,7 +276,10 @@ pub fn pair_integral(
 ) -> f64 {
     let mut s = 0.0;
     for_pair_nodes(a_dir, a, b_dir, b, quad, |h, w| {
-        s += w * integral.weight(h[2]) * clamped_pow(dot(a_dir, h), a) * clamped_pow(dot(b_dir, h), b);
+        s += w
+            * integral.weight(h[2])
+            * clamped_pow(dot(a_dir, h), a)
+            * clamped_pow(dot(b_dir, h), b);
     });
     s
 }
@@ -270,7 +299,12 @@ impl TexelProblem {
                 a += if i == j { 1.0 } else { 2.0 } * ci.c * cj.c * s;
             }
         }
-        TexelProblem { comps: comps.to_vec(), integral, quad, target_energy: a }
+        TexelProblem {
+            comps: comps.to_vec(),
+            integral,
+            quad,
+            target_energy: a,
+        }
     }
 
     /// The target components.
@@ -290,7 +324,10 @@ impl TexelProblem {
 
     /// Value of the target at `h`.
     pub fn target(&self, h: [f64; 3]) -> f64 {
-        self.comps.iter().map(|c| c.c * clamped_pow(dot(c.n, h), c.p)).sum()
+        self.comps
+            .iter()
+            .map(|c| c.c * clamped_pow(dot(c.n, h), c.p))
+            .sum()
     }
 
     /// `C = ∫ f̂² = p² 2π/(2p + 1)` and `∂C/∂ln p` in closed form, for eq. 4 and a lobe whose
@@ -326,7 +363,10 @@ impl TexelProblem {
         let inv_tau = 1.0 / std::f64::consts::TAU;
         let density = |h: [f64; 3]| -> f64 {
             let taper = horizon_taper(h[2]);
-            axes.iter().map(|&(z, l)| l * inv_tau * (l * (dot(z, h) - 1.0)).exp() * taper).sum::<f64>() + inv_tau * (1.0 - taper + 1e-6)
+            axes.iter()
+                .map(|&(z, l)| l * inv_tau * (l * (dot(z, h) - 1.0)).exp() * taper)
+                .sum::<f64>()
+                + inv_tau * (1.0 - taper + 1e-6)
         };
         let mut out = vec![0.0; candidates.len()];
         let mut add = |h: [f64; 3], w: f64| {
@@ -364,12 +404,19 @@ impl TexelProblem {
     /// normal `n` and power `p`; `dn[i]` is `∂N/∂θ_i` for the two direction parameters
     /// (θ_2 = ln p).
     pub fn moments(&self, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
-        let mut m = Moments { a: self.target_energy, ..Moments::default() };
+        let mut m = Moments {
+            a: self.target_energy,
+            ..Moments::default()
+        };
         let integral = self.integral;
         // ∂f̂/∂θ at a node, given c = N·H > 0 and f̂.
         let df = |h: [f64; 3], c: f64, fh: f64| -> [f64; 3] {
             let k = fh * p / c;
-            [k * dot(h, dn[0]), k * dot(h, dn[1]), fh * (1.0 + p * c.ln())]
+            [
+                k * dot(h, dn[0]),
+                k * dot(h, dn[1]),
+                fh * (1.0 + p * c.ln()),
+            ]
         };
         for cj in &self.comps {
             for_pair_nodes(cj.n, cj.p, n, p, self.quad, |h, w| {
@@ -436,7 +483,10 @@ mod tests {
             for j in 0..np {
                 let phi = (j as f64 + 0.5) * std::f64::consts::TAU / np as f64;
                 let h = [r * phi.cos(), r * phi.sin(), z];
-                let t: f64 = comps.iter().map(|c| c.c * clamped_pow(dot(c.n, h), c.p)).sum();
+                let t: f64 = comps
+                    .iter()
+                    .map(|c| c.c * clamped_pow(dot(c.n, h), c.p))
+                    .sum();
                 let f = k * p * clamped_pow(dot(n, h), p);
                 sum += (t - f) * (t - f) * integral.weight(z);
             }
@@ -445,13 +495,21 @@ mod tests {
     }
 
     fn comp(n: [f64; 3], p: f64) -> Comp {
-        Comp { n: normalize(n), p, c: p }
+        Comp {
+            n: normalize(n),
+            p,
+            c: p,
+        }
     }
 
     #[test]
     fn quadrature_matches_brute_force() {
         let cases: Vec<(Vec<Comp>, [f64; 3], f64)> = vec![
-            (vec![comp([0.0, 0.0, 1.0], 50.0)], normalize([0.05, 0.0, 1.0]), 40.0),
+            (
+                vec![comp([0.0, 0.0, 1.0], 50.0)],
+                normalize([0.05, 0.0, 1.0]),
+                40.0,
+            ),
             (
                 vec![comp([0.3, 0.0, 1.0], 200.0), comp([-0.3, 0.0, 1.0], 200.0)],
                 [0.0, 0.0, 1.0],
@@ -462,7 +520,11 @@ mod tests {
                 normalize([0.2, 0.1, 1.0]),
                 3.0,
             ),
-            (vec![comp([0.9, 0.0, 0.45], 8.0)], normalize([0.8, 0.0, 0.5]), 6.0),
+            (
+                vec![comp([0.9, 0.0, 0.45], 8.0)],
+                normalize([0.8, 0.0, 0.5]),
+                6.0,
+            ),
         ];
         for integral in [ErrorIntegral::Eq4, ErrorIntegral::Eq3] {
             for (comps, n, p) in &cases {
@@ -471,7 +533,12 @@ mod tests {
                 let q = m.error(1.0);
                 let b = brute_force(comps, *n, 1.0, *p, integral);
                 let a = prob.target_energy();
-                eprintln!("{integral:?} rel err {:.2e}, err/A {:.2e} (E/A {:.3})", q / b - 1.0, (q - b) / a, q / a);
+                eprintln!(
+                    "{integral:?} rel err {:.2e}, err/A {:.2e} (E/A {:.3})",
+                    q / b - 1.0,
+                    (q - b) / a,
+                    q / a
+                );
                 // The brute-force grid itself is good to about 10⁻⁴ relative.
                 assert!(
                     (q / b - 1.0).abs() < 1e-3 && ((q - b) / a).abs() < 5e-5,
@@ -487,10 +554,15 @@ mod tests {
         // 16×16 / 48×64 nodes to better than 10⁻⁵ of A.
         let mut seed = 12345u64;
         let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
-        let dense = QuadratureOptions { lobe: (16, 16), hemisphere: (48, 64) };
+        let dense = QuadratureOptions {
+            lobe: (16, 16),
+            hemisphere: (48, 64),
+        };
         let mut worst: f64 = 0.0;
         for _ in 0..200 {
             let k = 1 + (rnd() * 4.0) as usize;
@@ -508,11 +580,21 @@ mod tests {
             let broad = comps.iter().any(|c| c.p < 2.0) || p < 2.0;
             let d = (ea - eb).abs() / b.target_energy() / if broad { 10.0 } else { 1.0 };
             if d > 1e-5 {
-                let lam: Vec<String> = comps.iter().map(|c| {
-                    let r = [c.p * c.n[0] + p * n[0], c.p * c.n[1] + p * n[1], c.p * c.n[2] + p * n[2]];
-                    format!("{:.0}/{:.2}", dot(r, r).sqrt(), (dot(c.n, n)).acos())
-                }).collect();
-                eprintln!("Δ {d:.2e}: lambda/sep {lam:?} ps {:?} p {p:.1}", comps.iter().map(|c| c.p as i64).collect::<Vec<_>>());
+                let lam: Vec<String> = comps
+                    .iter()
+                    .map(|c| {
+                        let r = [
+                            c.p * c.n[0] + p * n[0],
+                            c.p * c.n[1] + p * n[1],
+                            c.p * c.n[2] + p * n[2],
+                        ];
+                        format!("{:.0}/{:.2}", dot(r, r).sqrt(), (dot(c.n, n)).acos())
+                    })
+                    .collect();
+                eprintln!(
+                    "Δ {d:.2e}: lambda/sep {lam:?} ps {:?} p {p:.1}",
+                    comps.iter().map(|c| c.p as i64).collect::<Vec<_>>()
+                );
             }
             worst = worst.max(d);
         }
@@ -526,12 +608,20 @@ mod tests {
         let n0 = normalize([0.05, 0.02, 1.0]);
         let (e1, e2) = frame(n0);
         let at = |x: [f64; 3]| {
-            let m = [n0[0] + x[0] * e1[0] + x[1] * e2[0], n0[1] + x[0] * e1[1] + x[1] * e2[1], n0[2] + x[0] * e1[2] + x[1] * e2[2]];
+            let m = [
+                n0[0] + x[0] * e1[0] + x[1] * e2[0],
+                n0[1] + x[0] * e1[1] + x[1] * e2[1],
+                n0[2] + x[0] * e1[2] + x[1] * e2[2],
+            ];
             let l = dot(m, m).sqrt();
             let n = [m[0] / l, m[1] / l, m[2] / l];
             let proj = |e: [f64; 3]| {
                 let d = dot(n, e);
-                [(e[0] - n[0] * d) / l, (e[1] - n[1] * d) / l, (e[2] - n[2] * d) / l]
+                [
+                    (e[0] - n[0] * d) / l,
+                    (e[1] - n[1] * d) / l,
+                    (e[2] - n[2] * d) / l,
+                ]
             };
             prob.moments(n, x[2].exp(), [proj(e1), proj(e2)])
         };
@@ -545,7 +635,11 @@ mod tests {
             xm[i] -= h;
             let fd = (at(xp).error(1.0) - at(xm).error(1.0)) / (2.0 * h);
             let scale = g.iter().map(|v| v.abs()).fold(0.0, f64::max);
-            assert!((fd - g[i]).abs() < 2e-2 * scale, "component {i}: analytic {} vs fd {fd}", g[i]);
+            assert!(
+                (fd - g[i]).abs() < 2e-2 * scale,
+                "component {i}: analytic {} vs fd {fd}",
+                g[i]
+            );
         }
     }
 }

@@ -29,8 +29,16 @@ fn weight_exact(h: f64) -> f64 {
     for i in 0..n {
         let a = (i as f64 + 0.5) * da;
         let (sa, ca) = a.sin_cos();
-        let c = if s == 0.0 { f64::INFINITY } else { ca / sa * h / s };
-        let m = if c >= 1.0 { std::f64::consts::TAU } else { std::f64::consts::TAU - 4.0 * c.acos() };
+        let c = if s == 0.0 {
+            f64::INFINITY
+        } else {
+            ca / sa * h / s
+        };
+        let m = if c >= 1.0 {
+            std::f64::consts::TAU
+        } else {
+            std::f64::consts::TAU - 4.0 * c.acos()
+        };
         sum += 4.0 * ca * sa * m * da;
     }
     sum
@@ -38,7 +46,11 @@ fn weight_exact(h: f64) -> f64 {
 
 fn table() -> &'static [f64] {
     static T: OnceLock<Vec<f64>> = OnceLock::new();
-    T.get_or_init(|| (0..TABLE_N).map(|i| weight_exact(i as f64 / (TABLE_N - 1) as f64)).collect())
+    T.get_or_init(|| {
+        (0..TABLE_N)
+            .map(|i| weight_exact(i as f64 / (TABLE_N - 1) as f64))
+            .collect()
+    })
 }
 
 /// The eq. 3 weight `w(H_z)` (see the module docs): `e3 = ∫ (T − f)² w(H_z) dω_H`.

@@ -31,7 +31,10 @@ use std::sync::OnceLock;
 /// If `n == 0` or `n > 64`.
 pub fn gauss_legendre_01(n: usize) -> &'static [(f64, f64)] {
     static TABLE: OnceLock<Vec<Vec<(f64, f64)>>> = OnceLock::new();
-    assert!((1..=64).contains(&n), "gauss_legendre_01: n = {n} not in 1..=64");
+    assert!(
+        (1..=64).contains(&n),
+        "gauss_legendre_01: n = {n} not in 1..=64"
+    );
     &TABLE.get_or_init(|| (0..=64).map(compute_gauss_legendre_01).collect())[n]
 }
 
@@ -69,7 +72,10 @@ fn compute_gauss_legendre_01(n: usize) -> Vec<(f64, f64)> {
 /// If `n == 0` or `n > 32`.
 pub fn gauss_laguerre(n: usize) -> &'static [(f64, f64)] {
     static TABLE: OnceLock<Vec<Vec<(f64, f64)>>> = OnceLock::new();
-    assert!((1..=32).contains(&n), "gauss_laguerre: n = {n} not in 1..=32");
+    assert!(
+        (1..=32).contains(&n),
+        "gauss_laguerre: n = {n} not in 1..=32"
+    );
     &TABLE.get_or_init(|| (0..=32).map(compute_gauss_laguerre).collect())[n]
 }
 
@@ -214,7 +220,10 @@ pub fn hemisphere_patch(n_z: usize, n_phi: usize, out: &mut Vec<Node>) {
         for k in 0..n_phi {
             let phi = (k as f64 + 0.5) * dphi;
             let (sp, cp) = phi.sin_cos();
-            out.push(Node { h: [r * cp, r * sp, hz], w: wz * dphi });
+            out.push(Node {
+                h: [r * cp, r * sp, hz],
+                w: wz * dphi,
+            });
         }
     }
 }
@@ -285,7 +294,12 @@ mod tests {
 
     #[test]
     fn frame_is_orthonormal() {
-        for z in [[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [0.6, 0.0, 0.8], [0.36, 0.48, 0.8]] {
+        for z in [
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, -1.0],
+            [0.6, 0.0, 0.8],
+            [0.36, 0.48, 0.8],
+        ] {
             let (a, b) = frame(z);
             let d = |u: [f64; 3], v: [f64; 3]| u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
             assert!(d(a, z).abs() < 1e-12 && d(b, z).abs() < 1e-12 && d(a, b).abs() < 1e-12);

@@ -24,10 +24,17 @@ fn sg_lambda(p: f64) -> f64 {
 pub fn sg_moments(comps: &[Comp], a: f64, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
     let tau = std::f64::consts::TAU;
     let lf = sg_lambda(p);
-    let mut m = Moments { a, ..Moments::default() };
+    let mut m = Moments {
+        a,
+        ..Moments::default()
+    };
     for c in comps {
         let lj = sg_lambda(c.p);
-        let r = [lj * c.n[0] + lf * n[0], lj * c.n[1] + lf * n[1], lj * c.n[2] + lf * n[2]];
+        let r = [
+            lj * c.n[0] + lf * n[0],
+            lj * c.n[1] + lf * n[1],
+            lj * c.n[2] + lf * n[2],
+        ];
         let rho = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt().max(1e-12);
         let pij = tau * (rho - lj - lf).exp() / rho;
         // B += c_j p P; ∂P/∂ρ = P (1 − 1/ρ); ∂ρ/∂N = λ_f r/ρ; ∂ρ/∂λ_f = (r·N)/ρ.
@@ -58,8 +65,16 @@ mod tests {
     #[test]
     fn close_to_the_quadrature_for_sharp_lobes() {
         let comps = vec![
-            Comp { n: [0.1, 0.0, (1.0f64 - 0.01).sqrt()], p: 200.0, c: 100.0 },
-            Comp { n: [-0.1, 0.05, (1.0f64 - 0.0125).sqrt()], p: 300.0, c: 150.0 },
+            Comp {
+                n: [0.1, 0.0, (1.0f64 - 0.01).sqrt()],
+                p: 200.0,
+                c: 100.0,
+            },
+            Comp {
+                n: [-0.1, 0.05, (1.0f64 - 0.0125).sqrt()],
+                p: 300.0,
+                c: 150.0,
+            },
         ];
         let prob = TexelProblem::new(&comps, ErrorIntegral::Eq4, QuadratureOptions::default());
         let n = [0.0, 0.02, (1.0f64 - 0.0004).sqrt()];

@@ -23,7 +23,13 @@ pub struct BfgsOptions {
 
 impl Default for BfgsOptions {
     fn default() -> Self {
-        BfgsOptions { max_iter: 60, gtol: 1e-6, ftol: 1e-10, xtol: 1e-6, max_backtracks: 16 }
+        BfgsOptions {
+            max_iter: 60,
+            gtol: 1e-6,
+            ftol: 1e-10,
+            xtol: 1e-6,
+            max_backtracks: 16,
+        }
     }
 }
 
@@ -75,10 +81,18 @@ pub fn minimize(
         }
         // First step of the first iteration: move at most 0.5 in any variable.
         let dmax = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let mut alpha = if first_update && dmax > 0.5 { 0.5 / dmax } else { 1.0 };
+        let mut alpha = if first_update && dmax > 0.5 {
+            0.5 / dmax
+        } else {
+            1.0
+        };
         let mut accepted = None;
         for _ in 0..opts.max_backtracks {
-            let xn = [x[0] + alpha * d[0], x[1] + alpha * d[1], x[2] + alpha * d[2]];
+            let xn = [
+                x[0] + alpha * d[0],
+                x[1] + alpha * d[1],
+                x[2] + alpha * d[2],
+            ];
             let (fnew, gnew) = f(&xn);
             evals += 1;
             if fnew.is_finite() && fnew <= fx + 1e-4 * alpha * slope {
@@ -126,7 +140,13 @@ pub fn minimize(
     if !converged && g.iter().all(|v| v.abs() < opts.gtol) {
         converged = true;
     }
-    BfgsResult { x, f: fx, iterations: iter, evaluations: evals, converged }
+    BfgsResult {
+        x,
+        f: fx,
+        iterations: iter,
+        evaluations: evals,
+        converged,
+    }
 }
 
 #[cfg(test)]
@@ -139,10 +159,17 @@ mod tests {
             let a = x[0] - 1.0;
             let b = x[1] - x[0] * x[0];
             let c = x[2] + 2.0;
-            (a * a + 10.0 * b * b + 3.0 * c * c, [2.0 * a - 40.0 * b * x[0], 20.0 * b, 6.0 * c])
+            (
+                a * a + 10.0 * b * b + 3.0 * c * c,
+                [2.0 * a - 40.0 * b * x[0], 20.0 * b, 6.0 * c],
+            )
         };
         let r = minimize([-1.0, 1.0, 0.0], f, &BfgsOptions::default());
         assert!(r.converged, "{r:?}");
-        assert!((r.x[0] - 1.0).abs() < 1e-5 && (r.x[1] - 1.0).abs() < 1e-5 && (r.x[2] + 2.0).abs() < 1e-5);
+        assert!(
+            (r.x[0] - 1.0).abs() < 1e-5
+                && (r.x[1] - 1.0).abs() < 1e-5
+                && (r.x[2] + 2.0).abs() < 1e-5
+        );
     }
 }

@@ -59,13 +59,26 @@ impl FootprintFrame {
             normalize([t[0] - k * n[0], t[1] - k * n[1], -k * n[2]])
         };
         let a1 = lift(v);
-        let a2 = normalize([n[1] * a1[2] - n[2] * a1[1], n[2] * a1[0] - n[0] * a1[2], n[0] * a1[1] - n[1] * a1[0]]);
-        FootprintFrame { n_mean: n, p_mean: s.p_mean.max(crate::lobe::MIN_POWER), axes: [a1, a2], spread: [l1.sqrt(), l2.sqrt()] }
+        let a2 = normalize([
+            n[1] * a1[2] - n[2] * a1[1],
+            n[2] * a1[0] - n[0] * a1[2],
+            n[0] * a1[1] - n[1] * a1[0],
+        ]);
+        FootprintFrame {
+            n_mean: n,
+            p_mean: s.p_mean.max(crate::lobe::MIN_POWER),
+            axes: [a1, a2],
+            spread: [l1.sqrt(), l2.sqrt()],
+        }
     }
 
     fn key(&self) -> [f64; 3] {
         let w = self.p_mean.sqrt();
-        [self.p_mean.ln(), (1.0 + self.spread[0] * w).ln(), (1.0 + self.spread[1] * w).ln()]
+        [
+            self.p_mean.ln(),
+            (1.0 + self.spread[0] * w).ln(),
+            (1.0 + self.spread[1] * w).ln(),
+        ]
     }
 }
 
@@ -79,7 +92,11 @@ pub struct Answer {
 impl Answer {
     /// Expresses a fitted lobe relative to its footprint.
     pub fn of_fit(frame: &FootprintFrame, fit: LobeParams) -> Self {
-        let d = [fit.n[0] - frame.n_mean[0], fit.n[1] - frame.n_mean[1], fit.n[2] - frame.n_mean[2]];
+        let d = [
+            fit.n[0] - frame.n_mean[0],
+            fit.n[1] - frame.n_mean[1],
+            fit.n[2] - frame.n_mean[2],
+        ];
         let mut o = [0.0; 2];
         for i in 0..2 {
             let a = frame.axes[i];
@@ -88,7 +105,10 @@ impl Answer {
         if o[0] < 0.0 {
             o = [-o[0], -o[1]];
         }
-        Answer { log_power_ratio: (fit.p.max(crate::lobe::MIN_POWER) / frame.p_mean).ln(), offset: o }
+        Answer {
+            log_power_ratio: (fit.p.max(crate::lobe::MIN_POWER) / frame.p_mean).ln(),
+            offset: o,
+        }
     }
 
     /// The start this answer gives for another footprint.
@@ -102,7 +122,8 @@ impl Answer {
         }
         LobeParams {
             n: normalize(n),
-            p: (frame.p_mean * self.log_power_ratio.exp()).clamp(crate::lobe::MIN_POWER, crate::lobe::MAX_POWER),
+            p: (frame.p_mean * self.log_power_ratio.exp())
+                .clamp(crate::lobe::MIN_POWER, crate::lobe::MAX_POWER),
         }
     }
 }
@@ -116,7 +137,11 @@ pub struct InitTable {
 }
 
 fn cell_of(k: &[f64; 3]) -> [i32; 3] {
-    [(k[0] / CELL).floor() as i32, (k[1] / CELL).floor() as i32, (k[2] / CELL).floor() as i32]
+    [
+        (k[0] / CELL).floor() as i32,
+        (k[1] / CELL).floor() as i32,
+        (k[2] / CELL).floor() as i32,
+    ]
 }
 
 impl InitTable {
@@ -133,7 +158,10 @@ impl InitTable {
     /// Adds an entry (entries are looked up in insertion order on ties).
     pub fn insert(&mut self, frame: &FootprintFrame, answer: Answer) {
         let k = frame.key();
-        self.cells.entry(cell_of(&k)).or_default().push(self.keys.len() as u32);
+        self.cells
+            .entry(cell_of(&k))
+            .or_default()
+            .push(self.keys.len() as u32);
         self.keys.push(k);
         self.answers.push(answer);
     }
@@ -165,7 +193,9 @@ impl InitTable {
                         if let Some(list) = self.cells.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
                             for &i in list {
                                 let q = &self.keys[i as usize];
-                                let d = (q[0] - k[0]).powi(2) + (q[1] - k[1]).powi(2) + (q[2] - k[2]).powi(2);
+                                let d = (q[0] - k[0]).powi(2)
+                                    + (q[1] - k[1]).powi(2)
+                                    + (q[2] - k[2]).powi(2);
                                 if best.is_none_or(|(bd, bi)| d < bd || (d == bd && i < bi)) {
                                     best = Some((d, i));
                                 }
@@ -214,25 +244,49 @@ mod tests {
             ..Default::default()
         };
         let f = FootprintFrame::new(&s);
-        let fit = LobeParams { n: normalize([0.2, 0.08, 0.95]), p: 20.0 };
+        let fit = LobeParams {
+            n: normalize([0.2, 0.08, 0.95]),
+            p: 20.0,
+        };
         let a = Answer::of_fit(&f, fit);
         let back = a.apply(&f);
         assert!((back.p - 20.0).abs() < 1e-9);
         // The sign flip may mirror the offset; the angle to the mean normal is preserved.
-        let ang = |n: [f64; 3]| (n[0] * f.n_mean[0] + n[1] * f.n_mean[1] + n[2] * f.n_mean[2]).acos();
-        assert!((ang(back.n) - ang(fit.n)).abs() < 0.02, "{} vs {}", ang(back.n), ang(fit.n));
+        let ang =
+            |n: [f64; 3]| (n[0] * f.n_mean[0] + n[1] * f.n_mean[1] + n[2] * f.n_mean[2]).acos();
+        assert!(
+            (ang(back.n) - ang(fit.n)).abs() < 0.02,
+            "{} vs {}",
+            ang(back.n),
+            ang(fit.n)
+        );
     }
 
     #[test]
     fn nearest_finds_the_closest_key() {
         let mut t = InitTable::default();
         let frame = |p: f64, v: f64| {
-            FootprintFrame::new(&FootprintStats { n_mean: [0.0, 0.0, 1.0], p_mean: p, nxx: v, nyy: v * 0.5, ..Default::default() })
+            FootprintFrame::new(&FootprintStats {
+                n_mean: [0.0, 0.0, 1.0],
+                p_mean: p,
+                nxx: v,
+                nyy: v * 0.5,
+                ..Default::default()
+            })
         };
         for (i, p) in [10.0, 100.0, 1000.0].iter().enumerate() {
-            t.insert(&frame(*p, 0.01), Answer { log_power_ratio: i as f64, offset: [0.0; 2] });
+            t.insert(
+                &frame(*p, 0.01),
+                Answer {
+                    log_power_ratio: i as f64,
+                    offset: [0.0; 2],
+                },
+            );
         }
         assert_eq!(t.nearest(&frame(120.0, 0.01)).unwrap().log_power_ratio, 1.0);
-        assert_eq!(t.nearest(&frame(5000.0, 0.01)).unwrap().log_power_ratio, 2.0);
+        assert_eq!(
+            t.nearest(&frame(5000.0, 0.01)).unwrap().log_power_ratio,
+            2.0
+        );
     }
 }

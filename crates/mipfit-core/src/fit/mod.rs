@@ -73,7 +73,15 @@ impl Method {
 
     /// Parses a method name (`fit`, `linear`, `toksvig`, `vmf`, `clean`).
     pub fn from_name(name: &str) -> Option<Self> {
-        [Method::Fit, Method::Linear, Method::Toksvig, Method::Vmf, Method::Clean].into_iter().find(|m| m.name() == name)
+        [
+            Method::Fit,
+            Method::Linear,
+            Method::Toksvig,
+            Method::Vmf,
+            Method::Clean,
+        ]
+        .into_iter()
+        .find(|m| m.name() == name)
     }
 }
 
@@ -148,13 +156,19 @@ pub type ProgressFn<'a> = &'a (dyn Fn(u64) + Sync);
 
 /// Total number of texels in levels ≥ 1 (the units of progress).
 pub fn work_units(width: u32, height: u32) -> u64 {
-    (1..level_count(width, height)).map(|l| level_size(width, l) as u64 * level_size(height, l) as u64).sum()
+    (1..level_count(width, height))
+        .map(|l| level_size(width, l) as u64 * level_size(height, l) as u64)
+        .sum()
 }
 
 /// Builds the whole chain of `level0` with `opts.method`.
 ///
 /// `level0` must hold unit normals and positive powers (as `mipfit-io` decodes them).
-pub fn build_chain(level0: &LobeMap, opts: &FitOptions, progress: ProgressFn<'_>) -> (ParamChain, Vec<LevelReport>) {
+pub fn build_chain(
+    level0: &LobeMap,
+    opts: &FitOptions,
+    progress: ProgressFn<'_>,
+) -> (ParamChain, Vec<LevelReport>) {
     let (w0, h0) = (level0.width, level0.height);
     let n_levels = level_count(w0, h0);
     let mut levels = vec![level0.clone()];
@@ -163,28 +177,56 @@ pub fn build_chain(level0: &LobeMap, opts: &FitOptions, progress: ProgressFn<'_>
     let mut prev_targets: Option<TargetLevel> = None;
     for level in 1..n_levels {
         let plan = LevelPlan::new(w0, h0, level);
-        let stats = level_stats(level0, &plan, (plan.source_level > 0).then_some(&prev_stats[..]));
+        let stats = level_stats(
+            level0,
+            &plan,
+            (plan.source_level > 0).then_some(&prev_stats[..]),
+        );
         let (lobes, report) = if let Some(lobe_of) = opts.method.closed_form() {
             let lobes: Vec<Lobe> = stats.par_iter().map(lobe_of).collect();
             progress(lobes.len() as u64);
-            (lobes, LevelReport { level, width: plan.dst_w, height: plan.dst_h, ..Default::default() })
+            (
+                lobes,
+                LevelReport {
+                    level,
+                    width: plan.dst_w,
+                    height: plan.dst_h,
+                    ..Default::default()
+                },
+            )
         } else {
             let source = match (&prev_targets, plan.source_level) {
                 (Some(t), s) if s > 0 => Source::Level(t),
                 _ => Source::Level0(level0),
             };
             let targets = TargetLevel::build(&plan, source);
-            let out = fit_level(level, &plan, &stats, &targets, &levels[level as usize - 1], opts, progress);
+            let out = fit_level(
+                level,
+                &plan,
+                &stats,
+                &targets,
+                &levels[level as usize - 1],
+                opts,
+                progress,
+            );
             prev_targets = Some(targets);
             out
         };
-        levels.push(LobeMap { width: plan.dst_w, height: plan.dst_h, lobes });
+        levels.push(LobeMap {
+            width: plan.dst_w,
+            height: plan.dst_h,
+            lobes,
+        });
         reports.push(report);
         prev_stats = stats;
     }
     let info = ChainInfo {
         method: opts.method.name().to_string(),
-        error_integral: if opts.method == Method::Fit { opts.error.name().to_string() } else { "none".to_string() },
+        error_integral: if opts.method == Method::Fit {
+            opts.error.name().to_string()
+        } else {
+            "none".to_string()
+        },
         input_convention: String::new(),
         power_source: String::new(),
     };
@@ -206,10 +248,16 @@ pub fn footprint_starts(s: &FootprintStats, problem: &TexelProblem) -> Vec<LobeP
         params(&baseline::vmf::lobe(s)),
     ];
     let mut idx: Vec<usize> = (0..comps.len()).collect();
-    idx.sort_by(|&a, &b| comps[b].energy().total_cmp(&comps[a].energy()).then(a.cmp(&b)));
+    idx.sort_by(|&a, &b| {
+        comps[b]
+            .energy()
+            .total_cmp(&comps[a].energy())
+            .then(a.cmp(&b))
+    });
     let k = s.k_mean.max(1e-12);
     for &j in idx.iter().take(4) {
-        let p = (problem.target(comps[j].n) / k).clamp(crate::lobe::MIN_POWER, crate::lobe::MAX_POWER);
+        let p =
+            (problem.target(comps[j].n) / k).clamp(crate::lobe::MIN_POWER, crate::lobe::MAX_POWER);
         let c = LobeParams { n: comps[j].n, p };
         if !starts.contains(&c) {
             starts.push(c);
@@ -219,7 +267,10 @@ pub fn footprint_starts(s: &FootprintStats, problem: &TexelProblem) -> Vec<LobeP
 }
 
 fn params(l: &Lobe) -> LobeParams {
-    LobeParams { n: widen(l.n), p: l.p as f64 }
+    LobeParams {
+        n: widen(l.n),
+        p: l.p as f64,
+    }
 }
 
 fn fit_level(
@@ -232,14 +283,25 @@ fn fit_level(
     progress: ProgressFn<'_>,
 ) -> (Vec<Lobe>, LevelReport) {
     let problem = |i: usize| TexelProblem::new(&targets.get(i), opts.error, opts.quadrature);
-    let k_mode = |s: &FootprintStats| if opts.fit_k { KMode::Fit } else { KMode::Fixed(s.k_mean) };
+    let k_mode = |s: &FootprintStats| {
+        if opts.fit_k {
+            KMode::Fit
+        } else {
+            KMode::Fixed(s.k_mean)
+        }
+    };
     let standard = |s: &FootprintStats| params(&baseline::linear::lobe(s));
 
     if opts.reference {
         let fits: Vec<TexelFit> = (0..plan.len())
             .into_par_iter()
             .map(|i| {
-                let f = reference::fit_texel_reference(&targets.get(i), standard(&stats[i]), stats[i].k_mean, &opts.bfgs);
+                let f = reference::fit_texel_reference(
+                    &targets.get(i),
+                    standard(&stats[i]),
+                    stats[i].k_mean,
+                    &opts.bfgs,
+                );
                 progress(1);
                 f
             })
@@ -251,14 +313,26 @@ fn fit_level(
     let mut table = InitTable::default();
     let mut sample_fits: Vec<Option<TexelFit>> = vec![None; plan.len()];
     if opts.init == InitMode::Table {
-        let samples: Vec<usize> = (0..plan.len()).filter(|&i| is_sample(i, opts.table_fraction)).collect();
+        let samples: Vec<usize> = (0..plan.len())
+            .filter(|&i| is_sample(i, opts.table_fraction))
+            .collect();
         let fits: Vec<TexelFit> = samples
             .par_iter()
-            .map(|&i| fit_texel(&problem(i), &[standard(&stats[i])], k_mode(&stats[i]), &opts.bfgs))
+            .map(|&i| {
+                fit_texel(
+                    &problem(i),
+                    &[standard(&stats[i])],
+                    k_mode(&stats[i]),
+                    &opts.bfgs,
+                )
+            })
             .collect();
         for (&i, f) in samples.iter().zip(&fits) {
             let frame = FootprintFrame::new(&stats[i]);
-            table.insert(&frame, Answer::of_fit(&frame, LobeParams { n: f.n, p: f.p }));
+            table.insert(
+                &frame,
+                Answer::of_fit(&frame, LobeParams { n: f.n, p: f.p }),
+            );
             sample_fits[i] = Some(*f);
         }
     }
@@ -279,10 +353,17 @@ fn fit_level(
                     if let Some(a) = table.nearest(&FootprintFrame::new(s)) {
                         starts.push(a.apply(&FootprintFrame::new(s)));
                     }
-                    let (x, y) = ((i % plan.dst_w as usize) as u32, (i / plan.dst_w as usize) as u32);
+                    let (x, y) = (
+                        (i % plan.dst_w as usize) as u32,
+                        (i / plan.dst_w as usize) as u32,
+                    );
                     // The answers of the level below (at level 1 these are the inputs, already
                     // offered as the target's components).
-                    let children: &[(u32, u32)] = if level >= 2 { &[(0, 0), (1, 0), (0, 1), (1, 1)] } else { &[] };
+                    let children: &[(u32, u32)] = if level >= 2 {
+                        &[(0, 0), (1, 0), (0, 1), (1, 1)]
+                    } else {
+                        &[]
+                    };
                     for &(dx, dy) in children {
                         let fx = (2 * x + dx).min(finer.width - 1);
                         let fy = (2 * y + dy).min(finer.height - 1);
@@ -295,7 +376,16 @@ fn fit_level(
             }
             let mut f = if let [only] = prob.comps() {
                 // A homogeneous footprint (one distinct lobe): that lobe is the exact answer.
-                TexelFit { n: only.n, p: only.p, k: only.c / only.p, error: 0.0, relative_error: 0.0, iterations: 0, evaluations: 0, converged: true }
+                TexelFit {
+                    n: only.n,
+                    p: only.p,
+                    k: only.c / only.p,
+                    error: 0.0,
+                    relative_error: 0.0,
+                    iterations: 0,
+                    evaluations: 0,
+                    converged: true,
+                }
             } else {
                 fit_texel(&prob, &starts, k_mode(s), &opts.bfgs)
             };
@@ -312,10 +402,19 @@ fn fit_level(
     summarize(level, plan, &fits, table.len())
 }
 
-fn summarize(level: u32, plan: &LevelPlan, fits: &[TexelFit], table_entries: usize) -> (Vec<Lobe>, LevelReport) {
+fn summarize(
+    level: u32,
+    plan: &LevelPlan,
+    fits: &[TexelFit],
+    table_entries: usize,
+) -> (Vec<Lobe>, LevelReport) {
     let lobes: Vec<Lobe> = fits
         .iter()
-        .map(|f| Lobe { n: narrow(normalize(f.n)), k: f.k as f32, p: f.p as f32 })
+        .map(|f| Lobe {
+            n: narrow(normalize(f.n)),
+            k: f.k as f32,
+            p: f.p as f32,
+        })
         .collect();
     let n = fits.len().max(1) as f64;
     let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
@@ -326,7 +425,10 @@ fn summarize(level: u32, plan: &LevelPlan, fits: &[TexelFit], table_entries: usi
         mean_error: fits.iter().map(|f| f.error).sum::<f64>() / n,
         max_error: fits.iter().map(|f| f.error).fold(0.0, f64::max),
         mean_relative_error: fits.iter().map(|f| finite(f.relative_error)).sum::<f64>() / n,
-        max_relative_error: fits.iter().map(|f| finite(f.relative_error)).fold(0.0, f64::max),
+        max_relative_error: fits
+            .iter()
+            .map(|f| finite(f.relative_error))
+            .fold(0.0, f64::max),
         mean_iterations: fits.iter().map(|f| f.iterations as f64).sum::<f64>() / n,
         mean_evaluations: fits.iter().map(|f| f.evaluations as f64).sum::<f64>() / n,
         not_converged: fits.iter().filter(|f| !f.converged).count(),

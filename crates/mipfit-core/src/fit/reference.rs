@@ -37,7 +37,12 @@ fn e3(comps: &[Comp], n: [f64; 3], k: f64, p: f64) -> f64 {
 }
 
 /// Fits one texel the patent's way from `start` with `k` fixed.
-pub fn fit_texel_reference(comps: &[Comp], start: LobeParams, k: f64, opts: &BfgsOptions) -> TexelFit {
+pub fn fit_texel_reference(
+    comps: &[Comp],
+    start: LobeParams,
+    k: f64,
+    opts: &BfgsOptions,
+) -> TexelFit {
     let (e1, e2) = frame(start.n);
     let at = |x: &[f64; 3]| {
         let m = [
@@ -46,7 +51,10 @@ pub fn fit_texel_reference(comps: &[Comp], start: LobeParams, k: f64, opts: &Bfg
             start.n[2] + x[0] * e1[2] + x[1] * e2[2],
         ];
         let l = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
-        ([m[0] / l, m[1] / l, m[2] / l], x[2].exp().clamp(MIN_POWER, MAX_POWER))
+        (
+            [m[0] / l, m[1] / l, m[2] / l],
+            x[2].exp().clamp(MIN_POWER, MAX_POWER),
+        )
     };
     let value = |x: &[f64; 3]| {
         let (n, p) = at(x);
@@ -68,5 +76,14 @@ pub fn fit_texel_reference(comps: &[Comp], start: LobeParams, k: f64, opts: &Bfg
     };
     let r = minimize([0.0, 0.0, start.p.max(MIN_POWER).ln()], objective, opts);
     let (n, p) = at(&r.x);
-    TexelFit { n, p, k, error: r.f * scale, relative_error: f64::NAN, iterations: r.iterations, evaluations: r.evaluations * 7, converged: r.converged }
+    TexelFit {
+        n,
+        p,
+        k,
+        error: r.f * scale,
+        relative_error: f64::NAN,
+        iterations: r.iterations,
+        evaluations: r.evaluations * 7,
+        converged: r.converged,
+    }
 }

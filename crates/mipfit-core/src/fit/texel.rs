@@ -57,7 +57,12 @@ struct Chart {
 impl Chart {
     fn new(start: LobeParams) -> Self {
         let (e1, e2) = frame(start.n);
-        Chart { n0: start.n, e1, e2, sigma: 1.0 / (start.p.max(MIN_POWER) + 1.0).sqrt() }
+        Chart {
+            n0: start.n,
+            e1,
+            e2,
+            sigma: 1.0 / (start.p.max(MIN_POWER) + 1.0).sqrt(),
+        }
     }
 
     /// `(N, p, ∂N/∂u, ∂N/∂v, p clamped?)` at θ.
@@ -72,7 +77,11 @@ impl Chart {
         let n = [m[0] / l, m[1] / l, m[2] / l];
         let proj = |e: [f64; 3]| {
             let d = n[0] * e[0] + n[1] * e[1] + n[2] * e[2];
-            [s * (e[0] - n[0] * d) / l, s * (e[1] - n[1] * d) / l, s * (e[2] - n[2] * d) / l]
+            [
+                s * (e[0] - n[0] * d) / l,
+                s * (e[1] - n[1] * d) / l,
+                s * (e[2] - n[2] * d) / l,
+            ]
         };
         let p_raw = x[2].exp();
         let p = p_raw.clamp(MIN_POWER, MAX_POWER);
@@ -102,7 +111,14 @@ const NEAR_EXACT: f64 = 1e-4;
 /// [`TexelProblem::direct_errors`], which stays accurate relative to errors far below what
 /// the expansion used by the optimizer resolves, so that the answer is never worse than the
 /// closed-form baselines where all errors are tiny.
-fn near_exact_choice(problem: &TexelProblem, found: &[LobeParams], baselines: &[LobeParams], k: KMode, iterations: usize, evaluations: usize) -> TexelFit {
+fn near_exact_choice(
+    problem: &TexelProblem,
+    found: &[LobeParams],
+    baselines: &[LobeParams],
+    k: KMode,
+    iterations: usize,
+    evaluations: usize,
+) -> TexelFit {
     let a = problem.target_energy();
     let cands: Vec<([f64; 3], f64, f64)> = found
         .iter()
@@ -116,7 +132,11 @@ fn near_exact_choice(problem: &TexelProblem, found: &[LobeParams], baselines: &[
         })
         .collect();
     let errors = problem.direct_errors(&cands);
-    let (i, e) = errors.iter().enumerate().fold((0, f64::INFINITY), |b, (i, &e)| if e < b.1 { (i, e) } else { b });
+    let (i, e) =
+        errors.iter().enumerate().fold(
+            (0, f64::INFINITY),
+            |b, (i, &e)| if e < b.1 { (i, e) } else { b },
+        );
     let (n, p, kk) = cands[i];
     TexelFit {
         n,
@@ -140,17 +160,37 @@ fn near_exact_choice(problem: &TexelProblem, found: &[LobeParams], baselines: &[
 ///
 /// # Panics
 /// If `starts` is empty.
-pub fn fit_texel(problem: &TexelProblem, starts: &[LobeParams], k: KMode, opts: &BfgsOptions) -> TexelFit {
+pub fn fit_texel(
+    problem: &TexelProblem,
+    starts: &[LobeParams],
+    k: KMode,
+    opts: &BfgsOptions,
+) -> TexelFit {
     fit_texel_with(problem, starts, starts.len().min(3), k, opts)
 }
 
 /// [`fit_texel`] with the number of starts that are also scored accurately.
-pub fn fit_texel_with(problem: &TexelProblem, starts: &[LobeParams], accurate_starts: usize, k: KMode, opts: &BfgsOptions) -> TexelFit {
+pub fn fit_texel_with(
+    problem: &TexelProblem,
+    starts: &[LobeParams],
+    accurate_starts: usize,
+    k: KMode,
+    opts: &BfgsOptions,
+) -> TexelFit {
     assert!(!starts.is_empty());
     let a = problem.target_energy();
     if a <= 0.0 || !a.is_finite() {
         let kk = if let KMode::Fixed(v) = k { v } else { 0.0 };
-        return TexelFit { n: starts[0].n, p: starts[0].p, k: kk, error: 0.0, relative_error: 0.0, iterations: 0, evaluations: 0, converged: true };
+        return TexelFit {
+            n: starts[0].n,
+            p: starts[0].p,
+            k: kk,
+            error: 0.0,
+            relative_error: 0.0,
+            iterations: 0,
+            evaluations: 0,
+            converged: true,
+        };
     }
     let pick_k = |m: &Moments| match k {
         KMode::Fixed(v) => v,
@@ -178,7 +218,11 @@ pub fn fit_texel_with(problem: &TexelProblem, starts: &[LobeParams], accurate_st
         }
     }
     let chart = Chart::new(best);
-    let coarse = minimize([0.0, 0.0, best.p.max(MIN_POWER).ln()], |x| sg(&chart, x), opts);
+    let coarse = minimize(
+        [0.0, 0.0, best.p.max(MIN_POWER).ln()],
+        |x| sg(&chart, x),
+        opts,
+    );
     let (n1, p1, _, _) = chart.at(&coarse.x);
     let mut evaluations = 0;
     // Phase 2: accurate polish from the better of the travelled answer and the baselines.
@@ -195,7 +239,14 @@ pub fn fit_texel_with(problem: &TexelProblem, starts: &[LobeParams], accurate_st
     }
     if start_e < 1e-9 {
         // Already exact to the default quadrature's accuracy (a nearly homogeneous footprint).
-        return near_exact_choice(problem, &[start], &starts[..accurate_starts], k, coarse.iterations, evaluations);
+        return near_exact_choice(
+            problem,
+            &[start],
+            &starts[..accurate_starts],
+            k,
+            coarse.iterations,
+            evaluations,
+        );
     }
     let chart = Chart::new(start);
     let objective = |x: &[f64; 3]| {
@@ -211,7 +262,14 @@ pub fn fit_texel_with(problem: &TexelProblem, starts: &[LobeParams], accurate_st
     let r = minimize([0.0, 0.0, start.p.max(MIN_POWER).ln()], objective, opts);
     let (n, p, _, _) = chart.at(&r.x);
     if r.f < NEAR_EXACT {
-        return near_exact_choice(problem, &[LobeParams { n, p }], &starts[..accurate_starts], k, coarse.iterations + r.iterations, evaluations + r.evaluations);
+        return near_exact_choice(
+            problem,
+            &[LobeParams { n, p }],
+            &starts[..accurate_starts],
+            k,
+            coarse.iterations + r.iterations,
+            evaluations + r.evaluations,
+        );
     }
     let kk = match k {
         KMode::Fixed(v) => v,
