@@ -169,10 +169,10 @@ pub fn report_table(reports: &[LevelReport], method: Method) -> String {
         ));
         return s;
     }
-    s.push_str("level  size        mean e      max e       mean e/∫T²  max e/∫T²  iters  not conv.  table\n");
+    s.push_str("level  size        mean e      max e       mean e/∫T²  max e/∫T²  iters  not conv.  table  texels/s\n");
     for r in reports {
         s.push_str(&format!(
-            "{:>5}  {:<10}  {:<10.4e}  {:<10.4e}  {:<10.4}  {:<9.4}  {:>5.1}  {:>9}  {:>5}\n",
+            "{:>5}  {:<10}  {:<10.4e}  {:<10.4e}  {:<10.4}  {:<9.4}  {:>5.1}  {:>9}  {:>5}  {:>8.0}\n",
             r.level,
             format!("{}x{}", r.width, r.height),
             r.mean_error,
@@ -181,7 +181,8 @@ pub fn report_table(reports: &[LevelReport], method: Method) -> String {
             r.max_relative_error,
             r.mean_iterations,
             r.not_converged,
-            r.table_entries
+            r.table_entries,
+            if r.seconds > 0.0 { r.width as f64 * r.height as f64 / r.seconds } else { 0.0 }
         ));
     }
     s
@@ -198,6 +199,8 @@ pub fn reports_json(reports: &[LevelReport]) -> serde_json::Value {
                     "mean_relative_error": r.mean_relative_error, "max_relative_error": r.max_relative_error,
                     "mean_iterations": r.mean_iterations, "not_converged": r.not_converged,
                     "table_entries": r.table_entries,
+                    "seconds": r.seconds,
+                    "texels_per_second": if r.seconds > 0.0 { (r.width as f64 * r.height as f64) / r.seconds } else { 0.0 },
                 })
             })
             .collect(),

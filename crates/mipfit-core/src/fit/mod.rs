@@ -148,6 +148,8 @@ pub struct LevelReport {
     pub mean_evaluations: f64,
     pub not_converged: usize,
     pub table_entries: usize,
+    /// Wall-clock seconds spent on the level (targets, table and fits).
+    pub seconds: f64,
 }
 
 /// Progress of a long build: called with the number of texels just finished. Must be cheap
@@ -176,6 +178,7 @@ pub fn build_chain(
     let mut prev_stats: Vec<FootprintStats> = Vec::new();
     let mut prev_targets: Option<TargetLevel> = None;
     for level in 1..n_levels {
+        let started = std::time::Instant::now();
         let plan = LevelPlan::new(w0, h0, level);
         let stats = level_stats(
             level0,
@@ -433,6 +436,7 @@ fn summarize(
         mean_evaluations: fits.iter().map(|f| f.evaluations as f64).sum::<f64>() / n,
         not_converged: fits.iter().filter(|f| !f.converged).count(),
         table_entries,
+        seconds: 0.0,
     };
     (lobes, report)
 }
