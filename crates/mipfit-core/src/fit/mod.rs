@@ -220,7 +220,10 @@ pub fn build_chain(
             height: plan.dst_h,
             lobes,
         });
-        reports.push(report);
+        reports.push(LevelReport {
+            seconds: started.elapsed().as_secs_f64(),
+            ..report
+        });
         prev_stats = stats;
     }
     let info = ChainInfo {
