@@ -126,7 +126,8 @@ impl FootprintStats {
         }
     }
 
-    fn add_scaled(&mut self, o: &FootprintStats, w: f64) {
+    /// Adds `w ×` another footprint's moments (moments are linear in the footprint).
+    pub fn add_scaled(&mut self, o: &FootprintStats, w: f64) {
         for i in 0..3 {
             self.n_mean[i] += w * o.n_mean[i];
         }

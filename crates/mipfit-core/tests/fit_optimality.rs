@@ -57,18 +57,9 @@ fn brute_force(prob: &TexelProblem, center: [f64; 3]) -> f64 {
 }
 
 fn stats_of(lobes: &[Lobe]) -> FootprintStats {
-    let w = 1.0 / lobes.len() as f64;
     let mut s = FootprintStats::default();
-    let all: Vec<FootprintStats> = lobes.iter().map(FootprintStats::of_lobe).collect();
-    for f in &all {
-        for i in 0..3 {
-            s.n_mean[i] += w * f.n_mean[i];
-        }
-        s.p_mean += w * f.p_mean;
-        s.k_mean += w * f.k_mean;
-        s.nxx += w * f.nxx;
-        s.nyy += w * f.nyy;
-        s.nxy += w * f.nxy;
+    for l in lobes {
+        s.add_scaled(&FootprintStats::of_lobe(l), 1.0 / lobes.len() as f64);
     }
     s
 }
