@@ -21,7 +21,12 @@ pub struct DemoArgs {
     #[arg(long, value_name = "N", default_value_t = 256)]
     pub size: u32,
     /// Specular power of the map.
-    #[arg(long, value_name = "P", default_value_t = 128.0)]
+    #[arg(
+        long,
+        value_name = "P",
+        default_value_t = 128.0,
+        allow_negative_numbers = true
+    )]
     pub power: f32,
 }
 

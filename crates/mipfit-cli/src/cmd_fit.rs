@@ -216,7 +216,13 @@ pub fn run(a: &FitArgs, quiet: bool) -> Result<(), Fail> {
     chain.info.power_source = a.material.power_source().describe();
     let written = mipfit_io::write_chain(&a.output, &chain, a.force)?;
     if let Some(dir) = &a.preview {
-        mipfit_io::write_previews(dir, &chain, a.force)?;
+        if let Err(e) = mipfit_io::write_previews(dir, &chain, a.force) {
+            // Nothing partial: a failed run leaves no chain either.
+            for p in &written {
+                let _ = std::fs::remove_file(p);
+            }
+            return Err(e.into());
+        }
     }
     if a.json {
         let v = serde_json::json!({

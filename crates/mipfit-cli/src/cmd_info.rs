@@ -20,7 +20,8 @@ pub fn run(a: &InfoArgs) -> Result<(), Fail> {
     let info = mipfit_io::ktx2_info(&bytes)
         .map_err(|e| Fail::Invalid(format!("{}: {e}", a.file.display())))?;
     let issues = mipfit_io::validate_ktx2(&bytes);
-    let chain_ok = mipfit_io::decode_chain_ktx2(&bytes).err();
+    // Through the file, so that a per-texel-k chain finds its companion.
+    let chain_ok = mipfit_io::read_chain(&a.file).err().map(|e| e.to_string());
     let kv: Vec<(String, String)> = info
         .key_values
         .iter()

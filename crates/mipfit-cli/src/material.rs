@@ -35,7 +35,7 @@ pub struct MaterialArgs {
     #[arg(long)]
     pub fix_invalid: bool,
     /// Constant specular power p (default 64 when no map is given).
-    #[arg(long, value_name = "P", conflicts_with_all = ["power_map", "roughness_map", "gloss_map"])]
+    #[arg(long, value_name = "P", allow_negative_numbers = true, conflicts_with_all = ["power_map", "roughness_map", "gloss_map"])]
     pub power: Option<f32>,
     /// Grey power map: p = value × --power-scale (value in [0, 1]; EXR floats as stored).
     #[arg(long, value_name = "FILE", conflicts_with_all = ["roughness_map", "gloss_map"])]
@@ -58,7 +58,12 @@ pub struct MaterialArgs {
     #[arg(long, value_enum, default_value_t = ChannelArg::Auto)]
     pub map_channel: ChannelArg,
     /// Specular scale k (ks) of every texel.
-    #[arg(long, value_name = "K", default_value_t = 1.0)]
+    #[arg(
+        long,
+        value_name = "K",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
     pub ks: f32,
 }
 

@@ -1,0 +1,1516 @@
+//! Black-box tests of the `mipfit` binary: exit codes (STYLE.md §6: 0 ok, 1 usage, 2 I/O,
+//! 3 invalid input, 4 internal), one-line errors that name the file, no partial outputs, and
+//! the files a successful run writes.
+//!
+//! Inputs are made at test time (tiny maps: the fit is expensive per texel) plus the committed
+//! bad-input corpus of `mipfit-io` (`crates/mipfit-io/tests/bad/`, see its README). Most checks
+//! are tables: arguments with `{placeholders}`, the expected exit code, and a substring.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+const BIN: &str = env!("CARGO_BIN_EXE_mipfit");
+
+/// Text that must never reach stderr: a panic (the hook turns it into "internal error").
+const PANIC_TEXT: &[&str] = &[
+    "panicked",
+    "RUST_BACKTRACE",
+    "stack backtrace",
+    "internal error",
+];
+
+// ---------------------------------------------------------------------------------------------
+// Running the binary
+// ---------------------------------------------------------------------------------------------
+
+#[derive(Debug)]
+struct Run {
+    code: i32,
+    stdout: String,
+    stderr: String,
+}
+
+fn mipfit<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
+    let out = Command::new(BIN)
+        .args(args)
+        .env_remove("RUST_BACKTRACE")
+        .stdin(Stdio::null())
+        .output()
+        .expect("cannot start mipfit");
+    Run {
+        // A signal (no exit code) fails every comparison below.
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+/// Runs and requires exit 0.
+fn ok<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
+    let r = mipfit(args);
+    let shown: Vec<_> = args
+        .iter()
+        .map(|a| a.as_ref().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(r.code, 0, "mipfit {shown:?} failed:\n{}", r.stderr);
+    assert_no_panic(&r.stderr);
+    r
+}
+
+fn assert_no_panic(stderr: &str) {
+    for t in PANIC_TEXT {
+        assert!(!stderr.contains(t), "panic text {t:?} on stderr:\n{stderr}");
+    }
+}
+
+/// The error contract: exactly one line on stderr, `mipfit: ...`, naming `needle`.
+fn one_line_error(stderr: &str, needle: &str) -> Result<(), String> {
+    let lines: Vec<&str> = stderr.lines().collect();
+    if lines.len() != 1 {
+        return Err(format!(
+            "stderr is {} lines, not one: {stderr:?}",
+            lines.len()
+        ));
+    }
+    if !stderr.ends_with('\n') || stderr.ends_with("\n\n") {
+        return Err(format!("stderr is not one terminated line: {stderr:?}"));
+    }
+    if !lines[0].starts_with("mipfit: ") {
+        return Err(format!("stderr does not start with 'mipfit: ': {stderr:?}"));
+    }
+    if !lines[0].contains(needle) {
+        return Err(format!("stderr does not name {needle:?}: {stderr:?}"));
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------------
+// Inputs
+// ---------------------------------------------------------------------------------------------
+
+fn corpus() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../mipfit-io/tests/bad")
+}
+
+/// An RGB8 tangent-space normal map with a mild, non-separable pattern (so that every level
+/// has something to fit).
+fn write_normal_map(path: &Path, w: u32, h: u32) {
+    let img = image::RgbImage::from_fn(w, h, |x, y| {
+        let a = 0.4 * (x as f32 * 1.3).sin() + 0.1 * y as f32 / h as f32;
+        let b = 0.3 * (y as f32 * 0.9 + x as f32 * 0.2).cos();
+        let z = (1.0 - a * a - b * b).max(0.0).sqrt();
+        let q = |v: f32| ((v * 0.5 + 0.5) * 255.0).round().clamp(0.0, 255.0) as u8;
+        image::Rgb([q(a), q(b), q(z)])
+    });
+    img.save(path).unwrap();
+}
+
+/// A grey 8-bit map (roughness, gloss or power), values in about [0.2, 0.75].
+fn write_grey_map(path: &Path, w: u32, h: u32) {
+    let img = image::GrayImage::from_fn(w, h, |x, y| {
+        image::Luma([(50 + 7 * x + 5 * y).min(190) as u8])
+    });
+    img.save(path).unwrap();
+}
+
+/// Every file and directory under `dir` (relative path → bytes, `None` for a directory).
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Option<Vec<u8>>> {
+    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<PathBuf, Option<Vec<u8>>>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            let rel = p.strip_prefix(root).unwrap().to_path_buf();
+            if p.is_dir() {
+                out.insert(rel, None);
+                walk(root, &p, out);
+            } else {
+                out.insert(rel, Some(std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+/// A scratch directory with `in/` (inputs) and `out/` (where outputs go).
+///
+/// `in/`: `n.png` (12×10 normal map), `n24.png` (24×20), `r.png` (12×10 grey), `r8.png`
+/// (8×8 grey), `a-directory.png/` (a directory). `out/`: `existing.ktx2` (not a chain),
+/// `dir.ktx2/` (a directory).
+struct Scratch {
+    _tmp: tempfile::TempDir,
+    input: PathBuf,
+    out: PathBuf,
+}
+
+impl Scratch {
+    fn new() -> Self {
+        let tmp = tempfile::tempdir().unwrap();
+        let input = tmp.path().join("in");
+        let out = tmp.path().join("out");
+        std::fs::create_dir(&input).unwrap();
+        std::fs::create_dir(&out).unwrap();
+        write_normal_map(&input.join("n.png"), 12, 10);
+        write_normal_map(&input.join("n24.png"), 24, 20);
+        write_grey_map(&input.join("r.png"), 12, 10);
+        write_grey_map(&input.join("r8.png"), 8, 8);
+        std::fs::create_dir(input.join("a-directory.png")).unwrap();
+        std::fs::write(out.join("existing.ktx2"), b"not a chain, must survive").unwrap();
+        std::fs::create_dir(out.join("dir.ktx2")).unwrap();
+        Scratch {
+            _tmp: tmp,
+            input,
+            out,
+        }
+    }
+
+    /// Replaces `{in}`, `{out}`, `{n}` (the 12×10 normal map) and `{bad}` (the corpus).
+    fn expand(&self, s: &str) -> String {
+        s.replace("{n}", &self.input.join("n.png").display().to_string())
+            .replace("{in}", &self.input.display().to_string())
+            .replace("{out}", &self.out.display().to_string())
+            .replace("{bad}", &corpus().display().to_string())
+    }
+
+    fn args(&self, args: &[&str]) -> Vec<String> {
+        args.iter().map(|a| self.expand(a)).collect()
+    }
+
+    fn normal(&self) -> PathBuf {
+        self.input.join("n.png")
+    }
+
+    /// Fits `normal` with `extra` flags into `out/<name>` and returns the chain's path.
+    fn fit(&self, normal: &Path, name: &str, extra: &[&str]) -> PathBuf {
+        let out = self.out.join(name);
+        let mut args: Vec<String> = vec![
+            "-q".into(),
+            "fit".into(),
+            normal.display().to_string(),
+            "-o".into(),
+            out.display().to_string(),
+        ];
+        args.extend(extra.iter().map(|a| self.expand(a)));
+        ok(&args);
+        assert!(out.is_file(), "{} not written", out.display());
+        out
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 1. Usage
+// ---------------------------------------------------------------------------------------------
+
+/// (args, exit code, substring of stdout (code 0) or stderr (otherwise)).
+const USAGE: &[(&[&str], i32, &str)] = &[
+    (&["--help"], 0, "Usage"),
+    (&["--help"], 0, "fit"),
+    (&["help"], 0, "Usage"),
+    (&["--version"], 0, "mipfit"),
+    (&["fit", "--help"], 0, "--method"),
+    (&["fit", "--help"], 0, "--output"),
+    (&["eval", "--help"], 0, "--texels"),
+    (&["info", "--help"], 0, "--json"),
+    (&["demo", "--help"], 0, "--size"),
+    (&[], 1, "Usage"),
+    (&["frobnicate"], 1, "frobnicate"),
+    (&["--bogus"], 1, "--bogus"),
+    (
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--bogus"],
+        1,
+        "--bogus",
+    ),
+    (&["fit"], 1, "<NORMAL>"),
+    (&["fit", "{n}"], 1, "--output"),
+    (&["fit", "{n}", "-o"], 1, "--output"),
+    (&["info"], 1, "<FILE>"),
+    (&["eval", "{n}"], 1, "<CHAIN>"),
+    (
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--method", "bogus"],
+        1,
+        "bogus",
+    ),
+    (
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--error", "eq5"],
+        1,
+        "eq5",
+    ),
+    (
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--init", "bogus"],
+        1,
+        "bogus",
+    ),
+    (
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--normal-y", "sideways"],
+        1,
+        "sideways",
+    ),
+    (
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--power", "abc"],
+        1,
+        "abc",
+    ),
+    (
+        &[
+            "fit",
+            "{n}",
+            "-o",
+            "{out}/o.ktx2",
+            "--power-map",
+            "{in}/r.png",
+            "--roughness-map",
+            "{in}/r.png",
+        ],
+        1,
+        "cannot be used with",
+    ),
+    (
+        &[
+            "fit",
+            "{n}",
+            "-o",
+            "{out}/o.ktx2",
+            "--power",
+            "8",
+            "--gloss-map",
+            "{in}/r.png",
+        ],
+        1,
+        "cannot be used with",
+    ),
+    (
+        &["--threads", "0", "fit", "{n}", "-o", "{out}/o.ktx2"],
+        1,
+        "--threads",
+    ),
+    (
+        &["fit", "--threads", "0", "{n}", "-o", "{out}/o.ktx2"],
+        1,
+        "--threads",
+    ),
+    (
+        &["--threads", "0", "info", "{out}/existing.ktx2"],
+        1,
+        "--threads",
+    ),
+    (
+        &["--threads", "abc", "info", "{out}/existing.ktx2"],
+        1,
+        "abc",
+    ),
+    (&["--threads", "-2", "info", "{out}/existing.ktx2"], 1, "-2"),
+    (&["demo", "--out", "{out}/demo", "--size", "0"], 1, "--size"),
+    (
+        &["demo", "--out", "{out}/demo", "--size", "9000"],
+        1,
+        "--size",
+    ),
+    (
+        &["demo", "--out", "{out}/demo", "--size", "8", "--power", "0"],
+        1,
+        "--power",
+    ),
+];
+
+#[test]
+fn usage_exit_codes() {
+    let s = Scratch::new();
+    let mut failures = Vec::new();
+    for &(args, code, needle) in USAGE {
+        let before = snapshot(&s.out);
+        let r = mipfit(&s.args(args));
+        let text = if code == 0 { &r.stdout } else { &r.stderr };
+        let mut why = Vec::new();
+        if r.code != code {
+            why.push(format!("exit {} instead of {code}", r.code));
+        }
+        if !text.contains(&s.expand(needle)) {
+            why.push(format!(
+                "no {needle:?} in {}",
+                if code == 0 { "stdout" } else { "stderr" }
+            ));
+        }
+        if PANIC_TEXT.iter().any(|t| r.stderr.contains(t)) {
+            why.push("panic text on stderr".into());
+        }
+        if snapshot(&s.out) != before {
+            why.push("the output directory changed".into());
+        }
+        if !why.is_empty() {
+            failures.push(format!(
+                "mipfit {args:?}: {}\n  stdout: {:?}\n  stderr: {:?}",
+                why.join("; "),
+                r.stdout,
+                r.stderr
+            ));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} usage cases failed:\n{}",
+        failures.len(),
+        USAGE.len(),
+        failures.join("\n")
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// 2, 3. Bad input: exact exit code, one line naming the file, nothing written, inputs intact
+// ---------------------------------------------------------------------------------------------
+
+/// (what, args, exit code, text the one stderr line must contain).
+const BAD: &[(&str, &[&str], i32, &str)] = &[
+    // fit: the normal map.
+    (
+        "missing normal map",
+        &["fit", "{in}/missing.png", "-o", "{out}/o.ktx2"],
+        2,
+        "{in}/missing.png",
+    ),
+    (
+        "directory as normal map",
+        &["fit", "{in}/a-directory.png", "-o", "{out}/o.ktx2"],
+        2,
+        "{in}/a-directory.png",
+    ),
+    (
+        "empty file",
+        &["fit", "{bad}/empty.png", "-o", "{out}/o.ktx2"],
+        3,
+        "{bad}/empty.png",
+    ),
+    (
+        "truncated PNG",
+        &["fit", "{bad}/truncated.png", "-o", "{out}/o.ktx2"],
+        3,
+        "{bad}/truncated.png",
+    ),
+    (
+        "text named .png",
+        &["fit", "{bad}/text.png", "-o", "{out}/o.ktx2"],
+        3,
+        "{bad}/text.png",
+    ),
+    (
+        "corrupt JPEG",
+        &["fit", "{bad}/corrupt.jpg", "-o", "{out}/o.ktx2"],
+        3,
+        "{bad}/corrupt.jpg",
+    ),
+    (
+        "GIF (not compiled in)",
+        &["fit", "{bad}/image.gif", "-o", "{out}/o.ktx2"],
+        3,
+        "{bad}/image.gif",
+    ),
+    (
+        "BMP (not compiled in)",
+        &["fit", "{bad}/image.bmp", "-o", "{out}/o.ktx2"],
+        3,
+        "{bad}/image.bmp",
+    ),
+    (
+        "unknown format",
+        &["fit", "{bad}/unknown.dat", "-o", "{out}/o.ktx2"],
+        3,
+        "{bad}/unknown.dat",
+    ),
+    (
+        "grey image as normal map",
+        &["fit", "{bad}/grey.png", "-o", "{out}/o.ktx2"],
+        3,
+        "{bad}/grey.png",
+    ),
+    (
+        "zero-width PNG",
+        &["fit", "{bad}/zero-width.png", "-o", "{out}/o.ktx2"],
+        3,
+        "{bad}/zero-width.png",
+    ),
+    (
+        "zero-size TGA",
+        &["fit", "{bad}/zero-size.tga", "-o", "{out}/o.ktx2"],
+        3,
+        "{bad}/zero-size.tga",
+    ),
+    (
+        "a KTX2 as normal map",
+        &["fit", "{bad}/truncated.ktx2", "-o", "{out}/o.ktx2"],
+        3,
+        "{bad}/truncated.ktx2",
+    ),
+    // fit: the power source.
+    (
+        "roughness map of another size",
+        &[
+            "fit",
+            "{n}",
+            "-o",
+            "{out}/o.ktx2",
+            "--roughness-map",
+            "{in}/r8.png",
+        ],
+        3,
+        "{in}/r8.png",
+    ),
+    (
+        "gloss map of another size",
+        &[
+            "fit",
+            "{n}",
+            "-o",
+            "{out}/o.ktx2",
+            "--gloss-map",
+            "{in}/r8.png",
+        ],
+        3,
+        "{in}/r8.png",
+    ),
+    (
+        "power map of another size",
+        &[
+            "fit",
+            "{n}",
+            "-o",
+            "{out}/o.ktx2",
+            "--power-map",
+            "{in}/r8.png",
+        ],
+        3,
+        "{in}/r8.png",
+    ),
+    (
+        "missing roughness map",
+        &[
+            "fit",
+            "{n}",
+            "-o",
+            "{out}/o.ktx2",
+            "--roughness-map",
+            "{in}/missing.png",
+        ],
+        2,
+        "{in}/missing.png",
+    ),
+    (
+        "truncated roughness map",
+        &[
+            "fit",
+            "{n}",
+            "-o",
+            "{out}/o.ktx2",
+            "--roughness-map",
+            "{bad}/truncated.png",
+        ],
+        3,
+        "{bad}/truncated.png",
+    ),
+    (
+        "zero-size gloss map",
+        &[
+            "fit",
+            "{n}",
+            "-o",
+            "{out}/o.ktx2",
+            "--gloss-map",
+            "{bad}/zero-size.tga",
+        ],
+        3,
+        "{bad}/zero-size.tga",
+    ),
+    (
+        "--power 0",
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--power", "0"],
+        1,
+        "--power",
+    ),
+    (
+        "--power=-1",
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--power=-1"],
+        1,
+        "--power",
+    ),
+    (
+        "--power nan",
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--power", "nan"],
+        1,
+        "--power",
+    ),
+    (
+        "--power inf",
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--power", "inf"],
+        1,
+        "--power",
+    ),
+    (
+        "--power -inf",
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--power=-inf"],
+        1,
+        "--power",
+    ),
+    (
+        "--ks 0",
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--ks", "0"],
+        1,
+        "--ks",
+    ),
+    (
+        "--ks nan",
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--ks", "nan"],
+        1,
+        "--ks",
+    ),
+    (
+        "--power-scale 0",
+        &[
+            "fit",
+            "{n}",
+            "-o",
+            "{out}/o.ktx2",
+            "--power-map",
+            "{in}/r.png",
+            "--power-scale",
+            "0",
+        ],
+        1,
+        "--power-scale",
+    ),
+    // fit: the output.
+    (
+        "output directory missing",
+        &["fit", "{n}", "-o", "{out}/missing/o.ktx2"],
+        2,
+        "{out}/missing/o.ktx2",
+    ),
+    (
+        "output is a directory (--force)",
+        &["fit", "{n}", "-o", "{out}/dir.ktx2", "--force"],
+        2,
+        "{out}/dir.ktx2",
+    ),
+    (
+        "output is the input",
+        &["fit", "{n}", "-o", "{n}"],
+        3,
+        "{n}",
+    ),
+    (
+        "output is the input, other spelling",
+        &["fit", "{n}", "-o", "{in}/../in/n.png"],
+        3,
+        "n.png",
+    ),
+    (
+        "output is the roughness map",
+        &[
+            "fit",
+            "{n}",
+            "-o",
+            "{in}/r.png",
+            "--roughness-map",
+            "{in}/r.png",
+        ],
+        3,
+        "{in}/r.png",
+    ),
+    (
+        "output exists",
+        &["fit", "{n}", "-o", "{out}/existing.ktx2"],
+        3,
+        "{out}/existing.ktx2",
+    ),
+    (
+        "output not .ktx2",
+        &["fit", "{n}", "-o", "{out}/o.png"],
+        1,
+        "{out}/o.png",
+    ),
+    (
+        "output without extension",
+        &["fit", "{n}", "-o", "{out}/o"],
+        1,
+        "{out}/o",
+    ),
+    // info.
+    (
+        "info: truncated KTX2",
+        &["info", "{bad}/truncated.ktx2"],
+        3,
+        "{bad}/truncated.ktx2",
+    ),
+    (
+        "info: empty KTX2",
+        &["info", "{bad}/empty.ktx2"],
+        3,
+        "{bad}/empty.ktx2",
+    ),
+    (
+        "info: PNG named .ktx2",
+        &["info", "{bad}/not-ktx2.ktx2"],
+        3,
+        "{bad}/not-ktx2.ktx2",
+    ),
+    (
+        "info: a PNG",
+        &["info", "{bad}/truncated.png"],
+        3,
+        "{bad}/truncated.png",
+    ),
+    (
+        "info: not a chain file",
+        &["info", "{out}/existing.ktx2"],
+        3,
+        "{out}/existing.ktx2",
+    ),
+    (
+        "info: bad typeSize",
+        &["info", "{bad}/bad-typesize.ktx2"],
+        3,
+        "{bad}/bad-typesize.ktx2",
+    ),
+    (
+        "info: bad level index",
+        &["info", "{bad}/bad-level-index.ktx2"],
+        3,
+        "{bad}/bad-level-index.ktx2",
+    ),
+    (
+        "info: huge level count",
+        &["info", "{bad}/huge-level-count.ktx2"],
+        3,
+        "{bad}/huge-level-count.ktx2",
+    ),
+    (
+        "info: fuzz regression",
+        &["info", "{bad}/fuzz-level-size-overflow.ktx2"],
+        3,
+        "{bad}/fuzz-level-size-overflow.ktx2",
+    ),
+    (
+        "info: --json, truncated KTX2",
+        &["info", "--json", "{bad}/truncated.ktx2"],
+        3,
+        "{bad}/truncated.ktx2",
+    ),
+    (
+        "info: missing file",
+        &["info", "{in}/missing.ktx2"],
+        2,
+        "{in}/missing.ktx2",
+    ),
+    (
+        "info: a directory",
+        &["info", "{in}/a-directory.png"],
+        2,
+        "{in}/a-directory.png",
+    ),
+    // eval.
+    (
+        "eval: truncated KTX2",
+        &["eval", "{n}", "{bad}/truncated.ktx2"],
+        3,
+        "{bad}/truncated.ktx2",
+    ),
+    (
+        "eval: empty KTX2",
+        &["eval", "{n}", "{bad}/empty.ktx2"],
+        3,
+        "{bad}/empty.ktx2",
+    ),
+    (
+        "eval: PNG named .ktx2",
+        &["eval", "{n}", "{bad}/not-ktx2.ktx2"],
+        3,
+        "{bad}/not-ktx2.ktx2",
+    ),
+    (
+        "eval: a PNG",
+        &["eval", "{n}", "{bad}/truncated.png"],
+        3,
+        "{bad}/truncated.png",
+    ),
+    (
+        "eval: wrong vkFormat",
+        &["eval", "{n}", "{bad}/wrong-format.ktx2"],
+        3,
+        "{bad}/wrong-format.ktx2",
+    ),
+    (
+        "eval: NaN in the chain",
+        &["eval", "{n}", "{bad}/nan.ktx2"],
+        3,
+        "{bad}/nan.ktx2",
+    ),
+    (
+        "eval: fuzz regression",
+        &["eval", "{n}", "{bad}/fuzz-level-size-overflow.ktx2"],
+        3,
+        "{bad}/fuzz-level-size-overflow.ktx2",
+    ),
+    (
+        "eval: missing chain",
+        &["eval", "{n}", "{in}/missing.ktx2"],
+        2,
+        "{in}/missing.ktx2",
+    ),
+    (
+        "eval: chain is a directory",
+        &["eval", "{n}", "{in}/a-directory.png"],
+        2,
+        "{in}/a-directory.png",
+    ),
+];
+
+/// Checks one bad-input row in a fresh scratch directory; `Err` says what went wrong.
+fn check_bad(what: &str, args: &[&str], code: i32, needle: &str) -> Result<(), String> {
+    let s = Scratch::new();
+    let args = s.args(args);
+    let needle = s.expand(needle);
+    // Inputs outside the scratch directory (the corpus): their bytes must not change either.
+    let outside: Vec<(PathBuf, Vec<u8>)> = args
+        .iter()
+        .map(PathBuf::from)
+        .filter(|p| p.is_file() && !p.starts_with(&s.input) && !p.starts_with(&s.out))
+        .map(|p| {
+            let b = std::fs::read(&p).unwrap();
+            (p, b)
+        })
+        .collect();
+    let (in_before, out_before) = (snapshot(&s.input), snapshot(&s.out));
+    let r = mipfit(&args);
+    let mut why = Vec::new();
+    if r.code != code {
+        why.push(format!("exit {} instead of {code}", r.code));
+    }
+    if let Err(e) = one_line_error(&r.stderr, &needle) {
+        why.push(e);
+    }
+    if PANIC_TEXT.iter().any(|t| r.stderr.contains(t)) {
+        why.push("panic text on stderr".into());
+    }
+    let out_after = snapshot(&s.out);
+    if out_after != out_before {
+        let added: Vec<_> = out_after
+            .keys()
+            .filter(|k| !out_before.contains_key(*k))
+            .collect();
+        why.push(format!("the output directory changed (new: {added:?})"));
+    }
+    if snapshot(&s.input) != in_before {
+        why.push("an input in in/ changed".into());
+    }
+    for (p, b) in &outside {
+        if std::fs::read(p).ok().as_ref() != Some(b) {
+            why.push(format!("{} changed", p.display()));
+        }
+    }
+    if why.is_empty() {
+        Ok(())
+    } else {
+        Err(format!(
+            "{what}: mipfit {args:?}: {}\n  stderr: {:?}",
+            why.join("; "),
+            r.stderr
+        ))
+    }
+}
+
+#[test]
+fn bad_inputs_fail_with_one_line_and_no_output() {
+    let failures: Vec<String> = BAD
+        .iter()
+        .filter_map(|&(what, args, code, needle)| check_bad(what, args, code, needle).err())
+        .collect();
+    assert!(
+        failures.is_empty(),
+        "{} of {} bad-input cases failed:\n{}",
+        failures.len(),
+        BAD.len(),
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn every_image_in_the_corpus_is_rejected_by_fit() {
+    // The corpus files that are images (not KTX2): each must be a one-line exit 3.
+    for e in std::fs::read_dir(corpus()).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        if name.ends_with(".ktx2") || name.ends_with(".md") {
+            continue;
+        }
+        let path = p.display().to_string();
+        if let Err(e) = check_bad(&name, &["fit", &path, "-o", "{out}/o.ktx2"], 3, &path) {
+            panic!("{e}");
+        }
+    }
+}
+
+#[test]
+fn negative_power_is_one_line_usage_error() {
+    if let Err(e) = check_bad(
+        "--power -1",
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--power", "-1"],
+        1,
+        "--power",
+    ) {
+        panic!("{e}");
+    }
+}
+
+#[test]
+fn negative_power_is_a_usage_error() {
+    // Whatever the message, `--power -1` is exit 1 and writes nothing.
+    let s = Scratch::new();
+    let before = snapshot(&s.out);
+    let r = mipfit(&s.args(&["fit", "{n}", "-o", "{out}/o.ktx2", "--power", "-1"]));
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert_no_panic(&r.stderr);
+    assert_eq!(snapshot(&s.out), before);
+}
+
+#[test]
+fn force_overwrites_an_existing_output() {
+    let s = Scratch::new();
+    let out = s.out.join("existing.ktx2");
+    let old = std::fs::read(&out).unwrap();
+    let r = mipfit(&s.args(&["fit", "{n}", "-o", "{out}/existing.ktx2"]));
+    assert_eq!(r.code, 3, "{}", r.stderr);
+    assert_eq!(std::fs::read(&out).unwrap(), old);
+    ok(&s.args(&["-q", "fit", "{n}", "-o", "{out}/existing.ktx2", "--force"]));
+    assert_ne!(std::fs::read(&out).unwrap(), old);
+    let info = ok(&s.args(&["info", "{out}/existing.ktx2"]));
+    assert!(info.stdout.contains("valid: yes"), "{}", info.stdout);
+    // A second --force run gives the same bytes (and no temporary file is left).
+    let first = std::fs::read(&out).unwrap();
+    ok(&s.args(&["-q", "fit", "{n}", "-o", "{out}/existing.ktx2", "--force"]));
+    assert_eq!(std::fs::read(&out).unwrap(), first);
+    let names: Vec<_> = snapshot(&s.out).into_keys().collect();
+    assert_eq!(
+        names,
+        vec![PathBuf::from("dir.ktx2"), PathBuf::from("existing.ktx2")]
+    );
+}
+
+#[test]
+fn failing_preview_leaves_no_chain() {
+    let s = Scratch::new();
+    // Previews already there (from an earlier run), no --force.
+    s.fit(&s.normal(), "first.ktx2", &["--preview", "{out}/prev"]);
+    let mut failures = Vec::new();
+    if let Err(e) = check_preview_failure(&s, "{out}/prev", 3, "{out}/prev") {
+        failures.push(e);
+    }
+    // DIR is a file.
+    if let Err(e) = check_preview_failure(&s, "{out}/existing.ktx2", 2, "{out}/existing.ktx2") {
+        failures.push(e);
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+fn check_preview_failure(s: &Scratch, dir: &str, code: i32, needle: &str) -> Result<(), String> {
+    let before = snapshot(&s.out);
+    let r = mipfit(&s.args(&["fit", "{n}", "-o", "{out}/second.ktx2", "--preview", dir]));
+    let mut why = Vec::new();
+    if r.code != code {
+        why.push(format!("exit {} instead of {code}", r.code));
+    }
+    if let Err(e) = one_line_error(&r.stderr, &s.expand(needle)) {
+        why.push(e);
+    }
+    if snapshot(&s.out) != before {
+        why.push(format!(
+            "the output directory changed: second.ktx2 exists = {}",
+            s.out.join("second.ktx2").exists()
+        ));
+    }
+    let _ = std::fs::remove_file(s.out.join("second.ktx2"));
+    if why.is_empty() {
+        Ok(())
+    } else {
+        Err(format!(
+            "--preview {dir}: {}; stderr {:?}",
+            why.join("; "),
+            r.stderr
+        ))
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 4. A successful fit: a valid chain, JSON reports, previews
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn fit_writes_a_valid_chain() {
+    let s = Scratch::new();
+    let out = s.out.join("o.ktx2");
+    let r = ok(&s.args(&["fit", "{n}", "-o", "{out}/o.ktx2"]));
+    assert!(out.is_file());
+    // The per-level report: a header and levels 1..=3 (12x10 → 6x5 → 3x2 → 1x1).
+    assert!(r.stdout.contains("mean e"), "{}", r.stdout);
+    for (level, size) in [(1, "6x5"), (2, "3x2"), (3, "1x1")] {
+        assert!(
+            r.stdout.lines().any(|l| l
+                .split_whitespace()
+                .take(2)
+                .eq([level.to_string().as_str(), size])),
+            "no row for level {level} ({size}):\n{}",
+            r.stdout
+        );
+    }
+    // Status goes to stderr, never an error.
+    assert!(!r.stderr.contains("mipfit: "), "{}", r.stderr);
+
+    let info = ok(&s.args(&["info", "{out}/o.ktx2"]));
+    for needle in [
+        "valid: yes",
+        "mipfit parameter chain: yes",
+        "12x10, 4 levels",
+        "KTXwriter = mipfit",
+        "mipfit.method = fit",
+        "mipfit.error = eq4",
+        "mipfit.input = normal-y=up",
+        "mipfit.power = power=64",
+        "mipfit.ks = 1",
+        "vkFormat 109",
+    ] {
+        assert!(
+            info.stdout.contains(needle),
+            "info lacks {needle:?}:\n{}",
+            info.stdout
+        );
+    }
+    assert!(info.stderr.is_empty(), "{}", info.stderr);
+    // Nothing else in the output directory (no temporary file).
+    let names: Vec<_> = snapshot(&s.out).into_keys().collect();
+    assert_eq!(
+        names,
+        vec![
+            PathBuf::from("dir.ktx2"),
+            PathBuf::from("existing.ktx2"),
+            PathBuf::from("o.ktx2")
+        ]
+    );
+}
+
+fn json(text: &str) -> serde_json::Value {
+    serde_json::from_str(text).unwrap_or_else(|e| panic!("not JSON ({e}):\n{text}"))
+}
+
+#[test]
+fn json_reports_parse() {
+    let s = Scratch::new();
+    let out = s.out.join("o.ktx2");
+    let fit = json(&ok(&s.args(&["-q", "fit", "{n}", "-o", "{out}/o.ktx2", "--json"])).stdout);
+    assert_eq!(fit["method"], "fit");
+    assert_eq!(fit["width"], 12);
+    assert_eq!(fit["height"], 10);
+    assert_eq!(fit["levels"], 4);
+    assert_eq!(
+        fit["output"],
+        serde_json::json!([out.display().to_string()])
+    );
+    assert!(fit["seconds"].is_number());
+    let per_level = fit["per_level"].as_array().expect("per_level");
+    assert_eq!(per_level.len(), 3, "{fit:#}");
+    for (i, l) in per_level.iter().enumerate() {
+        assert_eq!(l["level"], i + 1);
+        for key in [
+            "width",
+            "height",
+            "mean_error",
+            "max_error",
+            "mean_relative_error",
+            "max_relative_error",
+            "mean_iterations",
+            "not_converged",
+        ] {
+            assert!(l[key].is_number(), "per_level[{i}].{key}: {l}");
+        }
+    }
+
+    let info = json(&ok(&s.args(&["info", "--json", "{out}/o.ktx2"])).stdout);
+    assert_eq!(info["valid"], true);
+    assert_eq!(info["mipfit_chain"], true);
+    assert_eq!(info["issues"], serde_json::json!([]));
+    assert_eq!(info["vk_format"], 109);
+    assert_eq!(
+        (info["width"].as_u64(), info["height"].as_u64()),
+        (Some(12), Some(10))
+    );
+    let levels = info["levels"].as_array().expect("levels");
+    let sizes: Vec<_> = levels
+        .iter()
+        .map(|l| (l["width"].as_u64().unwrap(), l["height"].as_u64().unwrap()))
+        .collect();
+    assert_eq!(sizes, vec![(12, 10), (6, 5), (3, 2), (1, 1)]);
+    let keys: Vec<&str> = info["key_values"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|kv| kv["key"].as_str().unwrap())
+        .collect();
+    for k in [
+        "KTXwriter",
+        "KTXorientation",
+        "mipfit.method",
+        "mipfit.error",
+        "mipfit.input",
+        "mipfit.power",
+        "mipfit.ks",
+        "mipfit.version",
+    ] {
+        assert!(keys.contains(&k), "no {k} in {keys:?}");
+    }
+
+    let eval = json(&ok(&s.args(&["-q", "eval", "--json", "{n}", "{out}/o.ktx2"])).stdout);
+    assert_eq!(eval["method"], "fit");
+    assert_eq!(eval["error_integral"], "eq4");
+    let levels = eval["levels"].as_array().expect("levels");
+    assert_eq!(levels.len(), 3, "{eval:#}");
+    for l in levels {
+        for m in ["fit", "linear", "toksvig", "vmf"] {
+            let e = &l[m]["mean_relative_error"];
+            assert!(
+                e.as_f64().is_some_and(|e| e.is_finite() && e >= 0.0),
+                "{m}: {l}"
+            );
+        }
+    }
+}
+
+#[test]
+fn preview_writes_two_pngs_per_level() {
+    let s = Scratch::new();
+    s.fit(&s.normal(), "o.ktx2", &["--preview", "{out}/prev"]);
+    let prev = s.out.join("prev");
+    let mut want = Vec::new();
+    for (l, (w, h)) in [(12, 10), (6, 5), (3, 2), (1, 1)].into_iter().enumerate() {
+        for kind in ["normal", "power"] {
+            let name = format!("level-{l:02}-{kind}.png");
+            let dims =
+                image::image_dimensions(prev.join(&name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(dims, (w, h), "{name}");
+            want.push(PathBuf::from(name));
+        }
+    }
+    want.sort();
+    assert_eq!(snapshot(&prev).into_keys().collect::<Vec<_>>(), want);
+    // Again with --force: replaced, not refused.
+    ok(&s.args(&[
+        "-q",
+        "fit",
+        "{n}",
+        "-o",
+        "{out}/o.ktx2",
+        "--preview",
+        "{out}/prev",
+        "--force",
+    ]));
+}
+
+// ---------------------------------------------------------------------------------------------
+// 5. Determinism across thread counts
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn output_does_not_depend_on_threads() {
+    let s = Scratch::new();
+    let n24 = s.input.join("n24.png");
+    for method in ["fit", "toksvig"] {
+        let one = s.fit(
+            &n24,
+            &format!("{method}-1.ktx2"),
+            &["--threads", "1", "--method", method],
+        );
+        let two = s.fit(
+            &n24,
+            &format!("{method}-2.ktx2"),
+            &["--threads", "2", "--method", method],
+        );
+        let (a, b) = (std::fs::read(one).unwrap(), std::fs::read(two).unwrap());
+        assert!(
+            a == b,
+            "--method {method}: --threads 1 and --threads 2 give different bytes"
+        );
+    }
+    // --threads before the subcommand too.
+    let out = s.out.join("global.ktx2");
+    ok(&[
+        "-q".into(),
+        "--threads".into(),
+        "2".into(),
+        "fit".into(),
+        n24.display().to_string(),
+        "-o".into(),
+        out.display().to_string(),
+    ]);
+    assert_eq!(
+        std::fs::read(out).unwrap(),
+        std::fs::read(s.out.join("fit-1.ktx2")).unwrap()
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// 6. Every option runs
+// ---------------------------------------------------------------------------------------------
+
+/// (fit flags, text `mipfit info` must print for the chain).
+const OPTIONS: &[(&[&str], &str)] = &[
+    (&["--method", "fit"], "mipfit.method = fit"),
+    (&["--method", "linear"], "mipfit.method = linear"),
+    (&["--method", "toksvig"], "mipfit.method = toksvig"),
+    (&["--method", "vmf"], "mipfit.method = vmf"),
+    (&["--method", "clean"], "mipfit.method = clean"),
+    (&["--error", "eq3"], "mipfit.error = eq3"),
+    (&["--error", "eq4"], "mipfit.error = eq4"),
+    (&["--init", "table"], "mipfit.method = fit"),
+    (&["--init", "toksvig"], "mipfit.method = fit"),
+    (&["--init", "standard"], "mipfit.method = fit"),
+    (&["--fit-ks"], "mipfit.ks = per-texel"),
+    (&["--normal-y", "down"], "mipfit.input = normal-y=down"),
+    (&["--normal-y", "up"], "mipfit.input = normal-y=up"),
+    (&["--power", "32"], "mipfit.power = power=32"),
+    (&["--ks", "0.5"], "mipfit.ks = 0.5"),
+    (
+        &["--roughness-map", "{in}/r.png"],
+        "mipfit.power = roughness-map=",
+    ),
+    (&["--gloss-map", "{in}/r.png"], "mipfit.power = gloss-map="),
+    (&["--power-map", "{in}/r.png"], "mipfit.power = power-map="),
+    (
+        &[
+            "--power-map",
+            "{in}/r.png",
+            "--power-scale",
+            "200",
+            "--map-channel",
+            "r",
+        ],
+        "mipfit.power = power-map=",
+    ),
+    (&["--fix-invalid"], "valid: yes"),
+];
+
+#[test]
+fn every_option_runs() {
+    let s = Scratch::new();
+    let mut failures = Vec::new();
+    for (i, &(flags, needle)) in OPTIONS.iter().enumerate() {
+        let out = s.out.join(format!("opt{i}.ktx2"));
+        let mut args: Vec<String> = vec![
+            "-q".into(),
+            "fit".into(),
+            s.normal().display().to_string(),
+            "-o".into(),
+            out.display().to_string(),
+        ];
+        args.extend(s.args(flags));
+        let r = mipfit(&args);
+        if r.code != 0 {
+            failures.push(format!("{flags:?}: exit {}: {}", r.code, r.stderr));
+            continue;
+        }
+        let info = mipfit(&[os("info"), out.as_os_str()]);
+        if info.code != 0 || !info.stdout.contains("valid: yes") || !info.stdout.contains(needle) {
+            failures.push(format!(
+                "{flags:?}: info exit {}, no {needle:?} or not valid:\n{}{}",
+                info.code, info.stdout, info.stderr
+            ));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} option cases failed:\n{}",
+        failures.len(),
+        OPTIONS.len(),
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn fit_ks_writes_the_k_companion() {
+    let s = Scratch::new();
+    let chain = s.fit(&s.normal(), "o.ktx2", &["--fit-ks"]);
+    let k = s.out.join("o.k.ktx2");
+    assert!(k.is_file(), "--fit-ks wrote no {}", k.display());
+    let info = ok(&[os("info"), k.as_os_str()]);
+    assert!(
+        info.stdout.contains("valid: yes") && info.stdout.contains("mipfit.content = k"),
+        "{}",
+        info.stdout
+    );
+    // The JSON report lists both files.
+    let r = ok(&s.args(&[
+        "-q",
+        "fit",
+        "{n}",
+        "-o",
+        "{out}/o.ktx2",
+        "--fit-ks",
+        "--force",
+        "--json",
+    ]));
+    assert_eq!(
+        json(&r.stdout)["output"],
+        serde_json::json!([chain.display().to_string(), k.display().to_string()])
+    );
+    // eval reads the companion.
+    ok(&s.args(&["-q", "eval", "{n}", "{out}/o.ktx2"]));
+    // A companion in the way without --force: refused, nothing written.
+    let s2 = Scratch::new();
+    std::fs::write(s2.out.join("c.k.ktx2"), b"old companion").unwrap();
+    let before = snapshot(&s2.out);
+    let r = mipfit(&s2.args(&["fit", "{n}", "-o", "{out}/c.ktx2", "--fit-ks"]));
+    assert_eq!(r.code, 3, "{}", r.stderr);
+    one_line_error(&r.stderr, &s2.out.join("c.k.ktx2").display().to_string()).unwrap();
+    assert_eq!(
+        snapshot(&s2.out),
+        before,
+        "a refused --fit-ks run wrote something"
+    );
+}
+
+/// `&str` as an `OsStr` argument (keeps the array literals short).
+fn os(s: &str) -> &std::ffi::OsStr {
+    std::ffi::OsStr::new(s)
+}
+
+#[test]
+fn info_accepts_a_per_texel_k_chain() {
+    let s = Scratch::new();
+    s.fit(&s.normal(), "o.ktx2", &["--fit-ks"]);
+    let info = ok(&s.args(&["info", "{out}/o.ktx2"]));
+    assert!(
+        info.stdout.contains("mipfit parameter chain: yes"),
+        "{}",
+        info.stdout
+    );
+    let j = json(&ok(&s.args(&["info", "--json", "{out}/o.ktx2"])).stdout);
+    assert_eq!(j["mipfit_chain"], true, "{j:#}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// 7. eval
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn eval_prints_a_table_against_the_baselines() {
+    let s = Scratch::new();
+    s.fit(&s.normal(), "o.ktx2", &[]);
+    let r = ok(&s.args(&["eval", "{n}", "{out}/o.ktx2"]));
+    let header = r
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("level"))
+        .unwrap_or_else(|| panic!("no header:\n{}", r.stdout));
+    let cols: Vec<&str> = header.split_whitespace().collect();
+    for c in [
+        "level",
+        "size",
+        "fit",
+        "linear",
+        "toksvig",
+        "vmf",
+        "÷linear",
+        "÷toksvig",
+        "÷vmf",
+    ] {
+        assert!(cols.contains(&c), "no column {c} in {header:?}");
+    }
+    for (level, size) in [(1, "6x5"), (2, "3x2"), (3, "1x1")] {
+        let row = r.stdout.lines().find(|l| {
+            l.split_whitespace()
+                .take(2)
+                .eq([level.to_string().as_str(), size])
+        });
+        let row = row.unwrap_or_else(|| panic!("no row for level {level}:\n{}", r.stdout));
+        let values: Vec<f64> = row
+            .split_whitespace()
+            .skip(2)
+            .take(4)
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert_eq!(values.len(), 4, "{row}");
+        assert!(values.iter().all(|v| v.is_finite() && *v >= 0.0), "{row}");
+    }
+    // Status lines go to stderr, and are silenced by --quiet.
+    let q = ok(&s.args(&["-q", "eval", "{n}", "{out}/o.ktx2"]));
+    assert!(q.stderr.is_empty(), "{}", q.stderr);
+    assert_eq!(q.stdout, r.stdout);
+    // Fewer texels, the other integral.
+    ok(&s.args(&[
+        "-q",
+        "eval",
+        "{n}",
+        "{out}/o.ktx2",
+        "--texels",
+        "4",
+        "--error",
+        "eq3",
+    ]));
+    let r = mipfit(&s.args(&["eval", "{n}", "{out}/o.ktx2", "--texels", "0"]));
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    one_line_error(&r.stderr, "--texels").unwrap();
+}
+
+#[test]
+fn eval_of_a_chain_of_another_size_is_invalid_input() {
+    let s = Scratch::new();
+    let chain = s.fit(&s.normal(), "o.ktx2", &[]);
+    let chain_bytes = std::fs::read(&chain).unwrap();
+    let before = snapshot(&s.out);
+    let r = mipfit(&s.args(&["eval", "{in}/n24.png", "{out}/o.ktx2"]));
+    assert_eq!(r.code, 3, "{}", r.stderr);
+    one_line_error(&r.stderr, &chain.display().to_string()).unwrap();
+    assert!(r.stdout.is_empty(), "{}", r.stdout);
+    assert_eq!(snapshot(&s.out), before);
+    assert_eq!(std::fs::read(&chain).unwrap(), chain_bytes);
+    // A bad normal map beside a good chain: the normal map is named.
+    for (normal, code) in [("{in}/missing.png", 2), ("{bad}/truncated.png", 3)] {
+        let r = mipfit(&s.args(&["eval", normal, "{out}/o.ktx2"]));
+        assert_eq!(r.code, code, "{}", r.stderr);
+        one_line_error(&r.stderr, &s.expand(normal)).unwrap();
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 8. demo
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn demo_writes_chain_tables_and_previews() {
+    let s = Scratch::new();
+    let dir = s.out.join("demo");
+    let r = ok(&s.args(&["demo", "--out", "{out}/demo", "--size", "32"]));
+    for f in ["stripes.ktx2", "eval.txt", "eval.json"] {
+        assert!(dir.join(f).is_file(), "demo wrote no {f}");
+    }
+    let previews = dir.join("previews");
+    assert!(previews.is_dir());
+    // 32x32: 6 levels, two previews each.
+    for l in 0..6 {
+        for kind in ["normal", "power"] {
+            assert!(
+                previews.join(format!("level-{l:02}-{kind}.png")).is_file(),
+                "no level-{l:02}-{kind}.png"
+            );
+        }
+    }
+    assert_eq!(
+        std::fs::read_to_string(dir.join("eval.txt")).unwrap(),
+        r.stdout
+    );
+    let j = json(&std::fs::read_to_string(dir.join("eval.json")).unwrap());
+    assert_eq!(j["size"], 32);
+    assert_eq!(j["levels"].as_array().map(Vec::len), Some(5), "{j:#}");
+    let info = ok(&[os("info"), dir.join("stripes.ktx2").as_os_str()]);
+    assert!(
+        info.stdout.contains("valid: yes") && info.stdout.contains("32x32, 6 levels"),
+        "{}",
+        info.stdout
+    );
+    assert!(
+        r.stderr.contains("demo:"),
+        "no status on stderr: {}",
+        r.stderr
+    );
+
+    // --quiet: nothing on stderr; the files are replaced, not refused.
+    let q = ok(&s.args(&["--quiet", "demo", "--out", "{out}/demo", "--size", "32"]));
+    assert!(
+        q.stderr.is_empty(),
+        "--quiet printed on stderr: {:?}",
+        q.stderr
+    );
+    // The same scores (the fit report above them carries timings).
+    assert_eq!(scores(&q.stdout), scores(&r.stdout));
+    assert!(
+        !scores(&r.stdout).is_empty(),
+        "no score table:\n{}",
+        r.stdout
+    );
+}
+
+/// The independent-estimator table of a demo report, from its title line on.
+fn scores(report: &str) -> Vec<&str> {
+    report
+        .lines()
+        .skip_while(|l| !l.starts_with("Mean error"))
+        .collect()
+}
+
+#[test]
+fn demo_into_a_file_is_an_io_error() {
+    let s = Scratch::new();
+    let before = snapshot(&s.out);
+    let r = mipfit(&s.args(&["-q", "demo", "--out", "{out}/existing.ktx2", "--size", "8"]));
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    one_line_error(
+        &r.stderr,
+        &s.out.join("existing.ktx2").display().to_string(),
+    )
+    .unwrap();
+    assert_eq!(snapshot(&s.out), before);
+}
+
+// ---------------------------------------------------------------------------------------------
+// 9. Broken pipe
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn closed_stdout_is_not_a_panic() {
+    let s = Scratch::new();
+    s.fit(&s.normal(), "o.ktx2", &[]);
+    let cases: &[&[&str]] = &[
+        &["info", "{out}/o.ktx2"],
+        &["info", "--json", "{out}/o.ktx2"],
+        &["-q", "eval", "{n}", "{out}/o.ktx2"],
+        &["-q", "eval", "--json", "{n}", "{out}/o.ktx2"],
+        &["-q", "fit", "{n}", "-o", "{out}/piped.ktx2", "--json"],
+        &["-q", "demo", "--out", "{out}/demo", "--size", "8"],
+        &["--help"],
+    ];
+    for args in cases {
+        let mut child = Command::new(BIN)
+            .args(s.args(args))
+            .env_remove("RUST_BACKTRACE")
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take()); // the reader goes away at once, as `| head -c 0` would
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_no_panic(&stderr);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "mipfit {args:?} with stdout closed: {stderr}"
+        );
+        assert!(
+            !stderr.contains("Broken pipe") && !stderr.contains("broken pipe"),
+            "{args:?}: {stderr}"
+        );
+    }
+    // The fit still wrote its chain.
+    assert!(s.out.join("piped.ktx2").is_file());
+
+    // `mipfit info X | head -c 1`, through a real pipe reader that reads one byte.
+    let mut child = Command::new(BIN)
+        .args(s.args(&["info", "{out}/o.ktx2"]))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdout = child.stdout.take().unwrap();
+    let mut one = [0u8; 1];
+    std::io::Read::read_exact(&mut stdout, &mut one).unwrap();
+    drop(stdout);
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_no_panic(&stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+}
