@@ -31,10 +31,12 @@ pub const MAX_COMPONENTS: usize = 16;
 pub const MAX_COMPONENTS_SMALL_LEVELS: usize = 64;
 
 /// Components kept per texel on a level of `texels` texels: [`MAX_COMPONENTS`], raised towards
-/// [`MAX_COMPONENTS_SMALL_LEVELS`] while `texels × K` stays under 2¹⁸, so that coarse levels
-/// (large, varied footprints) keep more of their shape at a bounded cost per level.
+/// [`MAX_COMPONENTS_SMALL_LEVELS`] while `texels × K²` stays under 2²⁰ (the cost of a level
+/// grows with `K²`: `∫T²` has `K²/2` pair integrals), so that coarse levels (large, varied
+/// footprints) keep more of their shape at a bounded cost per level.
 pub fn components_for_level(texels: usize) -> usize {
-    ((1usize << 18) / texels.max(1)).clamp(MAX_COMPONENTS, MAX_COMPONENTS_SMALL_LEVELS)
+    let k = ((1u64 << 20) as f64 / texels.max(1) as f64).sqrt() as usize;
+    k.clamp(MAX_COMPONENTS, MAX_COMPONENTS_SMALL_LEVELS)
 }
 
 /// One component of a target mixture: `c · max(0, n·H)^p`.
@@ -105,11 +107,12 @@ pub fn merge(comps: &[Comp]) -> Comp {
 
 /// Distance between two components in units of their widths: the squared angle between them
 /// times the harmonic power, plus the squared log-ratio of their powers.
+/// (`ln p` of both sides precomputed: the clustering's inner loop.)
 #[inline]
-fn distance(a: &Comp, b: &Comp) -> f64 {
+fn distance_with_logs(a: &Comp, ln_a: f64, b: &Comp, ln_b: f64) -> f64 {
     let cosang = a.n[0] * b.n[0] + a.n[1] * b.n[1] + a.n[2] * b.n[2];
     let hp = a.p * b.p / (a.p + b.p);
-    let lr = (a.p / b.p).ln();
+    let lr = ln_a - ln_b;
     // A factor e in power is as far as about one lobe width in direction: merging lobes of
     // different sharpness changes the shape the most.
     2.0 * hp * (1.0 - cosang).max(0.0) + lr * lr
@@ -120,23 +123,24 @@ fn distance(a: &Comp, b: &Comp) -> f64 {
 pub fn compress(comps: &mut Vec<Comp>, max: usize) {
     // Exact duplicates first (common: quantized 8-bit normals, constant power, flat areas).
     {
+        let mut index: std::collections::HashMap<[u64; 4], usize> =
+            std::collections::HashMap::with_capacity(comps.len().min(4096));
         let mut out: Vec<Comp> = Vec::with_capacity(comps.len());
-        let mut rest = comps.len();
-        'outer: for (idx, c) in comps.iter().enumerate() {
-            for o in out.iter_mut() {
-                if o.n == c.n && o.p == c.p {
-                    o.c += c.c;
-                    continue 'outer;
+        for c in comps.iter() {
+            let key = [
+                c.n[0].to_bits(),
+                c.n[1].to_bits(),
+                c.n[2].to_bits(),
+                c.p.to_bits(),
+            ];
+            match index.get(&key) {
+                Some(&i) => out[i].c += c.c,
+                None => {
+                    index.insert(key, out.len());
+                    out.push(*c);
                 }
             }
-            out.push(*c);
-            if out.len() > 4 * max {
-                // Many distinct components: stop deduplicating (quadratic) and cluster instead.
-                rest = idx + 1;
-                break;
-            }
         }
-        out.extend_from_slice(&comps[rest.min(comps.len())..]);
         *comps = out;
     }
     if comps.len() <= max {
@@ -209,9 +213,12 @@ fn cluster_into(comps: &[Comp], k: usize, out: &mut Vec<Comp>) {
         return;
     }
     let energy: Vec<f64> = comps.iter().map(|c| c.energy().max(0.0).sqrt()).collect();
+    let logs: Vec<f64> = comps.iter().map(|c| c.p.ln()).collect();
     let first = (0..comps.len()).fold(0, |best, i| if energy[i] > energy[best] { i } else { best });
     let mut seeds: Vec<Comp> = vec![comps[first]];
-    let mut dmin: Vec<f64> = comps.iter().map(|c| distance(c, &comps[first])).collect();
+    let mut dmin: Vec<f64> = (0..comps.len())
+        .map(|i| distance_with_logs(&comps[i], logs[i], &comps[first], logs[first]))
+        .collect();
     while seeds.len() < k {
         let mut best = usize::MAX;
         let mut best_score = 0.0;
@@ -227,16 +234,22 @@ fn cluster_into(comps: &[Comp], k: usize, out: &mut Vec<Comp>) {
         }
         seeds.push(comps[best]);
         for i in 0..comps.len() {
-            dmin[i] = dmin[i].min(distance(&comps[i], &comps[best]));
+            dmin[i] = dmin[i].min(distance_with_logs(
+                &comps[i],
+                logs[i],
+                &comps[best],
+                logs[best],
+            ));
         }
     }
     let assign = |seeds: &[Comp]| -> Vec<Vec<Comp>> {
+        let seed_logs: Vec<f64> = seeds.iter().map(|s| s.p.ln()).collect();
         let mut groups: Vec<Vec<Comp>> = vec![Vec::new(); seeds.len()];
-        for c in comps {
+        for (c, &lc) in comps.iter().zip(&logs) {
             let mut bi = 0;
             let mut bd = f64::INFINITY;
             for (si, s) in seeds.iter().enumerate() {
-                let d = distance(c, s);
+                let d = distance_with_logs(c, lc, s, seed_logs[si]);
                 if d < bd {
                     bd = d;
                     bi = si;

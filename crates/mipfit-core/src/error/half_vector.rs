@@ -350,52 +350,68 @@ impl TexelProblem {
     /// Errors `∫ (T − k p (N·H)^p)² w` of several candidate lobes `(N, p, k)`, integrating the
     /// squared difference directly rather than through `A − 2kB + k²C`, so that each error is
     /// accurate relative to itself even when it is 10⁻⁸ of `∫T²` (where the expansion cancels
-    /// to noise). Nodes: a 12×12 lobe patch about every target component and every candidate,
-    /// combined by the balance heuristic, plus the hemisphere grid for the horizon. For ranking
-    /// nearly exact fits; about 100× the cost of [`TexelProblem::moments`].
+    /// to noise). Nodes: an 8×8 lobe patch about every target component and every distinct
+    /// candidate normal, combined by the balance heuristic (densities: the squared lobes, which
+    /// the integrand needs anyway), plus the hemisphere grid for the horizon. For ranking nearly
+    /// exact fits; about 20× the cost of [`TexelProblem::moments`].
     pub fn direct_errors(&self, candidates: &[([f64; 3], f64, f64)]) -> Vec<f64> {
-        let axes: Vec<([f64; 3], f64)> = self
-            .comps
-            .iter()
-            .map(|c| (c.n, 2.0 * c.p + 1.0))
-            .chain(candidates.iter().map(|&(n, p, _)| (n, 2.0 * p + 1.0)))
-            .collect();
         let inv_tau = 1.0 / std::f64::consts::TAU;
-        let density = |h: [f64; 3]| -> f64 {
-            let taper = horizon_taper(h[2]);
-            axes.iter()
-                .map(|&(z, l)| l * inv_tau * (l * (dot(z, h) - 1.0)).exp() * taper)
-                .sum::<f64>()
-                + inv_tau * (1.0 - taper + 1e-6)
-        };
+        // Patch axes: every component, and each distinct candidate normal at its sharpest power.
+        let mut axes: Vec<([f64; 3], f64)> = self.comps.iter().map(|c| (c.n, c.p)).collect();
+        for &(n, p, _) in candidates {
+            match axes[self.comps.len()..].iter_mut().find(|(a, _)| *a == n) {
+                Some(e) => e.1 = e.1.max(p),
+                None => axes.push((n, p)),
+            }
+        }
+        let hemi = hemisphere_nodes(QuadratureOptions::default().hemisphere);
         let mut out = vec![0.0; candidates.len()];
-        let mut add = |h: [f64; 3], w: f64| {
+        let mut lobe_vals = vec![0.0; axes.len()];
+        let mut cand_vals = vec![0.0; candidates.len()];
+        // Integrand at `h` for patch `own` (an axis index, or None for the hemisphere grid).
+        let mut visit = |h: [f64; 3], w: f64, own: Option<usize>, out: &mut [f64]| {
             if h[2] <= 0.0 {
                 return;
             }
-            let t = self.target(h);
-            let ww = w * self.integral.weight(h[2]);
-            for (o, &(n, p, k)) in out.iter_mut().zip(candidates) {
-                let d = t - k * p * clamped_pow(dot(n, h), p);
-                *o += ww * d * d;
+            let taper = horizon_taper(h[2]);
+            let mut t = 0.0;
+            for (j, c) in self.comps.iter().enumerate() {
+                let v = clamped_pow(dot(c.n, h), c.p);
+                t += c.c * v;
+                lobe_vals[j] = v;
+            }
+            for (m, &(n, p, k)) in candidates.iter().enumerate() {
+                cand_vals[m] = k * p * clamped_pow(dot(n, h), p);
+            }
+            for (j, &(n, p)) in axes.iter().enumerate().skip(self.comps.len()) {
+                lobe_vals[j] = clamped_pow(dot(n, h), p);
+            }
+            let q =
+                |j: usize| (2.0 * axes[j].1 + 1.0) * inv_tau * lobe_vals[j] * lobe_vals[j] * taper;
+            let q_hemi = inv_tau * (1.0 - taper + 1e-6);
+            let total: f64 = (0..axes.len()).map(q).sum::<f64>() + q_hemi;
+            let own_q = match own {
+                Some(j) => q(j),
+                None => q_hemi,
+            };
+            if own_q <= 0.0 {
+                return;
+            }
+            let ww = w * own_q / total * self.integral.weight(h[2]);
+            for (o, f) in out.iter_mut().zip(&cand_vals) {
+                *o += ww * (t - f) * (t - f);
             }
         };
         let mut nodes = Vec::new();
-        for &(z, l) in &axes {
+        for (j, &(z, p)) in axes.iter().enumerate() {
             nodes.clear();
-            super::quadrature::lobe_patch(z, l, 12, 12, &mut nodes);
+            super::quadrature::lobe_patch(z, 2.0 * p + 1.0, 8, 8, &mut nodes);
             for nd in &nodes {
-                if nd.h[2] <= 0.0 {
-                    continue;
-                }
-                let own = l * inv_tau * (l * (dot(z, nd.h) - 1.0)).exp() * horizon_taper(nd.h[2]);
-                add(nd.h, nd.w * own / density(nd.h));
+                visit(nd.h, nd.w, Some(j), &mut out);
             }
         }
-        for nd in hemisphere_nodes((32, 48)) {
-            let taper = horizon_taper(nd.h[2]);
-            let own = inv_tau * (1.0 - taper + 1e-6);
-            add(nd.h, nd.w * own / density(nd.h));
+        for nd in hemi {
+            visit(nd.h, nd.w, None, &mut out);
         }
         out
     }
