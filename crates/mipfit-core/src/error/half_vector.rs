@@ -126,8 +126,9 @@ pub struct TexelProblem {
     comps: Vec<Comp>,
     integral: ErrorIntegral,
     quad: QuadratureOptions,
-    /// `A = ∫ T² w`, the error of the zero lobe.
-    target_energy: f64,
+    /// `A = ∫ T² w`, the error of the zero lobe (computed on first use: nearly exact texels
+    /// never need it).
+    target_energy: OnceLock<f64>,
 }
 
 #[inline]
@@ -292,19 +293,33 @@ impl TexelProblem {
     /// If `comps` is empty.
     pub fn new(comps: &[Comp], integral: ErrorIntegral, quad: QuadratureOptions) -> Self {
         assert!(!comps.is_empty(), "TexelProblem needs a non-empty target");
-        let mut a = 0.0;
-        for (i, ci) in comps.iter().enumerate() {
-            for (j, cj) in comps.iter().enumerate().skip(i) {
-                let s = pair_integral(ci.n, ci.p, cj.n, cj.p, integral, quad);
-                a += if i == j { 1.0 } else { 2.0 } * ci.c * cj.c * s;
-            }
-        }
         TexelProblem {
             comps: comps.to_vec(),
             integral,
             quad,
-            target_energy: a,
+            target_energy: OnceLock::new(),
         }
+    }
+
+    /// `∫T²` under the spherical-Gaussian approximation (closed form, `K²` terms): a scale for
+    /// normalizing, never a reported error.
+    pub fn approx_target_energy(&self) -> f64 {
+        let tau = std::f64::consts::TAU;
+        let mut a = 0.0;
+        for (i, ci) in self.comps.iter().enumerate() {
+            for (j, cj) in self.comps.iter().enumerate().skip(i) {
+                let (li, lj) = (ci.p + 0.5, cj.p + 0.5);
+                let r = [
+                    li * ci.n[0] + lj * cj.n[0],
+                    li * ci.n[1] + lj * cj.n[1],
+                    li * ci.n[2] + lj * cj.n[2],
+                ];
+                let rho = dot(r, r).sqrt().max(1e-12);
+                let s = tau * (rho - li - lj).exp() / rho;
+                a += if i == j { 1.0 } else { 2.0 } * ci.c * cj.c * s;
+            }
+        }
+        a
     }
 
     /// The target components.
@@ -319,7 +334,16 @@ impl TexelProblem {
 
     /// `A = ∫ T² w` (the error of the zero lobe), used to normalize errors.
     pub fn target_energy(&self) -> f64 {
-        self.target_energy
+        *self.target_energy.get_or_init(|| {
+            let mut a = 0.0;
+            for (i, ci) in self.comps.iter().enumerate() {
+                for (j, cj) in self.comps.iter().enumerate().skip(i) {
+                    let s = pair_integral(ci.n, ci.p, cj.n, cj.p, self.integral, self.quad);
+                    a += if i == j { 1.0 } else { 2.0 } * ci.c * cj.c * s;
+                }
+            }
+            a
+        })
     }
 
     /// Value of the target at `h`.
@@ -362,6 +386,35 @@ impl TexelProblem {
             match axes[self.comps.len()..].iter_mut().find(|(a, _)| *a == n) {
                 Some(e) => e.1 = e.1.max(p),
                 None => axes.push((n, p)),
+            }
+        }
+        // Nearly coincident lobes (the usual case here): one patch about the first axis, at the
+        // sharpest power, covers them all; no hemisphere grid when it is far from the horizon.
+        let (z0, p0) = axes[0];
+        let p_max = axes.iter().map(|a| a.1).fold(0.0, f64::max);
+        let clustered = axes.iter().all(|&(z, p)| {
+            let sep = 2.0 * p * p0 / (p + p0).max(1e-300) * (1.0 - dot(z, z0)).max(0.0);
+            sep < 0.25 && (p / p0).ln().abs() < 0.7
+        });
+        if clustered {
+            let lambda = 2.0 * p_max + 1.0;
+            let to_horizon = 1.0 - (1.0 - z0[2] * z0[2]).max(0.0).sqrt();
+            if z0[2] > 0.0 && lambda * to_horizon > SHARP_MARGIN {
+                let mut out = vec![0.0; candidates.len()];
+                let mut nodes = Vec::new();
+                super::quadrature::lobe_patch(z0, lambda, 8, 8, &mut nodes);
+                for nd in &nodes {
+                    if nd.h[2] <= 0.0 {
+                        continue;
+                    }
+                    let t = self.target(nd.h);
+                    let w = nd.w * self.integral.weight(nd.h[2]);
+                    for (o, &(n, p, k)) in out.iter_mut().zip(candidates) {
+                        let d = t - k * p * clamped_pow(dot(n, nd.h), p);
+                        *o += w * d * d;
+                    }
+                }
+                return out;
             }
         }
         let hemi = hemisphere_nodes(QuadratureOptions::default().hemisphere);
@@ -421,7 +474,7 @@ impl TexelProblem {
     /// (θ_2 = ln p).
     pub fn moments(&self, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
         let mut m = Moments {
-            a: self.target_energy,
+            a: self.target_energy(),
             ..Moments::default()
         };
         let integral = self.integral;

@@ -116,10 +116,10 @@ fn near_exact_choice(
     found: &[LobeParams],
     baselines: &[LobeParams],
     k: KMode,
+    a: f64,
     iterations: usize,
     evaluations: usize,
 ) -> TexelFit {
-    let a = problem.target_energy();
     let cands: Vec<([f64; 3], f64, f64)> = found
         .iter()
         .chain(baselines)
@@ -178,8 +178,9 @@ pub fn fit_texel_with(
     opts: &BfgsOptions,
 ) -> TexelFit {
     assert!(!starts.is_empty());
-    let a = problem.target_energy();
-    if a <= 0.0 || !a.is_finite() {
+    // The scale of the travel phase; the accurate ∫T² is computed only if the polish runs.
+    let a_sg = problem.approx_target_energy();
+    if a_sg <= 0.0 || !a_sg.is_finite() {
         let kk = if let KMode::Fixed(v) = k { v } else { 0.0 };
         return TexelFit {
             n: starts[0].n,
@@ -199,13 +200,13 @@ pub fn fit_texel_with(
     // Phase 1: closed-form ranking and travel.
     let sg = |chart: &Chart, x: &[f64; 3]| {
         let (n, p, dn, clamped) = chart.at(x);
-        let m = sg_moments(problem.comps(), a, n, p, dn);
+        let m = sg_moments(problem.comps(), a_sg, n, p, dn);
         let kk = pick_k(&m);
         let mut g = m.gradient(kk);
         if clamped {
             g[2] = 0.0;
         }
-        (m.error(kk) / a, [g[0] / a, g[1] / a, g[2] / a])
+        (m.error(kk) / a_sg, [g[0] / a_sg, g[1] / a_sg, g[2] / a_sg])
     };
     let mut best = starts[0];
     let mut best_e = f64::INFINITY;
@@ -225,6 +226,19 @@ pub fn fit_texel_with(
     );
     let (n1, p1, _, _) = chart.at(&coarse.x);
     let mut evaluations = 0;
+    if coarse.f < NEAR_EXACT * 0.1 {
+        // Nearly exact already under the closed form: rank directly, skip the polish.
+        return near_exact_choice(
+            problem,
+            &[LobeParams { n: n1, p: p1 }],
+            &starts[..accurate_starts],
+            k,
+            a_sg,
+            coarse.iterations,
+            0,
+        );
+    }
+    let a = problem.target_energy();
     // Phase 2: accurate polish from the better of the travelled answer and the baselines.
     let mut start = LobeParams { n: n1, p: p1 };
     let mut start_e = relative_error(problem, start, k);
@@ -244,6 +258,7 @@ pub fn fit_texel_with(
             &[start],
             &starts[..accurate_starts],
             k,
+            a,
             coarse.iterations,
             evaluations,
         );
@@ -267,6 +282,7 @@ pub fn fit_texel_with(
             &[LobeParams { n, p }],
             &starts[..accurate_starts],
             k,
+            a,
             coarse.iterations + r.iterations,
             evaluations + r.evaluations,
         );
