@@ -1,0 +1,238 @@
+#!/usr/bin/env python3
+"""Turns the raw measurements of benches/fit_bench.sh into one table (stdout) and, when given
+OUT_BASE, OUT_BASE.md and OUT_BASE.json. Reads its inputs from BENCH_* environment variables
+set by the script. Standard library only."""
+import json
+import os
+import statistics
+import sys
+
+E = os.environ
+
+
+def load_meas(path):
+    rows = []
+    with open(path) as f:
+        for line in f:
+            name, wall, rss, rc = line.rstrip("\n").split("\t")
+            rows.append({"name": name, "wall_s": float(wall), "rss_kb": int(rss or 0), "rc": int(rc)})
+    return rows
+
+
+def samples(meas, prefix):
+    return [m for m in meas if (m["name"] == prefix or m["name"].startswith(prefix + "#")) and m["rc"] == 0]
+
+
+def med(xs):
+    return statistics.median(xs) if xs else None
+
+
+def work_texels(per_level):
+    return sum(l["width"] * l["height"] for l in per_level)
+
+
+def fmt(v, spec):
+    return "n/a" if v is None else format(v, spec)
+
+
+def fmt_ratio(v):
+    return "n/a" if v is None else (format(v, ".1f") if v < 10 else format(v, ".0f")) + "×"
+
+
+def ratio(a, b):
+    return a / b if a is not None and b else None
+
+
+def main():
+    out_base = sys.argv[1] if len(sys.argv) > 1 else ""
+    meas = load_meas(E["BENCH_MEAS"])
+    scratch = E["BENCH_SCRATCH"]
+
+    def read_json(p):
+        try:
+            with open(p) as f:
+                return json.load(f)
+        except (OSError, ValueError):
+            return None
+
+    ref = read_json(os.path.join(scratch, "ref.json"))
+    cropfit = read_json(os.path.join(scratch, "cropfit.json"))
+    ref_work = work_texels(ref["per_level"]) if ref else None
+    ref_spt = ref["seconds"] / ref_work if ref and ref_work else None
+    cropfit_spt = cropfit["seconds"] / work_texels(cropfit["per_level"]) if cropfit else None
+    ref_wall = med([m["wall_s"] for m in samples(meas, "ref")])
+
+    rows = []
+    with open(E["BENCH_SIZES"]) as f:
+        for line in f:
+            n, msrc, fit_json, status = line.rstrip("\n").split("\t")
+            n = int(n)
+            row = {"size": n, "status": status, "map": msrc}
+            if status != "ran":
+                rows.append(row)
+                continue
+            fits = samples(meas, "fit%d" % n)
+            toks = samples(meas, "toksvig%d" % n)
+            fils = samples(meas, "filament%d" % n)
+            jsons = [read_json(os.path.join(scratch, "fit%d.%d.json" % (n, r)))
+                     for r in range(1, int(E.get("BENCH_ROUNDS", "1")) + 1)]
+            jsons = [j for j in jsons if j]
+            j0 = jsons[0] if jsons else None
+            work = work_texels(j0["per_level"]) if j0 else None
+            core = med([j["seconds"] for j in jsons])
+            row.update({
+                "fit_wall_s": med([m["wall_s"] for m in fits]),
+                "fit_core_s": core,
+                "toksvig_wall_s": med([m["wall_s"] for m in toks]),
+                "filament_wall_s": med([m["wall_s"] for m in fils]),
+                "fit_peak_rss_mb": max([m["rss_kb"] for m in fits], default=0) / 1024 or None,
+                "toksvig_peak_rss_mb": max([m["rss_kb"] for m in toks], default=0) / 1024 or None,
+                "filament_peak_rss_mb": max([m["rss_kb"] for m in fils], default=0) / 1024 or None,
+                "work_texels": work,
+                "levels": j0["levels"] if j0 else None,
+                "per_level": j0["per_level"] if j0 else None,
+                "samples": {
+                    "fit_wall_s": [m["wall_s"] for m in fits],
+                    "fit_core_s": [j["seconds"] for j in jsons],
+                    "toksvig_wall_s": [m["wall_s"] for m in toks],
+                    "filament_wall_s": [m["wall_s"] for m in fils],
+                },
+                "failed_runs": [m["name"] for m in meas if m["rc"] != 0
+                                and any(m["name"].startswith("%s%d#" % (p, n)) for p in ("fit", "toksvig", "filament"))],
+            })
+            row["fit_over_filament"] = ratio(row["fit_wall_s"], row["filament_wall_s"])
+            row["fit_over_toksvig"] = ratio(row["fit_wall_s"], row["toksvig_wall_s"])
+            row["reference_extrapolated_s"] = ref_spt * work if ref_spt and work else None
+            row["reference_over_fit"] = ratio(row["reference_extrapolated_s"], core)
+            row["fit_texels_per_s"] = work / core if work and core else None
+            rows.append(row)
+
+    meta = {
+        "host": E.get("BENCH_HOST"), "date_utc": E.get("BENCH_STAMP"),
+        "git_commit": E.get("BENCH_COMMIT"), "tracked_files_modified": int(E.get("BENCH_DIRTY", "0")),
+        "nproc": int(E.get("BENCH_NPROC", "0")), "cpu_model": E.get("BENCH_CPU"),
+        "loadavg_at_end": E.get("BENCH_LOAD"), "niceness": E.get("BENCH_NICE"),
+        "mipfit_version": E.get("BENCH_MIPFIT_VERSION"), "rustc": E.get("BENCH_RUSTC"),
+        "args": E.get("BENCH_ARGS"), "rounds": int(E.get("BENCH_ROUNDS", "1")),
+        "quick_reps": int(E.get("BENCH_QUICK_REPS", "1")),
+        "filament": E.get("BENCH_FILAMENT_NOTE"), "filament_roughness": float(E.get("BENCH_RHO", "0")),
+        "reference": {
+            "crop": int(E.get("BENCH_REF_CROP", "64")), "crop_map": E.get("BENCH_CROP_SOURCE"),
+            "core_s": ref["seconds"] if ref else None, "wall_s": ref_wall,
+            "work_texels": ref_work, "s_per_texel": ref_spt,
+            "fit_on_crop_core_s": cropfit["seconds"] if cropfit else None,
+            "fit_on_crop_s_per_texel": cropfit_spt,
+            "reference_over_fit_on_crop": ratio(ref_spt, cropfit_spt),
+        },
+    }
+
+    head = ["size", "fit s", "fit core s", "toksvig s", "filament s", "fit/filament", "fit/toksvig",
+            "ref extrap s", "ref/fit", "fit RSS MB", "fit texels/s"]
+    table = []
+    for r in rows:
+        if r["status"] != "ran":
+            table.append(["%d²" % r["size"]] + ["skipped"] + [""] * (len(head) - 2))
+            continue
+        table.append([
+            "%d²" % r["size"], fmt(r["fit_wall_s"], ".2f"), fmt(r["fit_core_s"], ".2f"),
+            fmt(r["toksvig_wall_s"], ".3f"), fmt(r["filament_wall_s"], ".3f"),
+            fmt_ratio(r["fit_over_filament"]),
+            fmt_ratio(r["fit_over_toksvig"]),
+            fmt(r["reference_extrapolated_s"], ".0f"),
+            fmt_ratio(r["reference_over_fit"]),
+            fmt(r["fit_peak_rss_mb"], ".0f"), fmt(r["fit_texels_per_s"], ".0f"),
+        ])
+
+    def md_table(h, body):
+        s = "| " + " | ".join(h) + " |\n|" + "|".join("---" for _ in h) + "|\n"
+        return s + "".join("| " + " | ".join(c) + " |\n" for c in body)
+
+    lines = []
+    lines.append("# mipfit fit benchmark, %s, %s\n" % (meta["host"], meta["date_utc"]))
+    lines.append("- commit `%s` (%d tracked files modified in the work tree), %s, %s"
+                 % (meta["git_commit"], meta["tracked_files_modified"], meta["mipfit_version"], meta["rustc"]))
+    lines.append("- %d CPUs (`nproc`), CPU model: %s; load average at the end %s; niceness %s"
+                 % (meta["nproc"], meta["cpu_model"], meta["loadavg_at_end"], meta["niceness"]))
+    lines.append("- sizes asked: %s; %d interleaved round(s) per size, closed-form tools %d runs per round; medians"
+                 % (meta["args"], meta["rounds"], meta["quick_reps"]))
+    lines.append("- Filament: %s" % meta["filament"])
+    maps = sorted({r["map"] for r in rows if r["status"] == "ran"})
+    for m in maps:
+        lines.append("- map: %s" % m)
+    rf = meta["reference"]
+    if not ref:
+        lines.append("- reference: %s" % ("not run (MIPFIT_BENCH_REF_CROP=0)" if rf["crop"] == 0 else "failed (see stderr)"))
+    else:
+        lines.append("- reference: `fit --reference` on a %d² crop (%s): %s s core (%s s wall) for %s texels of levels ≥ 1 = %s s/texel; "
+                     "the default fit on the same crop: %s s/texel (reference/fit on the crop: %s)"
+                     % (rf["crop"], rf["crop_map"], fmt(rf["core_s"], ".2f"), fmt(rf["wall_s"], ".2f"), rf["work_texels"],
+                        fmt(rf["s_per_texel"], ".3e"), fmt(rf["fit_on_crop_s_per_texel"], ".3e"),
+                        fmt_ratio(rf["reference_over_fit_on_crop"])))
+    lines.append("")
+    lines.append("Columns: *fit s*, *toksvig s*, *filament s* are wall times of the whole command (decode, build, write; "
+                 "`mipfit --quiet fit MAP -o OUT.ktx2 --force --json`, the same with `--method toksvig`, "
+                 "`roughness-prefilter -r %s MAP OUT.png`); *fit core s* is the JSON `seconds` (chain build only); "
+                 "fit/filament and fit/toksvig are wall-time ratios; *ref extrap s* = reference s/texel × texels of levels ≥ 1; "
+                 "ref/fit = ref extrap s / fit core s; *fit texels/s* = texels of levels ≥ 1 / fit core s; RSS is GNU time's %%M."
+                 % E.get("BENCH_RHO"))
+    lines.append("")
+    lines.append(md_table(head, table))
+    for r in rows:
+        if r["status"] != "ran":
+            lines.append("- %d²: %s" % (r["size"], r["status"]))
+    # Targets.
+    lines.append("\n## Targets\n")
+    by = {r["size"]: r for r in rows if r["status"] == "ran"}
+    r1k = by.get(1024)
+    if r1k and r1k["fit_over_filament"]:
+        lines.append("- 1024² fit ≤ 25× Filament: measured %.0f× → %s"
+                     % (r1k["fit_over_filament"], "met" if r1k["fit_over_filament"] <= 25 else "NOT met"))
+    else:
+        lines.append("- 1024² fit ≤ 25× Filament: not measured in this run")
+    r4k = by.get(4096)
+    if r4k:
+        lines.append("- 4096² fit ≤ 60 s: measured %.1f s → %s" % (r4k["fit_wall_s"], "met" if r4k["fit_wall_s"] <= 60 else "NOT met"))
+        lines.append("- 4096² peak RSS ≤ 2 GB: measured %.0f MB → %s"
+                     % (r4k["fit_peak_rss_mb"], "met" if r4k["fit_peak_rss_mb"] <= 2048 else "NOT met"))
+    elif by:
+        big = by[max(by)]
+        scale = (4096 / big["size"]) ** 2
+        lines.append("- 4096² fit ≤ 60 s: not measured; extrapolated by texels from %d²: ≈ %.0f s (%s)"
+                     % (big["size"], big["fit_wall_s"] * scale, "would be met" if big["fit_wall_s"] * scale <= 60 else "would NOT be met"))
+        sz = sorted(by)
+        if len(sz) >= 2:
+            a, b = by[sz[-2]], by[sz[-1]]
+            slope = (b["fit_peak_rss_mb"] - a["fit_peak_rss_mb"]) / (b["size"] ** 2 - a["size"] ** 2)
+            est = b["fit_peak_rss_mb"] + slope * (4096 ** 2 - b["size"] ** 2)
+            lines.append("- 4096² peak RSS ≤ 2 GB: not measured; a + b·texels through %d² and %d²: ≈ %.0f MB (%s)"
+                         % (a["size"], b["size"], est, "would be met" if est <= 2048 else "would NOT be met"))
+        else:
+            lines.append("- 4096² peak RSS ≤ 2 GB: not measured (one size only: no extrapolation)")
+    # Per-level tables.
+    for r in rows:
+        if r["status"] != "ran" or not r["per_level"]:
+            continue
+        lines.append("\n## Per level, %d² (from `--json`; it has no per-level time)\n" % r["size"])
+        ph = ["level", "size", "texels", "share of work", "mean e", "max e", "mean e/∫T²", "max e/∫T²", "iters", "not conv.", "table"]
+        body = []
+        for l in r["per_level"]:
+            t = l["width"] * l["height"]
+            body.append([str(l["level"]), "%dx%d" % (l["width"], l["height"]), str(t), "%.1f%%" % (100.0 * t / r["work_texels"]),
+                         "%.3g" % l["mean_error"], "%.3g" % l["max_error"], "%.4f" % l["mean_relative_error"],
+                         "%.4f" % l["max_relative_error"], "%.1f" % l["mean_iterations"], str(l["not_converged"]),
+                         str(l["table_entries"])])
+        lines.append(md_table(ph, body))
+    md = "\n".join(lines) + "\n"
+
+    sys.stdout.write(md)
+    if out_base:
+        with open(out_base + ".md", "w") as f:
+            f.write(md)
+        with open(out_base + ".json", "w") as f:
+            json.dump({"meta": meta, "sizes": rows}, f, indent=1, sort_keys=True)
+            f.write("\n")
+        sys.stderr.write("[fit_bench] wrote %s.md and %s.json\n" % (out_base, out_base))
+
+
+if __name__ == "__main__":
+    main()
