@@ -129,18 +129,33 @@ impl Answer {
 }
 
 /// Nearest-key lookup table of answers.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct InitTable {
     keys: Vec<[f64; 3]>,
     answers: Vec<Answer>,
     cells: HashMap<[i32; 3], Vec<u32>>,
+    /// Side of the grid cells: [`CELL`], or smaller so that a large table keeps about one
+    /// entry per occupied cell (keys of real maps crowd into a small region of key space; a
+    /// fixed cell made lookups quadratic in the table's size).
+    cell: f64,
 }
 
-fn cell_of(k: &[f64; 3]) -> [i32; 3] {
+impl Default for InitTable {
+    fn default() -> Self {
+        InitTable {
+            keys: Vec::new(),
+            answers: Vec::new(),
+            cells: HashMap::new(),
+            cell: CELL,
+        }
+    }
+}
+
+fn cell_of(k: &[f64; 3], cell: f64) -> [i32; 3] {
     [
-        (k[0] / CELL).floor() as i32,
-        (k[1] / CELL).floor() as i32,
-        (k[2] / CELL).floor() as i32,
+        (k[0] / cell).floor() as i32,
+        (k[1] / cell).floor() as i32,
+        (k[2] / cell).floor() as i32,
     ]
 }
 
@@ -155,15 +170,41 @@ impl InitTable {
         self.keys.is_empty()
     }
 
-    /// Adds an entry (entries are looked up in insertion order on ties).
-    pub fn insert(&mut self, frame: &FootprintFrame, answer: Answer) {
-        let k = frame.key();
-        self.cells
-            .entry(cell_of(&k))
-            .or_default()
-            .push(self.keys.len() as u32);
-        self.keys.push(k);
-        self.answers.push(answer);
+    /// Builds a table from its entries (ties are broken by entry order).
+    pub fn from_entries(entries: &[(FootprintFrame, Answer)]) -> Self {
+        let keys: Vec<[f64; 3]> = entries.iter().map(|(f, _)| f.key()).collect();
+        let answers = entries.iter().map(|e| e.1).collect();
+        // Cell side from the keys' extent: about one entry per cell of the occupied box.
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for k in &keys {
+            for i in 0..3 {
+                lo[i] = lo[i].min(k[i]);
+                hi[i] = hi[i].max(k[i]);
+            }
+        }
+        let spans: Vec<f64> = (0..3)
+            .map(|i| hi[i] - lo[i])
+            .filter(|s| *s > 1e-9)
+            .collect();
+        let cell = if keys.len() > 64 && !spans.is_empty() {
+            let vol: f64 = spans.iter().product();
+            (vol / keys.len() as f64)
+                .powf(1.0 / spans.len() as f64)
+                .clamp(1e-6, CELL)
+        } else {
+            CELL
+        };
+        let mut cells: HashMap<[i32; 3], Vec<u32>> = HashMap::new();
+        for (i, k) in keys.iter().enumerate() {
+            cells.entry(cell_of(k, cell)).or_default().push(i as u32);
+        }
+        InitTable {
+            keys,
+            answers,
+            cells,
+            cell,
+        }
     }
 
     /// The answer of the nearest key, or `None` for an empty table.
@@ -172,16 +213,17 @@ impl InitTable {
             return None;
         }
         let k = frame.key();
-        let c = cell_of(&k);
+        let cell = self.cell;
+        let c = cell_of(&k, cell);
         let mut best: Option<(f64, u32)> = None;
         for ring in 0i32.. {
-            // Every point outside rings < `ring` is at least (ring − 1)·CELL away.
+            // Every point outside rings < `ring` is at least (ring − 1)·cell away.
             if let Some((d, _)) = best {
-                if ((ring - 1).max(0) as f64 * CELL).powi(2) > d {
+                if ((ring - 1).max(0) as f64 * cell).powi(2) > d {
                     break;
                 }
             }
-            if ring > 64 {
+            if ring > 24 {
                 break;
             }
             for dx in -ring..=ring {
@@ -208,7 +250,7 @@ impl InitTable {
         match best {
             Some((_, i)) => Some(self.answers[i as usize]),
             None => {
-                // Farther than 64 rings: linear scan.
+                // Farther than 24 rings: linear scan.
                 let i = (0..self.keys.len())
                     .min_by(|&a, &b| {
                         let da: f64 = (0..3).map(|j| (self.keys[a][j] - k[j]).powi(2)).sum();
@@ -263,8 +305,49 @@ mod tests {
     }
 
     #[test]
+    fn large_crowded_tables_find_the_exact_nearest() {
+        // Thousands of keys in a small region (as on real maps): the grid lookup agrees with a
+        // linear scan.
+        let frame = |p: f64, a: f64, b: f64| {
+            FootprintFrame::new(&FootprintStats {
+                n_mean: [0.0, 0.0, 1.0],
+                p_mean: p,
+                nxx: a,
+                nyy: b,
+                ..Default::default()
+            })
+        };
+        let mut entries = Vec::new();
+        for i in 0..3000 {
+            let x = (i as f64 * 0.618_034).fract();
+            let y = (i as f64 * 0.414_214).fract();
+            entries.push((
+                frame(64.0, 1e-4 + 1e-3 * x, 1e-4 + 1e-3 * x * y),
+                Answer {
+                    log_power_ratio: i as f64,
+                    offset: [0.0; 2],
+                },
+            ));
+        }
+        let t = InitTable::from_entries(&entries);
+        for q in 0..50 {
+            let f = frame(64.0, 1e-4 + 1e-3 * ((q as f64 * 0.37).fract()), 2e-4);
+            let k = f.key();
+            let best = (0..entries.len())
+                .min_by(|&a, &b| {
+                    let ka = entries[a].0.key();
+                    let kb = entries[b].0.key();
+                    let da: f64 = (0..3).map(|j| (ka[j] - k[j]).powi(2)).sum();
+                    let db: f64 = (0..3).map(|j| (kb[j] - k[j]).powi(2)).sum();
+                    da.total_cmp(&db)
+                })
+                .unwrap();
+            assert_eq!(t.nearest(&f).unwrap().log_power_ratio, best as f64);
+        }
+    }
+
+    #[test]
     fn nearest_finds_the_closest_key() {
-        let mut t = InitTable::default();
         let frame = |p: f64, v: f64| {
             FootprintFrame::new(&FootprintStats {
                 n_mean: [0.0, 0.0, 1.0],
@@ -274,15 +357,20 @@ mod tests {
                 ..Default::default()
             })
         };
-        for (i, p) in [10.0, 100.0, 1000.0].iter().enumerate() {
-            t.insert(
-                &frame(*p, 0.01),
-                Answer {
-                    log_power_ratio: i as f64,
-                    offset: [0.0; 2],
-                },
-            );
-        }
+        let entries: Vec<_> = [10.0, 100.0, 1000.0]
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                (
+                    frame(*p, 0.01),
+                    Answer {
+                        log_power_ratio: i as f64,
+                        offset: [0.0; 2],
+                    },
+                )
+            })
+            .collect();
+        let t = InitTable::from_entries(&entries);
         assert_eq!(t.nearest(&frame(120.0, 0.01)).unwrap().log_power_ratio, 1.0);
         assert_eq!(
             t.nearest(&frame(5000.0, 0.01)).unwrap().log_power_ratio,

@@ -333,14 +333,13 @@ fn fit_level(
                 )
             })
             .collect();
+        let mut entries = Vec::with_capacity(samples.len());
         for (&i, f) in samples.iter().zip(&fits) {
             let frame = FootprintFrame::new(&stats[i]);
-            table.insert(
-                &frame,
-                Answer::of_fit(&frame, LobeParams { n: f.n, p: f.p }),
-            );
+            entries.push((frame, Answer::of_fit(&frame, LobeParams { n: f.n, p: f.p })));
             sample_fits[i] = Some(*f);
         }
+        table = InitTable::from_entries(&entries);
     }
 
     // (3) Every texel from its best candidate start.
