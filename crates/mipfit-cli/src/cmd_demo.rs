@@ -55,7 +55,7 @@ pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
             a.size, a.power
         ),
     );
-    let (mut chain, reports, secs) = fit_with_progress(&level0, &FitOptions::default(), quiet);
+    let (mut chain, reports, secs) = fit_with_progress(level0, &FitOptions::default(), quiet);
     chain.info.input_convention = "normal-y=up".into();
     chain.info.power_source = format!("power={} (procedural stripes)", a.power);
     std::fs::create_dir_all(&a.out)
@@ -66,7 +66,7 @@ pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
     mipfit_io::write_previews(&previews, &chain, true)?;
 
     note(quiet, "demo: scoring the chain against the level-0 truth…");
-    let scores = score(&level0, &chain, &EvalOptions::default());
+    let scores = score(&chain.levels[0], &chain, &EvalOptions::default());
     let mut text = format!(
         "mipfit demo: {0}x{0} vertical stripes, p = {1}, fitted in {secs:.2} s\n\n",
         a.size, a.power
@@ -74,7 +74,7 @@ pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
     text.push_str(&report_table(&reports, mipfit_core::fit::Method::Fit));
     text.push('\n');
     text.push_str(&table("fit", &scores));
-    if let Some(c) = implied_vmf_constant(&level0, &chain) {
+    if let Some(c) = implied_vmf_constant(&chain.levels[0], &chain) {
         text.push_str(&format!("vMF constant implied by the fit (α'² = α² + c/κ): c ≈ {c:.3} (Filament uses 2, HDRP 0.5)\n"));
     }
     mipfit_io::write_atomic(&a.out.join("eval.txt"), text.as_bytes(), true)?;

@@ -7,7 +7,7 @@ use crate::progress::{bar, note};
 use clap::{Args, ValueEnum};
 use mipfit_core::error::ErrorIntegral;
 use mipfit_core::fit::{work_units, InitMode, LevelReport, Method};
-use mipfit_core::{build_chain, FitOptions, LobeMap, ParamChain};
+use mipfit_core::{build_chain_owned, FitOptions, LobeMap, ParamChain};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -117,9 +117,10 @@ pub fn fit_options(a: &FitArgs) -> FitOptions {
     }
 }
 
-/// Fits `level0` with a progress bar; returns the chain, the reports and the seconds taken.
+/// Fits `level0` (moved into the chain as its level 0, so a large map is held once) with a
+/// progress bar; returns the chain, the reports and the seconds taken.
 pub fn fit_with_progress(
-    level0: &LobeMap,
+    level0: LobeMap,
     opts: &FitOptions,
     quiet: bool,
 ) -> (ParamChain, Vec<LevelReport>, f64) {
@@ -129,7 +130,7 @@ pub fn fit_with_progress(
         quiet,
     );
     let t = Instant::now();
-    let (chain, reports) = build_chain(level0, opts, &|n| pb.inc(n));
+    let (chain, reports) = build_chain_owned(level0, opts, &|n| pb.inc(n));
     pb.finish_and_clear();
     (chain, reports, t.elapsed().as_secs_f64())
 }
@@ -211,7 +212,8 @@ pub fn run(a: &FitArgs, quiet: bool) -> Result<(), Fail> {
     check_output(&a.output, a)?;
     let level0 = a.material.load(&a.normal, quiet)?;
     let opts = fit_options(a);
-    let (mut chain, reports, secs) = fit_with_progress(&level0, &opts, quiet);
+    let (mut chain, reports, secs) = fit_with_progress(level0, &opts, quiet);
+    let (width, height) = (chain.levels[0].width, chain.levels[0].height);
     chain.info.input_convention = a.material.convention();
     chain.info.power_source = a.material.power_source().describe();
     let written = mipfit_io::write_chain(&a.output, &chain, a.force)?;
@@ -230,7 +232,7 @@ pub fn run(a: &FitArgs, quiet: bool) -> Result<(), Fail> {
             "output": written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
             "method": opts.method.name(),
             "error_integral": chain.info.error_integral,
-            "width": level0.width, "height": level0.height,
+            "width": width, "height": height,
             "levels": chain.levels.len(),
             "seconds": secs,
             "per_level": reports_json(&reports),

@@ -58,5 +58,5 @@ pub mod procedural;
 pub mod target;
 
 pub use chain::{level_count, level_size, ChainInfo, LobeMap, ParamChain};
-pub use fit::{build_chain, FitOptions, InitMode, LevelReport, Method};
+pub use fit::{build_chain, build_chain_owned, FitOptions, InitMode, LevelReport, Method};
 pub use lobe::Lobe;

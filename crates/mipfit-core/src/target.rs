@@ -23,6 +23,7 @@
 
 use crate::chain::LobeMap;
 use crate::footprint::LevelPlan;
+use rayon::prelude::*;
 
 /// Fewest components kept per texel. 16 keeps levels 1 and 2 exact and costs at most 17 pair
 /// integrals per error evaluation.
@@ -342,16 +343,32 @@ impl TargetLevel {
     /// Builds the level described by `plan` from `source` (the level named by
     /// `plan.source_level`).
     pub fn build(plan: &LevelPlan, source: Source<'_>) -> Self {
-        let per_texel: Vec<Vec<[f32; 5]>> = plan.map(|i| {
-            let v = Self::gather(plan, source, i);
-            v.iter().map(pack).collect()
-        });
-        let mut offsets = Vec::with_capacity(per_texel.len() + 1);
-        let mut comps = Vec::with_capacity(per_texel.iter().map(Vec::len).sum());
+        // One buffer per row, not per texel: level 1 of a 4096² map has 4 M texels.
+        let w = plan.dst_w as usize;
+        let rows: Vec<(Vec<u32>, Vec<[f32; 5]>)> = (0..plan.dst_h as usize)
+            .into_par_iter()
+            .map(|y| {
+                let mut counts = Vec::with_capacity(w);
+                let mut comps = Vec::with_capacity(w * 4);
+                for x in 0..w {
+                    let v = Self::gather(plan, source, y * w + x);
+                    counts.push(v.len() as u32);
+                    comps.extend(v.iter().map(pack));
+                }
+                (counts, comps)
+            })
+            .collect();
+        let total: usize = rows.iter().map(|r| r.1.len()).sum();
+        let mut offsets = Vec::with_capacity(plan.len() + 1);
+        let mut comps = Vec::with_capacity(total);
         offsets.push(0u32);
-        for v in per_texel {
-            comps.extend_from_slice(&v);
-            offsets.push(comps.len() as u32);
+        for (counts, row) in rows {
+            let mut at = comps.len() as u32;
+            for c in counts {
+                at += c;
+                offsets.push(at);
+            }
+            comps.extend_from_slice(&row);
         }
         TargetLevel {
             width: plan.dst_w,

@@ -163,7 +163,8 @@ pub fn work_units(width: u32, height: u32) -> u64 {
         .sum()
 }
 
-/// Builds the whole chain of `level0` with `opts.method`.
+/// Builds the whole chain of `level0` with `opts.method` (clones `level0` into the chain; see
+/// [`build_chain_owned`] to move it instead).
 ///
 /// `level0` must hold unit normals and positive powers (as `mipfit-io` decodes them).
 pub fn build_chain(
@@ -171,9 +172,20 @@ pub fn build_chain(
     opts: &FitOptions,
     progress: ProgressFn<'_>,
 ) -> (ParamChain, Vec<LevelReport>) {
+    build_chain_owned(level0.clone(), opts, progress)
+}
+
+/// [`build_chain`] that moves `level0` into the chain (`chain.levels[0]`), so that a large map
+/// is held once.
+pub fn build_chain_owned(
+    level0: LobeMap,
+    opts: &FitOptions,
+    progress: ProgressFn<'_>,
+) -> (ParamChain, Vec<LevelReport>) {
     let (w0, h0) = (level0.width, level0.height);
     let n_levels = level_count(w0, h0);
-    let mut levels = vec![level0.clone()];
+    // Levels ≥ 1; level 0 joins them at the end (it is borrowed throughout).
+    let mut levels: Vec<LobeMap> = Vec::with_capacity(n_levels as usize);
     let mut reports = Vec::new();
     let mut prev_stats: Vec<FootprintStats> = Vec::new();
     let mut prev_targets: Option<TargetLevel> = None;
@@ -181,7 +193,7 @@ pub fn build_chain(
         let started = std::time::Instant::now();
         let plan = LevelPlan::new(w0, h0, level);
         let stats = level_stats(
-            level0,
+            &level0,
             &plan,
             (plan.source_level > 0).then_some(&prev_stats[..]),
         );
@@ -200,7 +212,7 @@ pub fn build_chain(
         } else {
             let source = match (&prev_targets, plan.source_level) {
                 (Some(t), s) if s > 0 => Source::Level(t),
-                _ => Source::Level0(level0),
+                _ => Source::Level0(&level0),
             };
             let targets = TargetLevel::build(&plan, source);
             let out = fit_level(
@@ -208,7 +220,11 @@ pub fn build_chain(
                 &plan,
                 &stats,
                 &targets,
-                &levels[level as usize - 1],
+                if level == 1 {
+                    &level0
+                } else {
+                    &levels[level as usize - 2]
+                },
                 opts,
                 progress,
             );
@@ -226,6 +242,7 @@ pub fn build_chain(
         });
         prev_stats = stats;
     }
+    levels.insert(0, level0);
     let info = ChainInfo {
         method: opts.method.name().to_string(),
         error_integral: if opts.method == Method::Fit {
@@ -317,7 +334,8 @@ fn fit_level(
 
     // (2) Precise fits from the standard start on ≈5% of the texels, and the table.
     let mut table = InitTable::default();
-    let mut sample_fits: Vec<Option<TexelFit>> = vec![None; plan.len()];
+    // The precise fits of the table's texels, by texel index (sorted).
+    let mut sample_fits: Vec<(usize, TexelFit)> = Vec::new();
     if opts.init == InitMode::Table {
         let samples: Vec<usize> = (0..plan.len())
             .filter(|&i| is_sample(i, opts.table_fraction))
@@ -337,7 +355,7 @@ fn fit_level(
         for (&i, f) in samples.iter().zip(&fits) {
             let frame = FootprintFrame::new(&stats[i]);
             entries.push((frame, Answer::of_fit(&frame, LobeParams { n: f.n, p: f.p })));
-            sample_fits[i] = Some(*f);
+            sample_fits.push((i, *f));
         }
         table = InitTable::from_entries(&entries);
     }
@@ -394,7 +412,8 @@ fn fit_level(
             } else {
                 fit_texel(&prob, &starts, k_mode(s), &opts.bfgs)
             };
-            if let Some(sf) = sample_fits[i] {
+            if let Ok(j) = sample_fits.binary_search_by_key(&i, |s| s.0) {
+                let sf = sample_fits[j].1;
                 if sf.error < f.error {
                     f = sf;
                 }
