@@ -8,8 +8,9 @@
 //! is `p = (2R − 1)/(1 − R)`.
 //!
 //! Representation and its error bound: a texel's target keeps every distinct lobe of its
-//! footprint while there are at most [`components_for_level`] of them (exact: levels 1 and 2 of any
-//! chain, and every level of maps with few distinct lobes such as stripes). Beyond that the
+//! footprint while there are at most [`components_for_level`] of them (exact: level 1 of any
+//! chain, level 2 of levels under 2¹⁴ texels, and every level of maps with few distinct lobes
+//! such as stripes). Beyond that the
 //! components are clustered (farthest-point seeds in a width-relative metric, then nearest-seed
 //! assignment) and each cluster is merged by moment matching, which preserves the target's
 //! energy and its first directional moment exactly and changes its shape only within a cluster
@@ -25,7 +26,7 @@ use crate::chain::LobeMap;
 use crate::footprint::LevelPlan;
 use rayon::prelude::*;
 
-/// Fewest components kept per texel. 16 keeps levels 1 and 2 exact and costs at most 17 pair
+/// Components kept per texel on mid-sized levels. 16 keeps level 2 exact there and costs at most 17 pair
 /// integrals per error evaluation.
 pub const MAX_COMPONENTS: usize = 16;
 /// Most components kept per texel on small levels (see [`components_for_level`]).
@@ -36,9 +37,18 @@ pub const MAX_COMPONENTS_SMALL_LEVELS: usize = 64;
 /// grows with `K²`: `∫T²` has `K²/2` pair integrals), so that coarse levels (large, varied
 /// footprints) keep more of their shape at a bounded cost per level.
 pub fn components_for_level(texels: usize) -> usize {
+    if texels >= LARGE_LEVEL_TEXELS {
+        return MAX_COMPONENTS_LARGE_LEVELS;
+    }
     let k = ((1u64 << 20) as f64 / texels.max(1) as f64).sqrt() as usize;
     k.clamp(MAX_COMPONENTS, MAX_COMPONENTS_SMALL_LEVELS)
 }
+
+/// Levels of at least this many texels keep [`MAX_COMPONENTS_LARGE_LEVELS`] components: there
+/// the cost of `∫T²` (`K²/2` pair integrals per texel) dominated the whole fit.
+pub const LARGE_LEVEL_TEXELS: usize = 1 << 14;
+/// Components kept per texel on large levels.
+pub const MAX_COMPONENTS_LARGE_LEVELS: usize = 8;
 
 /// One component of a target mixture: `c · max(0, n·H)^p`.
 #[derive(Clone, Copy, Debug, PartialEq)]
