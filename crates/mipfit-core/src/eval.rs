@@ -19,10 +19,11 @@
 //! ([`EvalOptions::max_texels`]).
 
 use crate::chain::{axis_weights, level_size, LobeMap};
+use crate::error::half_vector::clamped_pow;
 use crate::error::light_view::eq3_weight;
 use crate::error::quadrature::frame;
 use crate::error::ErrorIntegral;
-use crate::lobe::{widen, Lobe};
+use crate::lobe::{dot, widen, Lobe};
 use rayon::prelude::*;
 use std::collections::HashMap;
 
@@ -92,7 +93,6 @@ fn exact_target(
     let wy = &axis_weights(h0, h0, level_size(h0, level))[y as usize];
     let mut exact: HashMap<(u32, u32, u32, u32), (TLobe, f64)> = HashMap::new();
     let mut order: Vec<(u32, u32, u32, u32)> = Vec::new();
-    let mut p_max: f64 = 0.0;
     for &(sy, ay) in wy {
         for &(sx, ax) in wx {
             let l = level0.lobes[(sy * w0 + sx) as usize];
@@ -103,7 +103,6 @@ fn exact_target(
                 l.p.to_bits(),
             );
             let w = ax * ay;
-            p_max = p_max.max(l.p as f64);
             let e = exact.entry(key).or_insert_with(|| {
                 order.push(key);
                 (
@@ -125,7 +124,6 @@ fn exact_target(
     }
     // Binning, finest first: cells of side β/√p in (N_x, N_y) — a fixed fraction β of each
     // lobe's own width, so sharp and broad lobes are binned alike — and 0.1 in ln p.
-    let _ = p_max;
     let mut beta = 0.05;
     loop {
         let mut bins: HashMap<(i64, i64, i64), TLobe> = HashMap::new();
@@ -173,20 +171,6 @@ fn exact_target(
     }
 }
 
-#[inline]
-fn pow_clamped(c: f64, p: f64) -> f64 {
-    if c <= 0.0 {
-        0.0
-    } else {
-        (p * c.ln()).exp()
-    }
-}
-
-#[inline]
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
 /// R2 low-discrepancy point `i` in `[0,1)²`, rotated by `shift`.
 fn r2(i: usize, shift: [f64; 2]) -> [f64; 2] {
     const G: f64 = 1.324_717_957_244_746;
@@ -219,7 +203,7 @@ fn sample_lobe(z: [f64; 3], m: f64, u: [f64; 2]) -> [f64; 3] {
 
 #[inline]
 fn lobe_pdf(z: [f64; 3], m: f64, h: [f64; 3]) -> f64 {
-    (m + 1.0) / std::f64::consts::TAU * pow_clamped(dot(z, h), m)
+    (m + 1.0) / std::f64::consts::TAU * clamped_pow(dot(z, h), m)
 }
 
 /// Errors of `lobes[j]` (one candidate per chain) against `target`, by MIS.
@@ -266,7 +250,7 @@ fn score_texel(target: &[TLobe], lobes: &[Lobe], opts: &EvalOptions, seed: u64) 
         let mut t = 0.0;
         let mut q_t = 0.0;
         for (k, tl) in target.iter().enumerate() {
-            let v = pow_clamped(dot(tl.n, h), tl.p);
+            let v = clamped_pow(dot(tl.n, h), tl.p);
             t += tl.c * v;
             q_t += sel[k] * (2.0 * tl.p + 1.0) / std::f64::consts::TAU * v * v;
         }
@@ -276,7 +260,7 @@ fn score_texel(target: &[TLobe], lobes: &[Lobe], opts: &EvalOptions, seed: u64) 
             .map(|l| {
                 let ln = widen(l.n);
                 denom += n_l as f64 * lobe_pdf(ln, 2.0 * l.p as f64, h);
-                l.k as f64 * l.p as f64 * pow_clamped(dot(ln, h), l.p as f64)
+                l.k as f64 * l.p as f64 * clamped_pow(dot(ln, h), l.p as f64)
             })
             .collect();
         let w = match opts.integral {

@@ -30,6 +30,7 @@ use super::light_view::eq3_weight;
 use super::quadrature::{
     for_radial_nodes, frame, gauss_laguerre, hemisphere_patch, horizon_taper, Node,
 };
+use crate::lobe::dot;
 use crate::target::Comp;
 use std::sync::OnceLock;
 
@@ -129,11 +130,6 @@ pub struct TexelProblem {
     /// `A = ∫ T² w`, the error of the zero lobe (computed on first use: nearly exact texels
     /// never need it).
     target_energy: OnceLock<f64>,
-}
-
-#[inline]
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// `max(0, c)^p`, 0 for `c ≤ 0`.

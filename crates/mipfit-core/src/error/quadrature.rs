@@ -204,14 +204,6 @@ pub fn for_radial_nodes(lambda: f64, n: usize, mut visit: impl FnMut(f64, f64)) 
     }
 }
 
-/// Density (per steradian, up to the taper) that a lobe patch of axis `z` and sharpness
-/// `lambda` assigns to direction `h`: `λ/(2π) · exp(λ (z·h − 1))`, used in the balance heuristic.
-#[inline]
-pub fn lobe_patch_density(z: [f64; 3], lambda: f64, h: [f64; 3]) -> f64 {
-    let c = z[0] * h[0] + z[1] * h[1] + z[2] * h[2];
-    lambda * (1.0 / std::f64::consts::TAU) * (lambda * (c - 1.0)).exp()
-}
-
 /// Nodes of the hemisphere patch: Gauss–Legendre in `H_z ∈ (0, 1]` and the trapezoid rule in φ.
 pub fn hemisphere_patch(n_z: usize, n_phi: usize, out: &mut Vec<Node>) {
     let dphi = std::f64::consts::TAU / n_phi as f64;

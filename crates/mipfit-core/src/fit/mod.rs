@@ -70,19 +70,6 @@ impl Method {
             Method::Clean => Some(baseline::clean::lobe),
         }
     }
-
-    /// Parses a method name (`fit`, `linear`, `toksvig`, `vmf`, `clean`).
-    pub fn from_name(name: &str) -> Option<Self> {
-        [
-            Method::Fit,
-            Method::Linear,
-            Method::Toksvig,
-            Method::Vmf,
-            Method::Clean,
-        ]
-        .into_iter()
-        .find(|m| m.name() == name)
-    }
 }
 
 /// Where the fit of each texel starts.
