@@ -1,5 +1,7 @@
 //! `mipfit demo`: the whole job on a built-in procedural map — vertical stripes, as the
-//! patent's FIG. 1B — writing `./mipfit-demo/` (chain, previews, eval table) and saying where.
+//! patent's FIG. 1B — writing `./mipfit-demo/` (chain, previews, eval table, and the
+//! comparison report of every renderer on the Stanford bunny, as FIG. 1, 2 and 4) and saying
+//! where.
 
 use crate::cmd_eval::{implied_vmf_constant, score, scores_json, table};
 use crate::cmd_fit::{fit_with_progress, report_table};
@@ -28,6 +30,19 @@ pub struct DemoArgs {
         allow_negative_numbers = true
     )]
     pub power: f32,
+    /// Image size of the rendered comparison.
+    #[arg(long, value_name = "WxH", default_value = "256x256", value_parser = crate::scene_args::parse_size)]
+    pub image: (u32, u32),
+    /// Skip the rendered comparison (chain and eval only).
+    #[arg(long)]
+    pub no_render: bool,
+}
+
+/// The scene flags of the demo's comparison, parsed like the command line's.
+#[derive(clap::Parser, Debug)]
+struct DemoScene {
+    #[command(flatten)]
+    scene: crate::scene_args::SceneArgs,
 }
 
 pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
@@ -91,6 +106,9 @@ pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
         true,
     )?;
     print(&text)?;
+    if !a.no_render {
+        render_report(a, &chain_path, quiet)?;
+    }
     note(
         quiet,
         &format!(
@@ -100,6 +118,61 @@ pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
             a.out.join("eval.txt").display(),
             a.out.join("eval.json").display()
         ),
+    );
+    Ok(())
+}
+
+/// The comparison of every renderer on the bunny with the demo's chain: `OUT/report/`.
+fn render_report(a: &DemoArgs, chain_path: &std::path::Path, quiet: bool) -> Result<(), Fail> {
+    use clap::Parser;
+    let size = format!("{}x{}", a.image.0, a.image.1);
+    let argv = [
+        "demo",
+        "--mesh",
+        "bunny",
+        "--chain",
+        &chain_path.display().to_string(),
+        "--size",
+        &size,
+    ];
+    let scene_args = DemoScene::try_parse_from(argv)
+        .map_err(|e| Fail::Internal(format!("demo scene flags: {e}")))?
+        .scene;
+    let scene = scene_args.load_scene(quiet)?;
+    let path = mipfit_render::compare::CameraPath {
+        distances: mipfit_render::compare::dolly(3.0, 32.0, 5),
+        frames: 4,
+        pan_step: [0.25, 0.125],
+        pan: [0.0, 0.0],
+    };
+    let vars =
+        crate::cmd_compare::variants(&scene_args.options(mipfit_render::render::Mode::Tsl), true);
+    note(quiet, "demo: rendering every mode along a dolly on the Stanford bunny (cylindrical UVs, vertical stripes)…");
+    let c = crate::cmd_compare::compare_with_progress(
+        &scene,
+        &vars,
+        &path,
+        scene_args.size,
+        scene_args.fov,
+        quiet,
+    )?;
+    let dir = a.out.join("report");
+    let description = crate::cmd_compare::describe(&scene_args, &scene);
+    let mut intro = vec![
+        "mipfit demo: the Stanford bunny with vertical stripes (the patent's FIG. 1, 2 and 4), every renderer along a dolly from near to far with a sub-pixel pan at each stop, scored against the supersampled reference (eq. 1).".to_string(),
+    ];
+    intro.extend(crate::cmd_compare::intro(&scene_args, &scene));
+    let files = mipfit_render::compare::write_comparison(
+        &dir,
+        &c,
+        "mipfit demo: texture-space lighting on the bunny",
+        intro,
+        &description,
+    )?;
+    print(&format!("\n{}", crate::cmd_compare::summary_table(&c)))?;
+    note(
+        quiet,
+        &format!("demo: report written to {}", files[3].display()),
     );
     Ok(())
 }

@@ -4,21 +4,24 @@
 //! Exit codes (documented in the README): 0 success, 1 usage, 2 I/O, 3 invalid input,
 //! 4 internal error.
 
+mod cmd_compare;
 mod cmd_demo;
 mod cmd_eval;
 mod cmd_fit;
 mod cmd_info;
+mod cmd_render;
 mod exit;
 mod material;
 mod output;
 mod progress;
+mod scene_args;
 
 use clap::{Parser, Subcommand};
 use exit::Fail;
 
 /// Non-linearly optimized MIP chains for normal-mapped specular shading.
 #[derive(Parser, Debug)]
-#[command(name = "mipfit", version, about, long_about = None)]
+#[command(name = "mipfit", version, about, long_about = None, args_override_self = true)]
 struct Cli {
     /// Worker threads (default: all cores). Output bytes do not depend on it.
     #[arg(long, global = true, value_name = "N")]
@@ -38,6 +41,10 @@ enum Command {
     Eval(cmd_eval::EvalArgs),
     /// Describe and validate a KTX2 chain.
     Info(cmd_info::InfoArgs),
+    /// Render one frame: texture-space lighting, screen shading or the supersampled reference.
+    Render(cmd_render::RenderArgs),
+    /// Every mode along a camera path, scored against the reference: images, GIF, JSON, HTML.
+    Compare(cmd_compare::CompareArgs),
     /// Run the whole job on a built-in procedural map (vertical stripes, the patent's FIG. 1B).
     Demo(cmd_demo::DemoArgs),
 }
@@ -56,13 +63,50 @@ fn run(cli: Cli) -> Result<(), Fail> {
         Command::Fit(a) => cmd_fit::run(&a, cli.quiet),
         Command::Eval(a) => cmd_eval::run(&a, cli.quiet),
         Command::Info(a) => cmd_info::run(&a),
+        Command::Render(a) => cmd_render::run(&a, cli.quiet),
+        Command::Compare(a) => cmd_compare::run(&a, cli.quiet),
         Command::Demo(a) => cmd_demo::run(&a, cli.quiet),
     }
 }
 
+/// The command line with a `--scene FILE` expanded: the file's flags go right after the
+/// subcommand, before the command line's own, so that the command line wins
+/// (`args_override_self`).
+fn expand_scene_file(args: Vec<String>) -> Result<Vec<String>, Fail> {
+    let Some(pos) = args
+        .iter()
+        .position(|a| a == "--scene" || a.starts_with("--scene="))
+    else {
+        return Ok(args);
+    };
+    let path = match args[pos].strip_prefix("--scene=") {
+        Some(p) => p.to_string(),
+        None => args
+            .get(pos + 1)
+            .cloned()
+            .ok_or_else(|| Fail::Usage("--scene needs a FILE".into()))?,
+    };
+    let flags = scene_args::scene_file_flags(std::path::Path::new(&path))?;
+    let sub = args
+        .iter()
+        .position(|a| ["render", "compare", "view"].contains(&a.as_str()))
+        .ok_or_else(|| Fail::Usage("--scene is a flag of render, compare and view".into()))?;
+    let mut out = args[..=sub].to_vec();
+    out.extend(flags);
+    out.extend_from_slice(&args[sub + 1..]);
+    Ok(out)
+}
+
 fn main() {
     exit::install_panic_hook();
-    let cli = match Cli::try_parse() {
+    let args = match expand_scene_file(std::env::args().collect()) {
+        Ok(a) => a,
+        Err(f) => {
+            eprintln!("mipfit: {f}");
+            std::process::exit(f.code());
+        }
+    };
+    let cli = match Cli::try_parse_from(args) {
         Ok(c) => c,
         Err(e) => {
             let code = if e.use_stderr() {

@@ -24,3 +24,21 @@ pub fn note(quiet: bool, text: &str) {
         eprintln!("{text}");
     }
 }
+
+/// A bar of `total` rendered frames, hidden when `quiet`.
+pub fn frame_bar(total: u64, message: &str, quiet: bool) -> ProgressBar {
+    let pb = if quiet {
+        ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden())
+    } else {
+        ProgressBar::new(total)
+    };
+    pb.set_style(
+        ProgressStyle::with_template(
+            "{msg:>10} [{bar:32}] {pos}/{len} frames, {elapsed} (eta {eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    pb.set_message(message.to_string());
+    pb
+}

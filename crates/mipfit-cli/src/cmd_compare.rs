@@ -1,0 +1,240 @@
+//! `mipfit compare`: every mode along a camera path (dolly from near to far, sub-pixel pan),
+//! scored against the reference, written as a side-by-side image, an animated GIF, a metrics
+//! JSON and a self-contained HTML report.
+
+use crate::exit::Fail;
+use crate::output::print;
+use crate::progress::{frame_bar, note};
+use crate::scene_args::SceneArgs;
+use clap::Args;
+use mipfit_render::compare::{
+    dolly, run_comparison, write_comparison, CameraPath, Comparison, Variant,
+};
+use mipfit_render::level::LevelRule;
+use mipfit_render::render::{render, Mode, RenderOptions, Scene};
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Nearest stop of the dolly (radii); with --stops 1 the path is --distance alone.
+    #[arg(long, value_name = "D", default_value_t = 2.0)]
+    pub near: f32,
+    /// Farthest stop of the dolly (radii).
+    #[arg(long, value_name = "D", default_value_t = 24.0)]
+    pub far: f32,
+    /// Number of stops, geometrically spaced from --near to --far.
+    #[arg(long, value_name = "N", default_value_t = 6)]
+    pub stops: u32,
+    /// Frames per stop (≥ 2 to measure shimmer).
+    #[arg(long, value_name = "N", default_value_t = 6)]
+    pub frames: u32,
+    /// Image shift between frames, pixels.
+    #[arg(long, value_name = "DX,DY", default_value = "0.25,0.125", value_parser = crate::scene_args::parse_vec2, allow_negative_numbers = true)]
+    pub pan_step: [f32; 2],
+    /// Also run tsl with the feedback level rule (beside the patent's bound).
+    #[arg(long)]
+    pub with_feedback: bool,
+    /// Output directory (created; its report files are replaced).
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+    /// Print the metrics JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The variants of a comparison: every mode with the scene's options, the reference first.
+pub fn variants(base: &RenderOptions, with_feedback: bool) -> Vec<Variant> {
+    let mut v: Vec<Variant> = Mode::ALL.iter().map(|&m| Variant::of(m, base)).collect();
+    if with_feedback {
+        v.push(Variant {
+            label: "tsl-feedback".into(),
+            options: RenderOptions {
+                mode: Mode::Tsl,
+                level_rule: LevelRule::Feedback,
+                ..*base
+            },
+        });
+    }
+    v
+}
+
+/// Runs a comparison on the CPU renderer with a progress bar.
+pub fn compare_with_progress(
+    scene: &Scene,
+    variants: &[Variant],
+    path: &CameraPath,
+    size: (u32, u32),
+    fov: f32,
+    quiet: bool,
+) -> Result<Comparison, Fail> {
+    let total = (path.distances.len() * variants.len()) as u64 * path.frames as u64;
+    let pb = frame_bar(total, "compare", quiet);
+    let mut cpu = |s: &Scene, cam: &mipfit_render::camera::Camera, o: &RenderOptions| {
+        let mut cam = *cam;
+        cam.fov_y_deg = fov;
+        render(s, &cam, o)
+    };
+    let c = run_comparison(scene, variants, path, size, &mut cpu, &|done, _| {
+        pb.set_position(done)
+    })
+    .map_err(|e| Fail::Invalid(e.to_string()))?;
+    pb.finish_and_clear();
+    Ok(c)
+}
+
+/// A JSON description of the scene for the metrics file.
+pub fn describe(a: &SceneArgs, scene: &Scene) -> serde_json::Value {
+    let (w, h) = scene.material.size();
+    serde_json::json!({
+        "mesh": a.mesh,
+        "triangles": scene.mesh.triangles.len(),
+        "material": a.chain.as_ref().or(a.normal.as_ref()).map(|p| p.display().to_string()),
+        "texture": [w, h],
+        "levels": scene.material.level_count(),
+        "distant_level": scene.material.distant,
+        "size": [a.size.0, a.size.1],
+        "fov_deg": a.fov,
+        "lights": scene.lights.iter().map(|l| serde_json::json!({"direction": l.direction.to_array(), "intensity": l.intensity})).collect::<Vec<_>>(),
+        "kd": a.kd,
+        "specular": a.specular,
+        "spp": a.spp,
+        "aniso": a.aniso,
+        "level_rule": format!("{:?}", a.level_rule).to_lowercase(),
+    })
+}
+
+/// The comparison's table as text (stdout).
+pub fn summary_table(c: &Comparison) -> String {
+    let mut s = format!(
+        "{:>8}  {:<14} {:<14} {:>3} {:>4} {:>9} {:>8} {:>9} {:>12}\n",
+        "distance", "renderer", "shaded as", "m", "D", "RMSE", "FLIP", "shimmer", "texels/pixel"
+    );
+    for stop in &c.results {
+        for r in stop {
+            s.push_str(&format!(
+                "{:>8.2}  {:<14} {:<14} {:>3} {:>4} {:>9.5} {:>8.4} {:>9.5} {:>12.2}\n",
+                r.distance,
+                r.label,
+                r.shaded_as,
+                r.level_m,
+                r.distant_level,
+                r.rmse,
+                r.flip,
+                r.shimmer,
+                r.texels_per_pixel
+            ));
+        }
+    }
+    s
+}
+
+fn check_path(a: &CompareArgs) -> Result<CameraPath, Fail> {
+    if a.frames == 0 || a.frames > 240 {
+        return Err(Fail::Usage(format!(
+            "--frames must be in 1..=240 (got {})",
+            a.frames
+        )));
+    }
+    if a.stops == 0 || a.stops > 64 {
+        return Err(Fail::Usage(format!(
+            "--stops must be in 1..=64 (got {})",
+            a.stops
+        )));
+    }
+    let distances = if a.stops == 1 {
+        vec![a.scene.distance]
+    } else {
+        if !(a.near.is_finite() && a.far.is_finite() && a.near > 1.0 && a.far >= a.near) {
+            return Err(Fail::Usage(format!(
+                "--near and --far must satisfy 1 < near ≤ far (got {} and {})",
+                a.near, a.far
+            )));
+        }
+        dolly(a.near, a.far, a.stops)
+    };
+    Ok(CameraPath {
+        distances,
+        frames: a.frames,
+        pan_step: a.pan_step,
+        pan: a.scene.pan,
+    })
+}
+
+pub fn run(a: &CompareArgs, quiet: bool) -> Result<(), Fail> {
+    a.scene.check()?;
+    let path = check_path(a)?;
+    for input in a.scene.input_paths() {
+        if same_dir_file(&a.output, input) {
+            return Err(Fail::Invalid(format!(
+                "{}: output directory is an input",
+                a.output.display()
+            )));
+        }
+    }
+    let scene = a.scene.load_scene(quiet)?;
+    let vars = variants(&a.scene.options(Mode::Tsl), a.with_feedback);
+    let c = compare_with_progress(&scene, &vars, &path, a.scene.size, a.scene.fov, quiet)?;
+    let description = describe(&a.scene, &scene);
+    let files = write_comparison(
+        &a.output,
+        &c,
+        "mipfit compare",
+        intro(&a.scene, &scene),
+        &description,
+    )?;
+    if a.json {
+        let json = mipfit_render::compare::metrics_json(&c, &description);
+        print(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&json).unwrap_or_default()
+        ))?;
+    } else {
+        print(&summary_table(&c))?;
+    }
+    note(
+        quiet,
+        &format!(
+            "compare: wrote {}",
+            files
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    );
+    Ok(())
+}
+
+fn same_dir_file(dir: &Path, input: &Path) -> bool {
+    dir.canonicalize()
+        .ok()
+        .is_some_and(|d| input.canonicalize().ok().is_some_and(|i| i == d))
+}
+
+/// The report's introduction.
+pub fn intro(a: &SceneArgs, scene: &Scene) -> Vec<String> {
+    let (w, h) = scene.material.size();
+    vec![
+        format!(
+            "Mesh {} ({} triangles), material {} ({}x{}, {} levels), image {}x{}, {} sub-samples per reference pixel, {}.",
+            a.mesh,
+            scene.mesh.triangles.len(),
+            a.chain.as_ref().or(a.normal.as_ref()).map_or("(built in)".to_string(), |p| p.display().to_string()),
+            w,
+            h,
+            scene.material.level_count(),
+            a.size.0,
+            a.size.1,
+            a.spp,
+            if a.aniso > 1 { format!("anisotropic filtering ×{}", a.aniso) } else { "trilinear filtering".into() }
+        ),
+        format!(
+            "Distant level D = {} (tolerance {}; aliasing per level: {}). Past D, tsl shades directly with the fitted chain (screen-fitted).",
+            scene.material.distant.level,
+            scene.material.distant.tolerance,
+            scene.material.distant.aliasing.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>().join(", ")
+        ),
+    ]
+}

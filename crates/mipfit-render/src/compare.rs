@@ -1,0 +1,457 @@
+//! `mipfit compare`: every mode on one camera path — a dolly from near to far with a sub-pixel
+//! pan at each stop — scored against `reference`: error, shimmer and cost against distance.
+//!
+//! Metrics are taken over the pixels that every frame of the stop covers fully (all
+//! `reference` sub-samples see the mesh, and the screen modes' pixel centres do): silhouette
+//! anti-aliasing, which no mode is about, does not count. Outside that mask both images are set
+//! to black, and each mean is taken over the masked pixels only (`mean_all · N_all / N_mask`,
+//! exact for RMSE and shimmer, whose masked-out terms are zero; for FLIP, whose filters reach a
+//! few pixels across the mask's border, it is the same normalization).
+
+use crate::camera::Camera;
+use crate::image::Image;
+use crate::metrics::{flip, rmse, shimmer, temporal_change};
+use crate::render::{Frame, Mode, RenderOptions, Scene};
+
+/// The camera path of a comparison.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CameraPath {
+    /// Stops, in bounding-sphere radii from the centre.
+    pub distances: Vec<f32>,
+    /// Frames per stop (≥ 2 for shimmer).
+    pub frames: u32,
+    /// Image shift between consecutive frames, pixels.
+    pub pan_step: [f32; 2],
+    /// Pan of the first frame, pixels.
+    pub pan: [f32; 2],
+}
+
+/// A geometric dolly of `stops` distances from `near` to `far`.
+pub fn dolly(near: f32, far: f32, stops: u32) -> Vec<f32> {
+    if stops <= 1 {
+        return vec![near];
+    }
+    (0..stops)
+        .map(|i| near * (far / near).powf(i as f32 / (stops - 1) as f32))
+        .collect()
+}
+
+/// One renderer configuration of a comparison: a label and its options.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variant {
+    pub label: String,
+    pub options: RenderOptions,
+}
+
+impl Variant {
+    /// The variant of `mode` with `base` options, labelled by the mode's name.
+    pub fn of(mode: Mode, base: &RenderOptions) -> Variant {
+        Variant {
+            label: mode.name().to_string(),
+            options: RenderOptions { mode, ..*base },
+        }
+    }
+}
+
+/// One variant at one stop.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct StopResult {
+    pub label: String,
+    pub mode: &'static str,
+    pub distance: f32,
+    /// What was rendered (`tsl` reports `screen-fitted` past the distant level).
+    pub shaded_as: &'static str,
+    pub level_m: u32,
+    pub lit_level: Option<u32>,
+    pub distant_level: u32,
+    pub finest_level_read: Option<u32>,
+    /// Mean over the stop's frames, masked (module doc).
+    pub rmse: f64,
+    #[serde(serialize_with = "crate::metrics::serialize_finite")]
+    pub psnr: f64,
+    pub flip: f64,
+    /// [`crate::metrics::shimmer`] against the reference sequence, masked.
+    pub shimmer: f64,
+    /// [`crate::metrics::temporal_change`] of this mode's sequence, masked.
+    pub temporal_change: f64,
+    /// Mean per frame.
+    pub texels_shaded: f64,
+    pub pixels_covered: f64,
+    /// `texels_shaded / pixels_covered`.
+    pub texels_per_pixel: f64,
+    /// BRDF evaluations on screen per covered pixel.
+    pub screen_shades_per_pixel: f64,
+    pub seconds: f64,
+    /// Pixels in the metric mask.
+    pub mask_pixels: u64,
+}
+
+/// A whole comparison.
+#[derive(Clone, Debug)]
+pub struct Comparison {
+    pub variants: Vec<Variant>,
+    pub path: CameraPath,
+    /// `results[stop][variant]`.
+    pub results: Vec<Vec<StopResult>>,
+    /// `frames[stop][variant]`: every frame of the stop.
+    pub frames: Vec<Vec<Vec<Image>>>,
+}
+
+/// The camera of frame `t` at stop `distance`.
+pub fn path_camera(
+    scene: &Scene,
+    path: &CameraPath,
+    distance: f32,
+    t: u32,
+    size: (u32, u32),
+) -> Camera {
+    let (c, r) = scene.mesh.bounding_sphere();
+    let mut cam = Camera::framing(c, r, distance, size.0, size.1);
+    cam.pan = [
+        path.pan[0] + path.pan_step[0] * t as f32,
+        path.pan[1] + path.pan_step[1] * t as f32,
+    ];
+    cam
+}
+
+fn masked(img: &Image, mask: &[bool]) -> Image {
+    Image {
+        width: img.width,
+        height: img.height,
+        pixels: img
+            .pixels
+            .iter()
+            .zip(mask)
+            .map(|(p, &m)| if m { *p } else { [0.0; 3] })
+            .collect(),
+    }
+}
+
+/// Renders every variant (the first must be a [`Mode::Reference`]) along `path` with
+/// `render_frame` (the CPU [`crate::render::render`], or a GPU renderer) and scores them.
+/// `progress(done, total)` is called after every frame.
+pub fn run_comparison<E>(
+    scene: &Scene,
+    variants: &[Variant],
+    path: &CameraPath,
+    size: (u32, u32),
+    render_frame: &mut dyn FnMut(&Scene, &Camera, &RenderOptions) -> Result<Frame, E>,
+    progress: &dyn Fn(u64, u64),
+) -> Result<Comparison, E> {
+    assert_eq!(
+        variants.first().map(|v| v.options.mode),
+        Some(Mode::Reference),
+        "the first variant is the reference"
+    );
+    let total = (path.distances.len() * variants.len()) as u64 * path.frames as u64;
+    let mut done = 0;
+    let mut results = Vec::new();
+    let mut all_frames = Vec::new();
+    for &distance in &path.distances {
+        let mut frames: Vec<Vec<Frame>> = Vec::new();
+        for variant in variants {
+            let mut seq = Vec::new();
+            for t in 0..path.frames {
+                let cam = path_camera(scene, path, distance, t, size);
+                seq.push(render_frame(scene, &cam, &variant.options)?);
+                done += 1;
+                progress(done, total);
+            }
+            frames.push(seq);
+        }
+        // The mask: covered fully in every frame of every mode.
+        let n = (size.0 * size.1) as usize;
+        let mask: Vec<bool> = (0..n)
+            .map(|p| frames.iter().all(|seq| seq.iter().all(|f| f.covered[p])))
+            .collect();
+        let mask_pixels = mask.iter().filter(|&&m| m).count() as u64;
+        let scale = if mask_pixels > 0 {
+            n as f64 / mask_pixels as f64
+        } else {
+            0.0
+        };
+        let images: Vec<Vec<Image>> = frames
+            .iter()
+            .map(|seq| seq.iter().map(|f| masked(&f.image, &mask)).collect())
+            .collect();
+        let reference = &images[0];
+        let mut stop = Vec::new();
+        for (mi, variant) in variants.iter().enumerate() {
+            let seq = &frames[mi];
+            let imgs = &images[mi];
+            let k = seq.len() as f64;
+            let mse: f64 = imgs
+                .iter()
+                .zip(reference)
+                .map(|(a, r)| rmse(r, a).powi(2) * scale)
+                .sum::<f64>()
+                / k;
+            let flip_mean: f64 = imgs
+                .iter()
+                .zip(reference)
+                .map(|(a, r)| flip(r, a) * scale)
+                .sum::<f64>()
+                / k;
+            let (sh, tc) = if seq.len() >= 2 {
+                (
+                    shimmer(imgs, reference) * scale,
+                    temporal_change(imgs) * scale,
+                )
+            } else {
+                (0.0, 0.0)
+            };
+            let mean = |f: &dyn Fn(&Frame) -> f64| seq.iter().map(f).sum::<f64>() / k;
+            let texels = mean(&|f| f.stats.texels_shaded as f64);
+            let pixels = mean(&|f| f.stats.pixels_covered as f64);
+            let s0 = &seq[0].stats;
+            stop.push(StopResult {
+                label: variant.label.clone(),
+                mode: variant.options.mode.name(),
+                distance,
+                shaded_as: s0.shaded_as,
+                level_m: s0.level_m,
+                lit_level: s0.lit_level,
+                distant_level: s0.distant_level,
+                finest_level_read: seq.iter().filter_map(|f| f.stats.finest_level_read).min(),
+                rmse: mse.sqrt(),
+                psnr: crate::metrics::psnr_from_rmse(mse.sqrt()),
+                flip: flip_mean,
+                shimmer: sh,
+                temporal_change: tc,
+                texels_shaded: texels,
+                pixels_covered: pixels,
+                texels_per_pixel: if pixels > 0.0 { texels / pixels } else { 0.0 },
+                screen_shades_per_pixel: if pixels > 0.0 {
+                    mean(&|f| f.stats.screen_shades as f64) / pixels
+                } else {
+                    0.0
+                },
+                seconds: mean(&|f| f.stats.seconds),
+                mask_pixels,
+            });
+        }
+        results.push(stop);
+        all_frames.push(
+            frames
+                .into_iter()
+                .map(|seq| seq.into_iter().map(|f| f.image).collect())
+                .collect(),
+        );
+    }
+    Ok(Comparison {
+        variants: variants.to_vec(),
+        path: path.clone(),
+        results,
+        frames: all_frames,
+    })
+}
+
+/// The files a comparison writes into its output directory.
+pub const SIDE_BY_SIDE: &str = "side-by-side.png";
+pub const SEQUENCE_GIF: &str = "sequence.gif";
+pub const METRICS_JSON: &str = "metrics.json";
+pub const REPORT_HTML: &str = "report.html";
+
+/// The metrics of a comparison as JSON: the path, the scene description and every stop's
+/// results.
+pub fn metrics_json(c: &Comparison, description: &serde_json::Value) -> serde_json::Value {
+    serde_json::json!({
+        "scene": description,
+        "path": {
+            "distances": c.path.distances,
+            "frames_per_stop": c.path.frames,
+            "pan_step_px": c.path.pan_step,
+        },
+        "variants": c.variants.iter().map(|v| v.label.clone()).collect::<Vec<_>>(),
+        "stops": c.results,
+    })
+}
+
+/// One labelled side-by-side row per stop (first frame of each variant).
+pub fn side_by_side_image(c: &Comparison) -> Image {
+    let mut panels: Vec<(String, &Image)> = Vec::new();
+    for (si, stop) in c.frames.iter().enumerate() {
+        for (vi, seq) in stop.iter().enumerate() {
+            let r = &c.results[si][vi];
+            let label = if r.shaded_as != r.mode {
+                format!("{} d={:.1} ({})", r.label, r.distance, r.shaded_as)
+            } else {
+                format!("{} d={:.1}", r.label, r.distance)
+            };
+            panels.push((label, &seq[0]));
+        }
+    }
+    let refs: Vec<(&str, &Image)> = panels.iter().map(|(l, i)| (l.as_str(), *i)).collect();
+    crate::output::side_by_side(&refs, c.variants.len())
+}
+
+/// The animation: every frame of the path, all variants side by side.
+pub fn sequence_frames(c: &Comparison) -> Vec<Image> {
+    let mut out = Vec::new();
+    for stop in &c.frames {
+        for t in 0..c.path.frames as usize {
+            let panels: Vec<(&str, &Image)> = c
+                .variants
+                .iter()
+                .zip(stop)
+                .map(|(v, seq)| (v.label.as_str(), &seq[t]))
+                .collect();
+            out.push(crate::output::side_by_side(&panels, c.variants.len()));
+        }
+    }
+    out
+}
+
+fn series(
+    c: &Comparison,
+    f: &dyn Fn(&StopResult) -> f64,
+    skip_reference: bool,
+) -> Vec<crate::report::Series> {
+    c.variants
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| !(skip_reference && v.options.mode == Mode::Reference))
+        .map(|(vi, v)| crate::report::Series {
+            name: v.label.clone(),
+            points: c
+                .results
+                .iter()
+                .map(|stop| (stop[vi].distance as f64, f(&stop[vi])))
+                .collect(),
+        })
+        .collect()
+}
+
+/// The self-contained HTML report of a comparison: images, animation, plots of error, FLIP,
+/// shimmer and cost against distance, and the table of every number.
+pub fn comparison_report(
+    c: &Comparison,
+    title: &str,
+    intro: Vec<String>,
+    side_png: Vec<u8>,
+    gif: Vec<u8>,
+) -> crate::report::Report {
+    use crate::report::{Item, Plot, Report, Section, Table};
+    let plot =
+        |title: &str, y: &str, log_y: bool, f: &dyn Fn(&StopResult) -> f64, skip_ref: bool| {
+            Item::Plot(Plot {
+                title: title.into(),
+                x_label: "distance (bounding-sphere radii)".into(),
+                y_label: y.into(),
+                log_y,
+                series: series(c, f, skip_ref),
+            })
+        };
+    let mut rows = Vec::new();
+    for stop in &c.results {
+        for r in stop {
+            rows.push(vec![
+                format!("{:.2}", r.distance),
+                r.label.clone(),
+                r.shaded_as.to_string(),
+                r.level_m.to_string(),
+                r.lit_level.map_or("–".into(), |l| l.to_string()),
+                r.distant_level.to_string(),
+                r.finest_level_read.map_or("–".into(), |l| l.to_string()),
+                format!("{:.5}", r.rmse),
+                if r.psnr.is_finite() {
+                    format!("{:.2}", r.psnr)
+                } else {
+                    "∞".into()
+                },
+                format!("{:.4}", r.flip),
+                format!("{:.5}", r.shimmer),
+                format!("{:.0}", r.texels_shaded),
+                format!("{:.0}", r.pixels_covered),
+                format!("{:.2}", r.texels_per_pixel),
+                format!("{:.3}", r.seconds),
+            ]);
+        }
+    }
+    Report {
+        title: title.into(),
+        intro,
+        sections: vec![
+            Section {
+                heading: "Images".into(),
+                text: vec!["First frame of every stop, every renderer side by side (columns); rows go from near to far.".into()],
+                items: vec![
+                    Item::Image { caption: "side by side".into(), png: side_png },
+                    Item::Animation { caption: "the camera path: dolly from near to far, sub-pixel pan at each stop".into(), bytes: gif, mime: "image/gif" },
+                ],
+            },
+            Section {
+                heading: "Error against the reference".into(),
+                text: vec!["RMSE of linear radiance clamped to [0, 1] and mean FLIP (LDR) over the pixels every frame covers fully; the reference is eq. 1 by stratified supersampling.".into()],
+                items: vec![
+                    plot("RMSE against distance", "RMSE", true, &|r| r.rmse, true),
+                    plot("mean FLIP against distance", "FLIP", true, &|r| r.flip, true),
+                ],
+            },
+            Section {
+                heading: "Shimmer".into(),
+                text: vec!["Mean absolute frame-to-frame change under a sub-pixel pan that the reference sequence does not have (metrics::shimmer); the reference's own frame-to-frame change is plotted as temporal change.".into()],
+                items: vec![
+                    plot("shimmer against distance", "shimmer", true, &|r| r.shimmer, true),
+                    plot("temporal change against distance", "mean |I(t+1) − I(t)|", true, &|r| r.temporal_change, false),
+                ],
+            },
+            Section {
+                heading: "Cost".into(),
+                text: vec!["Texels shaded in texture space per covered pixel (texture-space lighting at the selected level m, and at level 0), and BRDF evaluations on screen per covered pixel.".into()],
+                items: vec![
+                    plot("texels shaded per covered pixel", "texels / pixel", true, &|r| r.texels_per_pixel, true),
+                    plot("screen BRDF evaluations per covered pixel", "shades / pixel", true, &|r| r.screen_shades_per_pixel, false),
+                ],
+            },
+            Section {
+                heading: "All numbers".into(),
+                text: vec![],
+                items: vec![Item::Table(Table {
+                    caption: "per stop and renderer (means over the stop's frames)".into(),
+                    header: ["distance", "renderer", "shaded as", "m", "lit level", "D", "finest read", "RMSE", "PSNR dB", "FLIP", "shimmer", "texels", "pixels", "texels/pixel", "seconds"].map(String::from).to_vec(),
+                    rows,
+                })],
+            },
+        ],
+    }
+}
+
+/// Writes `side-by-side.png`, `sequence.gif`, `metrics.json` and `report.html` into `dir`
+/// (created), each atomically. Returns the paths written.
+pub fn write_comparison(
+    dir: &std::path::Path,
+    c: &Comparison,
+    title: &str,
+    intro: Vec<String>,
+    description: &serde_json::Value,
+) -> Result<Vec<std::path::PathBuf>, mipfit_io::IoError> {
+    std::fs::create_dir_all(dir).map_err(|e| mipfit_io::IoError::Io {
+        path: dir.to_path_buf(),
+        op: "create directory",
+        error: e,
+    })?;
+    let side = side_by_side_image(c);
+    let side_png = crate::output::encode_png_srgb8(&side);
+    let gif = crate::output::encode_gif(&sequence_frames(c), 250);
+    let json = serde_json::to_string_pretty(&metrics_json(c, description)).unwrap_or_default();
+    let html = crate::report::render_html(&comparison_report(
+        c,
+        title,
+        intro,
+        side_png.clone(),
+        gif.clone(),
+    ));
+    let files = [
+        (dir.join(SIDE_BY_SIDE), side_png),
+        (dir.join(SEQUENCE_GIF), gif),
+        (dir.join(METRICS_JSON), json.into_bytes()),
+        (dir.join(REPORT_HTML), html.into_bytes()),
+    ];
+    let refs: Vec<(&std::path::Path, &[u8])> = files
+        .iter()
+        .map(|(p, b)| (p.as_path(), b.as_slice()))
+        .collect();
+    mipfit_io::write_files_atomic(&refs, true)?;
+    Ok(files.into_iter().map(|(p, _)| p).collect())
+}

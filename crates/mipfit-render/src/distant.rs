@@ -1,0 +1,153 @@
+//! The distant level `D` (SPEC §2 A5): from level `D` on, the material no longer aliases, and
+//! direct shading with the fitted chain replaces texture-space lighting.
+//!
+//! The patent finds `D` "by accumulating aliasing information" and gives no formula. Here:
+//!
+//! - **Aliasing information of level `L`**, `a_L`: how much the error of *direct shading* at
+//!   level `L` varies across the texture. Direct shading `F_L` is the chain's lobe at level `L`
+//!   bilinearly filtered (normal renormalized, as `screen-fitted` reads it); the truth `G_L` is
+//!   texture-space lighting (the level-0 lobes shaded, box-filtered to level `L`, bilinearly
+//!   filtered), i.e. eq. 1. Both are evaluated on the specular term at the texel centres and
+//!   texel corners of level `L`, for a fixed set of light/view pairs. For each pair the error
+//!   `e = F_L − G_L` is split into its mean over the texture (a uniform bias: a highlight of
+//!   slightly wrong shape, stable under motion, which is the fit's business) and the rest,
+//!   which changes from texel to texel and therefore shimmers when pixels move across texels:
+//!   `a_L = sqrt(Σ (e − ē)² / Σ G_L²)` over all pairs and positions. A level whose texels all
+//!   shade alike (the patent's "homogeneous" material) has `a_L ≈ 0` whatever its bias.
+//! - **Accumulation**: walking from the coarsest level towards level 0, `D` is the finest level
+//!   such that `a_L ≤ τ` for `L = D` and **every** coarser level. A map whose coarsest level
+//!   still fails gets `D = level count` (texture-space lighting is never switched off).
+//! - **Tolerance** `τ` ([`DEFAULT_TOLERANCE`] = 0.05: a 5 % RMS specular difference).
+//!
+//! The light/view pairs: views at 0° and 45° from the normal; half vectors on a fixed spiral
+//! within 50° of the normal; light = reflection of the view about the half vector, kept when
+//! above the horizon. They sample where highlights are, which is where aliasing shows.
+
+use crate::texture::{Level, LobeChain, MipChain};
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// Default tolerance `τ` of the distant level.
+pub const DEFAULT_TOLERANCE: f64 = 0.05;
+
+/// The distant level of a material and the evidence for it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct DistantLevel {
+    /// `D`; equal to the level count when no level qualifies.
+    pub level: u32,
+    /// `τ`.
+    pub tolerance: f64,
+    /// `a_L` for every level.
+    pub aliasing: Vec<f64>,
+}
+
+/// The fixed tangent-space light/view pairs (module doc).
+pub fn direction_pairs() -> Vec<(Vec3, Vec3)> {
+    let mut pairs = Vec::new();
+    let views = [0.0f32, 45.0].map(|d| {
+        let t = d.to_radians();
+        Vec3::new(t.sin(), 0.0, t.cos())
+    });
+    let n = 12;
+    for v in views {
+        for i in 0..n {
+            // Spiral: polar angle grows with i up to 50°, golden-angle azimuth.
+            let theta = 50.0f32.to_radians() * ((i as f32 + 0.5) / n as f32).sqrt();
+            let phi = i as f32 * 2.399_963;
+            let h = Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.sin() * phi.sin(),
+                theta.cos(),
+            );
+            let l = 2.0 * v.dot(h) * h - v;
+            if l.z > 0.05 {
+                pairs.push((l.normalize(), v));
+            }
+        }
+    }
+    pairs
+}
+
+#[inline]
+fn specular(t: &[f32; 5], h: Vec3) -> f32 {
+    let n = Vec3::new(t[0], t[1], t[2]).normalize_or(Vec3::Z);
+    let c = n.dot(h);
+    if c <= 0.0 {
+        0.0
+    } else {
+        t[3] * t[4] * c.powf(t[4])
+    }
+}
+
+/// Computes `a_L` for every level and the distant level `D` for tolerance `tolerance`.
+pub fn distant_level(chain: &LobeChain, tolerance: f64) -> DistantLevel {
+    let pairs = direction_pairs();
+    let levels = chain.levels.len();
+    let mut num = vec![0.0f64; levels];
+    let mut den = vec![0.0f64; levels];
+    for (l, v) in &pairs {
+        let h = (*l + *v).normalize();
+        let base = &chain.levels[0];
+        let lit0 = Level {
+            width: base.width,
+            height: base.height,
+            texels: base.texels.par_iter().map(|t| [specular(t, h)]).collect(),
+        };
+        let lit = MipChain::box_filtered(chain.width0, chain.height0, 0, lit0);
+        for level in 0..levels {
+            let (n, d) = varying_error(&chain.levels[level], &lit.levels[level], h);
+            num[level] += n;
+            den[level] += d;
+        }
+    }
+    let aliasing: Vec<f64> = (0..levels)
+        .map(|l| {
+            if den[l] > 0.0 {
+                (num[l] / den[l]).sqrt()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let mut d = levels as u32;
+    for l in (0..levels).rev() {
+        if aliasing[l] <= tolerance {
+            d = l as u32;
+        } else {
+            break;
+        }
+    }
+    DistantLevel {
+        level: d,
+        tolerance,
+        aliasing,
+    }
+}
+
+/// `(Σ (e − ē)², Σ G²)` over the texel centres and corners of one level, `e = F − G`.
+fn varying_error(lobes: &Level<5>, lit: &Level<1>, h: Vec3) -> (f64, f64) {
+    let (w, hgt) = (lobes.width, lobes.height);
+    // Per row: Σe, Σe², ΣG², in row order for a thread-count-independent sum.
+    let rows: Vec<(f64, f64, f64)> = (0..hgt)
+        .into_par_iter()
+        .map(|y| {
+            let (mut se, mut se2, mut sg2) = (0.0f64, 0.0f64, 0.0f64);
+            for x in 0..w {
+                for (ox, oy) in [(0.5f32, 0.5f32), (1.0, 1.0)] {
+                    let uv = [(x as f32 + ox) / w as f32, (y as f32 + oy) / hgt as f32];
+                    let f = specular(&lobes.sample_bilinear(uv), h) as f64;
+                    let g = lit.sample_bilinear(uv)[0] as f64;
+                    se += f - g;
+                    se2 += (f - g) * (f - g);
+                    sg2 += g * g;
+                }
+            }
+            (se, se2, sg2)
+        })
+        .collect();
+    let (se, se2, sg2) = rows
+        .into_iter()
+        .fold((0.0, 0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
+    let n = 2.0 * w as f64 * hgt as f64;
+    ((se2 - se * se / n).max(0.0), sg2)
+}

@@ -1,0 +1,503 @@
+//! glTF 2.0 meshes (`.gltf` with external or data-URI buffers, `.glb`), through the `gltf` crate.
+//!
+//! Based on: the glTF 2.0 specification (Khronos, 2021): §3.5 (scenes, node hierarchy and
+//! transforms), §3.7.2 (mesh primitives and attribute types), §3.9.3 (normal textures: `+Y` up,
+//! `TEXCOORD_n` of the texture), and "when the determinant of the node's global transform is
+//! negative, the winding order is clockwise".
+//!
+//! Every `TRIANGLES` primitive of every mesh instanced by the default scene (else the first
+//! scene; a file without scenes: every mesh once, untransformed) is merged into one mesh:
+//! positions by the node's world matrix `M`, normals by `(M₃⁻¹)ᵀ`, tangents by `M₃` with `w`
+//! multiplied by `sign(det M₃)`; triangles are reversed where `det M₃ < 0`. Instances with a
+//! singular transform (scale 0) are skipped. Images are not decoded (only buffers are read), so
+//! a missing texture does not prevent loading the geometry.
+//!
+//! Limitations: other primitive modes, `KHR_mesh_quantization`, Draco/meshopt compression,
+//! skinning and morph targets are not read; UVs come from the one set the material's normal
+//! texture uses (default `TEXCOORD_0`).
+
+use std::path::Path;
+
+use ::gltf::accessor::{DataType, Dimensions};
+use ::gltf::buffer::{Data, Source};
+use ::gltf::mesh::{Mode, Semantic};
+use ::gltf::{Accessor, Document, Primitive};
+use glam::{Mat3, Mat4, Vec3};
+use mipfit_io::IoError;
+
+use super::obj::file_name;
+use super::{decode_error, unsupported_error, RawMesh};
+
+/// Deepest node hierarchy read (deeper ones are taken for cycles).
+const MAX_NODE_DEPTH: usize = 64;
+/// Most mesh instances read (guards against exponential instancing in a node DAG).
+const MAX_INSTANCES: usize = 1 << 16;
+
+/// Parses a glTF or GLB file already read into memory; external buffers are read relative to
+/// the directory of `path`.
+///
+/// # Errors
+/// [`IoError::Io`] when a referenced buffer file cannot be read; [`IoError::Unsupported`] for
+/// non-triangle primitives or unsupported required extensions; [`IoError::Decode`] for invalid
+/// JSON/GLB, short buffers, accessors of the wrong type or out of range, and bad indices.
+pub(crate) fn parse_gltf(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
+    let (document, blob) = parse_document(bytes, path)?;
+    let buffers = load_buffers(&document, blob, path)?;
+    let mut parts = GltfParts::default();
+    for (mesh, world) in mesh_instances(&document, path)? {
+        for primitive in mesh.primitives() {
+            parts.append(mesh.index(), &primitive, world, &buffers, path)?;
+        }
+    }
+    Ok(parts.into_raw(file_name(path)))
+}
+
+/// Parses and validates the JSON (and the GLB container).
+///
+/// `gltf-json` 1.4's validation indexes the accessor of every `POSITION` attribute without a
+/// bounds check (a panic on a bad index), so those indices are checked before it runs.
+fn parse_document(bytes: &[u8], path: &Path) -> Result<(Document, Option<Vec<u8>>), IoError> {
+    let gltf =
+        ::gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| gltf_error(path, e))?;
+    let json = gltf.document.into_json();
+    if let Some(name) = json
+        .extensions_required
+        .iter()
+        .find(|e| !geometry_neutral(e))
+    {
+        return Err(unsupported_error(
+            path,
+            format!("required glTF extension {name}"),
+        ));
+    }
+    let accessors = json.accessors.len();
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let position = ::gltf::json::validation::Checked::Valid(Semantic::Positions);
+            if let Some(index) = primitive.attributes.get(&position) {
+                if index.value() >= accessors {
+                    let message = format!(
+                        "mesh {m} primitive {p}: POSITION accessor {} does not exist ({accessors} accessors)",
+                        index.value()
+                    );
+                    return Err(decode_error(path, message));
+                }
+            }
+        }
+    }
+    let document = Document::from_json(json).map_err(|e| gltf_error(path, e))?;
+    Ok((document, gltf.blob))
+}
+
+/// Required extensions that do not change geometry or UVs (materials, lights, image formats).
+fn geometry_neutral(extension: &str) -> bool {
+    extension.starts_with("KHR_materials_")
+        || matches!(
+            extension,
+            "KHR_lights_punctual" | "KHR_texture_basisu" | "EXT_texture_webp" | "EXT_texture_avif"
+        )
+}
+
+/// Maps a document-level `gltf` error: unsupported required extensions are
+/// [`IoError::Unsupported`], the rest [`IoError::Decode`].
+fn gltf_error(path: &Path, e: ::gltf::Error) -> IoError {
+    use ::gltf::json::validation::Error as V;
+    if let ::gltf::Error::Validation(errors) = &e {
+        if let Some((at, _)) = errors.iter().find(|(_, err)| *err == V::Unsupported) {
+            return unsupported_error(path, format!("glTF feature at {at}"));
+        }
+    }
+    decode_error(path, format!("not a valid glTF file: {e}"))
+}
+
+/// Reads every buffer (GLB `BIN` chunk, data URI or file relative to `path`).
+fn load_buffers(
+    document: &Document,
+    mut blob: Option<Vec<u8>>,
+    path: &Path,
+) -> Result<Vec<Data>, IoError> {
+    let base = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let mut buffers = Vec::new();
+    for buffer in document.buffers() {
+        let source = match buffer.source() {
+            Source::Uri(uri) if uri.starts_with("data:") => "embedded data URI".to_string(),
+            Source::Uri(uri) => uri.to_string(),
+            Source::Bin => "GLB BIN chunk".to_string(),
+        };
+        let data = Data::from_source_and_blob(buffer.source(), Some(base), &mut blob)
+            .map_err(|e| buffer_error(path, buffer.index(), &source, e))?;
+        if data.len() < buffer.length() {
+            return Err(decode_error(
+                path,
+                format!(
+                    "buffer {} ({source}) has {} bytes, the file declares {}",
+                    buffer.index(),
+                    data.len(),
+                    buffer.length()
+                ),
+            ));
+        }
+        buffers.push(data);
+    }
+    Ok(buffers)
+}
+
+/// A buffer that cannot be read: a missing file is the file system's fault (named in the
+/// message), anything else a decode error.
+fn buffer_error(path: &Path, index: usize, source: &str, e: ::gltf::Error) -> IoError {
+    match e {
+        ::gltf::Error::Io(error) => IoError::Io {
+            path: path.to_path_buf(),
+            op: "read a buffer it references",
+            error: std::io::Error::new(error.kind(), format!("{source}: {error}")),
+        },
+        other => decode_error(path, format!("buffer {index} ({source}): {other}")),
+    }
+}
+
+/// The meshes the scene draws, each with its node's world matrix.
+fn mesh_instances<'a>(
+    document: &'a Document,
+    path: &Path,
+) -> Result<Vec<(::gltf::Mesh<'a>, Mat4)>, IoError> {
+    let Some(scene) = document
+        .default_scene()
+        .or_else(|| document.scenes().next())
+    else {
+        return Ok(document.meshes().map(|m| (m, Mat4::IDENTITY)).collect());
+    };
+    let mut instances = Vec::new();
+    let mut stack: Vec<(::gltf::Node, Mat4, usize)> =
+        scene.nodes().map(|n| (n, Mat4::IDENTITY, 0)).collect();
+    while let Some((node, parent, depth)) = stack.pop() {
+        if depth > MAX_NODE_DEPTH {
+            let message = format!("node hierarchy deeper than {MAX_NODE_DEPTH} (a cycle?)");
+            return Err(decode_error(path, message));
+        }
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if let Some(mesh) = node.mesh() {
+            if instances.len() == MAX_INSTANCES {
+                let message = format!("more than {MAX_INSTANCES} mesh instances");
+                return Err(decode_error(path, message));
+            }
+            instances.push((mesh, world));
+        }
+        stack.extend(node.children().map(|c| (c, world, depth + 1)));
+    }
+    // The stack visits nodes in reverse; keep the file's order for stable vertex numbering.
+    instances.reverse();
+    Ok(instances)
+}
+
+/// All primitives' vertex arrays, concatenated, with how many vertices had each attribute.
+#[derive(Default)]
+struct GltfParts {
+    positions: Vec<[f32; 3]>,
+    normals: Vec<[f32; 3]>,
+    uvs: Vec<[f32; 2]>,
+    tangents: Vec<[f32; 4]>,
+    with_normals: usize,
+    with_uvs: usize,
+    with_tangents: usize,
+    triangles: Vec<[u32; 3]>,
+}
+
+impl GltfParts {
+    fn append(
+        &mut self,
+        mesh_index: usize,
+        primitive: &Primitive,
+        world: Mat4,
+        buffers: &[Data],
+        path: &Path,
+    ) -> Result<(), IoError> {
+        let at = format!("mesh {mesh_index} primitive {}", primitive.index());
+        if primitive.mode() != Mode::Triangles {
+            let mode = primitive.mode();
+            return Err(unsupported_error(
+                path,
+                format!("{at} has mode {mode:?}; only TRIANGLES is read"),
+            ));
+        }
+        let linear = Mat3::from_mat4(world);
+        let det = linear.determinant();
+        if !(det.is_normal() && det.is_finite()) {
+            return Ok(()); // scale 0 (or broken) transform: nothing visible
+        }
+        let v = VertexData::read(primitive, buffers, path, &at)?;
+        let offset = self.positions.len();
+        let n = v.positions.len();
+        let total =
+            u32::try_from(offset + n).map_err(|_| decode_error(path, "more than 2^32 vertices"))?;
+        let triangles = read_triangles(primitive, buffers, n, path, &at)?;
+
+        let normal_matrix = linear.inverse().transpose();
+        self.positions.extend(
+            v.positions
+                .iter()
+                .map(|p| world.transform_point3(Vec3::from(*p)).to_array()),
+        );
+        extend_or_pad(
+            &mut self.normals,
+            &mut self.with_normals,
+            v.normals,
+            n,
+            |m| {
+                (normal_matrix * Vec3::from(m))
+                    .normalize_or_zero()
+                    .to_array()
+            },
+        );
+        extend_or_pad(&mut self.uvs, &mut self.with_uvs, v.uvs, n, |uv| uv);
+        extend_or_pad(
+            &mut self.tangents,
+            &mut self.with_tangents,
+            v.tangents,
+            n,
+            |t| {
+                let xyz = (linear * Vec3::new(t[0], t[1], t[2])).normalize_or_zero();
+                [xyz.x, xyz.y, xyz.z, t[3] * det.signum()]
+            },
+        );
+        let base = offset as u32;
+        self.triangles
+            .extend(triangles.into_iter().map(|[a, b, c]| {
+                let t = if det < 0.0 { [a, c, b] } else { [a, b, c] };
+                t.map(|i| i + base)
+            }));
+        debug_assert_eq!(self.positions.len(), total as usize);
+        Ok(())
+    }
+
+    fn into_raw(self, name: String) -> RawMesh {
+        let n = self.positions.len();
+        let complete = |count: usize| n > 0 && count == n;
+        RawMesh {
+            name,
+            normals: complete(self.with_normals).then_some(self.normals),
+            uvs: complete(self.with_uvs).then_some(self.uvs),
+            partial_uvs: (self.with_uvs > 0 && self.with_uvs < n).then_some(self.with_uvs),
+            tangents: complete(self.with_tangents).then_some(self.tangents),
+            positions: self.positions,
+            triangles: self.triangles,
+            dropped_polygons: 0,
+        }
+    }
+}
+
+/// Appends `values` mapped by `f`, or `n` zeros when the primitive lacks the attribute; counts
+/// the vertices that had it.
+fn extend_or_pad<T: Copy + Default, U>(
+    out: &mut Vec<T>,
+    count: &mut usize,
+    values: Option<Vec<U>>,
+    n: usize,
+    f: impl Fn(U) -> T,
+) {
+    match values {
+        Some(v) => {
+            *count += n;
+            out.extend(v.into_iter().map(f));
+        }
+        None => out.resize(out.len() + n, T::default()),
+    }
+}
+
+/// The attributes of one primitive, in its own vertex numbering.
+struct VertexData {
+    positions: Vec<[f32; 3]>,
+    normals: Option<Vec<[f32; 3]>>,
+    uvs: Option<Vec<[f32; 2]>>,
+    tangents: Option<Vec<[f32; 4]>>,
+}
+
+impl VertexData {
+    fn read(
+        primitive: &Primitive,
+        buffers: &[Data],
+        path: &Path,
+        at: &str,
+    ) -> Result<Self, IoError> {
+        let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+        let Some(position) = primitive.get(&Semantic::Positions) else {
+            return Err(decode_error(
+                path,
+                format!("{at} has no POSITION attribute"),
+            ));
+        };
+        let n = position.count();
+        check_accessor(
+            &position,
+            &[(DataType::F32, Dimensions::Vec3)],
+            "POSITION",
+            path,
+            at,
+        )?;
+        let positions = read_all(reader.read_positions(), n, "POSITION", path, at)?;
+
+        let normals = match primitive.get(&Semantic::Normals) {
+            None => None,
+            Some(a) => {
+                check_attribute(
+                    &a,
+                    n,
+                    &[(DataType::F32, Dimensions::Vec3)],
+                    "NORMAL",
+                    path,
+                    at,
+                )?;
+                Some(read_all(reader.read_normals(), n, "NORMAL", path, at)?)
+            }
+        };
+        let tangents = match primitive.get(&Semantic::Tangents) {
+            None => None,
+            Some(a) => {
+                check_attribute(
+                    &a,
+                    n,
+                    &[(DataType::F32, Dimensions::Vec4)],
+                    "TANGENT",
+                    path,
+                    at,
+                )?;
+                Some(read_all(reader.read_tangents(), n, "TANGENT", path, at)?)
+            }
+        };
+        let set = primitive
+            .material()
+            .normal_texture()
+            .map_or(0, |t| t.tex_coord());
+        let uvs = match primitive.get(&Semantic::TexCoords(set)) {
+            None => None,
+            Some(a) => {
+                let name = format!("TEXCOORD_{set}");
+                let types = [
+                    (DataType::F32, Dimensions::Vec2),
+                    (DataType::U8, Dimensions::Vec2),
+                    (DataType::U16, Dimensions::Vec2),
+                ];
+                check_attribute(&a, n, &types, &name, path, at)?;
+                let read = reader.read_tex_coords(set).map(|t| t.into_f32());
+                Some(read_all(read, n, &name, path, at)?)
+            }
+        };
+        Ok(VertexData {
+            positions,
+            normals,
+            uvs,
+            tangents,
+        })
+    }
+}
+
+/// Triangles of one primitive in its own vertex numbering, checked against its `n` vertices.
+fn read_triangles(
+    primitive: &Primitive,
+    buffers: &[Data],
+    n: usize,
+    path: &Path,
+    at: &str,
+) -> Result<Vec<[u32; 3]>, IoError> {
+    let indices: Vec<u32> = match primitive.indices() {
+        None => (0..n as u32).collect(),
+        Some(a) => {
+            let types = [
+                (DataType::U8, Dimensions::Scalar),
+                (DataType::U16, Dimensions::Scalar),
+                (DataType::U32, Dimensions::Scalar),
+            ];
+            check_accessor(&a, &types, "indices", path, at)?;
+            let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+            let read = reader.read_indices().map(|i| i.into_u32());
+            read_all(read, a.count(), "indices", path, at)?
+        }
+    };
+    if !indices.len().is_multiple_of(3) {
+        let message = format!("{at}: {} indices is not a multiple of 3", indices.len());
+        return Err(decode_error(path, message));
+    }
+    if let Some(&bad) = indices.iter().find(|&&i| i as usize >= n) {
+        let message = format!("{at}: index {bad} out of range ({n} vertices)");
+        return Err(decode_error(path, message));
+    }
+    Ok(indices
+        .chunks_exact(3)
+        .map(|t| [t[0], t[1], t[2]])
+        .collect())
+}
+
+/// An attribute accessor of an allowed type, with one element per vertex.
+fn check_attribute(
+    accessor: &Accessor,
+    n: usize,
+    types: &[(DataType, Dimensions)],
+    name: &str,
+    path: &Path,
+    at: &str,
+) -> Result<(), IoError> {
+    check_accessor(accessor, types, name, path, at)?;
+    if accessor.count() != n {
+        let message = format!(
+            "{at}: {name} has {} elements for {n} vertices",
+            accessor.count()
+        );
+        return Err(decode_error(path, message));
+    }
+    Ok(())
+}
+
+/// Refuses what would make the `gltf` reader panic or misread: wrong component type or
+/// dimensions, zero counts, strides shorter than an element.
+fn check_accessor(
+    accessor: &Accessor,
+    types: &[(DataType, Dimensions)],
+    name: &str,
+    path: &Path,
+    at: &str,
+) -> Result<(), IoError> {
+    let found = (accessor.data_type(), accessor.dimensions());
+    if !types.contains(&found) {
+        let message = format!(
+            "{at}: {name} accessor of type {:?} {:?} is not supported",
+            found.0, found.1
+        );
+        return Err(unsupported_error(path, message));
+    }
+    let empty_sparse = accessor.sparse().is_some_and(|s| s.count() == 0);
+    if accessor.count() == 0 || empty_sparse {
+        return Err(decode_error(
+            path,
+            format!("{at}: {name} accessor has no elements"),
+        ));
+    }
+    let short_stride = accessor
+        .view()
+        .and_then(|v| v.stride())
+        .is_some_and(|s| s < accessor.size());
+    if short_stride {
+        return Err(decode_error(
+            path,
+            format!("{at}: {name} byte stride is shorter than an element"),
+        ));
+    }
+    Ok(())
+}
+
+/// Collects an accessor's elements, refusing data that is missing or lies outside its buffer.
+fn read_all<T>(
+    iter: Option<impl Iterator<Item = T>>,
+    count: usize,
+    name: &str,
+    path: &Path,
+    at: &str,
+) -> Result<Vec<T>, IoError> {
+    let values: Vec<T> = iter.map(|i| i.collect()).unwrap_or_default();
+    if values.len() != count {
+        let message = format!("{at}: {name} data missing or outside its buffer");
+        return Err(decode_error(path, message));
+    }
+    Ok(values)
+}

@@ -1,0 +1,532 @@
+//! The five rendering modes and the frame statistics every command reports.
+//!
+//! | mode | what each pixel does |
+//! |---|---|
+//! | `screen-linear` | trilinearly filtered lobes of the *linear* chain (normalized mean normal, mean power: eq. 2, what games do), shaded once |
+//! | `screen-fitted` | trilinearly filtered lobes of the *fitted* chain, shaded once |
+//! | `tsl` | the patent: texture-space lighting at the selected level `m` ([`crate::level`]), sampled on screen; past the distant level `D` ([`crate::distant`]), `screen-fitted` |
+//! | `tsl-full` | texture-space lighting always at level 0 (the fixed-resolution baseline) |
+//! | `reference` | eq. 1: `spp` sub-samples on a fixed stratified pattern, each shading the level-0 lobes with bilinear weights at its own UV |
+//!
+//! Screen passes sample once per pixel at its centre, with analytic UV derivatives, through the
+//! Vulkan-rule sampler of [`crate::texture`] (trilinear, or anisotropic with `--aniso N`).
+
+use crate::camera::Camera;
+use crate::distant::{distant_level, DistantLevel};
+use crate::image::Image;
+use crate::level::{level_from_lambda, select_level, LevelRule, LevelSelection, TexelRates};
+use crate::mesh::Mesh;
+use crate::raster::{
+    perspective_barycentrics, rasterize, uv_derivatives, Hit, ProjectError, Projected, PIXEL_CENTRE,
+};
+use crate::shading::{shade_point, Light, Surface};
+use crate::texture::{
+    lobe_chain, lod, sample_filtered, Filter, LobeChain, MipChain, UvDerivatives,
+};
+use crate::tsl::{shade_texture_space, surface_at};
+use mipfit_core::{build_chain, FitOptions, Method, ParamChain};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// A rendering mode (module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Mode {
+    ScreenLinear,
+    ScreenFitted,
+    Tsl,
+    TslFull,
+    Reference,
+}
+
+impl Mode {
+    /// Every mode, in the order reports list them.
+    pub const ALL: [Mode; 5] = [
+        Mode::Reference,
+        Mode::ScreenLinear,
+        Mode::ScreenFitted,
+        Mode::Tsl,
+        Mode::TslFull,
+    ];
+
+    /// The name used on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::ScreenLinear => "screen-linear",
+            Mode::ScreenFitted => "screen-fitted",
+            Mode::Tsl => "tsl",
+            Mode::TslFull => "tsl-full",
+            Mode::Reference => "reference",
+        }
+    }
+
+    /// Parses a mode name.
+    pub fn from_name(s: &str) -> Option<Mode> {
+        Mode::ALL.into_iter().find(|m| m.name() == s)
+    }
+}
+
+/// A material ready to render: the fitted chain, the linear chain of the same level 0, and the
+/// distant level.
+#[derive(Clone, Debug)]
+pub struct Material {
+    pub fitted: LobeChain,
+    pub linear: LobeChain,
+    pub distant: DistantLevel,
+}
+
+impl Material {
+    /// Prepares a material from a fitted parameter chain: builds its linear chain (eq. 2) from
+    /// level 0 and computes the distant level with tolerance `tolerance`.
+    pub fn new(chain: &ParamChain, tolerance: f64) -> Material {
+        let linear_opts = FitOptions {
+            method: Method::Linear,
+            ..FitOptions::default()
+        };
+        let (linear, _) = build_chain(&chain.levels[0], &linear_opts, &|_| {});
+        let fitted = lobe_chain(chain);
+        let distant = distant_level(&fitted, tolerance);
+        Material {
+            fitted,
+            linear: lobe_chain(&linear),
+            distant,
+        }
+    }
+
+    /// Level-0 size of the material's textures.
+    pub fn size(&self) -> (u32, u32) {
+        (self.fitted.width0, self.fitted.height0)
+    }
+
+    /// Number of levels of the chain.
+    pub fn level_count(&self) -> u32 {
+        self.fitted.levels.len() as u32
+    }
+}
+
+/// Everything but the camera: mesh, material, lights, surface scales.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub mesh: Mesh,
+    pub material: Material,
+    /// Least texel movement of every triangle on the material's level-0 size.
+    pub rates: TexelRates,
+    pub lights: Vec<Light>,
+    pub surface: Surface,
+}
+
+impl Scene {
+    /// Assembles a scene (computes the mesh's texel rates for the material's size).
+    pub fn new(mesh: Mesh, material: Material, lights: Vec<Light>, surface: Surface) -> Scene {
+        let (w, h) = material.size();
+        let rates = TexelRates::new(&mesh, w, h);
+        Scene {
+            mesh,
+            material,
+            rates,
+            lights,
+            surface,
+        }
+    }
+}
+
+/// How to render.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderOptions {
+    pub mode: Mode,
+    /// Sub-samples per pixel of `reference` (a perfect square).
+    pub spp: u32,
+    pub filter: Filter,
+    /// Cull back-facing and off-screen triangles from the texture-space pass.
+    pub cull: bool,
+    /// Replaces the material's distant level (`tsl` only).
+    pub distant_override: Option<u32>,
+    /// How `tsl` picks its level.
+    pub level_rule: LevelRule,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            mode: Mode::Tsl,
+            spp: 64,
+            filter: Filter::Trilinear,
+            cull: true,
+            distant_override: None,
+            level_rule: LevelRule::Bound,
+        }
+    }
+}
+
+/// What one frame cost and which levels it used.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FrameStats {
+    pub mode: &'static str,
+    /// What was actually rendered: `tsl` becomes `screen-fitted` past the distant level.
+    pub shaded_as: &'static str,
+    /// Level `m` of this frame by the options' rule (computed for every mode, used by `tsl`).
+    pub level_m: u32,
+    /// The LOD lower bound `m` came from.
+    pub lambda_min: f32,
+    pub level_rule: &'static str,
+    /// The patent's geometric bound, whatever the rule.
+    pub level_bound: u32,
+    /// Level at which the texture-space pass ran (`tsl`, `tsl-full`), else `None`.
+    pub lit_level: Option<u32>,
+    pub distant_level: u32,
+    /// Texels shaded by the BRDF in texture space.
+    pub texels_shaded: u64,
+    pub gutter_texels: u64,
+    pub overlapping_texels: u64,
+    /// Pixels whose centre sees the mesh.
+    pub pixels_covered: u64,
+    /// BRDF evaluations on screen (per pixel, per sub-sample tap for `reference`).
+    pub screen_shades: u64,
+    /// Finest level the screen sampler read (`None` when no pixel was covered).
+    pub finest_level_read: Option<u32>,
+    /// Smallest `λ` the screen sampler computed (after clamping to the stored levels).
+    pub lambda_read_min: Option<f32>,
+    pub seconds: f64,
+}
+
+/// A rendered frame.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    pub image: Image,
+    /// Pixels all of whose `reference` sub-samples see the mesh (for screen modes: the centre
+    /// sees it). Metrics are taken over the pixels both frames cover fully.
+    pub covered: Vec<bool>,
+    pub stats: FrameStats,
+}
+
+/// Why a frame cannot be rendered.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RenderError {
+    /// The camera is inside the object (a vertex is not in front of it).
+    CameraInside,
+    /// `spp` is not a perfect square ≥ 1.
+    BadSpp(u32),
+    /// Zero image size.
+    EmptyImage,
+}
+
+impl std::fmt::Display for RenderError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RenderError::CameraInside => f.write_str("the camera is inside the object (a vertex is at or behind the camera plane); increase --distance"),
+            RenderError::BadSpp(n) => write!(f, "--spp must be a perfect square (1, 4, 16, 64, 256, …), got {n}"),
+            RenderError::EmptyImage => f.write_str("the image size must be at least 1x1"),
+        }
+    }
+}
+
+impl std::error::Error for RenderError {}
+
+/// The fixed stratified sub-sample pattern of `reference`: an `n × n` grid (`n² = spp`) with
+/// one point per cell, jittered by the R2 low-discrepancy sequence (Roberts 2018) — no
+/// randomness, so any two renderers (CPU, GPU) agree.
+pub fn stratified_pattern(spp: u32) -> Result<Vec<[f32; 2]>, RenderError> {
+    let n = (spp as f64).sqrt().round() as u32;
+    if spp == 0 || n * n != spp {
+        return Err(RenderError::BadSpp(spp));
+    }
+    const A1: f64 = 0.754_877_666_246_692_7;
+    const A2: f64 = 0.569_840_290_998_053_3;
+    let mut out = Vec::with_capacity(spp as usize);
+    for j in 0..n {
+        for i in 0..n {
+            let k = (j * n + i) as f64;
+            let (r1, r2) = ((0.5 + k * A1).fract(), (0.5 + k * A2).fract());
+            out.push([
+                ((i as f64 + r1) / n as f64) as f32,
+                ((j as f64 + r2) / n as f64) as f32,
+            ]);
+        }
+    }
+    if spp == 1 {
+        out[0] = [0.5, 0.5];
+    }
+    Ok(out)
+}
+
+/// Renders one frame.
+pub fn render(scene: &Scene, cam: &Camera, opts: &RenderOptions) -> Result<Frame, RenderError> {
+    if cam.width == 0 || cam.height == 0 {
+        return Err(RenderError::EmptyImage);
+    }
+    let start = Instant::now();
+    let projected = Projected::new(&scene.mesh, cam).map_err(|e| match e {
+        ProjectError::CameraInside { .. } => RenderError::CameraInside,
+    })?;
+    let material = &scene.material;
+    let levels = material.level_count();
+    let aniso = match opts.filter {
+        Filter::Trilinear => 1,
+        Filter::Anisotropic(n) => n,
+    };
+    let selection = select_level(&scene.mesh, &scene.rates, cam, levels, aniso);
+    let bound_level = selection.level;
+    let distant = opts.distant_override.unwrap_or(material.distant.level);
+    // The screen pass's visibility and LOD, needed first by the feedback rule.
+    let visibility = screen_visibility(scene, &projected);
+    let selection = match opts.level_rule {
+        LevelRule::Bound => selection,
+        LevelRule::Feedback => {
+            let (w0, h0) = material.size();
+            let lambda_min = visibility
+                .iter()
+                .flatten()
+                .map(|v| lod(&v.d, w0, h0, opts.filter).lambda)
+                .fold(f32::INFINITY, f32::min);
+            LevelSelection {
+                lambda_min,
+                level: level_from_lambda(lambda_min, levels),
+            }
+        }
+    };
+    let mut stats = FrameStats {
+        mode: opts.mode.name(),
+        shaded_as: opts.mode.name(),
+        level_m: selection.level,
+        lambda_min: selection.lambda_min,
+        level_rule: opts.level_rule.name(),
+        level_bound: bound_level,
+        lit_level: None,
+        distant_level: distant,
+        texels_shaded: 0,
+        gutter_texels: 0,
+        overlapping_texels: 0,
+        pixels_covered: 0,
+        screen_shades: 0,
+        finest_level_read: None,
+        lambda_read_min: None,
+        seconds: 0.0,
+    };
+    let (pixels, covered) = match opts.mode {
+        Mode::Reference => render_reference(scene, cam, &projected, opts.spp, &mut stats)?,
+        Mode::ScreenLinear => screen_direct(
+            scene,
+            cam,
+            &visibility,
+            &material.linear,
+            opts.filter,
+            &mut stats,
+        ),
+        Mode::ScreenFitted => screen_direct(
+            scene,
+            cam,
+            &visibility,
+            &material.fitted,
+            opts.filter,
+            &mut stats,
+        ),
+        Mode::Tsl if selection.level >= distant => {
+            stats.shaded_as = Mode::ScreenFitted.name();
+            screen_direct(
+                scene,
+                cam,
+                &visibility,
+                &material.fitted,
+                opts.filter,
+                &mut stats,
+            )
+        }
+        Mode::Tsl => screen_tsl(scene, cam, &visibility, selection, opts, &mut stats),
+        Mode::TslFull => {
+            let full = LevelSelection {
+                level: 0,
+                ..selection
+            };
+            screen_tsl(scene, cam, &visibility, full, opts, &mut stats)
+        }
+    };
+    if opts.mode != Mode::Reference {
+        stats.pixels_covered = covered.iter().filter(|&&c| c).count() as u64;
+    }
+    stats.seconds = start.elapsed().as_secs_f64();
+    Ok(Frame {
+        image: Image {
+            width: cam.width,
+            height: cam.height,
+            pixels: pixels.into_iter().map(|v| [v, v, v]).collect(),
+        },
+        covered,
+        stats,
+    })
+}
+
+/// One screen pixel's result: radiance, whether the centre saw the mesh, what the sampler read.
+type PixelOut = (f32, bool, Option<(u32, f32)>);
+
+fn collect_screen(out: Vec<PixelOut>, stats: &mut FrameStats) -> (Vec<f32>, Vec<bool>) {
+    let mut finest: Option<u32> = None;
+    let mut lambda: Option<f32> = None;
+    let mut shades = 0u64;
+    let mut values = Vec::with_capacity(out.len());
+    let mut covered = Vec::with_capacity(out.len());
+    for (v, c, read) in out {
+        values.push(v);
+        covered.push(c);
+        if let Some((l, lam)) = read {
+            shades += 1;
+            finest = Some(finest.map_or(l, |f| f.min(l)));
+            lambda = Some(lambda.map_or(lam, |x| x.min(lam)));
+        }
+    }
+    stats.finest_level_read = finest;
+    stats.lambda_read_min = lambda;
+    stats.screen_shades += shades;
+    (values, covered)
+}
+
+/// What the screen pass knows about one covered pixel centre before shading.
+#[derive(Clone, Copy, Debug)]
+pub struct PixelSurface {
+    pub uv: [f32; 2],
+    pub pos: glam::Vec3,
+    pub frame: crate::shading::Frame,
+    pub d: UvDerivatives,
+}
+
+/// The screen pass's visibility: per pixel (row-major), the surface at its centre.
+pub fn screen_visibility(scene: &Scene, projected: &Projected) -> Vec<Option<PixelSurface>> {
+    rasterize(projected, &scene.mesh, &PIXEL_CENTRE, |_, _, hits| {
+        hits[0].map(|hit| {
+            let (uv, pos, frame) = hit_surface(scene, projected, &hit);
+            let d = uv_derivatives(projected, &scene.mesh, &hit);
+            PixelSurface { uv, pos, frame, d }
+        })
+    })
+}
+
+/// `screen-linear` / `screen-fitted`: filter the lobes, shade once per pixel.
+fn screen_direct(
+    scene: &Scene,
+    cam: &Camera,
+    visibility: &[Option<PixelSurface>],
+    chain: &LobeChain,
+    filter: Filter,
+    stats: &mut FrameStats,
+) -> (Vec<f32>, Vec<bool>) {
+    let out: Vec<PixelOut> = visibility
+        .par_iter()
+        .map(|px| {
+            let Some(s) = px else {
+                return (0.0, false, None);
+            };
+            let (texel, info) = sample_filtered(chain, s.uv, &s.d, filter);
+            let v = shade_point(
+                &texel,
+                &s.frame,
+                s.pos,
+                cam.eye,
+                &scene.lights,
+                &scene.surface,
+            );
+            (v, true, Some((info.finest_level, info.lambda)))
+        })
+        .collect();
+    collect_screen(out, stats)
+}
+
+/// `tsl` / `tsl-full`: light the texture at the selected level, then sample it on screen.
+fn screen_tsl(
+    scene: &Scene,
+    cam: &Camera,
+    visibility: &[Option<PixelSurface>],
+    selection: LevelSelection,
+    opts: &RenderOptions,
+    stats: &mut FrameStats,
+) -> (Vec<f32>, Vec<bool>) {
+    let lit = shade_texture_space(
+        &scene.mesh,
+        &scene.material.fitted,
+        selection.level,
+        cam,
+        &scene.lights,
+        &scene.surface,
+        opts.cull,
+    );
+    stats.lit_level = Some(selection.level);
+    stats.texels_shaded = lit.texels_shaded;
+    stats.gutter_texels = lit.gutter_texels;
+    stats.overlapping_texels = lit.overlapping_texels;
+    let chain: &MipChain<1> = &lit.chain;
+    let out: Vec<PixelOut> = visibility
+        .par_iter()
+        .map(|px| {
+            let Some(s) = px else {
+                return (0.0, false, None);
+            };
+            let (v, info) = sample_filtered(chain, s.uv, &s.d, opts.filter);
+            (v[0], true, Some((info.finest_level, info.lambda)))
+        })
+        .collect();
+    let r = collect_screen(out, stats);
+    // Texture-space lighting shades no texel on screen: count only its texels.
+    stats.screen_shades = 0;
+    r
+}
+
+/// UV, position and frame at a hit (perspective-correct).
+#[inline]
+fn hit_surface(
+    scene: &Scene,
+    projected: &Projected,
+    hit: &Hit,
+) -> ([f32; 2], glam::Vec3, crate::shading::Frame) {
+    let b = perspective_barycentrics(projected, &scene.mesh, hit);
+    let tri = scene.mesh.triangles[hit.tri as usize];
+    let mut uv = [0.0f32; 2];
+    for k in 0..3 {
+        let t = scene.mesh.uvs[tri[k] as usize];
+        uv[0] += b[k] * t[0];
+        uv[1] += b[k] * t[1];
+    }
+    let (pos, frame) = surface_at(&scene.mesh, tri, b);
+    (uv, pos, frame)
+}
+
+/// `reference`: eq. 1 by supersampling the level-0 lobes.
+fn render_reference(
+    scene: &Scene,
+    cam: &Camera,
+    projected: &Projected,
+    spp: u32,
+    stats: &mut FrameStats,
+) -> Result<(Vec<f32>, Vec<bool>), RenderError> {
+    let pattern = stratified_pattern(spp)?;
+    let level0 = &scene.material.fitted.levels[0];
+    let out = rasterize(projected, &scene.mesh, &pattern, |_, _, hits| {
+        let mut sum = 0.0f32;
+        let mut seen = 0u32;
+        let mut shades = 0u64;
+        for hit in hits.iter().flatten() {
+            let (uv, pos, frame) = hit_surface(scene, projected, hit);
+            for ((x, y), w) in level0.bilinear_taps(uv) {
+                if w > 0.0 {
+                    let t = level0.fetch(x, y);
+                    sum += w * shade_point(&t, &frame, pos, cam.eye, &scene.lights, &scene.surface);
+                    shades += 1;
+                }
+            }
+            seen += 1;
+        }
+        (
+            sum / hits.len() as f32,
+            seen as usize == hits.len(),
+            seen > 0,
+            shades,
+        )
+    });
+    let mut values = Vec::with_capacity(out.len());
+    let mut covered = Vec::with_capacity(out.len());
+    for (v, full, any, shades) in out {
+        values.push(v);
+        covered.push(full);
+        stats.screen_shades += shades;
+        if any {
+            stats.pixels_covered += 1;
+        }
+    }
+    Ok((values, covered))
+}

@@ -1,0 +1,105 @@
+//! The BRDF of the patent (eq. 5) and the surface frame it is evaluated in. One place: the
+//! texture-space pass, the screen passes and the reference all call [`shade`]; the GPU
+//! renderer's WGSL mirrors it line for line.
+//!
+//! Based on: US 7,973,799 B2 eq. 5, `l = kd (N·L) + ks p (N·H)^p`, with the lobe of one texel
+//! `f(H) = k p max(0, N·H)^p` (SPEC §3). Here the radiance of one directional light of
+//! intensity `E` is `E · (kd · max(0, N·L) + ks · k p max(0, N·H)^p)`, where `N, k, p` come from
+//! the material's chain, `kd` and `ks` from the scene. Light from below the shading frame's
+//! horizon (`L_z ≤ 0`) contributes nothing; the specular term also needs `V_z > 0` (the fitted
+//! error integrals cover exactly `L_z > 0, V_z > 0`).
+
+use glam::Vec3;
+
+/// A directional light: unit direction towards the light (world space) and intensity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Light {
+    pub direction: Vec3,
+    pub intensity: f32,
+}
+
+/// Scene-wide material scales of eq. 5.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Surface {
+    /// Diffuse albedo `kd`.
+    pub kd: f32,
+    /// Specular scale `ks` (multiplies the chain's per-texel `k`).
+    pub ks: f32,
+}
+
+/// Default `kd`: a dark surface, so that the specular differences the patent is about show.
+pub const DEFAULT_KD: f32 = 0.1;
+/// Default `ks`: a power-64 lobe of `k = 1` peaks at `64 · ks = 0.64`.
+pub const DEFAULT_KS: f32 = 0.01;
+
+/// An orthonormal tangent frame at a surface point: tangent `t`, bitangent `b` (normal map
+/// `+Y`), normal `n`, all world space.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Frame {
+    pub t: Vec3,
+    pub b: Vec3,
+    pub n: Vec3,
+}
+
+impl Frame {
+    /// Gram-Schmidt frame from an interpolated normal, tangent and bitangent sign (`B = w N×T`).
+    #[inline]
+    pub fn new(normal: Vec3, tangent: Vec3, sign: f32) -> Frame {
+        let n = normal.normalize_or(Vec3::Z);
+        let t = (tangent - n * n.dot(tangent)).normalize_or(n.any_orthonormal_vector());
+        let b = n.cross(t) * if sign < 0.0 { -1.0 } else { 1.0 };
+        Frame { t, b, n }
+    }
+
+    /// A world direction in this tangent frame.
+    #[inline]
+    pub fn to_tangent(&self, d: Vec3) -> Vec3 {
+        Vec3::new(d.dot(self.t), d.dot(self.b), d.dot(self.n))
+    }
+}
+
+/// Radiance of one lobe texel `[nx, ny, nz, k, p]` (tangent-space normal, not necessarily unit:
+/// it is normalized here) for tangent-space unit light `l` and view `v`, eq. 5.
+#[inline]
+pub fn shade(texel: &[f32; 5], l: Vec3, v: Vec3, light_intensity: f32, s: &Surface) -> f32 {
+    if l.z <= 0.0 {
+        return 0.0;
+    }
+    let n = Vec3::new(texel[0], texel[1], texel[2]).normalize_or(Vec3::Z);
+    let diffuse = s.kd * n.dot(l).max(0.0);
+    let mut specular = 0.0;
+    if v.z > 0.0 {
+        let h = (l + v).normalize_or_zero();
+        let c = n.dot(h);
+        if c > 0.0 {
+            let (k, p) = (texel[3], texel[4]);
+            specular = s.ks * k * p * c.powf(p);
+        }
+    }
+    light_intensity * (diffuse + specular)
+}
+
+/// Radiance of all `lights` at a point with frame `frame`, world position `pos`, seen from
+/// `eye`, shading the lobe texel `texel`.
+#[inline]
+pub fn shade_point(
+    texel: &[f32; 5],
+    frame: &Frame,
+    pos: Vec3,
+    eye: Vec3,
+    lights: &[Light],
+    s: &Surface,
+) -> f32 {
+    let v = frame.to_tangent((eye - pos).normalize_or(frame.n));
+    let mut out = 0.0;
+    for light in lights {
+        out += shade(
+            texel,
+            frame.to_tangent(light.direction),
+            v,
+            light.intensity,
+            s,
+        );
+    }
+    out
+}

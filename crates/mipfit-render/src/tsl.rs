@@ -1,0 +1,271 @@
+//! Texture-space lighting (SPEC §2 A1–A3, FIG. 3 block 12, FIG. 5 steps 32–34): shade the
+//! object into its own UV layout at level `m`, fill a gutter, box-filter the lit texture into
+//! a MIP chain.
+//!
+//! 1. **UV raster.** Every triangle is rasterized with its texture coordinates as positions
+//!    into a `w_m × h_m` texture (level `m`'s size), at texel centres, with the same snapped
+//!    integer edge functions and tie rule as the screen rasterizer ([`crate::raster`]), so a
+//!    texel on an edge shared by two triangles is shaded once. Coordinates outside `[0, 1)`
+//!    wrap (`REPEAT`). Where UV islands overlap (mirrored or non-injective UVs) the surface
+//!    point nearer the camera wins, ties to the lower triangle index: texture-space lighting
+//!    needs a unique UV layout, and this keeps the visible side right where it has none.
+//! 2. **Shade.** Each covered texel evaluates eq. 5 with its own point-sampled lobe of level
+//!    `m` (`N, k, p` of texel `(x, y)` of level `m`), the surface frame and position
+//!    interpolated affinely in UV space, the view vector from that position to the eye.
+//!    Triangles that face away from the camera everywhere, or whose screen bounding box misses
+//!    the image, are culled (option): the screen pass cannot read them.
+//! 3. **Gutter.** Every texel that no triangle covered takes the value of the nearest covered
+//!    texel (breadth-first from all covered texels at once, 4-neighbourhood, wrapping, in scan
+//!    order), so bilinear, trilinear and anisotropic filtering never read an unlit texel at
+//!    any level, across UV-island borders and seams.
+//! 4. **MIP.** Levels `m + 1 …` are box-filtered (exact coverage for non-power-of-two sizes).
+
+use crate::camera::Camera;
+use crate::mesh::Mesh;
+use crate::raster::SUBPIXEL;
+use crate::shading::{shade_point, Frame, Light, Surface};
+use crate::texture::{Level, LobeChain, MipChain};
+use glam::Vec3;
+use rayon::prelude::*;
+use std::collections::VecDeque;
+
+/// The lit texture of one frame: levels `m …` of radiance.
+#[derive(Clone, Debug)]
+pub struct LitTexture {
+    pub chain: MipChain<1>,
+    /// Texels shaded by the BRDF (the cost of the pass).
+    pub texels_shaded: u64,
+    /// Texels filled by the gutter (copied, not shaded).
+    pub gutter_texels: u64,
+    /// Texels that more than one triangle covered (overlapping UVs).
+    pub overlapping_texels: u64,
+    /// Triangles culled (facing away or off screen).
+    pub culled_triangles: u64,
+}
+
+/// One covered texel: the triangle, its UV-space barycentrics and the view depth that decides
+/// overlaps.
+#[derive(Clone, Copy, Debug)]
+struct Cover {
+    tri: u32,
+    b: [f32; 3],
+    depth: f32,
+}
+
+#[inline]
+fn edge(a: [i64; 2], b: [i64; 2], p: [i64; 2]) -> i64 {
+    (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
+}
+
+#[inline]
+fn owns(a: [i64; 2], b: [i64; 2]) -> bool {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    dy < 0 || (dy == 0 && dx > 0)
+}
+
+/// Whether texture-space lighting may skip a triangle: it faces away from the eye at all three
+/// vertices, or its screen bounding box misses the image.
+pub fn culled(mesh: &Mesh, tri: [u32; 3], cam: &Camera) -> bool {
+    let p = tri.map(|i| Vec3::from(mesh.positions[i as usize]));
+    let ng = (p[1] - p[0]).cross(p[2] - p[0]);
+    if p.iter().all(|q| ng.dot(cam.eye - *q) <= 0.0) {
+        return true;
+    }
+    let axes = cam.axes();
+    let f = cam.focal_px();
+    let [cx, cy] = cam.principal_point();
+    let v = p.map(|q| cam.to_view(&axes, q));
+    if v.iter().any(|q| -q.z <= 0.0) {
+        return false;
+    }
+    let xs = v.map(|q| cx + f * q.x / -q.z);
+    let ys = v.map(|q| cy - f * q.y / -q.z);
+    xs.iter().all(|&x| x < 0.0)
+        || xs.iter().all(|&x| x > cam.width as f32)
+        || ys.iter().all(|&y| y < 0.0)
+        || ys.iter().all(|&y| y > cam.height as f32)
+}
+
+/// Rasterizes all (non-culled) triangles in UV space at a `w × h` level.
+fn uv_raster(
+    mesh: &Mesh,
+    cam: &Camera,
+    w: u32,
+    h: u32,
+    cull: bool,
+) -> (Vec<Option<Cover>>, u64, u64) {
+    let mut cover: Vec<Option<Cover>> = vec![None; w as usize * h as usize];
+    let axes = cam.axes();
+    let depth_of = |q: Vec3| -cam.to_view(&axes, q).z;
+    let s = SUBPIXEL as i64;
+    let mut overlaps = 0u64;
+    let mut culled_count = 0u64;
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        if cull && culled(mesh, *tri, cam) {
+            culled_count += 1;
+            continue;
+        }
+        let mut v = tri.map(|i| {
+            let uv = mesh.uvs[i as usize];
+            [
+                (uv[0] as f64 * w as f64 * SUBPIXEL).round() as i64,
+                (uv[1] as f64 * h as f64 * SUBPIXEL).round() as i64,
+            ]
+        });
+        let mut idx = [0usize, 1, 2];
+        let area = edge(v[0], v[1], v[2]);
+        if area == 0 {
+            continue;
+        }
+        if area < 0 {
+            v.swap(1, 2);
+            idx.swap(1, 2);
+        }
+        let area = area.abs() as f64;
+        let own = [owns(v[1], v[2]), owns(v[2], v[0]), owns(v[0], v[1])];
+        let pos = idx.map(|k| Vec3::from(mesh.positions[tri[k] as usize]));
+        let xmin = v.iter().map(|q| q[0]).min().unwrap_or(0).div_euclid(s);
+        let xmax = v.iter().map(|q| q[0]).max().unwrap_or(0).div_euclid(s);
+        let ymin = v.iter().map(|q| q[1]).min().unwrap_or(0).div_euclid(s);
+        let ymax = v.iter().map(|q| q[1]).max().unwrap_or(0).div_euclid(s);
+        for ty in ymin..=ymax {
+            for tx in xmin..=xmax {
+                let q = [tx * s + s / 2, ty * s + s / 2];
+                let e = [
+                    edge(v[1], v[2], q),
+                    edge(v[2], v[0], q),
+                    edge(v[0], v[1], q),
+                ];
+                if !(0..3).all(|k| e[k] > 0 || (e[k] == 0 && own[k])) {
+                    continue;
+                }
+                let bl = e.map(|x| (x as f64 / area) as f32);
+                let p = pos[0] * bl[0] + pos[1] * bl[1] + pos[2] * bl[2];
+                let depth = depth_of(p);
+                let mut b = [0.0f32; 3];
+                for c in 0..3 {
+                    b[idx[c]] = bl[c];
+                }
+                let k = ty.rem_euclid(h as i64) as usize * w as usize
+                    + tx.rem_euclid(w as i64) as usize;
+                match &cover[k] {
+                    Some(old) => {
+                        overlaps += 1;
+                        if depth < old.depth {
+                            cover[k] = Some(Cover {
+                                tri: t as u32,
+                                b,
+                                depth,
+                            });
+                        }
+                    }
+                    None => {
+                        cover[k] = Some(Cover {
+                            tri: t as u32,
+                            b,
+                            depth,
+                        })
+                    }
+                }
+            }
+        }
+    }
+    (cover, overlaps, culled_count)
+}
+
+/// Fills every unlit texel with the value of the nearest lit one (multi-source breadth-first
+/// search, 4-neighbourhood, wrapping, deterministic scan order). Returns how many it filled;
+/// leaves the level unchanged when nothing is lit.
+pub fn fill_gutter(level: &mut Level<1>, lit: &mut [bool]) -> u64 {
+    let (w, h) = (level.width as usize, level.height as usize);
+    let mut queue: VecDeque<usize> = (0..w * h).filter(|&k| lit[k]).collect();
+    let mut filled = 0u64;
+    while let Some(k) = queue.pop_front() {
+        let (x, y) = (k % w, k / w);
+        let neighbours = [
+            (x + w - 1) % w + y * w,
+            (x + 1) % w + y * w,
+            x + ((y + h - 1) % h) * w,
+            x + ((y + 1) % h) * w,
+        ];
+        for n in neighbours {
+            if !lit[n] {
+                lit[n] = true;
+                level.texels[n] = level.texels[k];
+                filled += 1;
+                queue.push_back(n);
+            }
+        }
+    }
+    filled
+}
+
+/// Shades the lit texture at level `m` of `material` and builds its MIP chain.
+pub fn shade_texture_space(
+    mesh: &Mesh,
+    material: &LobeChain,
+    m: u32,
+    cam: &Camera,
+    lights: &[Light],
+    surface: &Surface,
+    cull: bool,
+) -> LitTexture {
+    let lobes = material.level(m);
+    let (w, h) = (lobes.width, lobes.height);
+    let (cover, overlaps, culled_triangles) = uv_raster(mesh, cam, w, h, cull);
+    let eye = cam.eye;
+    let texels: Vec<[f32; 1]> = cover
+        .par_iter()
+        .enumerate()
+        .map(|(k, c)| match c {
+            None => [0.0],
+            Some(c) => {
+                let tri = mesh.triangles[c.tri as usize];
+                let (pos, frame) = surface_at(mesh, tri, c.b);
+                [shade_point(
+                    &lobes.texels[k],
+                    &frame,
+                    pos,
+                    eye,
+                    lights,
+                    surface,
+                )]
+            }
+        })
+        .collect();
+    let mut lit: Vec<bool> = cover.iter().map(|c| c.is_some()).collect();
+    let texels_shaded = lit.iter().filter(|&&l| l).count() as u64;
+    let mut level = Level {
+        width: w,
+        height: h,
+        texels,
+    };
+    let gutter_texels = fill_gutter(&mut level, &mut lit);
+    let chain = MipChain::box_filtered(material.width0, material.height0, m, level);
+    LitTexture {
+        chain,
+        texels_shaded,
+        gutter_texels,
+        overlapping_texels: overlaps,
+        culled_triangles,
+    }
+}
+
+/// Position and tangent frame at barycentrics `b` of triangle `tri` (interpolated normal,
+/// tangent and bitangent sign).
+#[inline]
+pub fn surface_at(mesh: &Mesh, tri: [u32; 3], b: [f32; 3]) -> (Vec3, Frame) {
+    let mut pos = Vec3::ZERO;
+    let mut n = Vec3::ZERO;
+    let mut t = Vec3::ZERO;
+    let mut sign = 0.0;
+    for k in 0..3 {
+        let i = tri[k] as usize;
+        pos += Vec3::from(mesh.positions[i]) * b[k];
+        n += Vec3::from(mesh.normals[i]) * b[k];
+        let tg = mesh.tangents[i];
+        t += Vec3::new(tg[0], tg[1], tg[2]) * b[k];
+        sign += tg[3] * b[k];
+    }
+    (pos, Frame::new(n, t, sign))
+}

@@ -1,0 +1,650 @@
+//! Meshes: real files from `../shared/data` (set `MIPFIT_DATA` to move it; tests print `SKIP`
+//! and pass when it is absent), built-ins, tangent orientation, seams, bounding spheres, and the
+//! bad-input corpus in `tests/bad_meshes/`.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+
+use mipfit_io::{ErrorKind, IoError};
+use mipfit_render::mesh::{
+    builtin_mesh, generate_uvs, load_mesh, load_mesh_report, LoadReport, Mesh, UvProjection,
+    BUILTIN_MESHES,
+};
+
+// ---------------------------------------------------------------- helpers
+
+/// `MIPFIT_DATA`, else `../shared/data` beside the repository.
+fn data_root() -> PathBuf {
+    match std::env::var_os("MIPFIT_DATA") {
+        Some(d) => PathBuf::from(d),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
+    }
+}
+
+/// A file of the shared test data, or `None` after printing a `SKIP` line.
+fn data_file(test: &str, relative: &str) -> Option<PathBuf> {
+    let path = data_root().join(relative);
+    if path.is_file() {
+        Some(path)
+    } else {
+        println!(
+            "SKIP {test}: test data {} not found (set MIPFIT_DATA)",
+            path.display()
+        );
+        None
+    }
+}
+
+fn here(relative: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests")
+        .join(relative)
+}
+
+type V3 = [f32; 3];
+
+fn sub(a: V3, b: V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: V3, b: V3) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: V3, b: V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn scale(a: V3, s: f32) -> V3 {
+    a.map(|c| c * s)
+}
+fn len(a: V3) -> f32 {
+    dot(a, a).sqrt()
+}
+
+/// Asserts the invariants of a finished mesh, independently of `Mesh::check_invariants`.
+fn assert_valid(mesh: &Mesh) {
+    let n = mesh.positions.len();
+    assert!(n > 0 && !mesh.triangles.is_empty(), "{}: empty", mesh.name);
+    assert_eq!(mesh.normals.len(), n, "{}", mesh.name);
+    assert_eq!(mesh.uvs.len(), n, "{}", mesh.name);
+    assert_eq!(mesh.tangents.len(), n, "{}", mesh.name);
+    for i in 0..n {
+        let (p, nr, uv, t) = (
+            mesh.positions[i],
+            mesh.normals[i],
+            mesh.uvs[i],
+            mesh.tangents[i],
+        );
+        assert!(
+            p.iter()
+                .chain(&nr)
+                .chain(&uv)
+                .chain(&t)
+                .all(|c| c.is_finite()),
+            "{i}"
+        );
+        assert!(
+            (len(nr) - 1.0).abs() < 1e-3,
+            "{}: normal {i} {nr:?}",
+            mesh.name
+        );
+        assert!(
+            (len([t[0], t[1], t[2]]) - 1.0).abs() < 1e-3,
+            "{}: tangent {i}",
+            mesh.name
+        );
+        assert!(
+            t[3] == 1.0 || t[3] == -1.0,
+            "{}: w {i} = {}",
+            mesh.name,
+            t[3]
+        );
+    }
+    for t in &mesh.triangles {
+        assert!(t.iter().all(|&i| (i as usize) < n), "{}: {t:?}", mesh.name);
+        assert!(
+            t[0] != t[1] && t[1] != t[2] && t[0] != t[2],
+            "{}: {t:?}",
+            mesh.name
+        );
+    }
+    assert_eq!(mesh.check_invariants(), Ok(()));
+}
+
+/// `∂P/∂u` and `∂P/∂v` of one triangle, `None` when its UV area is (nearly) zero.
+fn uv_gradients(mesh: &Mesh, tri: [u32; 3]) -> Option<(V3, V3)> {
+    let p = tri.map(|i| mesh.positions[i as usize]);
+    let uv = tri.map(|i| mesh.uvs[i as usize]);
+    let (e1, e2) = (sub(p[1], p[0]), sub(p[2], p[0]));
+    let (du1, dv1) = (uv[1][0] - uv[0][0], uv[1][1] - uv[0][1]);
+    let (du2, dv2) = (uv[2][0] - uv[0][0], uv[2][1] - uv[0][1]);
+    let det = du1 * dv2 - du2 * dv1;
+    if det.abs() < 1e-9 {
+        return None;
+    }
+    let dpdu = scale(sub(scale(e1, dv2), scale(e2, dv1)), 1.0 / det);
+    let dpdv = scale(sub(scale(e2, du1), scale(e1, du2)), 1.0 / det);
+    Some((dpdu, dpdv))
+}
+
+/// Fraction of triangle corners whose frame agrees with the UV gradients of the triangle:
+/// `T · ∂P/∂u > 0` and `B = w · cross(N, T)` with `B · (−∂P/∂v) > 0` (towards decreasing `v`,
+/// the top of the image).
+fn tangent_agreement(mesh: &Mesh) -> f64 {
+    let (mut good, mut total) = (0usize, 0usize);
+    for tri in &mesh.triangles {
+        let Some((dpdu, dpdv)) = uv_gradients(mesh, *tri) else {
+            continue;
+        };
+        for &i in tri {
+            let t4 = mesh.tangents[i as usize];
+            let t = [t4[0], t4[1], t4[2]];
+            let b = scale(cross(mesh.normals[i as usize], t), t4[3]);
+            total += 1;
+            if dot(t, dpdu) > 0.0 && dot(b, scale(dpdv, -1.0)) > 0.0 {
+                good += 1;
+            }
+        }
+    }
+    good as f64 / total.max(1) as f64
+}
+
+/// Fraction of triangles whose winding (counter-clockwise) agrees with their vertex normals.
+fn winding_agreement(mesh: &Mesh) -> f64 {
+    let good = mesh
+        .triangles
+        .iter()
+        .filter(|t| {
+            let p = t.map(|i| mesh.positions[i as usize]);
+            let face = cross(sub(p[1], p[0]), sub(p[2], p[0]));
+            let n = t.iter().fold([0.0; 3], |s, &i| {
+                let v = mesh.normals[i as usize];
+                [s[0] + v[0], s[1] + v[1], s[2] + v[2]]
+            });
+            dot(face, n) > 0.0
+        })
+        .count();
+    good as f64 / mesh.triangles.len() as f64
+}
+
+/// The largest `u` extent of any triangle.
+fn max_u_range(mesh: &Mesh) -> f32 {
+    mesh.triangles
+        .iter()
+        .map(|t| {
+            let u = t.map(|i| mesh.uvs[i as usize][0]);
+            u.iter().cloned().fold(f32::MIN, f32::max) - u.iter().cloned().fold(f32::MAX, f32::min)
+        })
+        .fold(0.0, f32::max)
+}
+
+// ---------------------------------------------------------------- real files
+
+#[test]
+fn ugu_plane_obj_loads_with_generated_tangents() {
+    let Some(path) = data_file("ugu_plane_obj", "ugu-primitives/plane/plane.obj") else {
+        return;
+    };
+    let (mesh, report) = load_mesh_report(&path, None).unwrap();
+    assert_valid(&mesh);
+    assert_eq!(mesh.name, "plane.obj");
+    assert!(report.generated_tangents && !report.generated_uvs);
+    assert!(mesh
+        .uvs
+        .iter()
+        .flatten()
+        .all(|c| (-1e-6..=1.0 + 1e-6).contains(c)));
+    assert!(
+        tangent_agreement(&mesh) > 0.999,
+        "{}",
+        tangent_agreement(&mesh)
+    );
+}
+
+#[test]
+fn ugu_icosphere_obj_has_consistent_frames() {
+    let rel = "ugu-primitives/sphere/icosphere3_smart_uv.obj";
+    let Some(path) = data_file("ugu_icosphere_obj", rel) else {
+        return;
+    };
+    let (mesh, report) = load_mesh_report(&path, None).unwrap();
+    assert_valid(&mesh);
+    assert!(report.generated_tangents);
+    let (centre, radius) = mesh.bounding_sphere();
+    assert!(
+        len(centre) < 0.05 && (radius - 1.0).abs() < 0.05,
+        "{centre:?} {radius}"
+    );
+    assert!(winding_agreement(&mesh) > 0.999);
+    assert!(
+        tangent_agreement(&mesh) > 0.99,
+        "{}",
+        tangent_agreement(&mesh)
+    );
+}
+
+#[test]
+fn spot_obj_loads_all_faces() {
+    let Some(path) = data_file("spot_obj", "keenan-crane-spot/spot_triangulated.obj") else {
+        return;
+    };
+    let text = std::fs::read_to_string(&path).unwrap();
+    let faces = text.lines().filter(|l| l.starts_with("f ")).count();
+    let (mesh, report) = load_mesh_report(&path, None).unwrap();
+    assert_valid(&mesh);
+    assert_eq!(mesh.triangles.len() + report.dropped_degenerate, faces);
+    assert!(!report.generated_uvs);
+    assert!(winding_agreement(&mesh) > 0.99);
+    assert!(
+        tangent_agreement(&mesh) > 0.99,
+        "{}",
+        tangent_agreement(&mesh)
+    );
+}
+
+#[test]
+fn normal_tangent_test_gltf_gets_mikktspace_tangents() {
+    let rel = "gltf-sample-models/NormalTangentTest/glTF/NormalTangentTest.gltf";
+    let Some(path) = data_file("normal_tangent_test_gltf", rel) else {
+        return;
+    };
+    let (mesh, report) = load_mesh_report(&path, None).unwrap();
+    assert_valid(&mesh);
+    assert!(report.generated_tangents && !report.generated_normals && !report.generated_uvs);
+    assert_eq!(mesh.triangles.len() + report.dropped_degenerate, 7774);
+    assert!(
+        tangent_agreement(&mesh) > 0.99,
+        "{}",
+        tangent_agreement(&mesh)
+    );
+}
+
+#[test]
+fn two_sided_plane_gltf_keeps_its_tangents() {
+    let rel = "gltf-sample-models/TwoSidedPlane/glTF/TwoSidedPlane.gltf";
+    let Some(path) = data_file("two_sided_plane_gltf", rel) else {
+        return;
+    };
+    let (mesh, report) = load_mesh_report(&path, None).unwrap();
+    assert_valid(&mesh);
+    assert!(!report.generated_tangents && !report.generated_normals);
+    assert_eq!(mesh.triangles.len(), 2);
+    // Kept exactly as in the file: T = −Z (along ∂P/∂u), w = +1. Note that this file's UVs
+    // are mirrored (cross(N, T) points along +∂P/∂v), so its w = +1 disagrees with its own UVs
+    // under the glTF convention that NormalTangentMirrorTest follows; we keep it all the same.
+    assert!(mesh.tangents.iter().all(|t| *t == [0.0, 0.0, -1.0, 1.0]));
+    for tri in &mesh.triangles {
+        let (dpdu, _) = uv_gradients(&mesh, *tri).unwrap();
+        assert!(dot(dpdu, [0.0, 0.0, -1.0]) > 0.0);
+    }
+}
+
+#[test]
+fn normal_tangent_mirror_test_keeps_both_handednesses() {
+    let rel = "forge-gpu/NormalTangentMirrorTest/NormalTangentMirrorTest.gltf";
+    let Some(path) = data_file("normal_tangent_mirror_test", rel) else {
+        return;
+    };
+    let (mesh, report) = load_mesh_report(&path, None).unwrap();
+    assert_valid(&mesh);
+    assert!(!report.generated_tangents);
+    assert!(mesh.tangents.iter().any(|t| t[3] == 1.0));
+    assert!(mesh.tangents.iter().any(|t| t[3] == -1.0));
+    assert!(
+        tangent_agreement(&mesh) > 0.99,
+        "{}",
+        tangent_agreement(&mesh)
+    );
+}
+
+#[test]
+fn bunny_ply_needs_a_projection() {
+    let Some(path) = data_file("bunny_ply", "stanford-bunny/bun_zipper_res2.ply") else {
+        return;
+    };
+    let e = load_mesh(&path, None).unwrap_err();
+    assert!(matches!(e, IoError::InvalidInput { .. }), "{e}");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("bun_zipper_res2.ply") && msg.contains("--uv cylindrical"),
+        "{msg}"
+    );
+
+    let (mesh, report) = load_mesh_report(&path, Some(UvProjection::Cylindrical)).unwrap();
+    assert_valid(&mesh);
+    assert!(report.generated_normals && report.generated_uvs && report.generated_tangents);
+    assert_eq!(mesh.triangles.len() + report.dropped_degenerate, 16301);
+    assert!(max_u_range(&mesh) < 0.5, "{}", max_u_range(&mesh));
+    assert!(mesh
+        .uvs
+        .iter()
+        .all(|uv| (0.0..2.0).contains(&uv[0]) && (0.0..=1.0).contains(&uv[1])));
+    assert!(winding_agreement(&mesh) > 0.99);
+}
+
+// ---------------------------------------------------------------- small fixtures
+
+#[test]
+fn binary_little_endian_ply_reads_normals_and_flips_v() {
+    let path = here("good_meshes/quad_binary_le.ply");
+    let (mesh, report) = load_mesh_report(&path, None).unwrap();
+    assert_valid(&mesh);
+    assert_eq!(
+        report,
+        LoadReport {
+            generated_tangents: true,
+            ..LoadReport::default()
+        }
+    );
+    assert_eq!(mesh.triangles.len(), 2);
+    // File t = 0 at y = 0 (bottom): v down makes it 1.
+    let bottom_left = mesh
+        .positions
+        .iter()
+        .position(|p| *p == [0.0, 0.0, 0.0])
+        .unwrap();
+    assert_eq!(mesh.uvs[bottom_left], [0.0, 1.0]);
+    assert_eq!(tangent_agreement(&mesh), 1.0);
+}
+
+#[test]
+fn gltf_node_transforms_mirror_and_translate() {
+    let path = here("good_meshes/mirrored_instances.gltf");
+    let (mesh, report) = load_mesh_report(&path, None).unwrap();
+    assert_valid(&mesh);
+    assert!(!report.generated_tangents && !report.generated_normals);
+    assert_eq!(mesh.triangles.len(), 2);
+    assert!(
+        mesh.positions.contains(&[11.0, 0.0, 0.0]),
+        "translated by (10, 0, 0)"
+    );
+    assert!(
+        mesh.positions.contains(&[-1.0, 5.0, 0.0]),
+        "mirrored in x under (0, 5, 0)"
+    );
+    // Winding stays counter-clockwise about the (unchanged) normal +Z.
+    assert_eq!(winding_agreement(&mesh), 1.0);
+    assert!(mesh.normals.iter().all(|n| *n == [0.0, 0.0, 1.0]));
+    // The mirrored copy has T = −X and flipped handedness; both agree with their UVs.
+    let mirrored = mesh.positions.iter().position(|p| p[0] < 0.0).unwrap();
+    assert_eq!(mesh.tangents[mirrored], [-1.0, 0.0, 0.0, -1.0]);
+    assert_eq!(tangent_agreement(&mesh), 1.0);
+}
+
+#[test]
+fn obj_from_text_merges_objects_and_fans_quads() {
+    let dir = std::env::temp_dir().join(format!("mipfit-mesh-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("two_objects.obj");
+    let text = "o a\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n\
+                f 1/1 2/2 3/3 4/4\no b\nv 0 0 1\nv 1 0 1\nv 0 1 1\nf 5/1 6/2 7/4\n";
+    std::fs::write(&path, text).unwrap();
+    let (mesh, report) = load_mesh_report(&path, None).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    assert_valid(&mesh);
+    assert_eq!(mesh.triangles.len(), 3);
+    assert!(report.generated_normals);
+    assert!(mesh.normals.iter().all(|n| *n == [0.0, 0.0, 1.0]));
+    // OBJ vt (0, 0) is the bottom-left: v flipped to 1.
+    let origin = mesh
+        .positions
+        .iter()
+        .position(|p| *p == [0.0, 0.0, 0.0])
+        .unwrap();
+    assert_eq!(mesh.uvs[origin], [0.0, 1.0]);
+    assert_eq!(tangent_agreement(&mesh), 1.0);
+}
+
+// ---------------------------------------------------------------- built-ins
+
+#[test]
+fn every_builtin_is_valid_and_unknown_names_are_none() {
+    for name in BUILTIN_MESHES {
+        let mesh = builtin_mesh(name).unwrap_or_else(|| panic!("{name}"));
+        assert_eq!(mesh.name, *name);
+        assert_valid(&mesh);
+        // The scanned bunny has creases where a face turns against its smoothed normals.
+        let (winding, frames) = if *name == "bunny" {
+            (0.99, 0.99)
+        } else {
+            (0.999, 0.999)
+        };
+        let w = winding_agreement(&mesh);
+        assert!(w > winding, "{name}: winding agreement {w}");
+        let t = tangent_agreement(&mesh);
+        assert!(t > frames, "{name}: tangent agreement {t}");
+    }
+    assert!(builtin_mesh("teapot").is_none());
+}
+
+#[test]
+fn plane_frame_is_x_right_y_up() {
+    let mesh = builtin_mesh("plane").unwrap();
+    assert_eq!(mesh.triangles.len(), 2 * 16 * 16);
+    let top_left = mesh
+        .positions
+        .iter()
+        .position(|p| *p == [-1.0, 1.0, 0.0])
+        .unwrap();
+    assert_eq!(mesh.uvs[top_left], [0.0, 0.0]);
+    for (i, t) in mesh.tangents.iter().enumerate() {
+        let n = mesh.normals[i];
+        assert_eq!(n, [0.0, 0.0, 1.0]);
+        let tangent = [t[0], t[1], t[2]];
+        let b = scale(cross(n, tangent), t[3]);
+        assert!(dot(tangent, [1.0, 0.0, 0.0]) > 0.9999, "T = {t:?}");
+        assert!(dot(b, [0.0, 1.0, 0.0]) > 0.9999, "B = {b:?}");
+    }
+    assert_eq!(tangent_agreement(&mesh), 1.0);
+}
+
+#[test]
+fn sphere_frames_follow_u_and_point_up_without_seam_triangles() {
+    let mesh = builtin_mesh("sphere").unwrap();
+    assert_eq!(
+        mesh.triangles.len(),
+        2 * 64 * 32 - 2 * 64,
+        "one triangle per pole segment"
+    );
+    assert!(max_u_range(&mesh) < 0.5, "{}", max_u_range(&mesh));
+    assert!(
+        mesh.uvs.iter().all(|uv| (0.0..=1.0).contains(&uv[0])),
+        "u runs 0..1"
+    );
+    assert_eq!(tangent_agreement(&mesh), 1.0);
+    // At the front (+Z, u = 0.5, equator) T = +X and B = +Y.
+    let front = mesh
+        .positions
+        .iter()
+        .position(|p| (p[2] - 1.0).abs() < 1e-6)
+        .expect("a vertex at (0, 0, 1)");
+    let t = mesh.tangents[front];
+    assert!((mesh.uvs[front][0] - 0.5).abs() < 1e-6 && (mesh.uvs[front][1] - 0.5).abs() < 1e-6);
+    assert!(t[0] > 0.999 && t[3] == 1.0, "{t:?}");
+    for (i, p) in mesh.positions.iter().enumerate() {
+        assert!((len(*p) - 1.0).abs() < 1e-5 && dot(*p, mesh.normals[i]) > 0.9999);
+    }
+}
+
+#[test]
+fn cylindrical_uvs_on_the_sphere_match_the_builtin_layout_and_split_the_seam() {
+    let builtin = builtin_mesh("sphere").unwrap();
+    let mut mesh = builtin.clone();
+    generate_uvs(&mut mesh, UvProjection::Spherical);
+    assert_valid(&mesh);
+    assert!(max_u_range(&mesh) < 0.5, "{}", max_u_range(&mesh));
+    assert!(tangent_agreement(&mesh) > 0.99);
+    // Away from the seam and the poles the projection reproduces the built-in UVs.
+    for (i, uv) in builtin.uvs.iter().enumerate() {
+        if (0.1..0.9).contains(&uv[0]) && (0.1..0.9).contains(&uv[1]) {
+            let got = mesh.uvs[i];
+            assert!(
+                (got[0] - uv[0]).abs() < 1e-4 && (got[1] - uv[1]).abs() < 1e-4,
+                "{i}"
+            );
+        }
+    }
+    // Pole vertices (exactly on the axis) take the mean u of their triangle's other corners.
+    let mut poles = 0;
+    for tri in &mesh.triangles {
+        for k in 0..3 {
+            let p = mesh.positions[tri[k] as usize];
+            if p[0] == 0.0 && p[2] == 0.0 {
+                poles += 1;
+                let others = [tri[(k + 1) % 3], tri[(k + 2) % 3]].map(|i| mesh.uvs[i as usize][0]);
+                let mean = 0.5 * (others[0] + others[1]);
+                assert!((mesh.uvs[tri[k] as usize][0] - mean).abs() < 1e-5);
+            }
+        }
+    }
+    assert_eq!(poles, 2 * 64);
+    let mut cyl = builtin;
+    generate_uvs(&mut cyl, UvProjection::Cylindrical);
+    assert_valid(&cyl);
+    assert!(max_u_range(&cyl) < 0.5);
+}
+
+#[test]
+fn bunny_builtin_is_centred_unit_and_stripes_run_vertically() {
+    let mesh = builtin_mesh("bunny").unwrap();
+    let (centre, radius) = mesh.bounding_sphere();
+    assert!(
+        len(centre) < 1e-5 && (radius - 1.0).abs() < 1e-5,
+        "{centre:?} {radius}"
+    );
+    assert!(max_u_range(&mesh) < 0.5, "{}", max_u_range(&mesh));
+    // Upright: v = 0 at the top of the bunny (largest y), v = 1 at its base.
+    let top = (0..mesh.positions.len())
+        .max_by(|&a, &b| mesh.positions[a][1].total_cmp(&mesh.positions[b][1]))
+        .unwrap();
+    assert!(mesh.uvs[top][1] < 1e-6);
+    assert!(
+        tangent_agreement(&mesh) > 0.99,
+        "{}",
+        tangent_agreement(&mesh)
+    );
+}
+
+#[test]
+fn bounding_sphere_of_the_plane_and_of_nothing() {
+    let (c, r) = builtin_mesh("plane").unwrap().bounding_sphere();
+    assert_eq!(c, [0.0, 0.0, 0.0]);
+    assert!((r - 2f32.sqrt()).abs() < 1e-6);
+    let (c, r) = builtin_mesh("torus").unwrap().bounding_sphere();
+    assert!(len(c) < 1e-6 && (r - 1.4).abs() < 1e-5, "{c:?} {r}");
+    let empty = Mesh {
+        name: "empty".into(),
+        positions: vec![],
+        normals: vec![],
+        uvs: vec![],
+        tangents: vec![],
+        triangles: vec![],
+    };
+    assert_eq!(empty.bounding_sphere(), ([0.0; 3], 0.0));
+}
+
+// ---------------------------------------------------------------- bad input
+
+/// The expected error variant of each file in `tests/bad_meshes/`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Expect {
+    Io,
+    Decode,
+    Unsupported,
+    Invalid,
+}
+
+fn variant(e: &IoError) -> Expect {
+    match e {
+        IoError::Io { .. } => Expect::Io,
+        IoError::Decode { .. } => Expect::Decode,
+        IoError::Unsupported { .. } => Expect::Unsupported,
+        IoError::InvalidInput { .. } => Expect::Invalid,
+        other => panic!("unexpected error variant {other:?}"),
+    }
+}
+
+#[test]
+fn bad_input_corpus_is_refused_cleanly() {
+    let cases: &[(&str, Expect, &str)] = &[
+        ("empty.obj", Expect::Decode, "empty"),
+        ("truncated.obj", Expect::Decode, "OBJ"),
+        ("nan_vertex.obj", Expect::Invalid, "vertex 1"),
+        ("index_out_of_range.obj", Expect::Decode, "out of bounds"),
+        ("relative_index_before_start.obj", Expect::Decode, "line 5"),
+        ("only_degenerate.obj", Expect::Invalid, "2 degenerate"),
+        ("no_uvs.obj", Expect::Invalid, "--uv"),
+        ("corrupt.glb", Expect::Decode, "glTF"),
+        ("missing_bin.gltf", Expect::Io, "missing_buffer.bin"),
+        ("lines_mode.gltf", Expect::Unsupported, "TRIANGLES"),
+        (
+            "position_accessor_out_of_range.gltf",
+            Expect::Decode,
+            "POSITION accessor 5",
+        ),
+        (
+            "draco_required.gltf",
+            Expect::Unsupported,
+            "KHR_draco_mesh_compression",
+        ),
+        ("truncated_binary.ply", Expect::Decode, "truncated"),
+        ("mesh.stl", Expect::Unsupported, ".stl"),
+    ];
+    let listed: Vec<_> = std::fs::read_dir(here("bad_meshes"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n != "README.md")
+        .collect();
+    assert_eq!(
+        listed.len(),
+        cases.len(),
+        "every corpus file has a case: {listed:?}"
+    );
+    for &(file, expect, needle) in cases {
+        let path = here("bad_meshes").join(file);
+        let result = catch_unwind(AssertUnwindSafe(|| load_mesh(&path, None)));
+        let e = match result {
+            Err(_) => panic!("{file}: panicked"),
+            Ok(Ok(_)) => panic!("{file}: loaded"),
+            Ok(Err(e)) => e,
+        };
+        let msg = e.to_string();
+        assert_eq!(variant(&e), expect, "{file}: {msg}");
+        assert!(
+            !msg.contains('\n') && !msg.contains('\r'),
+            "{file}: {msg:?}"
+        );
+        assert!(msg.contains(file), "{file}: {msg}");
+        assert!(msg.contains(needle), "{file}: {msg} lacks {needle:?}");
+        let kind = if expect == Expect::Io {
+            ErrorKind::Io
+        } else {
+            ErrorKind::InvalidInput
+        };
+        assert_eq!(e.kind(), kind, "{file}");
+    }
+}
+
+#[test]
+fn no_uvs_obj_loads_with_a_projection() {
+    let path = here("bad_meshes/no_uvs.obj");
+    for projection in UvProjection::ALL {
+        let (mesh, report) = load_mesh_report(&path, Some(projection)).unwrap();
+        assert_valid(&mesh);
+        assert!(report.generated_uvs, "{projection}");
+    }
+}
+
+#[test]
+fn missing_file_and_directory_are_io_errors() {
+    let e = load_mesh(Path::new("/nonexistent/mipfit/mesh.obj"), None).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Io, "{e}");
+    assert!(e.to_string().contains("mesh.obj"), "{e}");
+    let dir = std::env::temp_dir().join(format!("mipfit-mesh-dir-{}.obj", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let e = load_mesh(&dir, None).unwrap_err();
+    std::fs::remove_dir(&dir).ok();
+    assert_eq!(e.kind(), ErrorKind::Io, "{e}");
+}
