@@ -169,7 +169,12 @@ fn render_report(a: &DemoArgs, chain_path: &std::path::Path, quiet: bool) -> Res
         intro,
         &description,
     )?;
-    print(&format!("\n{}", crate::cmd_compare::summary_table(&c)))?;
+    // stdout stays the eval table (eval.txt); the comparison's table goes beside its report.
+    mipfit_io::write_atomic(
+        &dir.join("summary.txt"),
+        crate::cmd_compare::summary_table(&c).as_bytes(),
+        true,
+    )?;
     note(
         quiet,
         &format!("demo: report written to {}", files[3].display()),

@@ -149,6 +149,17 @@ pub(crate) fn decode_image(path: &Path) -> Result<(DynamicImage, Vec<String>), I
             "unrecognized image format (mipfit reads PNG, JPEG, TGA and OpenEXR)",
         ));
     };
+    // The workspace's `image` also encodes GIF (the renderer's animations); as an input it is
+    // not a texture format (8-bit palette), so it is refused like any other.
+    if !matches!(
+        format,
+        ImageFormat::Png | ImageFormat::Jpeg | ImageFormat::Tga | ImageFormat::OpenExr
+    ) {
+        return Err(IoError::unsupported(
+            path,
+            format!("{format:?} is not read (mipfit reads PNG, JPEG, TGA and OpenEXR)"),
+        ));
+    }
     if let Some((w, h)) = header_size(format, &bytes) {
         if w == 0 || h == 0 {
             return Err(IoError::invalid(path, format!("zero-size image ({w}x{h})")));

@@ -1,0 +1,190 @@
+//! Black-box tests of `mipfit render` and `mipfit compare`: outputs, JSON, scene files, and bad
+//! input (one line, documented exit code, nothing written).
+
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_mipfit");
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(BIN).args(args).output().expect("run mipfit");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A small fitted chain for the tests (the demo's stripes, 32×32).
+fn chain(dir: &std::path::Path) -> String {
+    let (code, _, err) = run(&[
+        "--quiet",
+        "demo",
+        "--out",
+        dir.to_str().unwrap(),
+        "--size",
+        "32",
+        "--no-render",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    dir.join("stripes.ktx2").display().to_string()
+}
+
+#[test]
+fn render_writes_the_image_and_reports_the_frame() {
+    let tmp = tempfile::tempdir().unwrap();
+    let c = chain(tmp.path());
+    let out = tmp.path().join("f.png");
+    let (code, stdout, err) = run(&[
+        "--quiet",
+        "render",
+        "--mesh",
+        "sphere",
+        "--chain",
+        &c,
+        "--mode",
+        "tsl",
+        "--distance",
+        "6",
+        "--size",
+        "48x32",
+        "-o",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    for key in [
+        "mode",
+        "level_m",
+        "distant_level",
+        "texels_shaded",
+        "pixels_covered",
+        "seconds",
+    ] {
+        assert!(j.get(key).is_some(), "missing {key} in {stdout}");
+    }
+    assert_eq!(j["mode"], "tsl");
+    assert!(j["pixels_covered"].as_u64().unwrap() > 0);
+    let img = image::open(&out).unwrap();
+    assert_eq!((img.width(), img.height()), (48, 32));
+    // The same frame from a scene file.
+    let scene = tmp.path().join("scene.json");
+    std::fs::write(
+        &scene,
+        r#"{"mesh": "sphere", "distance": 6, "size": [48, 32], "mode": "tsl"}"#,
+    )
+    .unwrap();
+    let out2 = tmp.path().join("g.png");
+    let (code, _, err) = run(&[
+        "--quiet",
+        "render",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--chain",
+        &c,
+        "-o",
+        out2.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&out2).unwrap());
+}
+
+#[test]
+fn compare_writes_images_metrics_and_report() {
+    let tmp = tempfile::tempdir().unwrap();
+    let c = chain(tmp.path());
+    let dir = tmp.path().join("cmp");
+    let (code, stdout, err) = run(&[
+        "--quiet",
+        "compare",
+        "--mesh",
+        "torus",
+        "--chain",
+        &c,
+        "--size",
+        "40x40",
+        "--spp",
+        "4",
+        "--near",
+        "3",
+        "--far",
+        "9",
+        "--stops",
+        "2",
+        "--frames",
+        "2",
+        "-o",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("screen-linear") && stdout.contains("tsl-full"));
+    for f in [
+        "side-by-side.png",
+        "sequence.gif",
+        "metrics.json",
+        "report.html",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(m["stops"].as_array().unwrap().len(), 2);
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(html.contains("<svg") && html.contains("data:image/gif;base64,"));
+}
+
+#[test]
+fn bad_render_input_fails_with_one_line_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let c = chain(tmp.path());
+    let bad_obj = tmp.path().join("bad.obj");
+    std::fs::write(&bad_obj, "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n").unwrap();
+    let no_uv = tmp.path().join("nouv.obj");
+    std::fs::write(&no_uv, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let out = tmp.path().join("o.png");
+    let o = out.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, i32, &str)> = vec![
+        (vec!["--mesh", bad_obj.to_str().unwrap()], 3, "bad.obj"),
+        (vec!["--mesh", no_uv.to_str().unwrap()], 3, "nouv.obj"),
+        (vec!["--mesh", "/nonexistent/m.obj"], 2, "m.obj"),
+        (vec!["--mesh", "teapot"], 1, "teapot"),
+        (vec!["--distance", "0.5"], 1, "--distance"),
+        (vec!["--spp", "10"], 1, "--spp"),
+        (vec!["--size", "0x10"], 1, "size"),
+        (vec!["--chain", "/nonexistent/c.ktx2"], 2, "c.ktx2"),
+    ];
+    for (extra, want, needle) in cases {
+        let mut args = vec![
+            "--quiet", "render", "--mesh", "sphere", "--chain", &c, "-o", o,
+        ];
+        args.extend(extra.iter().copied());
+        let (code, _, err) = run(&args);
+        assert_eq!(code, want, "{args:?}: {err}");
+        // clap's usage errors add a "try --help" hint line; every other error is one line.
+        let first = err.lines().next().unwrap_or("");
+        if !first.starts_with("error:") {
+            assert_eq!(
+                err.trim_end().lines().count(),
+                1,
+                "{args:?}: not one line: {err}"
+            );
+            assert!(first.starts_with("mipfit: "), "{err}");
+        }
+        assert!(
+            first.contains(needle),
+            "{args:?}: {err} does not name {needle}"
+        );
+        assert!(!out.exists(), "{args:?} wrote an output");
+    }
+    let leftovers: Vec<_> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
+    assert!(
+        leftovers
+            .iter()
+            .all(|n| !n.to_string_lossy().contains(".tmp")),
+        "{leftovers:?}"
+    );
+}
