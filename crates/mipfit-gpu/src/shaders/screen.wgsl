@@ -1,0 +1,42 @@
+// screen.wgsl — the screen passes (crates/mipfit-render/src/render.rs): `fs_direct` for
+// screen-linear and screen-fitted (the lobe chain sampled with hardware trilinear or
+// anisotropic filtering, shaded once per pixel, n renormalized in `shade`), `fs_tsl` for tsl
+// and tsl-full (the lit chain sampled; its sampler has lod_min_clamp = m), `fs_feedback` for the
+// feedback level rule (λ only). Prepended with
+// brdf.wgsl and view.wgsl.
+//
+// Output (Rgba32Float): r = radiance, g = 1 where the mesh covers the pixel centre, b = the
+// clamped λ of `lod_of` (for FrameStats::finest_level_read / lambda_read_min).
+//
+// The lobe chain is two textures read with the same sampler at the same coordinates:
+// `lobe_a` = (nx, ny, nz, k) in Rgba32Float, `lobe_p` = p in R32Float, so all five components
+// are filtered with the same weights, as the CPU filters `[nx, ny, nz, k, p]`.
+
+@group(1) @binding(0) var lobe_a: texture_2d<f32>;
+@group(1) @binding(1) var lobe_p: texture_2d<f32>;
+@group(1) @binding(2) var lit: texture_2d<f32>;
+@group(1) @binding(3) var samp: sampler;
+
+@fragment
+fn fs_direct(in: VsOut) -> @location(0) vec4<f32> {
+    let lambda = lod_of(dpdx(in.uv), dpdy(in.uv));
+    let a = textureSample(lobe_a, samp, in.uv);
+    let p = textureSample(lobe_p, samp, in.uv).x;
+    let frame = make_frame(in.normal, in.tangent.xyz, in.tangent.w);
+    let v = shade_point(Lobe(a.xyz, a.w, p), frame, in.world, view.eye, view.light_count, view.kd, view.ks);
+    return vec4<f32>(v, 1.0, lambda, 0.0);
+}
+
+@fragment
+fn fs_tsl(in: VsOut) -> @location(0) vec4<f32> {
+    let lambda = lod_of(dpdx(in.uv), dpdy(in.uv));
+    let v = textureSample(lit, samp, in.uv).x;
+    return vec4<f32>(v, 1.0, lambda, 0.0);
+}
+
+// The feedback level rule's pre-pass (mipfit_render::level::LevelRule::Feedback): only the
+// visibility and the unclamped λ of every covered pixel centre, reduced by feedback.wgsl.
+@fragment
+fn fs_feedback(in: VsOut) -> @location(0) vec4<f32> {
+    return vec4<f32>(0.0, 1.0, lod_unclamped(dpdx(in.uv), dpdy(in.uv)), 0.0);
+}

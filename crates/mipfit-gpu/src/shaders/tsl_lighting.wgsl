@@ -1,0 +1,78 @@
+// tsl_lighting.wgsl — the texture-space lighting pass (US 7,973,799 B2 FIG. 3 block 12, FIG. 5
+// step 33; crates/mipfit-render/src/tsl.rs steps 1–2). Prepended with brdf.wgsl.
+//
+// The render target is the lit texture's level m (w_m × h_m texels, R32Float, cleared to −1 =
+// "not covered"). The vertex shader puts each vertex at its texture coordinate,
+// x = 2u − 1, y = 1 − 2v, so that framebuffer texel (x, y) is UV texel (x, y) of level m and
+// fragments sit at texel centres. Instance i adds the integer UV offset
+// `offset_origin + (i mod instances_x, i div instances_x)`: coordinates outside [0, 1) wrap like
+// the CPU's REPEAT. Depth is the view depth of the surface point, mapped affinely into [0, 1]
+// (`(depth − depth_near) · depth_scale`), with a `Less` test: where UV islands overlap, the
+// point nearer the camera wins and ties go to the earlier triangle, as on the CPU.
+//
+// Each fragment counts itself (`counters.fragments`): fragments − covered texels is the number
+// of overlapping coverages (tsl.rs `overlapping_texels`). The shader writes storage, so early
+// depth tests are off and every rasterized fragment runs and counts.
+
+struct TslUniforms {
+    // Row z of the world-to-view transform: view depth = −(dot(view_z.xyz, p) + view_z.w).
+    view_z: vec4<f32>,
+    eye: vec3<f32>,
+    kd: f32,
+    ks: f32,
+    light_count: u32,
+    // The level m whose lobes are shaded (and whose size the target has).
+    level: u32,
+    instances_x: u32,
+    offset_origin: vec2<i32>,
+    depth_near: f32,
+    depth_scale: f32,
+}
+
+struct Counters {
+    fragments: atomic<u32>,
+    covered: atomic<u32>,
+}
+
+@group(0) @binding(0) var<uniform> tsl: TslUniforms;
+@group(0) @binding(2) var<storage, read_write> counters: Counters;
+@group(1) @binding(0) var lobe_a: texture_2d<f32>;
+@group(1) @binding(1) var lobe_p: texture_2d<f32>;
+
+struct VertexIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+    @location(3) tangent: vec4<f32>,
+}
+
+struct VsOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) @interpolate(linear) world: vec3<f32>,
+    @location(1) @interpolate(linear) normal: vec3<f32>,
+    @location(2) @interpolate(linear) tangent: vec4<f32>,
+}
+
+@vertex
+fn vs_main(v: VertexIn, @builtin(instance_index) instance: u32) -> VsOut {
+    let offset = tsl.offset_origin + vec2<i32>(i32(instance % tsl.instances_x), i32(instance / tsl.instances_x));
+    let uv = v.uv + vec2<f32>(offset);
+    let depth = -(dot(tsl.view_z.xyz, v.position) + tsl.view_z.w);
+    var out: VsOut;
+    out.clip = vec4<f32>(2.0 * uv.x - 1.0, 1.0 - 2.0 * uv.y, clamp((depth - tsl.depth_near) * tsl.depth_scale, 0.0, 1.0), 1.0);
+    out.world = v.position;
+    out.normal = v.normal;
+    out.tangent = v.tangent;
+    return out;
+}
+
+@fragment
+fn fs_main(in: VsOut) -> @location(0) f32 {
+    atomicAdd(&counters.fragments, 1u);
+    // Point sampling of level m: the lobe of this very texel.
+    let texel = vec2<i32>(floor(in.clip.xy));
+    let a = textureLoad(lobe_a, texel, i32(tsl.level));
+    let p = textureLoad(lobe_p, texel, i32(tsl.level)).x;
+    let frame = make_frame(in.normal, in.tangent.xyz, in.tangent.w);
+    return shade_point(Lobe(a.xyz, a.w, p), frame, in.world, tsl.eye, tsl.light_count, tsl.kd, tsl.ks);
+}

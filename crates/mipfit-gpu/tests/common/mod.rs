@@ -1,0 +1,144 @@
+//! Shared by the GPU tests: the test scenes, the renderer (one per test process), the skip
+//! rule and the failure images.
+
+#![allow(dead_code)]
+
+use mipfit_core::procedural::{lobe_map, Pattern};
+use mipfit_core::{build_chain, FitOptions};
+use mipfit_gpu::{GpuError, GpuRenderer};
+use mipfit_render::camera::Camera;
+use mipfit_render::distant::DEFAULT_TOLERANCE;
+use mipfit_render::image::{from_srgb8, Image};
+use mipfit_render::mesh::builtin_mesh;
+use mipfit_render::render::{Material, Scene};
+use mipfit_render::shading::{Light, Surface, DEFAULT_KD, DEFAULT_KS};
+use std::path::PathBuf;
+use std::sync::{Mutex, MutexGuard, OnceLock};
+
+/// Stripes (period 8, 30°), p = 64, k = 1, `width × height`, fitted with the default options.
+fn stripes(width: u32, height: u32) -> Material {
+    let map = lobe_map(
+        &Pattern::Stripes {
+            period: 8.0,
+            tilt_deg: 30.0,
+        },
+        width,
+        height,
+        64.0,
+        1.0,
+    );
+    let (chain, _) = build_chain(&map, &FitOptions::default(), &|_| {});
+    Material::new(&chain, DEFAULT_TOLERANCE)
+}
+
+/// The small procedural material of the tests: 128² stripes.
+pub fn material() -> &'static Material {
+    static M: OnceLock<Material> = OnceLock::new();
+    M.get_or_init(|| stripes(128, 128))
+}
+
+/// The same stripes at a non-power-of-two size, 100 × 60 (fractional box-filter weights).
+pub fn material_npot() -> &'static Material {
+    static M: OnceLock<Material> = OnceLock::new();
+    M.get_or_init(|| stripes(100, 60))
+}
+
+/// A built-in mesh with the test material, the CLI's default light and surface.
+pub fn scene(mesh: &str) -> Scene {
+    scene_with(mesh, material())
+}
+
+/// A built-in mesh with `material`, the CLI's default light and surface.
+pub fn scene_with(mesh: &str, material: &Material) -> Scene {
+    let mesh = builtin_mesh(mesh).expect("a built-in mesh");
+    Scene::new(
+        mesh,
+        material.clone(),
+        vec![Light {
+            direction: glam::Vec3::new(0.3, 0.4, 1.0).normalize(),
+            intensity: 1.0,
+        }],
+        Surface {
+            kd: DEFAULT_KD,
+            ks: DEFAULT_KS,
+        },
+    )
+}
+
+/// The framing camera at `distance` radii, the eye rotated by `elevation_deg` about the
+/// centre's x axis (towards −y, so an oblique view of the plane).
+pub fn camera(scene: &Scene, distance: f32, elevation_deg: f32, size: u32) -> Camera {
+    let (c, r) = scene.mesh.bounding_sphere();
+    let mut cam = Camera::framing(c, r, distance, size, size);
+    let e = elevation_deg.to_radians();
+    let centre = glam::Vec3::from(c);
+    cam.eye = centre + glam::Vec3::new(0.0, -e.sin(), e.cos()) * distance * r;
+    cam
+}
+
+/// Whether a missing adapter must fail the test (`MIPFIT_REQUIRE_GPU=1`).
+pub fn require_gpu() -> bool {
+    std::env::var("MIPFIT_REQUIRE_GPU").is_ok_and(|v| v == "1")
+}
+
+/// The test process's renderer, or `None` (after printing the SKIP line) without an adapter.
+///
+/// # Panics
+/// Without an adapter when `MIPFIT_REQUIRE_GPU=1`, and on any other error.
+pub fn renderer() -> Option<MutexGuard<'static, GpuRenderer>> {
+    static R: OnceLock<Option<Mutex<GpuRenderer>>> = OnceLock::new();
+    let r = R.get_or_init(|| match GpuRenderer::new() {
+        Ok(r) => {
+            eprintln!("adapter: {}", r.adapter_info());
+            Some(Mutex::new(r))
+        }
+        Err(GpuError::NoAdapter) => None,
+        Err(e) => panic!("GpuRenderer::new: {e}"),
+    });
+    match r {
+        Some(m) => Some(m.lock().unwrap_or_else(|e| e.into_inner())),
+        None => {
+            assert!(!require_gpu(), "no GPU adapter and MIPFIT_REQUIRE_GPU=1");
+            println!("SKIP: no GPU adapter (set MIPFIT_REQUIRE_GPU=1 to fail)");
+            None
+        }
+    }
+}
+
+/// `target/gpu-test-failures/` of the workspace.
+pub fn failure_dir() -> PathBuf {
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target")));
+    target.join("gpu-test-failures")
+}
+
+/// Mean FLIP of `actual` against `expected`; when above `threshold`, writes
+/// `<name>-actual.png`, `<name>-expected.png` and `<name>-difference.png` (FLIP's magma map)
+/// to [`failure_dir`] and returns `Err` with the paths.
+pub fn compare(
+    name: &str,
+    expected: &Image,
+    actual: &Image,
+    threshold: f64,
+) -> Result<f64, String> {
+    let (mean, map) = mipfit_render::metrics::flip_map(expected, actual);
+    if mean <= threshold {
+        return Ok(mean);
+    }
+    let dir = failure_dir();
+    std::fs::create_dir_all(&dir).expect("create target/gpu-test-failures");
+    let diff = from_srgb8(expected.width, expected.height, &map);
+    for (suffix, img) in [
+        ("actual", actual),
+        ("expected", expected),
+        ("difference", &diff),
+    ] {
+        let path = dir.join(format!("{name}-{suffix}.png"));
+        mipfit_render::output::write_image(&path, img, true).expect("write a failure image");
+    }
+    Err(format!(
+        "{name}: mean FLIP {mean:.4} > {threshold}; images in {}",
+        dir.display()
+    ))
+}
