@@ -122,19 +122,29 @@ pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
     Ok(())
 }
 
-/// The comparison of every renderer on the bunny with the demo's chain: `OUT/report/`.
+/// The demo's two comparisons: the bunny (`OUT/report/`, the patent's figures) and the
+/// built-in UV sphere (`OUT/report-sphere/`, a unique UV layout, where texture-space lighting
+/// has no overlapping or strongly stretched texels).
 fn render_report(a: &DemoArgs, chain_path: &std::path::Path, quiet: bool) -> Result<(), Fail> {
+    let bunny = "the Stanford bunny with vertical stripes (the patent's FIG. 1, 2 and 4; cylindrical UVs, which overlap at the ears and stretch on horizontal surfaces)";
+    let sphere =
+        "a UV sphere with the same stripes (a unique UV layout: no overlaps, mild stretch)";
+    render_one(a, chain_path, "bunny", bunny, "report", quiet)?;
+    render_one(a, chain_path, "sphere", sphere, "report-sphere", quiet)
+}
+
+fn render_one(
+    a: &DemoArgs,
+    chain_path: &std::path::Path,
+    mesh: &str,
+    what: &str,
+    folder: &str,
+    quiet: bool,
+) -> Result<(), Fail> {
     use clap::Parser;
     let size = format!("{}x{}", a.image.0, a.image.1);
-    let argv = [
-        "demo",
-        "--mesh",
-        "bunny",
-        "--chain",
-        &chain_path.display().to_string(),
-        "--size",
-        &size,
-    ];
+    let chain = chain_path.display().to_string();
+    let argv = ["demo", "--mesh", mesh, "--chain", &chain, "--size", &size];
     let scene_args = DemoScene::try_parse_from(argv)
         .map_err(|e| Fail::Internal(format!("demo scene flags: {e}")))?
         .scene;
@@ -147,7 +157,10 @@ fn render_report(a: &DemoArgs, chain_path: &std::path::Path, quiet: bool) -> Res
     };
     let vars =
         crate::cmd_compare::variants(&scene_args.options(mipfit_render::render::Mode::Tsl), true);
-    note(quiet, "demo: rendering every mode along a dolly on the Stanford bunny (cylindrical UVs, vertical stripes)…");
+    note(
+        quiet,
+        &format!("demo: rendering every mode along a dolly: {what}…"),
+    );
     let c = crate::cmd_compare::compare_with_progress(
         &scene,
         &vars,
@@ -156,16 +169,16 @@ fn render_report(a: &DemoArgs, chain_path: &std::path::Path, quiet: bool) -> Res
         scene_args.fov,
         quiet,
     )?;
-    let dir = a.out.join("report");
+    let dir = a.out.join(folder);
     let description = crate::cmd_compare::describe(&scene_args, &scene);
-    let mut intro = vec![
-        "mipfit demo: the Stanford bunny with vertical stripes (the patent's FIG. 1, 2 and 4), every renderer along a dolly from near to far with a sub-pixel pan at each stop, scored against the supersampled reference (eq. 1).".to_string(),
-    ];
+    let mut intro = vec![format!(
+        "mipfit demo: {what}, every renderer along a dolly from near to far with a sub-pixel pan at each stop, scored against the supersampled reference (eq. 1)."
+    )];
     intro.extend(crate::cmd_compare::intro(&scene_args, &scene));
     let files = mipfit_render::compare::write_comparison(
         &dir,
         &c,
-        "mipfit demo: texture-space lighting on the bunny",
+        &format!("mipfit demo: texture-space lighting on the {mesh}"),
         intro,
         &description,
     )?;

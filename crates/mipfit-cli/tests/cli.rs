@@ -1383,10 +1383,39 @@ fn eval_of_a_chain_of_another_size_is_invalid_input() {
 fn demo_writes_chain_tables_and_previews() {
     let s = Scratch::new();
     let dir = s.out.join("demo");
-    let r = ok(&s.args(&["demo", "--out", "{out}/demo", "--size", "32"]));
+    let r = ok(&s.args(&[
+        "demo",
+        "--out",
+        "{out}/demo",
+        "--size",
+        "32",
+        "--image",
+        "64x64",
+    ]));
     for f in ["stripes.ktx2", "eval.txt", "eval.json"] {
         assert!(dir.join(f).is_file(), "demo wrote no {f}");
     }
+    // The comparison reports: bunny and sphere, each self-contained.
+    for folder in ["report", "report-sphere"] {
+        for f in [
+            "report.html",
+            "side-by-side.png",
+            "sequence.gif",
+            "metrics.json",
+            "summary.txt",
+        ] {
+            assert!(
+                dir.join(folder).join(f).is_file(),
+                "demo wrote no {folder}/{f}"
+            );
+        }
+        let html = std::fs::read_to_string(dir.join(folder).join("report.html")).unwrap();
+        assert!(
+            html.contains("<svg") && !html.contains("src=\"http"),
+            "{folder}: not self-contained"
+        );
+    }
+    assert!(r.stderr.contains("report written to"), "{}", r.stderr);
     let previews = dir.join("previews");
     assert!(previews.is_dir());
     // 32x32: 6 levels, two previews each.
@@ -1418,7 +1447,16 @@ fn demo_writes_chain_tables_and_previews() {
     );
 
     // --quiet: nothing on stderr; the files are replaced, not refused.
-    let q = ok(&s.args(&["--quiet", "demo", "--out", "{out}/demo", "--size", "32"]));
+    let q = ok(&s.args(&[
+        "--quiet",
+        "demo",
+        "--out",
+        "{out}/demo",
+        "--size",
+        "32",
+        "--image",
+        "64x64",
+    ]));
     assert!(
         q.stderr.is_empty(),
         "--quiet printed on stderr: {:?}",
