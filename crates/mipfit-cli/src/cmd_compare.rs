@@ -60,26 +60,30 @@ pub fn variants(base: &RenderOptions, with_feedback: bool) -> Vec<Variant> {
     v
 }
 
-/// Runs a comparison on the CPU renderer with a progress bar.
+/// Runs a comparison with a progress bar, on the CPU renderer or (`gpu`) the GPU renderer.
 pub fn compare_with_progress(
     scene: &Scene,
     variants: &[Variant],
     path: &CameraPath,
     size: (u32, u32),
-    fov: f32,
+    gpu: bool,
     quiet: bool,
 ) -> Result<Comparison, Fail> {
     let total = (path.distances.len() * variants.len()) as u64 * path.frames as u64;
     let pb = frame_bar(total, "compare", quiet);
-    let mut cpu = |s: &Scene, cam: &mipfit_render::camera::Camera, o: &RenderOptions| {
-        let mut cam = *cam;
-        cam.fov_y_deg = fov;
-        render(s, &cam, o)
+    let progress = |done, _| pb.set_position(done);
+    let c = if gpu {
+        let mut g = mipfit_gpu::GpuRenderer::new()?;
+        note(quiet, &format!("compare: on {}", g.adapter_info()));
+        let mut on_gpu =
+            |s: &Scene, cam: &mipfit_render::camera::Camera, o: &RenderOptions| g.render(s, cam, o);
+        run_comparison(scene, variants, path, size, &mut on_gpu, &progress)?
+    } else {
+        let mut cpu =
+            |s: &Scene, cam: &mipfit_render::camera::Camera, o: &RenderOptions| render(s, cam, o);
+        run_comparison(scene, variants, path, size, &mut cpu, &progress)
+            .map_err(|e| Fail::Invalid(e.to_string()))?
     };
-    let c = run_comparison(scene, variants, path, size, &mut cpu, &|done, _| {
-        pb.set_position(done)
-    })
-    .map_err(|e| Fail::Invalid(e.to_string()))?;
     pb.finish_and_clear();
     Ok(c)
 }
@@ -159,6 +163,8 @@ fn check_path(a: &CompareArgs) -> Result<CameraPath, Fail> {
         frames: a.frames,
         pan_step: a.pan_step,
         pan: a.scene.pan,
+        orbit: a.scene.orbit,
+        fov_y_deg: a.scene.fov,
     })
 }
 
@@ -175,7 +181,7 @@ pub fn run(a: &CompareArgs, quiet: bool) -> Result<(), Fail> {
     }
     let scene = a.scene.load_scene(quiet)?;
     let vars = variants(&a.scene.options(Mode::Tsl), a.with_feedback);
-    let c = compare_with_progress(&scene, &vars, &path, a.scene.size, a.scene.fov, quiet)?;
+    let c = compare_with_progress(&scene, &vars, &path, a.scene.size, a.scene.gpu, quiet)?;
     let description = describe(&a.scene, &scene);
     let files = write_comparison(
         &a.output,

@@ -154,6 +154,8 @@ fn render_one(
         frames: 4,
         pan_step: [0.25, 0.125],
         pan: [0.0, 0.0],
+        orbit: scene_args.orbit,
+        fov_y_deg: scene_args.fov,
     };
     let vars =
         crate::cmd_compare::variants(&scene_args.options(mipfit_render::render::Mode::Tsl), true);
@@ -166,7 +168,7 @@ fn render_one(
         &vars,
         &path,
         scene_args.size,
-        scene_args.fov,
+        false,
         quiet,
     )?;
     let dir = a.out.join(folder);

@@ -60,7 +60,13 @@ pub fn run(a: &RenderArgs, quiet: bool) -> Result<(), Fail> {
         quiet,
         &format!("render: {} {}x{}…", opts.mode.name(), cam.width, cam.height),
     );
-    let frame = render(&scene, &cam, &opts).map_err(|e| Fail::Invalid(e.to_string()))?;
+    let frame = if a.scene.gpu {
+        let mut gpu = mipfit_gpu::GpuRenderer::new()?;
+        note(quiet, &format!("render: on {}", gpu.adapter_info()));
+        gpu.render(&scene, &cam, &opts)?
+    } else {
+        render(&scene, &cam, &opts).map_err(|e| Fail::Invalid(e.to_string()))?
+    };
     write_image(&a.output, &frame.image, a.force)?;
     if a.json {
         print(&format!("{}\n", frame_json(&frame, &a.output)))?;

@@ -57,6 +57,21 @@ impl From<IoError> for Fail {
     }
 }
 
+/// GPU failures: the environment (no adapter, device lost, out of memory, timeout) is exit 2,
+/// the request (too large for the device, camera inside the object) exit 3, a validation or
+/// internal error of the GPU stack exit 4.
+impl From<mipfit_gpu::GpuError> for Fail {
+    fn from(e: mipfit_gpu::GpuError) -> Self {
+        use mipfit_gpu::GpuError as G;
+        let text = format!("GPU: {e}");
+        match e {
+            G::Render(_) | G::TooLarge { .. } => Fail::Invalid(text),
+            G::Validation(_) | G::Internal(_) => Fail::Internal(text),
+            _ => Fail::Io(text),
+        }
+    }
+}
+
 impl From<std::io::Error> for Fail {
     fn from(e: std::io::Error) -> Self {
         if e.kind() == std::io::ErrorKind::BrokenPipe {

@@ -10,6 +10,7 @@ mod cmd_eval;
 mod cmd_fit;
 mod cmd_info;
 mod cmd_render;
+mod cmd_view;
 mod exit;
 mod material;
 mod output;
@@ -45,6 +46,8 @@ enum Command {
     Render(cmd_render::RenderArgs),
     /// Every mode along a camera path, scored against the reference: images, GIF, JSON, HTML.
     Compare(cmd_compare::CompareArgs),
+    /// Open a window on a scene rendered on the GPU (orbit, zoom, switch modes).
+    View(cmd_view::ViewArgs),
     /// Run the whole job on a built-in procedural map (vertical stripes, the patent's FIG. 1B).
     Demo(cmd_demo::DemoArgs),
 }
@@ -65,6 +68,7 @@ fn run(cli: Cli) -> Result<(), Fail> {
         Command::Info(a) => cmd_info::run(&a),
         Command::Render(a) => cmd_render::run(&a, cli.quiet),
         Command::Compare(a) => cmd_compare::run(&a, cli.quiet),
+        Command::View(a) => cmd_view::run(&a, cli.quiet),
         Command::Demo(a) => cmd_demo::run(&a, cli.quiet),
     }
 }

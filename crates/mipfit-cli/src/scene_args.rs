@@ -92,6 +92,10 @@ pub struct SceneArgs {
         allow_negative_numbers = true
     )]
     pub fov: f32,
+    /// Orbit the camera about the mesh centre: yaw (about +Y, towards +X) and pitch (up),
+    /// degrees; 0,0 looks along −Z.
+    #[arg(long, value_name = "YAW,PITCH", default_value = "0,0", value_parser = parse_vec2, allow_negative_numbers = true)]
+    pub orbit: [f32; 2],
     /// Direction towards a directional light, view space (repeat for more lights; default
     /// 0.3,0.4,1).
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_negative_numbers = true)]
@@ -125,6 +129,9 @@ pub struct SceneArgs {
     /// Tolerance of the distant level (relative varying specular error).
     #[arg(long, value_name = "T", default_value_t = mipfit_render::distant::DEFAULT_TOLERANCE)]
     pub distant_tolerance: f64,
+    /// Render on the GPU (wgpu: Vulkan, e.g. lavapipe) instead of the CPU; same outputs.
+    #[arg(long)]
+    pub gpu: bool,
     /// Shade every triangle in texture space (no back-face or off-screen culling).
     #[arg(long)]
     pub no_cull: bool,
@@ -262,12 +269,33 @@ impl SceneArgs {
         v
     }
 
-    /// Loads the mesh and the material and assembles the scene.
+    /// The normal texture a glTF mesh's material names, if any.
+    fn mesh_normal_texture(&self) -> Result<Option<PathBuf>, Fail> {
+        let path = Path::new(&self.mesh);
+        let is_gltf = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"));
+        if !is_gltf || builtin_mesh(&self.mesh).is_some() {
+            return Ok(None);
+        }
+        Ok(mipfit_render::mesh::gltf::normal_texture(path)?)
+    }
+
+    /// Loads the mesh and the material and assembles the scene. Without `--chain` or
+    /// `--normal`, a glTF mesh's own normal texture is fitted; a chain whose size differs from
+    /// the normal texture the mesh's material names is refused.
     pub fn load_scene(&self, quiet: bool) -> Result<Scene, Fail> {
         let mesh = self.load_mesh(quiet)?;
+        let expected = self.mesh_normal_texture()?;
+        let own_normal = if self.chain.is_none() && self.normal.is_none() {
+            expected.clone()
+        } else {
+            None
+        };
         let chain = if let Some(path) = &self.chain {
             mipfit_io::read_chain(path)?
-        } else if let Some(normal) = &self.normal {
+        } else if let Some(normal) = self.normal.as_ref().or(own_normal.as_ref()) {
             let level0 = self.material.load(normal, quiet)?;
             note(
                 quiet,
@@ -291,6 +319,23 @@ impl SceneArgs {
                 "give the material: --chain FILE.ktx2 or --normal FILE".into(),
             ));
         };
+        if let Some(tex) = &expected {
+            if let Ok((w, h)) = image::image_dimensions(tex) {
+                let (cw, ch) = (chain.levels[0].width, chain.levels[0].height);
+                if (cw, ch) != (w, h) {
+                    let what = self
+                        .chain
+                        .as_ref()
+                        .or(self.normal.as_ref())
+                        .map_or(String::from("the material"), |p| p.display().to_string());
+                    return Err(Fail::Invalid(format!(
+                        "{what}: the material is {cw}x{ch} but the mesh {} expects its normal texture {} at {w}x{h}",
+                        self.mesh,
+                        tex.display()
+                    )));
+                }
+            }
+        }
         let material = Material::new(&chain, self.distant_tolerance);
         Ok(Scene::new(
             mesh,
@@ -332,15 +377,14 @@ impl SceneArgs {
         Ok(mesh)
     }
 
-    /// Lights in world space (the camera looks along −Z with +Y up, so view and world axes
-    /// agree; kept general through the camera).
+    /// Lights in world space: `--light` is in view space, turned with the camera's orbit.
     pub fn lights_world(&self) -> Vec<Light> {
         let dirs = if self.light.is_empty() {
             vec![DEFAULT_LIGHT]
         } else {
             self.light.clone()
         };
-        let cam = Camera::framing([0.0; 3], 1.0, 2.0, 1, 1);
+        let cam = Camera::orbiting([0.0; 3], 1.0, 2.0, self.orbit, 1, 1);
         dirs.into_iter()
             .map(|d| Light {
                 direction: cam.view_dir_to_world(glam::Vec3::from(d).normalize()),
@@ -359,7 +403,7 @@ impl SceneArgs {
     /// The camera at `distance` radii with this scene's size, field of view and pan.
     pub fn camera(&self, scene: &Scene, distance: f32) -> Camera {
         let (c, r) = scene.mesh.bounding_sphere();
-        let mut cam = Camera::framing(c, r, distance, self.size.0, self.size.1);
+        let mut cam = Camera::orbiting(c, r, distance, self.orbit, self.size.0, self.size.1);
         cam.fov_y_deg = self.fov;
         cam.pan = self.pan;
         cam

@@ -188,3 +188,92 @@ fn bad_render_input_fails_with_one_line_and_writes_nothing() {
         "{leftovers:?}"
     );
 }
+
+/// A glTF mesh names its normal texture: a chain of another size is refused (exit 3, naming
+/// the chain), and without a material the mesh's own texture is fitted.
+#[test]
+fn gltf_material_size_is_checked_and_its_normal_texture_used() {
+    let data = std::env::var_os("MIPFIT_DATA")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| {
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data")
+        });
+    let gltf = data.join("gltf-sample-models/TwoSidedPlane/glTF/TwoSidedPlane.gltf");
+    if !gltf.is_file() {
+        println!("SKIP: {} not found (set MIPFIT_DATA)", gltf.display());
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let c = chain(tmp.path()); // 32x32; the plane's normal texture is 256x256
+    let out = tmp.path().join("o.png");
+    let g = gltf.to_str().unwrap();
+    let (code, _, err) = run(&[
+        "--quiet",
+        "render",
+        "--mesh",
+        g,
+        "--chain",
+        &c,
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 3, "{err}");
+    assert!(
+        err.contains("stripes.ktx2") && err.contains("256x256") && err.lines().count() == 1,
+        "{err}"
+    );
+    assert!(!out.exists());
+    let (code, stdout, err) = run(&[
+        "--quiet",
+        "render",
+        "--mesh",
+        g,
+        "--orbit",
+        "0,60",
+        "--distance",
+        "2",
+        "--size",
+        "32x32",
+        "-o",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert!(j["pixels_covered"].as_u64().unwrap() > 0, "{stdout}");
+}
+
+/// `--gpu` without an adapter: one line, exit 2, nothing written; the CPU path still works.
+#[test]
+fn gpu_without_an_adapter_fails_cleanly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let c = chain(tmp.path());
+    let out = tmp.path().join("o.png");
+    let o = out.to_str().unwrap();
+    let args = [
+        "--quiet", "render", "--gpu", "--mesh", "plane", "--chain", &c, "--size", "16x16", "-o", o,
+    ];
+    let res = Command::new(BIN)
+        .args(args)
+        .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+        .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+        .env("WGPU_BACKEND", "vulkan")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&res.stderr);
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| !l.contains("XDG_RUNTIME_DIR"))
+        .collect();
+    assert_eq!(res.status.code(), Some(2), "{err}");
+    assert_eq!(lines.len(), 1, "{err}");
+    assert!(lines[0].starts_with("mipfit: GPU: no GPU adapter"), "{err}");
+    assert!(!out.exists());
+    let (code, _, err) = run(&args
+        .iter()
+        .filter(|a| **a != "--gpu")
+        .copied()
+        .collect::<Vec<_>>());
+    assert_eq!(code, 0, "{err}");
+    assert!(out.exists());
+}

@@ -8,13 +8,15 @@
 //! shader-cache warm-up, uploads), then N frames (default 5); the table gives the median of
 //! each pass (GPU timestamps when the adapter has them) and of the whole `render` call (wall
 //! clock: CPU work, submission, GPU, read-back of the image), and texels shaded per covered
-//! pixel (the cost of texture-space lighting relative to the screen).
+//! pixel (the cost of texture-space lighting relative to the screen). `--cpu` adds one frame of
+//! the CPU renderer per mode, for scale.
 
 use mipfit_core::procedural::{lobe_map, Pattern};
 use mipfit_core::{build_chain, FitOptions};
 use mipfit_gpu::GpuRenderer;
 use mipfit_render::camera::Camera;
 use mipfit_render::distant::DEFAULT_TOLERANCE;
+use mipfit_render::level::LevelRule;
 use mipfit_render::mesh::builtin_mesh;
 use mipfit_render::render::{Material, Mode, RenderOptions, Scene};
 use mipfit_render::shading::{Light, Surface, DEFAULT_KD, DEFAULT_KS};
@@ -32,12 +34,18 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() {
     let mut frames = 5usize;
+    let mut cpu = false;
     let mut spp = 16u32;
     let (mut width, mut height) = (1920u32, 1080u32);
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
     while i < args.len() {
         let value = args.get(i + 1).cloned().unwrap_or_default();
+        if args[i] == "--cpu" {
+            cpu = true;
+            i += 1;
+            continue;
+        }
         match args[i].as_str() {
             "--frames" => frames = value.parse().expect("--frames N"),
             "--spp" => spp = value.parse().expect("--spp N"),
@@ -46,7 +54,7 @@ fn main() {
                 width = w.parse().expect("width");
                 height = h.parse().expect("height");
             }
-            other => panic!("unknown argument {other} (--frames N, --spp N, --size WxH)"),
+            other => panic!("unknown argument {other} (--frames N, --spp N, --size WxH, --cpu)"),
         }
         i += 2;
     }
@@ -93,8 +101,8 @@ fn main() {
         if gpu.has_timestamps() { "GPU timestamps" } else { "CPU submit+wait" }
     );
     println!();
-    println!("| mode | m | lit level | passes (median ms) | frame ms (median, wall) | texels shaded | texels / covered pixel |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| mode | m | lit level | passes (median ms) | frame ms (median, wall) | texels shaded | texels / covered pixel | CPU renderer ms (1 frame, --cpu) |");
+    println!("|---|---|---|---|---|---|---|---|");
     let cases = [
         (Mode::Reference, Filter::Trilinear),
         (Mode::ScreenLinear, Filter::Trilinear),
@@ -104,11 +112,16 @@ fn main() {
         (Mode::Tsl, Filter::Anisotropic(16)),
         (Mode::TslFull, Filter::Trilinear),
     ];
-    for (mode, filter) in cases {
+    let cases = cases
+        .into_iter()
+        .map(|(m, f)| (m, f, LevelRule::Bound))
+        .chain([(Mode::Tsl, Filter::Trilinear, LevelRule::Feedback)]);
+    for (mode, filter, level_rule) in cases {
         let opts = RenderOptions {
             mode,
             spp,
             filter,
+            level_rule,
             ..RenderOptions::default()
         };
         let warm = gpu.render(&scene, &cam, &opts).expect("render");
@@ -127,11 +140,14 @@ fn main() {
             }
         }
         let s = &warm.stats;
-        let label = match (mode, filter) {
+        let mut label = match (mode, filter) {
             (Mode::Reference, _) => format!("reference (spp {spp})"),
             (m, Filter::Anisotropic(n)) => format!("{} aniso {n}", m.name()),
             (m, _) => m.name().to_string(),
         };
+        if level_rule == LevelRule::Feedback {
+            label.push_str(", feedback rule");
+        }
         let passes: Vec<String> = passes
             .into_iter()
             .map(|(n, v)| format!("{n} {:.2}", median(v)))
@@ -141,8 +157,15 @@ fn main() {
         } else {
             0.0
         };
+        let cpu_ms = if cpu {
+            let t = Instant::now();
+            mipfit_render::render::render(&scene, &cam, &opts).expect("CPU render");
+            format!("{:.0}", t.elapsed().as_secs_f64() * 1e3)
+        } else {
+            "–".to_string()
+        };
         println!(
-            "| {label}{} | {} | {} | {} | {:.1} | {} | {:.3} |",
+            "| {label}{} | {} | {} | {} | {:.1} | {} | {:.3} | {cpu_ms} |",
             if s.shaded_as != s.mode {
                 format!(" (as {})", s.shaded_as)
             } else {

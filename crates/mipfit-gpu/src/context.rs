@@ -67,7 +67,7 @@ impl Gpu {
         });
         let adapter = adapters
             .into_iter()
-            .find(|a| suitable(a))
+            .find(suitable)
             .ok_or(GpuError::NoAdapter)?;
         let features = REQUIRED_FEATURES | (adapter.features() & OPTIONAL_FEATURES);
         let limits = adapter.limits();
@@ -193,7 +193,7 @@ impl Gpu {
     /// Fails with [`GpuError::TooLarge`] when a storage buffer of `bytes` exceeds the binding
     /// or buffer size limits.
     pub fn check_storage_size(&self, what: &str, bytes: u64) -> Result<(), GpuError> {
-        let binding = self.limits.max_storage_buffer_binding_size as u64;
+        let binding = self.limits.max_storage_buffer_binding_size;
         if bytes > binding {
             return Err(GpuError::TooLarge {
                 what: what.to_string(),

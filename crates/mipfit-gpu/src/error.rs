@@ -20,9 +20,13 @@ pub enum GpuError {
     /// A texture, target or buffer exceeds a device limit; `what` names it and the limit.
     #[error("{what} is {size}, above the device limit {limit_name} = {limit}")]
     TooLarge {
+        /// What exceeds the limit (with its size).
         what: String,
+        /// The size compared with the limit.
         size: u64,
+        /// The limit's name (`max_texture_dimension_2d`, `max_buffer_size`, …).
         limit_name: &'static str,
+        /// The limit's value.
         limit: u64,
     },
     /// The frame cannot be rendered (camera inside the object, bad `spp`, empty image): the same

@@ -25,6 +25,9 @@ use crate::uniforms::JfaUniforms;
 use wgpu::BufferBindingType as B;
 use wgpu::ShaderStages as S;
 
+/// Side of the square workgroups of `gutter.wgsl` (16 × 16: llvmpipe pays per workgroup).
+const WORKGROUP: u32 = 16;
+
 /// Most jump-flood dispatches (init, steps, resolve) a texture up to 2^30 texels wide needs.
 const MAX_DISPATCHES: u64 = 40;
 
@@ -126,6 +129,14 @@ impl GutterPass {
         counters: &wgpu::Buffer,
     ) -> Result<(), GpuError> {
         let texels = w as u64 * h as u64;
+        if w > 0xffff || h > 0xffff {
+            return Err(GpuError::TooLarge {
+                what: format!("the lit level ({w}×{h}) for the gutter's packed coordinates"),
+                size: w.max(h) as u64,
+                limit_name: "65535 (16-bit packed seed coordinates)",
+                limit: 0xffff,
+            });
+        }
         gpu.check_storage_size("the gutter's seed buffer", texels * 4)?;
         if !matches!(&self.buffers, Some((cap, _)) if *cap >= texels) {
             let make = |label| {
@@ -151,8 +162,7 @@ impl GutterPass {
         {
             let u = JfaUniforms {
                 size: [w, h],
-                step: k,
-                _pad: 0,
+                step: [k % w, k % h],
             };
             let at = i * self.stride as usize;
             data[at..at + std::mem::size_of::<JfaUniforms>()]
@@ -211,7 +221,7 @@ impl GutterPass {
                 resource: wgpu::BindingResource::TextureView(level),
             }],
         });
-        let groups = (w.div_ceil(8), h.div_ceil(8));
+        let groups = (w.div_ceil(WORKGROUP), h.div_ceil(WORKGROUP));
         let off = |i: usize| (i as u64 * self.stride) as u32;
         let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("gutter"),

@@ -7,19 +7,19 @@
 //!
 //! 1. **Host decisions, shared with the CPU crate.** Level selection
 //!    ([`mipfit_render::level::select_level`], or the feedback rule: a GPU pre-pass and a
-//!    4-byte read-back, [`feedback`]), the distant-level switch (`tsl` at `m ≥ D` renders as
+//!    4-byte read-back, `src/feedback.rs`), the distant-level switch (`tsl` at `m ≥ D` renders as
 //!    `screen-fitted`), texture-space culling ([`mipfit_render::tsl::culled`]), the reference's
 //!    sub-sample offsets ([`mipfit_render::render::stratified_pattern`]).
-//! 2. **Texture-space lighting** ([`tsl_lighting`]): the mesh rasterized at its UVs into level
-//!    `m` of the lit texture ([`lit`]), each texel shading its own lobe of level `m` with eq. 5
+//! 2. **Texture-space lighting** (`src/tsl_lighting.rs`): the mesh rasterized at its UVs into level
+//!    `m` of the lit texture (`src/lit.rs`), each texel shading its own lobe of level `m` with eq. 5
 //!    (`shaders/brdf.wgsl`, a line-for-line mirror of `mipfit_render::shading`).
-//! 3. **Gutter** ([`gutter`]): a jump flood fills every uncovered texel from a nearest covered one.
-//! 4. **MIP** ([`mipgen`]): levels `m + 1 …` box-filtered with the CPU's exact weights.
-//! 5. **Screen** ([`screen`]): the lit chain (`tsl`, `tsl-full`) or the lobe chain
+//! 3. **Gutter** (`src/gutter.rs`): a jump flood fills every uncovered texel from a nearest covered one.
+//! 4. **MIP** (`src/mipgen.rs`): levels `m + 1 …` box-filtered with the CPU's exact weights.
+//! 5. **Screen** (`src/screen.rs`): the lit chain (`tsl`, `tsl-full`) or the lobe chain
 //!    (`screen-linear`, `screen-fitted`) sampled with hardware trilinear or anisotropic
-//!    filtering; or the **reference** ([`reference`]): one pass per sub-sample, accumulated.
-//! 6. **Read-back** ([`renderer`]): radiance, coverage and λ per pixel, the TSL counters, and
-//!    per-pass times ([`timing`]: timestamp queries, or CPU time of submit + wait).
+//!    filtering; or the **reference** (`src/reference.rs`): one pass per sub-sample, accumulated.
+//! 6. **Read-back** (`src/renderer.rs`): radiance, coverage and λ per pixel, the TSL counters, and
+//!    per-pass times (`src/timing.rs`: timestamp queries, or CPU time of submit + wait).
 //!
 //! Every GPU failure is a [`GpuError`] (error scopes, a poll timeout, device-lost and
 //! uncaptured-error handlers): an error, never a hang. [`viewer`] shows it all in a window.
@@ -58,23 +58,27 @@
 //! println!("{:?}", gpu.last_pass_times());
 //! ```
 
-pub mod context;
+#![warn(missing_docs)]
+
+mod context;
 pub mod error;
-pub mod feedback;
-pub mod gutter;
-pub mod lit;
-pub mod mipgen;
-pub mod projection;
-pub mod reference;
-pub mod renderer;
-pub mod resources;
-pub mod screen;
+mod feedback;
+mod gutter;
+mod lit;
+mod mipgen;
+mod projection;
+mod reference;
+mod renderer;
+mod resources;
+mod screen;
 pub mod shaders;
-pub mod timing;
-pub mod tsl_lighting;
+mod timing;
+mod tsl_lighting;
 pub mod uniforms;
 pub mod viewer;
 
+/// Adapter requirements and the default frame timeout.
+pub use context::{DEFAULT_TIMEOUT, OPTIONAL_FEATURES, REQUIRED_FEATURES};
 pub use error::GpuError;
 pub use renderer::GpuRenderer;
 pub use viewer::{run_viewer, ViewerOptions};

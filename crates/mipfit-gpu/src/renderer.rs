@@ -874,7 +874,7 @@ impl Targets {
                     store: wgpu::StoreOp::Store,
                 },
             })],
-            depth_stencil_attachment: depth.then(|| wgpu::RenderPassDepthStencilAttachment {
+            depth_stencil_attachment: depth.then_some(wgpu::RenderPassDepthStencilAttachment {
                 view: &self.depth_view,
                 depth_ops: Some(wgpu::Operations {
                     load: wgpu::LoadOp::Clear(0.0),

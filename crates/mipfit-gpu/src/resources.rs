@@ -157,9 +157,6 @@ pub fn index_buffer(gpu: &Gpu, label: &str, indices: &[u32]) -> wgpu::Buffer {
 /// One lobe chain as the two textures of the module doc.
 pub struct ChainTextures {
     pub fingerprint: u64,
-    pub width0: u32,
-    pub height0: u32,
-    pub levels: u32,
     /// (nx, ny, nz, k), all levels.
     pub a: wgpu::TextureView,
     /// p, all levels.
@@ -232,9 +229,6 @@ impl ChainTextures {
         }
         Ok(ChainTextures {
             fingerprint,
-            width0: w0,
-            height0: h0,
-            levels,
             a: ta.create_view(&Default::default()),
             p: tp.create_view(&Default::default()),
         })

@@ -240,6 +240,5 @@ mod tests {
         assert_eq!(uv_offsets([0.0, 1.0, 0.0, 1.0]), ([0, 0], 1, 1));
         assert_eq!(uv_offsets([0.0, 1.999, 0.0, 1.0]), ([-1, 0], 2, 1));
         assert_eq!(uv_offsets([-0.5, 0.5, 0.25, 0.75]), ([0, 0], 2, 1));
-        assert_eq!(uv_offsets([-0.5, 0.5, 0.25, 0.75]).0, [0, 0]);
     }
 }

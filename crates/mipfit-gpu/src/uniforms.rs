@@ -2,6 +2,9 @@
 //! mip-generation tap table), and their layouts for the test that checks them against naga's
 //! reflection of the WGSL (`tests/layout.rs`): sizes and field offsets must agree exactly, and
 //! field names are the WGSL names.
+//!
+//! Fields are documented where they are declared, in the WGSL.
+#![allow(missing_docs)]
 
 use crate::shaders::Shader;
 use bytemuck::{Pod, Zeroable};
@@ -46,8 +49,8 @@ pub struct TslUniforms {
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct JfaUniforms {
     pub size: [u32; 2],
-    pub step: u32,
-    pub _pad: u32,
+    /// The step modulo the size on each axis.
+    pub step: [u32; 2],
 }
 
 /// `MipUniforms` of `mipgen.wgsl`.
@@ -148,7 +151,7 @@ pub fn layouts() -> Vec<StructLayout> {
                 depth_scale
             }
         ),
-        layout!(Shader::Gutter, JfaUniforms { size, step, _pad }),
+        layout!(Shader::Gutter, JfaUniforms { size, step }),
         layout!(Shader::Mipgen, MipUniforms { coarse_size, _pad }),
         layout!(Shader::Mipgen, Tap { index, weight }),
         layout!(

@@ -35,8 +35,9 @@ pub struct ViewerOptions {
     pub frames: Option<u32>,
     /// Write the last frame as PNG (sRGB, as `mipfit render`).
     pub screenshot: Option<PathBuf>,
-    /// Window size in pixels (default 800 × 600).
+    /// Window width in pixels (default 800).
     pub width: u32,
+    /// Window height in pixels (default 600).
     pub height: u32,
     /// Initial camera distance in bounding-sphere radii (default 3).
     pub distance: f32,

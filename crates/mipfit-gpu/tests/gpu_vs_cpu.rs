@@ -200,7 +200,7 @@ fn plane_tsl() {
 
 #[test]
 fn plane_tsl_aniso16() {
-    // Measured 0.0057.
+    // Measured 0.0059.
     check(Case {
         name: "plane-tsl-aniso16",
         distance: 5.0,
@@ -342,13 +342,13 @@ fn sphere_tsl_full() {
 
 #[test]
 fn plane_tsl_feedback() {
-    // Oblique plane, 5 radii: measured m 1 on both. Measured FLIP 0.00xx.
+    // Oblique plane, 5 radii: m = 1 on both. Measured FLIP 0.0003.
     check(Case {
         name: "plane-tsl-feedback",
         distance: 5.0,
         mode: Mode::Tsl,
         rule: LevelRule::Feedback,
-        threshold: 0.05,
+        threshold: 0.002,
         shaded_as: "tsl",
         lit_level: Some(1),
         ..BASE
@@ -357,12 +357,12 @@ fn plane_tsl_feedback() {
 
 #[test]
 fn sphere_tsl_feedback() {
-    // Measured FLIP 0.00xx.
+    // Measured FLIP 0.0012.
     check(Case {
         name: "sphere-tsl-feedback",
         mode: Mode::Tsl,
         rule: LevelRule::Feedback,
-        threshold: 0.05,
+        threshold: 0.005,
         shaded_as: "tsl",
         lit_level: Some(0),
         ..SPHERE

@@ -54,7 +54,7 @@ fn start_xvfb() -> Option<(Xvfb, u32)> {
 
 fn skip(why: &str) {
     assert!(!common::require_gpu(), "{why} and MIPFIT_REQUIRE_GPU=1");
-    println!("SKIP: {why} (set MIPFIT_REQUIRE_GPU=1 to fail)");
+    common::skip_line(why);
 }
 
 #[test]

@@ -41,6 +41,31 @@ impl Camera {
         }
     }
 
+    /// [`Camera::framing`] orbited about the centre: `orbit = [yaw, pitch]` in degrees (yaw
+    /// turns the eye about +Y from the +Z side towards +X, pitch raises it towards +Y; at
+    /// `[0, 0]` this is `framing`). The up vector stays +Y, or +Z looking straight down/up.
+    pub fn orbiting(
+        centre: [f32; 3],
+        radius: f32,
+        distance: f32,
+        orbit: [f32; 2],
+        width: u32,
+        height: u32,
+    ) -> Self {
+        let mut cam = Camera::framing(centre, radius, distance, width, height);
+        let (yaw, pitch) = (orbit[0].to_radians(), orbit[1].to_radians());
+        let dir = Vec3::new(
+            yaw.sin() * pitch.cos(),
+            pitch.sin(),
+            yaw.cos() * pitch.cos(),
+        );
+        cam.eye = cam.target + dir * (distance * radius);
+        if pitch.cos().abs() < 1.0e-4 {
+            cam.up = Vec3::new(-yaw.sin(), 0.0, -yaw.cos()) * pitch.sin().signum();
+        }
+        cam
+    }
+
     /// Rows of the world-to-view rotation: view axes `x` (right), `y` (up), `z` (backwards).
     pub fn axes(&self) -> Mat3 {
         let back = (self.eye - self.target).normalize();

@@ -24,6 +24,10 @@ pub struct CameraPath {
     pub pan_step: [f32; 2],
     /// Pan of the first frame, pixels.
     pub pan: [f32; 2],
+    /// Camera orbit `[yaw, pitch]` in degrees ([`Camera::orbiting`]).
+    pub orbit: [f32; 2],
+    /// Vertical field of view, degrees.
+    pub fov_y_deg: f32,
 }
 
 /// A geometric dolly of `stops` distances from `near` to `far`.
@@ -106,7 +110,8 @@ pub fn path_camera(
     size: (u32, u32),
 ) -> Camera {
     let (c, r) = scene.mesh.bounding_sphere();
-    let mut cam = Camera::framing(c, r, distance, size.0, size.1);
+    let mut cam = Camera::orbiting(c, r, distance, path.orbit, size.0, size.1);
+    cam.fov_y_deg = path.fov_y_deg;
     cam.pan = [
         path.pan[0] + path.pan_step[0] * t as f32,
         path.pan[1] + path.pan_step[1] * t as f32,

@@ -13,8 +13,15 @@
 @group(1) @binding(0) var lobe_a: texture_2d<f32>;
 @group(1) @binding(1) var lobe_p: texture_2d<f32>;
 
+// n·⌊x/n⌋ subtracted in float (exact for |x| < 2^24), then one correction either way: integer
+// `%` is scalar in software rasterizers such as llvmpipe.
+fn wrap(x: i32, n: i32) -> i32 {
+    let q = x - n * i32(floor(f32(x) / f32(n)));
+    return select(select(q, q - n, q >= n), q + n, q < 0);
+}
+
 fn fetch(x: i32, y: i32, size: vec2<i32>) -> Lobe {
-    let q = vec2<i32>(((x % size.x) + size.x) % size.x, ((y % size.y) + size.y) % size.y);
+    let q = vec2<i32>(wrap(x, size.x), wrap(y, size.y));
     let a = textureLoad(lobe_a, q, 0);
     return Lobe(a.xyz, a.w, textureLoad(lobe_p, q, 0).x);
 }

@@ -99,10 +99,20 @@ pub fn renderer() -> Option<MutexGuard<'static, GpuRenderer>> {
         Some(m) => Some(m.lock().unwrap_or_else(|e| e.into_inner())),
         None => {
             assert!(!require_gpu(), "no GPU adapter and MIPFIT_REQUIRE_GPU=1");
-            println!("SKIP: no GPU adapter (set MIPFIT_REQUIRE_GPU=1 to fail)");
+            skip_line("no GPU adapter");
             None
         }
     }
+}
+
+/// Prints `SKIP: <why> (set MIPFIT_REQUIRE_GPU=1 to fail)` straight to stderr (the test
+/// harness captures `println!` of passing tests; this line must show).
+pub fn skip_line(why: &str) {
+    use std::io::Write;
+    let _ = writeln!(
+        std::io::stderr(),
+        "SKIP: {why} (set MIPFIT_REQUIRE_GPU=1 to fail)"
+    );
 }
 
 /// `target/gpu-test-failures/` of the workspace.

@@ -501,3 +501,53 @@ fn read_all<T>(
     }
     Ok(values)
 }
+
+/// The normal texture the glTF file's materials use, as a file path (the first material that
+/// has one, its image given by URI; embedded or data-URI images give `None`).
+///
+/// Used to check that a parameter chain has the size the mesh's material expects, and to fit
+/// the material's own normal map when no other is given.
+///
+/// # Errors
+/// As the loader: [`IoError::Io`] for an unreadable file, [`IoError::Decode`] for invalid
+/// JSON/GLB.
+pub fn normal_texture(path: &Path) -> Result<Option<std::path::PathBuf>, IoError> {
+    let bytes = std::fs::read(path).map_err(|e| IoError::Io {
+        path: path.to_path_buf(),
+        op: "read",
+        error: e,
+    })?;
+    let (document, _) = parse_document(&bytes, path)?;
+    for material in document.materials() {
+        if let Some(normal) = material.normal_texture() {
+            if let ::gltf::image::Source::Uri { uri, .. } = normal.texture().source().source() {
+                if uri.starts_with("data:") {
+                    return Ok(None);
+                }
+                let dir = path.parent().unwrap_or(Path::new("."));
+                return Ok(Some(dir.join(percent_decode(uri))));
+            }
+            return Ok(None);
+        }
+    }
+    Ok(None)
+}
+
+/// Decodes `%XX` escapes of a URI path (glTF image URIs are URI-encoded).
+fn percent_decode(uri: &str) -> String {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' && i + 2 < bytes.len() {
+            if let Ok(v) = u8::from_str_radix(&uri[i + 1..i + 3], 16) {
+                out.push(v);
+                i += 3;
+                continue;
+            }
+        }
+        out.push(bytes[i]);
+        i += 1;
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
