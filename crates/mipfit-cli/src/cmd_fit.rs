@@ -118,7 +118,8 @@ pub fn fit_options(a: &FitArgs) -> FitOptions {
 }
 
 /// Fits `level0` (moved into the chain as its level 0, so a large map is held once) with a
-/// progress bar; returns the chain, the reports and the seconds taken.
+/// progress bar, and records the chain's distant level in its metadata; returns the chain, the
+/// reports and the seconds the fit took.
 pub fn fit_with_progress(
     level0: LobeMap,
     opts: &FitOptions,
@@ -130,9 +131,20 @@ pub fn fit_with_progress(
         quiet,
     );
     let t = Instant::now();
-    let (chain, reports) = build_chain_owned(level0, opts, &|n| pb.inc(n));
+    let (mut chain, reports) = build_chain_owned(level0, opts, &|n| pb.inc(n));
     pb.finish_and_clear();
-    (chain, reports, t.elapsed().as_secs_f64())
+    let seconds = t.elapsed().as_secs_f64();
+    // The distant level is a property of the texture (the patent computes it offline): store it
+    // in the chain's metadata so that renderers read it instead of recomputing it.
+    let distant = mipfit_render::distant::distant_level(
+        &mipfit_render::texture::lobe_chain(&chain),
+        mipfit_render::distant::DEFAULT_TOLERANCE,
+    );
+    chain
+        .info
+        .extra
+        .extend(mipfit_render::distant::to_metadata(&distant));
+    (chain, reports, seconds)
 }
 
 fn check_output(out: &Path, a: &FitArgs) -> Result<(), Fail> {

@@ -52,7 +52,7 @@ impl LobeMap {
 }
 
 /// How the chain was made: written into the KTX2 key/value data.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct ChainInfo {
     /// Method name: `fit`, `linear`, `toksvig`, `vmf`, `clean`.
     pub method: String,
@@ -62,6 +62,11 @@ pub struct ChainInfo {
     pub input_convention: String,
     /// Free-form description of the power source, e.g. `power=64` or `roughness-map=r.png`.
     pub power_source: String,
+    /// Further facts about the chain as `(name, value)`, written as the KTX2 keys
+    /// `mipfit.<name>` (sorted with the others) and read back from any `mipfit.*` key not
+    /// listed above — e.g. the distant level the CLI computes at fit time
+    /// (`distantLevel`, `distantTolerance`, `aliasing`).
+    pub extra: Vec<(String, String)>,
 }
 
 /// A full MIP chain of lobe parameters. `levels[0]` is the decoded input.

@@ -412,24 +412,7 @@ impl GpuRenderer {
             Mode::Tsl if selection.level >= distant => Mode::ScreenFitted,
             m => m,
         };
-        let mut stats = FrameStats {
-            mode: opts.mode.name(),
-            shaded_as: shaded_as.name(),
-            level_m: selection.level,
-            lambda_min: selection.lambda_min,
-            level_rule: opts.level_rule.name(),
-            level_bound: bound_level,
-            lit_level: None,
-            distant_level: distant,
-            texels_shaded: 0,
-            gutter_texels: 0,
-            overlapping_texels: 0,
-            pixels_covered: 0,
-            screen_shades: 0,
-            finest_level_read: None,
-            lambda_read_min: None,
-            seconds: 0.0,
-        };
+        let mut stats = FrameStats::start(opts, selection, bound_level, distant);
 
         // The chain this mode reads (uploaded when its content changed). The uploads are queue
         // writes, ordered before the next submission.

@@ -59,6 +59,7 @@ fn main() {
             error_integral: "none".into(),
             input_convention: "normal-y=up".into(),
             power_source: "synthetic".into(),
+            extra: Vec::new(),
         },
     };
     match mipfit_io::write_chain(&path, &chain, true) {

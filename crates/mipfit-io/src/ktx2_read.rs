@@ -783,6 +783,18 @@ fn decode_chain(bytes: &[u8], k_bytes: Option<&[u8]>) -> Result<ParamChain, Chai
         error_integral: text("mipfit.error"),
         input_convention: text("mipfit.input"),
         power_source: text("mipfit.power"),
+        extra: info
+            .key_values
+            .iter()
+            .filter_map(|(k, v)| {
+                let name = k.strip_prefix("mipfit.")?;
+                if crate::ktx2_write::RESERVED_KEYS.contains(&name) {
+                    return None;
+                }
+                let v = std::str::from_utf8(v.strip_suffix(&[0]).unwrap_or(v)).ok()?;
+                Some((name.to_string(), v.to_string()))
+            })
+            .collect(),
     };
     let ks = info.value("mipfit.ks");
     let uniform_k = match ks {

@@ -133,7 +133,12 @@ pub fn encode_chain_ktx2(chain: &ParamChain) -> Vec<u8> {
         None => KS_PER_TEXEL.to_string(),
     };
     let info = &chain.info;
-    let kv = vec![
+    let extra_keys: Vec<String> = info
+        .extra
+        .iter()
+        .map(|(k, _)| format!("mipfit.{k}"))
+        .collect();
+    let mut kv = vec![
         ("mipfit.error", info.error_integral.clone()),
         ("mipfit.input", info.input_convention.clone()),
         ("mipfit.ks", ks),
@@ -141,6 +146,11 @@ pub fn encode_chain_ktx2(chain: &ParamChain) -> Vec<u8> {
         ("mipfit.power", info.power_source.clone()),
         ("mipfit.version", env!("CARGO_PKG_VERSION").to_string()),
     ];
+    for (key, (name, value)) in extra_keys.iter().zip(&info.extra) {
+        if !RESERVED_KEYS.contains(&name.as_str()) {
+            kv.push((key.as_str(), value.clone()));
+        }
+    }
     let first = &chain.levels[0];
     encode(
         Format::R32G32B32A32_SFLOAT,
@@ -150,6 +160,9 @@ pub fn encode_chain_ktx2(chain: &ParamChain) -> Vec<u8> {
         kv,
     )
 }
+
+/// The `mipfit.*` keys the writer sets itself; an `extra` entry of the same name is ignored.
+pub const RESERVED_KEYS: [&str; 6] = ["error", "input", "ks", "method", "power", "version"];
 
 /// Encodes the per-texel `k` of a chain as a KTX2 file, vkFormat 100 (`R32_SFLOAT`), same
 /// layout as [`encode_chain_ktx2`].

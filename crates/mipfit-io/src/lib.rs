@@ -37,6 +37,7 @@
 //!         error_integral: "none".into(),
 //!         input_convention: "normal-y=up".into(),
 //!         power_source: "power=64".into(),
+//!         extra: vec![],
 //!     },
 //! };
 //! let bytes = encode_chain_ktx2(&chain);

@@ -151,3 +151,55 @@ fn varying_error(lobes: &Level<5>, lit: &Level<1>, h: Vec3) -> (f64, f64) {
     let n = 2.0 * w as f64 * hgt as f64;
     ((se2 - se * se / n).max(0.0), sg2)
 }
+
+/// Names of the chain metadata ([`mipfit_core::ChainInfo::extra`], KTX2 keys `mipfit.<name>`)
+/// that carry the distant level computed at fit time.
+pub const KEY_LEVEL: &str = "distantLevel";
+pub const KEY_TOLERANCE: &str = "distantTolerance";
+pub const KEY_ALIASING: &str = "aliasing";
+
+/// The distant level as chain metadata entries (`mipfit fit` writes them, so that renderers
+/// need not recompute it: the patent's "per texture", offline).
+pub fn to_metadata(d: &DistantLevel) -> Vec<(String, String)> {
+    vec![
+        (
+            KEY_ALIASING.to_string(),
+            d.aliasing
+                .iter()
+                .map(|a| format!("{a:.6e}"))
+                .collect::<Vec<_>>()
+                .join(","),
+        ),
+        (KEY_LEVEL.to_string(), d.level.to_string()),
+        (KEY_TOLERANCE.to_string(), d.tolerance.to_string()),
+    ]
+}
+
+/// The distant level stored in a chain's metadata, if it was computed with `tolerance` for a
+/// chain of `levels` levels; `None` otherwise (absent, other tolerance, malformed).
+pub fn from_metadata(
+    extra: &[(String, String)],
+    levels: usize,
+    tolerance: f64,
+) -> Option<DistantLevel> {
+    let get = |k: &str| extra.iter().find(|(n, _)| n == k).map(|(_, v)| v.as_str());
+    let stored_tolerance: f64 = get(KEY_TOLERANCE)?.parse().ok()?;
+    if stored_tolerance != tolerance {
+        return None;
+    }
+    let level: u32 = get(KEY_LEVEL)?.parse().ok()?;
+    let aliasing: Vec<f64> = get(KEY_ALIASING)?
+        .split(',')
+        .map(|s| {
+            s.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite() && *v >= 0.0)
+        })
+        .collect::<Option<Vec<_>>>()?;
+    (aliasing.len() == levels && level as usize <= levels).then_some(DistantLevel {
+        level,
+        tolerance,
+        aliasing,
+    })
+}

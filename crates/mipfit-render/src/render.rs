@@ -76,7 +76,8 @@ pub struct Material {
 
 impl Material {
     /// Prepares a material from a fitted parameter chain: builds its linear chain (eq. 2) from
-    /// level 0 and computes the distant level with tolerance `tolerance`.
+    /// level 0 and takes the distant level for tolerance `tolerance` from the chain's metadata
+    /// ([`crate::distant::from_metadata`]) or computes it.
     pub fn new(chain: &ParamChain, tolerance: f64) -> Material {
         let linear_opts = FitOptions {
             method: Method::Linear,
@@ -84,7 +85,10 @@ impl Material {
         };
         let (linear, _) = build_chain(&chain.levels[0], &linear_opts, &|_| {});
         let fitted = lobe_chain(chain);
-        let distant = distant_level(&fitted, tolerance);
+        // The distant level `mipfit fit` stored, when it used this tolerance; else computed.
+        let distant =
+            crate::distant::from_metadata(&chain.info.extra, fitted.levels.len(), tolerance)
+                .unwrap_or_else(|| distant_level(&fitted, tolerance));
         Material {
             fitted,
             linear: lobe_chain(&linear),
@@ -188,6 +192,41 @@ pub struct FrameStats {
     pub seconds: f64,
 }
 
+impl FrameStats {
+    /// The statistics of a frame before any pass ran: the mode, the level selection, the
+    /// distant level, and what the mode is rendered as (`tsl` becomes `screen-fitted` at
+    /// `m ≥ D`). Shared by the CPU and GPU renderers.
+    pub fn start(
+        opts: &RenderOptions,
+        selection: LevelSelection,
+        bound_level: u32,
+        distant_level: u32,
+    ) -> FrameStats {
+        let shaded_as = match opts.mode {
+            Mode::Tsl if selection.level >= distant_level => Mode::ScreenFitted,
+            m => m,
+        };
+        FrameStats {
+            mode: opts.mode.name(),
+            shaded_as: shaded_as.name(),
+            level_m: selection.level,
+            lambda_min: selection.lambda_min,
+            level_rule: opts.level_rule.name(),
+            level_bound: bound_level,
+            lit_level: None,
+            distant_level,
+            texels_shaded: 0,
+            gutter_texels: 0,
+            overlapping_texels: 0,
+            pixels_covered: 0,
+            screen_shades: 0,
+            finest_level_read: None,
+            lambda_read_min: None,
+            seconds: 0.0,
+        }
+    }
+}
+
 /// A rendered frame.
 #[derive(Clone, Debug)]
 pub struct Frame {
@@ -283,24 +322,7 @@ pub fn render(scene: &Scene, cam: &Camera, opts: &RenderOptions) -> Result<Frame
             }
         }
     };
-    let mut stats = FrameStats {
-        mode: opts.mode.name(),
-        shaded_as: opts.mode.name(),
-        level_m: selection.level,
-        lambda_min: selection.lambda_min,
-        level_rule: opts.level_rule.name(),
-        level_bound: bound_level,
-        lit_level: None,
-        distant_level: distant,
-        texels_shaded: 0,
-        gutter_texels: 0,
-        overlapping_texels: 0,
-        pixels_covered: 0,
-        screen_shades: 0,
-        finest_level_read: None,
-        lambda_read_min: None,
-        seconds: 0.0,
-    };
+    let mut stats = FrameStats::start(opts, selection, bound_level, distant);
     let (pixels, covered) = match opts.mode {
         Mode::Reference => render_reference(scene, cam, &projected, opts.spp, &mut stats)?,
         Mode::ScreenLinear => screen_direct(
@@ -319,17 +341,14 @@ pub fn render(scene: &Scene, cam: &Camera, opts: &RenderOptions) -> Result<Frame
             opts.filter,
             &mut stats,
         ),
-        Mode::Tsl if selection.level >= distant => {
-            stats.shaded_as = Mode::ScreenFitted.name();
-            screen_direct(
-                scene,
-                cam,
-                &visibility,
-                &material.fitted,
-                opts.filter,
-                &mut stats,
-            )
-        }
+        Mode::Tsl if selection.level >= distant => screen_direct(
+            scene,
+            cam,
+            &visibility,
+            &material.fitted,
+            opts.filter,
+            &mut stats,
+        ),
         Mode::Tsl => screen_tsl(scene, cam, &visibility, selection, opts, &mut stats),
         Mode::TslFull => {
             let full = LevelSelection {

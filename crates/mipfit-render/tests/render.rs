@@ -348,3 +348,31 @@ fn camera_inside_the_object_is_an_error() {
     cam.target = glam::Vec3::new(0.0, 0.0, -1.0);
     assert!(render(&s, &cam, &RenderOptions::default()).is_err());
 }
+
+/// `mipfit fit` stores the distant level in the chain's metadata; it survives KTX2 and is used
+/// when the tolerance matches, and recomputed when it does not.
+#[test]
+fn distant_level_round_trips_through_chain_metadata() {
+    use mipfit_render::distant::{distant_level, from_metadata, to_metadata};
+    let mut chain = stripes_chain().clone();
+    let computed = distant_level(&mipfit_render::texture::lobe_chain(&chain), 0.05);
+    chain.info.extra = to_metadata(&computed);
+    let bytes = mipfit_io::encode_chain_ktx2(&chain);
+    let back = mipfit_io::decode_chain_ktx2(&bytes).unwrap();
+    assert_eq!(back.info.extra, chain.info.extra);
+    let stored = from_metadata(&back.info.extra, back.levels.len(), 0.05).expect("stored");
+    assert_eq!(stored.level, computed.level);
+    for (a, b) in stored.aliasing.iter().zip(&computed.aliasing) {
+        assert!((a - b).abs() <= 1e-6 * b.max(1e-12), "{a} vs {b}");
+    }
+    assert!(from_metadata(&back.info.extra, back.levels.len(), 0.1).is_none());
+    // A forged value is used as stored (the renderer trusts its chain) and visible in frames.
+    let mut forged = back.clone();
+    for (k, v) in &mut forged.info.extra {
+        if k == "distantLevel" {
+            *v = "1".into();
+        }
+    }
+    assert_eq!(Material::new(&forged, 0.05).distant.level, 1);
+    assert_eq!(Material::new(&forged, 0.07).distant.level, computed.level);
+}

@@ -239,6 +239,7 @@ pub fn build_chain_owned(
         },
         input_convention: String::new(),
         power_source: String::new(),
+        extra: Vec::new(),
     };
     (ParamChain { levels, info }, reports)
 }

@@ -32,6 +32,7 @@ pub fn info() -> ChainInfo {
         error_integral: "eq4".into(),
         input_convention: "normal-y=up".into(),
         power_source: "power=64".into(),
+        extra: Vec::new(),
     }
 }
 
