@@ -119,14 +119,15 @@ pub struct Hit {
     pub l: [f32; 3],
 }
 
+/// The integer edge function of `a → b` at `p` (twice the signed area of `a, b, p`).
 #[inline]
-fn edge(a: [i64; 2], b: [i64; 2], p: [i64; 2]) -> i64 {
+pub(crate) fn edge(a: [i64; 2], b: [i64; 2], p: [i64; 2]) -> i64 {
     (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
 }
 
 /// Whether edge `a → b` owns samples exactly on it (see the module doc).
 #[inline]
-fn owns(a: [i64; 2], b: [i64; 2]) -> bool {
+pub(crate) fn owns(a: [i64; 2], b: [i64; 2]) -> bool {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     dy < 0 || (dy == 0 && dx > 0)
 }

@@ -22,7 +22,7 @@
 
 use crate::camera::Camera;
 use crate::mesh::Mesh;
-use crate::raster::SUBPIXEL;
+use crate::raster::{edge, owns, SUBPIXEL};
 use crate::shading::{shade_point, Frame, Light, Surface};
 use crate::texture::{Level, LobeChain, MipChain};
 use glam::Vec3;
@@ -50,17 +50,6 @@ struct Cover {
     tri: u32,
     b: [f32; 3],
     depth: f32,
-}
-
-#[inline]
-fn edge(a: [i64; 2], b: [i64; 2], p: [i64; 2]) -> i64 {
-    (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
-}
-
-#[inline]
-fn owns(a: [i64; 2], b: [i64; 2]) -> bool {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    dy < 0 || (dy == 0 && dx > 0)
 }
 
 /// Whether texture-space lighting may skip a triangle: it faces away from the eye at all three
