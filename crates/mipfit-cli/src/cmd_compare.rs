@@ -39,6 +39,9 @@ pub struct CompareArgs {
     /// Output directory (created; its report files are replaced).
     #[arg(short, long, value_name = "DIR")]
     pub output: PathBuf,
+    /// Write the sequence as APNG (exact 8-bit frames) instead of GIF.
+    #[arg(long)]
+    pub apng: bool,
     /// Print the metrics JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -189,6 +192,11 @@ pub fn run(a: &CompareArgs, quiet: bool) -> Result<(), Fail> {
         "mipfit compare",
         intro(&a.scene, &scene),
         &description,
+        if a.apng {
+            mipfit_render::compare::Animation::Apng
+        } else {
+            mipfit_render::compare::Animation::Gif
+        },
     )?;
     if a.json {
         let json = mipfit_render::compare::metrics_json(&c, &description);

@@ -183,6 +183,7 @@ fn render_one(
         &format!("mipfit demo: texture-space lighting on the {mesh}"),
         intro,
         &description,
+        mipfit_render::compare::Animation::Gif,
     )?;
     // stdout stays the eval table (eval.txt); the comparison's table goes beside its report.
     mipfit_io::write_atomic(

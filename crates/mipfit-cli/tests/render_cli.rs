@@ -131,6 +131,36 @@ fn compare_writes_images_metrics_and_report() {
     assert_eq!(m["stops"].as_array().unwrap().len(), 2);
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     assert!(html.contains("<svg") && html.contains("data:image/gif;base64,"));
+    // APNG instead of GIF: one stop, two frames.
+    let apng = tmp.path().join("cmp-apng");
+    let (code, _, err) = run(&[
+        "--quiet",
+        "compare",
+        "--mesh",
+        "sphere",
+        "--chain",
+        &c,
+        "--size",
+        "24x24",
+        "--spp",
+        "4",
+        "--stops",
+        "1",
+        "--distance",
+        "4",
+        "--frames",
+        "2",
+        "--apng",
+        "-o",
+        apng.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let bytes = std::fs::read(apng.join("sequence.apng")).unwrap();
+    let decoder = image::codecs::png::PngDecoder::new(std::io::Cursor::new(bytes)).unwrap();
+    assert!(decoder.is_apng().unwrap());
+    assert!(!apng.join("sequence.gif").exists());
+    let html = std::fs::read_to_string(apng.join("report.html")).unwrap();
+    assert!(html.contains("data:image/apng;base64,"));
 }
 
 #[test]

@@ -254,6 +254,39 @@ pub fn run_comparison<E>(
 /// The files a comparison writes into its output directory.
 pub const SIDE_BY_SIDE: &str = "side-by-side.png";
 pub const SEQUENCE_GIF: &str = "sequence.gif";
+pub const SEQUENCE_APNG: &str = "sequence.apng";
+
+/// The animation format of a comparison's sequence.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Animation {
+    /// GIF: plays everywhere; one 256-colour palette for all frames.
+    Gif,
+    /// APNG: exact 8-bit sRGB frames, larger files.
+    Apng,
+}
+
+impl Animation {
+    fn file_name(self) -> &'static str {
+        match self {
+            Animation::Gif => SEQUENCE_GIF,
+            Animation::Apng => SEQUENCE_APNG,
+        }
+    }
+
+    fn mime(self) -> &'static str {
+        match self {
+            Animation::Gif => "image/gif",
+            Animation::Apng => "image/apng",
+        }
+    }
+
+    fn encode(self, frames: &[Image], delay_ms: u16) -> Vec<u8> {
+        match self {
+            Animation::Gif => crate::output::encode_gif(frames, delay_ms),
+            Animation::Apng => crate::output::encode_apng(frames, delay_ms),
+        }
+    }
+}
 pub const METRICS_JSON: &str = "metrics.json";
 pub const REPORT_HTML: &str = "report.html";
 
@@ -324,6 +357,9 @@ fn series(
                 .map(|stop| (stop[vi].distance as f64, f(&stop[vi])))
                 .collect(),
         })
+        // A series with nothing to show (no texels shaded by a screen mode) stays out of the
+        // legend.
+        .filter(|s| s.points.iter().any(|p| p.1 > 0.0))
         .collect()
 }
 
@@ -334,7 +370,7 @@ pub fn comparison_report(
     title: &str,
     intro: Vec<String>,
     side_png: Vec<u8>,
-    gif: Vec<u8>,
+    animation: (Vec<u8>, &'static str),
 ) -> crate::report::Report {
     use crate::report::{Item, Plot, Report, Section, Table};
     let plot =
@@ -382,7 +418,7 @@ pub fn comparison_report(
                 text: vec!["First frame of every stop, every renderer side by side (columns); rows go from near to far.".into()],
                 items: vec![
                     Item::Image { caption: "side by side".into(), png: side_png },
-                    Item::Animation { caption: "the camera path: dolly from near to far, sub-pixel pan at each stop".into(), bytes: gif, mime: "image/gif" },
+                    Item::Animation { caption: "the camera path: dolly from near to far, sub-pixel pan at each stop".into(), bytes: animation.0, mime: animation.1 },
                 ],
             },
             Section {
@@ -422,14 +458,15 @@ pub fn comparison_report(
     }
 }
 
-/// Writes `side-by-side.png`, `sequence.gif`, `metrics.json` and `report.html` into `dir`
-/// (created), each atomically. Returns the paths written.
+/// Writes `side-by-side.png`, `sequence.gif` (or `.apng`), `metrics.json` and `report.html`
+/// into `dir` (created), each atomically. Returns the paths written, the report last.
 pub fn write_comparison(
     dir: &std::path::Path,
     c: &Comparison,
     title: &str,
     intro: Vec<String>,
     description: &serde_json::Value,
+    animation: Animation,
 ) -> Result<Vec<std::path::PathBuf>, mipfit_io::IoError> {
     std::fs::create_dir_all(dir).map_err(|e| mipfit_io::IoError::Io {
         path: dir.to_path_buf(),
@@ -438,18 +475,18 @@ pub fn write_comparison(
     })?;
     let side = side_by_side_image(c);
     let side_png = crate::output::encode_png_srgb8(&side);
-    let gif = crate::output::encode_gif(&sequence_frames(c), 250);
+    let anim = animation.encode(&sequence_frames(c), 250);
     let json = serde_json::to_string_pretty(&metrics_json(c, description)).unwrap_or_default();
     let html = crate::report::render_html(&comparison_report(
         c,
         title,
         intro,
         side_png.clone(),
-        gif.clone(),
+        (anim.clone(), animation.mime()),
     ));
     let files = [
         (dir.join(SIDE_BY_SIDE), side_png),
-        (dir.join(SEQUENCE_GIF), gif),
+        (dir.join(animation.file_name()), anim),
         (dir.join(METRICS_JSON), json.into_bytes()),
         (dir.join(REPORT_HTML), html.into_bytes()),
     ];
