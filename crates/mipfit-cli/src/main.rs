@@ -73,15 +73,20 @@ fn run(cli: Cli) -> Result<(), Fail> {
     }
 }
 
+/// A scene file's path and the flags it contributed.
+type SceneFlags = Option<(String, Vec<String>)>;
+
 /// The command line with a `--scene FILE` expanded: the file's flags go right after the
 /// subcommand, before the command line's own, so that the command line wins
-/// (`args_override_self`).
-fn expand_scene_file(args: Vec<String>) -> Result<Vec<String>, Fail> {
+/// (`args_override_self`). Returns the expanded command line and, when a scene file was used,
+/// its path and the flags it contributed (so that a flag it got wrong is reported against the
+/// file).
+fn expand_scene_file(args: Vec<String>) -> Result<(Vec<String>, SceneFlags), Fail> {
     let Some(pos) = args
         .iter()
         .position(|a| a == "--scene" || a.starts_with("--scene="))
     else {
-        return Ok(args);
+        return Ok((args, None));
     };
     let path = match args[pos].strip_prefix("--scene=") {
         Some(p) => p.to_string(),
@@ -96,14 +101,26 @@ fn expand_scene_file(args: Vec<String>) -> Result<Vec<String>, Fail> {
         .position(|a| ["render", "compare", "view"].contains(&a.as_str()))
         .ok_or_else(|| Fail::Usage("--scene is a flag of render, compare and view".into()))?;
     let mut out = args[..=sub].to_vec();
-    out.extend(flags);
+    out.extend(flags.iter().cloned());
     out.extend_from_slice(&args[sub + 1..]);
-    Ok(out)
+    Ok((out, Some((path, flags))))
+}
+
+/// A usage error caused by a scene file's key: one line naming the file, else `None`.
+fn scene_file_usage_error(e: &clap::Error, scene: &SceneFlags) -> Option<String> {
+    let (path, flags) = scene.as_ref()?;
+    let text = e.to_string();
+    let first = text.lines().next()?.trim_start_matches("error: ");
+    flags
+        .iter()
+        .map(|f| f.split('=').next().unwrap_or(f))
+        .find(|name| first.contains(&format!("'{name}")))
+        .map(|_| format!("{path}: {first}"))
 }
 
 fn main() {
     exit::install_panic_hook();
-    let args = match expand_scene_file(std::env::args().collect()) {
+    let (args, scene) = match expand_scene_file(std::env::args().collect()) {
         Ok(a) => a,
         Err(f) => {
             eprintln!("mipfit: {f}");
@@ -118,6 +135,10 @@ fn main() {
             } else {
                 exit::OK
             };
+            if let Some(line) = scene_file_usage_error(&e, &scene) {
+                eprintln!("mipfit: {line}");
+                std::process::exit(code);
+            }
             let _ = e.print();
             std::process::exit(code);
         }

@@ -454,15 +454,16 @@ pub fn scene_file_flags(path: &Path) -> Result<Vec<String>, Fail> {
         match v {
             serde_json::Value::Bool(true) => flags.push(flag),
             serde_json::Value::Bool(false) | serde_json::Value::Null => {}
-            serde_json::Value::String(s) => flags.extend([flag, s.clone()]),
-            serde_json::Value::Number(n) => flags.extend([flag, n.to_string()]),
+            // `--flag=value`: a value such as `-1,0,0.5` must not read as a flag.
+            serde_json::Value::String(s) => flags.push(format!("{flag}={s}")),
+            serde_json::Value::Number(n) => flags.push(format!("{flag}={n}")),
             serde_json::Value::Array(items) if items.iter().all(|i| i.is_array()) => {
                 for i in items {
-                    flags.extend([flag.clone(), join_numbers(i, key).ok_or_else(bad)?]);
+                    flags.push(format!("{flag}={}", join_numbers(i, key).ok_or_else(bad)?));
                 }
             }
             serde_json::Value::Array(_) => {
-                flags.extend([flag, join_numbers(v, key).ok_or_else(bad)?])
+                flags.push(format!("{flag}={}", join_numbers(v, key).ok_or_else(bad)?))
             }
             serde_json::Value::Object(_) => return Err(bad()),
         }

@@ -307,3 +307,51 @@ fn gpu_without_an_adapter_fails_cleanly() {
     assert_eq!(code, 0, "{err}");
     assert!(out.exists());
 }
+
+/// Scene files: several lights with negative components (`--light=-1,0,0.5`), and a key that
+/// is not a flag or a value that does not parse is a usage error naming the file.
+#[test]
+fn scene_file_keys_become_flags_and_bad_keys_name_the_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let c = chain(tmp.path());
+    let good = tmp.path().join("good.json");
+    std::fs::write(&good, r#"{"mesh": "torus", "distance": 6, "size": [24, 16], "light": [[0.3, 0.4, 1], [-1, 0, 0.5]], "no_cull": true}"#).unwrap();
+    let out = tmp.path().join("o.png");
+    let (code, _, err) = run(&[
+        "--quiet",
+        "render",
+        "--scene",
+        good.to_str().unwrap(),
+        "--chain",
+        &c,
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    for (name, text) in [
+        ("typo.json", r#"{"distanc": 6}"#),
+        ("value.json", r#"{"distance": "far"}"#),
+        ("broken.json", "{\"mesh\": "),
+    ] {
+        let f = tmp.path().join(name);
+        std::fs::write(&f, text).unwrap();
+        let o2 = tmp.path().join("o2.png");
+        let (code, _, err) = run(&[
+            "--quiet",
+            "render",
+            "--scene",
+            f.to_str().unwrap(),
+            "--chain",
+            &c,
+            "-o",
+            o2.to_str().unwrap(),
+        ]);
+        assert!(code == 1 || code == 3, "{name}: exit {code}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{name}: {err}");
+        assert!(
+            err.starts_with("mipfit: ") && err.contains(name),
+            "{name}: {err}"
+        );
+        assert!(!o2.exists());
+    }
+}
