@@ -262,7 +262,7 @@ fn hemisphere_nodes(res: (usize, usize)) -> &'static [Node] {
     nodes
 }
 
-/// `∫_{H_z>0} (A·H)_+^a (B·H)_+^b w(H_z) dω` by the quadrature of [`for_pair_nodes`].
+/// `∫_{H_z>0} (A·H)_+^a (B·H)_+^b w(H_z) dω` by the quadrature of `for_pair_nodes`.
 pub fn pair_integral(
     a_dir: [f64; 3],
     a: f64,

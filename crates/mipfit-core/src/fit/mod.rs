@@ -97,7 +97,7 @@ pub struct FitOptions {
     pub table_fraction: f64,
     pub quadrature: QuadratureOptions,
     pub bfgs: BfgsOptions,
-    /// Fit the patent's way instead ([`reference`]): eq. 3 by 4-D quadrature, numeric
+    /// Fit the patent's way instead ([`reference`](mod@reference)): eq. 3 by 4-D quadrature, numeric
     /// gradients, standard start. Orders of magnitude slower; for benchmarks.
     pub reference: bool,
 }
