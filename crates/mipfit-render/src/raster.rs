@@ -121,13 +121,13 @@ pub struct Hit {
 
 /// The integer edge function of `a → b` at `p` (twice the signed area of `a, b, p`).
 #[inline]
-pub(crate) fn edge(a: [i64; 2], b: [i64; 2], p: [i64; 2]) -> i64 {
+fn edge(a: [i64; 2], b: [i64; 2], p: [i64; 2]) -> i64 {
     (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
 }
 
 /// Whether edge `a → b` owns samples exactly on it (see the module doc).
 #[inline]
-pub(crate) fn owns(a: [i64; 2], b: [i64; 2]) -> bool {
+fn owns(a: [i64; 2], b: [i64; 2]) -> bool {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     dy < 0 || (dy == 0 && dx > 0)
 }
@@ -135,6 +135,64 @@ pub(crate) fn owns(a: [i64; 2], b: [i64; 2]) -> bool {
 #[inline]
 fn inside(e: i64, owner: bool) -> bool {
     e > 0 || (e == 0 && owner)
+}
+
+/// A triangle snapped to the fixed-point grid and oriented to positive area, ready for exact
+/// coverage tests: the setup both rasterizers share (screen samples here, texel centres in
+/// [`crate::tsl`]).
+pub(crate) struct SnappedTriangle {
+    v: [[i64; 2]; 3],
+    /// `order[c]`: which stored vertex (0, 1, 2) is vertex `c` of the oriented triangle.
+    pub order: [usize; 3],
+    area: f64,
+    own: [bool; 3],
+}
+
+impl SnappedTriangle {
+    /// Orients the snapped vertices `v` (stored order); `None` for zero area.
+    pub fn new(mut v: [[i64; 2]; 3]) -> Option<SnappedTriangle> {
+        let mut order = [0usize, 1, 2];
+        let area = edge(v[0], v[1], v[2]);
+        if area == 0 {
+            return None;
+        }
+        if area < 0 {
+            v.swap(1, 2);
+            order.swap(1, 2);
+        }
+        Some(SnappedTriangle {
+            v,
+            order,
+            area: area.abs() as f64,
+            own: [owns(v[1], v[2]), owns(v[2], v[0]), owns(v[0], v[1])],
+        })
+    }
+
+    /// Inclusive bounding box in whole cells (pixels or texels), unclamped:
+    /// `[xmin, xmax, ymin, ymax]`.
+    pub fn cells(&self) -> [i64; 4] {
+        let s = SUBPIXEL as i64;
+        let (xs, ys) = (self.v.map(|q| q[0]), self.v.map(|q| q[1]));
+        let min = |a: [i64; 3]| a[0].min(a[1]).min(a[2]).div_euclid(s);
+        let max = |a: [i64; 3]| a[0].max(a[1]).max(a[2]).div_euclid(s);
+        [min(xs), max(xs), min(ys), max(ys)]
+    }
+
+    /// The barycentrics of `q` in oriented vertex order when the triangle covers it (tie rule
+    /// of the module doc), else `None`.
+    #[inline]
+    pub fn cover(&self, q: [i64; 2]) -> Option<[f32; 3]> {
+        let v = &self.v;
+        let e = [
+            edge(v[1], v[2], q),
+            edge(v[2], v[0], q),
+            edge(v[0], v[1], q),
+        ];
+        if !(0..3).all(|k| inside(e[k], self.own[k])) {
+            return None;
+        }
+        Some(e.map(|x| (x as f64 / self.area) as f32))
+    }
 }
 
 /// Rasterizes rows `[y0, y1)` (within one band) for the given sample offsets (in `[0, 1)²`
@@ -153,66 +211,25 @@ fn rasterize_band(
     let s = SUBPIXEL as i64;
     for &t in &p.bins[band] {
         let tri = mesh.triangles[t as usize];
-        let mut v = tri.map(|i| p.fixed[i as usize]);
-        let mut idx = [0usize, 1, 2];
-        let area = edge(v[0], v[1], v[2]);
-        if area == 0 {
+        let Some(snap) = SnappedTriangle::new(tri.map(|i| p.fixed[i as usize])) else {
             continue;
-        }
-        if area < 0 {
-            v.swap(1, 2);
-            idx.swap(1, 2);
-        }
-        let area = area.abs() as f64;
-        let xmin = v
-            .iter()
-            .map(|q| q[0])
-            .min()
-            .unwrap_or(0)
-            .div_euclid(s)
-            .max(0);
-        let xmax = v
-            .iter()
-            .map(|q| q[0])
-            .max()
-            .unwrap_or(0)
-            .div_euclid(s)
-            .min(p.width as i64 - 1);
-        let ymin = v
-            .iter()
-            .map(|q| q[1])
-            .min()
-            .unwrap_or(0)
-            .div_euclid(s)
-            .max(y0 as i64);
-        let ymax = v
-            .iter()
-            .map(|q| q[1])
-            .max()
-            .unwrap_or(0)
-            .div_euclid(s)
-            .min(y1 as i64 - 1);
+        };
+        let [xmin, xmax, ymin, ymax] = snap.cells();
+        let (xmin, xmax) = (xmin.max(0), xmax.min(p.width as i64 - 1));
+        let (ymin, ymax) = (ymin.max(y0 as i64), ymax.min(y1 as i64 - 1));
         if xmin > xmax || ymin > ymax {
             continue;
         }
-        let own = [owns(v[1], v[2]), owns(v[2], v[0]), owns(v[0], v[1])];
+        let idx = snap.order;
         let iz = idx.map(|k| p.inv_z[tri[k] as usize]);
         for py in ymin..=ymax {
             for px in xmin..=xmax {
                 let base = ((py as u32 - y0) as usize * p.width as usize + px as usize) * spp;
                 for (si, off) in samples.iter().enumerate() {
                     let q = [px * s + off[0], py * s + off[1]];
-                    let e0 = edge(v[1], v[2], q);
-                    let e1 = edge(v[2], v[0], q);
-                    let e2 = edge(v[0], v[1], q);
-                    if !(inside(e0, own[0]) && inside(e1, own[1]) && inside(e2, own[2])) {
+                    let Some(b) = snap.cover(q) else {
                         continue;
-                    }
-                    let b = [
-                        (e0 as f64 / area) as f32,
-                        (e1 as f64 / area) as f32,
-                        (e2 as f64 / area) as f32,
-                    ];
+                    };
                     let q_depth = b[0] * iz[0] + b[1] * iz[1] + b[2] * iz[2];
                     let k = base + si;
                     if q_depth > depth[k] {

@@ -22,7 +22,7 @@
 
 use crate::camera::Camera;
 use crate::mesh::Mesh;
-use crate::raster::{edge, owns, SUBPIXEL};
+use crate::raster::{SnappedTriangle, SUBPIXEL};
 use crate::shading::{shade_point, Frame, Light, Surface};
 use crate::texture::{Level, LobeChain, MipChain};
 use glam::Vec3;
@@ -94,41 +94,24 @@ fn uv_raster(
             culled_count += 1;
             continue;
         }
-        let mut v = tri.map(|i| {
+        let snapped = tri.map(|i| {
             let uv = mesh.uvs[i as usize];
             [
                 (uv[0] as f64 * w as f64 * SUBPIXEL).round() as i64,
                 (uv[1] as f64 * h as f64 * SUBPIXEL).round() as i64,
             ]
         });
-        let mut idx = [0usize, 1, 2];
-        let area = edge(v[0], v[1], v[2]);
-        if area == 0 {
+        let Some(snap) = SnappedTriangle::new(snapped) else {
             continue;
-        }
-        if area < 0 {
-            v.swap(1, 2);
-            idx.swap(1, 2);
-        }
-        let area = area.abs() as f64;
-        let own = [owns(v[1], v[2]), owns(v[2], v[0]), owns(v[0], v[1])];
+        };
+        let idx = snap.order;
         let pos = idx.map(|k| Vec3::from(mesh.positions[tri[k] as usize]));
-        let xmin = v.iter().map(|q| q[0]).min().unwrap_or(0).div_euclid(s);
-        let xmax = v.iter().map(|q| q[0]).max().unwrap_or(0).div_euclid(s);
-        let ymin = v.iter().map(|q| q[1]).min().unwrap_or(0).div_euclid(s);
-        let ymax = v.iter().map(|q| q[1]).max().unwrap_or(0).div_euclid(s);
+        let [xmin, xmax, ymin, ymax] = snap.cells();
         for ty in ymin..=ymax {
             for tx in xmin..=xmax {
-                let q = [tx * s + s / 2, ty * s + s / 2];
-                let e = [
-                    edge(v[1], v[2], q),
-                    edge(v[2], v[0], q),
-                    edge(v[0], v[1], q),
-                ];
-                if !(0..3).all(|k| e[k] > 0 || (e[k] == 0 && own[k])) {
+                let Some(bl) = snap.cover([tx * s + s / 2, ty * s + s / 2]) else {
                     continue;
-                }
-                let bl = e.map(|x| (x as f64 / area) as f32);
+                };
                 let p = pos[0] * bl[0] + pos[1] * bl[1] + pos[2] * bl[2];
                 let depth = depth_of(p);
                 let mut b = [0.0f32; 3];
@@ -137,24 +120,21 @@ fn uv_raster(
                 }
                 let k = ty.rem_euclid(h as i64) as usize * w as usize
                     + tx.rem_euclid(w as i64) as usize;
-                match &cover[k] {
+                // Overlapping UVs: the surface point nearer the camera wins, ties to the
+                // earlier triangle.
+                let wins = match &cover[k] {
                     Some(old) => {
                         overlaps += 1;
-                        if depth < old.depth {
-                            cover[k] = Some(Cover {
-                                tri: t as u32,
-                                b,
-                                depth,
-                            });
-                        }
+                        depth < old.depth
                     }
-                    None => {
-                        cover[k] = Some(Cover {
-                            tri: t as u32,
-                            b,
-                            depth,
-                        })
-                    }
+                    None => true,
+                };
+                if wins {
+                    cover[k] = Some(Cover {
+                        tri: t as u32,
+                        b,
+                        depth,
+                    });
                 }
             }
         }
