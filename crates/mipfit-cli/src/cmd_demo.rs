@@ -52,12 +52,7 @@ pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
             a.size
         )));
     }
-    if !(a.power.is_finite() && a.power > 0.0) {
-        return Err(Fail::Usage(format!(
-            "--power must be a finite number > 0 (got {})",
-            a.power
-        )));
-    }
+    crate::exit::require_positive("--power", a.power)?;
     let pattern = Pattern::Stripes {
         period: 16.0,
         tilt_deg: 30.0,

@@ -82,6 +82,21 @@ impl From<std::io::Error> for Fail {
     }
 }
 
+/// The usage error of a flag that must be a finite number > 0, else `Ok`.
+pub fn require_positive<T: Into<f64> + Copy + std::fmt::Display>(
+    flag: &str,
+    value: T,
+) -> Result<(), Fail> {
+    let v: f64 = value.into();
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Fail::Usage(format!(
+            "{flag} must be a finite number > 0 (got {value})"
+        )))
+    }
+}
+
 /// A panic is a bug: print one line and exit with [`INTERNAL`].
 pub fn install_panic_hook() {
     std::panic::set_hook(Box::new(|info| {

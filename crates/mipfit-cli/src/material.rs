@@ -1,7 +1,7 @@
 //! The flags that say how to read a material (normal map, power source, ks), shared by `fit`
 //! and `eval`, each defined once.
 
-use crate::exit::Fail;
+use crate::exit::{require_positive, Fail};
 use crate::progress::note;
 use clap::{Args, ValueEnum};
 use mipfit_core::LobeMap;
@@ -135,24 +135,10 @@ impl MaterialArgs {
     /// Reads the level-0 lobes, printing warnings (unless `quiet`).
     pub fn load(&self, normal: &Path, quiet: bool) -> Result<LobeMap, Fail> {
         if let Some(p) = self.power {
-            if !(p.is_finite() && p > 0.0) {
-                return Err(Fail::Usage(format!(
-                    "--power must be a finite number > 0 (got {p})"
-                )));
-            }
+            require_positive("--power", p)?;
         }
-        if !(self.ks.is_finite() && self.ks > 0.0) {
-            return Err(Fail::Usage(format!(
-                "--ks must be a finite number > 0 (got {})",
-                self.ks
-            )));
-        }
-        if !(self.power_scale.is_finite() && self.power_scale > 0.0) {
-            return Err(Fail::Usage(format!(
-                "--power-scale must be a finite number > 0 (got {})",
-                self.power_scale
-            )));
-        }
+        require_positive("--ks", self.ks)?;
+        require_positive("--power-scale", self.power_scale)?;
         let (map, warnings, fixed) = load_lobes(
             normal,
             &self.normal_options(),

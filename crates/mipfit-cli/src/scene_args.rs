@@ -8,7 +8,7 @@
 //! (`"light": [0.3, 0.4, 1]`), `"size": [512, 256]` as `512x256`, and an array of arrays
 //! repeats the flag (`"light": [[1, 1, 1], [-1, 0, 1]]`).
 
-use crate::exit::Fail;
+use crate::exit::{require_positive, Fail};
 use crate::material::MaterialArgs;
 use crate::progress::note;
 use clap::{Args, ValueEnum};
@@ -201,15 +201,6 @@ pub const DEFAULT_LIGHT: [f32; 3] = [0.3, 0.4, 1.0];
 impl SceneArgs {
     /// Checks the numeric flags (usage errors).
     pub fn check(&self) -> Result<(), Fail> {
-        let positive = |name: &str, v: f32| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(Fail::Usage(format!(
-                    "--{name} must be a finite number > 0 (got {v})"
-                )))
-            }
-        };
         if !(self.distance.is_finite() && self.distance > 1.0) {
             return Err(Fail::Usage(format!(
                 "--distance must be > 1 bounding-sphere radius, else the camera is inside the object (got {})",
@@ -222,14 +213,14 @@ impl SceneArgs {
                 self.fov
             )));
         }
-        positive("light-intensity", self.light_intensity)?;
+        require_positive("--light-intensity", self.light_intensity)?;
         if !(self.kd.is_finite() && self.kd >= 0.0) {
             return Err(Fail::Usage(format!(
                 "--kd must be a finite number ≥ 0 (got {})",
                 self.kd
             )));
         }
-        positive("specular", self.specular)?;
+        require_positive("--specular", self.specular)?;
         for l in &self.light {
             if l.iter().all(|&c| c == 0.0) {
                 return Err(Fail::Usage("--light must not be the zero vector".into()));
@@ -241,12 +232,7 @@ impl SceneArgs {
                 self.aniso
             )));
         }
-        if !(self.distant_tolerance.is_finite() && self.distant_tolerance > 0.0) {
-            return Err(Fail::Usage(format!(
-                "--distant-tolerance must be a finite number > 0 (got {})",
-                self.distant_tolerance
-            )));
-        }
+        require_positive("--distant-tolerance", self.distant_tolerance)?;
         let n = (self.spp as f64).sqrt().round() as u32;
         if self.spp == 0 || n * n != self.spp {
             return Err(Fail::Usage(format!(
