@@ -28,6 +28,8 @@ pub enum Shader {
 
 const BRDF: (&str, &str) = ("brdf.wgsl", include_str!("shaders/brdf.wgsl"));
 const VIEW: (&str, &str) = ("view.wgsl", include_str!("shaders/view.wgsl"));
+const MESH_VERTEX: (&str, &str) = ("mesh_vertex.wgsl", include_str!("shaders/mesh_vertex.wgsl"));
+const FULLSCREEN: (&str, &str) = ("fullscreen.wgsl", include_str!("shaders/fullscreen.wgsl"));
 const TSL_LIGHTING: (&str, &str) = (
     "tsl_lighting.wgsl",
     include_str!("shaders/tsl_lighting.wgsl"),
@@ -64,14 +66,14 @@ impl Shader {
     /// The files the module is made of, `(file name, text)`, in concatenation order.
     pub fn parts(self) -> &'static [(&'static str, &'static str)] {
         match self {
-            Shader::TslLighting => &[BRDF, TSL_LIGHTING],
+            Shader::TslLighting => &[BRDF, MESH_VERTEX, TSL_LIGHTING],
             Shader::Gutter => &[GUTTER],
             Shader::Mipgen => &[MIPGEN],
-            Shader::Screen => &[BRDF, VIEW, SCREEN],
-            Shader::Reference => &[BRDF, VIEW, REFERENCE],
-            Shader::Accumulate => &[ACCUMULATE],
+            Shader::Screen => &[BRDF, MESH_VERTEX, VIEW, SCREEN],
+            Shader::Reference => &[BRDF, MESH_VERTEX, VIEW, REFERENCE],
+            Shader::Accumulate => &[FULLSCREEN, ACCUMULATE],
             Shader::Feedback => &[FEEDBACK],
-            Shader::Display => &[DISPLAY],
+            Shader::Display => &[FULLSCREEN, DISPLAY],
         }
     }
 

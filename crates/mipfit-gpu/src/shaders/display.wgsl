@@ -1,6 +1,6 @@
-// display.wgsl — the viewer's present pass: a full-screen triangle that copies the linear
-// radiance of a screen pass (r channel, scaled by `scale`: 1/spp for the reference) to the
-// sRGB swapchain image, which encodes it.
+// display.wgsl — the viewer's present pass: a full-screen triangle (fullscreen.wgsl,
+// prepended) that copies the linear radiance of a screen pass (r channel, scaled by `scale`:
+// 1/spp for the reference) to the sRGB swapchain image, which encodes it.
 
 struct DisplayUniforms {
     scale: f32,
@@ -11,13 +11,6 @@ struct DisplayUniforms {
 
 @group(0) @binding(0) var<uniform> display: DisplayUniforms;
 @group(0) @binding(1) var radiance: texture_2d<f32>;
-
-@vertex
-fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
-    let x = f32((i << 1u) & 2u);
-    let y = f32(i & 2u);
-    return vec4<f32>(2.0 * x - 1.0, 1.0 - 2.0 * y, 0.0, 1.0);
-}
 
 @fragment
 fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {

@@ -1,5 +1,5 @@
 // tsl_lighting.wgsl — the texture-space lighting pass (US 7,973,799 B2 FIG. 3 block 12, FIG. 5
-// step 33; crates/mipfit-render/src/tsl.rs steps 1–2). Prepended with brdf.wgsl.
+// step 33; crates/mipfit-render/src/tsl.rs steps 1–2). Prepended with brdf.wgsl and mesh_vertex.wgsl.
 //
 // The render target is the lit texture's level m (w_m × h_m texels, R32Float, cleared to −1 =
 // "not covered"). The vertex shader puts each vertex at its texture coordinate,
@@ -38,13 +38,6 @@ struct Counters {
 @group(0) @binding(2) var<storage, read_write> counters: Counters;
 @group(1) @binding(0) var lobe_a: texture_2d<f32>;
 @group(1) @binding(1) var lobe_p: texture_2d<f32>;
-
-struct VertexIn {
-    @location(0) position: vec3<f32>,
-    @location(1) normal: vec3<f32>,
-    @location(2) uv: vec2<f32>,
-    @location(3) tangent: vec4<f32>,
-}
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,

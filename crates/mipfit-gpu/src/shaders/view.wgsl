@@ -1,6 +1,6 @@
 // view.wgsl — the camera uniforms and the vertex shader of the screen passes (screen.wgsl,
 // reference.wgsl), and the level of detail the screen sampler computes, for the frame
-// statistics. Prepended after brdf.wgsl.
+// statistics. Prepended after brdf.wgsl and mesh_vertex.wgsl.
 //
 // `clip_from_world` is mipfit-render's pinhole camera (camera.rs: x = cx + f X/z,
 // y = cy − f Y/z, z = −Z) as a matrix, with reversed depth `near / z` (depth test `Greater`:
@@ -24,13 +24,6 @@ struct ViewUniforms {
 }
 
 @group(0) @binding(0) var<uniform> view: ViewUniforms;
-
-struct VertexIn {
-    @location(0) position: vec3<f32>,
-    @location(1) normal: vec3<f32>,
-    @location(2) uv: vec2<f32>,
-    @location(3) tangent: vec4<f32>,
-}
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
