@@ -305,8 +305,13 @@ pub fn render(scene: &Scene, cam: &Camera, opts: &RenderOptions) -> Result<Frame
     let selection = select_level(&scene.mesh, &scene.rates, cam, levels, aniso);
     let bound_level = selection.level;
     let distant = opts.distant_override.unwrap_or(material.distant.level);
-    // The screen pass's visibility and LOD, needed first by the feedback rule.
-    let visibility = screen_visibility(scene, &projected);
+    // The screen pass's visibility and LOD, needed first by the feedback rule. The reference
+    // rasterizes its own sub-samples and needs it only for that rule's level.
+    let visibility = if opts.mode == Mode::Reference && opts.level_rule == LevelRule::Bound {
+        Vec::new()
+    } else {
+        screen_visibility(scene, &projected)
+    };
     let selection = match opts.level_rule {
         LevelRule::Bound => selection,
         LevelRule::Feedback => {
