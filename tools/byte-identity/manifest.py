@@ -30,36 +30,77 @@ def text(data):
 
 
 def exr(data):
-    """Header bytes, then the chunks sorted by their coordinates (offset table dropped)."""
-    pos = 8
-    attrs = {}
+    """The decoded pixels (channel names, size, then every channel's f32 values in row order),
+    so that scan-line and tiled files, and chunks in any order, of the same image hash alike.
+    32-bit float, uncompressed or RLE (what mipfit and the `image` crate write)."""
+    pos, attrs = 8, {}
     while data[pos] != 0:
         name_end = data.index(0, pos)
         type_end = data.index(0, name_end + 1)
         (size,) = struct.unpack_from("<i", data, type_end + 1)
-        name = data[pos:name_end].decode()
-        attrs[name] = data[type_end + 5:type_end + 5 + size]
+        attrs[data[pos:name_end].decode()] = data[type_end + 5:type_end + 5 + size]
         pos = type_end + 5 + size
-    header = data[:pos + 1]
-    table = pos + 1
-    offsets, p = [], table
+    compression = attrs["compression"][0]
+    if compression not in (0, 1):  # none, RLE
+        return data
+    chans, c = [], attrs["channels"]
+    while c[0] != 0:
+        e = c.index(0)
+        chans.append(c[:e].decode())
+        c = c[e + 1 + 16:]
+    x0, y0, x1, y1 = struct.unpack("<iiii", attrs["dataWindow"])
+    w, h = x1 - x0 + 1, y1 - y0 + 1
+    planes = [[0.0] * (w * h) for _ in chans]
+    lines_per_chunk = 1
+
+    def unpack(body, raw_size):
+        if compression == 0 or len(body) >= raw_size:
+            return body
+        t, i = bytearray(), 0  # RLE runs, then the predictor, then the byte interleave
+        while i < len(body):
+            n = struct.unpack_from("b", body, i)[0]
+            if n < 0:
+                t += body[i + 1:i + 1 - n]
+                i += 1 - n
+            else:
+                t += bytes([body[i + 1]]) * (n + 1)
+                i += 2
+        for k in range(1, len(t)):
+            t[k] = (t[k - 1] + t[k] - 128) & 0xFF
+        half = (len(t) + 1) // 2
+        out = bytearray(len(t))
+        out[0::2], out[1::2] = t[:half], t[half:]
+        return bytes(out)
+    offsets, p = [], pos + 1
     while not offsets or p < min(offsets):
         offsets.append(struct.unpack_from("<Q", data, p)[0])
         p += 8
-    tiled = "tiles" in attrs
-    chunks = []
-    for o in offsets:
-        if tiled:
-            coords = struct.unpack_from("<iiii", data, o)
-            (size,) = struct.unpack_from("<i", data, o + 16)
-            body = data[o + 20:o + 20 + size]
-        else:
-            coords = struct.unpack_from("<i", data, o)
-            (size,) = struct.unpack_from("<i", data, o + 4)
-            body = data[o + 8:o + 8 + size]
-        chunks.append((coords, body))
-    chunks.sort()
-    return header + b"".join(struct.pack("<%di" % len(c), *c) + b for c, b in chunks)
+    if "tiles" in attrs:
+        tw, th = struct.unpack_from("<II", attrs["tiles"])
+        for o in offsets:
+            tx, ty, _, _, size = struct.unpack_from("<iiiii", data, o)
+            rows = min(th, h - ty * th)
+            cols = min(tw, w - tx * tw)
+            block, q = unpack(data[o + 20:o + 20 + size], rows * cols * 4 * len(chans)), 0
+            for r in range(rows):
+                for ch in planes:
+                    vals = struct.unpack_from("<%df" % cols, block, q)
+                    q += 4 * cols
+                    base = (ty * th + r) * w + tx * tw
+                    ch[base:base + cols] = vals
+    else:
+        for o in offsets:
+            y, size = struct.unpack_from("<ii", data, o)
+            rows = min(lines_per_chunk, y1 + 1 - y)
+            block, q = unpack(data[o + 8:o + 8 + size], rows * w * 4 * len(chans)), 0
+            for r in range(rows):
+                for ch in planes:
+                    vals = struct.unpack_from("<%df" % w, block, q)
+                    q += 4 * w
+                    base = (y - y0 + r) * w
+                    ch[base:base + w] = vals
+    out = ",".join(chans).encode() + struct.pack("<ii", w, h)
+    return out + b"".join(struct.pack("<%df" % len(ch), *ch) for ch in planes)
 
 
 def normalized(path, data):

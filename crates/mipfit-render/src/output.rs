@@ -2,7 +2,7 @@
 //! and APNG animations, all written atomically.
 //!
 //! Based on: the PNG 3rd edition specification (sRGB chunk; APNG's acTL/fcTL/fdAT chunks,
-//! through the `png` crate), OpenEXR (through the `image` crate), GIF89a with the NETSCAPE2.0
+//! through the `png` crate), OpenEXR (through the `exr` crate), GIF89a with the NETSCAPE2.0
 //! loop extension (through the `image` crate), P. Heckbert, "Color Image Quantization for Frame
 //! Buffer Display", SIGGRAPH 1982 (median cut, for the GIF palette), and
 //! [`mipfit_io::write_atomic`] (temporary file + rename; `force` or
@@ -25,8 +25,7 @@ use std::io::Cursor;
 use std::path::Path;
 
 use image::codecs::gif::{GifEncoder, Repeat};
-use image::codecs::openexr::OpenExrEncoder;
-use image::{Delay, ExtendedColorType, Frame, ImageEncoder, RgbaImage};
+use image::{Delay, Frame, RgbaImage};
 use mipfit_io::IoError;
 
 use crate::image::{to_srgb8, Image};
@@ -51,21 +50,32 @@ pub fn encode_png_srgb8(img: &Image) -> Vec<u8> {
     out
 }
 
-/// Encodes an uncompressed RGB 32-bit float OpenEXR of the linear values, exactly (no clamp).
+/// Encodes an uncompressed RGB 32-bit float OpenEXR of the linear values, exactly (no clamp):
+/// scan lines in increasing order, written by one thread, so that the bytes depend only on the
+/// image (the `image` crate's encoder writes tiles in the order its threads finish them).
 ///
 /// # Panics
 /// If the image has no pixels or `pixels.len() != width · height`.
 pub fn encode_exr_linear(img: &Image) -> Vec<u8> {
+    use exr::prelude::{Encoding, Image as ExrImage, Layer, LayerAttributes, SpecificChannels};
+    use exr::prelude::{Vec2, WritableImage};
     check_image(img).unwrap_or_else(|e| panic!("encode_exr_linear: {e}"));
-    let mut data = Vec::with_capacity(img.pixels.len() * 12);
-    for p in &img.pixels {
-        for c in p {
-            data.extend_from_slice(&c.to_ne_bytes());
-        }
-    }
+    let w = img.width as usize;
+    let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
+        let p = img.pixels[y * w + x];
+        (p[0], p[1], p[2])
+    });
+    let layer = Layer::new(
+        (w, img.height as usize),
+        LayerAttributes::default(),
+        Encoding::UNCOMPRESSED,
+        channels,
+    );
     let mut out = Cursor::new(Vec::new());
-    OpenExrEncoder::new(&mut out)
-        .write_image(&data, img.width, img.height, ExtendedColorType::Rgb32F)
+    ExrImage::from_layer(layer)
+        .write()
+        .non_parallel()
+        .to_buffered(&mut out)
         .expect("EXR of a valid image");
     out.into_inner()
 }

@@ -68,6 +68,26 @@ fn exr_round_trip_is_exact() {
     assert_eq!(bytes, encode_exr_linear(&img), "deterministic");
 }
 
+/// Several chunks (the `image` crate's encoder wrote 64×64 tiles in the order its threads
+/// finished them, so two runs gave different bytes): the bytes must not depend on threads.
+#[test]
+fn exr_bytes_do_not_depend_on_threads() {
+    let img = picture(300, 170, 1);
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| encode_exr_linear(&img));
+    for _ in 0..8 {
+        let many = rayon::ThreadPoolBuilder::new()
+            .num_threads(4)
+            .build()
+            .unwrap()
+            .install(|| encode_exr_linear(&img));
+        assert!(many == one, "EXR bytes changed between runs");
+    }
+}
+
 #[test]
 fn gif_has_every_frame_and_loops() {
     let frames: Vec<Image> = (0..5).map(|t| picture(40, 30, t)).collect();
