@@ -7,11 +7,11 @@ use crate::output::print;
 use crate::progress::{frame_bar, note};
 use crate::scene_args::SceneArgs;
 use clap::Args;
-use mipfit_render::compare::{
-    dolly, run_comparison, write_comparison, CameraPath, Comparison, Variant,
-};
 use mipfit_render::level::LevelRule;
 use mipfit_render::render::{render, Mode, RenderOptions, Scene};
+use mipfit_report::compare::{
+    dolly, run_comparison, write_comparison, CameraPath, Comparison, Variant,
+};
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -193,13 +193,13 @@ pub fn run(a: &CompareArgs, quiet: bool) -> Result<(), Fail> {
         intro(&a.scene, &scene),
         &description,
         if a.apng {
-            mipfit_render::compare::Animation::Apng
+            mipfit_report::compare::Animation::Apng
         } else {
-            mipfit_render::compare::Animation::Gif
+            mipfit_report::compare::Animation::Gif
         },
     )?;
     if a.json {
-        let json = mipfit_render::compare::metrics_json(&c, &description);
+        let json = mipfit_report::compare::metrics_json(&c, &description);
         print(&format!(
             "{}\n",
             serde_json::to_string_pretty(&json).unwrap_or_default()

@@ -144,8 +144,8 @@ fn render_one(
         .map_err(|e| Fail::Internal(format!("demo scene flags: {e}")))?
         .scene;
     let scene = scene_args.load_scene(quiet)?;
-    let path = mipfit_render::compare::CameraPath {
-        distances: mipfit_render::compare::dolly(3.0, 32.0, 5),
+    let path = mipfit_report::compare::CameraPath {
+        distances: mipfit_report::compare::dolly(3.0, 32.0, 5),
         frames: 4,
         pan_step: [0.25, 0.125],
         pan: [0.0, 0.0],
@@ -172,13 +172,13 @@ fn render_one(
         "mipfit demo: {what}, every renderer along a dolly from near to far with a sub-pixel pan at each stop, scored against the supersampled reference (eq. 1)."
     )];
     intro.extend(crate::cmd_compare::intro(&scene_args, &scene));
-    let files = mipfit_render::compare::write_comparison(
+    let files = mipfit_report::compare::write_comparison(
         &dir,
         &c,
         &format!("mipfit demo: texture-space lighting on the {mesh}"),
         intro,
         &description,
-        mipfit_render::compare::Animation::Gif,
+        mipfit_report::compare::Animation::Gif,
     )?;
     // stdout stays the eval table (eval.txt); the comparison's table goes beside its report.
     mipfit_io::write_atomic(

@@ -6,8 +6,8 @@ use crate::output::print;
 use crate::progress::note;
 use crate::scene_args::{ModeArg, SceneArgs};
 use clap::Args;
-use mipfit_render::output::write_image;
 use mipfit_render::render::{render, Frame};
+use mipfit_report::output::write_image;
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]

@@ -12,9 +12,9 @@ use crate::exit::{require_positive, Fail};
 use crate::material::MaterialArgs;
 use crate::progress::note;
 use clap::{Args, ValueEnum};
+use mipfit_mesh::{builtin_mesh, load_mesh_report, UvProjection, BUILTIN_MESHES};
 use mipfit_render::camera::Camera;
 use mipfit_render::level::LevelRule;
-use mipfit_render::mesh::{builtin_mesh, load_mesh_report, UvProjection, BUILTIN_MESHES};
 use mipfit_render::render::{Material, Mode, RenderOptions, Scene};
 use mipfit_render::shading::{Light, Surface, DEFAULT_KD, DEFAULT_KS};
 use mipfit_render::texture::Filter;
@@ -265,7 +265,7 @@ impl SceneArgs {
         if !is_gltf || builtin_mesh(&self.mesh).is_some() {
             return Ok(None);
         }
-        Ok(mipfit_render::mesh::gltf::normal_texture(path)?)
+        Ok(mipfit_mesh::gltf::normal_texture(path)?)
     }
 
     /// Loads the mesh and the material and assembles the scene. Without `--chain` or
@@ -332,7 +332,7 @@ impl SceneArgs {
     }
 
     /// The mesh: a built-in name or a file.
-    pub fn load_mesh(&self, quiet: bool) -> Result<mipfit_render::mesh::Mesh, Fail> {
+    pub fn load_mesh(&self, quiet: bool) -> Result<mipfit_mesh::Mesh, Fail> {
         if let Some(m) = builtin_mesh(&self.mesh) {
             return Ok(m);
         }

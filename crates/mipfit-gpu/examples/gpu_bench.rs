@@ -14,10 +14,10 @@
 use mipfit_core::procedural::{lobe_map, Pattern};
 use mipfit_core::{build_chain, FitOptions};
 use mipfit_gpu::GpuRenderer;
+use mipfit_mesh::builtin_mesh;
 use mipfit_render::camera::Camera;
 use mipfit_render::distant::DEFAULT_TOLERANCE;
 use mipfit_render::level::LevelRule;
-use mipfit_render::mesh::builtin_mesh;
 use mipfit_render::render::{Material, Mode, RenderOptions, Scene};
 use mipfit_render::shading::{Light, Surface, DEFAULT_KD, DEFAULT_KS};
 use mipfit_render::texture::Filter;

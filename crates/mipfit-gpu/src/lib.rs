@@ -31,7 +31,7 @@
 //! use mipfit_core::{build_chain, FitOptions};
 //! use mipfit_gpu::{GpuError, GpuRenderer};
 //! use mipfit_render::camera::Camera;
-//! use mipfit_render::mesh::builtin_mesh;
+//! use mipfit_mesh::builtin_mesh;
 //! use mipfit_render::render::{Material, Mode, RenderOptions, Scene};
 //! use mipfit_render::shading::{Light, Surface};
 //!

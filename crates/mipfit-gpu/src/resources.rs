@@ -9,7 +9,7 @@
 
 use crate::context::Gpu;
 use crate::error::GpuError;
-use mipfit_render::mesh::Mesh;
+use mipfit_mesh::Mesh;
 use mipfit_render::texture::LobeChain;
 use wgpu::util::DeviceExt;
 

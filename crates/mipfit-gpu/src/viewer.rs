@@ -339,7 +339,7 @@ impl App {
         ));
         self.frame += 1;
         if let (Some(frame), Some(path)) = (frame, self.opts.screenshot.as_ref()) {
-            mipfit_render::output::write_image(path, &frame.image, true)?;
+            mipfit_report::output::write_image(path, &frame.image, true)?;
         }
         Ok(last)
     }

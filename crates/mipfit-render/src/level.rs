@@ -38,8 +38,8 @@
 //! elsewhere.
 
 use crate::camera::Camera;
-use crate::mesh::Mesh;
 use glam::Vec3;
+use mipfit_mesh::Mesh;
 
 /// How texture-space lighting picks its level `m`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]

@@ -3,7 +3,7 @@
 //!
 //! # The pipeline of one frame
 //!
-//! 1. **Scene.** A [`mesh::Mesh`] (OBJ, glTF, PLY or built in), a [`camera::Camera`] looking at
+//! 1. **Scene.** A [`mipfit_mesh::Mesh`] (OBJ, glTF, PLY or built in: the `mipfit-mesh` crate), a [`camera::Camera`] looking at
 //!    its centre, directional lights and a material: a [`mipfit_core::ParamChain`] of
 //!    Blinn-Phong lobes, prepared as a [`render::Material`] (fitted and linear chains, distant
 //!    level) inside a [`render::Scene`].
@@ -16,8 +16,9 @@
 //! 4. **Modes** ([`render::render`]): `screen-linear`, `screen-fitted`, `tsl`
 //!    ([`tsl::shade_texture_space`]), `tsl-full`, `reference`; all through one BRDF
 //!    ([`shading::shade`]), one rasterizer ([`raster`]) and one sampler ([`texture`]).
-//! 5. **Measure** ([`metrics`], [`compare`]): RMSE, PSNR, FLIP, shimmer and cost along a
-//!    camera path, written as images ([`output`]) and an HTML report ([`report`]).
+//! 5. **Measure**: RMSE, PSNR, FLIP, shimmer and cost along a camera path, images and an HTML
+//!    report live in the `mipfit-report` crate, which holds the heavy dependencies (FLIP's C++,
+//!    SVG plots) so that the renderers stay light.
 //!
 //! # Example
 //!
@@ -25,7 +26,7 @@
 //! use mipfit_core::procedural::{lobe_map, Pattern};
 //! use mipfit_core::{build_chain, FitOptions};
 //! use mipfit_render::camera::Camera;
-//! use mipfit_render::mesh::builtin_mesh;
+//! use mipfit_mesh::builtin_mesh;
 //! use mipfit_render::render::{render, Material, Mode, RenderOptions, Scene};
 //! use mipfit_render::shading::{Light, Surface, DEFAULT_KD, DEFAULT_KS};
 //!
@@ -46,16 +47,11 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod camera;
-pub mod compare;
 pub mod distant;
 pub mod image;
 pub mod level;
-pub mod mesh;
-pub mod metrics;
-pub mod output;
 pub mod raster;
 pub mod render;
-pub mod report;
 pub mod shading;
 pub mod texture;
 pub mod tsl;

@@ -14,9 +14,9 @@
 //! that contract.
 
 use crate::camera::Camera;
-use crate::mesh::Mesh;
 use crate::texture::UvDerivatives;
 use glam::Vec3;
+use mipfit_mesh::Mesh;
 use rayon::prelude::*;
 
 /// Sub-pixel grid of the snapped vertex and sample positions.

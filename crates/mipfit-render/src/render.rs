@@ -15,7 +15,6 @@ use crate::camera::Camera;
 use crate::distant::{distant_level, DistantLevel};
 use crate::image::Image;
 use crate::level::{level_from_lambda, select_level, LevelRule, LevelSelection, TexelRates};
-use crate::mesh::Mesh;
 use crate::raster::{
     perspective_barycentrics, rasterize, uv_derivatives, Hit, ProjectError, Projected, PIXEL_CENTRE,
 };
@@ -25,6 +24,7 @@ use crate::texture::{
 };
 use crate::tsl::{shade_texture_space, surface_at};
 use mipfit_core::{build_chain, FitOptions, Method, ParamChain};
+use mipfit_mesh::Mesh;
 use rayon::prelude::*;
 use std::time::Instant;
 

@@ -21,11 +21,11 @@
 //! 4. **MIP.** Levels `m + 1 …` are box-filtered (exact coverage for non-power-of-two sizes).
 
 use crate::camera::Camera;
-use crate::mesh::Mesh;
 use crate::raster::{SnappedTriangle, SUBPIXEL};
 use crate::shading::{shade_point, Frame, Light, Surface};
 use crate::texture::{Level, LobeChain, MipChain};
 use glam::Vec3;
+use mipfit_mesh::Mesh;
 use rayon::prelude::*;
 use std::collections::VecDeque;
 

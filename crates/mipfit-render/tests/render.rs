@@ -3,9 +3,9 @@
 
 use mipfit_core::procedural::{lobe_map, Pattern};
 use mipfit_core::{build_chain, FitOptions, ParamChain};
+use mipfit_mesh::builtin_mesh;
 use mipfit_render::camera::Camera;
 use mipfit_render::level::{LevelRule, LOD_EPSILON};
-use mipfit_render::mesh::builtin_mesh;
 use mipfit_render::render::{render, stratified_pattern, Material, Mode, RenderOptions, Scene};
 use mipfit_render::shading::{Light, Surface, DEFAULT_KD, DEFAULT_KS};
 use mipfit_render::texture::{lod, sample_trilinear, Filter, Level, MipChain, UvDerivatives};

@@ -6,10 +6,10 @@
 use mipfit_core::procedural::{lobe_map, Pattern};
 use mipfit_core::{build_chain, FitOptions};
 use mipfit_gpu::{GpuError, GpuRenderer};
+use mipfit_mesh::builtin_mesh;
 use mipfit_render::camera::Camera;
 use mipfit_render::distant::DEFAULT_TOLERANCE;
 use mipfit_render::image::{from_srgb8, Image};
-use mipfit_render::mesh::builtin_mesh;
 use mipfit_render::render::{Material, Scene};
 use mipfit_render::shading::{Light, Surface, DEFAULT_KD, DEFAULT_KS};
 use std::path::PathBuf;
@@ -132,7 +132,7 @@ pub fn compare(
     actual: &Image,
     threshold: f64,
 ) -> Result<f64, String> {
-    let (mean, map) = mipfit_render::metrics::flip_map(expected, actual);
+    let (mean, map) = mipfit_report::metrics::flip_map(expected, actual);
     if mean <= threshold {
         return Ok(mean);
     }
@@ -145,7 +145,7 @@ pub fn compare(
         ("difference", &diff),
     ] {
         let path = dir.join(format!("{name}-{suffix}.png"));
-        mipfit_render::output::write_image(&path, img, true).expect("write a failure image");
+        mipfit_report::output::write_image(&path, img, true).expect("write a failure image");
     }
     Err(format!(
         "{name}: mean FLIP {mean:.4} > {threshold}; images in {}",

@@ -18,7 +18,7 @@
 //!   its colour from frame to frame: a palette that changed per frame, or a dither pattern,
 //!   would add flicker to animations that are meant to show flicker. Smooth gradients band;
 //!   APNG (exact 8-bit sRGB) is the faithful format.
-//! - PNG and APNG clamp to `[0, 1]` and encode with [`crate::image::to_srgb8`]; EXR keeps the
+//! - PNG and APNG clamp to `[0, 1]` and encode with [`mipfit_render::image::to_srgb8`]; EXR keeps the
 //!   linear values as they are (also negative or above 1).
 
 use std::io::Cursor;
@@ -28,7 +28,7 @@ use image::codecs::gif::{GifEncoder, Repeat};
 use image::{Delay, Frame, RgbaImage};
 use mipfit_io::IoError;
 
-use crate::image::{to_srgb8, Image};
+use mipfit_render::image::{to_srgb8, Image};
 
 /// Encodes an 8-bit sRGB RGB PNG (values clamped to `[0, 1]`, [`to_srgb8`]) with an sRGB chunk
 /// (perceptual intent).

@@ -1,8 +1,8 @@
 //! Mean FLIP of `tsl` (lit texture at level m) against `tsl-full` (level 0) along a dolly:
 //! `cargo run --release -p mipfit-render --example tsl_vs_full -- CHAIN.ktx2 MESH`.
 
+use mipfit_mesh::builtin_mesh;
 use mipfit_render::camera::Camera;
-use mipfit_render::mesh::builtin_mesh;
 use mipfit_render::render::{render, Material, Mode, RenderOptions, Scene};
 use mipfit_render::shading::{Light, Surface, DEFAULT_KD, DEFAULT_KS};
 
@@ -45,7 +45,7 @@ fn main() {
             t.stats.level_m,
             t.stats.texels_shaded,
             full.stats.texels_shaded,
-            mipfit_render::metrics::flip(&full.image, &t.image)
+            mipfit_report::metrics::flip(&full.image, &t.image)
         );
     }
 }

@@ -1,7 +1,7 @@
 //! Image and sequence metrics: RMSE, PSNR, FLIP, shimmer and temporal change.
 //!
 //! Every metric compares what a display can show: linear radiance clamped to `[0, 1]` (RMSE,
-//! PSNR, shimmer), or its 8-bit sRGB encoding ([`crate::image::to_srgb8`]; FLIP).
+//! PSNR, shimmer), or its 8-bit sRGB encoding ([`mipfit_render::image::to_srgb8`]; FLIP).
 //!
 //! Based on:
 //! - FLIP: P. Andersson, J. Nilsson, T. Akenine-Möller, M. Oskarsson, K. Åström, M. D. Fairchild,
@@ -21,7 +21,7 @@
 
 use serde::{Serialize, Serializer};
 
-use crate::image::{to_srgb8, Image};
+use mipfit_render::image::{to_srgb8, Image};
 
 /// FLIP's default observer: 67.02 pixels per degree of visual angle (a 0.7 m viewing distance
 /// from a 24" 4K monitor, the value the FLIP paper and NVlabs' tool use).
@@ -196,7 +196,7 @@ pub fn finite_or_none(v: f64) -> Option<f64> {
 }
 
 /// Serializes a finite `f64` as a number and a non-finite one (an infinite [`psnr`]) as
-/// `None` (`null` in JSON). Use as `#[serde(serialize_with = "mipfit_render::metrics::serialize_finite")]`.
+/// `None` (`null` in JSON). Use as `#[serde(serialize_with = "mipfit_report::metrics::serialize_finite")]`.
 ///
 /// # Errors
 /// Those of the serializer.

@@ -1,8 +1,8 @@
 //! The HTML report: self-contained, escaped, deterministic.
 
 use mipfit_render::image::Image;
-use mipfit_render::output::{encode_gif, encode_png_srgb8};
-use mipfit_render::report::{render_html, Item, Plot, Report, Section, Series, Table};
+use mipfit_report::output::{encode_gif, encode_png_srgb8};
+use mipfit_report::report::{render_html, Item, Plot, Report, Section, Series, Table};
 
 fn sample() -> Report {
     let png = encode_png_srgb8(&Image::filled(4, 3, [0.5, 0.25, 0.125]));

@@ -1,7 +1,7 @@
 //! Built-in meshes: a subdivided plane, a UV sphere, a torus and the Stanford bunny.
 //!
 //! Based on: the usual parametric surfaces, laid out so that, seen from outside, `u` runs to
-//! the right and `v` downwards (the image convention of [`crate::mesh`]): the tangent frame is
+//! the right and `v` downwards (the image convention of [`crate`]): the tangent frame is
 //! then right-handed (`cross(T, B) = N`, `w = +1`) and the grid triangles
 //! `(top-left, bottom-left, bottom-right)`, `(top-left, bottom-right, top-right)` are
 //! counter-clockwise from outside. Grid seams are duplicated columns/rows, so `u` and `v` run
@@ -26,7 +26,7 @@ use super::{finish_mesh, ply, Mesh, RawMesh, UvProjection};
 pub const BUILTIN_MESHES: &[&str] = &["plane", "sphere", "torus", "bunny"];
 
 /// The embedded Stanford bunny (ASCII PLY).
-const BUNNY_PLY: &[u8] = include_bytes!("../../assets/stanford-bunny/bun_zipper_res2.ply");
+const BUNNY_PLY: &[u8] = include_bytes!("../assets/stanford-bunny/bun_zipper_res2.ply");
 
 /// A built-in mesh by name (see [`BUILTIN_MESHES`]), `None` for an unknown name.
 ///

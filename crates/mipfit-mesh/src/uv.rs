@@ -28,7 +28,7 @@ use std::str::FromStr;
 use super::{bounding_box, Mesh};
 
 /// How [`generate_uvs`] maps positions to texture coordinates (`v` down, see the module doc of
-/// [`crate::mesh`]). Axis: `+Y` through the centre of the bounding box.
+/// [`crate`]). Axis: `+Y` through the centre of the bounding box.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum UvProjection {
     /// `u = atan2(x − c_x, z − c_z) / 2π + 0.5` (seam at the back, `−Z`),

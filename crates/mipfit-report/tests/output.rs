@@ -9,7 +9,7 @@ use image::codecs::png::PngDecoder;
 use image::{AnimationDecoder, ImageFormat};
 use mipfit_io::IoError;
 use mipfit_render::image::{to_srgb8, Image};
-use mipfit_render::output::{
+use mipfit_report::output::{
     encode_apng, encode_exr_linear, encode_gif, encode_png_srgb8, side_by_side, write_animation,
     write_image, BACKGROUND, CAPTION_HEIGHT, GAP,
 };

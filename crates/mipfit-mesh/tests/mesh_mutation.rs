@@ -12,7 +12,7 @@
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 
-use mipfit_render::mesh::{load_mesh, Mesh, UvProjection};
+use mipfit_mesh::{load_mesh, Mesh, UvProjection};
 
 /// A small valid OBJ: two objects, quads and triangles, `v/vt/vn`, `v//vn`, relative indices.
 const BASE_OBJ: &str = "\

@@ -8,10 +8,10 @@
 //! exact for RMSE and shimmer, whose masked-out terms are zero; for FLIP, whose filters reach a
 //! few pixels across the mask's border, it is the same normalization).
 
-use crate::camera::Camera;
-use crate::image::Image;
 use crate::metrics::{flip, rmse, shimmer, temporal_change};
-use crate::render::{Frame, Mode, RenderOptions, Scene};
+use mipfit_render::camera::Camera;
+use mipfit_render::image::Image;
+use mipfit_render::render::{Frame, Mode, RenderOptions, Scene};
 
 /// The camera path of a comparison.
 #[derive(Clone, Debug, PartialEq)]
@@ -133,7 +133,7 @@ fn masked(img: &Image, mask: &[bool]) -> Image {
 }
 
 /// Renders every variant (the first must be a [`Mode::Reference`]) along `path` with
-/// `render_frame` (the CPU [`crate::render::render`], or a GPU renderer) and scores them.
+/// `render_frame` (the CPU [`mipfit_render::render::render`], or a GPU renderer) and scores them.
 /// `progress(done, total)` is called after every frame.
 pub fn run_comparison<E>(
     scene: &Scene,

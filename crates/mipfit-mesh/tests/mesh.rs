@@ -6,7 +6,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 
 use mipfit_io::{ErrorKind, IoError};
-use mipfit_render::mesh::{
+use mipfit_mesh::{
     builtin_mesh, generate_uvs, load_mesh, load_mesh_report, LoadReport, Mesh, UvProjection,
     BUILTIN_MESHES,
 };

@@ -4,7 +4,7 @@
 //! Based on: STYLE.md §6 and §10 (errors say who is at fault; parsers must reject bad input
 //! without panicking).
 //!
-//! Rules, in the order the loading pipeline (see [`crate::mesh`]) applies them:
+//! Rules, in the order the loading pipeline (see [`crate`]) applies them:
 //! 1. an index `≥ vertex count` → [`IoError::Decode`] (the file is corrupt);
 //! 2. a non-finite position, normal or UV → [`IoError::InvalidInput`] naming the first bad vertex;
 //! 3. a triangle that repeats an index or has zero area is dropped and counted. "Zero area" is

@@ -2,7 +2,7 @@
 //! values are computed by hand.
 
 use mipfit_render::image::{from_srgb8, to_srgb8, Image};
-use mipfit_render::metrics::{
+use mipfit_report::metrics::{
     compare_images, finite_or_none, flip, flip_map, psnr, rmse, shimmer, temporal_change,
     ImageMetrics,
 };
