@@ -54,6 +54,9 @@ impl LobeMap {
 /// How the chain was made: written into the KTX2 key/value data.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ChainInfo {
+    /// The lobe model of every level (KTX2 `mipfit.brdf`, absent for Blinn-Phong: chains written
+    /// before the key existed are Blinn-Phong).
+    pub brdf: crate::model::Brdf,
     /// Method name: `fit`, `linear`, `toksvig`, `vmf`, `clean`.
     pub method: String,
     /// Error integral the fit minimized: `eq4` or `eq3` (baselines record `none`).

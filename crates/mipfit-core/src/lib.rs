@@ -54,9 +54,13 @@ pub mod eval;
 pub mod fit;
 pub mod footprint;
 pub mod lobe;
+pub mod model;
+pub mod names;
 pub mod procedural;
 pub mod target;
 
 pub use chain::{level_count, level_size, ChainInfo, LobeMap, ParamChain};
 pub use fit::{build_chain, build_chain_owned, FitOptions, InitMode, LevelReport, Method};
 pub use lobe::Lobe;
+pub use model::Brdf;
+pub use names::Named;

@@ -55,6 +55,7 @@ fn main() {
     let chain = ParamChain {
         levels,
         info: ChainInfo {
+            brdf: Default::default(),
             method: "sample".into(),
             error_integral: "none".into(),
             input_convention: "normal-y=up".into(),

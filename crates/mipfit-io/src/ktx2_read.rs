@@ -779,6 +779,7 @@ fn decode_chain(bytes: &[u8], k_bytes: Option<&[u8]>) -> Result<ParamChain, Chai
     let info = open(bytes, VK_FORMAT_R32G32B32A32_SFLOAT)?;
     let text = |key: &str| info.value(key).unwrap_or("unknown").to_string();
     let chain_info = ChainInfo {
+        brdf: Default::default(),
         method: text("mipfit.method"),
         error_integral: text("mipfit.error"),
         input_convention: text("mipfit.input"),

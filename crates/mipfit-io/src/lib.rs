@@ -33,6 +33,7 @@
 //! let chain = ParamChain {
 //!     levels: vec![LobeMap::filled(2, 2, lobe), LobeMap::filled(1, 1, lobe)],
 //!     info: ChainInfo {
+//!         brdf: Default::default(),
 //!         method: "linear".into(),
 //!         error_integral: "none".into(),
 //!         input_convention: "normal-y=up".into(),

@@ -231,6 +231,7 @@ pub fn build_chain_owned(
     }
     levels.insert(0, level0);
     let info = ChainInfo {
+        brdf: crate::model::Brdf::BlinnPhong,
         method: opts.method.name().to_string(),
         error_integral: if opts.method == Method::Fit {
             opts.error.name().to_string()

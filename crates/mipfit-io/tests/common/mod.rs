@@ -28,6 +28,7 @@ impl Rng {
 
 pub fn info() -> ChainInfo {
     ChainInfo {
+        brdf: Default::default(),
         method: "fit".into(),
         error_integral: "eq4".into(),
         input_convention: "normal-y=up".into(),
