@@ -7,6 +7,7 @@ use crate::output::print;
 use crate::progress::{frame_bar, note};
 use crate::scene_args::SceneArgs;
 use clap::Args;
+use mipfit_core::Named;
 use mipfit_render::level::LevelRule;
 use mipfit_render::render::{render, Mode, RenderOptions, Scene};
 use mipfit_report::compare::{

@@ -6,6 +6,7 @@ use crate::output::print;
 use crate::progress::note;
 use crate::scene_args::{ModeArg, SceneArgs};
 use clap::Args;
+use mipfit_core::Named;
 use mipfit_render::render::{render, Frame};
 use mipfit_report::output::write_image;
 use std::path::PathBuf;

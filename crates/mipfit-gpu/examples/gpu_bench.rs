@@ -12,6 +12,7 @@
 //! the CPU renderer per mode, for scale.
 
 use mipfit_core::procedural::{lobe_map, Pattern};
+use mipfit_core::Named;
 use mipfit_core::{build_chain, FitOptions};
 use mipfit_gpu::GpuRenderer;
 use mipfit_mesh::builtin_mesh;

@@ -53,7 +53,7 @@
 //! let cam = Camera::framing(centre, radius, 3.0, 64, 64);
 //! let opts = RenderOptions { mode: Mode::Tsl, ..RenderOptions::default() };
 //! let frame = gpu.render(&scene, &cam, &opts).unwrap();
-//! assert_eq!(frame.stats.shaded_as, "tsl");
+//! assert_eq!(frame.stats.shaded_as, Mode::Tsl);
 //! assert!(frame.stats.texels_shaded > 0);
 //! println!("{:?}", gpu.last_pass_times());
 //! ```

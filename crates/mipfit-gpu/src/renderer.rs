@@ -28,17 +28,12 @@ use crate::tsl_lighting::{uv_offsets, TslDraw, TslLightingPass};
 use crate::uniforms::{TslUniforms, ViewUniforms};
 use mipfit_render::camera::Camera;
 use mipfit_render::image::Image;
-use mipfit_render::level::{level_from_lambda, select_level, LevelRule, LevelSelection};
-use mipfit_render::render::{
-    stratified_pattern, Frame, FrameStats, Mode, RenderError, RenderOptions, Scene,
-};
+use mipfit_render::plan::{DirectChain, FramePlan, Planning, NEAR};
+use mipfit_render::render::{Frame, FrameStats, Mode, RenderOptions, Scene};
 use mipfit_render::texture::Filter;
-use mipfit_render::tsl::culled;
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
-/// Nearest vertex depth the renderer accepts, as the CPU rasterizer (`raster.rs` `NEAR`).
-const NEAR: f32 = 1.0e-4;
 /// Most integer UV offsets (instances) of the lighting pass.
 const MAX_UV_INSTANCES: u32 = 4096;
 
@@ -263,36 +258,22 @@ impl GpuRenderer {
         opts: &RenderOptions,
         readback: bool,
     ) -> Result<Submitted, GpuError> {
-        if cam.width == 0 || cam.height == 0 {
-            return Err(RenderError::EmptyImage.into());
-        }
+        // Every decision is the CPU crate's plan; the feedback rule's LODs come from a GPU
+        // pre-pass below.
+        let planning = FramePlan::begin(scene, cam, opts)?;
+        let so_far = match &planning {
+            Planning::Ready(p) => p,
+            Planning::NeedsFeedback(p) => p.so_far(),
+        };
+        let (depth, views_needed) = (so_far.depth, so_far.pattern.len().max(1) as u64);
         let gpu = &self.gpu;
         gpu.check_texture_size("the image", cam.width, cam.height)?;
         let mesh = &scene.mesh;
-        // The CPU renderer's condition: every vertex in front of the camera.
-        let axes = cam.axes();
-        let (mut dmin, mut dmax) = (f32::INFINITY, f32::NEG_INFINITY);
-        for p in &mesh.positions {
-            let z = -cam.to_view(&axes, glam::Vec3::from(*p)).z;
-            if z.is_nan() || z <= NEAR {
-                return Err(RenderError::CameraInside.into());
-            }
-            dmin = dmin.min(z);
-            dmax = dmax.max(z);
+        if opts.mode == Mode::Reference && self.reference.is_none() {
+            return Err(GpuError::Unsupported(
+                "FLOAT32_BLENDABLE (additive f32 blending), which the reference mode needs".into(),
+            ));
         }
-        let pattern = match opts.mode {
-            Mode::Reference => {
-                let p = stratified_pattern(opts.spp)?;
-                if self.reference.is_none() {
-                    return Err(GpuError::Unsupported(
-                        "FLOAT32_BLENDABLE (additive f32 blending), which the reference mode needs"
-                            .into(),
-                    ));
-                }
-                p
-            }
-            _ => Vec::new(),
-        };
         // Scene data: uploaded when its content changed.
         let mfp = mesh_fingerprint(mesh);
         if self.mesh.as_ref().map(|m| m.fingerprint) != Some(mfp) {
@@ -315,7 +296,6 @@ impl GpuRenderer {
         let lights_buf = &self.lights.as_ref().expect("just created").0;
         gpu.queue
             .write_buffer(lights_buf, 0, bytemuck::cast_slice(&lights));
-        let views_needed = pattern.len().max(1) as u64;
         if !matches!(&self.view_buf, Some((_, cap)) if *cap >= views_needed) {
             self.view_buf = Some((
                 gpu.device.create_buffer(&wgpu::BufferDescriptor {
@@ -330,7 +310,7 @@ impl GpuRenderer {
         if !matches!(&self.targets, Some(t) if t.width == cam.width && t.height == cam.height) {
             self.targets = Some(Targets::new(gpu, cam.width, cam.height)?);
         }
-        let near = (0.5 * dmin as f64).max(0.5 * NEAR as f64);
+        let near = (0.5 * depth.near as f64).max(0.5 * NEAR as f64);
 
         let mut rec = Recorder::new(gpu, &self.timer);
         let counters = &self.counters;
@@ -357,22 +337,12 @@ impl GpuRenderer {
                 },
             ],
         });
-        let aniso = match opts.filter {
-            Filter::Trilinear => 1u16,
-            Filter::Anisotropic(n) => n.clamp(1, 16) as u16,
-        };
+        let aniso = opts.filter.max_aniso() as u16;
         let material = &scene.material;
         let levels = material.level_count();
-        // The CPU passes the sampler's N (1 for trilinear); the GPU sampler is the same.
-        let max_aniso = match opts.filter {
-            Filter::Trilinear => 1,
-            Filter::Anisotropic(n) => n,
-        };
-        let selection = select_level(mesh, &scene.rates, cam, levels, max_aniso);
-        let bound_level = selection.level;
-        let selection = match opts.level_rule {
-            LevelRule::Bound => selection,
-            LevelRule::Feedback => {
+        let plan = match planning {
+            Planning::Ready(plan) => plan,
+            Planning::NeedsFeedback(pending) => {
                 // The pre-pass, then the one mid-frame read-back (feedback.rs).
                 let u = self.view_uniforms(scene, cam, near, 0, opts.filter);
                 gpu.queue.write_buffer(view_buf, 0, bytemuck::bytes_of(&u));
@@ -401,22 +371,15 @@ impl GpuRenderer {
                 let bytes = gpu.read_buffer(&feedback.result_read, 4, sub)?;
                 let lambda_min =
                     decode_ordered(u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]));
-                LevelSelection {
-                    lambda_min,
-                    level: level_from_lambda(lambda_min, levels),
-                }
+                pending.finish(lambda_min, scene, cam)
             }
         };
-        let distant = opts.distant_override.unwrap_or(material.distant.level);
-        let shaded_as = match opts.mode {
-            Mode::Tsl if selection.level >= distant => Mode::ScreenFitted,
-            m => m,
-        };
-        let mut stats = FrameStats::start(opts, selection, bound_level, distant);
+        let shaded_as = plan.shaded_as;
+        let stats = plan.stats();
 
         // The chain this mode reads (uploaded when its content changed). The uploads are queue
         // writes, ordered before the next submission.
-        let use_linear = shaded_as == Mode::ScreenLinear;
+        let use_linear = plan.direct_chain() == Some(DirectChain::Linear);
         {
             let chain = if use_linear {
                 &material.linear
@@ -479,12 +442,8 @@ impl GpuRenderer {
                 })?;
             }
             Mode::Tsl | Mode::TslFull => {
-                let m = if shaded_as == Mode::TslFull {
-                    0
-                } else {
-                    selection.level
-                };
-                stats.lit_level = Some(m);
+                let lit_plan = plan.lit.as_ref().expect("the plan lights tsl and tsl-full");
+                let m = lit_plan.level;
                 let fitted = self.fitted.as_ref().expect("uploaded above");
                 let (w0, h0) = material.size();
                 if !matches!(&self.lit, Some(l) if l.width0 == w0 && l.height0 == h0 && l.levels == levels)
@@ -494,14 +453,13 @@ impl GpuRenderer {
                 let lit = self.lit.as_mut().expect("created above");
                 let (wm, hm) = lit.level_size(m);
                 lit_texels = Some(wm as u64 * hm as u64);
-                // Culling on the CPU (the CPU crate's rule), keeping triangle order.
+                // The plan's triangles (culled on the CPU, in mesh order).
                 let culled_indices;
-                let (indices, index_count) = if opts.cull {
-                    let kept: Vec<u32> = mesh
+                let (indices, index_count) = if lit_plan.triangles.len() < mesh.triangles.len() {
+                    let kept: Vec<u32> = lit_plan
                         .triangles
                         .iter()
-                        .filter(|t| !culled(mesh, **t, cam))
-                        .flat_map(|t| t.iter().copied())
+                        .flat_map(|&t| mesh.triangles[t as usize])
                         .collect();
                     culled_indices = index_buffer(gpu, "tsl indices", &kept);
                     (&culled_indices, kept.len() as u32)
@@ -517,7 +475,7 @@ impl GpuRenderer {
                         limit: MAX_UV_INSTANCES as u64,
                     });
                 }
-                let range = ((dmax - dmin) as f64).max(1e-12);
+                let range = ((depth.far - depth.near) as f64).max(1e-12);
                 let scale = 0.98 / range;
                 let tu = TslUniforms {
                     view_z: view_z_row(cam),
@@ -528,7 +486,7 @@ impl GpuRenderer {
                     level: m,
                     instances_x: nx,
                     offset_origin: origin,
-                    depth_near: (dmin as f64 - 0.01 / scale) as f32,
+                    depth_near: (depth.near as f64 - 0.01 / scale) as f32,
                     depth_scale: scale as f32,
                 };
                 let depth = lit.depth(gpu, m).clone();
@@ -594,6 +552,7 @@ impl GpuRenderer {
             Mode::Reference => {
                 let reference = self.reference.as_ref().expect("checked above");
                 let fitted = self.fitted.as_ref().expect("uploaded above");
+                let pattern = &plan.pattern;
                 let mut data = vec![0u8; (self.view_stride * pattern.len() as u64) as usize];
                 for (s, o) in pattern.iter().enumerate() {
                     let mut jittered = *cam;

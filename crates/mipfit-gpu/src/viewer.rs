@@ -265,7 +265,7 @@ impl App {
             }
         };
         if let (Some(texture), Some(targets)) = (texture, self.renderer.targets.as_ref()) {
-            let scale = if stats.shaded_as == Mode::Reference.name() {
+            let scale = if stats.shaded_as == Mode::Reference {
                 1.0 / self.render.spp.max(1) as f32
             } else {
                 1.0

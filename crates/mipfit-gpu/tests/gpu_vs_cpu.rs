@@ -29,7 +29,7 @@ struct Case {
     /// Mean FLIP allowed.
     threshold: f64,
     /// Expected `shaded_as` and `lit_level`, to pin what the case exercises.
-    shaded_as: &'static str,
+    shaded_as: Mode,
     lit_level: Option<u32>,
 }
 
@@ -44,7 +44,7 @@ const BASE: Case = Case {
     npot: false,
     rule: LevelRule::Bound,
     threshold: 0.05,
-    shaded_as: "screen-fitted",
+    shaded_as: Mode::ScreenFitted,
     lit_level: None,
 };
 
@@ -130,7 +130,7 @@ fn plane_reference() {
         name: "plane-reference",
         mode: Mode::Reference,
         threshold: 0.001,
-        shaded_as: "reference",
+        shaded_as: Mode::Reference,
         ..BASE
     });
 }
@@ -142,7 +142,7 @@ fn plane_screen_linear() {
         name: "plane-screen-linear",
         mode: Mode::ScreenLinear,
         threshold: 0.01,
-        shaded_as: "screen-linear",
+        shaded_as: Mode::ScreenLinear,
         ..BASE
     });
 }
@@ -175,7 +175,7 @@ fn plane_tsl_full() {
         name: "plane-tsl-full",
         mode: Mode::TslFull,
         threshold: 0.01,
-        shaded_as: "tsl-full",
+        shaded_as: Mode::TslFull,
         lit_level: Some(0),
         ..BASE
     });
@@ -192,7 +192,7 @@ fn plane_tsl() {
         elevation: 0.0,
         mode: Mode::Tsl,
         threshold: 0.005,
-        shaded_as: "tsl",
+        shaded_as: Mode::Tsl,
         lit_level: Some(1),
         ..BASE
     });
@@ -208,7 +208,7 @@ fn plane_tsl_aniso16() {
         mode: Mode::Tsl,
         filter: Filter::Anisotropic(16),
         threshold: 0.02,
-        shaded_as: "tsl",
+        shaded_as: Mode::Tsl,
         lit_level: Some(1),
         ..BASE
     });
@@ -225,7 +225,7 @@ fn plane_tsl_npot() {
         mode: Mode::Tsl,
         npot: true,
         threshold: 0.002,
-        shaded_as: "tsl",
+        shaded_as: Mode::Tsl,
         lit_level: Some(1),
         ..BASE
     });
@@ -260,7 +260,7 @@ fn sphere_reference() {
         name: "sphere-reference",
         mode: Mode::Reference,
         threshold: 0.002,
-        shaded_as: "reference",
+        shaded_as: Mode::Reference,
         ..SPHERE
     });
 }
@@ -272,7 +272,7 @@ fn sphere_screen_linear() {
         name: "sphere-screen-linear",
         mode: Mode::ScreenLinear,
         threshold: 0.005,
-        shaded_as: "screen-linear",
+        shaded_as: Mode::ScreenLinear,
         ..SPHERE
     });
 }
@@ -305,7 +305,7 @@ fn sphere_tsl() {
         name: "sphere-tsl",
         mode: Mode::Tsl,
         threshold: 0.005,
-        shaded_as: "tsl",
+        shaded_as: Mode::Tsl,
         lit_level: Some(0),
         ..SPHERE
     });
@@ -319,7 +319,7 @@ fn sphere_tsl_no_cull() {
         mode: Mode::Tsl,
         cull: false,
         threshold: 0.005,
-        shaded_as: "tsl",
+        shaded_as: Mode::Tsl,
         lit_level: Some(0),
         ..SPHERE
     });
@@ -332,7 +332,7 @@ fn sphere_tsl_full() {
         name: "sphere-tsl-full",
         mode: Mode::TslFull,
         threshold: 0.005,
-        shaded_as: "tsl-full",
+        shaded_as: Mode::TslFull,
         lit_level: Some(0),
         ..SPHERE
     });
@@ -349,7 +349,7 @@ fn plane_tsl_feedback() {
         mode: Mode::Tsl,
         rule: LevelRule::Feedback,
         threshold: 0.002,
-        shaded_as: "tsl",
+        shaded_as: Mode::Tsl,
         lit_level: Some(1),
         ..BASE
     });
@@ -363,7 +363,7 @@ fn sphere_tsl_feedback() {
         mode: Mode::Tsl,
         rule: LevelRule::Feedback,
         threshold: 0.005,
-        shaded_as: "tsl",
+        shaded_as: Mode::Tsl,
         lit_level: Some(0),
         ..SPHERE
     });

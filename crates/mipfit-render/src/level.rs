@@ -39,10 +39,11 @@
 
 use crate::camera::Camera;
 use glam::Vec3;
+use mipfit_core::Named;
 use mipfit_mesh::Mesh;
 
 /// How texture-space lighting picks its level `m`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LevelRule {
     /// The patent's per-object geometric bound ([`select_level`]): provably conservative,
     /// computed before anything is drawn, loose on meshes with strongly anisotropic UVs.
@@ -54,12 +55,35 @@ pub enum LevelRule {
     Feedback,
 }
 
-impl LevelRule {
-    pub fn name(self) -> &'static str {
+impl Named for LevelRule {
+    const ALL: &'static [LevelRule] = &[LevelRule::Bound, LevelRule::Feedback];
+
+    fn name(self) -> &'static str {
         match self {
             LevelRule::Bound => "bound",
             LevelRule::Feedback => "feedback",
         }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            LevelRule::Bound => "per object, from each triangle's least texel movement at its nearest depth (the patent)",
+            LevelRule::Feedback => "the exact finest level the screen pass reads this frame (visibility first)",
+        }
+    }
+}
+
+/// Shown by [`Named::name`].
+impl std::fmt::Display for LevelRule {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+/// Serialized by [`Named::name`].
+impl serde::Serialize for LevelRule {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
     }
 }
 

@@ -50,6 +50,7 @@ pub mod camera;
 pub mod distant;
 pub mod image;
 pub mod level;
+pub mod plan;
 pub mod raster;
 pub mod render;
 pub mod shading;

@@ -49,9 +49,6 @@ pub enum ProjectError {
     CameraInside { vertex: usize, depth: f32 },
 }
 
-/// Nearest camera-plane distance allowed, as a fraction of the focal length's unit (world).
-const NEAR: f32 = 1.0e-4;
-
 impl Projected {
     /// Projects every vertex; fails when one is not in front of the camera.
     pub fn new(mesh: &Mesh, cam: &Camera) -> Result<Projected, ProjectError> {
@@ -65,7 +62,7 @@ impl Projected {
         for (i, p) in mesh.positions.iter().enumerate() {
             let v = cam.to_view(&axes, Vec3::from(*p));
             let z = -v.z;
-            if z.is_nan() || z <= NEAR {
+            if !crate::plan::in_front(z) {
                 return Err(ProjectError::CameraInside {
                     vertex: i,
                     depth: z,

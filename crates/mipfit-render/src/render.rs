@@ -14,7 +14,8 @@
 use crate::camera::Camera;
 use crate::distant::{distant_level, DistantLevel};
 use crate::image::Image;
-use crate::level::{level_from_lambda, select_level, LevelRule, LevelSelection, TexelRates};
+use crate::level::{LevelRule, TexelRates};
+use crate::plan::{DirectChain, FramePlan, LitPlan};
 use crate::raster::{
     perspective_barycentrics, rasterize, uv_derivatives, Hit, ProjectError, Projected, PIXEL_CENTRE,
 };
@@ -23,7 +24,7 @@ use crate::texture::{
     lobe_chain, lod, sample_filtered, Filter, LobeChain, MipChain, UvDerivatives,
 };
 use crate::tsl::{shade_texture_space, surface_at};
-use mipfit_core::{build_chain, FitOptions, Method, ParamChain};
+use mipfit_core::{build_chain, FitOptions, Method, Named, ParamChain};
 use mipfit_mesh::Mesh;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -38,9 +39,9 @@ pub enum Mode {
     Reference,
 }
 
-impl Mode {
+impl Named for Mode {
     /// Every mode, in the order reports list them.
-    pub const ALL: [Mode; 5] = [
+    const ALL: &'static [Mode] = &[
         Mode::Reference,
         Mode::ScreenLinear,
         Mode::ScreenFitted,
@@ -48,8 +49,7 @@ impl Mode {
         Mode::TslFull,
     ];
 
-    /// The name used on the command line and in JSON.
-    pub fn name(self) -> &'static str {
+    fn name(self) -> &'static str {
         match self {
             Mode::ScreenLinear => "screen-linear",
             Mode::ScreenFitted => "screen-fitted",
@@ -59,9 +59,28 @@ impl Mode {
         }
     }
 
-    /// Parses a mode name.
-    pub fn from_name(s: &str) -> Option<Mode> {
-        Mode::ALL.into_iter().find(|m| m.name() == s)
+    fn help(self) -> &'static str {
+        match self {
+            Mode::ScreenLinear => "per-pixel shading of trilinearly filtered normals and power (eq. 2; what games do)",
+            Mode::ScreenFitted => "per-pixel shading of the trilinearly filtered fitted chain",
+            Mode::Tsl => "texture-space lighting at the selected level m; screen-fitted past the distant level",
+            Mode::TslFull => "texture-space lighting always at level 0",
+            Mode::Reference => "eq. 1 ground truth by stratified supersampling (--spp)",
+        }
+    }
+}
+
+/// Shown by [`Named::name`].
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+/// Serialized by [`Named::name`].
+impl serde::Serialize for Mode {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
     }
 }
 
@@ -164,14 +183,14 @@ impl Default for RenderOptions {
 /// What one frame cost and which levels it used.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct FrameStats {
-    pub mode: &'static str,
+    pub mode: Mode,
     /// What was actually rendered: `tsl` becomes `screen-fitted` past the distant level.
-    pub shaded_as: &'static str,
+    pub shaded_as: Mode,
     /// Level `m` of this frame by the options' rule (computed for every mode, used by `tsl`).
     pub level_m: u32,
     /// The LOD lower bound `m` came from.
     pub lambda_min: f32,
-    pub level_rule: &'static str,
+    pub level_rule: LevelRule,
     /// The patent's geometric bound, whatever the rule.
     pub level_bound: u32,
     /// Level at which the texture-space pass ran (`tsl`, `tsl-full`), else `None`.
@@ -190,41 +209,6 @@ pub struct FrameStats {
     /// Smallest `λ` the screen sampler computed (after clamping to the stored levels).
     pub lambda_read_min: Option<f32>,
     pub seconds: f64,
-}
-
-impl FrameStats {
-    /// The statistics of a frame before any pass ran: the mode, the level selection, the
-    /// distant level, and what the mode is rendered as (`tsl` becomes `screen-fitted` at
-    /// `m ≥ D`). Shared by the CPU and GPU renderers.
-    pub fn start(
-        opts: &RenderOptions,
-        selection: LevelSelection,
-        bound_level: u32,
-        distant_level: u32,
-    ) -> FrameStats {
-        let shaded_as = match opts.mode {
-            Mode::Tsl if selection.level >= distant_level => Mode::ScreenFitted,
-            m => m,
-        };
-        FrameStats {
-            mode: opts.mode.name(),
-            shaded_as: shaded_as.name(),
-            level_m: selection.level,
-            lambda_min: selection.lambda_min,
-            level_rule: opts.level_rule.name(),
-            level_bound: bound_level,
-            lit_level: None,
-            distant_level,
-            texels_shaded: 0,
-            gutter_texels: 0,
-            overlapping_texels: 0,
-            pixels_covered: 0,
-            screen_shades: 0,
-            finest_level_read: None,
-            lambda_read_min: None,
-            seconds: 0.0,
-        }
-    }
 }
 
 /// A rendered frame.
@@ -251,8 +235,13 @@ pub enum RenderError {
 impl std::fmt::Display for RenderError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            RenderError::CameraInside => f.write_str("the camera is inside the object (a vertex is at or behind the camera plane); increase --distance"),
-            RenderError::BadSpp(n) => write!(f, "--spp must be a perfect square (1, 4, 16, 64, 256, …), got {n}"),
+            RenderError::CameraInside => f.write_str(
+                "the camera is inside the object (a vertex is at or behind the camera plane)",
+            ),
+            RenderError::BadSpp(n) => write!(
+                f,
+                "sub-samples per pixel must be a perfect square (1, 4, 16, 64, 256, …), got {n}"
+            ),
             RenderError::EmptyImage => f.write_str("the image size must be at least 1x1"),
         }
     }
@@ -287,83 +276,53 @@ pub fn stratified_pattern(spp: u32) -> Result<Vec<[f32; 2]>, RenderError> {
     Ok(out)
 }
 
-/// Renders one frame.
+/// Renders one frame: plans it ([`FramePlan::new`]), then runs the passes the plan names.
 pub fn render(scene: &Scene, cam: &Camera, opts: &RenderOptions) -> Result<Frame, RenderError> {
-    if cam.width == 0 || cam.height == 0 {
-        return Err(RenderError::EmptyImage);
-    }
     let start = Instant::now();
-    let projected = Projected::new(&scene.mesh, cam).map_err(|e| match e {
-        ProjectError::CameraInside { .. } => RenderError::CameraInside,
-    })?;
     let material = &scene.material;
-    let levels = material.level_count();
-    let aniso = match opts.filter {
-        Filter::Trilinear => 1,
-        Filter::Anisotropic(n) => n,
-    };
-    let selection = select_level(&scene.mesh, &scene.rates, cam, levels, aniso);
-    let bound_level = selection.level;
-    let distant = opts.distant_override.unwrap_or(material.distant.level);
-    // The screen pass's visibility and LOD, needed first by the feedback rule. The reference
-    // rasterizes its own sub-samples and needs it only for that rule's level.
-    let visibility = if opts.mode == Mode::Reference && opts.level_rule == LevelRule::Bound {
-        Vec::new()
-    } else {
-        screen_visibility(scene, &projected)
-    };
-    let selection = match opts.level_rule {
-        LevelRule::Bound => selection,
-        LevelRule::Feedback => {
-            let (w0, h0) = material.size();
-            let lambda_min = visibility
-                .iter()
-                .flatten()
-                .map(|v| lod(&v.d, w0, h0, opts.filter).lambda)
-                .fold(f32::INFINITY, f32::min);
-            LevelSelection {
-                lambda_min,
-                level: level_from_lambda(lambda_min, levels),
-            }
-        }
-    };
-    let mut stats = FrameStats::start(opts, selection, bound_level, distant);
-    let (pixels, covered) = match opts.mode {
-        Mode::Reference => render_reference(scene, cam, &projected, opts.spp, &mut stats)?,
-        Mode::ScreenLinear => screen_direct(
-            scene,
-            cam,
-            &visibility,
-            &material.linear,
-            opts.filter,
-            &mut stats,
-        ),
-        Mode::ScreenFitted => screen_direct(
-            scene,
-            cam,
-            &visibility,
-            &material.fitted,
-            opts.filter,
-            &mut stats,
-        ),
-        Mode::Tsl if selection.level >= distant => screen_direct(
-            scene,
-            cam,
-            &visibility,
-            &material.fitted,
-            opts.filter,
-            &mut stats,
-        ),
-        Mode::Tsl => screen_tsl(scene, cam, &visibility, selection, opts, &mut stats),
-        Mode::TslFull => {
-            let full = LevelSelection {
-                level: 0,
-                ..selection
+    // The screen pass's visibility and LOD: computed first by the feedback rule (which needs
+    // its LODs), else after planning; the reference rasterizes its own sub-samples.
+    let mut early: Option<(Projected, Vec<Option<PixelSurface>>)> = None;
+    let plan = FramePlan::new(scene, cam, opts, |_| {
+        let projected = project(scene, cam)?;
+        let visibility = screen_visibility(scene, &projected);
+        let (w0, h0) = material.size();
+        let lambda_min = visibility
+            .iter()
+            .flatten()
+            .map(|v| lod(&v.d, w0, h0, opts.filter).lambda)
+            .fold(f32::INFINITY, f32::min);
+        early = Some((projected, visibility));
+        Ok::<f32, RenderError>(lambda_min)
+    })?;
+    let (projected, visibility) = match early {
+        Some(e) => e,
+        None => {
+            let projected = project(scene, cam)?;
+            let visibility = if plan.mode == Mode::Reference {
+                Vec::new()
+            } else {
+                screen_visibility(scene, &projected)
             };
-            screen_tsl(scene, cam, &visibility, full, opts, &mut stats)
+            (projected, visibility)
         }
     };
-    if opts.mode != Mode::Reference {
+    let mut stats = plan.stats();
+    let (pixels, covered) = match (plan.shaded_as, plan.direct_chain(), &plan.lit) {
+        (Mode::Reference, _, _) => {
+            render_reference(scene, cam, &projected, &plan.pattern, &mut stats)
+        }
+        (_, Some(direct), _) => {
+            let chain = match direct {
+                DirectChain::Linear => &material.linear,
+                DirectChain::Fitted => &material.fitted,
+            };
+            screen_direct(scene, cam, &visibility, chain, plan.filter, &mut stats)
+        }
+        (_, None, Some(lit)) => screen_tsl(scene, cam, &visibility, lit, plan.filter, &mut stats),
+        (mode, None, None) => unreachable!("the plan gives {} a pass", mode.name()),
+    };
+    if plan.mode != Mode::Reference {
         stats.pixels_covered = covered.iter().filter(|&&c| c).count() as u64;
     }
     stats.seconds = start.elapsed().as_secs_f64();
@@ -375,6 +334,13 @@ pub fn render(scene: &Scene, cam: &Camera, opts: &RenderOptions) -> Result<Frame
         },
         covered,
         stats,
+    })
+}
+
+/// The mesh projected by the camera (after planning, which checked the camera).
+fn project(scene: &Scene, cam: &Camera) -> Result<Projected, RenderError> {
+    Projected::new(&scene.mesh, cam).map_err(|e| match e {
+        ProjectError::CameraInside { .. } => RenderError::CameraInside,
     })
 }
 
@@ -457,20 +423,18 @@ fn screen_tsl(
     scene: &Scene,
     cam: &Camera,
     visibility: &[Option<PixelSurface>],
-    selection: LevelSelection,
-    opts: &RenderOptions,
+    plan: &LitPlan,
+    filter: Filter,
     stats: &mut FrameStats,
 ) -> (Vec<f32>, Vec<bool>) {
     let lit = shade_texture_space(
         &scene.mesh,
         &scene.material.fitted,
-        selection.level,
+        plan,
         cam,
         &scene.lights,
         &scene.surface,
-        opts.cull,
     );
-    stats.lit_level = Some(selection.level);
     stats.texels_shaded = lit.texels_shaded;
     stats.gutter_texels = lit.gutter_texels;
     stats.overlapping_texels = lit.overlapping_texels;
@@ -481,7 +445,7 @@ fn screen_tsl(
             let Some(s) = px else {
                 return (0.0, false, None);
             };
-            let (v, info) = sample_filtered(chain, s.uv, &s.d, opts.filter);
+            let (v, info) = sample_filtered(chain, s.uv, &s.d, filter);
             (v[0], true, Some((info.finest_level, info.lambda)))
         })
         .collect();
@@ -515,12 +479,11 @@ fn render_reference(
     scene: &Scene,
     cam: &Camera,
     projected: &Projected,
-    spp: u32,
+    pattern: &[[f32; 2]],
     stats: &mut FrameStats,
-) -> Result<(Vec<f32>, Vec<bool>), RenderError> {
-    let pattern = stratified_pattern(spp)?;
+) -> (Vec<f32>, Vec<bool>) {
     let level0 = &scene.material.fitted.levels[0];
-    let out = rasterize(projected, &scene.mesh, &pattern, |_, _, hits| {
+    let out = rasterize(projected, &scene.mesh, pattern, |_, _, hits| {
         let mut sum = 0.0f32;
         let mut seen = 0u32;
         let mut shades = 0u64;
@@ -552,5 +515,5 @@ fn render_reference(
             stats.pixels_covered += 1;
         }
     }
-    Ok((values, covered))
+    (values, covered)
 }

@@ -206,12 +206,25 @@ pub enum Filter {
 }
 
 impl Filter {
-    /// `--aniso N`: 1 (or 0) means trilinear.
+    /// Most samples an anisotropic filter takes (Vulkan's `maxSamplerAnisotropy` is at least 16
+    /// on every desktop GPU; the GPU renderer's sampler is created with it).
+    pub const MAX_ANISO: u32 = 16;
+
+    /// The filter of a sampler with anisotropy `n`: 1 (or 0) means trilinear; `n` is clamped
+    /// to [`Filter::MAX_ANISO`].
     pub fn from_aniso(n: u32) -> Filter {
         if n <= 1 {
             Filter::Trilinear
         } else {
-            Filter::Anisotropic(n)
+            Filter::Anisotropic(n.min(Self::MAX_ANISO))
+        }
+    }
+
+    /// The sampler's `N`: 1 for trilinear, else the number of anisotropic samples.
+    pub fn max_aniso(self) -> u32 {
+        match self {
+            Filter::Trilinear => 1,
+            Filter::Anisotropic(n) => n,
         }
     }
 }

@@ -21,6 +21,7 @@
 //! 4. **MIP.** Levels `m + 1 …` are box-filtered (exact coverage for non-power-of-two sizes).
 
 use crate::camera::Camera;
+use crate::plan::LitPlan;
 use crate::raster::{SnappedTriangle, SUBPIXEL};
 use crate::shading::{shade_point, Frame, Light, Surface};
 use crate::texture::{Level, LobeChain, MipChain};
@@ -75,25 +76,21 @@ pub fn culled(mesh: &Mesh, tri: [u32; 3], cam: &Camera) -> bool {
         || ys.iter().all(|&y| y > cam.height as f32)
 }
 
-/// Rasterizes all (non-culled) triangles in UV space at a `w × h` level.
+/// Rasterizes `triangles` (indices into the mesh's, in order) in UV space at a `w × h` level.
 fn uv_raster(
     mesh: &Mesh,
     cam: &Camera,
     w: u32,
     h: u32,
-    cull: bool,
-) -> (Vec<Option<Cover>>, u64, u64) {
+    triangles: &[u32],
+) -> (Vec<Option<Cover>>, u64) {
     let mut cover: Vec<Option<Cover>> = vec![None; w as usize * h as usize];
     let axes = cam.axes();
     let depth_of = |q: Vec3| -cam.to_view(&axes, q).z;
     let s = SUBPIXEL as i64;
     let mut overlaps = 0u64;
-    let mut culled_count = 0u64;
-    for (t, tri) in mesh.triangles.iter().enumerate() {
-        if cull && culled(mesh, *tri, cam) {
-            culled_count += 1;
-            continue;
-        }
+    for &t in triangles {
+        let tri = &mesh.triangles[t as usize];
         let snapped = tri.map(|i| {
             let uv = mesh.uvs[i as usize];
             [
@@ -139,7 +136,7 @@ fn uv_raster(
             }
         }
     }
-    (cover, overlaps, culled_count)
+    (cover, overlaps)
 }
 
 /// Fills every unlit texel with the value of the nearest lit one (multi-source breadth-first
@@ -169,19 +166,21 @@ pub fn fill_gutter(level: &mut Level<1>, lit: &mut [bool]) -> u64 {
     filled
 }
 
-/// Shades the lit texture at level `m` of `material` and builds its MIP chain.
+/// Shades the lit texture of `plan` (its level `m` and triangles, [`crate::plan::LitPlan`]) with
+/// the lobes of `material` and builds its MIP chain.
 pub fn shade_texture_space(
     mesh: &Mesh,
     material: &LobeChain,
-    m: u32,
+    plan: &LitPlan,
     cam: &Camera,
     lights: &[Light],
     surface: &Surface,
-    cull: bool,
 ) -> LitTexture {
+    let m = plan.level;
     let lobes = material.level(m);
     let (w, h) = (lobes.width, lobes.height);
-    let (cover, overlaps, culled_triangles) = uv_raster(mesh, cam, w, h, cull);
+    let (cover, overlaps) = uv_raster(mesh, cam, w, h, &plan.triangles);
+    let culled_triangles = (mesh.triangles.len() - plan.triangles.len()) as u64;
     let eye = cam.eye;
     let texels: Vec<[f32; 1]> = cover
         .par_iter()

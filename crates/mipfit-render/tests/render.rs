@@ -2,7 +2,7 @@
 //! against the Vulkan LOD formula, the distant level, and every mode against the reference.
 
 use mipfit_core::procedural::{lobe_map, Pattern};
-use mipfit_core::{build_chain, FitOptions, ParamChain};
+use mipfit_core::{build_chain, FitOptions, Named, ParamChain};
 use mipfit_mesh::builtin_mesh;
 use mipfit_render::camera::Camera;
 use mipfit_render::level::{LevelRule, LOD_EPSILON};
@@ -248,7 +248,7 @@ fn tsl_switches_to_screen_fitted_past_the_distant_level() {
         },
     )
     .unwrap();
-    assert_eq!(switched.stats.shaded_as, "screen-fitted");
+    assert_eq!(switched.stats.shaded_as, Mode::ScreenFitted);
     assert_eq!(switched.stats.texels_shaded, 0);
     let fitted = render(
         &s,
@@ -269,7 +269,7 @@ fn tsl_switches_to_screen_fitted_past_the_distant_level() {
         },
     )
     .unwrap();
-    assert_eq!(kept.stats.shaded_as, "tsl");
+    assert_eq!(kept.stats.shaded_as, Mode::Tsl);
     assert!(kept.stats.texels_shaded > 0);
 }
 
@@ -319,7 +319,7 @@ fn reference_pattern_is_fixed_and_stratified() {
 fn frames_are_deterministic_across_thread_counts() {
     let s = scene("torus");
     let cam = camera(&s, 4.0, 64, [0.3, 0.1]);
-    for mode in Mode::ALL {
+    for &mode in Mode::ALL {
         let opts = RenderOptions {
             mode,
             spp: 16,

@@ -9,6 +9,7 @@
 //! few pixels across the mask's border, it is the same normalization).
 
 use crate::metrics::{flip, rmse, shimmer, temporal_change};
+use mipfit_core::Named;
 use mipfit_render::camera::Camera;
 use mipfit_render::image::Image;
 use mipfit_render::render::{Frame, Mode, RenderOptions, Scene};
@@ -61,10 +62,10 @@ impl Variant {
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct StopResult {
     pub label: String,
-    pub mode: &'static str,
+    pub mode: Mode,
     pub distance: f32,
     /// What was rendered (`tsl` reports `screen-fitted` past the distant level).
-    pub shaded_as: &'static str,
+    pub shaded_as: Mode,
     pub level_m: u32,
     pub lit_level: Option<u32>,
     pub distant_level: u32,
@@ -211,7 +212,7 @@ pub fn run_comparison<E>(
             let s0 = &seq[0].stats;
             stop.push(StopResult {
                 label: variant.label.clone(),
-                mode: variant.options.mode.name(),
+                mode: variant.options.mode,
                 distance,
                 shaded_as: s0.shaded_as,
                 level_m: s0.level_m,
