@@ -1156,7 +1156,9 @@ fn output_does_not_depend_on_threads() {
 // 6. Every option runs
 // ---------------------------------------------------------------------------------------------
 
-/// (fit flags, text `mipfit info` must print for the chain).
+/// (fit flags, text `mipfit info` must print for the chain). The flags whose effect is not in
+/// the metadata (`--init`, `--power-scale`, `--fix-invalid`) are checked by what they do, in
+/// [`init_effect`], [`power_scale_effect`] and [`fix_invalid_effect`].
 const OPTIONS: &[(&[&str], &str)] = &[
     (&["--method", "fit"], "mipfit.method = fit"),
     (&["--method", "linear"], "mipfit.method = linear"),
@@ -1165,9 +1167,6 @@ const OPTIONS: &[(&[&str], &str)] = &[
     (&["--method", "clean"], "mipfit.method = clean"),
     (&["--error", "eq3"], "mipfit.error = eq3"),
     (&["--error", "eq4"], "mipfit.error = eq4"),
-    (&["--init", "table"], "mipfit.method = fit"),
-    (&["--init", "toksvig"], "mipfit.method = fit"),
-    (&["--init", "standard"], "mipfit.method = fit"),
     (&["--fit-ks"], "mipfit.ks = per-texel"),
     (&["--normal-y", "down"], "mipfit.input = normal-y=down"),
     (&["--normal-y", "up"], "mipfit.input = normal-y=up"),
@@ -1190,7 +1189,6 @@ const OPTIONS: &[(&[&str], &str)] = &[
         ],
         "mipfit.power = power-map=",
     ),
-    (&["--fix-invalid"], "valid: yes"),
 ];
 
 #[test]
@@ -1220,13 +1218,244 @@ fn every_option_runs() {
             ));
         }
     }
+    for (flag, check) in [
+        ("--init", init_effect as fn(&Scratch) -> Result<(), String>),
+        ("--power-scale", power_scale_effect),
+        ("--fix-invalid", fix_invalid_effect),
+    ] {
+        if let Err(e) = check(&s) {
+            failures.push(format!("{flag}: {e}"));
+        }
+    }
     assert!(
         failures.is_empty(),
         "{} of {} option cases failed:\n{}",
         failures.len(),
-        OPTIONS.len(),
+        OPTIONS.len() + 3,
         failures.join("\n")
     );
+}
+
+/// Per level ≥ 1, `(mean_iterations, mean e/∫T² by mipfit eval)` of `mipfit fit --init INIT`.
+fn fit_with_init(s: &Scratch, init: &str) -> Result<Vec<(f64, f64)>, String> {
+    let (normal, out) = (s.normal(), s.out.join(format!("init-{init}.ktx2")));
+    let args = [
+        os("-q"),
+        os("fit"),
+        normal.as_os_str(),
+        os("-o"),
+        out.as_os_str(),
+        os("--json"),
+        os("--init"),
+        os(init),
+    ];
+    let r = mipfit(&args);
+    if r.code != 0 {
+        return Err(format!("--init {init}: exit {}: {}", r.code, r.stderr));
+    }
+    let info = mipfit(&[os("info"), out.as_os_str()]);
+    if !info.stdout.contains("mipfit.method = fit") {
+        return Err(format!(
+            "--init {init}: chain is not a fit:\n{}",
+            info.stdout
+        ));
+    }
+    let fit = json(&r.stdout);
+    let e = mipfit(&[
+        os("-q"),
+        os("eval"),
+        os("--json"),
+        normal.as_os_str(),
+        out.as_os_str(),
+    ]);
+    if e.code != 0 {
+        return Err(format!(
+            "eval of --init {init}: exit {}: {}",
+            e.code, e.stderr
+        ));
+    }
+    let eval = json(&e.stdout);
+    let (per_level, levels) = (fit["per_level"].as_array(), eval["levels"].as_array());
+    let (Some(per_level), Some(levels)) = (per_level, levels) else {
+        return Err(format!(
+            "--init {init}: no per_level or levels in {fit} / {eval}"
+        ));
+    };
+    per_level
+        .iter()
+        .zip(levels)
+        .map(|(f, l)| {
+            match (
+                f["mean_iterations"].as_f64(),
+                l["fit"]["mean_relative_error"].as_f64(),
+            ) {
+                (Some(it), Some(err)) => Ok((it, err)),
+                _ => Err(format!(
+                    "--init {init}: no mean_iterations or fit error: {f} / {l}"
+                )),
+            }
+        })
+        .collect()
+}
+
+/// `--init`: the table and Toksvig starts reach the answer in fewer BFGS iterations than the
+/// standard (linear) start at every level, and the answer is not worse by `mipfit eval`
+/// (within 1 %, the independent estimator's precision, as in `tests/quality.rs`).
+fn init_effect(s: &Scratch) -> Result<(), String> {
+    const ESTIMATOR_PRECISION: f64 = 0.01;
+    let standard = fit_with_init(s, "standard")?;
+    let mut why = Vec::new();
+    for init in ["table", "toksvig"] {
+        let other = fit_with_init(s, init)?;
+        if other.len() != standard.len() {
+            return Err(format!(
+                "--init {init}: {} levels, standard {}",
+                other.len(),
+                standard.len()
+            ));
+        }
+        for (level, (o, st)) in other.iter().zip(&standard).enumerate() {
+            if o.0 >= st.0 {
+                why.push(format!(
+                    "level {}: --init {init} takes {:.2} iterations, standard {:.2}",
+                    level + 1,
+                    o.0,
+                    st.0
+                ));
+            }
+            if o.1 > st.1 * (1.0 + ESTIMATOR_PRECISION) {
+                why.push(format!(
+                    "level {}: --init {init} e/∫T² {:.4e} worse than standard {:.4e}",
+                    level + 1,
+                    o.1,
+                    st.1
+                ));
+            }
+        }
+    }
+    if why.is_empty() {
+        Ok(())
+    } else {
+        Err(why.join("; "))
+    }
+}
+
+/// `--power-scale`: the same power map at scale 400 and 100 gives level-0 powers exactly 4×
+/// apart, texel by texel (`p = value × scale`, rounded once to f32; a power-of-two ratio is
+/// exact under rounding, so any other arithmetic shows), and level 1 is fitted sharper.
+fn power_scale_effect(s: &Scratch) -> Result<(), String> {
+    let chain = |scale: &str| {
+        let path = s.fit(
+            &s.normal(),
+            &format!("scale-{scale}.ktx2"),
+            &["--power-map", "{in}/r.png", "--power-scale", scale],
+        );
+        mipfit_io::read_chain(&path).map_err(|e| e.to_string())
+    };
+    let (low, high) = (chain("100")?, chain("400")?);
+    let (l0, h0) = (&low.levels[0], &high.levels[0]);
+    if l0.lobes.len() != h0.lobes.len() || l0.lobes.is_empty() {
+        return Err(format!(
+            "level 0 sizes {} and {}",
+            l0.lobes.len(),
+            h0.lobes.len()
+        ));
+    }
+    for (i, (l, h)) in l0.lobes.iter().zip(&h0.lobes).enumerate() {
+        if h.p != 4.0 * l.p || l.n != h.n {
+            return Err(format!(
+                "level-0 texel {i}: p {} at scale 400, {} at scale 100 (not 4×), or normals differ",
+                h.p, l.p
+            ));
+        }
+    }
+    // The fit sees the sharper lobes: level 1's mean power grows too.
+    let mean_p = |c: &mipfit_core::ParamChain| {
+        c.levels[1].lobes.iter().map(|l| l.p as f64).sum::<f64>() / c.levels[1].lobes.len() as f64
+    };
+    let (ml, mh) = (mean_p(&low), mean_p(&high));
+    if mh <= ml {
+        return Err(format!(
+            "level-1 mean power {mh} at scale 400, {ml} at scale 100"
+        ));
+    }
+    Ok(())
+}
+
+/// `--fix-invalid`: a normal map with zero-length normals is refused (exit 3, one line naming
+/// the file and the count); with the flag it is fitted, the invalid texels are `+Z` in level 0
+/// and every other texel is the decoded normal.
+fn fix_invalid_effect(s: &Scratch) -> Result<(), String> {
+    // An unsigned float EXR (no negative value): 0.5 in every channel decodes to N = 0.
+    let holes = [(3u32, 1u32), (7, 4), (11, 9)];
+    let value = |x: u32, y: u32| -> [f32; 3] {
+        if holes.contains(&(x, y)) {
+            [0.5, 0.5, 0.5]
+        } else {
+            [0.5 + 0.03 * x as f32, 0.5 - 0.02 * y as f32, 0.9]
+        }
+    };
+    let path = s.input.join("holes.exr");
+    image::Rgb32FImage::from_fn(12, 10, |x, y| image::Rgb(value(x, y)))
+        .save(&path)
+        .map_err(|e| e.to_string())?;
+    let out = s.out.join("holes.ktx2");
+    let args = |fix: bool| {
+        let mut a = vec![os("fit"), path.as_os_str(), os("-o"), out.as_os_str()];
+        if fix {
+            a.push(os("--fix-invalid"));
+        }
+        a
+    };
+    let refused = mipfit(&args(false));
+    if refused.code != 3 {
+        return Err(format!(
+            "without the flag: exit {} instead of 3: {}",
+            refused.code, refused.stderr
+        ));
+    }
+    one_line_error(&refused.stderr, &path.display().to_string())?;
+    if !refused.stderr.contains("3 invalid normals") || out.exists() {
+        return Err(format!(
+            "without the flag: {:?}, output exists = {}",
+            refused.stderr,
+            out.exists()
+        ));
+    }
+    let fixed = mipfit(&args(true));
+    if fixed.code != 0 {
+        return Err(format!(
+            "with the flag: exit {}: {}",
+            fixed.code, fixed.stderr
+        ));
+    }
+    if !fixed.stderr.contains("replaced 3 invalid normals with +Z") {
+        return Err(format!(
+            "with the flag: no note on stderr: {:?}",
+            fixed.stderr
+        ));
+    }
+    let chain = mipfit_io::read_chain(&out).map_err(|e| e.to_string())?;
+    let l0 = &chain.levels[0];
+    for y in 0..10 {
+        for x in 0..12 {
+            let n = l0.get(x, y).n;
+            let want = if holes.contains(&(x, y)) {
+                [0.0, 0.0, 1.0]
+            } else {
+                let v = value(x, y).map(|c| 2.0 * c as f64 - 1.0);
+                let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                v.map(|c| (c / len) as f32)
+            };
+            let close = n.iter().zip(&want).all(|(a, b)| (a - b).abs() <= 1e-6);
+            if !close {
+                return Err(format!(
+                    "level-0 texel ({x}, {y}) is {n:?}, expected {want:?}"
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 #[test]
