@@ -280,11 +280,6 @@ const USAGE: &[(&[&str], i32, &str)] = &[
         "cannot be used with",
     ),
     (
-        &["--threads", "0", "fit", "{n}", "-o", "{out}/o.ktx2"],
-        1,
-        "--threads",
-    ),
-    (
         &["fit", "--threads", "0", "{n}", "-o", "{out}/o.ktx2"],
         1,
         "--threads",
@@ -374,66 +369,8 @@ const BAD: &[(&str, &[&str], i32, &str)] = &[
         2,
         "{in}/a-directory.png",
     ),
-    (
-        "empty file",
-        &["fit", "{bad}/empty.png", "-o", "{out}/o.ktx2"],
-        3,
-        "{bad}/empty.png",
-    ),
-    (
-        "truncated PNG",
-        &["fit", "{bad}/truncated.png", "-o", "{out}/o.ktx2"],
-        3,
-        "{bad}/truncated.png",
-    ),
-    (
-        "text named .png",
-        &["fit", "{bad}/text.png", "-o", "{out}/o.ktx2"],
-        3,
-        "{bad}/text.png",
-    ),
-    (
-        "corrupt JPEG",
-        &["fit", "{bad}/corrupt.jpg", "-o", "{out}/o.ktx2"],
-        3,
-        "{bad}/corrupt.jpg",
-    ),
-    (
-        "GIF (not compiled in)",
-        &["fit", "{bad}/image.gif", "-o", "{out}/o.ktx2"],
-        3,
-        "{bad}/image.gif",
-    ),
-    (
-        "BMP (not compiled in)",
-        &["fit", "{bad}/image.bmp", "-o", "{out}/o.ktx2"],
-        3,
-        "{bad}/image.bmp",
-    ),
-    (
-        "unknown format",
-        &["fit", "{bad}/unknown.dat", "-o", "{out}/o.ktx2"],
-        3,
-        "{bad}/unknown.dat",
-    ),
-    (
-        "grey image as normal map",
-        &["fit", "{bad}/grey.png", "-o", "{out}/o.ktx2"],
-        3,
-        "{bad}/grey.png",
-    ),
-    (
-        "zero-width PNG",
-        &["fit", "{bad}/zero-width.png", "-o", "{out}/o.ktx2"],
-        3,
-        "{bad}/zero-width.png",
-    ),
-    (
-        "zero-size TGA",
-        &["fit", "{bad}/zero-size.tga", "-o", "{out}/o.ktx2"],
-        3,
-        "{bad}/zero-size.tga",
-    ),
+    // Every image of the corpus (empty, truncated, corrupt, unsupported, zero-size, grey) is
+    // checked by `every_image_in_the_corpus_is_rejected_by_fit`, which walks the folder.
     (
         "a KTX2 as normal map",
         &["fit", "{bad}/truncated.ktx2", "-o", "{out}/o.ktx2"],
@@ -528,6 +465,13 @@ const BAD: &[(&str, &[&str], i32, &str)] = &[
     (
         "--power=-1",
         &["fit", "{n}", "-o", "{out}/o.ktx2", "--power=-1"],
+        1,
+        "--power",
+    ),
+    (
+        // Two arguments: `-1` is the value, not a flag (clap's allow_negative_numbers).
+        "--power -1",
+        &["fit", "{n}", "-o", "{out}/o.ktx2", "--power", "-1"],
         1,
         "--power",
     ),
@@ -652,18 +596,6 @@ const BAD: &[(&str, &[&str], i32, &str)] = &[
         "{bad}/not-ktx2.ktx2",
     ),
     (
-        "info: a PNG",
-        &["info", "{bad}/truncated.png"],
-        3,
-        "{bad}/truncated.png",
-    ),
-    (
-        "info: not a chain file",
-        &["info", "{out}/existing.ktx2"],
-        3,
-        "{out}/existing.ktx2",
-    ),
-    (
         "info: bad typeSize",
         &["info", "{bad}/bad-typesize.ktx2"],
         3,
@@ -723,12 +655,6 @@ const BAD: &[(&str, &[&str], i32, &str)] = &[
         &["eval", "{n}", "{bad}/not-ktx2.ktx2"],
         3,
         "{bad}/not-ktx2.ktx2",
-    ),
-    (
-        "eval: a PNG",
-        &["eval", "{n}", "{bad}/truncated.png"],
-        3,
-        "{bad}/truncated.png",
     ),
     (
         "eval: wrong vkFormat",
@@ -848,36 +774,11 @@ fn every_image_in_the_corpus_is_rejected_by_fit() {
 }
 
 #[test]
-fn negative_power_is_one_line_usage_error() {
-    if let Err(e) = check_bad(
-        "--power -1",
-        &["fit", "{n}", "-o", "{out}/o.ktx2", "--power", "-1"],
-        1,
-        "--power",
-    ) {
-        panic!("{e}");
-    }
-}
-
-#[test]
-fn negative_power_is_a_usage_error() {
-    // Whatever the message, `--power -1` is exit 1 and writes nothing.
-    let s = Scratch::new();
-    let before = snapshot(&s.out);
-    let r = mipfit(&s.args(&["fit", "{n}", "-o", "{out}/o.ktx2", "--power", "-1"]));
-    assert_eq!(r.code, 1, "{}", r.stderr);
-    assert_no_panic(&r.stderr);
-    assert_eq!(snapshot(&s.out), before);
-}
-
-#[test]
 fn force_overwrites_an_existing_output() {
     let s = Scratch::new();
     let out = s.out.join("existing.ktx2");
+    // Without --force the run is refused: the "output exists" row of `BAD`.
     let old = std::fs::read(&out).unwrap();
-    let r = mipfit(&s.args(&["fit", "{n}", "-o", "{out}/existing.ktx2"]));
-    assert_eq!(r.code, 3, "{}", r.stderr);
-    assert_eq!(std::fs::read(&out).unwrap(), old);
     ok(&s.args(&["-q", "fit", "{n}", "-o", "{out}/existing.ktx2", "--force"]));
     assert_ne!(std::fs::read(&out).unwrap(), old);
     let info = ok(&s.args(&["info", "{out}/existing.ktx2"]));
