@@ -9,12 +9,26 @@
 //!
 //! Every term is a sum of *pair integrals* `∫ (A·H)^a (B·H)^b w dω`, each evaluated on a patch
 //! adapted to that product (see [`super::quadrature`]): the product of two sharp lobes is,
-//! to leading order, a spherical Gaussian of axis `aA + bB` and sharpness `|aA + bB|`, and
-//! Gauss–Laguerre nodes in `t = λ(1 − cos θ)` about that axis integrate the exact product to
-//! about 10⁻⁶ relative with 36 nodes, for any powers from about 10 to 10⁶. Products that are
-//! broad or reach the horizon use a Gauss–Legendre grid on the hemisphere. `A` (target against
-//! itself, `K(K+1)/2` pairs) is computed once per texel; each evaluation costs `K + 1` pair
-//! integrals, independent of the footprint's size.
+//! to leading order, a spherical Gaussian of axis `aA + bB` and sharpness `λ = |aA + bB|`, and
+//! Gauss–Laguerre nodes in `t = λ(1 − cos θ)` about that axis, with the midpoint rule in
+//! azimuth, integrate the exact product (about 10⁻⁶ relative for coincident lobes of any power
+//! from about 10 to 10⁶). The node counts (`for_pair_nodes`, from [`QuadratureOptions::default`]'s
+//! `lobe = (3, 4)`), radial × azimuthal, depend on `λ` and on the pair's separation
+//! `s = 2ab/(a + b) · (1 − A·B)`:
+//!
+//! | case | nodes |
+//! |---|---|
+//! | `λ ≥ 1000` and `s < 4`, or `λ ≥ 40` and `s < 1` | 3 × 4 = 12 |
+//! | otherwise, `λ ≥ 100` and `s < 8` | 5 × 6 = 30 |
+//! | otherwise | 7 × 8 = 56 |
+//!
+//! (nodes below the horizon are dropped). The patch is used only when the product's axis is
+//! above the horizon with `λ (1 − sin θ_axis) > 18`; other products (broad, or reaching the
+//! horizon) use a Gauss–Legendre grid on the hemisphere, 16 in `H_z` × 24 in azimuth = 384
+//! nodes (`QuadratureOptions::hemisphere`), and pairs with `s > 40` (product below `e^{−20}` of
+//! its coincident value) are skipped. `A` (target against itself, `K(K+1)/2` pairs) is computed
+//! once per texel; each evaluation costs `K + 1` pair integrals, independent of the footprint's
+//! size.
 //!
 //! Accuracy: `|Δe| ≲ 10⁻⁵ A`, and `10⁻⁴ A` where a lobe has `p < 2` (its clamp at `N·H = 0`
 //! is a kink the hemisphere grid resolves more slowly); see the tests below, against brute
