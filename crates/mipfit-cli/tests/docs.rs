@@ -484,7 +484,7 @@ fn classify(span: &str, top: &BTreeSet<String>) -> Option<Named> {
         });
     }
     let named_file = SOURCE_EXTENSIONS.iter().any(|e| path.ends_with(e));
-    let folder = path.ends_with('/') && path.trim_matches('/').len() > 0;
+    let folder = path.ends_with('/') && !path.trim_matches('/').is_empty();
     if (named_file || folder) && !path.starts_with('/') && line.is_none() && item.is_none() {
         return Some(Named::Tail(path.to_string()));
     }
