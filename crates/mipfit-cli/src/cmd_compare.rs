@@ -85,8 +85,7 @@ pub fn compare_with_progress(
     } else {
         let mut cpu =
             |s: &Scene, cam: &mipfit_render::camera::Camera, o: &RenderOptions| render(s, cam, o);
-        run_comparison(scene, variants, path, size, &mut cpu, &progress)
-            .map_err(|e| Fail::Invalid(e.to_string()))?
+        run_comparison(scene, variants, path, size, &mut cpu, &progress).map_err(Fail::from)?
     };
     pb.finish_and_clear();
     Ok(c)

@@ -66,7 +66,7 @@ pub fn run(a: &RenderArgs, quiet: bool) -> Result<(), Fail> {
         note(quiet, &format!("render: on {}", gpu.adapter_info()));
         gpu.render(&scene, &cam, &opts)?
     } else {
-        render(&scene, &cam, &opts).map_err(|e| Fail::Invalid(e.to_string()))?
+        render(&scene, &cam, &opts)?
     };
     write_image(&a.output, &frame.image, a.force)?;
     if a.json {

@@ -65,9 +65,29 @@ impl From<mipfit_gpu::GpuError> for Fail {
         use mipfit_gpu::GpuError as G;
         let text = format!("GPU: {e}");
         match e {
-            G::Render(_) | G::TooLarge { .. } => Fail::Invalid(text),
+            G::Render(r) => match Fail::from(r) {
+                Fail::Invalid(m) => Fail::Invalid(format!("GPU: {m}")),
+                Fail::Usage(m) => Fail::Usage(format!("GPU: {m}")),
+                other => other,
+            },
+            G::NoAdapter => Fail::Io(format!("{text}; run without --gpu")),
+            G::TooLarge { .. } => Fail::Invalid(text),
             G::Validation(_) | G::Internal(_) => Fail::Internal(text),
             _ => Fail::Io(text),
+        }
+    }
+}
+
+/// The renderer's errors, with the flag that changes the outcome (the library names none).
+impl From<mipfit_render::render::RenderError> for Fail {
+    fn from(e: mipfit_render::render::RenderError) -> Self {
+        use mipfit_render::render::RenderError as R;
+        match e {
+            R::CameraInside => Fail::Invalid(format!("{e}; increase --distance")),
+            R::BadSpp(n) => Fail::Usage(format!(
+                "--spp must be a perfect square (1, 4, 16, 64, 256, …), got {n}"
+            )),
+            R::EmptyImage => Fail::Usage(format!("{e} (--size)")),
         }
     }
 }

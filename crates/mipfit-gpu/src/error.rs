@@ -12,7 +12,7 @@ use mipfit_render::render::RenderError;
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {
     /// No adapter with what the renderer needs (Vulkan or GL with 32-bit float filtering).
-    #[error("no GPU adapter found (install mesa-vulkan-drivers for lavapipe); run without --gpu")]
+    #[error("no GPU adapter found (install mesa-vulkan-drivers for lavapipe)")]
     NoAdapter,
     /// The adapter lacks a feature one mode needs (e.g. `FLOAT32_BLENDABLE` for `reference`).
     #[error("the GPU adapter does not support {0}")]

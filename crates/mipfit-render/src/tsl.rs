@@ -127,11 +127,7 @@ fn uv_raster(
                     None => true,
                 };
                 if wins {
-                    cover[k] = Some(Cover {
-                        tri: t as u32,
-                        b,
-                        depth,
-                    });
+                    cover[k] = Some(Cover { tri: t, b, depth });
                 }
             }
         }

@@ -26,7 +26,7 @@
 //!   `target/golden-failures/`, named in the panic message.
 
 use mipfit_core::procedural::{lobe_map, Pattern};
-use mipfit_core::{build_chain, FitOptions};
+use mipfit_core::{build_chain, FitOptions, Named};
 use mipfit_mesh::builtin_mesh;
 use mipfit_render::camera::Camera;
 use mipfit_render::distant::DEFAULT_TOLERANCE;
@@ -487,7 +487,7 @@ fn cpu_frames_match_their_goldens() {
 #[test]
 fn golden_set_covers_every_mode_mesh_filter_and_rule() {
     for (mesh, distance, orbit) in MESH_VIEWS {
-        for mode in Mode::ALL {
+        for &mode in Mode::ALL {
             assert!(
                 FRAMES.iter().any(|g| g.mesh == mesh
                     && g.mode == mode
@@ -545,7 +545,7 @@ fn golden_cases_exercise_what_they_name() {
         assert!(moved > 0, "{aniso} is the same image as {tri}");
     }
     let (bound, feedback) = (by_name("grazing-tsl"), by_name("grazing-tsl-feedback"));
-    assert_eq!(feedback.stats.level_rule, "feedback");
+    assert_eq!(feedback.stats.level_rule, LevelRule::Feedback);
     assert!(
         feedback.stats.level_m > bound.stats.level_m,
         "feedback m {} not above the bound's {} on the grazing plane",
@@ -553,14 +553,14 @@ fn golden_cases_exercise_what_they_name() {
         bound.stats.level_m
     );
     let far = by_name("plane-far-tsl").stats;
-    assert_eq!(far.shaded_as, "screen-fitted", "{far:?}");
+    assert_eq!(far.shaded_as, Mode::ScreenFitted, "{far:?}");
     assert_eq!(far.texels_shaded, 0, "{far:?}");
     let (tsl, full) = (by_name("plane-tsl").stats, by_name("plane-tsl-full").stats);
     assert_eq!(tsl.lit_level, Some(1), "{tsl:?}");
     assert!(tsl.texels_shaded < full.texels_shaded, "{tsl:?} {full:?}");
     for mesh in ["plane", "sphere", "torus"] {
         let tsl = by_name(&format!("{mesh}-tsl")).stats;
-        assert_eq!(tsl.shaded_as, "tsl", "{mesh}: {tsl:?}");
+        assert_eq!(tsl.shaded_as, Mode::Tsl, "{mesh}: {tsl:?}");
         assert!(tsl.texels_shaded > 0, "{mesh}: {tsl:?}");
     }
 }
