@@ -137,6 +137,7 @@ pub fn fit_with_progress(
     // The distant level is a property of the texture (the patent computes it offline): store it
     // in the chain's metadata so that renderers read it instead of recomputing it.
     let distant = mipfit_render::distant::distant_level(
+        chain.info.brdf,
         &mipfit_render::texture::lobe_chain(&chain),
         mipfit_render::distant::DEFAULT_TOLERANCE,
     );

@@ -25,6 +25,7 @@
 
 use crate::texture::{Level, LobeChain, MipChain};
 use glam::Vec3;
+use mipfit_core::Brdf;
 use rayon::prelude::*;
 
 /// Default tolerance `τ` of the distant level.
@@ -69,18 +70,18 @@ pub fn direction_pairs() -> Vec<(Vec3, Vec3)> {
 }
 
 #[inline]
-fn specular(t: &[f32; 5], h: Vec3) -> f32 {
+fn specular(brdf: Brdf, t: &[f32; 5], h: Vec3) -> f32 {
     let n = Vec3::new(t[0], t[1], t[2]).normalize_or(Vec3::Z);
     let c = n.dot(h);
     if c <= 0.0 {
         0.0
     } else {
-        t[3] * t[4] * c.powf(t[4])
+        brdf.specular_f32(t[3], c, t[4])
     }
 }
 
 /// Computes `a_L` for every level and the distant level `D` for tolerance `tolerance`.
-pub fn distant_level(chain: &LobeChain, tolerance: f64) -> DistantLevel {
+pub fn distant_level(brdf: Brdf, chain: &LobeChain, tolerance: f64) -> DistantLevel {
     let pairs = direction_pairs();
     let levels = chain.levels.len();
     let mut num = vec![0.0f64; levels];
@@ -91,11 +92,15 @@ pub fn distant_level(chain: &LobeChain, tolerance: f64) -> DistantLevel {
         let lit0 = Level {
             width: base.width,
             height: base.height,
-            texels: base.texels.par_iter().map(|t| [specular(t, h)]).collect(),
+            texels: base
+                .texels
+                .par_iter()
+                .map(|t| [specular(brdf, t, h)])
+                .collect(),
         };
         let lit = MipChain::box_filtered(chain.width0, chain.height0, 0, lit0);
         for level in 0..levels {
-            let (n, d) = varying_error(&chain.levels[level], &lit.levels[level], h);
+            let (n, d) = varying_error(brdf, &chain.levels[level], &lit.levels[level], h);
             num[level] += n;
             den[level] += d;
         }
@@ -125,7 +130,7 @@ pub fn distant_level(chain: &LobeChain, tolerance: f64) -> DistantLevel {
 }
 
 /// `(Σ (e − ē)², Σ G²)` over the texel centres and corners of one level, `e = F − G`.
-fn varying_error(lobes: &Level<5>, lit: &Level<1>, h: Vec3) -> (f64, f64) {
+fn varying_error(brdf: Brdf, lobes: &Level<5>, lit: &Level<1>, h: Vec3) -> (f64, f64) {
     let (w, hgt) = (lobes.width, lobes.height);
     // Per row: Σe, Σe², ΣG², in row order for a thread-count-independent sum.
     let rows: Vec<(f64, f64, f64)> = (0..hgt)
@@ -135,7 +140,7 @@ fn varying_error(lobes: &Level<5>, lit: &Level<1>, h: Vec3) -> (f64, f64) {
             for x in 0..w {
                 for (ox, oy) in [(0.5f32, 0.5f32), (1.0, 1.0)] {
                     let uv = [(x as f32 + ox) / w as f32, (y as f32 + oy) / hgt as f32];
-                    let f = specular(&lobes.sample_bilinear(uv), h) as f64;
+                    let f = specular(brdf, &lobes.sample_bilinear(uv), h) as f64;
                     let g = lit.sample_bilinear(uv)[0] as f64;
                     se += f - g;
                     se2 += (f - g) * (f - g);

@@ -24,7 +24,7 @@ use crate::texture::{
     lobe_chain, lod, sample_filtered, Filter, LobeChain, MipChain, UvDerivatives,
 };
 use crate::tsl::{shade_texture_space, surface_at};
-use mipfit_core::{build_chain, FitOptions, Method, Named, ParamChain};
+use mipfit_core::{build_chain, Brdf, FitOptions, Method, Named, ParamChain};
 use mipfit_mesh::Mesh;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -88,6 +88,8 @@ impl serde::Serialize for Mode {
 /// distant level.
 #[derive(Clone, Debug)]
 pub struct Material {
+    /// The lobe model of both chains (from the chain's metadata).
+    pub brdf: Brdf,
     pub fitted: LobeChain,
     pub linear: LobeChain,
     pub distant: DistantLevel,
@@ -107,8 +109,9 @@ impl Material {
         // The distant level `mipfit fit` stored, when it used this tolerance; else computed.
         let distant =
             crate::distant::from_metadata(&chain.info.extra, fitted.levels.len(), tolerance)
-                .unwrap_or_else(|| distant_level(&fitted, tolerance));
+                .unwrap_or_else(|| distant_level(chain.info.brdf, &fitted, tolerance));
         Material {
+            brdf: chain.info.brdf,
             fitted,
             linear: lobe_chain(&linear),
             distant,
@@ -405,6 +408,7 @@ fn screen_direct(
             };
             let (texel, info) = sample_filtered(chain, s.uv, &s.d, filter);
             let v = shade_point(
+                scene.material.brdf,
                 &texel,
                 &s.frame,
                 s.pos,
@@ -429,6 +433,7 @@ fn screen_tsl(
 ) -> (Vec<f32>, Vec<bool>) {
     let lit = shade_texture_space(
         &scene.mesh,
+        scene.material.brdf,
         &scene.material.fitted,
         plan,
         cam,
@@ -483,6 +488,7 @@ fn render_reference(
     stats: &mut FrameStats,
 ) -> (Vec<f32>, Vec<bool>) {
     let level0 = &scene.material.fitted.levels[0];
+    let brdf = scene.material.brdf;
     let out = rasterize(projected, &scene.mesh, pattern, |_, _, hits| {
         let mut sum = 0.0f32;
         let mut seen = 0u32;
@@ -492,7 +498,15 @@ fn render_reference(
             for ((x, y), w) in level0.bilinear_taps(uv) {
                 if w > 0.0 {
                     let t = level0.fetch(x, y);
-                    sum += w * shade_point(&t, &frame, pos, cam.eye, &scene.lights, &scene.surface);
+                    sum += w * shade_point(
+                        brdf,
+                        &t,
+                        &frame,
+                        pos,
+                        cam.eye,
+                        &scene.lights,
+                        &scene.surface,
+                    );
                     shades += 1;
                 }
             }

@@ -10,6 +10,7 @@
 //! error integrals cover exactly `L_z > 0, V_z > 0`).
 
 use glam::Vec3;
+use mipfit_core::Brdf;
 
 /// A directional light: unit direction towards the light (world space) and intensity.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -58,10 +59,19 @@ impl Frame {
     }
 }
 
-/// Radiance of one lobe texel `[nx, ny, nz, k, p]` (tangent-space normal, not necessarily unit:
-/// it is normalized here) for tangent-space unit light `l` and view `v`, eq. 5.
+/// Radiance of one lobe texel `[nx, ny, nz, k, v]` of lobe model `brdf` (tangent-space normal,
+/// not necessarily unit: it is normalized here; `v` the model's texture value, Blinn-Phong's
+/// power) for tangent-space unit light `l` and view `v`, eq. 5:
+/// `E · (kd · max(0, N·L) + ks · k f̂(N·H))`, `f̂` from [`Brdf::specular_f32`].
 #[inline]
-pub fn shade(texel: &[f32; 5], l: Vec3, v: Vec3, light_intensity: f32, s: &Surface) -> f32 {
+pub fn shade(
+    brdf: Brdf,
+    texel: &[f32; 5],
+    l: Vec3,
+    v: Vec3,
+    light_intensity: f32,
+    s: &Surface,
+) -> f32 {
     if l.z <= 0.0 {
         return 0.0;
     }
@@ -72,8 +82,7 @@ pub fn shade(texel: &[f32; 5], l: Vec3, v: Vec3, light_intensity: f32, s: &Surfa
         let h = (l + v).normalize_or_zero();
         let c = n.dot(h);
         if c > 0.0 {
-            let (k, p) = (texel[3], texel[4]);
-            specular = s.ks * k * p * c.powf(p);
+            specular = brdf.specular_f32(s.ks * texel[3], c, texel[4]);
         }
     }
     light_intensity * (diffuse + specular)
@@ -83,6 +92,7 @@ pub fn shade(texel: &[f32; 5], l: Vec3, v: Vec3, light_intensity: f32, s: &Surfa
 /// `eye`, shading the lobe texel `texel`.
 #[inline]
 pub fn shade_point(
+    brdf: Brdf,
     texel: &[f32; 5],
     frame: &Frame,
     pos: Vec3,
@@ -94,6 +104,7 @@ pub fn shade_point(
     let mut out = 0.0;
     for light in lights {
         out += shade(
+            brdf,
             texel,
             frame.to_tangent(light.direction),
             v,

@@ -166,8 +166,10 @@ fn box_filter<const C: usize>(
     }
 }
 
-/// The lobe chain of a parameter chain, as `[nx, ny, nz, k, p]` texels.
+/// The lobe chain of a parameter chain, as `[nx, ny, nz, k, v]` texels, `v` the lobe model's
+/// texture value of the shape ([`mipfit_core::Brdf::texture_value`]; Blinn-Phong: the power).
 pub fn lobe_chain(chain: &ParamChain) -> LobeChain {
+    let brdf = chain.info.brdf;
     let levels = chain
         .levels
         .iter()
@@ -177,7 +179,7 @@ pub fn lobe_chain(chain: &ParamChain) -> LobeChain {
             texels: m
                 .lobes
                 .iter()
-                .map(|l| [l.n[0], l.n[1], l.n[2], l.k, l.p])
+                .map(|l| [l.n[0], l.n[1], l.n[2], l.k, brdf.texture_value(l.p)])
                 .collect(),
         })
         .collect();

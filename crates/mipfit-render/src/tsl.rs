@@ -26,6 +26,7 @@ use crate::raster::{SnappedTriangle, SUBPIXEL};
 use crate::shading::{shade_point, Frame, Light, Surface};
 use crate::texture::{Level, LobeChain, MipChain};
 use glam::Vec3;
+use mipfit_core::Brdf;
 use mipfit_mesh::Mesh;
 use rayon::prelude::*;
 use std::collections::VecDeque;
@@ -166,6 +167,7 @@ pub fn fill_gutter(level: &mut Level<1>, lit: &mut [bool]) -> u64 {
 /// the lobes of `material` and builds its MIP chain.
 pub fn shade_texture_space(
     mesh: &Mesh,
+    brdf: Brdf,
     material: &LobeChain,
     plan: &LitPlan,
     cam: &Camera,
@@ -187,6 +189,7 @@ pub fn shade_texture_space(
                 let tri = mesh.triangles[c.tri as usize];
                 let (pos, frame) = surface_at(mesh, tri, c.b);
                 [shade_point(
+                    brdf,
                     &lobes.texels[k],
                     &frame,
                     pos,
