@@ -100,7 +100,11 @@ pub fn describe(a: &SceneArgs, scene: &Scene) -> serde_json::Value {
         "material": a.chain.as_ref().or(a.normal.as_ref()).map(|p| p.display().to_string()),
         "texture": [w, h],
         "levels": scene.material.level_count(),
-        "distant_level": scene.material.distant,
+        "distant_level": {
+            "level": scene.material.distant.level,
+            "tolerance": scene.material.distant.tolerance,
+            "aliasing": scene.material.distant.aliasing,
+        },
         "size": [a.size.0, a.size.1],
         "fov_deg": a.fov,
         "lights": scene.lights.iter().map(|l| serde_json::json!({"direction": l.direction.to_array(), "intensity": l.intensity})).collect::<Vec<_>>(),

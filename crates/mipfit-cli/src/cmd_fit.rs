@@ -134,17 +134,7 @@ pub fn fit_with_progress(
     let (mut chain, reports) = build_chain_owned(level0, opts, &|n| pb.inc(n));
     pb.finish_and_clear();
     let seconds = t.elapsed().as_secs_f64();
-    // The distant level is a property of the texture (the patent computes it offline): store it
-    // in the chain's metadata so that renderers read it instead of recomputing it.
-    let distant = mipfit_render::distant::distant_level(
-        chain.info.brdf,
-        &mipfit_render::texture::lobe_chain(&chain),
-        mipfit_render::distant::DEFAULT_TOLERANCE,
-    );
-    chain
-        .info
-        .extra
-        .extend(mipfit_render::distant::to_metadata(&distant));
+    mipfit_core::distant::record(&mut chain, mipfit_core::distant::DEFAULT_TOLERANCE);
     (chain, reports, seconds)
 }
 

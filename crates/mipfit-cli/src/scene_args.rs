@@ -127,7 +127,7 @@ pub struct SceneArgs {
     #[arg(long, value_name = "L")]
     pub distant_level: Option<u32>,
     /// Tolerance of the distant level (relative varying specular error).
-    #[arg(long, value_name = "T", default_value_t = mipfit_render::distant::DEFAULT_TOLERANCE)]
+    #[arg(long, value_name = "T", default_value_t = mipfit_core::distant::DEFAULT_TOLERANCE)]
     pub distant_tolerance: f64,
     /// Render on the GPU (wgpu: Vulkan, e.g. lavapipe) instead of the CPU; same outputs.
     #[arg(long)]

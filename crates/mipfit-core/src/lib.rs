@@ -49,11 +49,13 @@
 
 pub mod baseline;
 pub mod chain;
+pub mod distant;
 pub mod error;
 pub mod eval;
 pub mod fit;
 pub mod footprint;
 pub mod lobe;
+pub mod mip;
 pub mod model;
 pub mod names;
 pub mod procedural;

@@ -11,13 +11,13 @@
 //! pixel (the cost of texture-space lighting relative to the screen). `--cpu` adds one frame of
 //! the CPU renderer per mode, for scale.
 
+use mipfit_core::distant::DEFAULT_TOLERANCE;
 use mipfit_core::procedural::{lobe_map, Pattern};
 use mipfit_core::Named;
 use mipfit_core::{build_chain, FitOptions};
 use mipfit_gpu::GpuRenderer;
 use mipfit_mesh::builtin_mesh;
 use mipfit_render::camera::Camera;
-use mipfit_render::distant::DEFAULT_TOLERANCE;
 use mipfit_render::level::LevelRule;
 use mipfit_render::render::{Material, Mode, RenderOptions, Scene};
 use mipfit_render::shading::{Light, Surface, DEFAULT_KD, DEFAULT_KS};

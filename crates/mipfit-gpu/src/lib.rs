@@ -46,7 +46,7 @@
 //! let (centre, radius) = mesh.bounding_sphere();
 //! let scene = Scene::new(
 //!     mesh,
-//!     Material::new(&chain, mipfit_render::distant::DEFAULT_TOLERANCE),
+//!     Material::new(&chain, mipfit_core::distant::DEFAULT_TOLERANCE),
 //!     vec![Light { direction: glam::Vec3::new(0.3, 0.4, 1.0).normalize(), intensity: 1.0 }],
 //!     Surface { kd: 0.1, ks: 0.01 },
 //! );

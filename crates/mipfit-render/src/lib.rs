@@ -10,7 +10,7 @@
 //! 2. **Level selection** ([`level::select_level`]): the finest level `m` the screen pass can
 //!    read this frame, from the least texel movement of every triangle at its closest
 //!    configuration (SPEC §2 A4); or [`level::LevelRule::Feedback`].
-//! 3. **Distant level** ([`distant::distant_level`]): per texture, the level from which direct
+//! 3. **Distant level** ([`mipfit_core::distant::distant_level`]): per texture, the level from which direct
 //!    shading with the fitted chain no longer aliases (SPEC §2 A5); stored in the chain by
 //!    `mipfit fit`.
 //! 4. **Modes** ([`render::render`]): `screen-linear`, `screen-fitted`, `tsl`
@@ -47,7 +47,6 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod camera;
-pub mod distant;
 pub mod image;
 pub mod level;
 pub mod plan;

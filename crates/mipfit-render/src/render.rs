@@ -12,7 +12,6 @@
 //! Vulkan-rule sampler of [`crate::texture`] (trilinear, or anisotropic with `--aniso N`).
 
 use crate::camera::Camera;
-use crate::distant::{distant_level, DistantLevel};
 use crate::image::Image;
 use crate::level::{LevelRule, TexelRates};
 use crate::plan::{DirectChain, FramePlan, LitPlan};
@@ -24,6 +23,7 @@ use crate::texture::{
     lobe_chain, lod, sample_filtered, Filter, LobeChain, MipChain, UvDerivatives,
 };
 use crate::tsl::{shade_texture_space, surface_at};
+use mipfit_core::distant::{distant_level, DistantLevel};
 use mipfit_core::{build_chain, Brdf, FitOptions, Method, Named, ParamChain};
 use mipfit_mesh::Mesh;
 use rayon::prelude::*;
@@ -98,7 +98,7 @@ pub struct Material {
 impl Material {
     /// Prepares a material from a fitted parameter chain: builds its linear chain (eq. 2) from
     /// level 0 and takes the distant level for tolerance `tolerance` from the chain's metadata
-    /// ([`crate::distant::from_metadata`]) or computes it.
+    /// ([`mipfit_core::distant::from_metadata`]) or computes it.
     pub fn new(chain: &ParamChain, tolerance: f64) -> Material {
         let linear_opts = FitOptions {
             method: Method::Linear,
@@ -108,7 +108,7 @@ impl Material {
         let fitted = lobe_chain(chain);
         // The distant level `mipfit fit` stored, when it used this tolerance; else computed.
         let distant =
-            crate::distant::from_metadata(&chain.info.extra, fitted.levels.len(), tolerance)
+            mipfit_core::distant::from_metadata(&chain.info.extra, fitted.levels.len(), tolerance)
                 .unwrap_or_else(|| distant_level(chain.info.brdf, &fitted, tolerance));
         Material {
             brdf: chain.info.brdf,

@@ -25,11 +25,11 @@
 //!   the difference is `|Δ|` scaled so the largest is white, coverage mismatches red) in
 //!   `target/golden-failures/`, named in the panic message.
 
+use mipfit_core::distant::DEFAULT_TOLERANCE;
 use mipfit_core::procedural::{lobe_map, Pattern};
 use mipfit_core::{build_chain, FitOptions, Named};
 use mipfit_mesh::builtin_mesh;
 use mipfit_render::camera::Camera;
-use mipfit_render::distant::DEFAULT_TOLERANCE;
 use mipfit_render::image::{to_srgb8, Image};
 use mipfit_render::level::LevelRule;
 use mipfit_render::render::{render, Frame, Material, Mode, RenderOptions, Scene};

@@ -30,7 +30,7 @@ fn stripes_chain() -> &'static ParamChain {
 }
 
 fn scene(mesh: &str) -> Scene {
-    let material = Material::new(stripes_chain(), mipfit_render::distant::DEFAULT_TOLERANCE);
+    let material = Material::new(stripes_chain(), mipfit_core::distant::DEFAULT_TOLERANCE);
     let light = Light {
         direction: glam::Vec3::new(0.3, 0.4, 1.0).normalize(),
         intensity: 1.0,
@@ -353,7 +353,7 @@ fn camera_inside_the_object_is_an_error() {
 /// when the tolerance matches, and recomputed when it does not.
 #[test]
 fn distant_level_round_trips_through_chain_metadata() {
-    use mipfit_render::distant::{distant_level, from_metadata, to_metadata};
+    use mipfit_core::distant::{distant_level, from_metadata, to_metadata};
     let mut chain = stripes_chain().clone();
     let computed = distant_level(
         chain.info.brdf,

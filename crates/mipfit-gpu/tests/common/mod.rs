@@ -3,12 +3,12 @@
 
 #![allow(dead_code)]
 
+use mipfit_core::distant::DEFAULT_TOLERANCE;
 use mipfit_core::procedural::{lobe_map, Pattern};
 use mipfit_core::{build_chain, FitOptions};
 use mipfit_gpu::{GpuError, GpuRenderer};
 use mipfit_mesh::builtin_mesh;
 use mipfit_render::camera::Camera;
-use mipfit_render::distant::DEFAULT_TOLERANCE;
 use mipfit_render::image::{from_srgb8, Image};
 use mipfit_render::render::{Material, Scene};
 use mipfit_render::shading::{Light, Surface, DEFAULT_KD, DEFAULT_KS};

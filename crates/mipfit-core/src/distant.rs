@@ -23,16 +23,52 @@
 //! within 50° of the normal; light = reflection of the view about the half vector, kept when
 //! above the horizon. They sample where highlights are, which is where aliasing shows.
 
-use crate::texture::{Level, LobeChain, MipChain};
-use glam::Vec3;
-use mipfit_core::Brdf;
+use crate::mip::{Level, LobeChain, MipChain};
+use crate::model::Brdf;
 use rayon::prelude::*;
+
+/// A direction in `f32`, with the exact operations of `glam::Vec3` (component-wise products and
+/// sums in the same order), so that the distant level the renderers read is the one they would
+/// compute with glam; core does not depend on glam.
+type V3 = [f32; 3];
+
+#[inline]
+fn dot(a: V3, b: V3) -> f32 {
+    (a[0] * b[0]) + (a[1] * b[1]) + (a[2] * b[2])
+}
+
+#[inline]
+fn scale(a: V3, s: f32) -> V3 {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+#[inline]
+fn add(a: V3, b: V3) -> V3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+/// `glam::Vec3::normalize_or`: `a · (1/|a|)` when `1/|a|` is finite and positive, else `fallback`.
+#[inline]
+fn normalize_or(a: V3, fallback: V3) -> V3 {
+    let rcp = 1.0 / dot(a, a).sqrt();
+    if rcp.is_finite() && rcp > 0.0 {
+        scale(a, rcp)
+    } else {
+        fallback
+    }
+}
+
+/// `glam::Vec3::normalize`.
+#[inline]
+fn normalize(a: V3) -> V3 {
+    scale(a, 1.0 / dot(a, a).sqrt())
+}
 
 /// Default tolerance `τ` of the distant level.
 pub const DEFAULT_TOLERANCE: f64 = 0.05;
 
 /// The distant level of a material and the evidence for it.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct DistantLevel {
     /// `D`; equal to the level count when no level qualifies.
     pub level: u32,
@@ -42,12 +78,12 @@ pub struct DistantLevel {
     pub aliasing: Vec<f64>,
 }
 
-/// The fixed tangent-space light/view pairs (module doc).
-pub fn direction_pairs() -> Vec<(Vec3, Vec3)> {
+/// The fixed tangent-space light/view pairs `(L, V)` (module doc).
+pub fn direction_pairs() -> Vec<([f32; 3], [f32; 3])> {
     let mut pairs = Vec::new();
     let views = [0.0f32, 45.0].map(|d| {
         let t = d.to_radians();
-        Vec3::new(t.sin(), 0.0, t.cos())
+        [t.sin(), 0.0, t.cos()]
     });
     let n = 12;
     for v in views {
@@ -55,14 +91,15 @@ pub fn direction_pairs() -> Vec<(Vec3, Vec3)> {
             // Spiral: polar angle grows with i up to 50°, golden-angle azimuth.
             let theta = 50.0f32.to_radians() * ((i as f32 + 0.5) / n as f32).sqrt();
             let phi = i as f32 * 2.399_963;
-            let h = Vec3::new(
+            let h = [
                 theta.sin() * phi.cos(),
                 theta.sin() * phi.sin(),
                 theta.cos(),
-            );
-            let l = 2.0 * v.dot(h) * h - v;
-            if l.z > 0.05 {
-                pairs.push((l.normalize(), v));
+            ];
+            let s = 2.0 * dot(v, h);
+            let l = [s * h[0] - v[0], s * h[1] - v[1], s * h[2] - v[2]];
+            if l[2] > 0.05 {
+                pairs.push((normalize(l), v));
             }
         }
     }
@@ -70,9 +107,9 @@ pub fn direction_pairs() -> Vec<(Vec3, Vec3)> {
 }
 
 #[inline]
-fn specular(brdf: Brdf, t: &[f32; 5], h: Vec3) -> f32 {
-    let n = Vec3::new(t[0], t[1], t[2]).normalize_or(Vec3::Z);
-    let c = n.dot(h);
+fn specular(brdf: Brdf, t: &[f32; 5], h: V3) -> f32 {
+    let n = normalize_or([t[0], t[1], t[2]], [0.0, 0.0, 1.0]);
+    let c = dot(n, h);
     if c <= 0.0 {
         0.0
     } else {
@@ -87,7 +124,7 @@ pub fn distant_level(brdf: Brdf, chain: &LobeChain, tolerance: f64) -> DistantLe
     let mut num = vec![0.0f64; levels];
     let mut den = vec![0.0f64; levels];
     for (l, v) in &pairs {
-        let h = (*l + *v).normalize();
+        let h = normalize(add(*l, *v));
         let base = &chain.levels[0];
         let lit0 = Level {
             width: base.width,
@@ -130,7 +167,7 @@ pub fn distant_level(brdf: Brdf, chain: &LobeChain, tolerance: f64) -> DistantLe
 }
 
 /// `(Σ (e − ē)², Σ G²)` over the texel centres and corners of one level, `e = F − G`.
-fn varying_error(brdf: Brdf, lobes: &Level<5>, lit: &Level<1>, h: Vec3) -> (f64, f64) {
+fn varying_error(brdf: Brdf, lobes: &Level<5>, lit: &Level<1>, h: V3) -> (f64, f64) {
     let (w, hgt) = (lobes.width, lobes.height);
     // Per row: Σe, Σe², ΣG², in row order for a thread-count-independent sum.
     let rows: Vec<(f64, f64, f64)> = (0..hgt)
@@ -157,7 +194,16 @@ fn varying_error(brdf: Brdf, lobes: &Level<5>, lit: &Level<1>, h: Vec3) -> (f64,
     ((se2 - se * se / n).max(0.0), sg2)
 }
 
-/// Names of the chain metadata ([`mipfit_core::ChainInfo::extra`], KTX2 keys `mipfit.<name>`)
+/// Computes the distant level of `chain` for `tolerance` and records it in the chain's metadata
+/// ([`to_metadata`]), as `mipfit fit` does: the distant level is a property of the texture (the
+/// patent computes it offline), so renderers read it instead of recomputing it.
+pub fn record(chain: &mut crate::ParamChain, tolerance: f64) -> DistantLevel {
+    let d = distant_level(chain.info.brdf, &crate::mip::lobe_chain(chain), tolerance);
+    chain.info.extra.extend(to_metadata(&d));
+    d
+}
+
+/// Names of the chain metadata ([`crate::ChainInfo::extra`], KTX2 keys `mipfit.<name>`)
 /// that carry the distant level computed at fit time.
 pub const KEY_LEVEL: &str = "distantLevel";
 pub const KEY_TOLERANCE: &str = "distantTolerance";

@@ -1,0 +1,190 @@
+//! MIP chains of float texels: levels, the exact box filter that builds coarser levels, and
+//! bilinear reads with `REPEAT` addressing. The renderers' textures (lobe chains, the lit
+//! texture of texture-space lighting) and the distant-level analysis ([`crate::distant`]) are
+//! built on them; the screen pass's sampler (LOD, trilinear, anisotropic) is in
+//! `mipfit-render`'s `texture` module.
+//!
+//! Based on: SPEC §3 (level sizes round down; coarse texels cover exact fractional
+//! footprints, [`crate::chain::axis_weights`]); the OpenGL/Vulkan conventions for texel centres
+//! (`(i + ½) / size`) and `REPEAT` addressing.
+
+use crate::chain::{axis_weights, level_count, level_size, ParamChain};
+use rayon::prelude::*;
+
+/// One level: `width × height` texels of `C` floats, row-major, row 0 at the top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Level<const C: usize> {
+    pub width: u32,
+    pub height: u32,
+    pub texels: Vec<[f32; C]>,
+}
+
+impl<const C: usize> Level<C> {
+    /// A level filled with `value`.
+    pub fn filled(width: u32, height: u32, value: [f32; C]) -> Self {
+        Level {
+            width,
+            height,
+            texels: vec![value; width as usize * height as usize],
+        }
+    }
+
+    /// The texel at integer coordinates, wrapped (`REPEAT`).
+    #[inline]
+    pub fn fetch(&self, x: i64, y: i64) -> [f32; C] {
+        let xi = x.rem_euclid(self.width as i64) as usize;
+        let yi = y.rem_euclid(self.height as i64) as usize;
+        self.texels[yi * self.width as usize + xi]
+    }
+
+    /// The four texels and weights bilinear filtering reads at `uv`: `((x, y), weight)`.
+    #[inline]
+    pub fn bilinear_taps(&self, uv: [f32; 2]) -> [((i64, i64), f32); 4] {
+        let x = uv[0] as f64 * self.width as f64 - 0.5;
+        let y = uv[1] as f64 * self.height as f64 - 0.5;
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        [
+            ((x0, y0), (1.0 - fx) * (1.0 - fy)),
+            ((x0 + 1, y0), fx * (1.0 - fy)),
+            ((x0, y0 + 1), (1.0 - fx) * fy),
+            ((x0 + 1, y0 + 1), fx * fy),
+        ]
+    }
+
+    /// Point sampling (`NEAREST`) at `uv`.
+    #[inline]
+    pub fn sample_nearest(&self, uv: [f32; 2]) -> [f32; C] {
+        let x = (uv[0] as f64 * self.width as f64).floor() as i64;
+        let y = (uv[1] as f64 * self.height as f64).floor() as i64;
+        self.fetch(x, y)
+    }
+
+    /// Bilinear filtering (`LINEAR`) at `uv`.
+    #[inline]
+    pub fn sample_bilinear(&self, uv: [f32; 2]) -> [f32; C] {
+        let mut out = [0.0f32; C];
+        for ((x, y), w) in self.bilinear_taps(uv) {
+            if w != 0.0 {
+                add_scaled(&mut out, &self.fetch(x, y), w);
+            }
+        }
+        out
+    }
+}
+
+/// `acc += w · t`, component by component (the weighted sums of every filter here).
+#[inline]
+pub fn add_scaled<const C: usize>(acc: &mut [f32; C], t: &[f32; C], w: f32) {
+    for c in 0..C {
+        acc[c] += w * t[c];
+    }
+}
+
+/// A MIP chain whose first stored level is level `base` of a texture of level-0 size
+/// `width0 × height0` (the lit texture of texture-space lighting starts at level `m`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MipChain<const C: usize> {
+    pub width0: u32,
+    pub height0: u32,
+    pub base: u32,
+    pub levels: Vec<Level<C>>,
+}
+
+/// Lobe texels as the renderers sample them: `[nx, ny, nz, k, p]`.
+pub type LobeChain = MipChain<5>;
+
+impl<const C: usize> MipChain<C> {
+    /// Absolute index of the coarsest stored level.
+    pub fn last_level(&self) -> u32 {
+        self.base + self.levels.len() as u32 - 1
+    }
+
+    /// The stored level with absolute index `level` (clamped to the stored range).
+    pub fn level(&self, level: u32) -> &Level<C> {
+        let i = level.clamp(self.base, self.last_level()) - self.base;
+        &self.levels[i as usize]
+    }
+
+    /// Builds levels `base + 1 …` from `base_level` with a box filter that weights fine texels
+    /// by their exact coverage of each coarse texel (SPEC §3; a 2×2 mean for power-of-two
+    /// sizes). Level sizes follow `level_size` of the level-0 size.
+    pub fn box_filtered(width0: u32, height0: u32, base: u32, base_level: Level<C>) -> Self {
+        let count = level_count(width0, height0);
+        let mut levels = vec![base_level];
+        for l in base + 1..count {
+            let fine = levels.last().expect("at least the base level");
+            let (w, h) = (level_size(width0, l), level_size(height0, l));
+            levels.push(box_filter(fine, width0, height0, w, h));
+        }
+        MipChain {
+            width0,
+            height0,
+            base,
+            levels,
+        }
+    }
+}
+
+/// One coarse level from a fine one: exact fractional box filter (rows in parallel).
+fn box_filter<const C: usize>(
+    fine: &Level<C>,
+    width0: u32,
+    height0: u32,
+    w: u32,
+    h: u32,
+) -> Level<C> {
+    let wx = axis_weights(width0, fine.width, w);
+    let wy = axis_weights(height0, fine.height, h);
+    let mut texels = vec![[0.0f32; C]; w as usize * h as usize];
+    texels
+        .par_chunks_mut(w as usize)
+        .enumerate()
+        .for_each(|(y, row)| {
+            for (x, out) in row.iter_mut().enumerate() {
+                let mut acc = [0.0f64; C];
+                for &(fy, wyv) in &wy[y] {
+                    for &(fx, wxv) in &wx[x] {
+                        let t = fine.texels[fy as usize * fine.width as usize + fx as usize];
+                        for c in 0..C {
+                            acc[c] += wyv * wxv * t[c] as f64;
+                        }
+                    }
+                }
+                for c in 0..C {
+                    out[c] = acc[c] as f32;
+                }
+            }
+        });
+    Level {
+        width: w,
+        height: h,
+        texels,
+    }
+}
+
+/// The lobe chain of a parameter chain, as `[nx, ny, nz, k, v]` texels, `v` the lobe model's
+/// texture value of the shape ([`crate::Brdf::texture_value`]; Blinn-Phong: the power).
+pub fn lobe_chain(chain: &ParamChain) -> LobeChain {
+    let brdf = chain.info.brdf;
+    let levels = chain
+        .levels
+        .iter()
+        .map(|m| Level {
+            width: m.width,
+            height: m.height,
+            texels: m
+                .lobes
+                .iter()
+                .map(|l| [l.n[0], l.n[1], l.n[2], l.k, brdf.texture_value(l.p)])
+                .collect(),
+        })
+        .collect();
+    MipChain {
+        width0: chain.levels[0].width,
+        height0: chain.levels[0].height,
+        base: 0,
+        levels,
+    }
+}
