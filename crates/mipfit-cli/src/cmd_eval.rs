@@ -11,6 +11,7 @@ use mipfit_core::baseline::vmf;
 use mipfit_core::eval::{evaluate_chains, EvalOptions, LevelScore};
 use mipfit_core::fit::Method;
 use mipfit_core::footprint::{level_stats, FootprintStats, LevelPlan};
+use mipfit_core::Named;
 use mipfit_core::{build_chain, FitOptions, LobeMap, ParamChain};
 use std::path::PathBuf;
 

@@ -7,6 +7,7 @@ use crate::progress::{bar, note};
 use clap::{Args, ValueEnum};
 use mipfit_core::error::ErrorIntegral;
 use mipfit_core::fit::{work_units, InitMode, LevelReport, Method};
+use mipfit_core::Named;
 use mipfit_core::{build_chain_owned, FitOptions, LobeMap, ParamChain};
 use std::path::{Path, PathBuf};
 use std::time::Instant;

@@ -10,6 +10,7 @@
 use mipfit_core::eval::{evaluate_chains, EvalOptions};
 use mipfit_core::fit::Method;
 use mipfit_core::procedural::{lobe_map, standard_patterns};
+use mipfit_core::Named;
 use mipfit_core::{build_chain, FitOptions, Lobe, LobeMap};
 use mipfit_io::{load_lobes, MapChannel, NormalReadOptions, NormalY, PowerSource};
 use std::path::{Path, PathBuf};

@@ -19,17 +19,19 @@
 //! ([`EvalOptions::max_texels`]).
 
 use crate::chain::{axis_weights, level_size, LobeMap};
-use crate::error::half_vector::clamped_pow;
 use crate::error::light_view::eq3_weight;
-use crate::error::quadrature::frame;
+use crate::error::quadrature::sample_cosine_power;
 use crate::error::ErrorIntegral;
 use crate::lobe::{dot, widen, Lobe};
+use crate::model::{Brdf, LobeModel};
 use rayon::prelude::*;
 use std::collections::HashMap;
 
 /// Options of [`evaluate_chains`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EvalOptions {
+    /// The lobe model of the chains (default Blinn-Phong).
+    pub brdf: Brdf,
     pub integral: ErrorIntegral,
     /// Most texels scored per level (evenly spread); default 48.
     pub max_texels: usize,
@@ -45,6 +47,7 @@ pub struct EvalOptions {
 impl Default for EvalOptions {
     fn default() -> Self {
         EvalOptions {
+            brdf: Brdf::BlinnPhong,
             integral: ErrorIntegral::Eq4,
             max_texels: 48,
             max_lobes: 4096,
@@ -81,7 +84,7 @@ struct TLobe {
 
 /// The exact level-0 target under texel `(x, y)` of `level`, with identical lobes merged and,
 /// beyond `max_lobes` distinct ones, binned (returns the `δ√p` used, 0 if none).
-fn exact_target(
+fn exact_target<M: LobeModel>(
     level0: &LobeMap,
     level: u32,
     x: u32,
@@ -114,7 +117,7 @@ fn exact_target(
                     0.0,
                 )
             });
-            e.0.c += w * l.k as f64 * l.p as f64;
+            e.0.c += M::amplitude(w, l.k as f64, l.p as f64);
             e.1 += w;
         }
     }
@@ -188,32 +191,16 @@ fn hash01(x: u64) -> f64 {
     ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
 }
 
-/// Direction with density `(m+1)/(2π) (z·H)^m` about `z` from `u ∈ [0,1)²`.
-fn sample_lobe(z: [f64; 3], m: f64, u: [f64; 2]) -> [f64; 3] {
-    let ct = (1.0 - u[0]).powf(1.0 / (m + 1.0));
-    let st = (1.0 - ct * ct).max(0.0).sqrt();
-    let (sp, cp) = (std::f64::consts::TAU * u[1]).sin_cos();
-    let (e1, e2) = frame(z);
-    [
-        st * (cp * e1[0] + sp * e2[0]) + ct * z[0],
-        st * (cp * e1[1] + sp * e2[1]) + ct * z[1],
-        st * (cp * e1[2] + sp * e2[2]) + ct * z[2],
-    ]
-}
-
-#[inline]
-fn lobe_pdf(z: [f64; 3], m: f64, h: [f64; 3]) -> f64 {
-    (m + 1.0) / std::f64::consts::TAU * clamped_pow(dot(z, h), m)
-}
-
 /// Errors of `lobes[j]` (one candidate per chain) against `target`, by MIS.
 /// Returns `(e_j, ∫T²)`.
-fn score_texel(target: &[TLobe], lobes: &[Lobe], opts: &EvalOptions, seed: u64) -> (Vec<f64>, f64) {
+fn score_texel<M: LobeModel>(
+    target: &[TLobe],
+    lobes: &[Lobe],
+    opts: &EvalOptions,
+    seed: u64,
+) -> (Vec<f64>, f64) {
     let shift = [hash01(seed), hash01(seed ^ 0xABCD)];
-    let energies: Vec<f64> = target
-        .iter()
-        .map(|t| t.c * t.c / (2.0 * t.p + 1.0))
-        .collect();
+    let energies: Vec<f64> = target.iter().map(|t| M::squared_weight(t.c, t.p)).collect();
     let total: f64 = energies.iter().sum();
     let mut cdf = Vec::with_capacity(target.len());
     let mut acc = 0.0;
@@ -229,16 +216,16 @@ fn score_texel(target: &[TLobe], lobes: &[Lobe], opts: &EvalOptions, seed: u64) 
         let xi = ((i as f64 + 0.5) / n_t as f64 + shift[0]).fract();
         let j = cdf.partition_point(|&c| c < xi).min(target.len() - 1);
         let u = r2(i, shift);
-        dirs.push(sample_lobe(target[j].n, 2.0 * target[j].p, u));
+        dirs.push(M::sample_squared(target[j].n, target[j].p, u));
     }
     for i in 0..n_u {
         let u = r2(i + 7919, shift);
-        dirs.push(sample_lobe([0.0, 0.0, 1.0], 0.0, u));
+        dirs.push(sample_cosine_power([0.0, 0.0, 1.0], 0.0, u));
     }
     for (m, l) in lobes.iter().enumerate() {
         for i in 0..n_l {
             let u = r2(i + 104_729 * (m + 1), shift);
-            dirs.push(sample_lobe(widen(l.n), 2.0 * l.p as f64, u));
+            dirs.push(M::sample_squared(widen(l.n), l.p as f64, u));
         }
     }
     let mut err = vec![0.0; lobes.len()];
@@ -250,17 +237,17 @@ fn score_texel(target: &[TLobe], lobes: &[Lobe], opts: &EvalOptions, seed: u64) 
         let mut t = 0.0;
         let mut q_t = 0.0;
         for (k, tl) in target.iter().enumerate() {
-            let v = clamped_pow(dot(tl.n, h), tl.p);
+            let v = M::kernel(dot(tl.n, h), tl.p);
             t += tl.c * v;
-            q_t += sel[k] * (2.0 * tl.p + 1.0) / std::f64::consts::TAU * v * v;
+            q_t += M::squared_density(sel[k], tl.p, v);
         }
         let mut denom = n_t as f64 * q_t + n_u as f64 / std::f64::consts::TAU;
         let fv: Vec<f64> = lobes
             .iter()
             .map(|l| {
                 let ln = widen(l.n);
-                denom += n_l as f64 * lobe_pdf(ln, 2.0 * l.p as f64, h);
-                l.k as f64 * l.p as f64 * clamped_pow(dot(ln, h), l.p as f64)
+                denom += n_l as f64 * M::squared_pdf(ln, l.p as f64, h);
+                M::amplitude(1.0, l.k as f64, l.p as f64) * M::kernel(dot(ln, h), l.p as f64)
             })
             .collect();
         let w = match opts.integral {
@@ -275,11 +262,21 @@ fn score_texel(target: &[TLobe], lobes: &[Lobe], opts: &EvalOptions, seed: u64) 
     (err, tt)
 }
 
-/// Scores several chains of the same level-0 map, level by level (levels ≥ 1).
+/// Scores several chains of the same level-0 map, level by level (levels ≥ 1), with the lobe
+/// model `opts.brdf`.
 ///
 /// `chains[j][level]` is the `LobeMap` of chain `j` at that level; all chains must share
 /// level 0's size and level count.
 pub fn evaluate_chains(
+    level0: &LobeMap,
+    chains: &[&[LobeMap]],
+    opts: &EvalOptions,
+) -> Vec<LevelScore> {
+    crate::with_model!(opts.brdf, M => evaluate_chains_for::<M>(level0, chains, opts))
+}
+
+/// [`evaluate_chains`] for the lobe model `M`.
+pub fn evaluate_chains_for<M: LobeModel>(
     level0: &LobeMap,
     chains: &[&[LobeMap]],
     opts: &EvalOptions,
@@ -303,9 +300,10 @@ pub fn evaluate_chains(
             .par_iter()
             .map(|&i| {
                 let (x, y) = ((i % w as usize) as u32, (i / w as usize) as u32);
-                let (target, binning) = exact_target(level0, level, x, y, opts.max_lobes);
+                let (target, binning) = exact_target::<M>(level0, level, x, y, opts.max_lobes);
                 let lobes: Vec<Lobe> = chains.iter().map(|c| c[level as usize].lobes[i]).collect();
-                let (e, tt) = score_texel(&target, &lobes, opts, (level as u64) << 32 | i as u64);
+                let (e, tt) =
+                    score_texel::<M>(&target, &lobes, opts, (level as u64) << 32 | i as u64);
                 (e, tt, binning)
             })
             .collect();
@@ -373,7 +371,7 @@ mod tests {
             lobe_samples: 2048,
             ..Default::default()
         };
-        let (e, tt) = score_texel(&target, &[cand], &opts, 1);
+        let (e, tt) = score_texel::<crate::model::BlinnPhong>(&target, &[cand], &opts, 1);
         let comps: Vec<Comp> = target
             .iter()
             .map(|t| Comp {

@@ -1,9 +1,12 @@
-//! One normalized Blinn-Phong specular lobe and the power/roughness conversions.
+//! One texel's specular lobe — normal, scale, sharpness — and the power/roughness conversions.
 //!
-//! Based on: US 7,973,799 B2 eq. 5, `l = kd (N·L) + ks p (N·H)^p`. The specular lobe of one texel
-//! is `f(H) = k p max(0, N·H)^p` (SPEC §3). Multiplying by `p` keeps the lobe's energy nearly
-//! constant as `p` changes (its integral over the hemisphere around `N` is `2π k p / (p + 1)`),
-//! which is why `k` stays nearly linear under MIP-mapping and is not fitted by default.
+//! Based on: US 7,973,799 B2 eq. 5, `l = kd (N·L) + ks p (N·H)^p`. The lobe's shape is the lobe
+//! model's ([`crate::model`]); its sharpness `p` is the Blinn-Phong power, or for another model
+//! the power of the Blinn-Phong lobe it corresponds to (SPEC §7), so that `p` means the same
+//! width whatever the model. For Blinn-Phong the lobe is `f(H) = k p max(0, N·H)^p` (SPEC §3):
+//! multiplying by `p` keeps the lobe's energy nearly constant as `p` changes (its integral over
+//! the hemisphere around `N` is `2π k p / (p + 1)`), which is why `k` stays nearly linear under
+//! MIP-mapping and is not fitted by default.
 
 /// Smallest specular power the fitter and the baselines produce. `p = 0` is a constant lobe
 /// (`ρ = 1` gives `p = 0` exactly); the fit keeps `p ≥ MIN_POWER` so that `ln p` is finite.
@@ -11,7 +14,7 @@ pub const MIN_POWER: f64 = 1.0e-3;
 /// Largest specular power accepted (sharper lobes are not representable in the error integrals).
 pub const MAX_POWER: f64 = 1.0e6;
 
-/// A normalized Blinn-Phong lobe `f(H) = k p max(0, N·H)^p`.
+/// One lobe `k f̂(H; N, p)` of the chain's lobe model (Blinn-Phong: `k p max(0, N·H)^p`).
 ///
 /// Preconditions: `n` is a unit vector in tangent space (z out of the surface), `p > 0`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -20,20 +23,9 @@ pub struct Lobe {
     pub n: [f32; 3],
     /// Specular scale `k` (ks).
     pub k: f32,
-    /// Specular power `p`.
+    /// Sharpness: the Blinn-Phong power `p` (module doc; files store
+    /// [`crate::Brdf::stored_value`] of it).
     pub p: f32,
-}
-
-impl Lobe {
-    /// Value of the lobe at the unit half vector `h`: `k p max(0, N·H)^p` (eq. 5, specular part).
-    pub fn eval(&self, h: [f64; 3]) -> f64 {
-        let c = dot(widen(self.n), h);
-        if c <= 0.0 {
-            0.0
-        } else {
-            self.k as f64 * self.p as f64 * c.powf(self.p as f64)
-        }
-    }
 }
 
 /// Blinn-Phong power from perceptual roughness ρ: `α = ρ²`, `p = 2/α² − 2` (SPEC §3, the map used
@@ -96,16 +88,5 @@ mod tests {
         }
         // ρ = 0.5 → α = 0.25 → p = 2/0.0625 − 2 = 30.
         assert!((power_from_roughness(0.5) - 30.0).abs() < 1e-9);
-    }
-
-    #[test]
-    fn lobe_peaks_at_normal_and_clamps_behind() {
-        let l = Lobe {
-            n: [0.0, 0.0, 1.0],
-            k: 1.0,
-            p: 16.0,
-        };
-        assert!((l.eval([0.0, 0.0, 1.0]) - 16.0).abs() < 1e-12);
-        assert_eq!(l.eval([0.0, 0.0, -1.0]), 0.0);
     }
 }

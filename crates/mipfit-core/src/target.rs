@@ -24,6 +24,7 @@
 
 use crate::chain::LobeMap;
 use crate::footprint::LevelPlan;
+use crate::model::LobeModel;
 use rayon::prelude::*;
 
 /// Components kept per texel on mid-sized levels. 16 keeps level 2 exact there and costs at most 17 pair
@@ -59,26 +60,16 @@ pub struct Comp {
 }
 
 impl Comp {
-    /// Energy `∫ c (n·H)^p dω` over the hemisphere about `n`: `2π c / (p + 1)`.
-    pub fn energy(&self) -> f64 {
-        std::f64::consts::TAU * self.c / (self.p + 1.0)
+    /// Energy `∫ c g(n·H; p) dω` over the hemisphere about `n` under model `M`
+    /// ([`LobeModel::energy`]; Blinn-Phong: `2π c / (p + 1)`).
+    pub fn energy<M: LobeModel>(&self) -> f64 {
+        M::energy(self.c, self.p)
     }
 }
 
-/// Mean resultant length of a normalized `(N·H)^p` lobe: `(p + 1)/(p + 2)`.
-fn resultant(p: f64) -> f64 {
-    (p + 1.0) / (p + 2.0)
-}
-
-/// Inverse of [`resultant`].
-fn power_of_resultant(r: f64) -> f64 {
-    let r = r.min(1.0 - 1e-15);
-    ((2.0 * r - 1.0) / (1.0 - r)).clamp(crate::lobe::MIN_POWER, crate::lobe::MAX_POWER)
-}
-
-/// Merges components by moment matching (energy and energy-weighted mean direction vector).
-/// Identical components merge exactly into themselves.
-pub fn merge(comps: &[Comp]) -> Comp {
+/// Merges components by moment matching (energy and energy-weighted mean direction vector,
+/// [`LobeModel::resultant`]). Identical components merge exactly into themselves.
+pub fn merge<M: LobeModel>(comps: &[Comp]) -> Comp {
     if comps.len() == 1 {
         return comps[0];
     }
@@ -89,8 +80,8 @@ pub fn merge(comps: &[Comp]) -> Comp {
     let mut e_sum = 0.0;
     let mut m = [0.0; 3];
     for c in comps {
-        let e = c.energy();
-        let r = resultant(c.p);
+        let e = c.energy::<M>();
+        let r = M::resultant(c.p);
         e_sum += e;
         for i in 0..3 {
             m[i] += e * r * c.n[i];
@@ -108,11 +99,11 @@ pub fn merge(comps: &[Comp]) -> Comp {
     } else {
         comps[0].n
     };
-    let p = power_of_resultant(len);
+    let p = M::sharpness_of_resultant(len);
     Comp {
         n,
         p,
-        c: e_sum * (p + 1.0) / std::f64::consts::TAU,
+        c: M::amplitude_of_energy(e_sum, p),
     }
 }
 
@@ -131,7 +122,7 @@ fn distance_with_logs(a: &Comp, ln_a: f64, b: &Comp, ln_b: f64) -> f64 {
 
 /// Reduces `comps` to at most `max` components (see the module docs). Deterministic: ties go
 /// to the lower index.
-pub fn compress(comps: &mut Vec<Comp>, max: usize) {
+pub fn compress<M: LobeModel>(comps: &mut Vec<Comp>, max: usize) {
     // Exact duplicates first (common: quantized 8-bit normals, constant power, flat areas).
     {
         let mut index: std::collections::HashMap<[u64; 4], usize> =
@@ -185,7 +176,7 @@ pub fn compress(comps: &mut Vec<Comp>, max: usize) {
     // Budget per band ∝ its energy, at least one each (largest remainder, ties to the lower band).
     let energy: Vec<f64> = members
         .iter()
-        .map(|m| m.iter().map(Comp::energy).sum::<f64>().max(0.0))
+        .map(|m| m.iter().map(Comp::energy::<M>).sum::<f64>().max(0.0))
         .collect();
     let total: f64 = energy.iter().sum::<f64>().max(1e-300);
     let spare = max - bands.len();
@@ -211,19 +202,22 @@ pub fn compress(comps: &mut Vec<Comp>, max: usize) {
     }
     let mut out = Vec::with_capacity(max);
     for (m, k) in members.iter().zip(budget) {
-        cluster_into(m, k.min(m.len()), &mut out);
+        cluster_into::<M>(m, k.min(m.len()), &mut out);
     }
     *comps = out;
 }
 
 /// Clusters `comps` into at most `k` merged components (farthest-point seeds weighted by
 /// sqrt(energy), nearest-seed assignment, one Lloyd step), appending them to `out`.
-fn cluster_into(comps: &[Comp], k: usize, out: &mut Vec<Comp>) {
+fn cluster_into<M: LobeModel>(comps: &[Comp], k: usize, out: &mut Vec<Comp>) {
     if comps.len() <= k {
         out.extend_from_slice(comps);
         return;
     }
-    let energy: Vec<f64> = comps.iter().map(|c| c.energy().max(0.0).sqrt()).collect();
+    let energy: Vec<f64> = comps
+        .iter()
+        .map(|c| c.energy::<M>().max(0.0).sqrt())
+        .collect();
     let logs: Vec<f64> = comps.iter().map(|c| c.p.ln()).collect();
     let first = (0..comps.len()).fold(0, |best, i| if energy[i] > energy[best] { i } else { best });
     let mut seeds: Vec<Comp> = vec![comps[first]];
@@ -274,10 +268,15 @@ fn cluster_into(comps: &[Comp], k: usize, out: &mut Vec<Comp>) {
     let centroids: Vec<Comp> = groups
         .iter()
         .filter(|g| !g.is_empty())
-        .map(|g| merge(g))
+        .map(|g| merge::<M>(g))
         .collect();
     let groups = assign(&centroids);
-    out.extend(groups.iter().filter(|g| !g.is_empty()).map(|g| merge(g)));
+    out.extend(
+        groups
+            .iter()
+            .filter(|g| !g.is_empty())
+            .map(|g| merge::<M>(g)),
+    );
 }
 
 /// Where a level's targets are aggregated from.
@@ -289,12 +288,13 @@ pub enum Source<'a> {
     Level(&'a TargetLevel),
 }
 
-/// The component of one level-0 lobe: `c = k p`.
-pub fn comp_of_lobe(l: &crate::lobe::Lobe) -> Comp {
+/// The component of one level-0 lobe: its amplitude `c` ([`LobeModel::amplitude`];
+/// Blinn-Phong: `c = k p`).
+pub fn comp_of_lobe<M: LobeModel>(l: &crate::lobe::Lobe) -> Comp {
     Comp {
         n: [l.n[0] as f64, l.n[1] as f64, l.n[2] as f64],
         p: l.p as f64,
-        c: l.k as f64 * l.p as f64,
+        c: M::amplitude(1.0, l.k as f64, l.p as f64),
     }
 }
 
@@ -352,7 +352,7 @@ impl TargetLevel {
 
     /// Builds the level described by `plan` from `source` (the level named by
     /// `plan.source_level`).
-    pub fn build(plan: &LevelPlan, source: Source<'_>) -> Self {
+    pub fn build<M: LobeModel>(plan: &LevelPlan, source: Source<'_>) -> Self {
         // One buffer per row, not per texel: level 1 of a 4096² map has 4 M texels.
         let w = plan.dst_w as usize;
         let rows: Vec<(Vec<u32>, Vec<[f32; 5]>)> = (0..plan.dst_h as usize)
@@ -361,7 +361,7 @@ impl TargetLevel {
                 let mut counts = Vec::with_capacity(w);
                 let mut comps = Vec::with_capacity(w * 4);
                 for x in 0..w {
-                    let v = Self::gather(plan, source, y * w + x);
+                    let v = Self::gather::<M>(plan, source, y * w + x);
                     counts.push(v.len() as u32);
                     comps.extend(v.iter().map(pack));
                 }
@@ -389,12 +389,12 @@ impl TargetLevel {
     }
 
     /// The compressed target of destination texel `i` of `plan`, in `f64`.
-    pub fn gather(plan: &LevelPlan, source: Source<'_>, i: usize) -> Vec<Comp> {
+    pub fn gather<M: LobeModel>(plan: &LevelPlan, source: Source<'_>, i: usize) -> Vec<Comp> {
         let mut v = Vec::new();
         let mut tmp = Vec::new();
         plan.for_each_source(i, |j, w| match source {
             Source::Level0(map) => {
-                let c = comp_of_lobe(&map.lobes[j]);
+                let c = comp_of_lobe::<M>(&map.lobes[j]);
                 v.push(Comp { c: c.c * w, ..c });
             }
             Source::Level(level) => {
@@ -403,7 +403,7 @@ impl TargetLevel {
                 v.extend(tmp.iter().map(|c| Comp { c: c.c * w, ..*c }));
             }
         });
-        compress(&mut v, components_for_level(plan.len()));
+        compress::<M>(&mut v, components_for_level(plan.len()));
         v
     }
 }
@@ -411,6 +411,7 @@ impl TargetLevel {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::BlinnPhong;
 
     fn comp(n: [f64; 3], p: f64) -> Comp {
         let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
@@ -424,7 +425,7 @@ mod tests {
     #[test]
     fn merging_identical_lobes_is_exact() {
         let a = comp([0.2, 0.1, 1.0], 40.0);
-        let m = merge(&[a, a, a]);
+        let m = merge::<BlinnPhong>(&[a, a, a]);
         assert_eq!(m.n, a.n);
         assert_eq!(m.p, a.p);
         assert!((m.c - 3.0 * a.c).abs() < 1e-12);
@@ -434,8 +435,9 @@ mod tests {
     fn merge_preserves_energy_and_broadens() {
         let a = comp([0.1, 0.0, 1.0], 100.0);
         let b = comp([-0.1, 0.0, 1.0], 100.0);
-        let m = merge(&[a, b]);
-        assert!((m.energy() - a.energy() - b.energy()).abs() < 1e-9 * m.energy());
+        let m = merge::<BlinnPhong>(&[a, b]);
+        let e = Comp::energy::<BlinnPhong>;
+        assert!((e(&m) - e(&a) - e(&b)).abs() < 1e-9 * e(&m));
         assert!(m.p < 100.0 && m.p > 10.0, "{}", m.p);
         assert!(m.n[0].abs() < 1e-12);
     }
@@ -449,10 +451,10 @@ mod tests {
             v.push(comp([0.5 + e, 0.0, 1.0], 500.0));
             v.push(comp([-0.5 - e, 0.0, 1.0], 500.0));
         }
-        let e0: f64 = v.iter().map(Comp::energy).sum();
-        compress(&mut v, 4);
+        let e0: f64 = v.iter().map(Comp::energy::<BlinnPhong>).sum();
+        compress::<BlinnPhong>(&mut v, 4);
         assert!(v.len() <= 4);
-        let e1: f64 = v.iter().map(Comp::energy).sum();
+        let e1: f64 = v.iter().map(Comp::energy::<BlinnPhong>).sum();
         assert!((e0 - e1).abs() < 1e-9 * e0);
         assert!(v.iter().any(|c| c.n[0] > 0.4) && v.iter().any(|c| c.n[0] < -0.4));
     }

@@ -81,7 +81,7 @@ fn check(lobes: &[Lobe]) {
     let fitter = TexelProblem::new(&comps, ErrorIntegral::Eq4, QuadratureOptions::default());
     let s = stats_of(lobes);
     // The starts the fitter offers every texel (without the table and the level below).
-    let starts = footprint_starts(&s, &fitter);
+    let starts = footprint_starts::<mipfit_core::model::BlinnPhong>(&s, &fitter);
     let fit = fit_texel(&fitter, &starts, KMode::Fixed(1.0), &BfgsOptions::default());
     let fit_err = exact.moments(fit.n, fit.p, [[0.0; 3]; 2]).error(1.0);
     let center = unit(s.n_mean);

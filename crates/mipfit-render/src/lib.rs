@@ -52,6 +52,7 @@ pub mod level;
 pub mod plan;
 pub mod raster;
 pub mod render;
+pub mod setup;
 pub mod shading;
 pub mod texture;
 pub mod tsl;

@@ -58,15 +58,28 @@ pub enum ErrorIntegral {
     Eq3,
 }
 
-impl ErrorIntegral {
+impl crate::names::Named for ErrorIntegral {
+    const ALL: &'static [ErrorIntegral] = &[ErrorIntegral::Eq4, ErrorIntegral::Eq3];
+
     /// Name used on the command line and in KTX2 metadata.
-    pub fn name(self) -> &'static str {
+    fn name(self) -> &'static str {
         match self {
             ErrorIntegral::Eq4 => "eq4",
             ErrorIntegral::Eq3 => "eq3",
         }
     }
 
+    fn help(self) -> &'static str {
+        match self {
+            ErrorIntegral::Eq4 => "eq. 4: error over all half vectors (default)",
+            ErrorIntegral::Eq3 => {
+                "eq. 3: error over all light and view directions (exact, through the w(H_z) weight)"
+            }
+        }
+    }
+}
+
+impl ErrorIntegral {
     #[inline]
     fn weight(self, hz: f64) -> f64 {
         match self {
@@ -534,6 +547,41 @@ impl TexelProblem {
             }
         });
         m
+    }
+}
+
+/// The Blinn-Phong error function ([`crate::model::BlinnPhong`]).
+impl super::TexelError for TexelProblem {
+    fn comps(&self) -> &[Comp] {
+        TexelProblem::comps(self)
+    }
+
+    fn integral(&self) -> ErrorIntegral {
+        TexelProblem::integral(self)
+    }
+
+    fn target(&self, h: [f64; 3]) -> f64 {
+        TexelProblem::target(self, h)
+    }
+
+    fn target_energy(&self) -> f64 {
+        TexelProblem::target_energy(self)
+    }
+
+    fn approx_target_energy(&self) -> f64 {
+        TexelProblem::approx_target_energy(self)
+    }
+
+    fn moments(&self, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
+        TexelProblem::moments(self, n, p, dn)
+    }
+
+    fn approx_moments(&self, a: f64, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
+        super::spherical_gaussian::sg_moments(&self.comps, a, n, p, dn)
+    }
+
+    fn direct_errors(&self, candidates: &[([f64; 3], f64, f64)]) -> Vec<f64> {
+        TexelProblem::direct_errors(self, candidates)
     }
 }
 

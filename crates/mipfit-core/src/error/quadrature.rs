@@ -231,6 +231,25 @@ pub fn horizon_taper(hz: f64) -> f64 {
 /// Width in `H_z` of the band above the horizon that the hemisphere patch takes over.
 pub const HORIZON_BAND: f64 = 0.3;
 
+/// Direction with density `(m+1)/(2π) (z·H)^m` about `z` from `u ∈ [0,1)²`.
+pub fn sample_cosine_power(z: [f64; 3], m: f64, u: [f64; 2]) -> [f64; 3] {
+    let ct = (1.0 - u[0]).powf(1.0 / (m + 1.0));
+    let st = (1.0 - ct * ct).max(0.0).sqrt();
+    let (sp, cp) = (std::f64::consts::TAU * u[1]).sin_cos();
+    let (e1, e2) = frame(z);
+    [
+        st * (cp * e1[0] + sp * e2[0]) + ct * z[0],
+        st * (cp * e1[1] + sp * e2[1]) + ct * z[1],
+        st * (cp * e1[2] + sp * e2[2]) + ct * z[2],
+    ]
+}
+
+/// The density of [`sample_cosine_power`]: `(m+1)/(2π) (z·H)_+^m`.
+#[inline]
+pub fn cosine_power_pdf(z: [f64; 3], m: f64, h: [f64; 3]) -> f64 {
+    (m + 1.0) / std::f64::consts::TAU * super::half_vector::clamped_pow(crate::lobe::dot(z, h), m)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -21,11 +21,12 @@ pub mod init_table;
 pub mod reference;
 pub mod texel;
 
-use crate::baseline;
 use crate::chain::{level_count, level_size, ChainInfo, LobeMap, ParamChain};
-use crate::error::{ErrorIntegral, QuadratureOptions, TexelProblem};
+use crate::error::{ErrorIntegral, QuadratureOptions, TexelError};
 use crate::footprint::{level_stats, FootprintStats, LevelPlan};
 use crate::lobe::{narrow, normalize, widen, Lobe};
+use crate::model::{Brdf, LobeModel};
+use crate::names::Named;
 use crate::target::{Source, TargetLevel};
 use bfgs::BfgsOptions;
 use init_table::{is_sample, Answer, FootprintFrame, InitTable};
@@ -48,9 +49,17 @@ pub enum Method {
     Clean,
 }
 
-impl Method {
+impl Named for Method {
+    const ALL: &'static [Method] = &[
+        Method::Fit,
+        Method::Linear,
+        Method::Toksvig,
+        Method::Vmf,
+        Method::Clean,
+    ];
+
     /// Name used on the command line and in KTX2 metadata.
-    pub fn name(self) -> &'static str {
+    fn name(self) -> &'static str {
         match self {
             Method::Fit => "fit",
             Method::Linear => "linear",
@@ -60,14 +69,13 @@ impl Method {
         }
     }
 
-    /// The closed-form lobe function of the baselines (`None` for `Fit`).
-    pub fn closed_form(self) -> Option<fn(&FootprintStats) -> Lobe> {
+    fn help(self) -> &'static str {
         match self {
-            Method::Fit => None,
-            Method::Linear => Some(baseline::linear::lobe),
-            Method::Toksvig => Some(baseline::toksvig::lobe),
-            Method::Vmf => Some(baseline::vmf::lobe),
-            Method::Clean => Some(baseline::clean::lobe),
+            Method::Fit => "the patent's per-texel non-linear fit (default)",
+            Method::Linear => "eq. 2: mean normal, mean power (what a GPU does)",
+            Method::Toksvig => "Toksvig 2005",
+            Method::Vmf => "von Mises-Fisher, as Filament's roughness-prefilter",
+            Method::Clean => "CLEAN: isotropic Gaussian of slope moments",
         }
     }
 }
@@ -84,9 +92,31 @@ pub enum InitMode {
     Standard,
 }
 
+impl Named for InitMode {
+    const ALL: &'static [InitMode] = &[InitMode::Table, InitMode::Toksvig, InitMode::Standard];
+
+    fn name(self) -> &'static str {
+        match self {
+            InitMode::Table => "table",
+            InitMode::Toksvig => "toksvig",
+            InitMode::Standard => "standard",
+        }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            InitMode::Table => "the patent's table of precise fits on 5% of each level, plus the level below's answers and the closed-form baselines as candidate starts (default)",
+            InitMode::Toksvig => "start every texel from Toksvig's lobe",
+            InitMode::Standard => "start every texel from the linear lobe (the patent's \"standard initial guess\")",
+        }
+    }
+}
+
 /// Options of [`build_chain`]. `Default` gives the documented defaults.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FitOptions {
+    /// The lobe model (default Blinn-Phong).
+    pub brdf: Brdf,
     pub method: Method,
     /// Error integral minimized (default eq. 4).
     pub error: ErrorIntegral,
@@ -105,6 +135,7 @@ pub struct FitOptions {
 impl Default for FitOptions {
     fn default() -> Self {
         FitOptions {
+            brdf: Brdf::BlinnPhong,
             method: Method::Fit,
             error: ErrorIntegral::Eq4,
             init: InitMode::Table,
@@ -164,11 +195,34 @@ pub fn build_chain(
 
 /// [`build_chain`] that moves `level0` into the chain (`chain.levels[0]`), so that a large map
 /// is held once.
+///
+/// # Panics
+/// If `opts.method` is not defined for `opts.brdf` ([`Brdf::supports`]), or `opts.reference`
+/// is set for a model other than Blinn-Phong (the patent-literal fit is Blinn-Phong's).
 pub fn build_chain_owned(
     level0: LobeMap,
     opts: &FitOptions,
     progress: ProgressFn<'_>,
 ) -> (ParamChain, Vec<LevelReport>) {
+    crate::with_model!(opts.brdf, M => build_chain_for::<M>(level0, opts, progress))
+}
+
+/// [`build_chain_owned`] for the lobe model `M` (`opts.brdf` is ignored).
+pub fn build_chain_for<M: LobeModel>(
+    level0: LobeMap,
+    opts: &FitOptions,
+    progress: ProgressFn<'_>,
+) -> (ParamChain, Vec<LevelReport>) {
+    assert!(
+        opts.method == Method::Fit || M::closed_form(opts.method).is_some(),
+        "{} is not defined for {}",
+        opts.method.name(),
+        M::BRDF.name()
+    );
+    assert!(
+        !opts.reference || M::BRDF == Brdf::BlinnPhong,
+        "the patent-literal fit is Blinn-Phong's"
+    );
     let (w0, h0) = (level0.width, level0.height);
     let n_levels = level_count(w0, h0);
     // Levels ≥ 1; level 0 joins them at the end (it is borrowed throughout).
@@ -184,7 +238,7 @@ pub fn build_chain_owned(
             &plan,
             (plan.source_level > 0).then_some(&prev_stats[..]),
         );
-        let (lobes, report) = if let Some(lobe_of) = opts.method.closed_form() {
+        let (lobes, report) = if let Some(lobe_of) = M::closed_form(opts.method) {
             let lobes: Vec<Lobe> = stats.par_iter().map(lobe_of).collect();
             progress(lobes.len() as u64);
             (
@@ -201,8 +255,8 @@ pub fn build_chain_owned(
                 (Some(t), s) if s > 0 => Source::Level(t),
                 _ => Source::Level0(&level0),
             };
-            let targets = TargetLevel::build(&plan, source);
-            let out = fit_level(
+            let targets = TargetLevel::build::<M>(&plan, source);
+            let out = fit_level::<M>(
                 level,
                 &plan,
                 &stats,
@@ -231,7 +285,7 @@ pub fn build_chain_owned(
     }
     levels.insert(0, level0);
     let info = ChainInfo {
-        brdf: crate::model::Brdf::BlinnPhong,
+        brdf: M::BRDF,
         method: opts.method.name().to_string(),
         error_integral: if opts.method == Method::Fit {
             opts.error.name().to_string()
@@ -252,24 +306,27 @@ pub fn build_chain_owned(
 /// that a start at the mean normal cannot reach). A component start takes the power whose peak
 /// `k p` matches the target's value there, so that a half-height spike is offered as a
 /// half-height lobe.
-pub fn footprint_starts(s: &FootprintStats, problem: &TexelProblem) -> Vec<LobeParams> {
+pub fn footprint_starts<M: LobeModel>(s: &FootprintStats, problem: &M::Problem) -> Vec<LobeParams> {
     let comps = problem.comps();
-    let mut starts = vec![
-        params(&baseline::linear::lobe(s)),
-        params(&baseline::toksvig::lobe(s)),
-        params(&baseline::vmf::lobe(s)),
-    ];
+    let mut starts: Vec<LobeParams> = M::BASELINES
+        .iter()
+        .map(|&b| {
+            params(&M::closed_form(b)
+                .expect("a model's baselines are closed forms")(
+                s
+            ))
+        })
+        .collect();
     let mut idx: Vec<usize> = (0..comps.len()).collect();
     idx.sort_by(|&a, &b| {
         comps[b]
-            .energy()
-            .total_cmp(&comps[a].energy())
+            .energy::<M>()
+            .total_cmp(&comps[a].energy::<M>())
             .then(a.cmp(&b))
     });
     let k = s.k_mean.max(1e-12);
     for &j in idx.iter().take(4) {
-        let p =
-            (problem.target(comps[j].n) / k).clamp(crate::lobe::MIN_POWER, crate::lobe::MAX_POWER);
+        let p = M::sharpness_of_peak(problem.target(comps[j].n) / k);
         let c = LobeParams { n: comps[j].n, p };
         if !starts.contains(&c) {
             starts.push(c);
@@ -285,7 +342,7 @@ fn params(l: &Lobe) -> LobeParams {
     }
 }
 
-fn fit_level(
+fn fit_level<M: LobeModel>(
     level: u32,
     plan: &LevelPlan,
     stats: &[FootprintStats],
@@ -294,7 +351,7 @@ fn fit_level(
     opts: &FitOptions,
     progress: ProgressFn<'_>,
 ) -> (Vec<Lobe>, LevelReport) {
-    let problem = |i: usize| TexelProblem::new(&targets.get(i), opts.error, opts.quadrature);
+    let problem = |i: usize| M::problem(&targets.get(i), opts.error, opts.quadrature);
     let k_mode = |s: &FootprintStats| {
         if opts.fit_k {
             KMode::Fit
@@ -302,7 +359,9 @@ fn fit_level(
             KMode::Fixed(s.k_mean)
         }
     };
-    let standard = |s: &FootprintStats| params(&baseline::linear::lobe(s));
+    let linear = M::closed_form(M::BASELINES[0]).expect("the linear filter");
+    let toksvig = M::closed_form(Method::Toksvig);
+    let standard = |s: &FootprintStats| params(&linear(s));
 
     if opts.reference {
         let fits: Vec<TexelFit> = (0..plan.len())
@@ -358,10 +417,13 @@ fn fit_level(
             let mut starts: Vec<LobeParams> = Vec::with_capacity(8);
             match opts.init {
                 InitMode::Standard => starts.push(standard(s)),
-                InitMode::Toksvig => starts.push(params(&baseline::toksvig::lobe(s))),
+                InitMode::Toksvig => starts.push(params(&toksvig
+                    .expect("--init toksvig needs a model with Toksvig's filter")(
+                    s
+                ))),
                 InitMode::Table => {
                     // Baselines first: `fit_texel` also scores the first three accurately.
-                    starts.extend(footprint_starts(s, &prob));
+                    starts.extend(footprint_starts::<M>(s, &prob));
                     if let Some(a) = table.nearest(&FootprintFrame::new(s)) {
                         starts.push(a.apply(&FootprintFrame::new(s)));
                     }

@@ -12,8 +12,7 @@
 
 use super::bfgs::{minimize, BfgsOptions};
 use crate::error::quadrature::frame;
-use crate::error::spherical_gaussian::sg_moments;
-use crate::error::{Moments, TexelProblem};
+use crate::error::{Moments, TexelError};
 use crate::lobe::{MAX_POWER, MIN_POWER};
 
 /// How `k` is chosen.
@@ -90,7 +89,7 @@ impl Chart {
 }
 
 /// Normalized error of a lobe (no gradient), for ranking candidate starts.
-pub fn relative_error(problem: &TexelProblem, lobe: LobeParams, k: KMode) -> f64 {
+pub fn relative_error<P: TexelError>(problem: &P, lobe: LobeParams, k: KMode) -> f64 {
     let a = problem.target_energy();
     if a <= 0.0 {
         return 0.0;
@@ -108,11 +107,11 @@ pub fn relative_error(problem: &TexelProblem, lobe: LobeParams, k: KMode) -> f64
 const NEAR_EXACT: f64 = 1e-4;
 
 /// For a nearly homogeneous footprint: the best of `found` and `baselines` by
-/// [`TexelProblem::direct_errors`], which stays accurate relative to errors far below what
+/// [`TexelError::direct_errors`], which stays accurate relative to errors far below what
 /// the expansion used by the optimizer resolves, so that the answer is never worse than the
 /// closed-form baselines where all errors are tiny.
-fn near_exact_choice(
-    problem: &TexelProblem,
+fn near_exact_choice<P: TexelError>(
+    problem: &P,
     found: &[LobeParams],
     baselines: &[LobeParams],
     k: KMode,
@@ -160,8 +159,8 @@ fn near_exact_choice(
 ///
 /// # Panics
 /// If `starts` is empty.
-pub fn fit_texel(
-    problem: &TexelProblem,
+pub fn fit_texel<P: TexelError>(
+    problem: &P,
     starts: &[LobeParams],
     k: KMode,
     opts: &BfgsOptions,
@@ -170,8 +169,8 @@ pub fn fit_texel(
 }
 
 /// [`fit_texel`] with the number of starts that are also scored accurately.
-pub fn fit_texel_with(
-    problem: &TexelProblem,
+pub fn fit_texel_with<P: TexelError>(
+    problem: &P,
     starts: &[LobeParams],
     accurate_starts: usize,
     k: KMode,
@@ -200,7 +199,7 @@ pub fn fit_texel_with(
     // Phase 1: closed-form ranking and travel.
     let sg = |chart: &Chart, x: &[f64; 3]| {
         let (n, p, dn, clamped) = chart.at(x);
-        let m = sg_moments(problem.comps(), a_sg, n, p, dn);
+        let m = problem.approx_moments(a_sg, n, p, dn);
         let kk = pick_k(&m);
         let mut g = m.gradient(kk);
         if clamped {

@@ -1,6 +1,17 @@
 //! The lobe model: what one texel's specular lobe is. Everything that depends on it — the
 //! fitter's error integrals, the target mixtures, the closed-form baselines, the estimator, the
-//! renderers' BRDF (CPU and WGSL) and the chain's metadata — takes it from [`Brdf`].
+//! renderers' BRDF (CPU and WGSL) and the chain's metadata — takes it from here: one
+//! [`LobeModel`] implementation per model (a marker type such as [`BlinnPhong`]), reached at
+//! run time through [`Brdf`], whose methods are the only `match` on the model.
+//!
+//! **One parameterization inside mipfit.** Every model's lobe is `k · f̂(H; N, p)`: a unit
+//! normal `N`, a scale `k` and a *sharpness* `p`, the Blinn-Phong power or, for another model,
+//! the power of the Blinn-Phong lobe it corresponds to (SPEC §7: `α = sqrt(2/(p + 2))`). The
+//! fitter's variables, footprint moments, initial-guess table, target clustering and clamps
+//! ([`crate::lobe::MIN_POWER`], [`crate::lobe::MAX_POWER`]) all work in `p`, a measure of lobe
+//! width that means the same for every model. What differs per model is the lobe's shape
+//! (`f̂` and its integrals, moments and samples) and what files and textures store
+//! ([`LobeModel::stored_value`], [`LobeModel::texture_value`]).
 //!
 //! How to add a model: see ARCHITECTURE.md, "Adding a lobe model".
 
@@ -8,24 +19,90 @@ pub mod blinn_phong;
 
 pub use blinn_phong::BlinnPhong;
 
+use crate::error::{ErrorIntegral, QuadratureOptions, TexelError};
+use crate::fit::Method;
+use crate::footprint::FootprintStats;
+use crate::lobe::Lobe;
 use crate::names::Named;
+use crate::target::Comp;
 
-/// What mipfit needs to know about one lobe model, implemented once per model (a marker type
-/// such as [`BlinnPhong`]) and reached at run time through [`Brdf`]. A texel's lobe is
-/// `k · f̂(H; N, p)`: a unit normal `N`, a scale `k` and the model's shape parameter `p`
-/// (Blinn-Phong: the power).
+/// What mipfit needs to know about one lobe model (module doc). Methods that take extra
+/// factors (`w`, `sel`) fold them in the order the model's formulas were written, so that
+/// results are reproducible to the bit.
 pub trait LobeModel: Copy + Send + Sync + 'static {
     /// The model's name at run time.
     const BRDF: Brdf;
+
+    /// The closed-form filters engines use for this model, in the order reports list them:
+    /// scored beside the fit by `mipfit eval` and the quality table, and offered as starts.
+    /// The first is the linear filter (the patent's standard start).
+    const BASELINES: &'static [Method];
+
+    /// The per-texel error function the fitter minimizes ([`TexelError`]).
+    type Problem: TexelError;
+
+    /// The error function of a texel whose target is `comps` (non-empty).
+    fn problem(comps: &[Comp], integral: ErrorIntegral, quad: QuadratureOptions) -> Self::Problem;
+
+    /// The closed-form lobe of `method` for this model, or `None` (the fit, or a method the
+    /// model does not define).
+    fn closed_form(method: Method) -> Option<fn(&FootprintStats) -> Lobe>;
+
+    // --- The lobe's shape, in f64 (fitter, targets, estimator).
+
+    /// The unnormalized kernel `g(cos; p)` of a target component `c · g(N·H; p)`, with peak 1
+    /// at `cos = 1` and 0 for `cos ≤ 0`.
+    fn kernel(cos: f64, p: f64) -> f64;
+
+    /// `w · (peak of the lobe k f̂)`: a component's amplitude `c` (Blinn-Phong: `w k p`).
+    fn amplitude(w: f64, k: f64, p: f64) -> f64;
+
+    /// Energy `∫ c g(N·H; p) dω` over the hemisphere about `N`.
+    fn energy(c: f64, p: f64) -> f64;
+
+    /// The amplitude `c` whose component has energy `e` ([`LobeModel::energy`] inverted).
+    fn amplitude_of_energy(e: f64, p: f64) -> f64;
+
+    /// Mean resultant length `|E[H]|` of the normalized kernel (for moment-matched merges).
+    fn resultant(p: f64) -> f64;
+
+    /// The sharpness whose kernel has mean resultant length `r` ([`LobeModel::resultant`]
+    /// inverted, clamped to the valid range).
+    fn sharpness_of_resultant(r: f64) -> f64;
+
+    /// The sharpness of a lobe whose peak over its scale is `peak_over_k` (`p` itself for
+    /// Blinn-Phong), clamped to the valid range: a start that matches a target's height.
+    fn sharpness_of_peak(peak_over_k: f64) -> f64;
+
+    /// Weight proportional to `∫ (c g)²`, for choosing a component to sample.
+    fn squared_weight(c: f64, p: f64) -> f64;
+
+    /// A direction from `u ∈ [0,1)²` with density [`LobeModel::squared_pdf`] about `z`.
+    fn sample_squared(z: [f64; 3], p: f64, u: [f64; 2]) -> [f64; 3];
+
+    /// `sel ·` the density, at a direction where the kernel is `g`, of
+    /// [`LobeModel::sample_squared`] (proportional to `g²`).
+    fn squared_density(sel: f64, p: f64, g: f64) -> f64;
+
+    /// The density of [`LobeModel::sample_squared`] about `z` at `h`.
+    fn squared_pdf(z: [f64; 3], p: f64, h: [f64; 3]) -> f64;
+
+    // --- What files and textures hold, and what renderers shade, in f32.
+
+    /// What the chain file's fourth channel holds for sharpness `p` (Blinn-Phong: `p`).
+    fn stored_value(p: f32) -> f32;
+
+    /// The sharpness of a stored value ([`LobeModel::stored_value`] inverted).
+    fn sharpness_of_stored(v: f32) -> f32;
+
+    /// What the renderers' sampled textures hold for sharpness `p` (and what a GPU filters
+    /// linearly between texels and levels; Blinn-Phong: `p`).
+    fn texture_value(p: f32) -> f32;
 
     /// The specular lobe as the renderers shade it, in `f32`: `scale · f̂` at `cos = N·H > 0`
     /// for a lobe whose texture value is `v` ([`LobeModel::texture_value`]). The GPU's WGSL
     /// twin is `specular_lobe` in `mipfit-gpu`'s `shaders/lobe_<model>.wgsl`.
     fn specular_f32(scale: f32, cos: f32, v: f32) -> f32;
-
-    /// What the renderers' sampled textures hold for shape `p` (and what a GPU filters
-    /// linearly between texels and levels).
-    fn texture_value(p: f32) -> f32;
 }
 
 /// The specular lobe model of a chain.
@@ -37,20 +114,59 @@ pub enum Brdf {
     BlinnPhong,
 }
 
+/// Calls `$body` with `$m` bound to the [`LobeModel`] type of `$brdf`: the one place where a
+/// run-time [`Brdf`] becomes a model type.
+#[macro_export]
+macro_rules! with_model {
+    ($brdf:expr, $m:ident => $body:expr) => {
+        match $brdf {
+            $crate::model::Brdf::BlinnPhong => {
+                type $m = $crate::model::BlinnPhong;
+                $body
+            }
+        }
+    };
+}
+
 impl Brdf {
     /// [`LobeModel::specular_f32`] of this model.
     #[inline]
     pub fn specular_f32(self, scale: f32, cos: f32, v: f32) -> f32 {
-        match self {
-            Brdf::BlinnPhong => BlinnPhong::specular_f32(scale, cos, v),
-        }
+        with_model!(self, M => M::specular_f32(scale, cos, v))
     }
 
     /// [`LobeModel::texture_value`] of this model.
     #[inline]
     pub fn texture_value(self, p: f32) -> f32 {
+        with_model!(self, M => M::texture_value(p))
+    }
+
+    /// [`LobeModel::stored_value`] of this model.
+    #[inline]
+    pub fn stored_value(self, p: f32) -> f32 {
+        with_model!(self, M => M::stored_value(p))
+    }
+
+    /// [`LobeModel::sharpness_of_stored`] of this model.
+    #[inline]
+    pub fn sharpness_of_stored(self, v: f32) -> f32 {
+        with_model!(self, M => M::sharpness_of_stored(v))
+    }
+
+    /// [`LobeModel::BASELINES`] of this model.
+    pub fn baselines(self) -> &'static [Method] {
+        with_model!(self, M => M::BASELINES)
+    }
+
+    /// Whether `method` is defined for this model (the fit always is).
+    pub fn supports(self, method: Method) -> bool {
+        method == Method::Fit || with_model!(self, M => M::closed_form(method).is_some())
+    }
+
+    /// What the chain's fourth channel holds, for messages and `mipfit info`.
+    pub fn stored_name(self) -> &'static str {
         match self {
-            Brdf::BlinnPhong => BlinnPhong::texture_value(p),
+            Brdf::BlinnPhong => "power p",
         }
     }
 }
