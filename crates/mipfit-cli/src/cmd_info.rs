@@ -1,4 +1,6 @@
-//! `mipfit info FILE.ktx2`: header, levels, metadata, and whether the file validates.
+//! `mipfit info FILE.ktx2`: header, levels, metadata, and whether the file validates: every
+//! problem of `mipfit_io::validate_ktx2` with its code and severity (`error[105]: …`); the file
+//! is valid when none is an error (warnings are listed, and do not fail the command).
 
 use crate::exit::Fail;
 use crate::output::print;
@@ -20,6 +22,8 @@ pub fn run(a: &InfoArgs) -> Result<(), Fail> {
     let info = mipfit_io::ktx2_info(&bytes)
         .map_err(|e| Fail::Invalid(format!("{}: {e}", a.file.display())))?;
     let issues = mipfit_io::validate_ktx2(&bytes);
+    let errors = issues.iter().filter(|p| p.is_error()).count();
+    let warnings = issues.len() - errors;
     // Through the file, so that a per-texel-k chain finds its companion.
     let chain_ok = mipfit_io::read_chain(&a.file).err().map(|e| e.to_string());
     let kv: Vec<(String, String)> = info
@@ -44,8 +48,13 @@ pub fn run(a: &InfoArgs) -> Result<(), Fail> {
                 "byte_offset": l.byte_offset, "byte_length": l.byte_length,
             })).collect::<Vec<_>>(),
             "key_values": kv.iter().map(|(k, v)| serde_json::json!({"key": k, "value": v})).collect::<Vec<_>>(),
-            "valid": issues.is_empty(),
-            "issues": issues,
+            "valid": errors == 0,
+            "issues": issues.iter().map(|p| serde_json::json!({
+                "code": p.code(),
+                "severity": p.severity().as_str(),
+                "area": p.id.area().as_str(),
+                "message": p.message,
+            })).collect::<Vec<_>>(),
             "mipfit_chain": chain_ok.is_none(),
             "mipfit_chain_error": chain_ok,
         });
@@ -79,13 +88,22 @@ pub fn run(a: &InfoArgs) -> Result<(), Fail> {
         for (k, v) in &kv {
             s.push_str(&format!("    {k} = {v}\n"));
         }
-        if issues.is_empty() {
-            s.push_str("  valid: yes\n");
-        } else {
-            s.push_str(&format!("  valid: no ({} issues)\n", issues.len()));
-            for i in &issues {
-                s.push_str(&format!("    - {i}\n"));
-            }
+        let counts = |n: usize, what: &str| match n {
+            1 => format!("1 {what}"),
+            n => format!("{n} {what}s"),
+        };
+        match (errors, warnings) {
+            (0, 0) => s.push_str("  valid: yes\n"),
+            (0, w) => s.push_str(&format!("  valid: yes ({})\n", counts(w, "warning"))),
+            (e, 0) => s.push_str(&format!("  valid: no ({})\n", counts(e, "error"))),
+            (e, w) => s.push_str(&format!(
+                "  valid: no ({}, {})\n",
+                counts(e, "error"),
+                counts(w, "warning")
+            )),
+        }
+        for i in &issues {
+            s.push_str(&format!("    - {i}\n"));
         }
         match &chain_ok {
             None => s.push_str("  mipfit parameter chain: yes\n"),
@@ -93,11 +111,11 @@ pub fn run(a: &InfoArgs) -> Result<(), Fail> {
         }
         print(&s)?;
     }
-    if !issues.is_empty() {
+    if errors > 0 {
         return Err(Fail::Invalid(format!(
             "{}: does not validate ({} issues)",
             a.file.display(),
-            issues.len()
+            errors
         )));
     }
     Ok(())

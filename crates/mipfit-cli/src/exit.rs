@@ -48,11 +48,28 @@ impl std::fmt::Display for Fail {
     }
 }
 
+/// The library's errors name no flag; the variants the user gets past with one carry it as
+/// data, and the hint is added here (the printed line is as before the libraries lost them).
 impl From<IoError> for Fail {
     fn from(e: IoError) -> Self {
+        let line = match &e {
+            IoError::OutputExists { .. } => format!("{e} (use --force to overwrite)"),
+            IoError::TooLarge { .. } => format!("{e} (raise --max-memory)"),
+            IoError::MissingUvs { with_uvs: None, .. } => {
+                format!("{e} (use --uv cylindrical|spherical|planar)")
+            }
+            IoError::MissingUvs { .. } => {
+                format!("{e} (use --uv cylindrical|spherical|planar to replace them)")
+            }
+            IoError::NoAlphaChannel { path } => format!(
+                "{}: --map-channel a: image has no alpha channel",
+                path.display()
+            ),
+            _ => e.to_string(),
+        };
         match e.kind().exit_code() {
-            IO => Fail::Io(e.to_string()),
-            _ => Fail::Invalid(e.to_string()),
+            IO => Fail::Io(line),
+            _ => Fail::Invalid(line),
         }
     }
 }

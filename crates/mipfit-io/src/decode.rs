@@ -8,8 +8,10 @@
 //!
 //! Limitations: only the formats compiled into `image` here (PNG, JPEG, TGA, OpenEXR) decode;
 //! others that `image` recognizes (BMP, GIF, WebP, ...) fail as [`IoError::Unsupported`]. An
-//! image may need at most [`MAX_DECODE_BYTES`] of memory. Only PNG colour-space chunks are
-//! inspected for the "declares sRGB/gamma" warning.
+//! image may need at most [`MAX_DECODE_BYTES`] of memory (callers with a tighter budget probe
+//! first, [`crate::probe_image`]); a PNG too short for the size its header declares is refused
+//! before anything is allocated. Only PNG colour-space chunks are inspected for the "declares
+//! sRGB/gamma" warning.
 
 use std::io::Cursor;
 use std::path::Path;
@@ -143,27 +145,12 @@ pub(crate) fn decode_image(path: &Path) -> Result<(DynamicImage, Vec<String>), I
     let reader = reader
         .with_guessed_format()
         .map_err(|e| IoError::decode(path, e.to_string()))?;
-    let Some(format) = reader.format() else {
-        return Err(IoError::unsupported(
-            path,
-            "unrecognized image format (mipfit reads PNG, JPEG, TGA and OpenEXR)",
-        ));
-    };
-    // The workspace's `image` also encodes GIF (the renderer's animations); as an input it is
-    // not a texture format (8-bit palette), so it is refused like any other.
-    if !matches!(
-        format,
-        ImageFormat::Png | ImageFormat::Jpeg | ImageFormat::Tga | ImageFormat::OpenExr
-    ) {
-        return Err(IoError::unsupported(
-            path,
-            format!("{format:?} is not read (mipfit reads PNG, JPEG, TGA and OpenEXR)"),
-        ));
-    }
+    let format = check_format(path, reader.format())?;
     if let Some((w, h)) = header_size(format, &bytes) {
         if w == 0 || h == 0 {
             return Err(IoError::invalid(path, format!("zero-size image ({w}x{h})")));
         }
+        check_png_can_hold(path, format, bytes.len() as u64, w, h)?;
     }
     let mut reader = reader;
     let mut limits = image::Limits::default();
@@ -186,9 +173,67 @@ pub(crate) fn decode_image(path: &Path) -> Result<(DynamicImage, Vec<String>), I
     Ok((img, warnings))
 }
 
+/// The formats mipfit reads, from what `image` guessed.
+///
+/// # Errors
+/// [`IoError::Unsupported`] for an unrecognized format, or one that is not PNG, JPEG, TGA or
+/// OpenEXR.
+pub(crate) fn check_format(path: &Path, format: Option<ImageFormat>) -> Result<ImageFormat, IoError> {
+    let Some(format) = format else {
+        return Err(IoError::unsupported(
+            path,
+            "unrecognized image format (mipfit reads PNG, JPEG, TGA and OpenEXR)",
+        ));
+    };
+    // The workspace's `image` also encodes GIF (the renderer's animations); as an input it is
+    // not a texture format (8-bit palette), so it is refused like any other.
+    if !matches!(
+        format,
+        ImageFormat::Png | ImageFormat::Jpeg | ImageFormat::Tga | ImageFormat::OpenExr
+    ) {
+        return Err(IoError::unsupported(
+            path,
+            format!("{format:?} is not read (mipfit reads PNG, JPEG, TGA and OpenEXR)"),
+        ));
+    }
+    Ok(format)
+}
+
+/// Largest expansion of deflate (RFC 1951): a 258-byte match coded in 2 bits, 1032:1.
+const DEFLATE_MAX_RATIO: u64 = 1032;
+
+/// Refuses a PNG that is too short for the size its header declares, before `image` allocates
+/// the decoded image: its IDAT data, inflated at most [`DEFLATE_MAX_RATIO`]:1, must hold at
+/// least one byte per texel (the smallest layout, 8-bit grey, before filter bytes).
+///
+/// This is what a 100-byte PNG declaring 20000×20000 (which would allocate 1.2 GB and then fail
+/// on the missing data) gets instead.
+///
+/// # Errors
+/// [`IoError::Decode`] naming the declared size and the file's length.
+fn check_png_can_hold(
+    path: &Path,
+    format: ImageFormat,
+    file_len: u64,
+    w: u32,
+    h: u32,
+) -> Result<(), IoError> {
+    let texels = w as u64 * h as u64;
+    if format == ImageFormat::Png && texels > file_len.saturating_mul(DEFLATE_MAX_RATIO) {
+        return Err(IoError::decode(
+            path,
+            format!(
+                "truncated PNG: {file_len} bytes cannot hold a {w}x{h} image (deflate expands \
+                 at most {DEFLATE_MAX_RATIO}:1)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Image size from the header of formats whose decoders reject a zero size as corrupt data
 /// (PNG, TGA), so that a zero-size image is reported as such.
-fn header_size(format: ImageFormat, bytes: &[u8]) -> Option<(u32, u32)> {
+pub(crate) fn header_size(format: ImageFormat, bytes: &[u8]) -> Option<(u32, u32)> {
     match format {
         ImageFormat::Png if bytes.get(12..16) == Some(b"IHDR") => {
             let be =

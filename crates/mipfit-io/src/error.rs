@@ -55,12 +55,41 @@ pub enum IoError {
     /// invalid normals or powers, inconsistent KTX2 content.
     #[error("{}: {message}", path.display())]
     InvalidInput { path: PathBuf, message: String },
-    /// The output exists and overwriting it was not requested.
-    #[error("{}: output exists (use --force to overwrite)", path.display())]
+    /// The output exists and overwriting it was not requested. (The CLI adds how to allow it.)
+    #[error("{}: output exists", path.display())]
     OutputExists { path: PathBuf },
     /// The output would overwrite one of the inputs.
     #[error("{}: output is the same file as the input {}", path.display(), input.display())]
     SameAsInput { path: PathBuf, input: PathBuf },
+    /// Reading the file would take more memory than the caller allows: refused from its header,
+    /// before the work starts (see [`crate::probe`]). `what` says what would need the memory
+    /// ("decoding the 20000x20000 RGB 8-bit image"). (The CLI adds how to raise the limit.)
+    #[error(
+        "{}: {what} would need {} of memory, more than the limit of {}",
+        path.display(),
+        format_bytes(*needed_bytes),
+        format_bytes(*limit_bytes)
+    )]
+    TooLarge {
+        path: PathBuf,
+        what: String,
+        needed_bytes: u64,
+        limit_bytes: u64,
+    },
+    /// A mesh without texture coordinates (`with_uvs: None`) or with them on only some vertices
+    /// (`Some(n)`), and no UV projection was requested. (The CLI adds which option chooses one.)
+    #[error("{}: {}", path.display(), match with_uvs {
+        Some(n) => format!("only {n} vertices of the mesh have texture coordinates"),
+        None => "mesh has no texture coordinates".to_string(),
+    })]
+    MissingUvs {
+        path: PathBuf,
+        with_uvs: Option<usize>,
+    },
+    /// The alpha channel of a map was requested, and the image has none. (The CLI names its
+    /// option.)
+    #[error("{}: map channel a: image has no alpha channel", path.display())]
+    NoAlphaChannel { path: PathBuf },
 }
 
 impl IoError {
@@ -73,7 +102,10 @@ impl IoError {
             | IoError::Unsupported { .. }
             | IoError::InvalidInput { .. }
             | IoError::OutputExists { .. }
-            | IoError::SameAsInput { .. } => ErrorKind::InvalidInput,
+            | IoError::SameAsInput { .. }
+            | IoError::TooLarge { .. }
+            | IoError::MissingUvs { .. }
+            | IoError::NoAlphaChannel { .. } => ErrorKind::InvalidInput,
         }
     }
 
@@ -85,7 +117,10 @@ impl IoError {
             | IoError::Unsupported { path, .. }
             | IoError::InvalidInput { path, .. }
             | IoError::OutputExists { path }
-            | IoError::SameAsInput { path, .. } => path,
+            | IoError::SameAsInput { path, .. }
+            | IoError::TooLarge { path, .. }
+            | IoError::MissingUvs { path, .. }
+            | IoError::NoAlphaChannel { path } => path,
         }
     }
 
@@ -116,6 +151,47 @@ impl IoError {
             path: path.to_path_buf(),
             message: one_line(message.into()),
         }
+    }
+}
+
+/// Refuses work that would need more than `limit_bytes` of memory: `Ok` when
+/// `needed_bytes ≤ limit_bytes`, else [`IoError::TooLarge`] about `path`.
+///
+/// `what` completes "… would need N of memory": e.g. `decoding the 20000x20000 RGB 8-bit image`
+/// (see [`crate::ImageHeader::describe`]). Use it with the estimates of the probes
+/// ([`crate::probe_image`], [`crate::probe_ktx2`]), before reading the file.
+///
+/// # Errors
+/// [`IoError::TooLarge`] naming both amounts.
+pub fn check_memory(
+    path: &Path,
+    what: impl Into<String>,
+    needed_bytes: u64,
+    limit_bytes: u64,
+) -> Result<(), IoError> {
+    if needed_bytes <= limit_bytes {
+        return Ok(());
+    }
+    Err(IoError::TooLarge {
+        path: path.to_path_buf(),
+        what: one_line(what.into()),
+        needed_bytes,
+        limit_bytes,
+    })
+}
+
+/// A byte count for messages: `1.1 GiB` from 1 GiB up, `512.0 MiB` from 1 MiB up, else
+/// `N bytes` (binary units, one decimal).
+pub fn format_bytes(bytes: u64) -> String {
+    const MIB: f64 = (1u64 << 20) as f64;
+    const GIB: f64 = (1u64 << 30) as f64;
+    let b = bytes as f64;
+    if b >= GIB {
+        format!("{:.1} GiB", b / GIB)
+    } else if b >= MIB {
+        format!("{:.1} MiB", b / MIB)
+    } else {
+        format!("{bytes} bytes")
     }
 }
 
@@ -200,6 +276,37 @@ mod tests {
         assert_eq!(e.to_string(), "x.png: cannot read: gone");
         assert_eq!(e.kind().exit_code(), 2);
         assert!(std::error::Error::source(&e).is_none());
+    }
+
+    #[test]
+    fn too_large_names_both_amounts_in_binary_units() {
+        let p = Path::new("big.png");
+        check_memory(p, "x", 10, 10).unwrap();
+        let e = check_memory(p, "decoding it", 1_200_000_000, 512 << 20).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "big.png: decoding it would need 1.1 GiB of memory, more than the limit of 512.0 MiB"
+        );
+        assert_eq!(e.kind().exit_code(), 3);
+        assert_eq!(format_bytes(1023), "1023 bytes");
+        assert_eq!(format_bytes(3 << 20), "3.0 MiB");
+    }
+
+    #[test]
+    fn remedies_are_data_not_flag_names() {
+        let p = Path::new("m.obj");
+        for e in [
+            IoError::OutputExists { path: p.into() },
+            IoError::MissingUvs {
+                path: p.into(),
+                with_uvs: Some(3),
+            },
+            IoError::NoAlphaChannel { path: p.into() },
+        ] {
+            assert!(!e.to_string().contains("--"), "{e}");
+            assert_eq!(e.kind(), ErrorKind::InvalidInput);
+            assert_eq!(e.path(), p);
+        }
     }
 
     #[test]

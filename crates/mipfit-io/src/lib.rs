@@ -50,22 +50,25 @@
 pub mod atomic;
 mod decode;
 pub mod error;
-pub mod ktx2_read;
-pub mod ktx2_write;
+pub mod ktx2;
 pub mod normal_map;
 pub mod preview;
+pub mod probe;
 pub mod scalar_map;
 
 pub use atomic::{write_atomic, write_files_atomic};
 pub use decode::MAX_DECODE_BYTES;
-pub use error::{check_not_same_file, ErrorKind, IoError};
-pub use ktx2_read::{
-    decode_chain_ktx2, decode_chain_ktx2_with_k, ktx2_info, read_chain, validate_ktx2,
-    DfdBasicInfo, DfdSampleInfo, Ktx2Info, Ktx2LevelInfo,
+pub use error::{check_memory, check_not_same_file, format_bytes, ErrorKind, IoError};
+pub use ktx2::{
+    chain_uniform_k, check_chain, decode_chain_ktx2, decode_chain_ktx2_with_k, encode_chain_ktx2,
+    encode_k_ktx2, k_companion_path, ktx2_info, read_chain, validate_ktx2, write_chain, Area,
+    DfdBasicInfo, DfdSampleInfo, Ktx2Error, Ktx2ErrorKind, Ktx2Info, Ktx2LevelInfo, Problem,
+    ProblemId, Severity,
 };
-pub use ktx2_write::{
-    chain_uniform_k, check_chain, encode_chain_ktx2, encode_k_ktx2, k_companion_path, write_chain,
+pub use normal_map::{
+    read_normal_map, DecodedNormals, EncodedLength, NormalReadOptions, NormalY,
+    MEAN_ENCODED_LENGTH_BAND, MIN_ENCODED_LENGTH,
 };
-pub use normal_map::{read_normal_map, DecodedNormals, NormalReadOptions, NormalY};
+pub use probe::{probe_image, probe_ktx2, ImageFileFormat, ImageHeader, Ktx2Header};
 pub use preview::write_previews;
 pub use scalar_map::{load_lobes, read_scalar_map, MapChannel, PowerSource, ScalarMap};

@@ -13,8 +13,18 @@
 //! 3. Grey + alpha files (two channels): `x` = grey, `y` = alpha, `z = sqrt(max(0, 1 − x² − y²))`.
 //!    RGBA files: alpha is ignored.
 //! 4. [`NormalY::Down`] (DirectX): `y → −y`.
-//! 5. Renormalize. A zero-length or non-finite vector is an invalid normal: an error, or `+Z`
-//!    with [`NormalReadOptions::fix_invalid`].
+//! 5. Renormalize. An invalid normal is an error, or `+Z` with
+//!    [`NormalReadOptions::fix_invalid`]: a non-finite vector, and a vector whose **encoded
+//!    length** `|2v − 1|` (before renormalization) is below [`MIN_ENCODED_LENGTH`] — a grey
+//!    texel, `v ≈ (0.5, 0.5, 0.5)`, encodes no direction (a height map or a mask fed as a normal
+//!    map), and renormalizing it would give an arbitrary one.
+//!
+//! The grey rule applies to `[0, 1]`-encoded three-channel files (integer files, and float
+//! files without negative values). It does not apply, and only a zero-length vector is invalid,
+//! to two-channel files (their `z` is reconstructed, so their length is `≥ 1` and grey is the
+//! flat normal `+Z`) and to signed float files (their vectors are stored as they are, at any
+//! scale). For the same files the reader warns once when the mean encoded length is outside
+//! [`MEAN_ENCODED_LENGTH_BAND`] ("mean encoded normal length 0.31; is this a normal map?").
 //!
 //! Values are always decoded as linear data: a PNG that declares sRGB or a non-linear gamma is
 //! decoded the same way, with one warning.
@@ -26,6 +36,24 @@ use std::path::Path;
 
 use crate::decode::{decode_image, pixels};
 use crate::error::IoError;
+
+/// Shortest encoded length `|2v − 1|` of a valid normal in a `[0, 1]`-encoded three-channel
+/// file; shorter vectors are invalid normals (see the module documentation).
+///
+/// Chosen from the data: over every normal map in `../shared/data` (17 files, 8-bit PNG and
+/// JPEG and one 16-bit PNG), the shortest encoded vector is 0.165 (ambientCG `rock/normal.jpg`,
+/// a texel shortened by JPEG; `tests/normal_maps.rs` measures it), while mid-grey is 0.0068 in
+/// 8 bits (`|2·128/255 − 1|·√3`) and 2.6e-5 in 16 bits. 0.1 keeps a margin of 1.6× below the
+/// real minimum and 15× above 8-bit grey.
+pub const MIN_ENCODED_LENGTH: f64 = 0.1;
+
+/// Range of the mean encoded length `|2v − 1|` of a normal map outside which the reader warns
+/// "is this a normal map?" (same files as [`MIN_ENCODED_LENGTH`]).
+///
+/// The real maps' means are 0.913 (Poly Haven `exterior_concrete_tile_facade`, the shortest) to
+/// 1.007 (glTF Lantern); a grey height map around mid-grey has means near 0.3, a flat grey mask
+/// near 0.007. `[0.7, 1.3]` leaves room on both sides of the real ones.
+pub const MEAN_ENCODED_LENGTH_BAND: (f64, f64) = (0.7, 1.3);
 
 /// Direction of the green channel in the file.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -52,8 +80,8 @@ impl NormalY {
 pub struct NormalReadOptions {
     /// Green channel convention of the file.
     pub y: NormalY,
-    /// Replace zero-length or non-finite normals with `+Z` (counted in
-    /// [`DecodedNormals::fixed_invalid`]) instead of failing.
+    /// Replace invalid normals (non-finite, or shorter than [`MIN_ENCODED_LENGTH`] where that
+    /// applies) with `+Z` (counted in [`DecodedNormals::fixed_invalid`]) instead of failing.
     pub fix_invalid: bool,
 }
 
@@ -66,8 +94,18 @@ pub struct DecodedNormals {
     pub normals: Vec<[f32; 3]>,
     /// How many invalid normals were replaced by `+Z` (0 unless `fix_invalid`).
     pub fixed_invalid: usize,
+    /// Shortest and mean encoded length `|2v − 1|` over the texels, for the files the grey
+    /// rule applies to (`[0, 1]`-encoded three-channel); `None` for the others.
+    pub encoded_length: Option<EncodedLength>,
     /// Non-fatal remarks, each one line naming the file (e.g. "file declares sRGB/gamma").
     pub warnings: Vec<String>,
+}
+
+/// Shortest and mean encoded length `|2v − 1|` of a normal map (finite texels only).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EncodedLength {
+    pub min: f64,
+    pub mean: f64,
 }
 
 /// Reads a normal map file (PNG 8/16-bit, JPEG, TGA, OpenEXR half/float) into unit normals.
@@ -79,7 +117,8 @@ pub struct DecodedNormals {
 /// - [`IoError::Decode`]: empty, truncated or corrupt file.
 /// - [`IoError::Unsupported`]: unknown format, or a single-channel image.
 /// - [`IoError::InvalidInput`]: zero-size image; invalid normals without `fix_invalid`
-///   ("N invalid normals (zero length or not finite), first at texel (x, y)").
+///   ("N invalid normals (encoded length below 0.1, e.g. grey, or not finite), first at texel
+///   (x, y)"; "(zero length or not finite)" where the grey rule does not apply).
 pub fn read_normal_map(path: &Path, opts: &NormalReadOptions) -> Result<DecodedNormals, IoError> {
     let (img, warnings) = decode_image(path)?;
     let px = pixels(path, &img)?;
@@ -98,10 +137,14 @@ pub fn read_normal_map(path: &Path, opts: &NormalReadOptions) -> Result<DecodedN
     // A float file with any negative value stores signed normals directly.
     let signed = px.float && (0..n).any(|t| (0..used).any(|c| px.value(t, c) < 0.0));
     let flip = if opts.y == NormalY::Down { -1.0 } else { 1.0 };
+    // Where the encoded length means something (see the module documentation).
+    let grey_rule = !two_channel && !signed;
+    let min_len = if grey_rule { MIN_ENCODED_LENGTH } else { 0.0 };
 
     let mut normals = Vec::with_capacity(n);
     let mut invalid = 0usize;
     let mut first_invalid = None;
+    let (mut shortest, mut sum, mut finite) = (f64::INFINITY, 0.0f64, 0usize);
     for t in 0..n {
         let decode = |c: usize| {
             let v = px.value_f64(t, c);
@@ -120,7 +163,12 @@ pub fn read_normal_map(path: &Path, opts: &NormalReadOptions) -> Result<DecodedN
         };
         let y = y * flip;
         let len = (x * x + y * y + z * z).sqrt();
-        if len > 0.0 && len.is_finite() {
+        if len.is_finite() {
+            shortest = shortest.min(len);
+            sum += len;
+            finite += 1;
+        }
+        if len > min_len && len.is_finite() {
             normals.push([(x / len) as f32, (y / len) as f32, (z / len) as f32]);
         } else {
             invalid += 1;
@@ -133,13 +181,32 @@ pub fn read_normal_map(path: &Path, opts: &NormalReadOptions) -> Result<DecodedN
     if let Some(t) = first_invalid {
         if !opts.fix_invalid {
             let w = px.width as usize;
+            let rule = if grey_rule {
+                format!("encoded length below {MIN_ENCODED_LENGTH}, e.g. grey, or not finite")
+            } else {
+                "zero length or not finite".to_string()
+            };
             return Err(IoError::invalid(
                 path,
                 format!(
-                    "{invalid} invalid normals (zero length or not finite), first at texel ({}, {})",
+                    "{invalid} invalid normals ({rule}), first at texel ({}, {})",
                     t % w,
                     t / w
                 ),
+            ));
+        }
+    }
+    let encoded_length = (grey_rule && finite > 0).then(|| EncodedLength {
+        min: shortest,
+        mean: sum / finite as f64,
+    });
+    let mut warnings = warnings;
+    if let Some(EncodedLength { mean, .. }) = encoded_length {
+        let (lo, hi) = MEAN_ENCODED_LENGTH_BAND;
+        if !(lo..=hi).contains(&mean) {
+            warnings.push(format!(
+                "{}: mean encoded normal length {mean:.2}; is this a normal map?",
+                path.display()
             ));
         }
     }
@@ -148,6 +215,7 @@ pub fn read_normal_map(path: &Path, opts: &NormalReadOptions) -> Result<DecodedN
         height: px.height,
         normals,
         fixed_invalid: invalid,
+        encoded_length,
         warnings,
     })
 }

@@ -13,7 +13,7 @@ use mipfit_core::ParamChain;
 
 use crate::atomic::write_files_atomic;
 use crate::error::IoError;
-use crate::ktx2_write::check_chain;
+use crate::ktx2::check_chain;
 
 /// Power at which the power preview saturates to white.
 pub const PREVIEW_MAX_POWER: f64 = 10000.0;

@@ -61,8 +61,8 @@ const AUTO_CHANNEL_TOLERANCE: f32 = 8.0 / 255.0;
 /// # Errors
 /// - [`IoError::Io`], [`IoError::Decode`], [`IoError::Unsupported`]: as for
 ///   [`read_normal_map`].
-/// - [`IoError::InvalidInput`]: zero-size image; [`MapChannel::A`] on an image without alpha;
-///   a non-finite value in a float file.
+/// - [`IoError::NoAlphaChannel`]: [`MapChannel::A`] on an image without alpha.
+/// - [`IoError::InvalidInput`]: zero-size image; a non-finite value in a float file.
 pub fn read_scalar_map(path: &Path, channel: MapChannel) -> Result<ScalarMap, IoError> {
     let (img, mut warnings) = decode_image(path)?;
     let px = pixels(path, &img)?;
@@ -75,10 +75,9 @@ pub fn read_scalar_map(path: &Path, channel: MapChannel) -> Result<ScalarMap, Io
         MapChannel::G | MapChannel::B => 0,
         MapChannel::A if has_alpha => px.channels - 1,
         MapChannel::A => {
-            return Err(IoError::invalid(
-                path,
-                "--map-channel a: image has no alpha channel",
-            ))
+            return Err(IoError::NoAlphaChannel {
+                path: path.to_path_buf(),
+            })
         }
     };
     if channel == MapChannel::Auto && colour {

@@ -7,6 +7,7 @@ use common::{assert_chains_bit_equal, random_chain, u32_at, u64_at, Rng};
 use mipfit_io::{
     decode_chain_ktx2, decode_chain_ktx2_with_k, encode_chain_ktx2, encode_k_ktx2,
     k_companion_path, ktx2_info, read_chain, validate_ktx2, write_chain, ErrorKind, IoError,
+    Ktx2ErrorKind, Problem, ProblemId,
 };
 
 fn keys(bytes: &[u8]) -> Vec<(String, String)> {
@@ -23,7 +24,7 @@ fn npot_5x3_round_trips_bit_exactly() {
     let chain = random_chain(5, 3, 1, |_, _| 0.75);
     assert_eq!(chain.levels.len(), 3);
     let bytes = encode_chain_ktx2(&chain);
-    assert_eq!(validate_ktx2(&bytes), Vec::<String>::new());
+    assert_eq!(validate_ktx2(&bytes), Vec::<Problem>::new());
     let back = decode_chain_ktx2(&bytes).unwrap();
     assert_chains_bit_equal(&chain, &back);
 }
@@ -123,7 +124,7 @@ fn ktx2_crate_reads_our_files() {
         }
         assert_eq!(
             reader.writer().map(|w| w.trim_end_matches('\0')),
-            Some(mipfit_io::ktx2_write::WRITER)
+            Some(mipfit_io::ktx2::WRITER)
         );
         assert!(validate_ktx2(&bytes).is_empty(), "{w}x{h}");
         assert_chains_bit_equal(&chain, &decode_chain_ktx2(&bytes).unwrap());
@@ -137,7 +138,7 @@ fn per_texel_k_uses_a_companion_file() {
     let main = encode_chain_ktx2(&chain);
     let k = encode_k_ktx2(&chain);
     assert!(validate_ktx2(&main).is_empty());
-    assert_eq!(validate_ktx2(&k), Vec::<String>::new());
+    assert_eq!(validate_ktx2(&k), Vec::<Problem>::new());
     let kinfo = ktx2_info(&k).unwrap();
     assert_eq!(
         (kinfo.vk_format, kinfo.type_size, kinfo.level_count),
@@ -150,7 +151,15 @@ fn per_texel_k_uses_a_companion_file() {
     );
 
     let e = decode_chain_ktx2(&main).unwrap_err();
-    assert!(e.contains("per-texel"), "{e}");
+    assert_eq!(e.kind, Ktx2ErrorKind::NeedsCompanion);
+    assert!(e.to_string().contains("per-texel"), "{e}");
+    // A companion of another size: the companion is at fault, and says so.
+    let other = encode_k_ktx2(&random_chain(3, 3, 5, |l, t| (l + t) as f32));
+    let e = decode_chain_ktx2_with_k(&main, &other).unwrap_err();
+    assert_eq!((e.kind, e.in_companion), (Ktx2ErrorKind::Inconsistent, true));
+    assert!(e.to_string().starts_with("k file: 3x3 with 2 levels"), "{e}");
+    let e = decode_chain_ktx2_with_k(&main, &other[..100]).unwrap_err();
+    assert_eq!((e.kind, e.in_companion), (Ktx2ErrorKind::Truncated, true));
     assert_chains_bit_equal(&chain, &decode_chain_ktx2_with_k(&main, &k).unwrap());
 
     let dir = tempfile::tempdir().unwrap();
@@ -221,62 +230,121 @@ fn uniform_k_text_round_trips_exactly() {
     }
 }
 
+/// The ids `validate_ktx2` finds, in order.
+fn ids(bytes: &[u8]) -> Vec<ProblemId> {
+    validate_ktx2(bytes).iter().map(|p| p.id).collect()
+}
+
 #[test]
 fn validator_finds_planted_problems() {
     let good = encode_chain_ktx2(&random_chain(4, 2, 9, |_, _| 1.0));
     let kvd_off = u32_at(&good, 56) as usize;
+    // (file, the problem it must report first, a part of its message)
+    let mut cases: Vec<(Vec<u8>, ProblemId, &str)> = Vec::new();
 
     let mut trailing = good.clone();
     trailing.extend_from_slice(&[0; 16]);
-    assert!(validate_ktx2(&trailing)
-        .iter()
-        .any(|p| p.contains("after the end of level 0")));
+    cases.push((trailing, ProblemId::TrailingBytes, "after the end of level 0"));
 
     let mut type_size = good.clone();
     type_size[16] = 2;
-    assert!(validate_ktx2(&type_size)
-        .iter()
-        .any(|p| p.contains("typeSize")));
+    cases.push((type_size, ProblemId::TypeSizeMismatch, "typeSize is 2"));
 
     let mut dfd = good.clone();
     dfd[80 + 3 * 24 + 4 + 10] = 2; // transfer function sRGB
-    assert!(validate_ktx2(&dfd)
-        .iter()
-        .any(|p| p.contains("DFD differs")));
+    cases.push((dfd, ProblemId::DfdNotLibktx, "DFD differs"));
 
     let mut unsorted = good.clone();
     // Rename the first key "KTXorientation" to "zTXorientation": it now sorts after "KTXwriter".
     let first_key = kvd_off + 4;
     assert_eq!(&unsorted[first_key..first_key + 3], b"KTX");
     unsorted[first_key] = b'z';
-    assert!(validate_ktx2(&unsorted)
-        .iter()
-        .any(|p| p.contains("not sorted")));
+    cases.push((unsorted, ProblemId::KeysNotSorted, "not sorted"));
 
     let mut unterminated = good.clone();
     let len = u32_at(&good, kvd_off) as usize; // "KTXorientation\0rd\0" = 18
     unterminated[kvd_off + 4 + len - 1] = b'x';
-    assert!(validate_ktx2(&unterminated)
-        .iter()
-        .any(|p| p.contains("NUL-terminated")));
+    cases.push((unterminated, ProblemId::ValueNotTerminated, "NUL-terminated"));
 
     let mut misaligned = good.clone();
     let off = u64_at(&good, 80) + 4;
     misaligned[80..88].copy_from_slice(&off.to_le_bytes());
-    assert!(validate_ktx2(&misaligned)
-        .iter()
-        .any(|p| p.contains("not a multiple of 16")));
+    cases.push((misaligned, ProblemId::LevelMisaligned, "not a multiple of 16"));
 
-    for bad in [
-        &trailing,
-        &type_size,
-        &dfd,
-        &unsorted,
-        &unterminated,
-        &misaligned,
-    ] {
-        assert!(decode_chain_ktx2(bad).is_err());
+    let mut short = good.clone();
+    short.truncate(good.len() - 8);
+    cases.push((short, ProblemId::LevelPastEnd, "runs past the end"));
+
+    let mut bad_ks = good.clone();
+    let at = find(&bad_ks, b"mipfit.ks\0") + 10;
+    bad_ks[at] = b'x'; // "1" -> "x"
+    cases.push((bad_ks, ProblemId::KsInvalid, "mipfit.ks is 'x'"));
+
+    for (bytes, id, needle) in &cases {
+        let problems = validate_ktx2(bytes);
+        let found = problems
+            .iter()
+            .find(|p| p.id == *id)
+            .unwrap_or_else(|| panic!("{id:?} not found: {problems:?}"));
+        assert!(found.message.contains(needle), "{found}");
+        assert!(
+            found.to_string().starts_with(&format!("error[{}]: ", id.code())),
+            "{found}"
+        );
+        let e = decode_chain_ktx2(bytes).unwrap_err();
+        if *id == ProblemId::KsInvalid {
+            // mipfit metadata is judged by the decoder, as before.
+            assert_eq!(e.kind, Ktx2ErrorKind::InvalidValue, "{e}");
+        } else {
+            // The decoder names the first problem.
+            assert_eq!(e.problem, Some(problems[0].id), "{e}");
+            assert!(
+                e.to_string()
+                    .starts_with(&format!("invalid KTX2: {}", problems[0].message)),
+                "{e}"
+            );
+        }
     }
+    assert_eq!(
+        decode_chain_ktx2(&cases[6].0).unwrap_err().kind,
+        Ktx2ErrorKind::Truncated
+    );
+    assert_eq!(
+        decode_chain_ktx2(&cases[1].0).unwrap_err().kind,
+        Ktx2ErrorKind::Corrupt
+    );
+
+    // Warnings do not make the file invalid: a file without KTXwriter still decodes.
+    let mut no_writer = good.clone();
+    let at = find(&no_writer, b"KTXwriter\0");
+    no_writer[at..at + 3].copy_from_slice(b"KTY"); // sorts after KTXorientation still
+    assert_eq!(ids(&no_writer), vec![ProblemId::WriterMissing]);
+    assert!(!validate_ktx2(&no_writer)[0].is_error());
+    assert!(decode_chain_ktx2(&no_writer).is_ok());
+}
+
+fn find(haystack: &[u8], needle: &[u8]) -> usize {
+    haystack
+        .windows(needle.len())
+        .position(|w| w == needle)
+        .expect("needle in file")
+}
+
+#[test]
+fn a_foreign_rgba32f_file_gets_a_warning_not_an_error() {
+    // The same chain without any mipfit.* key: k reads as 1, provenance unknown.
+    let chain = random_chain(2, 2, 14, |_, _| 1.0);
+    let good = encode_chain_ktx2(&chain);
+    let mut foreign = good.clone();
+    let mut at = 0;
+    while let Some(i) = foreign[at..].windows(7).position(|w| w == b"mipfit.") {
+        foreign[at + i..at + i + 7].copy_from_slice(b"other.x");
+        at += i + 7;
+    }
+    assert_eq!(ids(&foreign), vec![ProblemId::NoMipfitMetadata]);
+    let back = decode_chain_ktx2(&foreign).unwrap();
+    assert_eq!(back.info.method, "unknown");
+    assert_eq!(back.levels[0].lobes[0].k, 1.0);
 }
 
 /// Mutates a valid file a few hundred times (byte flips, truncation, u32 fields set to

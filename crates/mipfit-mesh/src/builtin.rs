@@ -20,7 +20,7 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use super::{finish_mesh, ply, Mesh, RawMesh, UvProjection};
+use super::{finish_mesh, ply, Mesh, MeshLimits, RawMesh, UvProjection};
 
 /// Names accepted by [`builtin_mesh`].
 pub const BUILTIN_MESHES: &[&str] = &["plane", "sphere", "torus", "bunny"];
@@ -148,7 +148,8 @@ fn grid(
 }
 
 fn bunny() -> Mesh {
-    let mut raw = match ply::parse_ply(BUNNY_PLY, Path::new("bunny")) {
+    // Embedded, known size: no budget.
+    let mut raw = match ply::parse_ply(BUNNY_PLY, Path::new("bunny"), &MeshLimits::NONE) {
         Ok(raw) => raw,
         Err(e) => panic!("embedded bunny does not parse: {e}"),
     };

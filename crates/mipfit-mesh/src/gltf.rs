@@ -12,6 +12,12 @@
 //! singular transform (scale 0) are skipped. Images are not decoded (only buffers are read), so
 //! a missing texture does not prevent loading the geometry.
 //!
+//! Before any buffer is read, the memory estimate (see [`crate::limits`]: the buffers, and the
+//! vertices and triangles of every drawn instance) is checked against the budget; before an
+//! accessor is read, it must lie within its buffer view and the view within its buffer (also a
+//! sparse accessor's indices and values), so that no count is trusted that the buffers cannot
+//! back.
+//!
 //! Limitations: other primitive modes, `KHR_mesh_quantization`, Draco/meshopt compression,
 //! skinning and morph targets are not read; UVs come from the one set the material's normal
 //! texture uses (default `TEXCOORD_0`).
@@ -25,6 +31,7 @@ use ::gltf::{Accessor, Document, Primitive};
 use glam::{Mat3, Mat4, Vec3};
 use mipfit_io::IoError;
 
+use super::limits::{self, MeshLimits};
 use super::obj::file_name;
 use super::{decode_error, unsupported_error, RawMesh};
 
@@ -39,12 +46,15 @@ const MAX_INSTANCES: usize = 1 << 16;
 /// # Errors
 /// [`IoError::Io`] when a referenced buffer file cannot be read; [`IoError::Unsupported`] for
 /// non-triangle primitives or unsupported required extensions; [`IoError::Decode`] for invalid
-/// JSON/GLB, short buffers, accessors of the wrong type or out of range, and bad indices.
-pub(crate) fn parse_gltf(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
+/// JSON/GLB, short buffers, accessors of the wrong type or out of range (larger than their
+/// buffer view), and bad indices; [`IoError::TooLarge`] when the estimate exceeds `limits`.
+pub(crate) fn parse_gltf(bytes: &[u8], path: &Path, limits: &MeshLimits) -> Result<RawMesh, IoError> {
     let (document, blob) = parse_document(bytes, path)?;
+    let instances = mesh_instances(&document, path)?;
+    check_budget(&document, &instances, bytes.len() as u64, path, limits)?;
     let buffers = load_buffers(&document, blob, path)?;
     let mut parts = GltfParts::default();
-    for (mesh, world) in mesh_instances(&document, path)? {
+    for (mesh, world) in instances {
         for primitive in mesh.primitives() {
             parts.append(mesh.index(), &primitive, world, &buffers, path)?;
         }
@@ -108,6 +118,60 @@ fn gltf_error(path: &Path, e: ::gltf::Error) -> IoError {
         }
     }
     decode_error(path, format!("not a valid glTF file: {e}"))
+}
+
+/// Estimates what loading takes (see [`crate::limits`]) from the declared counts: the file, the
+/// buffers (the larger of the declared and the actual length of an external file), and per
+/// drawn instance the `POSITION` count and the index count of every primitive.
+///
+/// # Errors
+/// [`IoError::TooLarge`].
+fn check_budget(
+    document: &Document,
+    instances: &[(::gltf::Mesh, Mat4)],
+    file_len: u64,
+    path: &Path,
+    limits: &MeshLimits,
+) -> Result<(), IoError> {
+    let base = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let buffers = document
+        .buffers()
+        .map(|b| {
+            let actual = match b.source() {
+                Source::Uri(uri) if !uri.starts_with("data:") => {
+                    std::fs::metadata(base.join(percent_decode(uri))).map_or(0, |m| m.len())
+                }
+                _ => 0,
+            };
+            (b.length() as u64).max(actual)
+        })
+        .fold(0u64, u64::saturating_add);
+    let (mut vertices, mut indices) = (0u64, 0u64);
+    for (mesh, _) in instances {
+        for primitive in mesh.primitives() {
+            let n = primitive
+                .get(&Semantic::Positions)
+                .map_or(0, |a| a.count() as u64);
+            vertices = vertices.saturating_add(n);
+            let i = primitive.indices().map_or(n, |a| a.count() as u64);
+            indices = indices.saturating_add(i);
+        }
+    }
+    let triangles = indices / 3;
+    let needed = file_len
+        .saturating_add(buffers)
+        .saturating_add(indices.saturating_mul(8))
+        .saturating_add(limits::mesh_bytes(vertices, triangles));
+    limits::check(path, limits, needed, || {
+        format!(
+            "loading {vertices} vertices and {triangles} triangles ({} instances) from \
+             {buffers} bytes of buffers",
+            instances.len()
+        )
+    })
 }
 
 /// Reads every buffer (GLB `BIN` chunk, data URI or file relative to `path`).
@@ -482,6 +546,59 @@ fn check_accessor(
             path,
             format!("{at}: {name} byte stride is shorter than an element"),
         ));
+    }
+    check_bounds(accessor, name, path, at)
+}
+
+/// Refuses an accessor whose elements do not all lie within its buffer view, or a view that
+/// does not lie within its buffer (also a sparse accessor's indices and values), so that no
+/// count is trusted that the buffers cannot back. `accessor.count() ≥ 1` (checked before).
+fn check_bounds(accessor: &Accessor, name: &str, path: &Path, at: &str) -> Result<(), IoError> {
+    let size = accessor.size() as u64;
+    // `count` elements of `element` bytes, `stride` apart, from `offset` of `view`.
+    let fits = |view: &::gltf::buffer::View, offset: usize, count: usize, element: u64, what: &str| {
+        let stride = view.stride().map_or(element, |s| s as u64);
+        let end = (count as u64 - 1)
+            .checked_mul(stride)
+            .and_then(|x| x.checked_add(offset as u64))
+            .and_then(|x| x.checked_add(element));
+        let length = view.length() as u64;
+        if end.is_none_or(|end| end > length) {
+            let needs = end.map_or("more than 2^64".to_string(), |e| e.to_string());
+            let message = format!(
+                "{at}: {name} {what} declares {count} elements ({needs} bytes of its buffer \
+                 view) but the view has {length} bytes"
+            );
+            return Err(decode_error(path, message));
+        }
+        let view_end = (view.offset() as u64).checked_add(length);
+        let buffer = view.buffer().length() as u64;
+        if view_end.is_none_or(|e| e > buffer) {
+            let message = format!(
+                "{at}: {name} buffer view {} runs past its buffer ({buffer} bytes)",
+                view.index()
+            );
+            return Err(decode_error(path, message));
+        }
+        Ok(())
+    };
+    if let Some(view) = accessor.view() {
+        fits(&view, accessor.offset(), accessor.count(), size, "accessor")?;
+    }
+    if let Some(sparse) = accessor.sparse() {
+        if sparse.count() > accessor.count() {
+            let message = format!(
+                "{at}: {name} has {} sparse values for {} elements",
+                sparse.count(),
+                accessor.count()
+            );
+            return Err(decode_error(path, message));
+        }
+        let indices = sparse.indices();
+        let index_size = indices.index_type().size() as u64;
+        fits(&indices.view(), indices.offset(), sparse.count(), index_size, "sparse indices")?;
+        let values = sparse.values();
+        fits(&values.view(), values.offset(), sparse.count(), size, "sparse values")?;
     }
     Ok(())
 }

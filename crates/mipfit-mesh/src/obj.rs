@@ -16,15 +16,27 @@ use std::path::Path;
 
 use mipfit_io::IoError;
 
+use super::limits::{self, MeshLimits, OBJ_CORNER_BYTES};
 use super::{decode_error, RawMesh};
 
 /// Parses an OBJ file already read into memory.
 ///
 /// # Errors
 /// [`IoError::Decode`] for what `tobj` refuses (malformed numbers or faces, indices out of
-/// range), naming `path`.
-pub(crate) fn parse_obj(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
-    check_relative_indices(bytes, path)?;
+/// range), naming `path`; [`IoError::TooLarge`] when the estimate from the counted lines (see
+/// [`crate::limits`]) exceeds `limits`.
+pub(crate) fn parse_obj(bytes: &[u8], path: &Path, limits: &MeshLimits) -> Result<RawMesh, IoError> {
+    let counts = scan(bytes, path)?;
+    let needed = (bytes.len() as u64)
+        .saturating_add(12 * (counts.v + counts.vn) + 8 * counts.vt)
+        .saturating_add(counts.corners.saturating_mul(OBJ_CORNER_BYTES))
+        .saturating_add(limits::mesh_bytes(counts.corners, counts.triangles));
+    limits::check(path, limits, needed, || {
+        format!(
+            "loading {} vertices and {} triangles ({} face corners)",
+            counts.v, counts.triangles, counts.corners
+        )
+    })?;
     let options = tobj::LoadOptions {
         single_index: true,
         triangulate: true,
@@ -41,22 +53,37 @@ pub(crate) fn parse_obj(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
     Ok(merged.into_raw(file_name(path)))
 }
 
-/// Refuses relative (negative) face indices that point before the first element: `tobj`
-/// turns them into huge indices whose bounds check overflows.
+/// What an OBJ file declares, counted line by line.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct Counts {
+    v: u64,
+    vt: u64,
+    vn: u64,
+    /// Vertex references of all faces (`f a b c d` has 4).
+    corners: u64,
+    /// Triangles of the fan triangulation: `corners − 2` per face of 3 or more.
+    triangles: u64,
+}
+
+/// Counts the elements of an OBJ file, and refuses relative (negative) face indices that point
+/// before the first element: `tobj` turns them into huge indices whose bounds check overflows.
 ///
 /// # Errors
 /// [`IoError::Decode`] naming the line.
-fn check_relative_indices(bytes: &[u8], path: &Path) -> Result<(), IoError> {
-    let mut counts = [0i64; 3]; // v, vt, vn lines so far
+fn scan(bytes: &[u8], path: &Path) -> Result<Counts, IoError> {
+    let mut c = Counts::default();
     for (line_number, line) in bytes.split(|&b| b == b'\n').enumerate() {
         let line = String::from_utf8_lossy(line);
         let mut words = line.split_whitespace();
         match words.next() {
-            Some("v") => counts[0] += 1,
-            Some("vt") => counts[1] += 1,
-            Some("vn") => counts[2] += 1,
+            Some("v") => c.v += 1,
+            Some("vt") => c.vt += 1,
+            Some("vn") => c.vn += 1,
             Some("f") => {
+                let counts = [c.v as i64, c.vt as i64, c.vn as i64];
+                let mut corners = 0u64;
                 for word in words {
+                    corners += 1;
                     for (k, part) in word.split('/').take(3).enumerate() {
                         let before_start = part.parse::<i64>().is_ok_and(|x| x < -counts[k]);
                         if before_start {
@@ -68,11 +95,13 @@ fn check_relative_indices(bytes: &[u8], path: &Path) -> Result<(), IoError> {
                         }
                     }
                 }
+                c.corners += corners;
+                c.triangles += corners.saturating_sub(2);
             }
             _ => {}
         }
     }
-    Ok(())
+    Ok(c)
 }
 
 /// The vertex arrays of all models, concatenated, with how many vertices had each attribute.

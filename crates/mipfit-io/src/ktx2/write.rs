@@ -16,7 +16,8 @@
 //!    primaries BT.709, transfer linear, straight alpha, 1×1×1×1 texel block, bytesPlane0 16,
 //!    four 32-bit samples R, G, B, A at bit offsets 0/32/64/96 with qualifiers SIGNED|FLOAT,
 //!    sampleLower `0xBF800000` (−1.0f) and sampleUpper `0x3F800000` (1.0f). Built with
-//!    [`ktx2::dfd::Basic::from_format_with`] and checked byte for byte in the tests.
+//!    `ktx2::dfd::Basic::from_format_with` (see `dfd_bytes` in [`super`]) and checked byte for
+//!    byte in the tests.
 //! 4. Key/value data, entries sorted by key bytes, each `u32 length | key NUL value NUL |` zero
 //!    padding to 4: `KTXorientation` = `rd`, `KTXwriter` = `mipfit <version>`, `mipfit.error`,
 //!    `mipfit.input`, `mipfit.ks` (the uniform k as shortest round-trip decimal text, or
@@ -33,43 +34,33 @@
 
 use std::path::{Path, PathBuf};
 
-use ktx2::dfd::{Basic, Block};
-use ktx2::{ColorPrimaries, Format, Header, Index, LevelIndex, TransferFunction};
+use ::ktx2::{Format, Header, Index, LevelIndex};
 use mipfit_core::chain::{level_count, level_size};
 use mipfit_core::ParamChain;
 
+use super::error::{Ktx2Error, Ktx2ErrorKind};
+use super::{align_up, dfd_bytes, lcm, texel_bytes, KS_PER_TEXEL, RESERVED_KEYS, WRITER};
 use crate::atomic::write_files_atomic;
 use crate::error::IoError;
-
-/// `VK_FORMAT_R32G32B32A32_SFLOAT`: the chain's format (rgb = normal, a = power).
-pub const VK_FORMAT_R32G32B32A32_SFLOAT: u32 = 109;
-/// `VK_FORMAT_R32_SFLOAT`: the format of the per-texel `k` companion file.
-pub const VK_FORMAT_R32_SFLOAT: u32 = 100;
-/// Value of `mipfit.ks` when `k` is stored per texel in the companion file.
-pub const KS_PER_TEXEL: &str = "per-texel";
-/// `KTXwriter` value: `mipfit <version>`.
-pub const WRITER: &str = concat!("mipfit ", env!("CARGO_PKG_VERSION"));
-
-/// The KTX2 file identifier.
-pub(crate) const MAGIC: [u8; 12] = ktx2::MAGIC;
 
 /// Checks that a chain can be written: at least one level, level 0 not empty, level sizes as
 /// SPEC §3 (`max(1, floor(size0 / 2^L))`), no more levels than a full chain, and
 /// `width × height` lobes per level.
 ///
 /// # Errors
-/// A one-line description of the first problem.
-pub fn check_chain(chain: &ParamChain) -> Result<(), String> {
+/// A [`Ktx2Error`] of kind [`Ktx2ErrorKind::Inconsistent`] describing the first problem.
+pub fn check_chain(chain: &ParamChain) -> Result<(), Ktx2Error> {
+    let fail = |message: String| Err(Ktx2Error::new(Ktx2ErrorKind::Inconsistent, message));
     let Some(first) = chain.levels.first() else {
-        return Err("chain has no levels".into());
+        return fail("chain has no levels".into());
     };
     let (w0, h0) = (first.width, first.height);
     if w0 == 0 || h0 == 0 {
-        return Err(format!("level 0 is {w0}x{h0}"));
+        return fail(format!("level 0 is {w0}x{h0}"));
     }
     let full = level_count(w0, h0) as usize;
     if chain.levels.len() > full {
-        return Err(format!(
+        return fail(format!(
             "{} levels, but a {w0}x{h0} chain has at most {full}",
             chain.levels.len()
         ));
@@ -77,13 +68,13 @@ pub fn check_chain(chain: &ParamChain) -> Result<(), String> {
     for (l, level) in chain.levels.iter().enumerate() {
         let (w, h) = (level_size(w0, l as u32), level_size(h0, l as u32));
         if (level.width, level.height) != (w, h) {
-            return Err(format!(
+            return fail(format!(
                 "level {l} is {}x{}, expected {w}x{h}",
                 level.width, level.height
             ));
         }
         if level.lobes.len() != w as usize * h as usize {
-            return Err(format!(
+            return fail(format!(
                 "level {l} has {} lobes, expected {}",
                 level.lobes.len(),
                 w as usize * h as usize
@@ -161,9 +152,6 @@ pub fn encode_chain_ktx2(chain: &ParamChain) -> Vec<u8> {
     )
 }
 
-/// The `mipfit.*` keys the writer sets itself; an `extra` entry of the same name is ignored.
-pub const RESERVED_KEYS: [&str; 6] = ["error", "input", "ks", "method", "power", "version"];
-
 /// Encodes the per-texel `k` of a chain as a KTX2 file, vkFormat 100 (`R32_SFLOAT`), same
 /// layout as [`encode_chain_ktx2`].
 ///
@@ -218,50 +206,6 @@ pub fn write_chain(path: &Path, chain: &ParamChain, force: bool) -> Result<Vec<P
         write_files_atomic(&[(path, &main), (&kpath, &k)], force)?;
         Ok(vec![path.to_path_buf(), kpath])
     }
-}
-
-/// The data format descriptor (with its leading `u32` total size) libktx writes for `format`.
-pub(crate) fn dfd_bytes(format: Format) -> (Vec<u8>, u32) {
-    let (basic, type_size) = Basic::from_format_with(
-        format,
-        false,
-        Some(TransferFunction::Linear),
-        Some(ColorPrimaries::BT709),
-        None,
-    )
-    .expect("uncompressed float formats have a DFD");
-    let block = Block::Basic(basic).to_vec();
-    let mut out = Vec::with_capacity(4 + block.len());
-    out.extend_from_slice(&(4 + block.len() as u32).to_le_bytes());
-    out.extend_from_slice(&block);
-    (out, type_size)
-}
-
-/// Bytes per texel of the uncompressed formats mipfit writes.
-pub(crate) fn texel_bytes(format: Format) -> Option<u64> {
-    match format.value() {
-        VK_FORMAT_R32G32B32A32_SFLOAT => Some(16),
-        VK_FORMAT_R32_SFLOAT => Some(4),
-        _ => None,
-    }
-}
-
-pub(crate) fn lcm(a: u64, b: u64) -> u64 {
-    fn gcd(mut a: u64, mut b: u64) -> u64 {
-        while b != 0 {
-            (a, b) = (b, a % b);
-        }
-        a
-    }
-    if a == 0 || b == 0 {
-        return a.max(b);
-    }
-    a / gcd(a, b) * b
-}
-
-/// `x` rounded up to a multiple of `a` (`a > 0`), saturating instead of overflowing.
-pub(crate) fn align_up(x: u64, a: u64) -> u64 {
-    x.div_ceil(a).saturating_mul(a)
 }
 
 /// Serializes key/value entries, sorted by key bytes.
@@ -359,38 +303,6 @@ fn encode(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The DFD that KTX-Software's createDFDUnpacked(0, 4, 4, 0, s_SFLOAT) produces, written out
-    /// word by word from khr_df.h, independently of the `ktx2` crate.
-    fn libktx_dfd_rgba32f() -> Vec<u8> {
-        let mut words: Vec<u32> = vec![
-            92,                       // dfdTotalSize
-            0,                        // vendorId 0 (Khronos) | descriptorType 0 (basic) << 17
-            2 | (88 << 16),           // versionNumber 2 (1.3) | descriptorBlockSize 88
-            1 | (1 << 8) | (1 << 16), // model RGBSDA | primaries BT709 | transfer linear | flags 0
-            0,                        // texelBlockDimension 1x1x1x1 (stored minus one)
-            16,                       // bytesPlane0 = 16
-            0,                        // bytesPlane4..7
-        ];
-        for (c, channel) in [0u32, 1, 2, 15].iter().enumerate() {
-            let qualifiers = 0x80 | 0x40; // FLOAT | SIGNED
-            words.push((32 * c as u32) | (31 << 16) | ((channel | qualifiers) << 24));
-            words.push(0); // sample position
-            words.push((-1.0f32).to_bits());
-            words.push(1.0f32.to_bits());
-        }
-        words.iter().flat_map(|w| w.to_le_bytes()).collect()
-    }
-
-    #[test]
-    fn dfd_matches_libktx() {
-        let (dfd, type_size) = dfd_bytes(Format::R32G32B32A32_SFLOAT);
-        assert_eq!(type_size, 4);
-        assert_eq!(dfd, libktx_dfd_rgba32f());
-        assert_eq!(&dfd[28 + 8..28 + 16], &[0, 0, 0x80, 0xBF, 0, 0, 0x80, 0x3F]);
-        let (dfd, type_size) = dfd_bytes(Format::R32_SFLOAT);
-        assert_eq!((dfd.len(), type_size), (44, 4));
-    }
 
     #[test]
     fn kvd_is_sorted_nul_terminated_and_padded() {
