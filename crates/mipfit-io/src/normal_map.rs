@@ -40,19 +40,22 @@ use crate::error::IoError;
 /// Shortest encoded length `|2v − 1|` of a valid normal in a `[0, 1]`-encoded three-channel
 /// file; shorter vectors are invalid normals (see the module documentation).
 ///
-/// Chosen from the data: over every normal map in `../shared/data` (17 files, 8-bit PNG and
-/// JPEG and one 16-bit PNG), the shortest encoded vector is 0.165 (ambientCG `rock/normal.jpg`,
-/// a texel shortened by JPEG; `tests/normal_maps.rs` measures it), while mid-grey is 0.0068 in
-/// 8 bits (`|2·128/255 − 1|·√3`) and 2.6e-5 in 16 bits. 0.1 keeps a margin of 1.6× below the
-/// real minimum and 15× above 8-bit grey.
+/// Chosen from the data: over every normal map in `../shared/data` (18 files: 8-bit PNG and
+/// JPEG, one 16-bit PNG), the shortest encoded vector is 0.158 (ambientCG `rock/normal.jpg`, a
+/// texel shortened by JPEG; next are Godot's `texture_bricks_normal.jpg` at 0.173 and
+/// ambientCG bark at 0.220; the lossless maps stay above 0.94), while mid-grey is 0.0068 in
+/// 8 bits (`|2·128/255 − 1|·√3`) and 2.6e-5 in 16 bits. 0.1 is 1.6× below the real minimum and
+/// 15× above 8-bit grey. `tests/normal_maps.rs` measures the real maps
+/// (`every_real_normal_map_is_accepted_without_doubt` prints the table).
 pub const MIN_ENCODED_LENGTH: f64 = 0.1;
 
 /// Range of the mean encoded length `|2v − 1|` of a normal map outside which the reader warns
 /// "is this a normal map?" (same files as [`MIN_ENCODED_LENGTH`]).
 ///
-/// The real maps' means are 0.913 (Poly Haven `exterior_concrete_tile_facade`, the shortest) to
-/// 1.007 (glTF Lantern); a grey height map around mid-grey has means near 0.3, a flat grey mask
-/// near 0.007. `[0.7, 1.3]` leaves room on both sides of the real ones.
+/// The real maps' means are 0.916 (Poly Haven `exterior_concrete_tile_facade`, JPEG, the
+/// shortest) to 1.010 (glTF Lantern), 0.95–1.0 for the rest; a grey height map has means of a
+/// few tenths (√3·|2h − 1| averaged), a flat grey mask 0.007. `[0.7, 1.3]` leaves room on both
+/// sides of the real ones.
 pub const MEAN_ENCODED_LENGTH_BAND: (f64, f64) = (0.7, 1.3);
 
 /// Direction of the green channel in the file.

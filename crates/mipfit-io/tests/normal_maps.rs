@@ -328,3 +328,197 @@ fn exr_half_float() {
         assert_close(dn.normals[t], *want, 2e-3, &format!("half texel {t}"));
     }
 }
+
+// ---- grey fed as a normal map --------------------------------------------------------------
+
+const FIX: NormalReadOptions = NormalReadOptions {
+    y: NormalY::Up,
+    fix_invalid: true,
+};
+
+/// True for a "is this a normal map?" warning.
+fn doubts_normal_map(dn: &mipfit_io::DecodedNormals) -> bool {
+    dn.warnings.iter().any(|w| w.ends_with("is this a normal map?"))
+}
+
+#[test]
+fn mid_grey_is_refused_or_fixed_8_and_16_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let grey8 = dir.path().join("grey8.png");
+    ImageBuffer::from_pixel(4, 3, Rgb([128u8, 128, 128]))
+        .save(&grey8)
+        .unwrap();
+    let grey16 = dir.path().join("grey16.png");
+    ImageBuffer::from_pixel(4, 3, Rgb([32768u16, 32768, 32768]))
+        .save(&grey16)
+        .unwrap();
+    for (path, len) in [(&grey8, 0.0068), (&grey16, 2.6e-5)] {
+        let e = read_normal_map(path, &UP).unwrap_err();
+        assert!(matches!(e, IoError::InvalidInput { .. }), "{e}");
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "{}: 12 invalid normals (encoded length below 0.1, e.g. grey, or not finite), \
+                 first at texel (0, 0)",
+                path.display()
+            )
+        );
+        let dn = read_normal_map(path, &FIX).unwrap();
+        assert_eq!(dn.fixed_invalid, 12);
+        assert!(dn.normals.iter().all(|n| *n == [0.0, 0.0, 1.0]));
+        let stats = dn.encoded_length.unwrap();
+        assert!((stats.mean - len).abs() < 0.1 * len, "{stats:?}");
+        assert!(doubts_normal_map(&dn), "{:?}", dn.warnings);
+        assert_eq!(dn.warnings.len(), 1, "warned once: {:?}", dn.warnings);
+    }
+    // A grey region inside a real normal map: refused at its first texel.
+    let patch = dir.path().join("patch.png");
+    ImageBuffer::from_fn(4, 3, |x, y| {
+        if (x, y) == (2, 1) {
+            Rgb([127u8, 128, 128])
+        } else {
+            Rgb([128u8, 128, 255])
+        }
+    })
+    .save(&patch)
+    .unwrap();
+    let e = read_normal_map(&patch, &UP).unwrap_err();
+    assert!(e.to_string().contains("1 invalid normals"), "{e}");
+    assert!(e.to_string().ends_with("first at texel (2, 1)"), "{e}");
+    let dn = read_normal_map(&patch, &FIX).unwrap();
+    assert_eq!(dn.fixed_invalid, 1);
+    assert!(!doubts_normal_map(&dn), "{:?}", dn.warnings);
+}
+
+#[test]
+fn height_map_like_images_are_doubted() {
+    let dir = tempfile::tempdir().unwrap();
+    // A dark height field (R = G = B = h in [0.2, 0.45]): every texel has a direction (encoded
+    // length √3·|2h − 1| ≥ 0.17), but the mean length is far from 1.
+    let dark = dir.path().join("height.png");
+    ImageBuffer::from_fn(16, 16, |x, y| {
+        let h = 0.2 + 0.25 * ((x as f32 * 0.7).sin() * (y as f32 * 0.4).cos() * 0.5 + 0.5);
+        let c = (h * 255.0).round() as u8;
+        Rgb([c, c, c])
+    })
+    .save(&dark)
+    .unwrap();
+    let dn = read_normal_map(&dark, &UP).unwrap();
+    let mean = dn.encoded_length.unwrap().mean;
+    assert!((0.2..0.7).contains(&mean), "{mean}");
+    assert_eq!(dn.warnings.len(), 1, "{:?}", dn.warnings);
+    assert_eq!(
+        dn.warnings[0],
+        format!(
+            "{}: mean encoded normal length {mean:.2}; is this a normal map?",
+            dark.display()
+        )
+    );
+    // A height field crossing mid-grey: refused (grey texels), warned with fix_invalid.
+    let crossing = dir.path().join("crossing.png");
+    ImageBuffer::from_fn(16, 16, |x, _| {
+        let c = (96 + 4 * x) as u8;
+        Rgb([c, c, c])
+    })
+    .save(&crossing)
+    .unwrap();
+    assert!(read_normal_map(&crossing, &UP).is_err());
+    let dn = read_normal_map(&crossing, &FIX).unwrap();
+    assert!(dn.fixed_invalid > 0);
+    assert!(doubts_normal_map(&dn), "{:?}", dn.warnings);
+}
+
+#[test]
+fn grey_rule_does_not_apply_to_two_channel_or_signed_files() {
+    let dir = tempfile::tempdir().unwrap();
+    // Grey + alpha (x, y) = (0.5, 0.5) is the flat normal +Z, not a grey texel.
+    let la = dir.path().join("flat.png");
+    ImageBuffer::from_pixel(2, 2, LumaA([128u8, 128]))
+        .save(&la)
+        .unwrap();
+    let dn = read_normal_map(&la, &UP).unwrap();
+    assert_eq!(dn.fixed_invalid, 0);
+    assert!(dn.encoded_length.is_none() && dn.warnings.is_empty());
+    assert_close(dn.normals[0], [0.0, 0.0, 1.0], 1e-2, "two-channel grey");
+    // Signed float file with short (but non-zero) vectors: stored as they are, any scale.
+    let signed = dir.path().join("short.exr");
+    write_exr(&signed, 2, 1, |x, _| [-0.01, 0.0, 0.02 * (x + 1) as f32]);
+    let dn = read_normal_map(&signed, &UP).unwrap();
+    assert!(dn.encoded_length.is_none() && dn.warnings.is_empty());
+    assert_close(dn.normals[1], unit([-0.01, 0.0, 0.04]), 1e-6, "signed short");
+}
+
+/// The shared data folder: `MIPFIT_DATA`, else `../shared/data` beside the workspace.
+fn data_root() -> std::path::PathBuf {
+    match std::env::var_os("MIPFIT_DATA") {
+        Some(d) => d.into(),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
+    }
+}
+
+/// Every normal map under `dir`: image files whose stem's last `_` part is `normal`,
+/// `normalgl` or `normaldx`, or whose stem contains `_nor_` (Poly Haven), case-insensitive.
+fn normal_maps(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+    let mut entries: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    entries.sort();
+    for path in entries {
+        if path.is_dir() {
+            normal_maps(&path, out);
+            continue;
+        }
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+        let image = ["png", "jpg", "jpeg", "tga", "exr"].contains(&ext.to_ascii_lowercase().as_str());
+        let stem = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        let last = stem.rsplit('_').next().unwrap_or("");
+        if image && (["normal", "normalgl", "normaldx"].contains(&last) || stem.contains("_nor_")) {
+            out.push(path);
+        }
+    }
+}
+
+/// Every real normal map is accepted without the "is this a normal map?" warning; prints the
+/// shortest and mean encoded lengths the constants of `normal_map.rs` are chosen from.
+#[test]
+fn every_real_normal_map_is_accepted_without_doubt() {
+    let root = data_root();
+    if !root.is_dir() {
+        println!("SKIP: {} not found (set MIPFIT_DATA)", root.display());
+        return;
+    }
+    let mut maps = Vec::new();
+    normal_maps(&root, &mut maps);
+    assert!(maps.len() >= 18, "found only {} normal maps: {maps:?}", maps.len());
+    let (lo, hi) = mipfit_io::MEAN_ENCODED_LENGTH_BAND;
+    let mut shortest = (f64::INFINITY, std::path::PathBuf::new());
+    let (mut mean_lo, mut mean_hi) = (f64::INFINITY, 0.0f64);
+    for path in &maps {
+        let dn = read_normal_map(path, &UP).unwrap_or_else(|e| panic!("{e}"));
+        assert!(!doubts_normal_map(&dn), "{:?}", dn.warnings);
+        let s = dn.encoded_length.expect("three-channel [0, 1] maps");
+        println!(
+            "{:>8.4} {:>8.4}  {}",
+            s.min,
+            s.mean,
+            path.strip_prefix(&root).unwrap().display()
+        );
+        assert!(s.min >= mipfit_io::MIN_ENCODED_LENGTH && (lo..=hi).contains(&s.mean));
+        if s.min < shortest.0 {
+            shortest = (s.min, path.clone());
+        }
+        mean_lo = mean_lo.min(s.mean);
+        mean_hi = mean_hi.max(s.mean);
+    }
+    println!(
+        "{} maps: shortest encoded length {:.4} ({}), means {mean_lo:.4} to {mean_hi:.4}",
+        maps.len(),
+        shortest.0,
+        shortest.1.display()
+    );
+}
