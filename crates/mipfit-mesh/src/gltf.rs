@@ -120,11 +120,13 @@ fn gltf_error(path: &Path, e: ::gltf::Error) -> IoError {
     decode_error(path, format!("not a valid glTF file: {e}"))
 }
 
-/// Estimates what loading takes (see [`crate::limits`]) from the declared counts: the file, the
-/// buffers (the larger of the declared and the actual length of an external file), and per
-/// drawn instance the `POSITION` count and the index count of every primitive.
+/// Checks that every accessor of a drawn primitive lies within its buffer view, then estimates
+/// what loading takes (see [`crate::limits`]) from the declared counts: the file, the buffers
+/// (the larger of the declared and the actual length of an external file), and per drawn
+/// instance the `POSITION` count and the index count of every primitive.
 ///
 /// # Errors
+/// [`IoError::Decode`] for an accessor larger than its view (see `check_bounds`);
 /// [`IoError::TooLarge`].
 fn check_budget(
     document: &Document,
@@ -152,6 +154,16 @@ fn check_budget(
     let (mut vertices, mut indices) = (0u64, 0u64);
     for (mesh, _) in instances {
         for primitive in mesh.primitives() {
+            // A count its buffer cannot back is a corrupt file, whatever the budget.
+            let at = format!("mesh {} primitive {}", mesh.index(), primitive.index());
+            for (semantic, accessor) in primitive.attributes() {
+                if accessor.count() > 0 {
+                    check_bounds(&accessor, &semantic.to_string(), path, &at)?;
+                }
+            }
+            if let Some(accessor) = primitive.indices().filter(|a| a.count() > 0) {
+                check_bounds(&accessor, "indices", path, &at)?;
+            }
             let n = primitive
                 .get(&Semantic::Positions)
                 .map_or(0, |a| a.count() as u64);
@@ -166,10 +178,13 @@ fn check_budget(
         .saturating_add(indices.saturating_mul(8))
         .saturating_add(limits::mesh_bytes(vertices, triangles));
     limits::check(path, limits, needed, || {
+        let drawn = match instances.len() {
+            1 => "1 instance".to_string(),
+            n => format!("{n} instances"),
+        };
         format!(
-            "loading {vertices} vertices and {triangles} triangles ({} instances) from \
-             {buffers} bytes of buffers",
-            instances.len()
+            "loading {vertices} vertices and {triangles} triangles ({drawn}) from {buffers} \
+             bytes of buffers"
         )
     })
 }

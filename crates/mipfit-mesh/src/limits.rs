@@ -21,9 +21,14 @@
 //! - glTF: the buffers (their declared or actual length), and `8` bytes per index read; vertex
 //!   and triangle counts are summed over every instance the scene draws.
 //!
+//! Measured against peak resident memory (`/usr/bin/time`, debug build, less the ~3 MB of an
+//! empty process): the full Stanford bunny (`bun_zipper.ply`, 35947 vertices, 69451 faces)
+//! peaks at about 58 MB and is estimated at 67 MB; Spot (OBJ) peaks at about 3 MB, estimated at
+//! 3.5 MB.
+//!
 //! Limitations: an estimate of the big allocations, not an exact account (allocator slack and
-//! small metadata are left out); it is meant to refuse absurd inputs early, not to meter
-//! reasonable ones.
+//! small metadata are left out, PLY list values are not counted); it is meant to refuse absurd
+//! inputs early, not to meter reasonable ones.
 
 use std::path::Path;
 
@@ -35,10 +40,12 @@ pub const VERTEX_BYTES: u64 = 12 + 12 + 8 + 16;
 pub const TRIANGLE_BYTES: u64 = 12;
 /// Bytes per OBJ face corner while `tobj` loads (vertex arrays, index, de-duplication entry).
 pub const OBJ_CORNER_BYTES: u64 = 80;
-/// Bytes per PLY element in `ply-rs-bw`'s `DefaultElement` (an index map), before properties.
-pub const PLY_ELEMENT_BYTES: u64 = 64;
-/// Bytes per property of a PLY element in `ply-rs-bw` (map entry, key string, hash slot).
-pub const PLY_PROPERTY_BYTES: u64 = 96;
+/// Bytes per PLY element in `ply-rs-bw`'s `DefaultElement` (an `IndexMap`: the map, its hash
+/// table and the slack of its entry vector), before properties.
+pub const PLY_ELEMENT_BYTES: u64 = 256;
+/// Bytes per property of a PLY element in `ply-rs-bw` (a 64-byte map entry, the key's own
+/// string allocation, a hash slot).
+pub const PLY_PROPERTY_BYTES: u64 = 128;
 
 /// How much memory loading a mesh may take (see the module documentation for the estimate).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -48,8 +55,8 @@ pub struct MeshLimits {
 }
 
 impl MeshLimits {
-    /// 4 GiB: as much as `mipfit-io` lets an image decode take (`MAX_DECODE_BYTES`); the
-    /// Stanford bunny needs about 25 MiB, the glTF Lantern about 10 MiB.
+    /// 4 GiB: as much as `mipfit-io` lets an image decode take (`MAX_DECODE_BYTES`). The real
+    /// meshes of `../shared/data` are estimated at 64 MiB at most (the full Stanford bunny).
     pub const DEFAULT_MAX_BYTES: u64 = 4 << 30;
 
     /// No limit (`u64::MAX`).

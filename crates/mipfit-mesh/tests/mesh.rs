@@ -1,14 +1,16 @@
 //! Meshes: real files from `../shared/data` (set `MIPFIT_DATA` to move it; tests print `SKIP`
 //! and pass when it is absent), built-ins, tangent orientation, seams, bounding spheres, and the
-//! bad-input corpus in `tests/bad_meshes/`.
+//! bad-input corpus in `tests/bad_meshes/` (and `huge-vertex-count.ply` of `mipfit-io`'s
+//! `tests/bad/`), and the memory budget of loading.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use mipfit_io::{ErrorKind, IoError};
 use mipfit_mesh::{
-    builtin_mesh, generate_uvs, load_mesh, load_mesh_report, LoadReport, Mesh, UvProjection,
-    BUILTIN_MESHES,
+    builtin_mesh, generate_uvs, load_mesh, load_mesh_report, load_mesh_report_with, LoadOptions,
+    LoadReport, Mesh, MeshLimits, UvProjection, BUILTIN_MESHES,
 };
 
 // ---------------------------------------------------------------- helpers
@@ -305,10 +307,11 @@ fn bunny_ply_needs_a_projection() {
         return;
     };
     let e = load_mesh(&path, None).unwrap_err();
-    assert!(matches!(e, IoError::InvalidInput { .. }), "{e}");
+    assert!(matches!(e, IoError::MissingUvs { with_uvs: None, .. }), "{e}");
+    assert_eq!(e.kind(), ErrorKind::InvalidInput);
     let msg = e.to_string();
     assert!(
-        msg.contains("bun_zipper_res2.ply") && msg.contains("--uv cylindrical"),
+        msg.contains("bun_zipper_res2.ply") && msg.ends_with("mesh has no texture coordinates"),
         "{msg}"
     );
 
@@ -554,6 +557,8 @@ enum Expect {
     Decode,
     Unsupported,
     Invalid,
+    MissingUvs,
+    TooLarge,
 }
 
 fn variant(e: &IoError) -> Expect {
@@ -562,6 +567,8 @@ fn variant(e: &IoError) -> Expect {
         IoError::Decode { .. } => Expect::Decode,
         IoError::Unsupported { .. } => Expect::Unsupported,
         IoError::InvalidInput { .. } => Expect::Invalid,
+        IoError::MissingUvs { .. } => Expect::MissingUvs,
+        IoError::TooLarge { .. } => Expect::TooLarge,
         other => panic!("unexpected error variant {other:?}"),
     }
 }
@@ -575,7 +582,7 @@ fn bad_input_corpus_is_refused_cleanly() {
         ("index_out_of_range.obj", Expect::Decode, "out of bounds"),
         ("relative_index_before_start.obj", Expect::Decode, "line 5"),
         ("only_degenerate.obj", Expect::Invalid, "2 degenerate"),
-        ("no_uvs.obj", Expect::Invalid, "--uv"),
+        ("no_uvs.obj", Expect::MissingUvs, "no texture coordinates"),
         ("corrupt.glb", Expect::Decode, "glTF"),
         ("missing_bin.gltf", Expect::Io, "missing_buffer.bin"),
         ("lines_mode.gltf", Expect::Unsupported, "TRIANGLES"),
@@ -590,6 +597,16 @@ fn bad_input_corpus_is_refused_cleanly() {
             "KHR_draco_mesh_compression",
         ),
         ("truncated_binary.ply", Expect::Decode, "truncated"),
+        (
+            "accessor_count_exceeds_buffer.gltf",
+            Expect::Decode,
+            "POSITION accessor declares 1000000000 elements",
+        ),
+        (
+            "sparse_huge_count.gltf",
+            Expect::TooLarge,
+            "loading 4000000000 vertices",
+        ),
         ("mesh.stl", Expect::Unsupported, ".stl"),
     ];
     let listed: Vec<_> = std::fs::read_dir(here("bad_meshes"))
@@ -647,4 +664,78 @@ fn missing_file_and_directory_are_io_errors() {
     let e = load_mesh(&dir, None).unwrap_err();
     std::fs::remove_dir(&dir).ok();
     assert_eq!(e.kind(), ErrorKind::Io, "{e}");
+}
+
+// ---------------------------------------------------------------- memory budget
+
+/// Runs `f`, requiring it to return within a second.
+fn quickly<T>(what: &str, f: impl FnOnce() -> T) -> T {
+    let start = Instant::now();
+    let out = f();
+    let took = start.elapsed();
+    assert!(took < Duration::from_secs(1), "{what} took {took:?}");
+    out
+}
+
+#[test]
+fn absurd_declared_counts_are_refused_before_allocation() {
+    // mipfit-io's corpus: a 190-byte binary PLY declaring four billion vertices.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../mipfit-io/tests/bad/huge-vertex-count.ply");
+    let e = quickly("huge PLY", || load_mesh(&path, None)).unwrap_err();
+    assert!(matches!(e, IoError::Decode { .. }), "{e}");
+    assert!(
+        e.to_string().contains(
+            "truncated PLY: the header declares 4000000000 vertex, 1 face elements, at least \
+             48000000001 bytes of data, but 12 bytes follow it"
+        ),
+        "{e}"
+    );
+    // The sparse glTF accessor: no buffer bounds its count, the budget does.
+    let sparse = here("bad_meshes/sparse_huge_count.gltf");
+    let e = quickly("sparse glTF", || load_mesh(&sparse, None)).unwrap_err();
+    assert!(e.to_string().contains("would need 417.2 GiB of memory"), "{e}");
+    assert!(e.to_string().contains("more than the limit of 4.0 GiB"), "{e}");
+}
+
+/// The estimate of loading `path`, from the `TooLarge` error of a budget that only the file
+/// itself fits.
+fn estimate(path: &Path, uv: Option<UvProjection>) -> u64 {
+    let options = LoadOptions {
+        uv,
+        limits: MeshLimits {
+            max_bytes: std::fs::metadata(path).unwrap().len(),
+        },
+    };
+    match load_mesh_report_with(path, &options) {
+        Err(IoError::TooLarge { needed_bytes, .. }) => needed_bytes,
+        other => panic!("{}: {other:?}", path.display()),
+    }
+}
+
+#[test]
+fn real_meshes_fit_the_default_budget_and_a_small_one_refuses_them() {
+    let cases = [
+        ("stanford-bunny/bun_zipper.ply", Some(UvProjection::Cylindrical)),
+        ("gltf-sample-models/Lantern/glTF/Lantern.gltf", None),
+        ("keenan-crane-spot/spot_triangulated.obj", None),
+    ];
+    for (rel, uv) in cases {
+        let Some(path) = data_file("budget", rel) else {
+            return;
+        };
+        let needed = estimate(&path, uv);
+        let file = std::fs::metadata(&path).unwrap().len();
+        println!("{rel}: estimate {needed} bytes ({:.1} MiB), file {file}", needed as f64 / 1048576.0);
+        assert!(needed > file && needed < MeshLimits::DEFAULT_MAX_BYTES / 64, "{rel}: {needed}");
+        // Just enough loads; one byte less is refused, naming what was counted.
+        let options = |max_bytes| LoadOptions {
+            uv,
+            limits: MeshLimits { max_bytes },
+        };
+        load_mesh_report_with(&path, &options(needed)).unwrap();
+        let e = load_mesh_report_with(&path, &options(needed - 1)).unwrap_err();
+        assert!(matches!(e, IoError::TooLarge { .. }), "{e}");
+        assert!(e.to_string().contains("loading "), "{e}");
+        assert!(!e.to_string().contains("--"), "no CLI flag in library errors: {e}");
+    }
 }
