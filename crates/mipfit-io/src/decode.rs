@@ -178,7 +178,10 @@ pub(crate) fn decode_image(path: &Path) -> Result<(DynamicImage, Vec<String>), I
 /// # Errors
 /// [`IoError::Unsupported`] for an unrecognized format, or one that is not PNG, JPEG, TGA or
 /// OpenEXR.
-pub(crate) fn check_format(path: &Path, format: Option<ImageFormat>) -> Result<ImageFormat, IoError> {
+pub(crate) fn check_format(
+    path: &Path,
+    format: Option<ImageFormat>,
+) -> Result<ImageFormat, IoError> {
     let Some(format) = format else {
         return Err(IoError::unsupported(
             path,

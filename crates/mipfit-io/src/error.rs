@@ -4,7 +4,10 @@
 //! 3 = invalid input) and the grouping of image-rs/image (decode, unsupported, parameter, I/O).
 //!
 //! Every variant carries the path it is about, and its `Display` is one self-contained line,
-//! `<path>: <problem>`. Because the underlying `std::io::Error` text is already part of that
+//! `<path>: <problem>`. No message names a command-line option: the errors a user gets past
+//! with one ([`IoError::OutputExists`], [`IoError::TooLarge`], [`IoError::MissingUvs`],
+//! [`IoError::NoAlphaChannel`]) are variants of their own, carrying what the CLI needs to add
+//! its hint ("(use --force to overwrite)", "(raise --max-memory)", …). Because the underlying `std::io::Error` text is already part of that
 //! line, [`IoError`] reports no `source()`: printing an `anyhow` chain with `{:#}` therefore does
 //! not repeat it.
 //!

@@ -5,9 +5,14 @@
 //! (errors by who is at fault) and §10 (a bad-input corpus and a fuzz target for every parser).
 //!
 //! # The pipeline, as far as files go
+//! 0. **Before reading: what it will cost** ([`probe`]): [`probe_image`] and [`probe_ktx2`] read
+//!    headers only and say what decoding will allocate; [`check_memory`] turns an estimate over
+//!    a budget into [`IoError::TooLarge`], before the work starts.
 //! 1. **Normal map → unit normals** ([`read_normal_map`]): PNG 8/16-bit, JPEG, TGA, OpenEXR;
 //!    `N = 2v − 1`, renormalized, +Y up (DirectX maps flip green with [`NormalY::Down`]);
 //!    grey+alpha maps reconstruct z. Values are data: decoded linearly whatever the file says.
+//!    Grey texels (encoded length `|2v − 1|` below [`MIN_ENCODED_LENGTH`]) are invalid normals,
+//!    and a map whose mean encoded length is far from 1 gets a warning.
 //! 2. **Power source → level-0 lobes** ([`load_lobes`]): a constant power, or a power,
 //!    roughness or gloss map of the same size ([`PowerSource`], [`read_scalar_map`]), and a
 //!    uniform `ks`, give the `LobeMap` that `mipfit-core` fits.
@@ -16,13 +21,17 @@
 //!    libktx lay it out, with the chain's provenance in `mipfit.*` metadata; per-texel `k` goes
 //!    into a companion `<stem>.k.ktx2`. Writes are atomic ([`write_atomic`]).
 //! 4. **KTX2 → chain** ([`read_chain`], [`decode_chain_ktx2`]), bit for bit, plus a summary
-//!    ([`ktx2_info`]) and mipfit's own structural validator ([`validate_ktx2`]); CI also runs
-//!    KTX-Software's `ktx2check` and the `ktx-parse` reader on written files (`tools/ktx/`).
+//!    ([`ktx2_info`]) and mipfit's own structural validator ([`validate_ktx2`]), whose findings
+//!    are a typed catalogue ([`Problem`], [`ProblemId`]: stable code, area, severity); the byte
+//!    API fails with a [`Ktx2Error`] of a [`Ktx2ErrorKind`]. CI also runs KTX-Software's
+//!    `ktx2check` and the `ktx-parse` reader on written files (`tools/ktx/`). Layout of the code:
+//!    [`ktx2`].
 //! 5. **Chain → previews** ([`write_previews`]): per level, an RGB8 normal image and a 16-bit
 //!    log-scale power image.
 //!
 //! Every error is an [`IoError`] whose `Display` is one line, `<path>: <problem>`, and whose
-//! [`IoError::kind`] maps to the CLI's exit codes (2 = I/O, 3 = invalid input).
+//! [`IoError::kind`] maps to the CLI's exit codes (2 = I/O, 3 = invalid input); no message names
+//! a CLI option (the variants that need one carry it as data).
 //!
 //! # Example
 //! ```
@@ -69,6 +78,6 @@ pub use normal_map::{
     read_normal_map, DecodedNormals, EncodedLength, NormalReadOptions, NormalY,
     MEAN_ENCODED_LENGTH_BAND, MIN_ENCODED_LENGTH,
 };
-pub use probe::{probe_image, probe_ktx2, ImageFileFormat, ImageHeader, Ktx2Header};
 pub use preview::write_previews;
+pub use probe::{probe_image, probe_ktx2, ImageFileFormat, ImageHeader, Ktx2Header};
 pub use scalar_map::{load_lobes, read_scalar_map, MapChannel, PowerSource, ScalarMap};

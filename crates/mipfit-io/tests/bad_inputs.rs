@@ -170,7 +170,10 @@ fn absurd_sizes_are_refused_from_the_header() {
     let header = quickly("probe_image", || probe_image(&png)).unwrap();
     assert_eq!((header.width, header.height), (20000, 20000));
     assert_eq!(header.format, ImageFileFormat::Png);
-    assert_eq!((header.channels, header.bits_per_sample, header.float), (3, 8, false));
+    assert_eq!(
+        (header.channels, header.bits_per_sample, header.float),
+        (3, 8, false)
+    );
     assert_eq!(header.decoded_bytes(), 1_200_000_000);
     assert_eq!(header.file_len, 69);
     let limit = 512 << 20;
@@ -191,13 +194,20 @@ fn absurd_sizes_are_refused_from_the_header() {
             png.display()
         )
     );
-    assert!(!e.to_string().contains("--"), "no CLI flag in library errors");
+    assert!(
+        !e.to_string().contains("--"),
+        "no CLI flag in library errors"
+    );
     // The readers refuse it too, without allocating for 20000x20000.
     let e = quickly("read_normal_map", || {
         read_normal_map(&png, &NormalReadOptions::default())
     })
     .unwrap_err();
-    assert!(e.to_string().contains("truncated PNG: 69 bytes cannot hold a 20000x20000 image"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("truncated PNG: 69 bytes cannot hold a 20000x20000 image"),
+        "{e}"
+    );
 
     let ktx2 = bad_dir().join("huge-chain.ktx2");
     let header = quickly("probe_ktx2", || probe_ktx2(&ktx2)).unwrap();
@@ -209,9 +219,17 @@ fn absurd_sizes_are_refused_from_the_header() {
     assert_eq!(header.texels(), texels);
     assert_eq!(header.decoded_bytes(), 20 * texels);
     assert_eq!(header.describe(), "65536x65536 chain of 17 levels");
-    let e = check_memory(&ktx2, "decoding the chain", header.read_chain_bytes(), 8 << 30)
-        .unwrap_err();
-    assert!(e.to_string().contains("would need 106.7 GiB of memory"), "{e}");
+    let e = check_memory(
+        &ktx2,
+        "decoding the chain",
+        header.read_chain_bytes(),
+        8 << 30,
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("would need 106.7 GiB of memory"),
+        "{e}"
+    );
     quickly("read_chain", || read_chain(&ktx2)).unwrap_err();
 
     // A level count no texture can have is refused without reading the index.
@@ -225,7 +243,10 @@ fn probes_never_panic_on_the_corpus() {
         let path = bad_dir().join(name);
         if let Err(e) = probe_image(&path) {
             let msg = e.to_string();
-            assert!(!msg.contains('\n') && msg.starts_with(&path.display().to_string()), "{msg}");
+            assert!(
+                !msg.contains('\n') && msg.starts_with(&path.display().to_string()),
+                "{msg}"
+            );
         }
     }
     for &(name, _) in CHAINS {
@@ -234,7 +255,10 @@ fn probes_never_panic_on_the_corpus() {
             Ok(h) => assert_eq!(h.levels.len() as u32, h.level_count.max(1), "{name}"),
             Err(e) => {
                 let msg = e.to_string();
-                assert!(!msg.contains('\n') && msg.starts_with(&path.display().to_string()), "{msg}");
+                assert!(
+                    !msg.contains('\n') && msg.starts_with(&path.display().to_string()),
+                    "{msg}"
+                );
             }
         }
     }
@@ -416,8 +440,10 @@ fn huge_png() -> Vec<u8> {
     ihdr.extend(20000u32.to_be_bytes());
     ihdr.extend(20000u32.to_be_bytes());
     ihdr.extend([8, 2, 0, 0, 0]); // 8 bits, RGB, deflate, adaptive filtering, no interlace
-    // zlib: header 78 01, one final stored block of 1 byte (a 0 filter byte), Adler-32 of it.
-    let idat = [0x78, 0x01, 0x01, 0x01, 0x00, 0xFE, 0xFF, 0x00, 0x00, 0x01, 0x00, 0x01];
+                                  // zlib: header 78 01, one final stored block of 1 byte (a 0 filter byte), Adler-32 of it.
+    let idat = [
+        0x78, 0x01, 0x01, 0x01, 0x00, 0xFE, 0xFF, 0x00, 0x00, 0x01, 0x00, 0x01,
+    ];
     let mut png = vec![0x89, b'P', b'N', b'G', 0x0D, 0x0A, 0x1A, 0x0A];
     png.extend(png_chunk(b"IHDR", &ihdr));
     png.extend(png_chunk(b"IDAT", &idat));

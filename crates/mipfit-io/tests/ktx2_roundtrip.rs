@@ -156,8 +156,14 @@ fn per_texel_k_uses_a_companion_file() {
     // A companion of another size: the companion is at fault, and says so.
     let other = encode_k_ktx2(&random_chain(3, 3, 5, |l, t| (l + t) as f32));
     let e = decode_chain_ktx2_with_k(&main, &other).unwrap_err();
-    assert_eq!((e.kind, e.in_companion), (Ktx2ErrorKind::Inconsistent, true));
-    assert!(e.to_string().starts_with("k file: 3x3 with 2 levels"), "{e}");
+    assert_eq!(
+        (e.kind, e.in_companion),
+        (Ktx2ErrorKind::Inconsistent, true)
+    );
+    assert!(
+        e.to_string().starts_with("k file: 3x3 with 2 levels"),
+        "{e}"
+    );
     let e = decode_chain_ktx2_with_k(&main, &other[..100]).unwrap_err();
     assert_eq!((e.kind, e.in_companion), (Ktx2ErrorKind::Truncated, true));
     assert_chains_bit_equal(&chain, &decode_chain_ktx2_with_k(&main, &k).unwrap());
@@ -244,7 +250,11 @@ fn validator_finds_planted_problems() {
 
     let mut trailing = good.clone();
     trailing.extend_from_slice(&[0; 16]);
-    cases.push((trailing, ProblemId::TrailingBytes, "after the end of level 0"));
+    cases.push((
+        trailing,
+        ProblemId::TrailingBytes,
+        "after the end of level 0",
+    ));
 
     let mut type_size = good.clone();
     type_size[16] = 2;
@@ -264,12 +274,20 @@ fn validator_finds_planted_problems() {
     let mut unterminated = good.clone();
     let len = u32_at(&good, kvd_off) as usize; // "KTXorientation\0rd\0" = 18
     unterminated[kvd_off + 4 + len - 1] = b'x';
-    cases.push((unterminated, ProblemId::ValueNotTerminated, "NUL-terminated"));
+    cases.push((
+        unterminated,
+        ProblemId::ValueNotTerminated,
+        "NUL-terminated",
+    ));
 
     let mut misaligned = good.clone();
     let off = u64_at(&good, 80) + 4;
     misaligned[80..88].copy_from_slice(&off.to_le_bytes());
-    cases.push((misaligned, ProblemId::LevelMisaligned, "not a multiple of 16"));
+    cases.push((
+        misaligned,
+        ProblemId::LevelMisaligned,
+        "not a multiple of 16",
+    ));
 
     let mut short = good.clone();
     short.truncate(good.len() - 8);
@@ -288,7 +306,9 @@ fn validator_finds_planted_problems() {
             .unwrap_or_else(|| panic!("{id:?} not found: {problems:?}"));
         assert!(found.message.contains(needle), "{found}");
         assert!(
-            found.to_string().starts_with(&format!("error[{}]: ", id.code())),
+            found
+                .to_string()
+                .starts_with(&format!("error[{}]: ", id.code())),
             "{found}"
         );
         let e = decode_chain_ktx2(bytes).unwrap_err();

@@ -338,7 +338,9 @@ const FIX: NormalReadOptions = NormalReadOptions {
 
 /// True for a "is this a normal map?" warning.
 fn doubts_normal_map(dn: &mipfit_io::DecodedNormals) -> bool {
-    dn.warnings.iter().any(|w| w.ends_with("is this a normal map?"))
+    dn.warnings
+        .iter()
+        .any(|w| w.ends_with("is this a normal map?"))
 }
 
 #[test]
@@ -445,7 +447,12 @@ fn grey_rule_does_not_apply_to_two_channel_or_signed_files() {
     write_exr(&signed, 2, 1, |x, _| [-0.01, 0.0, 0.02 * (x + 1) as f32]);
     let dn = read_normal_map(&signed, &UP).unwrap();
     assert!(dn.encoded_length.is_none() && dn.warnings.is_empty());
-    assert_close(dn.normals[1], unit([-0.01, 0.0, 0.04]), 1e-6, "signed short");
+    assert_close(
+        dn.normals[1],
+        unit([-0.01, 0.0, 0.04]),
+        1e-6,
+        "signed short",
+    );
 }
 
 /// The shared data folder: `MIPFIT_DATA`, else `../shared/data` beside the workspace.
@@ -470,7 +477,8 @@ fn normal_maps(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
             continue;
         }
         let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
-        let image = ["png", "jpg", "jpeg", "tga", "exr"].contains(&ext.to_ascii_lowercase().as_str());
+        let image =
+            ["png", "jpg", "jpeg", "tga", "exr"].contains(&ext.to_ascii_lowercase().as_str());
         let stem = path
             .file_stem()
             .and_then(|s| s.to_str())
@@ -494,7 +502,11 @@ fn every_real_normal_map_is_accepted_without_doubt() {
     }
     let mut maps = Vec::new();
     normal_maps(&root, &mut maps);
-    assert!(maps.len() >= 18, "found only {} normal maps: {maps:?}", maps.len());
+    assert!(
+        maps.len() >= 18,
+        "found only {} normal maps: {maps:?}",
+        maps.len()
+    );
     let (lo, hi) = mipfit_io::MEAN_ENCODED_LENGTH_BAND;
     let mut shortest = (f64::INFINITY, std::path::PathBuf::new());
     let (mut mean_lo, mut mean_hi) = (f64::INFINITY, 0.0f64);

@@ -162,7 +162,10 @@ fn channels_and_auto_warning() {
     let e = read_scalar_map(&grey_rgb, MapChannel::A).unwrap_err();
     assert!(matches!(e, IoError::NoAlphaChannel { .. }), "{e}");
     assert_eq!(e.kind(), mipfit_io::ErrorKind::InvalidInput);
-    assert!(!e.to_string().contains("--"), "no CLI flag in library errors: {e}");
+    assert!(
+        !e.to_string().contains("--"),
+        "no CLI flag in library errors: {e}"
+    );
     // Grey + alpha: Auto/R/G/B = grey, A = alpha.
     let la = dir.path().join("la.png");
     ImageBuffer::from_pixel(1, 1, LumaA([51u8, 204]))

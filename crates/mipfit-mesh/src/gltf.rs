@@ -48,7 +48,11 @@ const MAX_INSTANCES: usize = 1 << 16;
 /// non-triangle primitives or unsupported required extensions; [`IoError::Decode`] for invalid
 /// JSON/GLB, short buffers, accessors of the wrong type or out of range (larger than their
 /// buffer view), and bad indices; [`IoError::TooLarge`] when the estimate exceeds `limits`.
-pub(crate) fn parse_gltf(bytes: &[u8], path: &Path, limits: &MeshLimits) -> Result<RawMesh, IoError> {
+pub(crate) fn parse_gltf(
+    bytes: &[u8],
+    path: &Path,
+    limits: &MeshLimits,
+) -> Result<RawMesh, IoError> {
     let (document, blob) = parse_document(bytes, path)?;
     let instances = mesh_instances(&document, path)?;
     check_budget(&document, &instances, bytes.len() as u64, path, limits)?;
@@ -571,32 +575,33 @@ fn check_accessor(
 fn check_bounds(accessor: &Accessor, name: &str, path: &Path, at: &str) -> Result<(), IoError> {
     let size = accessor.size() as u64;
     // `count` elements of `element` bytes, `stride` apart, from `offset` of `view`.
-    let fits = |view: &::gltf::buffer::View, offset: usize, count: usize, element: u64, what: &str| {
-        let stride = view.stride().map_or(element, |s| s as u64);
-        let end = (count as u64 - 1)
-            .checked_mul(stride)
-            .and_then(|x| x.checked_add(offset as u64))
-            .and_then(|x| x.checked_add(element));
-        let length = view.length() as u64;
-        if end.is_none_or(|end| end > length) {
-            let needs = end.map_or("more than 2^64".to_string(), |e| e.to_string());
-            let message = format!(
-                "{at}: {name} {what} declares {count} elements ({needs} bytes of its buffer \
+    let fits =
+        |view: &::gltf::buffer::View, offset: usize, count: usize, element: u64, what: &str| {
+            let stride = view.stride().map_or(element, |s| s as u64);
+            let end = (count as u64 - 1)
+                .checked_mul(stride)
+                .and_then(|x| x.checked_add(offset as u64))
+                .and_then(|x| x.checked_add(element));
+            let length = view.length() as u64;
+            if end.is_none_or(|end| end > length) {
+                let needs = end.map_or("more than 2^64".to_string(), |e| e.to_string());
+                let message = format!(
+                    "{at}: {name} {what} declares {count} elements ({needs} bytes of its buffer \
                  view) but the view has {length} bytes"
-            );
-            return Err(decode_error(path, message));
-        }
-        let view_end = (view.offset() as u64).checked_add(length);
-        let buffer = view.buffer().length() as u64;
-        if view_end.is_none_or(|e| e > buffer) {
-            let message = format!(
-                "{at}: {name} buffer view {} runs past its buffer ({buffer} bytes)",
-                view.index()
-            );
-            return Err(decode_error(path, message));
-        }
-        Ok(())
-    };
+                );
+                return Err(decode_error(path, message));
+            }
+            let view_end = (view.offset() as u64).checked_add(length);
+            let buffer = view.buffer().length() as u64;
+            if view_end.is_none_or(|e| e > buffer) {
+                let message = format!(
+                    "{at}: {name} buffer view {} runs past its buffer ({buffer} bytes)",
+                    view.index()
+                );
+                return Err(decode_error(path, message));
+            }
+            Ok(())
+        };
     if let Some(view) = accessor.view() {
         fits(&view, accessor.offset(), accessor.count(), size, "accessor")?;
     }
@@ -611,9 +616,21 @@ fn check_bounds(accessor: &Accessor, name: &str, path: &Path, at: &str) -> Resul
         }
         let indices = sparse.indices();
         let index_size = indices.index_type().size() as u64;
-        fits(&indices.view(), indices.offset(), sparse.count(), index_size, "sparse indices")?;
+        fits(
+            &indices.view(),
+            indices.offset(),
+            sparse.count(),
+            index_size,
+            "sparse indices",
+        )?;
         let values = sparse.values();
-        fits(&values.view(), values.offset(), sparse.count(), size, "sparse values")?;
+        fits(
+            &values.view(),
+            values.offset(),
+            sparse.count(),
+            size,
+            "sparse values",
+        )?;
     }
     Ok(())
 }

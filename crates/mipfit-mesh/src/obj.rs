@@ -25,7 +25,11 @@ use super::{decode_error, RawMesh};
 /// [`IoError::Decode`] for what `tobj` refuses (malformed numbers or faces, indices out of
 /// range), naming `path`; [`IoError::TooLarge`] when the estimate from the counted lines (see
 /// [`crate::limits`]) exceeds `limits`.
-pub(crate) fn parse_obj(bytes: &[u8], path: &Path, limits: &MeshLimits) -> Result<RawMesh, IoError> {
+pub(crate) fn parse_obj(
+    bytes: &[u8],
+    path: &Path,
+    limits: &MeshLimits,
+) -> Result<RawMesh, IoError> {
     let counts = scan(bytes, path)?;
     let needed = (bytes.len() as u64)
         .saturating_add(12 * (counts.v + counts.vn) + 8 * counts.vt)

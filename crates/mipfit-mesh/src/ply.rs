@@ -44,7 +44,11 @@ const UV_NAMES: [(&str, &str); 4] = [
 /// [`IoError::Decode`] for a malformed or truncated file (also a header declaring more elements
 /// than the file holds), a missing `vertex` element or `x y z` property, or a negative or
 /// out-of-range face index; [`IoError::TooLarge`] when the estimate exceeds `limits`.
-pub(crate) fn parse_ply(bytes: &[u8], path: &Path, limits: &MeshLimits) -> Result<RawMesh, IoError> {
+pub(crate) fn parse_ply(
+    bytes: &[u8],
+    path: &Path,
+    limits: &MeshLimits,
+) -> Result<RawMesh, IoError> {
     check_header(bytes, path, limits)?;
     let parser = Parser::<DefaultElement>::new();
     let ply = parser
@@ -127,7 +131,9 @@ fn check_header(bytes: &[u8], path: &Path, limits: &MeshLimits) -> Result<(), Io
     let needed = (bytes.len() as u64)
         .saturating_add(u64::try_from(parsed).unwrap_or(u64::MAX))
         .saturating_add(limits::mesh_bytes(count("vertex"), count("face")));
-    limits::check(path, limits, needed, || format!("loading {} elements", declared()))
+    limits::check(path, limits, needed, || {
+        format!("loading {} elements", declared())
+    })
 }
 
 /// Where the payload starts: after the line `end_header` (its `\n`), if there is one.
@@ -240,7 +246,8 @@ mod tests {
         let e = parse_ply(cut.as_bytes(), Path::new("cut.ply"), &LIMITS).unwrap_err();
         assert!(matches!(e, IoError::Decode { .. }), "{e}");
         assert!(
-            e.to_string().contains("truncated PLY: the header declares 4 vertex, 2 face elements"),
+            e.to_string()
+                .contains("truncated PLY: the header declares 4 vertex, 2 face elements"),
             "{e}"
         );
         let huge = QUAD.replace("element vertex 4", "element vertex 4000000000");
@@ -250,7 +257,10 @@ mod tests {
         let small = MeshLimits { max_bytes: 1000 };
         let e = parse_ply(QUAD.as_bytes(), Path::new("quad.ply"), &small).unwrap_err();
         assert!(matches!(e, IoError::TooLarge { .. }), "{e}");
-        assert!(e.to_string().contains("loading 4 vertex, 2 face elements"), "{e}");
+        assert!(
+            e.to_string().contains("loading 4 vertex, 2 face elements"),
+            "{e}"
+        );
     }
 
     #[test]

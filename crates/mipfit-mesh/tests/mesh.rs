@@ -307,7 +307,10 @@ fn bunny_ply_needs_a_projection() {
         return;
     };
     let e = load_mesh(&path, None).unwrap_err();
-    assert!(matches!(e, IoError::MissingUvs { with_uvs: None, .. }), "{e}");
+    assert!(
+        matches!(e, IoError::MissingUvs { with_uvs: None, .. }),
+        "{e}"
+    );
     assert_eq!(e.kind(), ErrorKind::InvalidInput);
     let msg = e.to_string();
     assert!(
@@ -680,7 +683,8 @@ fn quickly<T>(what: &str, f: impl FnOnce() -> T) -> T {
 #[test]
 fn absurd_declared_counts_are_refused_before_allocation() {
     // mipfit-io's corpus: a 190-byte binary PLY declaring four billion vertices.
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../mipfit-io/tests/bad/huge-vertex-count.ply");
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../mipfit-io/tests/bad/huge-vertex-count.ply");
     let e = quickly("huge PLY", || load_mesh(&path, None)).unwrap_err();
     assert!(matches!(e, IoError::Decode { .. }), "{e}");
     assert!(
@@ -693,8 +697,14 @@ fn absurd_declared_counts_are_refused_before_allocation() {
     // The sparse glTF accessor: no buffer bounds its count, the budget does.
     let sparse = here("bad_meshes/sparse_huge_count.gltf");
     let e = quickly("sparse glTF", || load_mesh(&sparse, None)).unwrap_err();
-    assert!(e.to_string().contains("would need 417.2 GiB of memory"), "{e}");
-    assert!(e.to_string().contains("more than the limit of 4.0 GiB"), "{e}");
+    assert!(
+        e.to_string().contains("would need 417.2 GiB of memory"),
+        "{e}"
+    );
+    assert!(
+        e.to_string().contains("more than the limit of 4.0 GiB"),
+        "{e}"
+    );
 }
 
 /// The estimate of loading `path`, from the `TooLarge` error of a budget that only the file
@@ -715,7 +725,10 @@ fn estimate(path: &Path, uv: Option<UvProjection>) -> u64 {
 #[test]
 fn real_meshes_fit_the_default_budget_and_a_small_one_refuses_them() {
     let cases = [
-        ("stanford-bunny/bun_zipper.ply", Some(UvProjection::Cylindrical)),
+        (
+            "stanford-bunny/bun_zipper.ply",
+            Some(UvProjection::Cylindrical),
+        ),
         ("gltf-sample-models/Lantern/glTF/Lantern.gltf", None),
         ("keenan-crane-spot/spot_triangulated.obj", None),
     ];
@@ -725,8 +738,14 @@ fn real_meshes_fit_the_default_budget_and_a_small_one_refuses_them() {
         };
         let needed = estimate(&path, uv);
         let file = std::fs::metadata(&path).unwrap().len();
-        println!("{rel}: estimate {needed} bytes ({:.1} MiB), file {file}", needed as f64 / 1048576.0);
-        assert!(needed > file && needed < MeshLimits::DEFAULT_MAX_BYTES / 64, "{rel}: {needed}");
+        println!(
+            "{rel}: estimate {needed} bytes ({:.1} MiB), file {file}",
+            needed as f64 / 1048576.0
+        );
+        assert!(
+            needed > file && needed < MeshLimits::DEFAULT_MAX_BYTES / 64,
+            "{rel}: {needed}"
+        );
         // Just enough loads; one byte less is refused, naming what was counted.
         let options = |max_bytes| LoadOptions {
             uv,
@@ -736,6 +755,9 @@ fn real_meshes_fit_the_default_budget_and_a_small_one_refuses_them() {
         let e = load_mesh_report_with(&path, &options(needed - 1)).unwrap_err();
         assert!(matches!(e, IoError::TooLarge { .. }), "{e}");
         assert!(e.to_string().contains("loading "), "{e}");
-        assert!(!e.to_string().contains("--"), "no CLI flag in library errors: {e}");
+        assert!(
+            !e.to_string().contains("--"),
+            "no CLI flag in library errors: {e}"
+        );
     }
 }

@@ -25,7 +25,9 @@ use super::info::{ktx2_info, Ktx2Info, Ktx2LevelInfo};
 use super::problem::Area;
 use super::validate::validate_ktx2;
 use super::write::k_companion_path;
-use super::{get, KS_PER_TEXEL, RESERVED_KEYS, VK_FORMAT_R32G32B32A32_SFLOAT, VK_FORMAT_R32_SFLOAT};
+use super::{
+    get, KS_PER_TEXEL, RESERVED_KEYS, VK_FORMAT_R32G32B32A32_SFLOAT, VK_FORMAT_R32_SFLOAT,
+};
 use crate::decode::read_bytes;
 use crate::error::IoError;
 
@@ -173,7 +175,7 @@ fn decode_chain(bytes: &[u8], k_bytes: Option<&[u8]>) -> Result<ParamChain, Ktx2
 
     if uniform_k.is_none() {
         let k_bytes = k_bytes.ok_or_else(needs_companion)?;
-        apply_k(&mut levels, &info, k_bytes).map_err(Ktx2Error::in_companion)?;
+        apply_k(&mut levels, &info, k_bytes).map_err(Ktx2Error::at_companion)?;
     }
     Ok(ParamChain {
         levels,
@@ -207,7 +209,12 @@ fn apply_k(levels: &mut [LobeMap], main: &Ktx2Info, k_bytes: &[u8]) -> Result<()
                 let w = lv.width as usize;
                 return Err(Ktx2Error::new(
                     Ktx2ErrorKind::InvalidValue,
-                    format!("level {} texel ({}, {}): k is not finite", lv.level, t % w, t / w),
+                    format!(
+                        "level {} texel ({}, {}): k is not finite",
+                        lv.level,
+                        t % w,
+                        t / w
+                    ),
                 ));
             }
             lobe.k = k;

@@ -76,7 +76,7 @@ impl Ktx2Error {
         }
     }
 
-    pub(crate) fn in_companion(self) -> Self {
+    pub(crate) fn at_companion(self) -> Self {
         Ktx2Error {
             in_companion: true,
             ..self
@@ -107,9 +107,14 @@ mod tests {
     fn display_prefixes_and_io_mapping() {
         let e = Ktx2Error::new(Ktx2ErrorKind::Unsupported, "vkFormat 97, expected 109");
         assert_eq!(e.to_string(), "unsupported: vkFormat 97, expected 109");
-        let io = e.clone().into_io(Path::new("a.ktx2"), Path::new("a.k.ktx2"));
-        assert_eq!(io.to_string(), "a.ktx2: unsupported: vkFormat 97, expected 109");
-        let e = Ktx2Error::from_problem(ProblemId::LevelPastEnd, "level 0: ...").in_companion();
+        let io = e
+            .clone()
+            .into_io(Path::new("a.ktx2"), Path::new("a.k.ktx2"));
+        assert_eq!(
+            io.to_string(),
+            "a.ktx2: unsupported: vkFormat 97, expected 109"
+        );
+        let e = Ktx2Error::from_problem(ProblemId::LevelPastEnd, "level 0: ...").at_companion();
         assert_eq!(e.kind, Ktx2ErrorKind::Truncated);
         assert_eq!(e.to_string(), "k file: level 0: ...");
         let io = e.into_io(Path::new("a.ktx2"), Path::new("a.k.ktx2"));

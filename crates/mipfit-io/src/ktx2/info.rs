@@ -61,7 +61,7 @@ pub struct DfdBasicInfo {
     pub samples: Vec<DfdSampleInfo>,
 }
 
-/// What a KTX2 file says about itself, unjudged (see [`validate_ktx2`] for the judging).
+/// What a KTX2 file says about itself, unjudged (see [`super::validate_ktx2`] for the judging).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Ktx2Info {
     pub file_len: u64,
@@ -302,4 +302,3 @@ pub(super) fn parse_kvd(kvd: &[u8]) -> (Vec<KeyValue<'_>>, Vec<Problem>) {
     }
     (entries, problems)
 }
-

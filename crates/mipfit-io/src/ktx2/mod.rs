@@ -6,7 +6,7 @@
 //! issues with stable numeric ids and a severity, `tools/ktx/validation_messages.h`).
 //!
 //! One job per file:
-//! - [`write`]: chain → bytes, exactly as libktx lays them out ([`encode_chain_ktx2`],
+//! - [`mod@write`]: chain → bytes, exactly as libktx lays them out ([`encode_chain_ktx2`],
 //!   [`write_chain`]; the per-texel `k` companion [`encode_k_ktx2`], [`k_companion_path`]);
 //! - [`info`]: bytes → [`Ktx2Info`] (header, level index, basic DFD block, key/value pairs),
 //!   unjudged;

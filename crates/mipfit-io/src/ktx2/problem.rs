@@ -269,7 +269,10 @@ mod tests {
 
     #[test]
     fn display_shows_severity_and_code() {
-        let p = Problem::new(ProblemId::TypeSizeMismatch, "typeSize is 3, vkFormat 109 needs 4");
+        let p = Problem::new(
+            ProblemId::TypeSizeMismatch,
+            "typeSize is 3, vkFormat 109 needs 4",
+        );
         assert_eq!(
             p.to_string(),
             "error[105]: typeSize is 3, vkFormat 109 needs 4"

@@ -77,19 +77,31 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<Problem> {
         VK_FORMAT_R32G32B32A32_SFLOAT | VK_FORMAT_R32_SFLOAT
     );
     if ours && info.type_size != 4 {
-        p.push(Problem::new(ProblemId::TypeSizeMismatch, format!(
-            "typeSize is {}, vkFormat {} needs 4",
-            info.type_size, info.vk_format
-        )));
+        p.push(Problem::new(
+            ProblemId::TypeSizeMismatch,
+            format!(
+                "typeSize is {}, vkFormat {} needs 4",
+                info.type_size, info.vk_format
+            ),
+        ));
     }
     if info.pixel_depth > 0 && info.pixel_height == 0 {
-        p.push(Problem::new(ProblemId::DepthWithoutHeight, "pixelDepth > 0 but pixelHeight is 0"));
+        p.push(Problem::new(
+            ProblemId::DepthWithoutHeight,
+            "pixelDepth > 0 but pixelHeight is 0",
+        ));
     }
     match info.face_count {
         1 => {}
         6 if info.pixel_width == info.pixel_height && info.pixel_depth == 0 => {}
-        6 => p.push(Problem::new(ProblemId::CubeNotSquare, "faceCount 6 but the faces are not square 2-D images")),
-        n => p.push(Problem::new(ProblemId::InvalidFaceCount, format!("faceCount is {n}, must be 1 or 6"))),
+        6 => p.push(Problem::new(
+            ProblemId::CubeNotSquare,
+            "faceCount 6 but the faces are not square 2-D images",
+        )),
+        n => p.push(Problem::new(
+            ProblemId::InvalidFaceCount,
+            format!("faceCount is {n}, must be 1 or 6"),
+        )),
     }
     let max_dim = info
         .pixel_width
@@ -101,10 +113,13 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<Problem> {
         32 - max_dim.leading_zeros()
     };
     if info.level_count > full {
-        p.push(Problem::new(ProblemId::TooManyLevels, format!(
-            "levelCount is {}, a {}x{}x{} texture has at most {full} levels",
-            info.level_count, info.pixel_width, info.pixel_height, info.pixel_depth
-        )));
+        p.push(Problem::new(
+            ProblemId::TooManyLevels,
+            format!(
+                "levelCount is {}, a {}x{}x{} texture has at most {full} levels",
+                info.level_count, info.pixel_width, info.pixel_height, info.pixel_depth
+            ),
+        ));
     }
     match info.supercompression_scheme {
         0..=3 => {}
@@ -124,22 +139,32 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<Problem> {
     let dfd_len = info.dfd_byte_length as u64;
     let mut dfd_ok = false;
     if dfd_off != index_end {
-        p.push(Problem::new(ProblemId::DfdOffset, format!(
-            "dfdByteOffset is {dfd_off}, the DFD must follow the level index at {index_end}"
-        )));
+        p.push(Problem::new(
+            ProblemId::DfdOffset,
+            format!(
+                "dfdByteOffset is {dfd_off}, the DFD must follow the level index at {index_end}"
+            ),
+        ));
     }
     if !dfd_off.is_multiple_of(4) {
-        p.push(Problem::new(ProblemId::DfdMisaligned, format!("dfdByteOffset {dfd_off} is not a multiple of 4")));
+        p.push(Problem::new(
+            ProblemId::DfdMisaligned,
+            format!("dfdByteOffset {dfd_off} is not a multiple of 4"),
+        ));
     }
     match get(bytes, dfd_off, dfd_len) {
-        None => p.push(Problem::new(ProblemId::DfdPastEnd, format!(
+        None => p.push(Problem::new(
+            ProblemId::DfdPastEnd,
+            format!(
             "DFD ({dfd_len} bytes at {dfd_off}) runs past the end of the file ({file_len} bytes)"
-        ))),
+        ),
+        )),
         Some(dfd) if dfd_len < 4 + 24 => {
             let _ = dfd;
-            p.push(Problem::new(ProblemId::DfdTooShort, format!(
-                "dfdByteLength is {dfd_len}, too short for a basic DFD block"
-            )));
+            p.push(Problem::new(
+                ProblemId::DfdTooShort,
+                format!("dfdByteLength is {dfd_len}, too short for a basic DFD block"),
+            ));
         }
         Some(dfd) => {
             let before = p.len();
@@ -147,10 +172,13 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<Problem> {
             if ours {
                 let format = Format::new(info.vk_format).expect("109 and 100 are formats");
                 if dfd != dfd_bytes(format).0.as_slice() {
-                    p.push(Problem::new(ProblemId::DfdNotLibktx, format!(
-                        "DFD differs from the one libktx writes for vkFormat {}",
-                        info.vk_format
-                    )));
+                    p.push(Problem::new(
+                        ProblemId::DfdNotLibktx,
+                        format!(
+                            "DFD differs from the one libktx writes for vkFormat {}",
+                            info.vk_format
+                        ),
+                    ));
                 }
             }
             dfd_ok = p.len() == before;
@@ -163,9 +191,10 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<Problem> {
     let mut meta_end = dfd_off.saturating_add(dfd_len);
     if kvd_len == 0 {
         if kvd_off != 0 {
-            p.push(Problem::new(ProblemId::KvdOffsetWithoutLength, format!(
-                "kvdByteLength is 0 but kvdByteOffset is {kvd_off} (must be 0)"
-            )));
+            p.push(Problem::new(
+                ProblemId::KvdOffsetWithoutLength,
+                format!("kvdByteLength is 0 but kvdByteOffset is {kvd_off} (must be 0)"),
+            ));
         }
         p.push(Problem::new(
             ProblemId::WriterMissing,
@@ -173,19 +202,28 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<Problem> {
         ));
     } else {
         if kvd_off != dfd_off.saturating_add(dfd_len) {
-            p.push(Problem::new(ProblemId::KvdOffset, format!(
-                "kvdByteOffset is {kvd_off}, key/value data must follow the DFD at {}",
-                dfd_off.saturating_add(dfd_len)
-            )));
+            p.push(Problem::new(
+                ProblemId::KvdOffset,
+                format!(
+                    "kvdByteOffset is {kvd_off}, key/value data must follow the DFD at {}",
+                    dfd_off.saturating_add(dfd_len)
+                ),
+            ));
         }
         if !kvd_off.is_multiple_of(4) {
-            p.push(Problem::new(ProblemId::KvdMisaligned, format!("kvdByteOffset {kvd_off} is not a multiple of 4")));
+            p.push(Problem::new(
+                ProblemId::KvdMisaligned,
+                format!("kvdByteOffset {kvd_off} is not a multiple of 4"),
+            ));
         }
         match get(bytes, kvd_off, kvd_len) {
-            None => p.push(Problem::new(ProblemId::KvdPastEnd, format!(
-                "key/value data ({kvd_len} bytes at {kvd_off}) runs past the end of the file \
+            None => p.push(Problem::new(
+                ProblemId::KvdPastEnd,
+                format!(
+                    "key/value data ({kvd_len} bytes at {kvd_off}) runs past the end of the file \
                  ({file_len} bytes)"
-            ))),
+                ),
+            )),
             Some(kvd) => check_kvd(kvd, &mut p),
         }
         meta_end = kvd_off.saturating_add(kvd_len);
@@ -196,16 +234,23 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<Problem> {
     let sgd_len = info.sgd_byte_length;
     if info.supercompression_scheme != 1 {
         if sgd_len != 0 || sgd_off != 0 {
-            p.push(Problem::new(ProblemId::SgdNotApplicable, format!(
-                "sgdByteOffset/Length are {sgd_off}/{sgd_len}, must be 0 without BasisLZ"
-            )));
+            p.push(Problem::new(
+                ProblemId::SgdNotApplicable,
+                format!("sgdByteOffset/Length are {sgd_off}/{sgd_len}, must be 0 without BasisLZ"),
+            ));
         }
     } else if sgd_len > 0 {
         if sgd_off % 8 != 0 {
-            p.push(Problem::new(ProblemId::SgdMisaligned, format!("sgdByteOffset {sgd_off} is not a multiple of 8")));
+            p.push(Problem::new(
+                ProblemId::SgdMisaligned,
+                format!("sgdByteOffset {sgd_off} is not a multiple of 8"),
+            ));
         }
         if get(bytes, sgd_off, sgd_len).is_none() {
-            p.push(Problem::new(ProblemId::SgdPastEnd, "supercompression global data runs past the end of the file"));
+            p.push(Problem::new(
+                ProblemId::SgdPastEnd,
+                "supercompression global data runs past the end of the file",
+            ));
         }
         meta_end = meta_end.max(sgd_off.saturating_add(sgd_len));
     }
@@ -228,31 +273,43 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<Problem> {
         let l = lv.level;
         let end = lv.byte_offset.checked_add(lv.byte_length);
         if end.is_none_or(|e| e > file_len) {
-            p.push(Problem::new(ProblemId::LevelPastEnd, format!(
+            p.push(Problem::new(
+                ProblemId::LevelPastEnd,
+                format!(
                 "level {l}: data ({} bytes at {}) runs past the end of the file ({file_len} bytes)",
                 lv.byte_length, lv.byte_offset
-            )));
+            ),
+            ));
             all_in_file = false;
         }
         if lv.byte_offset % align != 0 {
-            p.push(Problem::new(ProblemId::LevelMisaligned, format!(
-                "level {l}: byteOffset {} is not a multiple of {align}",
-                lv.byte_offset
-            )));
+            p.push(Problem::new(
+                ProblemId::LevelMisaligned,
+                format!(
+                    "level {l}: byteOffset {} is not a multiple of {align}",
+                    lv.byte_offset
+                ),
+            ));
         }
         if lv.byte_offset < meta_end {
-            p.push(Problem::new(ProblemId::LevelOverlapsMetadata, format!(
-                "level {l}: byteOffset {} overlaps the metadata (which ends at {meta_end})",
-                lv.byte_offset
-            )));
+            p.push(Problem::new(
+                ProblemId::LevelOverlapsMetadata,
+                format!(
+                    "level {l}: byteOffset {} overlaps the metadata (which ends at {meta_end})",
+                    lv.byte_offset
+                ),
+            ));
         }
         if uncompressed {
             if lv.uncompressed_byte_length != lv.byte_length {
-                p.push(Problem::new(ProblemId::UncompressedLengthMismatch, format!(
-                    "level {l}: uncompressedByteLength {} differs from byteLength {} without \
+                p.push(Problem::new(
+                    ProblemId::UncompressedLengthMismatch,
+                    format!(
+                        "level {l}: uncompressedByteLength {} differs from byteLength {} without \
                      supercompression",
-                    lv.uncompressed_byte_length, lv.byte_length
-                )));
+                        lv.uncompressed_byte_length, lv.byte_length
+                    ),
+                ));
             }
             if let Some(t) = texel {
                 // Six factors of up to 32 bits each can exceed even u128: multiply checked
@@ -272,7 +329,9 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<Problem> {
                         Some(n) => n.to_string(),
                         None => "more than 2^64 bytes".to_string(),
                     };
-                    p.push(Problem::new(ProblemId::LevelByteLength, format!(
+                    p.push(Problem::new(
+                        ProblemId::LevelByteLength,
+                        format!(
                         "level {l}: byteLength {} but a {}x{}x{} level of {} layers and {} faces \
                          needs {needs}",
                         lv.byte_length,
@@ -281,7 +340,8 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<Problem> {
                         lv.depth.max(1),
                         info.layer_count.max(1),
                         info.face_count
-                    )));
+                    ),
+                    ));
                 }
             }
         }
@@ -295,39 +355,51 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<Problem> {
             let (big, small) = (&info.levels[i], &info.levels[i + 1]);
             let small_end = small.byte_offset + small.byte_length;
             if small_end > big.byte_offset {
-                p.push(Problem::new(ProblemId::LevelOrder, format!(
-                    "levels {} and {}: level data must be stored smallest level first without \
+                p.push(Problem::new(
+                    ProblemId::LevelOrder,
+                    format!(
+                        "levels {} and {}: level data must be stored smallest level first without \
                      overlap (level {} ends at {small_end}, level {} starts at {})",
-                    i + 1,
-                    i,
-                    i + 1,
-                    i,
-                    big.byte_offset
-                )));
+                        i + 1,
+                        i,
+                        i + 1,
+                        i,
+                        big.byte_offset
+                    ),
+                ));
             } else if big.byte_offset - small_end >= align.max(1) {
-                p.push(Problem::new(ProblemId::LevelPadding, format!(
-                    "levels {} and {}: {} bytes of padding between them, more than alignment \
+                p.push(Problem::new(
+                    ProblemId::LevelPadding,
+                    format!(
+                        "levels {} and {}: {} bytes of padding between them, more than alignment \
                      {align} needs",
-                    i + 1,
-                    i,
-                    big.byte_offset - small_end
-                )));
+                        i + 1,
+                        i,
+                        big.byte_offset - small_end
+                    ),
+                ));
             }
         }
         if let Some(smallest) = info.levels.last() {
             let first_start = align_up(meta_end, align.max(1));
             if smallest.byte_offset > first_start {
-                p.push(Problem::new(ProblemId::FirstLevelOffset, format!(
-                    "level {}: the smallest level should start at {first_start}, right after \
+                p.push(Problem::new(
+                    ProblemId::FirstLevelOffset,
+                    format!(
+                        "level {}: the smallest level should start at {first_start}, right after \
                      the metadata, not at {}",
-                    smallest.level, smallest.byte_offset
-                )));
+                        smallest.level, smallest.byte_offset
+                    ),
+                ));
             }
         }
         let last = &info.levels[0];
         let end = last.byte_offset + last.byte_length;
         if end < file_len {
-            p.push(Problem::new(ProblemId::TrailingBytes, format!("{} bytes after the end of level 0", file_len - end)));
+            p.push(Problem::new(
+                ProblemId::TrailingBytes,
+                format!("{} bytes after the end of level 0", file_len - end),
+            ));
         }
     }
     check_mipfit(&info, &mut p);
@@ -372,39 +444,53 @@ fn check_mipfit(info: &Ktx2Info, p: &mut Vec<Problem>) {
 fn check_dfd(dfd: &[u8], p: &mut Vec<Problem>) {
     let total = u32_at(dfd, 0).unwrap_or(0) as u64;
     if total != dfd.len() as u64 {
-        p.push(Problem::new(ProblemId::DfdTotalSize, format!(
-            "DFD total size field is {total}, dfdByteLength is {}",
-            dfd.len()
-        )));
+        p.push(Problem::new(
+            ProblemId::DfdTotalSize,
+            format!(
+                "DFD total size field is {total}, dfdByteLength is {}",
+                dfd.len()
+            ),
+        ));
     }
     let mut off = 4u64;
     let mut blocks = 0;
     while off < dfd.len() as u64 {
         let Some(first) = u32_at(dfd, off) else {
-            p.push(Problem::new(ProblemId::DfdBlockTruncated, format!("DFD block at byte {off} is truncated")));
+            p.push(Problem::new(
+                ProblemId::DfdBlockTruncated,
+                format!("DFD block at byte {off} is truncated"),
+            ));
             return;
         };
         let Some(size_bytes) = get(dfd, off + 6, 2) else {
-            p.push(Problem::new(ProblemId::DfdBlockTruncated, format!("DFD block at byte {off} is truncated")));
+            p.push(Problem::new(
+                ProblemId::DfdBlockTruncated,
+                format!("DFD block at byte {off} is truncated"),
+            ));
             return;
         };
         let size = u16::from_le_bytes([size_bytes[0], size_bytes[1]]) as u64;
         if size < 8 || get(dfd, off, size).is_none() {
-            p.push(Problem::new(ProblemId::DfdBlockSize, format!(
-                "DFD block at byte {off} has size {size}, which does not fit"
-            )));
+            p.push(Problem::new(
+                ProblemId::DfdBlockSize,
+                format!("DFD block at byte {off} has size {size}, which does not fit"),
+            ));
             return;
         }
         if first == 0 && (size < 24 || !(size - 24).is_multiple_of(16)) {
-            p.push(Problem::new(ProblemId::BasicBlockSize, format!(
-                "basic DFD block has size {size}, must be 24 + 16 x number of samples"
-            )));
+            p.push(Problem::new(
+                ProblemId::BasicBlockSize,
+                format!("basic DFD block has size {size}, must be 24 + 16 x number of samples"),
+            ));
         }
         blocks += 1;
         off += size;
     }
     if blocks == 0 {
-        p.push(Problem::new(ProblemId::DfdNoBlock, "DFD has no descriptor block"));
+        p.push(Problem::new(
+            ProblemId::DfdNoBlock,
+            "DFD has no descriptor block",
+        ));
     }
 }
 
@@ -420,21 +506,27 @@ fn check_kvd(kvd: &[u8], p: &mut Vec<Problem>) {
     }
     for pair in entries.windows(2) {
         if pair[0].0 >= pair[1].0 {
-            p.push(Problem::new(ProblemId::KeysNotSorted, format!(
-                "key/value data: keys not sorted and unique: '{}' before '{}'",
-                String::from_utf8_lossy(pair[0].0),
-                String::from_utf8_lossy(pair[1].0)
-            )));
+            p.push(Problem::new(
+                ProblemId::KeysNotSorted,
+                format!(
+                    "key/value data: keys not sorted and unique: '{}' before '{}'",
+                    String::from_utf8_lossy(pair[0].0),
+                    String::from_utf8_lossy(pair[1].0)
+                ),
+            ));
         }
     }
     for (key, value) in &entries {
         let text_key =
             key.starts_with(b"KTX") || key.starts_with(b"ktx") || key.starts_with(b"mipfit.");
         if text_key && value.last() != Some(&0) {
-            p.push(Problem::new(ProblemId::ValueNotTerminated, format!(
-                "key/value data: value of '{}' is not NUL-terminated",
-                String::from_utf8_lossy(key)
-            )));
+            p.push(Problem::new(
+                ProblemId::ValueNotTerminated,
+                format!(
+                    "key/value data: value of '{}' is not NUL-terminated",
+                    String::from_utf8_lossy(key)
+                ),
+            ));
         }
         if *key == b"KTXorientation" {
             let v = value.strip_suffix(&[0]).unwrap_or(value);
@@ -445,12 +537,14 @@ fn check_kvd(kvd: &[u8], p: &mut Vec<Problem>) {
                     .zip(v)
                     .all(|(allowed, c)| allowed.contains(c));
             if !ok {
-                p.push(Problem::new(ProblemId::OrientationInvalid, format!(
-                    "KTXorientation is '{}', expected e.g. 'rd'",
-                    String::from_utf8_lossy(v)
-                )));
+                p.push(Problem::new(
+                    ProblemId::OrientationInvalid,
+                    format!(
+                        "KTXorientation is '{}', expected e.g. 'rd'",
+                        String::from_utf8_lossy(v)
+                    ),
+                ));
             }
         }
     }
 }
-
