@@ -24,21 +24,8 @@ fn main() {
         }
     }
     if !only.is_empty() {
-        for r in &rows {
-            for (i, l) in r.levels.iter().enumerate() {
-                println!(
-                    "{} L{} fit {:.4e} lin {:.4e} tok {:.4e} vmf {:.4e}  ÷tok {:.3} ÷vmf {:.3}",
-                    r.name,
-                    i + 1,
-                    l[0],
-                    l[1],
-                    l[2],
-                    l[3],
-                    l[0] / l[2],
-                    l[0] / l[3]
-                );
-            }
-        }
+        // The rows asked for, as Markdown (nothing is written).
+        print!("{}", to_markdown(&rows));
         return;
     }
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");

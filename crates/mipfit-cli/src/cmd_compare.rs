@@ -2,20 +2,24 @@
 //! scored against the reference, written as a side-by-side image, an animated GIF, a metrics
 //! JSON and a self-contained HTML report.
 
+use crate::args::OutputArgs;
 use crate::exit::Fail;
 use crate::output::print;
 use crate::progress::{frame_bar, note};
 use crate::scene_args::SceneArgs;
+use crate::Context;
 use clap::Args;
 use mipfit_core::Named;
 use mipfit_render::level::LevelRule;
 use mipfit_render::render::{render, Mode, RenderOptions, Scene};
+use mipfit_render::setup::{MaterialSource, MeshSource, SceneSetup, View};
 use mipfit_report::compare::{
     dolly, run_comparison, write_comparison, CameraPath, Comparison, Variant,
 };
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 #[derive(Args, Debug)]
+#[command(mut_arg("output", |a| a.help("Output directory (created): side-by-side.png, sequence.gif or .apng, metrics.json, report.html").value_name("DIR")))]
 pub struct CompareArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
@@ -37,15 +41,11 @@ pub struct CompareArgs {
     /// Also run tsl with the feedback level rule (beside the patent's bound).
     #[arg(long)]
     pub with_feedback: bool,
-    /// Output directory (created; its report files are replaced).
-    #[arg(short, long, value_name = "DIR")]
-    pub output: PathBuf,
+    #[command(flatten)]
+    pub out: OutputArgs,
     /// Write the sequence as APNG (exact 8-bit frames) instead of GIF.
     #[arg(long)]
     pub apng: bool,
-    /// Print the metrics JSON on stdout.
-    #[arg(long)]
-    pub json: bool,
 }
 
 /// The variants of a comparison: every mode with the scene's options, the reference first.
@@ -91,13 +91,35 @@ pub fn compare_with_progress(
     Ok(c)
 }
 
+/// The mesh's name as the reports show it.
+fn mesh_name(setup: &SceneSetup) -> String {
+    match &setup.mesh {
+        MeshSource::Builtin(n) => n.clone(),
+        MeshSource::File { path, .. } => path.display().to_string(),
+    }
+}
+
+/// The material's file as the reports show it.
+fn material_name(setup: &SceneSetup) -> Option<String> {
+    match &setup.material {
+        MaterialSource::Chain(p) => Some(p.display().to_string()),
+        MaterialSource::Fit(n) => Some(n.path.display().to_string()),
+        MaterialSource::MeshTexture { .. } => None,
+    }
+}
+
 /// A JSON description of the scene for the metrics file.
-pub fn describe(a: &SceneArgs, scene: &Scene) -> serde_json::Value {
+pub fn describe(
+    setup: &SceneSetup,
+    view: &View,
+    opts: &RenderOptions,
+    scene: &Scene,
+) -> serde_json::Value {
     let (w, h) = scene.material.size();
     serde_json::json!({
-        "mesh": a.mesh,
+        "mesh": mesh_name(setup),
         "triangles": scene.mesh.triangles.len(),
-        "material": a.chain.as_ref().or(a.normal.as_ref()).map(|p| p.display().to_string()),
+        "material": material_name(setup),
         "texture": [w, h],
         "levels": scene.material.level_count(),
         "distant_level": {
@@ -105,14 +127,14 @@ pub fn describe(a: &SceneArgs, scene: &Scene) -> serde_json::Value {
             "tolerance": scene.material.distant.tolerance,
             "aliasing": scene.material.distant.aliasing,
         },
-        "size": [a.size.0, a.size.1],
-        "fov_deg": a.fov,
+        "size": [view.size.0, view.size.1],
+        "fov_deg": view.fov_y_deg,
         "lights": scene.lights.iter().map(|l| serde_json::json!({"direction": l.direction.to_array(), "intensity": l.intensity})).collect::<Vec<_>>(),
-        "kd": a.kd,
-        "specular": a.specular,
-        "spp": a.spp,
-        "aniso": a.aniso,
-        "level_rule": format!("{:?}", a.level_rule).to_lowercase(),
+        "kd": setup.surface.kd,
+        "specular": setup.surface.ks,
+        "spp": opts.spp,
+        "aniso": opts.filter.max_aniso(),
+        "level_rule": opts.level_rule.name(),
     })
 }
 
@@ -175,34 +197,40 @@ fn check_path(a: &CompareArgs) -> Result<CameraPath, Fail> {
     })
 }
 
-pub fn run(a: &CompareArgs, quiet: bool) -> Result<(), Fail> {
+pub fn run(a: &CompareArgs, ctx: &Context) -> Result<(), Fail> {
+    let quiet = ctx.quiet;
     a.scene.check()?;
     let path = check_path(a)?;
+    let output = a.out.path();
     for input in a.scene.input_paths() {
-        if same_dir_file(&a.output, input) {
+        if same_dir_file(output, &input) {
             return Err(Fail::Invalid(format!(
                 "{}: output directory is an input",
-                a.output.display()
+                output.display()
             )));
         }
     }
-    let scene = a.scene.load_scene(quiet)?;
-    let vars = variants(&a.scene.options(Mode::Tsl), a.with_feedback);
+    let scene = a.scene.load_scene(ctx)?.scene;
+    let base = a.scene.options(Mode::Tsl);
+    let vars = variants(&base, a.with_feedback);
     let c = compare_with_progress(&scene, &vars, &path, a.scene.size, a.scene.gpu, quiet)?;
-    let description = describe(&a.scene, &scene);
+    let setup = a.scene.setup()?;
+    let view = a.scene.view(a.scene.distance);
+    let description = describe(&setup, &view, &base, &scene);
     let files = write_comparison(
-        &a.output,
+        output,
         &c,
         "mipfit compare",
-        intro(&a.scene, &scene),
+        intro(&setup, &view, &base, &scene),
         &description,
         if a.apng {
             mipfit_report::compare::Animation::Apng
         } else {
             mipfit_report::compare::Animation::Gif
         },
+        a.out.force,
     )?;
-    if a.json {
+    if a.out.json() {
         let json = mipfit_report::compare::metrics_json(&c, &description);
         print(&format!(
             "{}\n",
@@ -232,21 +260,22 @@ fn same_dir_file(dir: &Path, input: &Path) -> bool {
 }
 
 /// The report's introduction.
-pub fn intro(a: &SceneArgs, scene: &Scene) -> Vec<String> {
+pub fn intro(setup: &SceneSetup, view: &View, opts: &RenderOptions, scene: &Scene) -> Vec<String> {
     let (w, h) = scene.material.size();
+    let aniso = opts.filter.max_aniso();
     vec![
         format!(
             "Mesh {} ({} triangles), material {} ({}x{}, {} levels), image {}x{}, {} sub-samples per reference pixel, {}.",
-            a.mesh,
+            mesh_name(setup),
             scene.mesh.triangles.len(),
-            a.chain.as_ref().or(a.normal.as_ref()).map_or("(built in)".to_string(), |p| p.display().to_string()),
+            material_name(setup).unwrap_or_else(|| "(built in)".to_string()),
             w,
             h,
             scene.material.level_count(),
-            a.size.0,
-            a.size.1,
-            a.spp,
-            if a.aniso > 1 { format!("anisotropic filtering ×{}", a.aniso) } else { "trilinear filtering".into() }
+            view.size.0,
+            view.size.1,
+            opts.spp,
+            if aniso > 1 { format!("anisotropic filtering ×{aniso}") } else { "trilinear filtering".into() }
         ),
         format!(
             "Distant level D = {} (tolerance {}; aliasing per level: {}). Past D, tsl shades directly with the fitted chain (screen-fitted).",

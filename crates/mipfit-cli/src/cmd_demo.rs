@@ -3,22 +3,34 @@
 //! comparison report of every renderer on the Stanford bunny, as FIG. 1, 2 and 4) and saying
 //! where.
 
-use crate::cmd_eval::{implied_vmf_constant, score, scores_json, table};
+use crate::args::OutputArgs;
+use crate::cmd_eval::{implied_vmf_constant, scores_json, table, vmf_constant_line};
 use crate::cmd_fit::{fit_with_progress, report_table};
 use crate::exit::Fail;
 use crate::output::print;
 use crate::progress::note;
+use crate::Context;
 use clap::Args;
+use mipfit_cli::scores::score_with_baselines;
 use mipfit_core::eval::EvalOptions;
 use mipfit_core::procedural::{lobe_map, Pattern};
 use mipfit_core::FitOptions;
-use std::path::PathBuf;
+use mipfit_mesh::MeshLimits;
+use mipfit_render::render::{Mode, RenderOptions};
+use mipfit_render::setup::{MaterialSource, MeshSource, SceneSetup, View};
+use mipfit_render::shading::{Surface, DEFAULT_KD, DEFAULT_KS};
+use std::path::Path;
 
 #[derive(Args, Debug)]
+#[command(mut_arg("output", |a| a
+    .help("Output directory (created; the demo's own files in it are replaced)")
+    .value_name("DIR")
+    .required(false)
+    .default_value("mipfit-demo")))]
+#[command(mut_arg("force", |a| a.hide(true)))]
 pub struct DemoArgs {
-    /// Output directory (created; the demo's own files in it are replaced).
-    #[arg(long, value_name = "DIR", default_value = "mipfit-demo")]
-    pub out: PathBuf,
+    #[command(flatten)]
+    pub out: OutputArgs,
     /// Size of the procedural map (square).
     #[arg(long, value_name = "N", default_value_t = 256)]
     pub size: u32,
@@ -38,14 +50,9 @@ pub struct DemoArgs {
     pub no_render: bool,
 }
 
-/// The scene flags of the demo's comparison, parsed like the command line's.
-#[derive(clap::Parser, Debug)]
-struct DemoScene {
-    #[command(flatten)]
-    scene: crate::scene_args::SceneArgs,
-}
-
-pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
+pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
+    let quiet = ctx.quiet;
+    let out = a.out.path();
     if a.size == 0 || a.size > 8192 {
         return Err(Fail::Usage(format!(
             "--size must be in 1..=8192 (got {})",
@@ -68,41 +75,49 @@ pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
     let (mut chain, reports, secs) = fit_with_progress(level0, &FitOptions::default(), quiet);
     chain.info.input_convention = "normal-y=up".into();
     chain.info.power_source = format!("power={} (procedural stripes)", a.power);
-    std::fs::create_dir_all(&a.out)
-        .map_err(|e| Fail::Io(format!("{}: cannot create directory: {e}", a.out.display())))?;
-    let chain_path = a.out.join("stripes.ktx2");
+    std::fs::create_dir_all(out)
+        .map_err(|e| Fail::Io(format!("{}: cannot create directory: {e}", out.display())))?;
+    let chain_path = out.join("stripes.ktx2");
     mipfit_io::write_chain(&chain_path, &chain, true)?;
-    let previews = a.out.join("previews");
+    let previews = out.join("previews");
     mipfit_io::write_previews(&previews, &chain, true)?;
 
     note(quiet, "demo: scoring the chain against the level-0 truth…");
-    let scores = score(&chain.levels[0], &chain, &EvalOptions::default());
+    let eval = EvalOptions::default();
+    let scores = score_with_baselines(&chain.levels[0], &chain.levels, &eval);
     let mut text = format!(
         "mipfit demo: {0}x{0} vertical stripes, p = {1}, fitted in {secs:.2} s\n\n",
         a.size, a.power
     );
     text.push_str(&report_table(&reports, mipfit_core::fit::Method::Fit));
     text.push('\n');
-    text.push_str(&table("fit", &scores));
+    text.push_str(&table("fit", &scores, &eval));
     if let Some(c) = implied_vmf_constant(&chain.levels[0], &chain) {
-        text.push_str(&format!("vMF constant implied by the fit (α'² = α² + c/κ): c ≈ {c:.3} (Filament uses 2, HDRP 0.5)\n"));
+        text.push_str(&vmf_constant_line(c, "the fit"));
     }
-    mipfit_io::write_atomic(&a.out.join("eval.txt"), text.as_bytes(), true)?;
+    mipfit_io::write_atomic(&out.join("eval.txt"), text.as_bytes(), true)?;
     let json = serde_json::json!({
         "pattern": "stripes", "size": a.size, "power": a.power, "fit_seconds": secs,
         "chain": chain_path.display().to_string(),
-        "levels": scores_json("fit", &scores),
+        "levels": scores_json("fit", &scores, &eval),
     });
     mipfit_io::write_atomic(
-        &a.out.join("eval.json"),
+        &out.join("eval.json"),
         serde_json::to_string_pretty(&json)
             .unwrap_or_default()
             .as_bytes(),
         true,
     )?;
-    print(&text)?;
+    if a.out.json() {
+        print(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&json).unwrap_or_default()
+        ))?;
+    } else {
+        print(&text)?;
+    }
     if !a.no_render {
-        render_report(a, &chain_path, quiet)?;
+        render_report(a, &chain_path, ctx)?;
     }
     note(
         quiet,
@@ -110,8 +125,8 @@ pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
             "demo: wrote {} (chain), {}/ (per-level previews; level-00-normal.png is the input), {} and {}",
             chain_path.display(),
             previews.display(),
-            a.out.join("eval.txt").display(),
-            a.out.join("eval.json").display()
+            out.join("eval.txt").display(),
+            out.join("eval.json").display()
         ),
     );
     Ok(())
@@ -120,58 +135,72 @@ pub fn run(a: &DemoArgs, quiet: bool) -> Result<(), Fail> {
 /// The demo's two comparisons: the bunny (`OUT/report/`, the patent's figures) and the
 /// built-in UV sphere (`OUT/report-sphere/`, a unique UV layout, where texture-space lighting
 /// has no overlapping or strongly stretched texels).
-fn render_report(a: &DemoArgs, chain_path: &std::path::Path, quiet: bool) -> Result<(), Fail> {
+fn render_report(a: &DemoArgs, chain_path: &Path, ctx: &Context) -> Result<(), Fail> {
     let bunny = "the Stanford bunny with vertical stripes (the patent's FIG. 1, 2 and 4; cylindrical UVs, which overlap at the ears and stretch on horizontal surfaces)";
     let sphere =
         "a UV sphere with the same stripes (a unique UV layout: no overlaps, mild stretch)";
-    render_one(a, chain_path, "bunny", bunny, "report", quiet)?;
-    render_one(a, chain_path, "sphere", sphere, "report-sphere", quiet)
+    render_one(a, chain_path, "bunny", bunny, "report", ctx)?;
+    render_one(a, chain_path, "sphere", sphere, "report-sphere", ctx)
 }
 
 fn render_one(
     a: &DemoArgs,
-    chain_path: &std::path::Path,
+    chain_path: &Path,
     mesh: &str,
     what: &str,
     folder: &str,
-    quiet: bool,
+    ctx: &Context,
 ) -> Result<(), Fail> {
-    use clap::Parser;
-    let size = format!("{}x{}", a.image.0, a.image.1);
-    let chain = chain_path.display().to_string();
-    let argv = ["demo", "--mesh", mesh, "--chain", &chain, "--size", &size];
-    let scene_args = DemoScene::try_parse_from(argv)
-        .map_err(|e| Fail::Internal(format!("demo scene flags: {e}")))?
+    let quiet = ctx.quiet;
+    let setup = SceneSetup {
+        mesh: MeshSource::Builtin(mesh.to_string()),
+        material: MaterialSource::Chain(chain_path.to_path_buf()),
+        lights_view: Vec::new(),
+        light_intensity: 1.0,
+        orbit: [0.0, 0.0],
+        surface: Surface {
+            kd: DEFAULT_KD,
+            ks: DEFAULT_KS,
+        },
+        distant_tolerance: mipfit_core::distant::DEFAULT_TOLERANCE,
+        mesh_limits: MeshLimits::default(),
+    };
+    let view = View {
+        distance: 3.0,
+        size: a.image,
+        fov_y_deg: 40.0,
+        orbit: setup.orbit,
+        pan: [0.0, 0.0],
+    };
+    let options = RenderOptions {
+        mode: Mode::Tsl,
+        spp: 64,
+        ..RenderOptions::default()
+    };
+    let scene = setup
+        .load(&mut |_, _| unreachable!("the demo's material is a chain"))?
         .scene;
-    let scene = scene_args.load_scene(quiet)?;
     let path = mipfit_report::compare::CameraPath {
         distances: mipfit_report::compare::dolly(3.0, 32.0, 5),
         frames: 4,
         pan_step: [0.25, 0.125],
-        pan: [0.0, 0.0],
-        orbit: scene_args.orbit,
-        fov_y_deg: scene_args.fov,
+        pan: view.pan,
+        orbit: view.orbit,
+        fov_y_deg: view.fov_y_deg,
     };
-    let vars =
-        crate::cmd_compare::variants(&scene_args.options(mipfit_render::render::Mode::Tsl), true);
+    let vars = crate::cmd_compare::variants(&options, true);
     note(
         quiet,
         &format!("demo: rendering every mode along a dolly: {what}…"),
     );
-    let c = crate::cmd_compare::compare_with_progress(
-        &scene,
-        &vars,
-        &path,
-        scene_args.size,
-        false,
-        quiet,
-    )?;
-    let dir = a.out.join(folder);
-    let description = crate::cmd_compare::describe(&scene_args, &scene);
+    let c =
+        crate::cmd_compare::compare_with_progress(&scene, &vars, &path, view.size, false, quiet)?;
+    let dir = a.out.path().join(folder);
+    let description = crate::cmd_compare::describe(&setup, &view, &options, &scene);
     let mut intro = vec![format!(
         "mipfit demo: {what}, every renderer along a dolly from near to far with a sub-pixel pan at each stop, scored against the supersampled reference (eq. 1)."
     )];
-    intro.extend(crate::cmd_compare::intro(&scene_args, &scene));
+    intro.extend(crate::cmd_compare::intro(&setup, &view, &options, &scene));
     let files = mipfit_report::compare::write_comparison(
         &dir,
         &c,
@@ -179,6 +208,7 @@ fn render_one(
         intro,
         &description,
         mipfit_report::compare::Animation::Gif,
+        true,
     )?;
     // stdout stays the eval table (eval.txt); the comparison's table goes beside its report.
     mipfit_io::write_atomic(

@@ -1,62 +1,50 @@
 //! `mipfit eval NORMAL CHAIN.ktx2`: per-level error of a chain against the level-0 truth, by
-//! the independent estimator of `mipfit_core::eval`, beside linear, Toksvig and vMF.
+//! the independent estimator of `mipfit_core::eval`, beside the closed-form baselines of the
+//! chain's lobe model.
+//!
+//! The truth is the chain's own level 0 — the decoded input, powers included — read with the
+//! chain's metadata (lobe model, normal convention). `NORMAL` is decoded the way the chain
+//! records and must match that level 0: a chain is scored against the map it was made from.
+//! Material flags may restate what the chain records; a flag that contradicts it is an error
+//! naming both values.
 
-use crate::cmd_fit::ErrorArg;
+use crate::args::{named, JsonArg};
 use crate::exit::Fail;
 use crate::material::MaterialArgs;
 use crate::output::print;
 use crate::progress::note;
+use crate::Context;
 use clap::Args;
+use mipfit_cli::scores::{ratio_table, score_with_baselines};
 use mipfit_core::baseline::vmf;
-use mipfit_core::eval::{evaluate_chains, EvalOptions, LevelScore};
-use mipfit_core::fit::Method;
+use mipfit_core::error::ErrorIntegral;
+use mipfit_core::eval::{EvalOptions, LevelScore};
 use mipfit_core::footprint::{level_stats, FootprintStats, LevelPlan};
-use mipfit_core::Named;
-use mipfit_core::{build_chain, FitOptions, LobeMap, ParamChain};
+use mipfit_core::{Brdf, LobeMap, Named, ParamChain};
+use mipfit_io::{NormalReadOptions, NormalY};
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct EvalArgs {
-    /// The normal map the chain was made from (level-0 truth).
+    /// The normal map the chain was made from.
     pub normal: PathBuf,
     /// The chain to score (.ktx2).
     pub chain: PathBuf,
     #[command(flatten)]
     pub material: MaterialArgs,
     /// Error integral to report.
-    #[arg(long, value_enum, default_value_t = ErrorArg::Eq4)]
-    pub error: ErrorArg,
+    #[arg(long, value_parser = named::<ErrorIntegral>(), default_value = "eq4")]
+    pub error: ErrorIntegral,
     /// Most texels scored per level (evenly spread).
     #[arg(long, value_name = "N", default_value_t = 48)]
     pub texels: usize,
-    /// Print JSON on stdout instead of a table.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub report: JsonArg,
 }
 
-/// Names of the columns: the chain, then the baselines.
-pub const BASELINES: [Method; 3] = [Method::Linear, Method::Toksvig, Method::Vmf];
-
-/// Scores `chain` and the baselines built from `level0`.
-pub fn score(level0: &LobeMap, chain: &ParamChain, opts: &EvalOptions) -> Vec<LevelScore> {
-    let baselines: Vec<ParamChain> = BASELINES
-        .iter()
-        .map(|&m| {
-            build_chain(
-                level0,
-                &FitOptions {
-                    method: m,
-                    ..FitOptions::default()
-                },
-                &|_| {},
-            )
-            .0
-        })
-        .collect();
-    let mut all: Vec<&[LobeMap]> = vec![&chain.levels];
-    all.extend(baselines.iter().map(|c| c.levels.as_slice()));
-    evaluate_chains(level0, &all, opts)
-}
+/// Largest difference (normal components, log power) between the chain's level 0 and the
+/// decoded normal map that still counts as the same input (8-bit decoding is exact to far less).
+const SAME_INPUT: f32 = 1e-3;
 
 /// Median over texels (levels ≥ 1, `r < 0.99`) of the constant `c` in `α'² = α² + c/κ` that
 /// the chain's powers imply (SPEC §4: Filament uses 2, its 1.9 release and HDRP ½).
@@ -84,40 +72,17 @@ pub fn implied_vmf_constant(level0: &LobeMap, chain: &ParamChain) -> Option<f64>
     Some(cs[cs.len() / 2])
 }
 
-pub fn table(method: &str, scores: &[LevelScore]) -> String {
+/// The mean-error table of `scores` (the chain in the first column).
+pub fn table(method: &str, scores: &[LevelScore], opts: &EvalOptions) -> String {
     let mut s =
         String::from("Mean error e/∫T² per level (independent estimator; lower is better)\n");
-    s.push_str(&format!(
-        "level  size        {:<10} linear     toksvig    vmf        ÷linear  ÷toksvig  ÷vmf\n",
-        method
-    ));
-    for l in scores {
-        let e = &l.mean_relative_error;
-        let ratio = |b: f64| {
-            if b > 0.0 {
-                format!("{:.3}", e[0] / b)
-            } else {
-                "-".into()
-            }
-        };
-        s.push_str(&format!(
-            "{:>5}  {:<10}  {:<10.4e} {:<10.4e} {:<10.4e} {:<10.4e} {:<8} {:<9} {}\n",
-            l.level,
-            format!("{}x{}", l.width, l.height),
-            e[0],
-            e[1],
-            e[2],
-            e[3],
-            ratio(e[1]),
-            ratio(e[2]),
-            ratio(e[3])
-        ));
-    }
+    s.push_str(&ratio_table(method, "", scores, opts).to_text());
     s
 }
 
-pub fn scores_json(method: &str, scores: &[LevelScore]) -> serde_json::Value {
-    let names = [method, "linear", "toksvig", "vmf"];
+/// The scores as JSON: per level, every column's mean, mean relative and largest relative error.
+pub fn scores_json(method: &str, scores: &[LevelScore], opts: &EvalOptions) -> serde_json::Value {
+    let names = mipfit_cli::scores::columns(method, opts);
     serde_json::Value::Array(
         scores
             .iter()
@@ -130,7 +95,7 @@ pub fn scores_json(method: &str, scores: &[LevelScore]) -> serde_json::Value {
                 m.insert("binning_delta_sqrt_p".into(), l.binning.into());
                 for (j, n) in names.iter().enumerate() {
                     m.insert(
-                        (*n).to_string(),
+                        n.clone(),
                         serde_json::json!({
                             "mean_error": l.mean_error[j],
                             "mean_relative_error": l.mean_relative_error[j],
@@ -144,71 +109,109 @@ pub fn scores_json(method: &str, scores: &[LevelScore]) -> serde_json::Value {
     )
 }
 
-pub fn run(a: &EvalArgs, quiet: bool) -> Result<(), Fail> {
-    let chain = mipfit_io::read_chain(&a.chain)?;
-    let level0 = a.material.load(&a.normal, quiet)?;
-    let c0 = &chain.levels[0];
-    if (c0.width, c0.height) != (level0.width, level0.height) {
-        return Err(Fail::Invalid(format!(
-            "{}: chain is {}x{} but {} is {}x{}",
-            a.chain.display(),
-            c0.width,
-            c0.height,
-            a.normal.display(),
-            level0.width,
-            level0.height
-        )));
-    }
-    let max_dn = c0
-        .lobes
-        .iter()
-        .zip(&level0.lobes)
-        .map(|(x, y)| {
-            let dn = (0..3)
-                .map(|i| (x.n[i] - y.n[i]).abs())
-                .fold(0.0f32, f32::max);
-            dn.max((x.p / y.p).ln().abs())
-        })
-        .fold(0.0f32, f32::max);
-    if max_dn > 1e-3 {
-        note(quiet, &format!("mipfit: warning: {}: level 0 differs from {} (up to {max_dn:.3}); scoring against the normal map", a.chain.display(), a.normal.display()));
-    }
+/// The implied-constant line of the reports (`what`: "the chain's powers", "the fit").
+pub fn vmf_constant_line(c: f64, what: &str) -> String {
+    format!(
+        "vMF constant implied by {what} (α'² = α² + c/κ): c ≈ {c:.3} (Filament uses 2, HDRP 0.5)\n"
+    )
+}
+
+pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
     if a.texels == 0 {
         return Err(Fail::Usage("--texels must be at least 1".into()));
     }
+    a.material.check()?;
+    let header = mipfit_io::probe_ktx2(&a.chain)?;
+    mipfit_io::check_memory(
+        &a.chain,
+        format!("scoring the {}", header.describe()),
+        4 * header.read_chain_bytes(),
+        ctx.max_memory,
+    )?;
+    let chain = mipfit_io::read_chain(&a.chain)?;
+    a.material.check_against_chain(&a.chain, &chain)?;
+    // The chain's own convention, unless a flag restated it.
+    let y = a
+        .material
+        .normal_y
+        .or(match chain.info.input_convention.as_str() {
+            "normal-y=down" => Some(NormalY::Down),
+            _ => None,
+        })
+        .unwrap_or_default();
+    a.material.check_memory(&a.normal, false, ctx)?;
+    let read = NormalReadOptions {
+        y,
+        fix_invalid: a.material.fix_invalid,
+    };
+    let decoded = mipfit_io::read_normal_map(&a.normal, &read)?;
+    for w in &decoded.warnings {
+        note(ctx.quiet, &format!("mipfit: warning: {w}"));
+    }
+    let level0 = &chain.levels[0];
+    if (decoded.width, decoded.height) != (level0.width, level0.height) {
+        return Err(Fail::Invalid(format!(
+            "{}: chain is {}x{} but {} is {}x{}",
+            a.chain.display(),
+            level0.width,
+            level0.height,
+            a.normal.display(),
+            decoded.width,
+            decoded.height
+        )));
+    }
+    let max_dn = level0
+        .lobes
+        .iter()
+        .zip(&decoded.normals)
+        .map(|(l, n)| (0..3).map(|i| (l.n[i] - n[i]).abs()).fold(0.0f32, f32::max))
+        .fold(0.0f32, f32::max);
+    if max_dn > SAME_INPUT {
+        return Err(Fail::Invalid(format!(
+            "{}: its level 0 differs from {} read as {} (normals up to {max_dn:.3} apart): it was not made from this map",
+            a.chain.display(),
+            a.normal.display(),
+            y.as_convention()
+        )));
+    }
     let opts = EvalOptions {
-        integral: a.error.into(),
+        brdf: chain.info.brdf,
+        integral: a.error,
         max_texels: a.texels,
         ..EvalOptions::default()
     };
     note(
-        quiet,
+        ctx.quiet,
         &format!(
             "scoring {} levels ({} texels per level at most)…",
             chain.levels.len() - 1,
             a.texels
         ),
     );
-    let scores = score(&level0, &chain, &opts);
-    let c = implied_vmf_constant(&level0, &chain);
+    let scores = score_with_baselines(level0, &chain.levels, &opts);
+    let c = (chain.info.brdf == Brdf::BlinnPhong)
+        .then(|| implied_vmf_constant(level0, &chain))
+        .flatten();
     let method = chain.info.method.clone();
-    if a.json {
+    if a.report.json {
         let v = serde_json::json!({
             "normal": a.normal.display().to_string(),
             "chain": a.chain.display().to_string(),
+            "brdf": chain.info.brdf.name(),
             "method": method,
+            "power": chain.info.power_source,
             "error_integral": opts.integral.name(),
             "implied_vmf_constant": c,
-            "levels": scores_json(&method, &scores),
+            "levels": scores_json(&method, &scores, &opts),
         });
         print(&format!(
             "{}\n",
             serde_json::to_string_pretty(&v).unwrap_or_default()
         ))?;
     } else {
-        let mut s = table(&method, &scores);
+        let mut s = table(&method, &scores, &opts);
         if let Some(c) = c {
-            s.push_str(&format!("vMF constant implied by the chain's powers (α'² = α² + c/κ): c ≈ {c:.3} (Filament uses 2, HDRP 0.5)\n"));
+            s.push_str(&vmf_constant_line(c, "the chain's powers"));
         }
         print(&s)?;
     }

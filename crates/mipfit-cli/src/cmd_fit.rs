@@ -1,89 +1,41 @@
 //! `mipfit fit NORMAL -o OUT.ktx2`: the parameter chain of SPEC §5, all levels.
 
+use crate::args::{named, OutputArgs};
 use crate::exit::Fail;
 use crate::material::MaterialArgs;
 use crate::output::print;
 use crate::progress::{bar, note};
-use clap::{Args, ValueEnum};
+use crate::Context;
+use clap::Args;
 use mipfit_core::error::ErrorIntegral;
 use mipfit_core::fit::{work_units, InitMode, LevelReport, Method};
-use mipfit_core::Named;
-use mipfit_core::{build_chain_owned, FitOptions, LobeMap, ParamChain};
+use mipfit_core::{build_chain_owned, Brdf, FitOptions, LobeMap, Named, ParamChain};
+use mipfit_io::IoError;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum MethodArg {
-    /// The patent's per-texel non-linear fit (default).
-    Fit,
-    /// Eq. 2: mean normal, mean power (what a GPU does).
-    Linear,
-    /// Toksvig 2005.
-    Toksvig,
-    /// von Mises-Fisher, as Filament's roughness-prefilter.
-    Vmf,
-    /// CLEAN: isotropic Gaussian of slope moments.
-    Clean,
-}
-
-impl From<MethodArg> for Method {
-    fn from(m: MethodArg) -> Self {
-        match m {
-            MethodArg::Fit => Method::Fit,
-            MethodArg::Linear => Method::Linear,
-            MethodArg::Toksvig => Method::Toksvig,
-            MethodArg::Vmf => Method::Vmf,
-            MethodArg::Clean => Method::Clean,
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ErrorArg {
-    /// Eq. 4: error over all half vectors (default).
-    Eq4,
-    /// Eq. 3: error over all light and view directions (exact, through the w(H_z) weight).
-    Eq3,
-}
-
-impl From<ErrorArg> for ErrorIntegral {
-    fn from(e: ErrorArg) -> Self {
-        match e {
-            ErrorArg::Eq4 => ErrorIntegral::Eq4,
-            ErrorArg::Eq3 => ErrorIntegral::Eq3,
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum InitArg {
-    /// The patent's table of precise fits on 5% of each level, plus the level below's answers
-    /// and the closed-form baselines as candidate starts (default).
-    Table,
-    /// Start every texel from Toksvig's lobe.
-    Toksvig,
-    /// Start every texel from the linear lobe (the patent's "standard initial guess").
-    Standard,
-}
-
+/// `mipfit fit`'s flags.
 #[derive(Args, Debug)]
+#[command(mut_arg("output", |a| a.help("Output chain (.ktx2)").value_name("OUT.ktx2")))]
 pub struct FitArgs {
     /// Normal map (PNG 8/16-bit, JPEG, TGA, OpenEXR).
     pub normal: PathBuf,
-    /// Output chain (.ktx2).
-    #[arg(short, long, value_name = "OUT.ktx2")]
-    pub output: PathBuf,
+    #[command(flatten)]
+    pub out: OutputArgs,
     #[command(flatten)]
     pub material: MaterialArgs,
+    /// The lobe model.
+    #[arg(long, value_parser = named::<Brdf>(), default_value = "blinn-phong")]
+    pub brdf: Brdf,
     /// How coarse levels are made.
-    #[arg(long, value_enum, default_value_t = MethodArg::Fit)]
-    pub method: MethodArg,
+    #[arg(long, value_parser = named::<Method>(), default_value = "fit")]
+    pub method: Method,
     /// Error integral the fit minimizes.
-    #[arg(long, value_enum, default_value_t = ErrorArg::Eq4)]
-    pub error: ErrorArg,
+    #[arg(long, value_parser = named::<ErrorIntegral>(), default_value = "eq4")]
+    pub error: ErrorIntegral,
     /// Initial guess of each texel's fit.
-    #[arg(long, value_enum, default_value_t = InitArg::Table)]
-    pub init: InitArg,
+    #[arg(long, value_parser = named::<InitMode>(), default_value = "table")]
+    pub init: InitMode,
     /// Fit k (ks) too, instead of keeping the footprint mean.
     #[arg(long)]
     pub fit_ks: bool,
@@ -94,28 +46,26 @@ pub struct FitArgs {
     /// Also write per-level preview PNGs into DIR.
     #[arg(long, value_name = "DIR")]
     pub preview: Option<PathBuf>,
-    /// Overwrite existing outputs.
-    #[arg(long)]
-    pub force: bool,
-    /// Print the per-level report as JSON on stdout.
-    #[arg(long)]
-    pub json: bool,
 }
 
 /// Options of the core from the flags.
-pub fn fit_options(a: &FitArgs) -> FitOptions {
-    FitOptions {
-        method: a.method.into(),
-        error: a.error.into(),
-        init: match a.init {
-            InitArg::Table => InitMode::Table,
-            InitArg::Toksvig => InitMode::Toksvig,
-            InitArg::Standard => InitMode::Standard,
-        },
+pub fn fit_options(a: &FitArgs) -> Result<FitOptions, Fail> {
+    if !a.brdf.supports(a.method) {
+        return Err(Fail::Usage(format!(
+            "--method {} is not defined for --brdf {}",
+            a.method.name(),
+            a.brdf.name()
+        )));
+    }
+    Ok(FitOptions {
+        brdf: a.brdf,
+        method: a.method,
+        error: a.error,
+        init: a.init,
         fit_k: a.fit_ks,
         reference: a.reference,
         ..FitOptions::default()
-    }
+    })
 }
 
 /// Fits `level0` (moved into the chain as its level 0, so a large map is held once) with a
@@ -139,7 +89,8 @@ pub fn fit_with_progress(
     (chain, reports, seconds)
 }
 
-fn check_output(out: &Path, a: &FitArgs) -> Result<(), Fail> {
+fn check_output(a: &FitArgs) -> Result<(), Fail> {
+    let out = a.out.path();
     let mut inputs: Vec<&Path> = vec![a.normal.as_path()];
     inputs.extend(a.material.map_paths());
     mipfit_io::check_not_same_file(out, &inputs)?;
@@ -154,11 +105,11 @@ fn check_output(out: &Path, a: &FitArgs) -> Result<(), Fail> {
             out.display()
         )));
     }
-    if out.exists() && !a.force {
-        return Err(Fail::Invalid(format!(
-            "{}: output exists (use --force to overwrite)",
-            out.display()
-        )));
+    if out.exists() && !a.out.force {
+        return Err(IoError::OutputExists {
+            path: out.to_path_buf(),
+        }
+        .into());
     }
     Ok(())
 }
@@ -212,17 +163,18 @@ pub fn reports_json(reports: &[LevelReport]) -> serde_json::Value {
     )
 }
 
-pub fn run(a: &FitArgs, quiet: bool) -> Result<(), Fail> {
-    check_output(&a.output, a)?;
-    let level0 = a.material.load(&a.normal, quiet)?;
-    let opts = fit_options(a);
+pub fn run(a: &FitArgs, ctx: &Context) -> Result<(), Fail> {
+    let quiet = ctx.quiet;
+    let opts = fit_options(a)?;
+    check_output(a)?;
+    let level0 = a.material.load(&a.normal, true, ctx)?;
     let (mut chain, reports, secs) = fit_with_progress(level0, &opts, quiet);
     let (width, height) = (chain.levels[0].width, chain.levels[0].height);
     chain.info.input_convention = a.material.convention();
     chain.info.power_source = a.material.power_source().describe();
-    let written = mipfit_io::write_chain(&a.output, &chain, a.force)?;
+    let written = mipfit_io::write_chain(a.out.path(), &chain, a.out.force)?;
     if let Some(dir) = &a.preview {
-        if let Err(e) = mipfit_io::write_previews(dir, &chain, a.force) {
+        if let Err(e) = mipfit_io::write_previews(dir, &chain, a.out.force) {
             // Nothing partial: a failed run leaves no chain either.
             for p in &written {
                 let _ = std::fs::remove_file(p);
@@ -230,10 +182,11 @@ pub fn run(a: &FitArgs, quiet: bool) -> Result<(), Fail> {
             return Err(e.into());
         }
     }
-    if a.json {
+    if a.out.json() {
         let v = serde_json::json!({
             "input": a.normal.display().to_string(),
             "output": written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+            "brdf": opts.brdf.name(),
             "method": opts.method.name(),
             "error_integral": chain.info.error_integral,
             "width": width, "height": height,
@@ -252,7 +205,7 @@ pub fn run(a: &FitArgs, quiet: bool) -> Result<(), Fail> {
         quiet,
         &format!(
             "wrote {} ({} levels, {:.2} s)",
-            a.output.display(),
+            a.out.path().display(),
             chain.levels.len(),
             secs
         ),

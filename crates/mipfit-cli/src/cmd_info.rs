@@ -2,8 +2,10 @@
 //! problem of `mipfit_io::validate_ktx2` with its code and severity (`error[105]: …`); the file
 //! is valid when none is an error (warnings are listed, and do not fail the command).
 
+use crate::args::JsonArg;
 use crate::exit::Fail;
 use crate::output::print;
+use crate::Context;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -11,12 +13,20 @@ use std::path::PathBuf;
 pub struct InfoArgs {
     /// A KTX2 file.
     pub file: PathBuf,
-    /// Print JSON on stdout instead of text.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub report: JsonArg,
 }
 
-pub fn run(a: &InfoArgs) -> Result<(), Fail> {
+pub fn run(a: &InfoArgs, ctx: &Context) -> Result<(), Fail> {
+    // Validating reads the file whole and decodes the chain: refused beyond the budget.
+    if let Ok(h) = mipfit_io::probe_ktx2(&a.file) {
+        mipfit_io::check_memory(
+            &a.file,
+            format!("describing the {}", h.describe()),
+            h.read_chain_bytes(),
+            ctx.max_memory,
+        )?;
+    }
     let bytes = std::fs::read(&a.file)
         .map_err(|e| Fail::Io(format!("{}: cannot read: {e}", a.file.display())))?;
     let info = mipfit_io::ktx2_info(&bytes)
@@ -36,7 +46,7 @@ pub fn run(a: &InfoArgs) -> Result<(), Fail> {
             )
         })
         .collect();
-    if a.json {
+    if a.report.json {
         let v = serde_json::json!({
             "file": a.file.display().to_string(),
             "bytes": info.file_len,

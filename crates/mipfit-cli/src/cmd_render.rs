@@ -1,32 +1,29 @@
 //! `mipfit render`: one frame of one mode, as an 8-bit sRGB PNG or a linear EXR, with the
 //! frame's level selection, distant level and cost (`--json`).
 
+use crate::args::{named, OutputArgs};
 use crate::exit::Fail;
 use crate::output::print;
 use crate::progress::note;
-use crate::scene_args::{ModeArg, SceneArgs};
+use crate::scene_args::SceneArgs;
+use crate::Context;
 use clap::Args;
 use mipfit_core::Named;
-use mipfit_render::render::{render, Frame};
+use mipfit_io::IoError;
+use mipfit_render::render::{render, Frame, Mode};
 use mipfit_report::output::write_image;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
+#[command(mut_arg("output", |a| a.help("Output image: .png (8-bit sRGB) or .exr (linear float)")))]
 pub struct RenderArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
     /// Rendering mode.
-    #[arg(long, value_enum, default_value_t = ModeArg::Tsl)]
-    pub mode: ModeArg,
-    /// Output image: .png (8-bit sRGB) or .exr (linear float).
-    #[arg(short, long, value_name = "OUT")]
-    pub output: PathBuf,
-    /// Overwrite the output.
-    #[arg(long)]
-    pub force: bool,
-    /// Print the frame's statistics as one JSON object on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[arg(long, value_parser = named::<Mode>(), default_value = "tsl")]
+    pub mode: Mode,
+    #[command(flatten)]
+    pub out: OutputArgs,
 }
 
 /// Checks that an output path has a supported image extension.
@@ -44,19 +41,23 @@ pub fn check_image_output(out: &std::path::Path) -> Result<(), Fail> {
     }
 }
 
-pub fn run(a: &RenderArgs, quiet: bool) -> Result<(), Fail> {
+pub fn run(a: &RenderArgs, ctx: &Context) -> Result<(), Fail> {
+    let quiet = ctx.quiet;
     a.scene.check()?;
-    check_image_output(&a.output)?;
-    mipfit_io::check_not_same_file(&a.output, &a.scene.input_paths())?;
-    if a.output.exists() && !a.force {
-        return Err(Fail::Invalid(format!(
-            "{}: output exists (use --force to overwrite)",
-            a.output.display()
-        )));
+    let output = a.out.path();
+    check_image_output(output)?;
+    let inputs = a.scene.input_paths();
+    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    mipfit_io::check_not_same_file(output, &inputs)?;
+    if output.exists() && !a.out.force {
+        return Err(IoError::OutputExists {
+            path: output.to_path_buf(),
+        }
+        .into());
     }
-    let scene = a.scene.load_scene(quiet)?;
-    let cam = a.scene.camera(&scene, a.scene.distance);
-    let opts = a.scene.options(a.mode.into());
+    let scene = a.scene.load_scene(ctx)?.scene;
+    let cam = a.scene.view(a.scene.distance).camera(&scene);
+    let opts = a.scene.options(a.mode);
     note(
         quiet,
         &format!("render: {} {}x{}…", opts.mode.name(), cam.width, cam.height),
@@ -68,11 +69,11 @@ pub fn run(a: &RenderArgs, quiet: bool) -> Result<(), Fail> {
     } else {
         render(&scene, &cam, &opts)?
     };
-    write_image(&a.output, &frame.image, a.force)?;
-    if a.json {
-        print(&format!("{}\n", frame_json(&frame, &a.output)))?;
+    write_image(output, &frame.image, a.out.force)?;
+    if a.out.json() {
+        print(&format!("{}\n", frame_json(&frame, output)))?;
     } else {
-        note(quiet, &summary(&frame, &a.output));
+        note(quiet, &summary(&frame, output));
     }
     Ok(())
 }

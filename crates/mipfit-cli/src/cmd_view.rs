@@ -2,10 +2,13 @@
 //! 1–5 switch modes (reference, screen-linear, screen-fitted, tsl, tsl-full), A toggles
 //! anisotropic filtering ×16; the title bar shows the mode, m, D and per-pass GPU times.
 
+use crate::args::named;
 use crate::exit::Fail;
 use crate::progress::note;
-use crate::scene_args::{ModeArg, SceneArgs};
+use crate::scene_args::SceneArgs;
+use crate::Context;
 use clap::Args;
+use mipfit_render::render::Mode;
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -13,8 +16,8 @@ pub struct ViewArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
     /// Initial mode.
-    #[arg(long, value_enum, default_value_t = ModeArg::Tsl)]
-    pub mode: ModeArg,
+    #[arg(long, value_parser = named::<Mode>(), default_value = "tsl")]
+    pub mode: Mode,
     /// Close after this many frames (for scripts and tests).
     #[arg(long, value_name = "N")]
     pub frames: Option<u32>,
@@ -23,19 +26,20 @@ pub struct ViewArgs {
     pub screenshot: Option<PathBuf>,
 }
 
-pub fn run(a: &ViewArgs, quiet: bool) -> Result<(), Fail> {
+pub fn run(a: &ViewArgs, ctx: &Context) -> Result<(), Fail> {
+    let quiet = ctx.quiet;
     a.scene.check()?;
     if let Some(p) = &a.screenshot {
         crate::cmd_render::check_image_output(p)?;
     }
-    let scene = a.scene.load_scene(quiet)?;
+    let scene = a.scene.load_scene(ctx)?.scene;
     let opts = mipfit_gpu::viewer::ViewerOptions {
         frames: a.frames,
         screenshot: a.screenshot.clone(),
         width: a.scene.size.0,
         height: a.scene.size.1,
         distance: a.scene.distance,
-        render: a.scene.options(a.mode.into()),
+        render: a.scene.options(a.mode),
     };
     note(
         quiet,

@@ -1,20 +1,33 @@
-//! Exit codes and the one error type of the binary.
-//!
-//! | code | meaning |
-//! |---|---|
-//! | 0 | success |
-//! | 1 | usage: bad flags or arguments |
-//! | 2 | I/O: a file cannot be read or written |
-//! | 3 | invalid input: corrupt, unsupported or inconsistent data, or an output that exists |
-//! | 4 | internal error (a bug: please report it) |
+//! The exit codes of `mipfit` ([`CODES`], the one definition: the README's table is checked
+//! against it by `tests/docs.rs`) and the one error type of the binary, [`Fail`], into which
+//! every library error converts here — the libraries know no exit codes and name no flags; the
+//! hints that name a flag are added here.
 
-use mipfit_io::IoError;
+use mipfit_io::{ErrorKind, IoError};
 
 pub const OK: i32 = 0;
 pub const USAGE: i32 = 1;
 pub const IO: i32 = 2;
 pub const INVALID: i32 = 3;
 pub const INTERNAL: i32 = 4;
+
+/// Every exit code and what it means, as the README's table lists them.
+pub const CODES: &[(i32, &str)] = &[
+    (OK, "success"),
+    (USAGE, "usage: bad flags or arguments"),
+    (
+        IO,
+        "I/O or environment: a file cannot be read or written (missing, a directory, \
+         permissions); `--gpu` without a GPU adapter, device lost, GPU out of memory or timeout",
+    ),
+    (
+        INVALID,
+        "invalid input: corrupt, truncated, unsupported or inconsistent data; an input that \
+         would need more memory than `--max-memory`; output exists without `--force`; output \
+         equals an input",
+    ),
+    (INTERNAL, "internal error (a bug)"),
+];
 
 /// Why a command failed; `Display` is the one line printed after `mipfit: `.
 #[derive(Debug)]
@@ -67,9 +80,9 @@ impl From<IoError> for Fail {
             ),
             _ => e.to_string(),
         };
-        match e.kind().exit_code() {
-            IO => Fail::Io(line),
-            _ => Fail::Invalid(line),
+        match e.kind() {
+            ErrorKind::Io => Fail::Io(line),
+            ErrorKind::InvalidInput => Fail::Invalid(line),
         }
     }
 }

@@ -1,9 +1,10 @@
-//! `mipfit`: fit non-linearly optimized Blinn-Phong MIP chains (US 7,973,799 B2) and measure them.
+//! `mipfit`: fit non-linearly optimized MIP chains (US 7,973,799 B2) and measure them.
 //!
-//! A thin binary over `mipfit-core` (maths) and `mipfit-io` (files): one file per subcommand.
-//! Exit codes (documented in the README): 0 success, 1 usage, 2 I/O, 3 invalid input,
-//! 4 internal error.
+//! A thin binary over the library crates: one file per subcommand (`cmd_*.rs`); the flags
+//! several subcommands share are defined once (`args.rs`, `material.rs`, `scene_args.rs`); the
+//! exit codes and the error type are `mipfit_cli::exit`.
 
+mod args;
 mod cmd_compare;
 mod cmd_demo;
 mod cmd_eval;
@@ -11,14 +12,13 @@ mod cmd_fit;
 mod cmd_info;
 mod cmd_render;
 mod cmd_view;
-mod exit;
 mod material;
 mod output;
 mod progress;
 mod scene_args;
 
-use clap::{Parser, Subcommand};
-use exit::Fail;
+use clap::{CommandFactory, Parser, Subcommand};
+use mipfit_cli::exit::{self, Fail};
 
 /// Non-linearly optimized MIP chains for normal-mapped specular shading.
 #[derive(Parser, Debug)]
@@ -30,8 +30,60 @@ struct Cli {
     /// No progress bar or status messages on stderr.
     #[arg(long, short, global = true)]
     quiet: bool,
+    /// Most memory one job may need, as bytes or with a unit (512M, 8G); inputs that would
+    /// need more are refused before the work starts (default: 3/4 of physical memory).
+    #[arg(long, global = true, value_name = "SIZE", value_parser = parse_bytes)]
+    max_memory: Option<u64>,
     #[command(subcommand)]
     command: Command,
+}
+
+/// What every subcommand gets besides its own flags.
+#[derive(Clone, Copy, Debug)]
+pub struct Context {
+    /// No progress bar or status lines (`--quiet`).
+    pub quiet: bool,
+    /// The memory budget of one job, bytes (`--max-memory`).
+    pub max_memory: u64,
+}
+
+/// The default memory budget: this fraction of physical memory.
+const DEFAULT_MEMORY_FRACTION: f64 = 0.75;
+
+/// Physical memory as the operating system reports it (`sysinfo`), or 8 GiB where it cannot
+/// be read.
+fn physical_memory() -> u64 {
+    let mut system = sysinfo::System::new();
+    system.refresh_memory();
+    match system.total_memory() {
+        0 => 8 << 30,
+        n => n,
+    }
+}
+
+/// `SIZE` of `--max-memory`: bytes, or a number with `K`, `M`, `G` or `T` (powers of 1024;
+/// an optional `iB`/`B` after the unit).
+fn parse_bytes(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let t = t
+        .strip_suffix("iB")
+        .or_else(|| t.strip_suffix('B'))
+        .unwrap_or(t);
+    let (num, shift) = match t.chars().last().map(|c| c.to_ascii_uppercase()) {
+        Some('K') => (&t[..t.len() - 1], 10),
+        Some('M') => (&t[..t.len() - 1], 20),
+        Some('G') => (&t[..t.len() - 1], 30),
+        Some('T') => (&t[..t.len() - 1], 40),
+        _ => (t, 0),
+    };
+    let v: f64 = num
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a size such as 512M or 8G, got {s:?}"))?;
+    if !(v.is_finite() && v > 0.0) {
+        return Err(format!("the size must be > 0, got {s:?}"));
+    }
+    Ok((v * (1u64 << shift) as f64).min(u64::MAX as f64) as u64)
 }
 
 #[derive(Subcommand, Debug)]
@@ -62,14 +114,20 @@ fn run(cli: Cli) -> Result<(), Fail> {
             .build_global()
             .map_err(|e| Fail::Internal(format!("cannot start {n} threads: {e}")))?;
     }
+    let ctx = Context {
+        quiet: cli.quiet,
+        max_memory: cli
+            .max_memory
+            .unwrap_or_else(|| (physical_memory() as f64 * DEFAULT_MEMORY_FRACTION) as u64),
+    };
     match cli.command {
-        Command::Fit(a) => cmd_fit::run(&a, cli.quiet),
-        Command::Eval(a) => cmd_eval::run(&a, cli.quiet),
-        Command::Info(a) => cmd_info::run(&a),
-        Command::Render(a) => cmd_render::run(&a, cli.quiet),
-        Command::Compare(a) => cmd_compare::run(&a, cli.quiet),
-        Command::View(a) => cmd_view::run(&a, cli.quiet),
-        Command::Demo(a) => cmd_demo::run(&a, cli.quiet),
+        Command::Fit(a) => cmd_fit::run(&a, &ctx),
+        Command::Eval(a) => cmd_eval::run(&a, &ctx),
+        Command::Info(a) => cmd_info::run(&a, &ctx),
+        Command::Render(a) => cmd_render::run(&a, &ctx),
+        Command::Compare(a) => cmd_compare::run(&a, &ctx),
+        Command::View(a) => cmd_view::run(&a, &ctx),
+        Command::Demo(a) => cmd_demo::run(&a, &ctx),
     }
 }
 
@@ -96,10 +154,17 @@ fn expand_scene_file(args: Vec<String>) -> Result<(Vec<String>, SceneFlags), Fai
             .ok_or_else(|| Fail::Usage("--scene needs a FILE".into()))?,
     };
     let flags = scene_args::scene_file_flags(std::path::Path::new(&path))?;
-    let sub = args
+    // The subcommands that take `--scene`, from the parser's own definition.
+    let cli = Cli::command();
+    let takers: Vec<&str> = cli
+        .get_subcommands()
+        .filter(|c| c.get_arguments().any(|a| a.get_id() == "scene"))
+        .map(|c| c.get_name())
+        .collect();
+    let sub = args[..pos]
         .iter()
-        .position(|a| ["render", "compare", "view"].contains(&a.as_str()))
-        .ok_or_else(|| Fail::Usage("--scene is a flag of render, compare and view".into()))?;
+        .position(|a| takers.contains(&a.as_str()))
+        .ok_or_else(|| Fail::Usage(format!("--scene is a flag of {}", takers.join(", "))))?;
     let mut out = args[..=sub].to_vec();
     out.extend(flags.iter().cloned());
     out.extend_from_slice(&args[sub + 1..]);

@@ -1,37 +1,24 @@
-//! The flags that say how to read a material (normal map, power source, ks), shared by `fit`
-//! and `eval`, each defined once.
+//! The flags that say how to read a material (normal map, power source, ks), shared by `fit`,
+//! `eval`, `render`, `compare` and `view`, each defined once; and the memory budget of reading
+//! one.
 
+use crate::args::named;
 use crate::exit::{require_positive, Fail};
 use crate::progress::note;
-use clap::{Args, ValueEnum};
-use mipfit_core::LobeMap;
-use mipfit_io::{load_lobes, MapChannel, NormalReadOptions, NormalY, PowerSource};
+use crate::Context;
+use clap::Args;
+use mipfit_core::{LobeMap, Named, ParamChain};
+use mipfit_io::{MapChannel, NormalReadOptions, NormalY, PowerSource};
+use mipfit_render::setup::NormalSource;
 use std::path::{Path, PathBuf};
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum YArg {
-    /// OpenGL / glTF: green is +Y (default).
-    Up,
-    /// DirectX: green is −Y (flipped on reading).
-    Down,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ChannelArg {
-    Auto,
-    R,
-    G,
-    B,
-    A,
-}
 
 /// How to read the material.
 #[derive(Args, Debug, Clone)]
 pub struct MaterialArgs {
-    /// Normal map convention: `up` (OpenGL, default) or `down` (DirectX: green flipped).
-    #[arg(long, value_enum, default_value_t = YArg::Up)]
-    pub normal_y: YArg,
-    /// Replace zero-length or non-finite normals with +Z instead of failing.
+    /// Normal map convention (default up; a chain's own convention where one is read).
+    #[arg(long, value_parser = named::<NormalY>())]
+    pub normal_y: Option<NormalY>,
+    /// Replace invalid normals (zero-length, grey or non-finite) with +Z instead of failing.
     #[arg(long)]
     pub fix_invalid: bool,
     /// Constant specular power p (default 64 when no map is given).
@@ -54,31 +41,32 @@ pub struct MaterialArgs {
     /// Gloss map: ρ = 1 − gloss, then as --roughness-map.
     #[arg(long, value_name = "FILE")]
     pub gloss_map: Option<PathBuf>,
-    /// Channel of the power/roughness/gloss map (auto: grey, or R of a colour image).
-    #[arg(long, value_enum, default_value_t = ChannelArg::Auto)]
-    pub map_channel: ChannelArg,
-    /// Specular scale k (ks) of every texel.
-    #[arg(
-        long,
-        value_name = "K",
-        default_value_t = 1.0,
-        allow_negative_numbers = true
-    )]
-    pub ks: f32,
+    /// Channel of the power/roughness/gloss map.
+    #[arg(long, value_parser = named::<MapChannel>(), default_value = "auto")]
+    pub map_channel: MapChannel,
+    /// Specular scale k (ks) of every texel (default 1).
+    #[arg(long, value_name = "K", allow_negative_numbers = true)]
+    pub ks: Option<f32>,
 }
 
 /// Default constant power when no power option is given.
 pub const DEFAULT_POWER: f32 = 64.0;
 
+/// Bytes the fitter needs per level-0 texel at its peak, beside the decoded input: the chain
+/// (20 B per texel over all levels, 27 B), the level-1 footprint moments and targets kept
+/// while level 2 is built (about 60 B), and the rest of the working set. Measured peak RSS of
+/// `mipfit fit` on the rock map: 126 MB at 1024², 544 MB at 2048², 1.71 GiB at 4096²
+/// (107–130 B per texel, benches/README.md); 160 leaves a margin.
+pub const FIT_BYTES_PER_TEXEL: u64 = 160;
+
+/// What `mipfit fit` needs for a `w × h` map, beside decoding it.
+pub fn fit_bytes(w: u32, h: u32) -> u64 {
+    w as u64 * h as u64 * FIT_BYTES_PER_TEXEL + (64 << 20)
+}
+
 impl MaterialArgs {
     pub fn power_source(&self) -> PowerSource {
-        let channel = match self.map_channel {
-            ChannelArg::Auto => MapChannel::Auto,
-            ChannelArg::R => MapChannel::R,
-            ChannelArg::G => MapChannel::G,
-            ChannelArg::B => MapChannel::B,
-            ChannelArg::A => MapChannel::A,
-        };
+        let channel = self.map_channel;
         if let Some(p) = &self.power_map {
             PowerSource::PowerMap {
                 path: p.clone(),
@@ -111,51 +99,127 @@ impl MaterialArgs {
 
     pub fn normal_options(&self) -> NormalReadOptions {
         NormalReadOptions {
-            y: if self.normal_y == YArg::Down {
-                NormalY::Down
-            } else {
-                NormalY::Up
-            },
+            y: self.normal_y.unwrap_or_default(),
             fix_invalid: self.fix_invalid,
         }
     }
 
     /// `normal-y=up` or `normal-y=down` (recorded in the chain's metadata).
     pub fn convention(&self) -> String {
-        format!(
-            "normal-y={}",
-            if self.normal_y == YArg::Down {
-                "down"
-            } else {
-                "up"
-            }
-        )
+        self.normal_options().y.as_convention().to_string()
     }
 
-    /// Reads the level-0 lobes, printing warnings (unless `quiet`).
-    pub fn load(&self, normal: &Path, quiet: bool) -> Result<LobeMap, Fail> {
+    /// The specular scale of every texel.
+    pub fn ks(&self) -> f32 {
+        self.ks.unwrap_or(1.0)
+    }
+
+    /// Whether a flag says where the powers come from.
+    pub fn names_power(&self) -> bool {
+        self.power.is_some()
+            || self.power_map.is_some()
+            || self.roughness_map.is_some()
+            || self.gloss_map.is_some()
+    }
+
+    /// Refuses the flags that contradict a chain's own material (`path`), naming both values:
+    /// its level 0 is the decoded input and its metadata say how it was read, so a flag can
+    /// only restate them.
+    pub fn check_against_chain(&self, path: &Path, chain: &ParamChain) -> Result<(), Fail> {
+        let recorded = &chain.info.input_convention;
+        if let Some(y) = self.normal_y {
+            let given = y.as_convention();
+            if recorded.starts_with("normal-y=") && recorded != given {
+                return Err(Fail::Usage(format!(
+                    "--normal-y {} contradicts {}, which records {recorded}",
+                    y.name(),
+                    path.display()
+                )));
+            }
+        }
+        let level0 = &chain.levels[0];
+        if let Some(k) = self.ks {
+            if let Some(k0) = level0.uniform_k().filter(|&k0| k0 != k) {
+                return Err(Fail::Usage(format!(
+                    "--ks {k} contradicts {}, whose level 0 has k = {k0}",
+                    path.display()
+                )));
+            }
+        }
+        if self.names_power() {
+            let source = self.power_source();
+            let same = match source {
+                PowerSource::Constant(p) => level0.lobes.iter().all(|l| l.p == p),
+                _ => false,
+            };
+            if !same {
+                let flag = match &source {
+                    PowerSource::Constant(p) => format!("--power {p}"),
+                    PowerSource::PowerMap { path, .. } => format!("--power-map {}", path.display()),
+                    PowerSource::RoughnessMap { path, .. } => {
+                        format!("--roughness-map {}", path.display())
+                    }
+                    PowerSource::GlossMap { path, .. } => format!("--gloss-map {}", path.display()),
+                };
+                return Err(Fail::Usage(format!(
+                    "{flag} contradicts {}, which records {} (its level 0 holds the powers)",
+                    path.display(),
+                    chain.info.power_source
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the numeric flags (usage errors).
+    pub fn check(&self) -> Result<(), Fail> {
         if let Some(p) = self.power {
             require_positive("--power", p)?;
         }
-        require_positive("--ks", self.ks)?;
-        require_positive("--power-scale", self.power_scale)?;
-        let (map, warnings, fixed) = load_lobes(
-            normal,
-            &self.normal_options(),
-            &self.power_source(),
-            self.ks,
-        )?;
-        for w in warnings {
-            note(quiet, &format!("mipfit: warning: {w}"));
+        if let Some(k) = self.ks {
+            require_positive("--ks", k)?;
         }
-        if fixed > 0 {
-            note(
-                quiet,
-                &format!(
-                    "mipfit: {}: replaced {fixed} invalid normals with +Z (--fix-invalid)",
-                    normal.display()
-                ),
-            );
+        require_positive("--power-scale", self.power_scale)
+    }
+
+    /// The normal map `normal` with these flags.
+    pub fn normal_source(&self, normal: &Path) -> NormalSource {
+        NormalSource {
+            path: normal.to_path_buf(),
+            read: self.normal_options(),
+            power: self.power_source(),
+            ks: self.ks(),
+        }
+    }
+
+    /// Refuses a map whose decoding and fit (`fit`: also the fitter's working set) would need
+    /// more than the budget, from the headers alone.
+    pub fn check_memory(&self, normal: &Path, fit: bool, ctx: &Context) -> Result<(), Fail> {
+        let h = mipfit_io::probe_image(normal)?;
+        let mut needed = h.normal_map_bytes();
+        if fit {
+            needed += fit_bytes(h.width, h.height);
+        }
+        for map in self.map_paths() {
+            needed += mipfit_io::probe_image(map)?.scalar_map_bytes();
+        }
+        let what = if fit {
+            format!("fitting the {}", h.describe())
+        } else {
+            format!("reading the {}", h.describe())
+        };
+        mipfit_io::check_memory(normal, &what, needed, ctx.max_memory)?;
+        Ok(())
+    }
+
+    /// Reads the level-0 lobes, printing warnings (unless `quiet`), after checking the flags
+    /// and the memory budget (`fit`: the map will be fitted).
+    pub fn load(&self, normal: &Path, fit: bool, ctx: &Context) -> Result<LobeMap, Fail> {
+        self.check()?;
+        self.check_memory(normal, fit, ctx)?;
+        let (map, warnings) = self.normal_source(normal).load()?;
+        for w in warnings {
+            note(ctx.quiet, &format!("mipfit: warning: {w}"));
         }
         Ok(map)
     }

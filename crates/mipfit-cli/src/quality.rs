@@ -7,7 +7,9 @@
 //! `cargo run --release -p mipfit-cli --example quality_table` (writes `docs/quality.md` and
 //! `crates/mipfit-cli/tests/quality_table.json`); `tests/quality.rs` recomputes and checks it.
 
-use mipfit_core::eval::{evaluate_chains, EvalOptions};
+use crate::scores::score_with_baselines;
+use crate::table::{RatioRow, RatioTable};
+use mipfit_core::eval::EvalOptions;
 use mipfit_core::fit::Method;
 use mipfit_core::procedural::{lobe_map, standard_patterns};
 use mipfit_core::Named;
@@ -220,25 +222,12 @@ pub struct Row {
     pub levels: Vec<[f64; 4]>,
 }
 
-/// Computes the row of one entry.
+/// Computes the row of one entry: the fit scored beside the baselines
+/// ([`crate::scores::score_with_baselines`]).
 pub fn row(e: &Entry, data: &Path) -> Result<Row, String> {
     let l0 = level0(e, data)?;
-    let chains: Vec<_> = METHODS
-        .iter()
-        .map(|&m| {
-            build_chain(
-                &l0,
-                &FitOptions {
-                    method: m,
-                    ..FitOptions::default()
-                },
-                &|_| {},
-            )
-            .0
-        })
-        .collect();
-    let refs: Vec<&[LobeMap]> = chains.iter().map(|c| c.levels.as_slice()).collect();
-    let scores = evaluate_chains(&l0, &refs, &eval_options());
+    let fit = build_chain(&l0, &FitOptions::default(), &|_| {}).0;
+    let scores = score_with_baselines(&l0, &fit.levels, &eval_options());
     Ok(Row {
         name: e.name.clone(),
         levels: scores
@@ -304,30 +293,25 @@ pub fn to_markdown(rows: &[Row]) -> String {
          power p = {POWER} (DirectX maps decoded with `--normal-y down`), three maps with their own roughness maps, \
          and the procedural patterns. Ratios are fit ÷ baseline (below 1: the fit is better).\n\n"
     ));
-    s.push_str("| map | level | fit | linear | toksvig | vmf | ÷linear | ÷toksvig | ÷vmf |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-    for r in rows {
-        for (i, l) in r.levels.iter().enumerate() {
-            let q = |b: f64| {
-                if b > 0.0 {
-                    format!("{:.3}", l[0] / b)
-                } else {
-                    "–".into()
-                }
-            };
-            s.push_str(&format!(
-                "| {} | {} | {:.4e} | {:.4e} | {:.4e} | {:.4e} | {} | {} | {} |\n",
-                if i == 0 { r.name.as_str() } else { "" },
-                i + 1,
-                l[0],
-                l[1],
-                l[2],
-                l[3],
-                q(l[1]),
-                q(l[2]),
-                q(l[3])
-            ));
-        }
-    }
+    let table = RatioTable {
+        columns: METHODS.iter().map(|m| m.name().to_string()).collect(),
+        rows: rows
+            .iter()
+            .flat_map(|r| {
+                r.levels.iter().enumerate().map(|(i, l)| RatioRow {
+                    group: if i == 0 {
+                        r.name.clone()
+                    } else {
+                        String::new()
+                    },
+                    level: i as u32 + 1,
+                    size: (0, 0),
+                    values: l.to_vec(),
+                })
+            })
+            .collect(),
+    };
+    s.push_str(&table.to_markdown());
     let all: Vec<&[f64; 4]> = rows.iter().flat_map(|r| r.levels.iter()).collect();
     let worst = |j: usize| {
         all.iter()

@@ -1,5 +1,7 @@
 //! The flags that describe a scene (mesh, material, camera, lights), shared by `render`,
-//! `compare` and `view`, and the JSON scene file that can set any of them.
+//! `compare` and `view`, and the JSON scene file that can set any of them. They only build the
+//! library's descriptions ([`mipfit_render::setup::SceneSetup`], [`View`], [`RenderOptions`]);
+//! assembling the scene is the library's.
 //!
 //! A scene file (`--scene FILE.json`) is an object whose keys are these flags' long names
 //! (`"mesh"`, `"distance"`, `"light"`, …; `-` or `_` alike): each key becomes the flag, placed
@@ -8,50 +10,21 @@
 //! (`"light": [0.3, 0.4, 1]`), `"size": [512, 256]` as `512x256`, and an array of arrays
 //! repeats the flag (`"light": [[1, 1, 1], [-1, 0, 1]]`).
 
+use crate::args::named;
 use crate::exit::{require_positive, Fail};
 use crate::material::MaterialArgs;
 use crate::progress::note;
-use clap::{Args, ValueEnum};
-use mipfit_mesh::{builtin_mesh, load_mesh_report, UvProjection, BUILTIN_MESHES};
-use mipfit_render::camera::Camera;
+use crate::Context;
+use clap::Args;
+use mipfit_core::distant::DEFAULT_TOLERANCE;
+use mipfit_core::{LobeMap, ParamChain};
+use mipfit_mesh::{builtin_mesh, MeshLimits, UvProjection, BUILTIN_MESHES};
 use mipfit_render::level::LevelRule;
-use mipfit_render::render::{Material, Mode, RenderOptions, Scene};
-use mipfit_render::shading::{Light, Surface, DEFAULT_KD, DEFAULT_KS};
+use mipfit_render::render::{Mode, RenderOptions};
+use mipfit_render::setup::{LoadedScene, MaterialSource, MeshSource, SceneSetup, View};
+use mipfit_render::shading::{Surface, DEFAULT_KD, DEFAULT_KS};
 use mipfit_render::texture::Filter;
 use std::path::{Path, PathBuf};
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum UvArg {
-    Cylindrical,
-    Spherical,
-    Planar,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ModeArg {
-    /// Per-pixel shading of trilinearly filtered normals and power (eq. 2; what games do).
-    ScreenLinear,
-    /// Per-pixel shading of the trilinearly filtered fitted chain.
-    ScreenFitted,
-    /// Texture-space lighting at the selected level m; screen-fitted past the distant level.
-    Tsl,
-    /// Texture-space lighting always at level 0.
-    TslFull,
-    /// Eq. 1 ground truth by stratified supersampling (--spp).
-    Reference,
-}
-
-impl From<ModeArg> for Mode {
-    fn from(m: ModeArg) -> Mode {
-        match m {
-            ModeArg::ScreenLinear => Mode::ScreenLinear,
-            ModeArg::ScreenFitted => Mode::ScreenFitted,
-            ModeArg::Tsl => Mode::Tsl,
-            ModeArg::TslFull => Mode::TslFull,
-            ModeArg::Reference => Mode::Reference,
-        }
-    }
-}
 
 /// Scene flags.
 #[derive(Args, Debug, Clone)]
@@ -63,8 +36,8 @@ pub struct SceneArgs {
     #[arg(long, value_name = "NAME|FILE", default_value = "bunny")]
     pub mesh: String,
     /// Generate texture coordinates for a mesh that has none.
-    #[arg(long, value_enum)]
-    pub uv: Option<UvArg>,
+    #[arg(long, value_parser = named::<UvProjection>())]
+    pub uv: Option<UvProjection>,
     /// Parameter chain written by `mipfit fit`.
     #[arg(long, value_name = "FILE", conflicts_with = "normal")]
     pub chain: Option<PathBuf>,
@@ -127,7 +100,7 @@ pub struct SceneArgs {
     #[arg(long, value_name = "L")]
     pub distant_level: Option<u32>,
     /// Tolerance of the distant level (relative varying specular error).
-    #[arg(long, value_name = "T", default_value_t = mipfit_core::distant::DEFAULT_TOLERANCE)]
+    #[arg(long, value_name = "T", default_value_t = DEFAULT_TOLERANCE)]
     pub distant_tolerance: f64,
     /// Render on the GPU (wgpu: Vulkan, e.g. lavapipe) instead of the CPU; same outputs.
     #[arg(long)]
@@ -135,18 +108,9 @@ pub struct SceneArgs {
     /// Shade every triangle in texture space (no back-face or off-screen culling).
     #[arg(long)]
     pub no_cull: bool,
-    /// How tsl picks its level m: the patent's geometric bound, or feedback from the screen
-    /// pass's own LODs.
-    #[arg(long, value_enum, default_value_t = LevelRuleArg::Bound)]
-    pub level_rule: LevelRuleArg,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum LevelRuleArg {
-    /// Per object, from each triangle's least texel movement at its nearest depth (patent).
-    Bound,
-    /// The exact finest level the screen pass reads this frame (visibility first).
-    Feedback,
+    /// How tsl picks its level m.
+    #[arg(long, value_parser = named::<LevelRule>(), default_value = "bound")]
+    pub level_rule: LevelRule,
 }
 
 /// `WxH` → `(w, h)`.
@@ -195,9 +159,6 @@ pub fn parse_vec2(s: &str) -> Result<[f32; 2], String> {
     parse_floats::<2>(s)
 }
 
-/// Default key light, view space: from the upper right, in front.
-pub const DEFAULT_LIGHT: [f32; 3] = [0.3, 0.4, 1.0];
-
 impl SceneArgs {
     /// Checks the numeric flags (usage errors).
     pub fn check(&self) -> Result<(), Fail> {
@@ -226,9 +187,10 @@ impl SceneArgs {
                 return Err(Fail::Usage("--light must not be the zero vector".into()));
             }
         }
-        if self.aniso == 0 || self.aniso > 16 {
+        if self.aniso == 0 || self.aniso > Filter::MAX_ANISO {
             return Err(Fail::Usage(format!(
-                "--aniso must be in 1..=16 (got {})",
+                "--aniso must be in 1..={} (got {})",
+                Filter::MAX_ANISO,
                 self.aniso
             )));
         }
@@ -240,49 +202,81 @@ impl SceneArgs {
                 self.spp
             )));
         }
-        Ok(())
+        self.material.check()
+    }
+
+    /// The scene these flags describe. Without `--chain` or `--normal`, a glTF mesh's own
+    /// normal texture is the material.
+    pub fn setup(&self) -> Result<SceneSetup, Fail> {
+        let mesh = MeshSource::named(&self.mesh, self.uv);
+        if let MeshSource::File { path, .. } = &mesh {
+            if path.extension().is_none() && !path.exists() {
+                return Err(Fail::Usage(format!(
+                    "--mesh {}: not a built-in mesh ({}) nor a file",
+                    self.mesh,
+                    BUILTIN_MESHES.join(", ")
+                )));
+            }
+        }
+        let material = if let Some(chain) = &self.chain {
+            MaterialSource::Chain(chain.clone())
+        } else if let Some(normal) = &self.normal {
+            MaterialSource::Fit(self.material.normal_source(normal))
+        } else if mesh.normal_texture()?.is_some() {
+            MaterialSource::MeshTexture {
+                read: self.material.normal_options(),
+                power: self.material.power_source(),
+                ks: self.material.ks(),
+            }
+        } else {
+            return Err(Fail::Usage(
+                "give the material: --chain FILE.ktx2 or --normal FILE".into(),
+            ));
+        };
+        Ok(SceneSetup {
+            mesh,
+            material,
+            lights_view: self.light.clone(),
+            light_intensity: self.light_intensity,
+            orbit: self.orbit,
+            surface: Surface {
+                kd: self.kd,
+                ks: self.specular,
+            },
+            distant_tolerance: self.distant_tolerance,
+            mesh_limits: MeshLimits {
+                max_bytes: u64::MAX,
+            },
+        })
     }
 
     /// The input files (for the output-is-an-input check).
-    pub fn input_paths(&self) -> Vec<&Path> {
-        let mut v: Vec<&Path> = self.material.map_paths();
-        v.extend(self.chain.as_deref());
-        v.extend(self.normal.as_deref());
-        v.extend(self.scene.as_deref());
-        if !BUILTIN_MESHES.contains(&self.mesh.as_str()) {
-            v.push(Path::new(&self.mesh));
+    pub fn input_paths(&self) -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = self
+            .material
+            .map_paths()
+            .into_iter()
+            .map(Path::to_path_buf)
+            .collect();
+        v.extend(self.chain.clone());
+        v.extend(self.normal.clone());
+        v.extend(self.scene.clone());
+        if builtin_mesh(&self.mesh).is_none() {
+            v.push(PathBuf::from(&self.mesh));
         }
         v
     }
 
-    /// The normal texture a glTF mesh's material names, if any.
-    fn mesh_normal_texture(&self) -> Result<Option<PathBuf>, Fail> {
-        let path = Path::new(&self.mesh);
-        let is_gltf = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"));
-        if !is_gltf || builtin_mesh(&self.mesh).is_some() {
-            return Ok(None);
-        }
-        Ok(mipfit_mesh::gltf::normal_texture(path)?)
-    }
-
-    /// Loads the mesh and the material and assembles the scene. Without `--chain` or
-    /// `--normal`, a glTF mesh's own normal texture is fitted; a chain whose size differs from
-    /// the normal texture the mesh's material names is refused.
-    pub fn load_scene(&self, quiet: bool) -> Result<Scene, Fail> {
-        let mesh = self.load_mesh(quiet)?;
-        let expected = self.mesh_normal_texture()?;
-        let own_normal = if self.chain.is_none() && self.normal.is_none() {
-            expected.clone()
-        } else {
-            None
+    /// Loads the scene (fitting a normal map with the `fit` defaults, with a progress bar),
+    /// refusing inputs beyond the memory budget before reading them.
+    pub fn load_scene(&self, ctx: &Context) -> Result<LoadedScene, Fail> {
+        let mut setup = self.setup()?;
+        setup.mesh_limits = MeshLimits {
+            max_bytes: ctx.max_memory,
         };
-        let chain = if let Some(path) = &self.chain {
-            mipfit_io::read_chain(path)?
-        } else if let Some(normal) = self.normal.as_ref().or(own_normal.as_ref()) {
-            let level0 = self.material.load(normal, quiet)?;
+        check_scene_memory(&setup, ctx)?;
+        let quiet = ctx.quiet;
+        let mut fit = |level0: LobeMap, normal: &Path| -> ParamChain {
             note(
                 quiet,
                 &format!(
@@ -292,107 +286,33 @@ impl SceneArgs {
                     level0.height
                 ),
             );
-            let (mut chain, _, secs) = crate::cmd_fit::fit_with_progress(
+            let (chain, _, secs) = crate::cmd_fit::fit_with_progress(
                 level0,
                 &mipfit_core::FitOptions::default(),
                 quiet,
             );
-            chain.info.input_convention = self.material.convention();
             note(quiet, &format!("fitted in {secs:.1} s"));
             chain
-        } else {
-            return Err(Fail::Usage(
-                "give the material: --chain FILE.ktx2 or --normal FILE".into(),
-            ));
         };
-        if let Some(tex) = &expected {
-            if let Ok((w, h)) = image::image_dimensions(tex) {
-                let (cw, ch) = (chain.levels[0].width, chain.levels[0].height);
-                if (cw, ch) != (w, h) {
-                    let what = self
-                        .chain
-                        .as_ref()
-                        .or(self.normal.as_ref())
-                        .map_or(String::from("the material"), |p| p.display().to_string());
-                    return Err(Fail::Invalid(format!(
-                        "{what}: the material is {cw}x{ch} but the mesh {} expects its normal texture {} at {w}x{h}",
-                        self.mesh,
-                        tex.display()
-                    )));
-                }
-            }
+        let loaded = setup.load(&mut fit)?;
+        if let MaterialSource::Chain(path) = &setup.material {
+            self.material.check_against_chain(path, &loaded.chain)?;
         }
-        let material = Material::new(&chain, self.distant_tolerance);
-        Ok(Scene::new(
-            mesh,
-            material,
-            self.lights_world(),
-            self.surface(),
-        ))
+        for w in &loaded.warnings {
+            note(quiet, &format!("mipfit: warning: {w}"));
+        }
+        Ok(loaded)
     }
 
-    /// The mesh: a built-in name or a file.
-    pub fn load_mesh(&self, quiet: bool) -> Result<mipfit_mesh::Mesh, Fail> {
-        if let Some(m) = builtin_mesh(&self.mesh) {
-            return Ok(m);
+    /// Where the camera is.
+    pub fn view(&self, distance: f32) -> View {
+        View {
+            distance,
+            size: self.size,
+            fov_y_deg: self.fov,
+            orbit: self.orbit,
+            pan: self.pan,
         }
-        let path = Path::new(&self.mesh);
-        if path.extension().is_none() && !path.exists() {
-            return Err(Fail::Usage(format!(
-                "--mesh {}: not a built-in mesh ({}) nor a file",
-                self.mesh,
-                BUILTIN_MESHES.join(", ")
-            )));
-        }
-        let uv = self.uv.map(|u| match u {
-            UvArg::Cylindrical => UvProjection::Cylindrical,
-            UvArg::Spherical => UvProjection::Spherical,
-            UvArg::Planar => UvProjection::Planar,
-        });
-        let (mesh, report) = load_mesh_report(path, uv)?;
-        if report.dropped_degenerate > 0 {
-            note(
-                quiet,
-                &format!(
-                    "mipfit: warning: {}: dropped {} degenerate triangles",
-                    path.display(),
-                    report.dropped_degenerate
-                ),
-            );
-        }
-        Ok(mesh)
-    }
-
-    /// Lights in world space: `--light` is in view space, turned with the camera's orbit.
-    pub fn lights_world(&self) -> Vec<Light> {
-        let dirs = if self.light.is_empty() {
-            vec![DEFAULT_LIGHT]
-        } else {
-            self.light.clone()
-        };
-        let cam = Camera::orbiting([0.0; 3], 1.0, 2.0, self.orbit, 1, 1);
-        dirs.into_iter()
-            .map(|d| Light {
-                direction: cam.view_dir_to_world(glam::Vec3::from(d).normalize()),
-                intensity: self.light_intensity,
-            })
-            .collect()
-    }
-
-    pub fn surface(&self) -> Surface {
-        Surface {
-            kd: self.kd,
-            ks: self.specular,
-        }
-    }
-
-    /// The camera at `distance` radii with this scene's size, field of view and pan.
-    pub fn camera(&self, scene: &Scene, distance: f32) -> Camera {
-        let (c, r) = scene.mesh.bounding_sphere();
-        let mut cam = Camera::orbiting(c, r, distance, self.orbit, self.size.0, self.size.1);
-        cam.fov_y_deg = self.fov;
-        cam.pan = self.pan;
-        cam
     }
 
     pub fn options(&self, mode: Mode) -> RenderOptions {
@@ -402,12 +322,42 @@ impl SceneArgs {
             filter: Filter::from_aniso(self.aniso),
             cull: !self.no_cull,
             distant_override: self.distant_level,
-            level_rule: match self.level_rule {
-                LevelRuleArg::Bound => LevelRule::Bound,
-                LevelRuleArg::Feedback => LevelRule::Feedback,
-            },
+            level_rule: self.level_rule,
         }
     }
+}
+
+/// Bytes the renderers need per texel of a material's level 0, beside decoding it: the fitted
+/// and linear lobe chains (20 B per texel over all levels each) and the lit texture with its
+/// chain and coverage (about 12 B).
+const RENDER_BYTES_PER_TEXEL: u64 = 2 * 27 + 12;
+
+/// Refuses a scene whose material would need more than the budget, from the headers alone.
+pub fn check_scene_memory(setup: &SceneSetup, ctx: &Context) -> Result<(), Fail> {
+    let (path, texels, decode) = match &setup.material {
+        MaterialSource::Chain(p) => {
+            let h = mipfit_io::probe_ktx2(p)?;
+            (p.clone(), h.texels(), h.read_chain_bytes())
+        }
+        MaterialSource::Fit(n) => {
+            let h = mipfit_io::probe_image(&n.path)?;
+            let texels = h.width as u64 * h.height as u64;
+            let fit = crate::material::fit_bytes(h.width, h.height);
+            (n.path.clone(), texels, h.normal_map_bytes() + fit)
+        }
+        MaterialSource::MeshTexture { .. } => {
+            let Some(tex) = setup.mesh.normal_texture()? else {
+                return Ok(());
+            };
+            let h = mipfit_io::probe_image(&tex)?;
+            let texels = h.width as u64 * h.height as u64;
+            let fit = crate::material::fit_bytes(h.width, h.height);
+            (tex, texels, h.normal_map_bytes() + fit)
+        }
+    };
+    let needed = decode + texels * RENDER_BYTES_PER_TEXEL;
+    mipfit_io::check_memory(&path, "rendering this material", needed, ctx.max_memory)?;
+    Ok(())
 }
 
 /// Turns a scene file's keys into flags (module doc). Errors name the file.

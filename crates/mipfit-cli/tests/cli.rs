@@ -468,6 +468,31 @@ const BAD: &[(&str, &[&str], i32, &str)] = &[
         1,
         "--power",
     ),
+    // Inputs that would exhaust the machine: refused from their headers, before decoding.
+    (
+        "a PNG declaring 20000x20000 (a decompression bomb)",
+        &["fit", "{bad}/huge-dimensions.png", "-o", "{out}/o.ktx2"],
+        3,
+        "--max-memory",
+    ),
+    (
+        "a map beyond --max-memory",
+        &["--max-memory", "1M", "fit", "{n}", "-o", "{out}/o.ktx2"],
+        3,
+        "{n}",
+    ),
+    (
+        "a KTX2 declaring an enormous chain, scored",
+        &["eval", "{n}", "{bad}/huge-chain.ktx2"],
+        3,
+        "--max-memory",
+    ),
+    (
+        "a KTX2 declaring an enormous chain, described",
+        &["info", "{bad}/huge-chain.ktx2"],
+        3,
+        "{bad}/huge-chain.ktx2",
+    ),
     (
         // Two arguments: `-1` is the value, not a flag (clap's allow_negative_numbers).
         "--power -1",
@@ -1503,6 +1528,93 @@ fn eval_of_a_chain_of_another_size_is_invalid_input() {
         assert_eq!(r.code, code, "{}", r.stderr);
         one_line_error(&r.stderr, &s.expand(normal)).unwrap();
     }
+}
+
+/// `eval` scores against what the chain records: its level 0 (powers included) and its
+/// metadata, so a p = 128 chain is scored at p = 128 without `--power`; a flag that contradicts
+/// the chain is a usage error naming both values; a chain of another map is refused.
+#[test]
+fn eval_takes_the_material_from_the_chain() {
+    let s = Scratch::new();
+    s.fit(&s.normal(), "p128.ktx2", &["--power", "128"]);
+    let v = json(&ok(&s.args(&["-q", "eval", "{n}", "{out}/p128.ktx2", "--json"])).stdout);
+    assert_eq!(v["power"], "power=128", "{v}");
+    for l in v["levels"].as_array().unwrap() {
+        let fit = l["fit"]["mean_relative_error"].as_f64().unwrap();
+        let toksvig = l["toksvig"]["mean_relative_error"].as_f64().unwrap();
+        // At or below Toksvig within the estimator's 1 % (scored at the wrong power, the
+        // fit was reported 4.1× worse than Toksvig at level 1).
+        assert!(
+            fit <= toksvig * 1.01 + 1e-9,
+            "level {}: {fit} vs {toksvig}",
+            l["level"]
+        );
+    }
+    // Restating the chain's power is fine; contradicting it is not.
+    ok(&s.args(&["-q", "eval", "{n}", "{out}/p128.ktx2", "--power", "128"]));
+    for (flags, needle) in [
+        (&["--power", "64"][..], "power=128"),
+        (&["--normal-y", "down"][..], "normal-y=up"),
+        (&["--ks", "2"][..], "k = 1"),
+        (&["--roughness-map", "{in}/r.png"][..], "power=128"),
+    ] {
+        let mut args = vec!["eval", "{n}", "{out}/p128.ktx2"];
+        args.extend_from_slice(flags);
+        let r = mipfit(&s.args(&args));
+        assert_eq!(r.code, 1, "{flags:?}: {}", r.stderr);
+        one_line_error(&r.stderr, needle).unwrap();
+        one_line_error(&r.stderr, flags[0]).unwrap();
+    }
+    // A chain of another map of the same size.
+    let other = s.input.join("other.png");
+    let pixels: Vec<u8> = (0..12 * 10)
+        .flat_map(|i| [((i * 37) % 256) as u8, ((i * 11) % 256) as u8, 230])
+        .collect();
+    image::RgbImage::from_raw(12, 10, pixels)
+        .unwrap()
+        .save(&other)
+        .unwrap();
+    let r = mipfit(&s.args(&["eval", "{in}/other.png", "{out}/p128.ktx2"]));
+    assert_eq!(r.code, 3, "{}", r.stderr);
+    one_line_error(&r.stderr, "not made from this map").unwrap();
+}
+
+/// `render --chain` takes the material from the chain too: a contradicting material flag is a
+/// usage error naming both values.
+#[test]
+fn render_refuses_flags_that_contradict_the_chain() {
+    let s = Scratch::new();
+    s.fit(&s.normal(), "p128.ktx2", &["--power", "128"]);
+    let r = mipfit(&s.args(&[
+        "render",
+        "--mesh",
+        "plane",
+        "--chain",
+        "{out}/p128.ktx2",
+        "--power",
+        "16",
+        "--size",
+        "16x16",
+        "-o",
+        "{out}/r.png",
+    ]));
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    one_line_error(&r.stderr, "power=128").unwrap();
+    assert!(!s.out.join("r.png").exists());
+    ok(&s.args(&[
+        "-q",
+        "render",
+        "--mesh",
+        "plane",
+        "--chain",
+        "{out}/p128.ktx2",
+        "--power",
+        "128",
+        "--size",
+        "16x16",
+        "-o",
+        "{out}/r.png",
+    ]));
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -768,3 +768,33 @@ fn path_checks_tell_paths_from_other_spans_and_fail_on_stale_ones() {
         assert!(ok(stale).is_err(), "{stale} passed: {:?}", ok(stale));
     }
 }
+
+/// The README's exit-code table is exactly `mipfit_cli::exit::CODES`: the codes, in order, and
+/// their meanings word for word (exit.rs is the one definition).
+#[test]
+fn readme_exit_codes_are_exit_rs() {
+    let readme = read("README.md");
+    let start = readme
+        .find("### Exit codes")
+        .expect("README has an exit-code section");
+    let rows: Vec<(i32, String)> = readme[start..]
+        .lines()
+        .skip_while(|l| !l.starts_with("| code"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| {
+            let cells: Vec<&str> = l.trim_matches('|').split(" | ").map(str::trim).collect();
+            assert_eq!(cells.len(), 2, "README exit-code row {l:?}");
+            let code = cells[0].parse().unwrap_or_else(|_| panic!("code in {l:?}"));
+            (code, cells[1].to_string())
+        })
+        .collect();
+    let expected: Vec<(i32, String)> = mipfit_cli::exit::CODES
+        .iter()
+        .map(|(c, m)| (*c, m.to_string()))
+        .collect();
+    assert_eq!(
+        rows, expected,
+        "README.md's exit-code table differs from crates/mipfit-cli/src/exit.rs (CODES)"
+    );
+}

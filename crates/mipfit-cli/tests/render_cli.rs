@@ -163,6 +163,50 @@ fn compare_writes_images_metrics_and_report() {
     assert!(html.contains("data:image/apng;base64,"));
 }
 
+/// `compare` replaces the files of an earlier run only with `--force`.
+#[test]
+fn compare_keeps_an_earlier_run_without_force() {
+    let tmp = tempfile::tempdir().unwrap();
+    let c = chain(tmp.path());
+    let dir = tmp.path().join("cmp");
+    let d = dir.to_str().unwrap();
+    let args = |force: bool| {
+        let mut v = vec![
+            "--quiet",
+            "compare",
+            "--mesh",
+            "plane",
+            "--chain",
+            &c,
+            "--size",
+            "16x16",
+            "--spp",
+            "1",
+            "--stops",
+            "1",
+            "--distance",
+            "3",
+            "--frames",
+            "1",
+            "-o",
+            d,
+        ];
+        if force {
+            v.push("--force");
+        }
+        v
+    };
+    let (code, _, err) = run(&args(false));
+    assert_eq!(code, 0, "{err}");
+    let report = std::fs::read(dir.join("report.html")).unwrap();
+    let (code, _, err) = run(&args(false));
+    assert_eq!(code, 3, "{err}");
+    assert!(err.contains("--force"), "{err}");
+    assert_eq!(std::fs::read(dir.join("report.html")).unwrap(), report);
+    let (code, _, err) = run(&args(true));
+    assert_eq!(code, 0, "{err}");
+}
+
 #[test]
 fn bad_render_input_fails_with_one_line_and_writes_nothing() {
     let tmp = tempfile::tempdir().unwrap();
@@ -173,8 +217,23 @@ fn bad_render_input_fails_with_one_line_and_writes_nothing() {
     std::fs::write(&no_uv, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
     let out = tmp.path().join("o.png");
     let o = out.to_str().unwrap();
+    let bad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../mipfit-io/tests/bad");
+    let huge_ply = bad.join("huge-vertex-count.ply");
+    let huge_ktx2 = bad.join("huge-chain.ktx2");
     let cases: Vec<(Vec<&str>, i32, &str)> = vec![
         (vec!["--mesh", bad_obj.to_str().unwrap()], 3, "bad.obj"),
+        // Absurd declared sizes: refused from the headers, before allocating.
+        (
+            vec!["--mesh", huge_ply.to_str().unwrap()],
+            3,
+            "huge-vertex-count.ply",
+        ),
+        (
+            vec!["--chain", huge_ktx2.to_str().unwrap()],
+            3,
+            "--max-memory",
+        ),
+        (vec!["--max-memory", "1K"], 3, "--max-memory"),
         (vec!["--mesh", no_uv.to_str().unwrap()], 3, "nouv.obj"),
         (vec!["--mesh", "/nonexistent/m.obj"], 2, "m.obj"),
         (vec!["--mesh", "teapot"], 1, "teapot"),

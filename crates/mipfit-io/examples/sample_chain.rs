@@ -71,7 +71,10 @@ fn main() {
         }
         Err(e) => {
             eprintln!("{e}");
-            std::process::exit(e.kind().exit_code());
+            std::process::exit(match e.kind() {
+                mipfit_io::ErrorKind::Io => 2,
+                mipfit_io::ErrorKind::InvalidInput => 3,
+            });
         }
     }
 }

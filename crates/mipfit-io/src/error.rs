@@ -1,7 +1,7 @@
 //! The one error type of `mipfit-io`, grouped by who is at fault.
 //!
-//! Based on: STYLE.md §6 (errors say who is at fault; the CLI maps them to exit codes 2 = I/O,
-//! 3 = invalid input) and the grouping of image-rs/image (decode, unsupported, parameter, I/O).
+//! Based on: STYLE.md §6 (errors say who is at fault; the CLI maps that to its exit codes) and
+//! the grouping of image-rs/image (decode, unsupported, parameter, I/O).
 //!
 //! Every variant carries the path it is about, and its `Display` is one self-contained line,
 //! `<path>: <problem>`. No message names a command-line option: the errors a user gets past
@@ -15,26 +15,15 @@
 
 use std::path::{Path, PathBuf};
 
-/// Who is at fault, as far as the exit code is concerned.
+/// Who is at fault (the CLI maps each kind to one of its documented exit codes).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ErrorKind {
     /// The environment: a file that cannot be read or written (missing, a directory, permission,
-    /// disk full). Exit code 2.
+    /// disk full).
     Io,
-    /// The user's data or request: corrupt, unsupported or inconsistent input, or an output that
-    /// must not be overwritten. Exit code 3.
+    /// The user's data or request: corrupt, unsupported or inconsistent input, an input too large
+    /// for the memory budget, or an output that must not be overwritten.
     InvalidInput,
-}
-
-impl ErrorKind {
-    /// The documented `mipfit` exit code: 2 for [`ErrorKind::Io`], 3 for
-    /// [`ErrorKind::InvalidInput`].
-    pub fn exit_code(self) -> i32 {
-        match self {
-            ErrorKind::Io => 2,
-            ErrorKind::InvalidInput => 3,
-        }
-    }
 }
 
 /// An error of reading or writing one file. `Display` is one line: `<path>: <problem>`.
@@ -277,7 +266,7 @@ mod tests {
             std::io::Error::new(std::io::ErrorKind::NotFound, "gone"),
         );
         assert_eq!(e.to_string(), "x.png: cannot read: gone");
-        assert_eq!(e.kind().exit_code(), 2);
+        assert_eq!(e.kind(), ErrorKind::Io);
         assert!(std::error::Error::source(&e).is_none());
     }
 
@@ -290,7 +279,7 @@ mod tests {
             e.to_string(),
             "big.png: decoding it would need 1.1 GiB of memory, more than the limit of 512.0 MiB"
         );
-        assert_eq!(e.kind().exit_code(), 3);
+        assert_eq!(e.kind(), ErrorKind::InvalidInput);
         assert_eq!(format_bytes(1023), "1023 bytes");
         assert_eq!(format_bytes(3 << 20), "3.0 MiB");
     }

@@ -30,7 +30,7 @@
 //!    log-scale power image.
 //!
 //! Every error is an [`IoError`] whose `Display` is one line, `<path>: <problem>`, and whose
-//! [`IoError::kind`] maps to the CLI's exit codes (2 = I/O, 3 = invalid input); no message names
+//! [`IoError::kind`] says who is at fault (the CLI maps it to its exit codes); no message names
 //! a CLI option (the variants that need one carry it as data).
 //!
 //! # Example

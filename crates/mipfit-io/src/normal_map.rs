@@ -78,6 +78,24 @@ impl NormalY {
     }
 }
 
+impl mipfit_core::Named for NormalY {
+    const ALL: &'static [NormalY] = &[NormalY::Up, NormalY::Down];
+
+    fn name(self) -> &'static str {
+        match self {
+            NormalY::Up => "up",
+            NormalY::Down => "down",
+        }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            NormalY::Up => "OpenGL / glTF: green is +Y (default)",
+            NormalY::Down => "DirectX: green is −Y (flipped on reading)",
+        }
+    }
+}
+
 /// How to read a normal map. `Default`: Y up, invalid normals are an error.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct NormalReadOptions {

@@ -1,8 +1,7 @@
 //! Probes: what reading a file will cost, from its header alone, before anything is decoded, so
 //! that an input that would exhaust the machine is refused before the work starts.
 //!
-//! Based on: STYLE.md §6 (errors by who is at fault: a refused resource is the input's fault,
-//! exit 3) and image-rs/image's `Limits` (refuse from the header, before allocating). Images are
+//! Based on: STYLE.md §6 (errors by who is at fault: a refused resource is the input's fault) and image-rs/image's `Limits` (refuse from the header, before allocating). Images are
 //! probed with `image`'s own decoders (`ImageReader::into_decoder`: dimensions and colour type
 //! from the header, the same numbers the decoder will allocate by); KTX2 chains from their
 //! header and level index.

@@ -41,6 +41,36 @@ pub enum MapChannel {
     A,
 }
 
+impl mipfit_core::Named for MapChannel {
+    const ALL: &'static [MapChannel] = &[
+        MapChannel::Auto,
+        MapChannel::R,
+        MapChannel::G,
+        MapChannel::B,
+        MapChannel::A,
+    ];
+
+    fn name(self) -> &'static str {
+        match self {
+            MapChannel::Auto => "auto",
+            MapChannel::R => "r",
+            MapChannel::G => "g",
+            MapChannel::B => "b",
+            MapChannel::A => "a",
+        }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            MapChannel::Auto => "grey, or R of a colour image (warned when R, G and B differ)",
+            MapChannel::R => "red",
+            MapChannel::G => "green (glTF packs roughness there)",
+            MapChannel::B => "blue",
+            MapChannel::A => "alpha",
+        }
+    }
+}
+
 /// A decoded one-channel map, row-major from the file's first row.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScalarMap {

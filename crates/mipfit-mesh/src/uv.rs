@@ -25,6 +25,8 @@ use std::f32::consts::PI;
 use std::fmt;
 use std::str::FromStr;
 
+use mipfit_core::Named;
+
 use super::{bounding_box, Mesh};
 
 /// How [`generate_uvs`] maps positions to texture coordinates (`v` down, see the module doc of
@@ -42,38 +44,44 @@ pub enum UvProjection {
     Planar,
 }
 
-impl UvProjection {
-    /// All projections, in the order `--uv` lists them.
-    pub const ALL: [UvProjection; 3] = [
+impl Named for UvProjection {
+    const ALL: &'static [UvProjection] = &[
         UvProjection::Cylindrical,
         UvProjection::Spherical,
         UvProjection::Planar,
     ];
 
-    /// The lower-case name used on the command line (`cylindrical`, `spherical`, `planar`).
-    pub fn name(self) -> &'static str {
+    fn name(self) -> &'static str {
         match self {
             UvProjection::Cylindrical => "cylindrical",
             UvProjection::Spherical => "spherical",
             UvProjection::Planar => "planar",
         }
     }
+
+    fn help(self) -> &'static str {
+        match self {
+            UvProjection::Cylindrical => {
+                "about the vertical axis (the patent's vertical stripes on the bunny)"
+            }
+            UvProjection::Spherical => "longitude and latitude about the centre",
+            UvProjection::Planar => "the XY plane of the bounding box",
+        }
+    }
 }
 
 impl fmt::Display for UvProjection {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        f.pad(Named::name(*self))
     }
 }
 
 impl FromStr for UvProjection {
     type Err = String;
 
-    /// Parses a [`UvProjection::name`].
+    /// Parses a [`Named::name`].
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        UvProjection::ALL
-            .into_iter()
-            .find(|p| p.name() == s)
+        UvProjection::from_name(s)
             .ok_or_else(|| format!("unknown UV projection {s:?} (cylindrical|spherical|planar)"))
     }
 }
@@ -323,7 +331,7 @@ mod tests {
 
     #[test]
     fn projection_names_round_trip() {
-        for p in UvProjection::ALL {
+        for &p in UvProjection::ALL {
             assert_eq!(p.name().parse::<UvProjection>(), Ok(p));
         }
         assert!("cubic".parse::<UvProjection>().is_err());

@@ -650,7 +650,7 @@ fn bad_input_corpus_is_refused_cleanly() {
 #[test]
 fn no_uvs_obj_loads_with_a_projection() {
     let path = here("bad_meshes/no_uvs.obj");
-    for projection in UvProjection::ALL {
+    for &projection in <UvProjection as mipfit_core::Named>::ALL {
         let (mesh, report) = load_mesh_report(&path, Some(projection)).unwrap();
         assert_valid(&mesh);
         assert!(report.generated_uvs, "{projection}");

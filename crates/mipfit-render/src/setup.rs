@@ -13,7 +13,9 @@ use crate::render::{Material, Scene};
 use crate::shading::{Light, Surface};
 use mipfit_core::{LobeMap, ParamChain};
 use mipfit_io::{IoError, NormalReadOptions, PowerSource};
-use mipfit_mesh::{builtin_mesh, load_mesh_report, Mesh, UvProjection};
+use mipfit_mesh::{
+    builtin_mesh, load_mesh_report_with, LoadOptions, Mesh, MeshLimits, UvProjection,
+};
 use std::path::{Path, PathBuf};
 
 /// Default key light, view space: from the upper right, in front.
@@ -130,6 +132,8 @@ pub struct SceneSetup {
     pub surface: Surface,
     /// Tolerance of the distant level ([`mipfit_core::distant`]).
     pub distant_tolerance: f64,
+    /// The mesh loader's memory budget.
+    pub mesh_limits: MeshLimits,
 }
 
 /// A loaded scene and what the loaders had to say (dropped triangles, decoding warnings).
@@ -224,7 +228,11 @@ impl SceneSetup {
         match &self.mesh {
             MeshSource::Builtin(name) => Ok(builtin_mesh(name).expect("a built-in mesh name")),
             MeshSource::File { path, uv } => {
-                let (mesh, report) = load_mesh_report(path, *uv)?;
+                let options = LoadOptions {
+                    uv: *uv,
+                    limits: self.mesh_limits,
+                };
+                let (mesh, report) = load_mesh_report_with(path, &options)?;
                 if report.dropped_degenerate > 0 {
                     warnings.push(format!(
                         "{}: dropped {} degenerate triangles",

@@ -460,7 +460,9 @@ pub fn comparison_report(
 }
 
 /// Writes `side-by-side.png`, `sequence.gif` (or `.apng`), `metrics.json` and `report.html`
-/// into `dir` (created), each atomically. Returns the paths written, the report last.
+/// into `dir` (created), each atomically; files of an earlier run are replaced only when
+/// `force` ([`mipfit_io::IoError::OutputExists`] otherwise, and nothing is written). Returns the
+/// paths written, the report last.
 pub fn write_comparison(
     dir: &std::path::Path,
     c: &Comparison,
@@ -468,6 +470,7 @@ pub fn write_comparison(
     intro: Vec<String>,
     description: &serde_json::Value,
     animation: Animation,
+    force: bool,
 ) -> Result<Vec<std::path::PathBuf>, mipfit_io::IoError> {
     std::fs::create_dir_all(dir).map_err(|e| mipfit_io::IoError::Io {
         path: dir.to_path_buf(),
@@ -495,6 +498,6 @@ pub fn write_comparison(
         .iter()
         .map(|(p, b)| (p.as_path(), b.as_slice()))
         .collect();
-    mipfit_io::write_files_atomic(&refs, true)?;
+    mipfit_io::write_files_atomic(&refs, force)?;
     Ok(files.into_iter().map(|(p, _)| p).collect())
 }

@@ -18,11 +18,11 @@
 
 use std::path::Path;
 
-use mipfit_core::{ChainInfo, Lobe, LobeMap, ParamChain};
+use mipfit_core::{Brdf, ChainInfo, Lobe, LobeMap, Named, ParamChain};
 
 use super::error::{Ktx2Error, Ktx2ErrorKind};
 use super::info::{ktx2_info, Ktx2Info, Ktx2LevelInfo};
-use super::problem::Area;
+use super::problem::{Area, ProblemId};
 use super::validate::validate_ktx2;
 use super::write::k_companion_path;
 use super::{
@@ -94,8 +94,19 @@ fn f32_at(data: &[u8], i: usize) -> f32 {
 fn decode_chain(bytes: &[u8], k_bytes: Option<&[u8]>) -> Result<ParamChain, Ktx2Error> {
     let info = open(bytes, VK_FORMAT_R32G32B32A32_SFLOAT)?;
     let text = |key: &str| info.value(key).unwrap_or("unknown").to_string();
+    // Files without the key were written before it existed: Blinn-Phong.
+    let brdf = match info.value("mipfit.brdf") {
+        None => Brdf::BlinnPhong,
+        Some(name) => Brdf::from_name(name).ok_or_else(|| Ktx2Error {
+            problem: Some(ProblemId::BrdfUnknown),
+            ..Ktx2Error::new(
+                Ktx2ErrorKind::Unsupported,
+                format!("mipfit.brdf is '{name}', not one of {}", Brdf::names()),
+            )
+        })?,
+    };
     let chain_info = ChainInfo {
-        brdf: Default::default(),
+        brdf,
         method: text("mipfit.method"),
         error_integral: text("mipfit.error"),
         input_convention: text("mipfit.input"),
@@ -163,7 +174,7 @@ fn decode_chain(bytes: &[u8], k_bytes: Option<&[u8]>) -> Result<ParamChain, Ktx2
             lobes.push(Lobe {
                 n: [v[0], v[1], v[2]],
                 k: uniform_k.unwrap_or(1.0),
-                p: v[3],
+                p: brdf.sharpness_of_stored(v[3]),
             });
         }
         levels.push(LobeMap {

@@ -50,7 +50,7 @@ pub const KS_PER_TEXEL: &str = "per-texel";
 /// `KTXwriter` value: `mipfit <version>`.
 pub const WRITER: &str = concat!("mipfit ", env!("CARGO_PKG_VERSION"));
 /// The `mipfit.*` keys the writer sets itself; an `extra` entry of the same name is ignored.
-pub const RESERVED_KEYS: [&str; 6] = ["error", "input", "ks", "method", "power", "version"];
+pub const RESERVED_KEYS: [&str; 7] = ["brdf", "error", "input", "ks", "method", "power", "version"];
 
 /// The KTX2 file identifier.
 pub(crate) const MAGIC: [u8; 12] = ::ktx2::MAGIC;

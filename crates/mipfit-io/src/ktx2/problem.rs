@@ -185,6 +185,8 @@ catalogue! {
     NoMipfitMetadata = 602, Warning, Mipfit, "a vkFormat-109 file without mipfit metadata reads with k = 1";
     /// A `mipfit.*` value that is not UTF-8 text is ignored when decoding.
     MipfitValueNotUtf8 = 603, Warning, Mipfit, "mipfit.* values must be UTF-8 text";
+    /// `mipfit.brdf` names no lobe model mipfit knows (the chain cannot be decoded).
+    BrdfUnknown = 604, Error, Mipfit, "mipfit.brdf must name a lobe model mipfit knows";
 }
 
 impl ProblemId {

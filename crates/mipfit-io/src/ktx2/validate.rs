@@ -406,8 +406,8 @@ pub fn validate_ktx2(bytes: &[u8]) -> Vec<Problem> {
     p
 }
 
-/// Checks mipfit's metadata: `mipfit.ks` usable, `mipfit.*` values text, a vkFormat-109 file
-/// carrying some `mipfit.*` key.
+/// Checks mipfit's metadata: `mipfit.ks` usable, `mipfit.brdf` a known model, `mipfit.*` values
+/// text, a vkFormat-109 file carrying some `mipfit.*` key.
 fn check_mipfit(info: &Ktx2Info, p: &mut Vec<Problem>) {
     let mut any = false;
     for (key, value) in &info.key_values {
@@ -429,6 +429,17 @@ fn check_mipfit(info: &Ktx2Info, p: &mut Vec<Problem>) {
             "vkFormat 109 without mipfit.* metadata: reads as a chain with k = 1 and unknown \
              provenance",
         ));
+    }
+    if let Some(name) = info.value("mipfit.brdf") {
+        if <mipfit_core::Brdf as mipfit_core::Named>::from_name(name).is_none() {
+            p.push(Problem::new(
+                ProblemId::BrdfUnknown,
+                format!(
+                    "mipfit.brdf is '{name}', not one of {}",
+                    <mipfit_core::Brdf as mipfit_core::Named>::names()
+                ),
+            ));
+        }
     }
     if let Some(ks) = info.value("mipfit.ks") {
         if ks != KS_PER_TEXEL && !ks.parse::<f32>().is_ok_and(f32::is_finite) {

@@ -36,7 +36,7 @@ use std::path::{Path, PathBuf};
 
 use ::ktx2::{Format, Header, Index, LevelIndex};
 use mipfit_core::chain::{level_count, level_size};
-use mipfit_core::ParamChain;
+use mipfit_core::{Brdf, Named, ParamChain};
 
 use super::error::{Ktx2Error, Ktx2ErrorKind};
 use super::{align_up, dfd_bytes, lcm, texel_bytes, KS_PER_TEXEL, RESERVED_KEYS, WRITER};
@@ -106,13 +106,15 @@ pub fn encode_chain_ktx2(chain: &ParamChain) -> Vec<u8> {
     if let Err(e) = check_chain(chain) {
         panic!("encode_chain_ktx2: malformed chain: {e}");
     }
+    let brdf = chain.info.brdf;
     let levels: Vec<Vec<u8>> = chain
         .levels
         .iter()
         .map(|level| {
             let mut data = Vec::with_capacity(level.lobes.len() * 16);
             for lobe in &level.lobes {
-                for v in [lobe.n[0], lobe.n[1], lobe.n[2], lobe.p] {
+                let stored = brdf.stored_value(lobe.p);
+                for v in [lobe.n[0], lobe.n[1], lobe.n[2], stored] {
                     data.extend_from_slice(&v.to_le_bytes());
                 }
             }
@@ -137,6 +139,11 @@ pub fn encode_chain_ktx2(chain: &ParamChain) -> Vec<u8> {
         ("mipfit.power", info.power_source.clone()),
         ("mipfit.version", env!("CARGO_PKG_VERSION").to_string()),
     ];
+    // Blinn-Phong is the model of files without the key (written before it existed), so it is
+    // not written: Blinn-Phong chains keep their bytes.
+    if info.brdf != Brdf::BlinnPhong {
+        kv.push(("mipfit.brdf", info.brdf.name().to_string()));
+    }
     for (key, (name, value)) in extra_keys.iter().zip(&info.extra) {
         if !RESERVED_KEYS.contains(&name.as_str()) {
             kv.push((key.as_str(), value.clone()));

@@ -1,0 +1,65 @@
+//! A chain scored beside the closed-form baselines of its lobe model, by the independent
+//! estimator (`mipfit eval`, the demo and the quality table build their rows here).
+
+use crate::table::{RatioRow, RatioTable};
+use mipfit_core::eval::{evaluate_chains, EvalOptions, LevelScore};
+use mipfit_core::{build_chain, FitOptions, LobeMap, Named};
+
+/// Scores `chain` (levels of the same level 0) and, after it, the baselines of `opts.brdf`
+/// built from `level0` ([`mipfit_core::Brdf::baselines`]). Every chain is scored on the same
+/// directions, so ratios between them are meaningful.
+pub fn score_with_baselines(
+    level0: &LobeMap,
+    chain: &[LobeMap],
+    opts: &EvalOptions,
+) -> Vec<LevelScore> {
+    let baselines: Vec<_> = opts
+        .brdf
+        .baselines()
+        .iter()
+        .map(|&m| {
+            let fit = FitOptions {
+                brdf: opts.brdf,
+                method: m,
+                ..FitOptions::default()
+            };
+            build_chain(level0, &fit, &|_| {}).0
+        })
+        .collect();
+    let mut all: Vec<&[LobeMap]> = vec![chain];
+    all.extend(baselines.iter().map(|c| c.levels.as_slice()));
+    evaluate_chains(level0, &all, opts)
+}
+
+/// The column names of [`score_with_baselines`]'s scores: `name`, then the baselines'.
+pub fn columns(name: &str, opts: &EvalOptions) -> Vec<String> {
+    let mut v = vec![name.to_string()];
+    v.extend(opts.brdf.baselines().iter().map(|m| m.name().to_string()));
+    v
+}
+
+/// The scores as a table of mean relative errors (`group` names the map in Markdown).
+pub fn ratio_table(
+    name: &str,
+    group: &str,
+    scores: &[LevelScore],
+    opts: &EvalOptions,
+) -> RatioTable {
+    RatioTable {
+        columns: columns(name, opts),
+        rows: scores
+            .iter()
+            .enumerate()
+            .map(|(i, s)| RatioRow {
+                group: if i == 0 {
+                    group.to_string()
+                } else {
+                    String::new()
+                },
+                level: s.level,
+                size: (s.width, s.height),
+                values: s.mean_relative_error.clone(),
+            })
+            .collect(),
+    }
+}
