@@ -10,7 +10,8 @@
 # CPU renders of every mode on every built-in mesh and on OBJ/glTF/PLY files, with the options
 # that change the frame (aniso, level rule, culling, orbit, pan, lights, kd, ks, spp), GPU renders
 # of every mode (when an adapter exists), and `compare`. JSON and text outputs are normalized
-# (timings removed) before hashing; images and chains are hashed as written.
+# (timings removed) before hashing; images and chains are hashed as written. Renders name
+# `--level-rule bound` (the default before texel-feedback) so that both binaries render alike.
 set -uo pipefail
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 BIN=$(realpath "$1")
@@ -60,31 +61,31 @@ m info-alu info alu.ktx2
 # CPU renders: every mode on every built-in mesh.
 for mesh in plane sphere torus bunny; do
     for mode in screen-linear screen-fitted tsl tsl-full reference; do
-        m "r-$mesh-$mode" render --mesh "$mesh" --chain "$DEMO_CHAIN" --mode "$mode" --size 80x64 --distance 4 --spp 16 -o "r-$mesh-$mode.exr" --json
+        m "r-$mesh-$mode" render --mesh "$mesh" --chain "$DEMO_CHAIN" --mode "$mode" --size 80x64 --distance 4 --spp 16 --level-rule bound -o "r-$mesh-$mode.exr" --json
     done
 done
 # Options that change a frame.
-m r-aniso render --mesh sphere --chain "$DEMO_CHAIN" --mode tsl --aniso 16 --size 80x64 --distance 6 -o r-aniso.exr --json
-m r-aniso-fitted render --mesh torus --chain "$DEMO_CHAIN" --mode screen-fitted --aniso 8 --size 80x64 --distance 6 -o r-aniso-fitted.exr --json
+m r-aniso render --mesh sphere --chain "$DEMO_CHAIN" --mode tsl --aniso 16 --size 80x64 --distance 6 --level-rule bound -o r-aniso.exr --json
+m r-aniso-fitted render --mesh torus --chain "$DEMO_CHAIN" --mode screen-fitted --aniso 8 --size 80x64 --distance 6 --level-rule bound -o r-aniso-fitted.exr --json
 m r-feedback render --mesh bunny --chain "$DEMO_CHAIN" --mode tsl --level-rule feedback --size 80x64 --distance 8 -o r-feedback.exr --json
-m r-nocull render --mesh torus --chain "$DEMO_CHAIN" --mode tsl --no-cull --size 80x64 -o r-nocull.exr --json
-m r-far render --mesh sphere --chain "$DEMO_CHAIN" --mode tsl --distance 40 --size 80x64 -o r-far.exr --json
-m r-distant render --mesh sphere --chain "$DEMO_CHAIN" --mode tsl --distant-level 1 --distance 12 --size 80x64 -o r-distant.exr --json
-m r-tol render --mesh sphere --chain cheese.ktx2 --mode tsl --distant-tolerance 0.2 --distance 12 --size 80x64 -o r-tol.exr --json
-m r-scene render --mesh torus --chain "$DEMO_CHAIN" --mode tsl --orbit 30,-20 --pan 0.3,0.1 --light 0.3,0.4,1 --light=-1,0,0.5 --light-intensity 2 --kd 0.3 --specular 0.02 --fov 30 --size 80x64 -o r-scene.exr --json
-m r-png render --mesh sphere --chain alu.ktx2 --mode screen-fitted --size 80x64 -o r-png.png --json
-m r-normal render --mesh plane --normal "$PLANE_N" --mode tsl --size 80x64 -o r-normal.exr --json
-m r-obj render --mesh "$D/keenan-crane-spot/spot_triangulated.obj" --chain "$DEMO_CHAIN" --mode tsl --size 80x64 -o r-obj.exr --json
-m r-ply render --mesh "$D/stanford-bunny/bun_zipper_res2.ply" --uv cylindrical --chain "$DEMO_CHAIN" --mode reference --spp 4 --size 80x64 -o r-ply.exr --json
-m r-gltf render --mesh "$D/gltf-sample-models/TwoSidedPlane/glTF/TwoSidedPlane.gltf" --mode tsl --size 80x64 -o r-gltf.exr --json
-m cmp compare --mesh sphere --chain "$DEMO_CHAIN" --size 48x48 --near 3 --far 12 --stops 2 --frames 2 --with-feedback -o cmp
+m r-nocull render --mesh torus --chain "$DEMO_CHAIN" --mode tsl --no-cull --size 80x64 --level-rule bound -o r-nocull.exr --json
+m r-far render --mesh sphere --chain "$DEMO_CHAIN" --mode tsl --distance 40 --size 80x64 --level-rule bound -o r-far.exr --json
+m r-distant render --mesh sphere --chain "$DEMO_CHAIN" --mode tsl --distant-level 1 --distance 12 --size 80x64 --level-rule bound -o r-distant.exr --json
+m r-tol render --mesh sphere --chain cheese.ktx2 --mode tsl --distant-tolerance 0.2 --distance 12 --size 80x64 --level-rule bound -o r-tol.exr --json
+m r-scene render --mesh torus --chain "$DEMO_CHAIN" --mode tsl --orbit 30,-20 --pan 0.3,0.1 --light 0.3,0.4,1 --light=-1,0,0.5 --light-intensity 2 --kd 0.3 --specular 0.02 --fov 30 --size 80x64 --level-rule bound -o r-scene.exr --json
+m r-png render --mesh sphere --chain alu.ktx2 --mode screen-fitted --size 80x64 --level-rule bound -o r-png.png --json
+m r-normal render --mesh plane --normal "$PLANE_N" --mode tsl --size 80x64 --level-rule bound -o r-normal.exr --json
+m r-obj render --mesh "$D/keenan-crane-spot/spot_triangulated.obj" --chain "$DEMO_CHAIN" --mode tsl --size 80x64 --level-rule bound -o r-obj.exr --json
+m r-ply render --mesh "$D/stanford-bunny/bun_zipper_res2.ply" --uv cylindrical --chain "$DEMO_CHAIN" --mode reference --spp 4 --size 80x64 --level-rule bound -o r-ply.exr --json
+m r-gltf render --mesh "$D/gltf-sample-models/TwoSidedPlane/glTF/TwoSidedPlane.gltf" --mode tsl --size 80x64 --level-rule bound -o r-gltf.exr --json
+m cmp compare --mesh sphere --chain "$DEMO_CHAIN" --size 48x48 --near 3 --far 12 --stops 2 --frames 2 --with-feedback --level-rule bound -o cmp
 if [ "$GPU" = 1 ]; then
     for mode in screen-linear screen-fitted tsl tsl-full reference; do
-        m "g-sphere-$mode" render --gpu --mesh sphere --chain "$DEMO_CHAIN" --mode "$mode" --size 80x64 --distance 4 --spp 16 -o "g-sphere-$mode.exr" --json
+        m "g-sphere-$mode" render --gpu --mesh sphere --chain "$DEMO_CHAIN" --mode "$mode" --size 80x64 --distance 4 --spp 16 --level-rule bound -o "g-sphere-$mode.exr" --json
     done
-    m g-aniso render --gpu --mesh torus --chain "$DEMO_CHAIN" --mode tsl --aniso 16 --size 80x64 --distance 6 -o g-aniso.exr --json
+    m g-aniso render --gpu --mesh torus --chain "$DEMO_CHAIN" --mode tsl --aniso 16 --size 80x64 --distance 6 --level-rule bound -o g-aniso.exr --json
     m g-feedback render --gpu --mesh bunny --chain "$DEMO_CHAIN" --mode tsl --level-rule feedback --size 80x64 --distance 8 -o g-feedback.exr --json
-    m g-cmp compare --gpu --mesh torus --chain "$DEMO_CHAIN" --size 48x48 --near 3 --far 12 --stops 2 --frames 2 -o g-cmp
+    m g-cmp compare --gpu --mesh torus --chain "$DEMO_CHAIN" --size 48x48 --near 3 --far 12 --stops 2 --frames 2 --level-rule bound -o g-cmp
 fi
 # Normalize timings out of JSON, text and HTML, EXR chunks into tile order; hash everything.
 /usr/bin/env python3 "$HERE/manifest.py" . >MANIFEST

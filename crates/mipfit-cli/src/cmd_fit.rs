@@ -57,6 +57,17 @@ pub fn fit_options(a: &FitArgs) -> Result<FitOptions, Fail> {
             a.brdf.name()
         )));
     }
+    if a.init == InitMode::Toksvig && !a.brdf.supports(Method::Toksvig) {
+        return Err(Fail::Usage(format!(
+            "--init toksvig: Toksvig's filter is not defined for --brdf {}",
+            a.brdf.name()
+        )));
+    }
+    if a.reference && a.brdf != Brdf::BlinnPhong {
+        return Err(Fail::Usage(
+            "--reference is the patent's Blinn-Phong fit; use --brdf blinn-phong".into(),
+        ));
+    }
     Ok(FitOptions {
         brdf: a.brdf,
         method: a.method,

@@ -219,7 +219,12 @@ impl MaterialArgs {
         self.check_memory(normal, fit, ctx)?;
         let (map, warnings) = self.normal_source(normal).load()?;
         for w in warnings {
-            note(ctx.quiet, &format!("mipfit: warning: {w}"));
+            let hint = if w.contains("name its channel") {
+                " (--map-channel)"
+            } else {
+                ""
+            };
+            note(ctx.quiet, &format!("mipfit: warning: {w}{hint}"));
         }
         Ok(map)
     }

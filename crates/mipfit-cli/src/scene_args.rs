@@ -109,7 +109,7 @@ pub struct SceneArgs {
     #[arg(long)]
     pub no_cull: bool,
     /// How tsl picks its level m.
-    #[arg(long, value_parser = named::<LevelRule>(), default_value = "bound")]
+    #[arg(long, value_parser = named::<LevelRule>(), default_value = "texel-feedback")]
     pub level_rule: LevelRule,
 }
 

@@ -28,8 +28,12 @@ use crate::tsl_lighting::{uv_offsets, TslDraw, TslLightingPass};
 use crate::uniforms::{TslUniforms, ViewUniforms};
 use mipfit_render::camera::Camera;
 use mipfit_render::image::Image;
-use mipfit_render::plan::{DirectChain, FramePlan, Planning, NEAR};
-use mipfit_render::render::{Frame, FrameStats, Mode, RenderOptions, Scene};
+use mipfit_render::level::LevelRule;
+use mipfit_render::plan::{DirectChain, Feedback, FramePlan, Planning, NEAR};
+use mipfit_render::raster::Projected;
+use mipfit_render::render::{
+    screen_feedback, screen_visibility, Frame, FrameStats, Mode, RenderError, RenderOptions, Scene,
+};
 use mipfit_render::texture::Filter;
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
@@ -342,6 +346,16 @@ impl GpuRenderer {
         let levels = material.level_count();
         let plan = match planning {
             Planning::Ready(plan) => plan,
+            Planning::NeedsFeedback(pending)
+                if pending.so_far().level_rule == LevelRule::TexelFeedback =>
+            {
+                // The texels the screen reads, from the CPU crate's visibility pass, so that both
+                // renderers light the same texels.
+                let projected = Projected::new(mesh, cam).map_err(|_| RenderError::CameraInside)?;
+                let visibility = screen_visibility(scene, &projected);
+                let feedback = screen_feedback(scene, &visibility, pending.so_far());
+                pending.finish(feedback, scene, cam)
+            }
             Planning::NeedsFeedback(pending) => {
                 // The pre-pass, then the one mid-frame read-back (feedback.rs).
                 let u = self.view_uniforms(scene, cam, near, 0, opts.filter);
@@ -371,7 +385,7 @@ impl GpuRenderer {
                 let bytes = gpu.read_buffer(&feedback.result_read, 4, sub)?;
                 let lambda_min =
                     decode_ordered(u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]));
-                pending.finish(lambda_min, scene, cam)
+                pending.finish(Feedback::MinLod(lambda_min), scene, cam)
             }
         };
         let shaded_as = plan.shaded_as;
@@ -443,6 +457,12 @@ impl GpuRenderer {
             }
             Mode::Tsl | Mode::TslFull => {
                 let lit_plan = plan.lit.as_ref().expect("the plan lights tsl and tsl-full");
+                if lit_plan.reads.is_some() {
+                    return Err(GpuError::Unsupported(
+                        "the per-texel level rule (texel-feedback) on the GPU yet; use --level-rule bound or feedback"
+                            .into(),
+                    ));
+                }
                 let m = lit_plan.level;
                 let fitted = self.fitted.as_ref().expect("uploaded above");
                 let (w0, h0) = material.size();

@@ -115,7 +115,7 @@ pub fn read_scalar_map(path: &Path, channel: MapChannel) -> Result<ScalarMap, Io
             let w = px.width as usize;
             warnings.push(format!(
                 "{}: R, G and B differ by more than 8/255 (first at texel ({}, {})); using R \
-                 (choose the channel with --map-channel)",
+                 (a packed map? name its channel)",
                 path.display(),
                 t % w,
                 t / w

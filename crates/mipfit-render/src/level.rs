@@ -53,22 +53,35 @@ pub enum LevelRule {
     /// pixels — the exact finest level that frame reads, conservative and tight by
     /// construction.
     Feedback,
+    /// Per-texel feedback (beyond the patent, like D3D12 sampler feedback's texel-exact
+    /// records): the screen pass's visibility runs first and records every texel the sampler
+    /// reads ([`crate::plan::ReadSet`]); each is lit at the finest level it is read, shaded
+    /// there or box-filtered from the level below where all its inputs are lit
+    /// ([`crate::tsl`]). Regions seen at different distances get different levels, so the
+    /// cost follows what the screen reads, not its finest texel. The default.
+    TexelFeedback,
 }
 
 impl Named for LevelRule {
-    const ALL: &'static [LevelRule] = &[LevelRule::Bound, LevelRule::Feedback];
+    const ALL: &'static [LevelRule] = &[
+        LevelRule::TexelFeedback,
+        LevelRule::Bound,
+        LevelRule::Feedback,
+    ];
 
     fn name(self) -> &'static str {
         match self {
             LevelRule::Bound => "bound",
             LevelRule::Feedback => "feedback",
+            LevelRule::TexelFeedback => "texel-feedback",
         }
     }
 
     fn help(self) -> &'static str {
         match self {
             LevelRule::Bound => "per object, from each triangle's least texel movement at its nearest depth (the patent)",
-            LevelRule::Feedback => "the exact finest level the screen pass reads this frame (visibility first)",
+            LevelRule::Feedback => "the exact finest level the screen pass reads this frame, for the whole object (visibility first)",
+            LevelRule::TexelFeedback => "every texel the screen pass reads, lit at the finest level it is read (visibility first; default)",
         }
     }
 }

@@ -16,10 +16,11 @@
 use crate::camera::Camera;
 use crate::level::{level_from_lambda, select_level, LevelRule, LevelSelection};
 use crate::render::{stratified_pattern, FrameStats, Mode, RenderError, RenderOptions, Scene};
-use crate::texture::Filter;
+use crate::texture::{for_each_tap, lod, Filter, LobeChain, UvDerivatives};
 use crate::tsl::culled;
 use glam::Vec3;
 use mipfit_mesh::Mesh;
+use rayon::prelude::*;
 
 /// Nearest view depth a vertex may have (world units in front of the camera plane): a mesh with
 /// a vertex nearer than this, or behind the camera, is refused ([`RenderError::CameraInside`]).
@@ -62,11 +63,147 @@ impl DepthRange {
 /// The texture-space pass of a frame: the level it lights and the triangles it shades.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LitPlan {
-    /// The level `m` of the lit texture (0 for `tsl-full`).
+    /// The level `m` of the lit texture (0 for `tsl-full`): the finest level lit.
     pub level: u32,
     /// Indices into the mesh's triangles, in mesh order: every triangle, or those that culling
     /// keeps ([`crate::tsl::culled`]).
     pub triangles: Vec<u32>,
+    /// With the per-texel rule ([`LevelRule::TexelFeedback`]): the texels the screen pass
+    /// reads, each lit at the finest level it is read (else level `m` is lit whole).
+    pub reads: Option<ReadSet>,
+}
+
+/// One bit per texel of one level (row-major).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TexelMask {
+    pub width: u32,
+    pub height: u32,
+    bits: Vec<u64>,
+}
+
+impl TexelMask {
+    /// A mask with no texel set.
+    pub fn new(width: u32, height: u32) -> TexelMask {
+        TexelMask {
+            width,
+            height,
+            bits: vec![0; (width as usize * height as usize).div_ceil(64)],
+        }
+    }
+
+    /// Sets texel `(x, y)`.
+    #[inline]
+    pub fn set(&mut self, x: u32, y: u32) {
+        let i = y as usize * self.width as usize + x as usize;
+        self.bits[i / 64] |= 1 << (i % 64);
+    }
+
+    /// Whether texel `(x, y)` is set.
+    #[inline]
+    pub fn get(&self, x: u32, y: u32) -> bool {
+        let i = y as usize * self.width as usize + x as usize;
+        self.bits[i / 64] >> (i % 64) & 1 == 1
+    }
+
+    /// Whether texel `i` (row-major) is set.
+    #[inline]
+    pub fn get_index(&self, i: usize) -> bool {
+        self.bits[i / 64] >> (i % 64) & 1 == 1
+    }
+
+    /// Number of texels set.
+    pub fn count(&self) -> u64 {
+        self.bits.iter().map(|b| b.count_ones() as u64).sum()
+    }
+
+    /// The mask as 32-bit words (bit `i % 32` of word `i / 32` is texel `i`), for GPU upload.
+    pub fn words(&self) -> Vec<u32> {
+        let n = (self.width as usize * self.height as usize).div_ceil(32);
+        (0..n)
+            .map(|w| (self.bits[w / 2] >> (32 * (w % 2))) as u32)
+            .collect()
+    }
+
+    fn or(mut self, other: &TexelMask) -> TexelMask {
+        for (a, b) in self.bits.iter_mut().zip(&other.bits) {
+            *a |= b;
+        }
+        self
+    }
+}
+
+/// The texels the screen pass reads, level by level: what sampler feedback records (the
+/// per-texel rule, [`LevelRule::TexelFeedback`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReadSet {
+    /// The finest level read.
+    pub base: u32,
+    /// Levels `base …` up to the coarsest level read.
+    pub levels: Vec<TexelMask>,
+    /// The smallest LOD the screen pass computed.
+    pub lambda_min: f32,
+}
+
+impl ReadSet {
+    /// Every texel [`crate::texture::sample_filtered`] reads at the given pixel samples
+    /// (`uv`, derivatives) of `chain` with `filter` ([`crate::texture::for_each_tap`]).
+    /// Deterministic: per-thread masks are merged with OR.
+    pub fn of_samples(
+        chain: &LobeChain,
+        samples: &[([f32; 2], UvDerivatives)],
+        filter: Filter,
+    ) -> ReadSet {
+        let n = chain.levels.len();
+        let empty = || -> Vec<TexelMask> {
+            chain
+                .levels
+                .iter()
+                .map(|l| TexelMask::new(l.width, l.height))
+                .collect()
+        };
+        let masks = samples
+            .par_iter()
+            .fold(empty, |mut masks, (uv, d)| {
+                for_each_tap(chain, *uv, d, filter, |l, x, y| {
+                    masks[l as usize].set(x as u32, y as u32)
+                });
+                masks
+            })
+            .reduce(empty, |a, b| {
+                a.into_iter().zip(&b).map(|(x, y)| x.or(y)).collect()
+            });
+        let lambda_min = samples
+            .iter()
+            .map(|(_, d)| lod(d, chain.width0, chain.height0, filter).lambda)
+            .fold(f32::INFINITY, f32::min);
+        let first = masks.iter().position(|m| m.count() > 0).unwrap_or(n - 1);
+        let last = masks.iter().rposition(|m| m.count() > 0).unwrap_or(n - 1);
+        ReadSet {
+            base: first as u32,
+            levels: masks
+                .into_iter()
+                .skip(first)
+                .take(last - first + 1)
+                .collect(),
+            lambda_min,
+        }
+    }
+
+    /// The mask of absolute level `level` (`None` outside `base …`).
+    pub fn level(&self, level: u32) -> Option<&TexelMask> {
+        level
+            .checked_sub(self.base)
+            .and_then(|i| self.levels.get(i as usize))
+    }
+}
+
+/// What a renderer measured for a feedback rule before planning the rest.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Feedback {
+    /// [`LevelRule::Feedback`]: the smallest LOD over the covered pixels (`+∞`: none).
+    MinLod(f32),
+    /// [`LevelRule::TexelFeedback`]: the texels read.
+    Reads(ReadSet),
 }
 
 /// What one frame will do (module doc).
@@ -117,23 +254,34 @@ impl PendingPlan {
         &self.plan
     }
 
-    /// Completes the plan with `lambda_min`, the smallest LOD the screen pass computes over the
-    /// covered pixels (`+∞` when none is covered).
-    pub fn finish(mut self, lambda_min: f32, scene: &Scene, cam: &Camera) -> FramePlan {
-        self.plan.selection = LevelSelection {
-            lambda_min,
-            level: level_from_lambda(lambda_min, self.plan.levels),
+    /// Completes the plan with what the screen pass measured ([`Feedback`]: its smallest LOD,
+    /// or the texels it reads, as the rule asks).
+    pub fn finish(mut self, feedback: Feedback, scene: &Scene, cam: &Camera) -> FramePlan {
+        let reads = match feedback {
+            Feedback::MinLod(lambda_min) => {
+                self.plan.selection = LevelSelection {
+                    lambda_min,
+                    level: level_from_lambda(lambda_min, self.plan.levels),
+                };
+                None
+            }
+            Feedback::Reads(reads) => {
+                self.plan.selection = LevelSelection {
+                    lambda_min: reads.lambda_min,
+                    level: reads.base,
+                };
+                Some(reads)
+            }
         };
-        self.plan.resolve(scene, cam, self.cull);
+        self.plan.resolve(scene, cam, self.cull, reads);
         self.plan
     }
 }
 
 impl FramePlan {
     /// Plans one frame of `scene` seen by `cam` with `opts` (module doc). `feedback` is called
-    /// only for [`LevelRule::Feedback`], with the plan so far ([`PendingPlan::so_far`]), and
-    /// returns the smallest LOD `λ` the screen pass computes over the covered pixels (`+∞`
-    /// when none is covered).
+    /// only for the feedback rules, with the plan so far ([`PendingPlan::so_far`]; its
+    /// `level_rule` says which), and returns what the screen pass measured ([`Feedback`]).
     ///
     /// # Errors
     /// Those of [`FramePlan::begin`], and whatever `feedback` returns.
@@ -141,13 +289,13 @@ impl FramePlan {
         scene: &Scene,
         cam: &Camera,
         opts: &RenderOptions,
-        feedback: impl FnOnce(&FramePlan) -> Result<f32, E>,
+        feedback: impl FnOnce(&FramePlan) -> Result<Feedback, E>,
     ) -> Result<FramePlan, E> {
         Ok(match FramePlan::begin(scene, cam, opts)? {
             Planning::Ready(plan) => plan,
             Planning::NeedsFeedback(pending) => {
-                let lambda_min = feedback(pending.so_far())?;
-                pending.finish(lambda_min, scene, cam)
+                let f = feedback(pending.so_far())?;
+                pending.finish(f, scene, cam)
             }
         })
     }
@@ -194,20 +342,26 @@ impl FramePlan {
             lit: None,
             pattern,
         };
-        Ok(match opts.level_rule {
-            LevelRule::Feedback => Planning::NeedsFeedback(PendingPlan {
+        // The per-texel rule lights what `tsl` reads; `tsl-full` lights level 0 whole, and the
+        // other modes light nothing, so they need no feedback.
+        let needs = match opts.level_rule {
+            LevelRule::Bound => false,
+            LevelRule::Feedback => true,
+            LevelRule::TexelFeedback => opts.mode == Mode::Tsl,
+        };
+        Ok(if needs {
+            Planning::NeedsFeedback(PendingPlan {
                 plan,
                 cull: opts.cull,
-            }),
-            LevelRule::Bound => {
-                plan.resolve(scene, cam, opts.cull);
-                Planning::Ready(plan)
-            }
+            })
+        } else {
+            plan.resolve(scene, cam, opts.cull, None);
+            Planning::Ready(plan)
         })
     }
 
     /// With the selection known: the distant switch, the lit level and its triangles.
-    fn resolve(&mut self, scene: &Scene, cam: &Camera, cull: bool) {
+    fn resolve(&mut self, scene: &Scene, cam: &Camera, cull: bool, reads: Option<ReadSet>) {
         self.shaded_as = match self.mode {
             Mode::Tsl if self.selection.level >= self.distant_level => Mode::ScreenFitted,
             m => m,
@@ -218,11 +372,13 @@ impl FramePlan {
             _ => None,
         };
         let mesh = &scene.mesh;
+        let reads = reads.filter(|_| self.shaded_as == Mode::Tsl);
         self.lit = lit_level.map(|level| LitPlan {
             level,
             triangles: (0..mesh.triangles.len() as u32)
                 .filter(|&t| !(cull && culled(mesh, mesh.triangles[t as usize], cam)))
                 .collect(),
+            reads,
         });
     }
 

@@ -14,7 +14,7 @@
 use crate::camera::Camera;
 use crate::image::Image;
 use crate::level::{LevelRule, TexelRates};
-use crate::plan::{DirectChain, FramePlan, LitPlan};
+use crate::plan::{DirectChain, Feedback, FramePlan, LitPlan, ReadSet};
 use crate::raster::{
     perspective_barycentrics, rasterize, uv_derivatives, Hit, ProjectError, Projected, PIXEL_CENTRE,
 };
@@ -65,7 +65,7 @@ impl Named for Mode {
             Mode::ScreenFitted => "per-pixel shading of the trilinearly filtered fitted chain",
             Mode::Tsl => "texture-space lighting at the selected level m; screen-fitted past the distant level",
             Mode::TslFull => "texture-space lighting always at level 0",
-            Mode::Reference => "eq. 1 ground truth by stratified supersampling (--spp)",
+            Mode::Reference => "eq. 1 ground truth by stratified supersampling",
         }
     }
 }
@@ -286,17 +286,12 @@ pub fn render(scene: &Scene, cam: &Camera, opts: &RenderOptions) -> Result<Frame
     // The screen pass's visibility and LOD: computed first by the feedback rule (which needs
     // its LODs), else after planning; the reference rasterizes its own sub-samples.
     let mut early: Option<(Projected, Vec<Option<PixelSurface>>)> = None;
-    let plan = FramePlan::new(scene, cam, opts, |_| {
+    let plan = FramePlan::new(scene, cam, opts, |so_far| {
         let projected = project(scene, cam)?;
         let visibility = screen_visibility(scene, &projected);
-        let (w0, h0) = material.size();
-        let lambda_min = visibility
-            .iter()
-            .flatten()
-            .map(|v| lod(&v.d, w0, h0, opts.filter).lambda)
-            .fold(f32::INFINITY, f32::min);
+        let feedback = screen_feedback(scene, &visibility, so_far);
         early = Some((projected, visibility));
-        Ok::<f32, RenderError>(lambda_min)
+        Ok::<Feedback, RenderError>(feedback)
     })?;
     let (projected, visibility) = match early {
         Some(e) => e,
@@ -338,6 +333,34 @@ pub fn render(scene: &Scene, cam: &Camera, opts: &RenderOptions) -> Result<Frame
         covered,
         stats,
     })
+}
+
+/// What the feedback rules of `plan` need from the screen pass's `visibility`: its smallest
+/// LOD ([`LevelRule::Feedback`]) or the texels it reads ([`LevelRule::TexelFeedback`]). The GPU
+/// renderer calls it too for the per-texel rule, so that both light the same texels.
+pub fn screen_feedback(
+    scene: &Scene,
+    visibility: &[Option<PixelSurface>],
+    plan: &FramePlan,
+) -> Feedback {
+    let material = &scene.material;
+    match plan.level_rule {
+        LevelRule::TexelFeedback => {
+            let samples: Vec<([f32; 2], UvDerivatives)> =
+                visibility.iter().flatten().map(|v| (v.uv, v.d)).collect();
+            Feedback::Reads(ReadSet::of_samples(&material.fitted, &samples, plan.filter))
+        }
+        _ => {
+            let (w0, h0) = material.size();
+            Feedback::MinLod(
+                visibility
+                    .iter()
+                    .flatten()
+                    .map(|v| lod(&v.d, w0, h0, plan.filter).lambda)
+                    .fold(f32::INFINITY, f32::min),
+            )
+        }
+    }
 }
 
 /// The mesh projected by the camera (after planning, which checked the camera).

@@ -169,3 +169,54 @@ pub fn sample_filtered<const C: usize>(
     }
     (acc, info.expect("at least two probes"))
 }
+
+/// Calls `visit(level, x, y)` for every texel [`sample_filtered`] reads with a non-zero weight
+/// at `uv` (the same LOD, probes, trilinear levels and bilinear taps; coordinates wrapped,
+/// `REPEAT`). A texel can be visited more than once. What sampler feedback records: the
+/// texture-space pass of the per-texel rule lights exactly these texels
+/// ([`crate::plan::ReadSet`]).
+pub fn for_each_tap<const C: usize>(
+    chain: &MipChain<C>,
+    uv: [f32; 2],
+    d: &UvDerivatives,
+    filter: Filter,
+    mut visit: impl FnMut(u32, i64, i64),
+) {
+    let lod = lod(d, chain.width0, chain.height0, filter);
+    let mut probe = |p: [f32; 2]| {
+        let lo = chain.base as f32;
+        let hi = chain.last_level() as f32;
+        let l = if lod.lambda.is_nan() {
+            lo
+        } else {
+            lod.lambda.clamp(lo, hi)
+        };
+        let l0 = l.floor() as u32;
+        let t = l - l0 as f32;
+        let mut taps = |level: u32| {
+            let lv = chain.level(level);
+            for ((x, y), w) in lv.bilinear_taps(p) {
+                if w != 0.0 {
+                    visit(
+                        level,
+                        x.rem_euclid(lv.width as i64),
+                        y.rem_euclid(lv.height as i64),
+                    );
+                }
+            }
+        };
+        taps(l0);
+        if t > 0.0 && l0 < chain.last_level() {
+            taps(l0 + 1);
+        }
+    };
+    if lod.probes <= 1 {
+        probe(uv);
+        return;
+    }
+    let n = lod.probes;
+    for i in 0..n {
+        let s = (i as f32 + 0.5) / n as f32 - 0.5;
+        probe([uv[0] + s * lod.major[0], uv[1] + s * lod.major[1]]);
+    }
+}

@@ -21,11 +21,12 @@
 //! 4. **MIP.** Levels `m + 1 …` are box-filtered (exact coverage for non-power-of-two sizes).
 
 use crate::camera::Camera;
-use crate::plan::LitPlan;
+use crate::plan::{LitPlan, ReadSet};
 use crate::raster::{SnappedTriangle, SUBPIXEL};
 use crate::shading::{shade_point, Frame, Light, Surface};
 use crate::texture::{Level, LobeChain, MipChain};
 use glam::Vec3;
+use mipfit_core::chain::axis_weights;
 use mipfit_core::Brdf;
 use mipfit_mesh::Mesh;
 use rayon::prelude::*;
@@ -77,13 +78,15 @@ pub fn culled(mesh: &Mesh, tri: [u32; 3], cam: &Camera) -> bool {
         || ys.iter().all(|&y| y > cam.height as f32)
 }
 
-/// Rasterizes `triangles` (indices into the mesh's, in order) in UV space at a `w × h` level.
+/// Rasterizes `triangles` (indices into the mesh's, in order) in UV space at a `w × h` level,
+/// at the texels `wanted` keeps (all when `None`).
 fn uv_raster(
     mesh: &Mesh,
     cam: &Camera,
     w: u32,
     h: u32,
     triangles: &[u32],
+    wanted: Option<&dyn Fn(usize) -> bool>,
 ) -> (Vec<Option<Cover>>, u64) {
     let mut cover: Vec<Option<Cover>> = vec![None; w as usize * h as usize];
     let axes = cam.axes();
@@ -107,6 +110,11 @@ fn uv_raster(
         let [xmin, xmax, ymin, ymax] = snap.cells();
         for ty in ymin..=ymax {
             for tx in xmin..=xmax {
+                let k = ty.rem_euclid(h as i64) as usize * w as usize
+                    + tx.rem_euclid(w as i64) as usize;
+                if wanted.is_some_and(|f| !f(k)) {
+                    continue;
+                }
                 let Some(bl) = snap.cover([tx * s + s / 2, ty * s + s / 2]) else {
                     continue;
                 };
@@ -116,8 +124,6 @@ fn uv_raster(
                 for c in 0..3 {
                     b[idx[c]] = bl[c];
                 }
-                let k = ty.rem_euclid(h as i64) as usize * w as usize
-                    + tx.rem_euclid(w as i64) as usize;
                 // Overlapping UVs: the surface point nearer the camera wins, ties to the
                 // earlier triangle.
                 let wins = match &cover[k] {
@@ -177,7 +183,10 @@ pub fn shade_texture_space(
     let m = plan.level;
     let lobes = material.level(m);
     let (w, h) = (lobes.width, lobes.height);
-    let (cover, overlaps) = uv_raster(mesh, cam, w, h, &plan.triangles);
+    if let Some(reads) = &plan.reads {
+        return shade_read_texels(mesh, brdf, material, plan, reads, cam, lights, surface);
+    }
+    let (cover, overlaps) = uv_raster(mesh, cam, w, h, &plan.triangles, None);
     let culled_triangles = (mesh.triangles.len() - plan.triangles.len()) as u64;
     let eye = cam.eye;
     let texels: Vec<[f32; 1]> = cover
@@ -215,6 +224,119 @@ pub fn shade_texture_space(
         gutter_texels,
         overlapping_texels: overlaps,
         culled_triangles,
+    }
+}
+
+/// The per-texel rule ([`crate::level::LevelRule::TexelFeedback`]): every texel `reads` holds,
+/// lit at the finest level it is read. Level by level from the finest: a read texel whose
+/// inputs one level down are all read (and so lit) is their box filter, exactly as
+/// [`MipChain::box_filtered`] computes it; any other read texel is shaded at its own level
+/// with its own lobe, or, where no triangle covers it, takes the gutter value of the nearest
+/// lit texel ([`fill_gutter`]). Texels nobody reads are not lit. With every texel of level `m`
+/// and above read, this is exactly the single-level pass.
+#[allow(clippy::too_many_arguments)]
+fn shade_read_texels(
+    mesh: &Mesh,
+    brdf: Brdf,
+    material: &LobeChain,
+    plan: &LitPlan,
+    reads: &ReadSet,
+    cam: &Camera,
+    lights: &[Light],
+    surface: &Surface,
+) -> LitTexture {
+    let (w0, h0) = (material.width0, material.height0);
+    let mut levels: Vec<Level<1>> = Vec::with_capacity(reads.levels.len());
+    let (mut texels_shaded, mut gutter_texels, mut overlapping_texels) = (0u64, 0u64, 0u64);
+    for (i, mask) in reads.levels.iter().enumerate() {
+        let l = reads.base + i as u32;
+        let lobes = material.level(l);
+        let (w, h) = (lobes.width, lobes.height);
+        let n = w as usize * h as usize;
+        // 1. Box filters of read texels whose inputs are all read.
+        let mut filtered: Vec<Option<f32>> = vec![None; n];
+        if i > 0 {
+            let (fine, fine_mask) = (&levels[i - 1], &reads.levels[i - 1]);
+            let wx = axis_weights(w0, fine.width, w);
+            let wy = axis_weights(h0, fine.height, h);
+            filtered
+                .par_chunks_mut(w as usize)
+                .enumerate()
+                .for_each(|(y, row)| {
+                    for (x, out) in row.iter_mut().enumerate() {
+                        if !mask.get(x as u32, y as u32) {
+                            continue;
+                        }
+                        let complete = wy[y]
+                            .iter()
+                            .all(|&(fy, _)| wx[x].iter().all(|&(fx, _)| fine_mask.get(fx, fy)));
+                        if !complete {
+                            continue;
+                        }
+                        let mut acc = 0.0f64;
+                        for &(fy, wyv) in &wy[y] {
+                            for &(fx, wxv) in &wx[x] {
+                                let t =
+                                    fine.texels[fy as usize * fine.width as usize + fx as usize];
+                                acc += wyv * wxv * t[0] as f64;
+                            }
+                        }
+                        *out = Some(acc as f32);
+                    }
+                });
+        }
+        // 2. The other read texels: shaded where a triangle covers them.
+        let wanted = |k: usize| mask.get_index(k) && filtered[k].is_none();
+        let (cover, overlaps) = uv_raster(mesh, cam, w, h, &plan.triangles, Some(&wanted));
+        overlapping_texels += overlaps;
+        let eye = cam.eye;
+        let texels: Vec<[f32; 1]> = cover
+            .par_iter()
+            .zip(&filtered)
+            .enumerate()
+            .map(|(k, (c, f))| match (c, f) {
+                (_, Some(v)) => [*v],
+                (Some(c), None) => {
+                    let tri = mesh.triangles[c.tri as usize];
+                    let (pos, frame) = surface_at(mesh, tri, c.b);
+                    [shade_point(
+                        brdf,
+                        &lobes.texels[k],
+                        &frame,
+                        pos,
+                        eye,
+                        lights,
+                        surface,
+                    )]
+                }
+                (None, None) => [0.0],
+            })
+            .collect();
+        texels_shaded += cover.iter().filter(|c| c.is_some()).count() as u64;
+        // 3. Read texels nothing lit: the gutter.
+        let mut lit: Vec<bool> = (0..n)
+            .map(|k| cover[k].is_some() || filtered[k].is_some())
+            .collect();
+        gutter_texels += (0..n).filter(|&k| mask.get_index(k) && !lit[k]).count() as u64;
+        let mut level = Level {
+            width: w,
+            height: h,
+            texels,
+        };
+        fill_gutter(&mut level, &mut lit);
+        levels.push(level);
+    }
+    LitTexture {
+        chain: MipChain {
+            width0: w0,
+            height0: h0,
+            base: reads.base,
+            levels,
+        },
+        texels_shaded,
+        gutter_texels,
+        overlapping_texels,
+        culled_triangles: (mesh.triangles.len() - plan.triangles.len()) as u64,
     }
 }
 

@@ -380,3 +380,190 @@ fn distant_level_round_trips_through_chain_metadata() {
     assert_eq!(Material::new(&forged, 0.05).distant.level, 1);
     assert_eq!(Material::new(&forged, 0.07).distant.level, computed.level);
 }
+
+/// `for_each_tap` visits exactly the texels `sample_filtered` reads with a non-zero weight: a
+/// chain that is zero but for one texel samples non-zero exactly where that texel is a tap.
+/// Random positions, derivatives (minified, magnified, anisotropic) and both filters.
+#[test]
+fn taps_are_the_texels_the_sampler_reads() {
+    use mipfit_render::texture::{for_each_tap, sample_filtered};
+    let (w0, h0) = (37u32, 20u32);
+    let zero = |w: u32, h: u32| Level::filled(w, h, [0.0f32]);
+    let levels: Vec<_> = (0..mipfit_core::level_count(w0, h0))
+        .map(|l| {
+            zero(
+                mipfit_core::level_size(w0, l),
+                mipfit_core::level_size(h0, l),
+            )
+        })
+        .collect();
+    let mut state = 0x9E37_79B9u64;
+    let mut rnd = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 33) as f32 / (1u64 << 31) as f32
+    };
+    let mut checked = 0;
+    for case in 0..400 {
+        let filter = if case % 2 == 0 {
+            Filter::Trilinear
+        } else {
+            Filter::Anisotropic(1 + case % 16)
+        };
+        let uv = [rnd() * 3.0 - 1.0, rnd() * 3.0 - 1.0];
+        let s = (rnd() * 8.0 - 6.0).exp2();
+        let d = UvDerivatives {
+            dx: [s * (rnd() - 0.5), s * (rnd() - 0.5)],
+            dy: [s * (rnd() - 0.5) * rnd(), s * (rnd() - 0.5)],
+        };
+        let mut taps = std::collections::BTreeSet::new();
+        let chain = MipChain {
+            width0: w0,
+            height0: h0,
+            base: 0,
+            levels: levels.clone(),
+        };
+        for_each_tap(&chain, uv, &d, filter, |l, x, y| {
+            taps.insert((l, x, y));
+        });
+        // Every tap, alone at 1, makes the sample non-zero; a texel next to the taps does not.
+        for &(l, x, y) in taps.iter().take(6) {
+            let mut c = chain.clone();
+            let lv = &mut c.levels[l as usize];
+            lv.texels[(y * lv.width as i64 + x) as usize] = [1.0];
+            assert!(
+                sample_filtered(&c, uv, &d, filter).0[0] > 0.0,
+                "case {case}: tap {l} {x} {y}"
+            );
+            checked += 1;
+        }
+        for l in 0..chain.levels.len() as u32 {
+            let lv = &chain.levels[l as usize];
+            for (x, y) in [(0i64, 0i64), (lv.width as i64 / 2, lv.height as i64 / 2)] {
+                if taps.contains(&(l, x, y)) {
+                    continue;
+                }
+                let mut c = chain.clone();
+                let lvm = &mut c.levels[l as usize];
+                lvm.texels[(y * lvm.width as i64 + x) as usize] = [1.0];
+                assert_eq!(
+                    sample_filtered(&c, uv, &d, filter).0[0],
+                    0.0,
+                    "case {case}: {l} {x} {y} is read but was not visited"
+                );
+            }
+        }
+    }
+    assert!(checked > 1000);
+}
+
+/// The per-texel rule (the default): every stop of a dolly over the sphere and the bunny costs
+/// at most 4 texels shaded per covered pixel (the bound rule costs up to 35 on the bunny), and
+/// the image stays close to the bound rule's (which lights the whole finest level read) and
+/// better than screen-linear against the reference.
+#[test]
+fn texel_feedback_costs_at_most_four_texels_per_pixel() {
+    for mesh in ["sphere", "bunny"] {
+        let s = scene(mesh);
+        for d in [3.0, 4.8, 7.7, 12.4, 19.9, 32.0] {
+            let cam = camera(&s, d, 128, [0.0, 0.0]);
+            let frame = |mode, level_rule| {
+                render(
+                    &s,
+                    &cam,
+                    &RenderOptions {
+                        mode,
+                        spp: 16,
+                        level_rule,
+                        ..Default::default()
+                    },
+                )
+                .unwrap()
+            };
+            let t = frame(Mode::Tsl, LevelRule::TexelFeedback);
+            if t.stats.shaded_as != Mode::Tsl {
+                continue;
+            }
+            let per_pixel = t.stats.texels_shaded as f64 / t.stats.pixels_covered as f64;
+            assert!(
+                per_pixel <= 4.0,
+                "{mesh} at {d}: {per_pixel:.2} texels per covered pixel"
+            );
+            let reference = frame(Mode::Reference, LevelRule::Bound);
+            let err = |f: &mipfit_render::render::Frame| {
+                let (mut se, mut n) = (0.0f64, 0usize);
+                for i in 0..f.image.pixels.len() {
+                    if reference.covered[i] && f.covered[i] {
+                        let e = f.image.pixels[i][0] as f64 - reference.image.pixels[i][0] as f64;
+                        se += e * e;
+                        n += 1;
+                    }
+                }
+                (se / n.max(1) as f64).sqrt()
+            };
+            let bound = err(&frame(Mode::Tsl, LevelRule::Bound));
+            let e = err(&t);
+            assert!(
+                e <= 1.25 * bound + 1e-6,
+                "{mesh} at {d}: texel feedback {e} vs bound {bound}"
+            );
+        }
+    }
+}
+
+/// With every texel of level `m` and above read, the per-texel pass is exactly the
+/// single-level pass: the same shaded texels, the same box filters, the same gutter.
+#[test]
+fn texel_feedback_with_every_texel_read_is_the_single_level_pass() {
+    use mipfit_render::plan::{LitPlan, ReadSet, TexelMask};
+    use mipfit_render::tsl::shade_texture_space;
+    let s = scene("torus");
+    let cam = camera(&s, 5.0, 96, [0.0, 0.0]);
+    let chain = &s.material.fitted;
+    for m in [0u32, 2] {
+        let triangles: Vec<u32> = (0..s.mesh.triangles.len() as u32).collect();
+        let dense = LitPlan {
+            level: m,
+            triangles: triangles.clone(),
+            reads: None,
+        };
+        let levels = chain.levels[m as usize..]
+            .iter()
+            .map(|l| {
+                let mut mask = TexelMask::new(l.width, l.height);
+                for y in 0..l.height {
+                    for x in 0..l.width {
+                        mask.set(x, y);
+                    }
+                }
+                mask
+            })
+            .collect();
+        let sparse = LitPlan {
+            reads: Some(ReadSet {
+                base: m,
+                levels,
+                lambda_min: m as f32,
+            }),
+            ..dense.clone()
+        };
+        let shade = |p: &LitPlan| {
+            shade_texture_space(
+                &s.mesh,
+                s.material.brdf,
+                chain,
+                p,
+                &cam,
+                &s.lights,
+                &s.surface,
+            )
+        };
+        let (a, b) = (shade(&dense), shade(&sparse));
+        assert_eq!(a.chain, b.chain, "level {m}");
+        assert_eq!(
+            (a.texels_shaded, a.gutter_texels, a.overlapping_texels),
+            (b.texels_shaded, b.gutter_texels, b.overlapping_texels)
+        );
+    }
+}

@@ -417,10 +417,10 @@ fn fit_level<M: LobeModel>(
             let mut starts: Vec<LobeParams> = Vec::with_capacity(8);
             match opts.init {
                 InitMode::Standard => starts.push(standard(s)),
-                InitMode::Toksvig => starts.push(params(&toksvig
-                    .expect("--init toksvig needs a model with Toksvig's filter")(
-                    s
-                ))),
+                InitMode::Toksvig => starts
+                    .push(params(&toksvig.expect(
+                        "InitMode::Toksvig needs a model with Toksvig's filter",
+                    )(s))),
                 InitMode::Table => {
                     // Baselines first: `fit_texel` also scores the first three accurately.
                     starts.extend(footprint_starts::<M>(s, &prob));
