@@ -133,8 +133,9 @@ fn channels_and_auto_warning() {
     let auto = read_scalar_map(&packed, MapChannel::Auto).unwrap();
     assert_eq!(auto.values[0], 10.0 / 255.0);
     assert_eq!(auto.warnings.len(), 1);
+    // The library names no flag (the CLI adds "--map-channel" to this warning).
     assert!(
-        auto.warnings[0].contains("--map-channel"),
+        auto.warnings[0].contains("name its channel") && !auto.warnings[0].contains("--"),
         "{}",
         auto.warnings[0]
     );
