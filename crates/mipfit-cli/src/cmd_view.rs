@@ -1,4 +1,4 @@
-//! `mipfit view`: a window on a scene, rendered on the GPU — orbit (drag), zoom (wheel), keys
+//! `mipfit view`: a window on a scene, rendered on the GPU (`mipfit_view`) — orbit (drag), zoom (wheel), keys
 //! 1–5 switch modes (reference, screen-linear, screen-fitted, tsl, tsl-full), A toggles
 //! anisotropic filtering ×16; the title bar shows the mode, m, D and per-pass GPU times.
 
@@ -29,7 +29,7 @@ pub fn run(a: &ViewArgs, quiet: bool) -> Result<(), Fail> {
         crate::cmd_render::check_image_output(p)?;
     }
     let scene = a.scene.load_scene(quiet)?;
-    let opts = mipfit_gpu::viewer::ViewerOptions {
+    let opts = mipfit_view::ViewerOptions {
         frames: a.frames,
         screenshot: a.screenshot.clone(),
         width: a.scene.size.0,
@@ -41,6 +41,9 @@ pub fn run(a: &ViewArgs, quiet: bool) -> Result<(), Fail> {
         quiet,
         "view: drag to orbit, wheel to zoom, 1–5 modes, A anisotropic ×16, Esc to close",
     );
-    mipfit_gpu::viewer::run_viewer(scene, opts)?;
-    Ok(())
+    mipfit_view::run_viewer(scene, opts).map_err(|e| match e {
+        mipfit_view::ViewError::Gpu(e) => Fail::from(e),
+        // The window system and the screenshot's file: the environment, exit 2.
+        other => Fail::Io(format!("GPU: {other}")),
+    })
 }

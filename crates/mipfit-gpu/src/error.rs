@@ -5,7 +5,6 @@
 //! Every GPU failure becomes a [`GpuError`]: the renderer wraps its work in error scopes and
 //! waits with a timeout, so a failure is an error, never a panic or a hang.
 
-use mipfit_io::IoError;
 use mipfit_render::render::RenderError;
 
 /// Why the GPU renderer cannot start or cannot render a frame.
@@ -54,10 +53,4 @@ pub enum GpuError {
     /// Mapping a read-back buffer failed.
     #[error("cannot read back from the GPU: {0}")]
     Readback(String),
-    /// The viewer's window, event loop or surface failed.
-    #[error("viewer: {0}")]
-    Window(String),
-    /// Writing the viewer's screenshot failed.
-    #[error("{0}")]
-    Io(#[from] IoError),
 }

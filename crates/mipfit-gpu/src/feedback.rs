@@ -10,25 +10,33 @@
 //! few thousandths of an integer the two can pick levels one apart.
 
 use crate::context::Gpu;
-use crate::resources::{buffer_entry, pipeline_layout, shader_module, texture_entry};
+use crate::error::GpuError;
+use crate::resources::{
+    bind_group, buffer_entry, pipeline_layout, shader_module, shading_module, texture,
+    texture_entry,
+};
 use crate::screen::mesh_pipeline;
 use crate::shaders::Shader;
 use crate::timing::Slot;
+use crate::view::MeshDraw;
+use mipfit_core::Brdf;
 use wgpu::ShaderStages as S;
 
 /// The feedback pipelines and the result buffers.
 pub struct FeedbackPass {
-    pub pipeline: wgpu::RenderPipeline,
+    pipeline: wgpu::RenderPipeline,
     reduce_layout: wgpu::BindGroupLayout,
     reduce: wgpu::ComputePipeline,
-    pub result: wgpu::Buffer,
-    pub result_read: wgpu::Buffer,
+    result: wgpu::Buffer,
+    result_read: wgpu::Buffer,
 }
 
 impl FeedbackPass {
-    pub fn new(gpu: &Gpu, view: &wgpu::BindGroupLayout) -> FeedbackPass {
+    /// The pipelines with group 0 `view`; the pre-pass is an entry point of the screen module,
+    /// compiled for lobe model `brdf` (it shades nothing).
+    pub fn new(gpu: &Gpu, view: &wgpu::BindGroupLayout, brdf: Brdf) -> FeedbackPass {
         let device = &gpu.device;
-        let module = shader_module(gpu, Shader::Screen);
+        let module = shading_module(gpu, Shader::Screen, brdf);
         let pipeline = mesh_pipeline(
             gpu,
             "feedback",
@@ -81,33 +89,32 @@ impl FeedbackPass {
         }
     }
 
-    /// Encodes the reduction of `target` (the pre-pass's output, `width × height`) and the copy
-    /// of its result to [`FeedbackPass::result_read`]. The pre-pass itself is drawn by the
-    /// caller with [`FeedbackPass::pipeline`].
-    pub fn encode_reduce(
+    /// Encodes the feedback section: the pre-pass (the mesh with group 0 at view entry 0, into
+    /// the colour target of `draw`, cleared), the reduction of its λ to the minimum and the copy
+    /// of the result to the read-back buffer ([`FeedbackPass::read_lambda_min`]).
+    pub fn encode(
         &self,
         gpu: &Gpu,
         enc: &mut wgpu::CommandEncoder,
         slot: Slot<'_>,
-        target: &wgpu::TextureView,
-        (width, height): (u32, u32),
+        draw: &MeshDraw<'_>,
     ) {
+        let targets = draw.targets;
+        {
+            let mut pass = targets.begin(enc, true, slot.render(true, false));
+            draw.draw(&mut pass, &self.pipeline, 0, None);
+        }
         gpu.queue
             .write_buffer(&self.result, 0, &u32::MAX.to_le_bytes());
-        let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("feedback reduce"),
-            layout: &self.reduce_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(target),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: self.result.as_entire_binding(),
-                },
+        let group = bind_group(
+            gpu,
+            "feedback reduce",
+            &self.reduce_layout,
+            &[
+                (0, texture(&targets.color_view)),
+                (1, self.result.as_entire_binding()),
             ],
-        });
+        );
         {
             let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("feedback reduce"),
@@ -115,9 +122,22 @@ impl FeedbackPass {
             });
             pass.set_pipeline(&self.reduce);
             pass.set_bind_group(0, &group, &[]);
-            pass.dispatch_workgroups(width.div_ceil(8), height.div_ceil(8), 1);
+            pass.dispatch_workgroups(targets.width.div_ceil(8), targets.height.div_ceil(8), 1);
         }
         enc.copy_buffer_to_buffer(&self.result, 0, &self.result_read, 0, 4);
+    }
+
+    /// The smallest λ of the pre-pass (`+∞` when no pixel is covered), read back once
+    /// `submission` (which holds [`FeedbackPass::encode`]) has finished.
+    pub fn read_lambda_min(
+        &self,
+        gpu: &Gpu,
+        submission: wgpu::SubmissionIndex,
+    ) -> Result<f32, GpuError> {
+        let bytes = gpu.read_buffer(&self.result_read, 4, submission)?;
+        Ok(decode_ordered(u32::from_le_bytes([
+            bytes[0], bytes[1], bytes[2], bytes[3],
+        ])))
     }
 }
 

@@ -17,7 +17,8 @@
 use crate::context::Gpu;
 use crate::error::GpuError;
 use crate::resources::{
-    buffer_entry, pipeline_layout, shader_module, storage_texture_entry, texture_entry,
+    bind_group, buffer_entry, pipeline_layout, shader_module, storage_texture_entry, texture,
+    texture_entry,
 };
 use crate::shaders::Shader;
 use crate::timing::Slot;
@@ -177,50 +178,22 @@ impl GutterPass {
         // pp[j]: seeds_in = seeds j, seeds_out = seeds 1 − j.
         let pp: Vec<wgpu::BindGroup> = (0..2)
             .map(|j| {
-                gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("jfa ping-pong"),
-                    layout: &self.group0,
-                    entries: &[
-                        wgpu::BindGroupEntry {
-                            binding: 0,
-                            resource: wgpu::BindingResource::Buffer(uniform_binding.clone()),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 1,
-                            resource: bufs[j].as_entire_binding(),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 2,
-                            resource: bufs[1 - j].as_entire_binding(),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 3,
-                            resource: bufs[2].as_entire_binding(),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 4,
-                            resource: counters.as_entire_binding(),
-                        },
+                bind_group(
+                    gpu,
+                    "jfa ping-pong",
+                    &self.group0,
+                    &[
+                        (0, wgpu::BindingResource::Buffer(uniform_binding.clone())),
+                        (1, bufs[j].as_entire_binding()),
+                        (2, bufs[1 - j].as_entire_binding()),
+                        (3, bufs[2].as_entire_binding()),
+                        (4, counters.as_entire_binding()),
                     ],
-                })
+                )
             })
             .collect();
-        let lit_in = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("gutter lit in"),
-            layout: &self.lit_in,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::TextureView(level),
-            }],
-        });
-        let lit_out = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("gutter lit out"),
-            layout: &self.lit_out,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::TextureView(level),
-            }],
-        });
+        let lit_in = bind_group(gpu, "gutter lit in", &self.lit_in, &[(0, texture(level))]);
+        let lit_out = bind_group(gpu, "gutter lit out", &self.lit_out, &[(1, texture(level))]);
         let groups = (w.div_ceil(WORKGROUP), h.div_ceil(WORKGROUP));
         let off = |i: usize| (i as u64 * self.stride) as u32;
         let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {

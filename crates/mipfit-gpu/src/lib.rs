@@ -1,18 +1,20 @@
 //! mipfit-gpu: the GPU renderer of mipfit on wgpu 30 — texture-space lighting (US 7,973,799 B2
 //! part A, FIG. 3 block 12, FIG. 5 steps 32–34), the screen passes and the supersampled
 //! reference — producing the same [`mipfit_render::render::Frame`] as the CPU renderer of
-//! `mipfit-render`, against which it is tested (`tests/gpu_vs_cpu.rs`, FLIP thresholds).
+//! `mipfit-render`, against which it is tested (`crates/mipfit-gpu-tests`, FLIP thresholds).
 //!
 //! # One frame
 //!
-//! 1. **Host decisions, shared with the CPU crate.** Level selection
-//!    ([`mipfit_render::level::select_level`], or the feedback rule: a GPU pre-pass and a
-//!    4-byte read-back, `src/feedback.rs`), the distant-level switch (`tsl` at `m ≥ D` renders as
-//!    `screen-fitted`), texture-space culling ([`mipfit_render::tsl::culled`]), the reference's
-//!    sub-sample offsets ([`mipfit_render::render::stratified_pattern`]).
+//! 1. **Host decisions, shared with the CPU crate.** [`mipfit_render::plan::FramePlan`]: level
+//!    selection ([`mipfit_render::level::select_level`], or the feedback rule: a GPU pre-pass
+//!    and a 4-byte read-back, `src/feedback.rs`), the distant-level switch (`tsl` at `m ≥ D`
+//!    renders as `screen-fitted`), texture-space culling ([`mipfit_render::tsl::culled`]), the
+//!    reference's sub-sample offsets ([`mipfit_render::render::stratified_pattern`]).
+//!    `src/renderer.rs` plans, uploads what the plan needs, and hands each section to its pass.
 //! 2. **Texture-space lighting** (`src/tsl_lighting.rs`): the mesh rasterized at its UVs into level
 //!    `m` of the lit texture (`src/lit.rs`), each texel shading its own lobe of level `m` with eq. 5
-//!    (`shaders/brdf.wgsl`, a line-for-line mirror of `mipfit_render::shading`).
+//!    (`shaders/brdf.wgsl`, a line-for-line mirror of `mipfit_render::shading`, with the lobe
+//!    model's `shaders/lobe_<model>.wgsl`: [`shaders`]).
 //! 3. **Gutter** (`src/gutter.rs`): a jump flood fills every uncovered texel from a nearest covered one.
 //! 4. **MIP** (`src/mipgen.rs`): levels `m + 1 …` box-filtered with the CPU's exact weights.
 //! 5. **Screen** (`src/screen.rs`): the lit chain (`tsl`, `tsl-full`) or the lobe chain
@@ -22,7 +24,15 @@
 //!    per-pass times (`src/timing.rs`: timestamp queries, or CPU time of submit + wait).
 //!
 //! Every GPU failure is a [`GpuError`] (error scopes, a poll timeout, device-lost and
-//! uncaptured-error handlers): an error, never a hang. [`viewer`] shows it all in a window.
+//! uncaptured-error handlers): an error, never a hang.
+//!
+//! # Drawing a frame elsewhere
+//!
+//! [`GpuRenderer::render_to_target`] renders into the renderer's kept target without reading it
+//! back, and [`GpuRenderer::target`] gives that target's view (with [`GpuRenderer::instance`],
+//! [`GpuRenderer::adapter`], [`GpuRenderer::device`], [`GpuRenderer::queue`] to create a surface
+//! and record a pass that reads it): what the interactive viewer (`crates/mipfit-view`) uses.
+//! [`shaders::FULLSCREEN`] is the vertex stage of a full-screen pass.
 //!
 //! # Example
 //!
@@ -72,13 +82,16 @@ mod renderer;
 mod resources;
 mod screen;
 pub mod shaders;
+mod targets;
 mod timing;
 mod tsl_lighting;
 pub mod uniforms;
-pub mod viewer;
+mod view;
 
 /// Adapter requirements and the default frame timeout.
 pub use context::{DEFAULT_TIMEOUT, OPTIONAL_FEATURES, REQUIRED_FEATURES};
 pub use error::GpuError;
-pub use renderer::GpuRenderer;
-pub use viewer::{run_viewer, ViewerOptions};
+pub use renderer::{FrameTarget, GpuRenderer};
+/// The wgpu this crate is built on (the types of [`GpuRenderer::device`] and
+/// [`FrameTarget`]).
+pub use wgpu;

@@ -10,7 +10,8 @@
 use crate::context::Gpu;
 use crate::error::GpuError;
 use crate::resources::{
-    buffer_entry, pipeline_layout, shader_module, storage_texture_entry, texture_entry,
+    bind_group, buffer_entry, pipeline_layout, shader_module, storage_texture_entry, texture,
+    texture_entry,
 };
 use crate::shaders::Shader;
 use crate::uniforms::{MipUniforms, Tap};
@@ -120,32 +121,18 @@ impl MipgenPass {
                     contents: bytemuck::cast_slice(&taps),
                     usage: wgpu::BufferUsages::STORAGE,
                 });
-            let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("mipgen"),
-                layout: &self.layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: uniform.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: rb.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: tb.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 3,
-                        resource: wgpu::BindingResource::TextureView(&views[l as usize]),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 4,
-                        resource: wgpu::BindingResource::TextureView(&views[l as usize + 1]),
-                    },
+            let bind_group = bind_group(
+                gpu,
+                "mipgen",
+                &self.layout,
+                &[
+                    (0, uniform.as_entire_binding()),
+                    (1, rb.as_entire_binding()),
+                    (2, tb.as_entire_binding()),
+                    (3, texture(&views[l as usize])),
+                    (4, texture(&views[l as usize + 1])),
                 ],
-            });
+            );
             steps.push(MipStep {
                 coarse: (cw, ch),
                 bind_group,

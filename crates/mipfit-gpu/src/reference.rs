@@ -16,17 +16,43 @@
 //! `FLOAT32_BLENDABLE`.
 
 use crate::context::Gpu;
-use crate::resources::{pipeline_layout, shader_module, texture_entry};
+use crate::resources::{
+    bind_group, pipeline_layout, shader_module, shading_module, texture, texture_entry,
+    ChainTextures,
+};
 use crate::screen::{mesh_pipeline, SCREEN_FORMAT};
 use crate::shaders::Shader;
+use crate::timing::Slot;
+use crate::uniforms::ViewUniforms;
+use crate::view::MeshDraw;
+use mipfit_core::Brdf;
+use mipfit_render::camera::Camera;
 use wgpu::ShaderStages as S;
 
 /// The reference pipelines.
 pub struct ReferencePass {
-    pub lobes: wgpu::BindGroupLayout,
-    pub pipeline: wgpu::RenderPipeline,
-    pub accumulate_layout: wgpu::BindGroupLayout,
-    pub accumulate: wgpu::RenderPipeline,
+    lobes: wgpu::BindGroupLayout,
+    pipeline: wgpu::RenderPipeline,
+    accumulate_layout: wgpu::BindGroupLayout,
+    accumulate: wgpu::RenderPipeline,
+}
+
+/// The camera of sub-sample offset `o` (within the pixel, `[0, 1)²`): `cam` with its principal
+/// point moved so that every pixel centre lands on that offset.
+pub fn jittered(cam: &Camera, o: [f32; 2]) -> Camera {
+    let mut jittered = *cam;
+    jittered.pan = [cam.pan[0] + 0.5 - o[0], cam.pan[1] + 0.5 - o[1]];
+    jittered
+}
+
+/// The view uniforms of every sub-sample: `view(jittered camera)` for each offset of `pattern`,
+/// in order (entry `s` of the view buffer is sub-sample `s`).
+pub fn sample_views(
+    cam: &Camera,
+    pattern: &[[f32; 2]],
+    view: impl Fn(&Camera) -> ViewUniforms,
+) -> Vec<ViewUniforms> {
+    pattern.iter().map(|&o| view(&jittered(cam, o))).collect()
 }
 
 /// Additive blending of every channel.
@@ -44,8 +70,9 @@ const ADD: wgpu::BlendState = wgpu::BlendState {
 };
 
 impl ReferencePass {
-    /// `None` without `FLOAT32_BLENDABLE`.
-    pub fn new(gpu: &Gpu, view: &wgpu::BindGroupLayout) -> Option<ReferencePass> {
+    /// The pipelines for lobe model `brdf` with group 0 `view`; `None` without
+    /// `FLOAT32_BLENDABLE`.
+    pub fn new(gpu: &Gpu, view: &wgpu::BindGroupLayout, brdf: Brdf) -> Option<ReferencePass> {
         if !gpu.features.contains(wgpu::Features::FLOAT32_BLENDABLE) {
             return None;
         }
@@ -57,7 +84,7 @@ impl ReferencePass {
                 texture_entry(1, true, S::FRAGMENT),
             ],
         });
-        let module = shader_module(gpu, Shader::Reference);
+        let module = shading_module(gpu, Shader::Reference, brdf);
         let pipeline = mesh_pipeline(
             gpu,
             "reference",
@@ -102,5 +129,46 @@ impl ReferencePass {
             accumulate_layout,
             accumulate,
         })
+    }
+
+    /// Encodes the reference (the whole section): for each of `samples` sub-samples, the
+    /// shading pass of the level-0 lobes of `fitted` into the sub-sample target (group 0 at
+    /// view entry `s`, written by the caller from [`sample_views`]), then the accumulate pass
+    /// adding it into the colour target (cleared by the first).
+    pub fn encode(
+        &self,
+        gpu: &Gpu,
+        enc: &mut wgpu::CommandEncoder,
+        slot: Slot<'_>,
+        draw: &MeshDraw<'_>,
+        fitted: &ChainTextures,
+        samples: usize,
+    ) {
+        let targets = draw.targets;
+        let lobes = bind_group(gpu, "reference lobes", &self.lobes, &fitted.bindings());
+        let sample_view = &targets.sample_view;
+        let acc_group = bind_group(
+            gpu,
+            "accumulate",
+            &self.accumulate_layout,
+            &[(0, texture(sample_view))],
+        );
+        for s in 0..samples {
+            {
+                let mut pass =
+                    targets.pass(enc, sample_view, true, true, slot.render(s == 0, false));
+                draw.draw(&mut pass, &self.pipeline, s, Some(&lobes));
+            }
+            let mut pass = targets.pass(
+                enc,
+                &targets.color_view,
+                s == 0,
+                false,
+                slot.render(false, s + 1 == samples),
+            );
+            pass.set_pipeline(&self.accumulate);
+            pass.set_bind_group(0, &acc_group, &[]);
+            pass.draw(0..3, 0..1);
+        }
     }
 }

@@ -9,6 +9,8 @@
 
 use crate::context::Gpu;
 use crate::error::GpuError;
+use crate::shaders::Shader;
+use mipfit_core::Brdf;
 use mipfit_mesh::Mesh;
 use mipfit_render::texture::LobeChain;
 use wgpu::util::DeviceExt;
@@ -16,7 +18,8 @@ use wgpu::util::DeviceExt;
 /// Bytes per vertex: position (3), normal (3), uv (2), tangent (4) floats.
 pub const VERTEX_STRIDE: u64 = 48;
 
-/// The vertex attributes, locations 0–3 (`VertexIn` of `view.wgsl` and `tsl_lighting.wgsl`).
+/// The vertex attributes, locations 0–3: `VertexIn` of `mesh_vertex.wgsl`, the vertex input of
+/// the texture-space pass (`tsl_lighting.wgsl`) and of the screen passes (`view.wgsl`).
 pub const VERTEX_ATTRIBUTES: [wgpu::VertexAttribute; 4] = wgpu::vertex_attr_array![
     0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Float32x4
 ];
@@ -164,6 +167,12 @@ pub struct ChainTextures {
 }
 
 impl ChainTextures {
+    /// The two textures at bindings 0 (n, k) and 1 (p), as every pass that reads lobes binds
+    /// them (`lobe_a`, `lobe_p` of the WGSL).
+    pub fn bindings(&self) -> [(u32, wgpu::BindingResource<'_>); 2] {
+        [(0, texture(&self.a)), (1, texture(&self.p))]
+    }
+
     /// Uploads `chain` (which must start at level 0 and hold every level).
     ///
     /// # Errors
@@ -286,13 +295,52 @@ pub fn storage_texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
-/// Compiles one assembled module (inside the caller's error scope).
-pub fn shader_module(gpu: &Gpu, shader: crate::shaders::Shader) -> wgpu::ShaderModule {
+/// Compiles one assembled module that does not shade (inside the caller's error scope).
+///
+/// # Panics
+/// For a module that shades ([`Shader::shades`]): use [`shading_module`].
+pub fn shader_module(gpu: &Gpu, shader: Shader) -> wgpu::ShaderModule {
+    assert!(
+        !shader.shades(),
+        "{} shades: compile it for a lobe model",
+        shader.name()
+    );
+    shading_module(gpu, shader, Brdf::default())
+}
+
+/// Compiles one assembled module for lobe model `brdf` (inside the caller's error scope).
+pub fn shading_module(gpu: &Gpu, shader: Shader, brdf: Brdf) -> wgpu::ShaderModule {
     gpu.device
         .create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(shader.name()),
-            source: wgpu::ShaderSource::Wgsl(shader.source().into()),
+            source: wgpu::ShaderSource::Wgsl(shader.source(brdf).into()),
         })
+}
+
+/// A bind group of `layout` from `(binding, resource)` pairs.
+pub fn bind_group(
+    gpu: &Gpu,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    entries: &[(u32, wgpu::BindingResource<'_>)],
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry<'_>> = entries
+        .iter()
+        .map(|(binding, resource)| wgpu::BindGroupEntry {
+            binding: *binding,
+            resource: resource.clone(),
+        })
+        .collect();
+    gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout,
+        entries: &entries,
+    })
+}
+
+/// A texture view as a binding resource.
+pub fn texture(view: &wgpu::TextureView) -> wgpu::BindingResource<'_> {
+    wgpu::BindingResource::TextureView(view)
 }
 
 /// A pipeline layout from bind group layouts.

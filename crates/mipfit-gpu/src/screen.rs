@@ -16,9 +16,14 @@
 
 use crate::context::Gpu;
 use crate::resources::{
-    buffer_entry, pipeline_layout, shader_module, texture_entry, vertex_layout,
+    bind_group, buffer_entry, pipeline_layout, shading_module, texture, texture_entry,
+    vertex_layout, ChainTextures,
 };
 use crate::shaders::Shader;
+use crate::timing::Slot;
+use crate::view::MeshDraw;
+use mipfit_core::Brdf;
+use std::collections::HashMap;
 use wgpu::ShaderStages as S;
 
 /// Format of the screen target.
@@ -37,6 +42,15 @@ pub struct ScreenPass {
     pub lit: wgpu::BindGroupLayout,
     pub direct: wgpu::RenderPipeline,
     pub tsl: wgpu::RenderPipeline,
+}
+
+/// What a screen pass samples.
+#[derive(Clone, Copy)]
+pub enum ScreenInput<'a> {
+    /// `screen-linear`, `screen-fitted`: a lobe chain, shaded per pixel (`fs_direct`).
+    Lobes(&'a ChainTextures),
+    /// `tsl`, `tsl-full`: the lit texture, every level (`fs_tsl`).
+    Lit(&'a wgpu::TextureView),
 }
 
 /// The depth state of the screen passes (reversed depth, nearer wins, ties to the earlier
@@ -94,7 +108,8 @@ pub fn mesh_pipeline(
 }
 
 impl ScreenPass {
-    pub fn new(gpu: &Gpu) -> ScreenPass {
+    /// The pipelines for lobe model `brdf`.
+    pub fn new(gpu: &Gpu, brdf: Brdf) -> ScreenPass {
         let device = &gpu.device;
         let view = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("view"),
@@ -131,7 +146,7 @@ impl ScreenPass {
             label: Some("screen lit"),
             entries: &[texture_entry(2, true, S::FRAGMENT), sampler_entry],
         });
-        let module = shader_module(gpu, Shader::Screen);
+        let module = shading_module(gpu, Shader::Screen, brdf);
         let direct = mesh_pipeline(
             gpu,
             "screen direct",
@@ -155,6 +170,47 @@ impl ScreenPass {
             direct,
             tsl,
         }
+    }
+
+    /// Encodes the screen pass (one render pass: the whole section) into the target of
+    /// `draw`, cleared first: the mesh with group 0 at view entry 0, sampling `input` with
+    /// `sampler`.
+    pub fn encode(
+        &self,
+        gpu: &Gpu,
+        enc: &mut wgpu::CommandEncoder,
+        slot: Slot<'_>,
+        draw: &MeshDraw<'_>,
+        input: ScreenInput<'_>,
+        sampler: &wgpu::Sampler,
+    ) {
+        let samp = (3, wgpu::BindingResource::Sampler(sampler));
+        let (pipeline, group) = match input {
+            ScreenInput::Lobes(chain) => {
+                let [a, p] = chain.bindings();
+                let group = bind_group(gpu, "screen lobes", &self.lobes, &[a, p, samp]);
+                (&self.direct, group)
+            }
+            ScreenInput::Lit(lit) => {
+                let group = bind_group(gpu, "screen lit", &self.lit, &[(2, texture(lit)), samp]);
+                (&self.tsl, group)
+            }
+        };
+        let mut pass = draw.targets.begin(enc, true, slot.render(true, true));
+        draw.draw(&mut pass, pipeline, 0, Some(&group));
+    }
+}
+
+/// The screen samplers, one per `(anisotropy, lod_min)`, created on first use.
+#[derive(Default)]
+pub struct Samplers(HashMap<(u16, u32), wgpu::Sampler>);
+
+impl Samplers {
+    /// The sampler of [`sampler`]`(gpu, aniso, lod_min)`.
+    pub fn get(&mut self, gpu: &Gpu, aniso: u16, lod_min: u32) -> &wgpu::Sampler {
+        self.0
+            .entry((aniso, lod_min))
+            .or_insert_with(|| sampler(gpu, aniso, lod_min))
     }
 }
 

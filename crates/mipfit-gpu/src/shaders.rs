@@ -1,9 +1,25 @@
 //! The WGSL modules of the renderer, assembled from the files in `src/shaders/` by string
-//! concatenation (WGSL has no `#include`): `brdf.wgsl` (eq. 5, shared by every pass that
-//! shades) and `view.wgsl` (camera uniforms and the screen vertex shader) are prepended to the
-//! passes that need them.
+//! concatenation (WGSL has no `#include`). Every pass that shades (the texture-space lighting
+//! pass, the screen passes, the reference) starts with the lobe file of the scene's model
+//! ([`lobe_file`]), then `brdf.wgsl` (eq. 5, whose `shade` calls the lobe file's
+//! `specular_lobe`), then `mesh_vertex.wgsl` (the vertex buffer's layout) and, on screen,
+//! `view.wgsl` (camera uniforms, the screen vertex shader and the LOD); `fullscreen.wgsl` is the
+//! vertex stage of the full-screen passes. [`Shader::parts`] lists each module's files.
 //!
-//! The test `tests/shaders.rs` parses and validates every module with naga on any machine.
+//! # The lobe model seam
+//!
+//! The specular lobe is the one part of the shading that depends on the lobe model
+//! ([`mipfit_core::Brdf`], from the material: [`mipfit_render::render::Material::brdf`]). Each
+//! model has one file `shaders/lobe_<model>.wgsl` defining
+//! `fn specular_lobe(scale: f32, c: f32, v: f32) -> f32`, the exact mirror of the model's
+//! [`mipfit_core::model::LobeModel::specular_f32`] (same operations in the same order), and
+//! [`lobe_file`] holds the one `match` from [`mipfit_core::Brdf`] to that file. The renderer
+//! compiles its shading pipelines for the scene's model (Blinn-Phong at start-up; rebuilt when a
+//! scene of another model arrives). **Adding a lobe model to the GPU is one new
+//! `lobe_<model>.wgsl` and one arm in [`lobe_file`]**; the naga tests (`tests/shaders.rs`)
+//! validate every module for every model of `Brdf::ALL`.
+
+use mipfit_core::Brdf;
 
 /// One assembled shader module.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -14,7 +30,8 @@ pub enum Shader {
     Gutter,
     /// One box-filtered MIP level of the lit texture.
     Mipgen,
-    /// `screen-linear`, `screen-fitted` (lobe chain) and the TSL screen pass (lit chain).
+    /// `screen-linear`, `screen-fitted` (lobe chain), the TSL screen pass (lit chain) and the
+    /// feedback pre-pass.
     Screen,
     /// One sub-sample of the `reference`.
     Reference,
@@ -22,29 +39,45 @@ pub enum Shader {
     Accumulate,
     /// The minimum λ of the feedback pre-pass.
     Feedback,
-    /// The viewer's present pass.
-    Display,
 }
 
-const BRDF: (&str, &str) = ("brdf.wgsl", include_str!("shaders/brdf.wgsl"));
-const VIEW: (&str, &str) = ("view.wgsl", include_str!("shaders/view.wgsl"));
-const MESH_VERTEX: (&str, &str) = ("mesh_vertex.wgsl", include_str!("shaders/mesh_vertex.wgsl"));
-const FULLSCREEN: (&str, &str) = ("fullscreen.wgsl", include_str!("shaders/fullscreen.wgsl"));
-const TSL_LIGHTING: (&str, &str) = (
+/// A WGSL file: `(file name, text)`.
+pub type WgslFile = (&'static str, &'static str);
+
+const LOBE_BLINN_PHONG: WgslFile = (
+    "lobe_blinn_phong.wgsl",
+    include_str!("shaders/lobe_blinn_phong.wgsl"),
+);
+const BRDF: WgslFile = ("brdf.wgsl", include_str!("shaders/brdf.wgsl"));
+const VIEW: WgslFile = ("view.wgsl", include_str!("shaders/view.wgsl"));
+const MESH_VERTEX: WgslFile = ("mesh_vertex.wgsl", include_str!("shaders/mesh_vertex.wgsl"));
+/// `fullscreen.wgsl`: the vertex stage `vs_main` of a full-screen pass (one triangle covering
+/// the target, from the vertex index alone; no vertex buffer). Public for passes outside this
+/// crate (the viewer's present pass, `mipfit-view`), which prepend it to their fragment stage.
+pub const FULLSCREEN: WgslFile = ("fullscreen.wgsl", include_str!("shaders/fullscreen.wgsl"));
+const TSL_LIGHTING: WgslFile = (
     "tsl_lighting.wgsl",
     include_str!("shaders/tsl_lighting.wgsl"),
 );
-const GUTTER: (&str, &str) = ("gutter.wgsl", include_str!("shaders/gutter.wgsl"));
-const MIPGEN: (&str, &str) = ("mipgen.wgsl", include_str!("shaders/mipgen.wgsl"));
-const SCREEN: (&str, &str) = ("screen.wgsl", include_str!("shaders/screen.wgsl"));
-const REFERENCE: (&str, &str) = ("reference.wgsl", include_str!("shaders/reference.wgsl"));
-const ACCUMULATE: (&str, &str) = ("accumulate.wgsl", include_str!("shaders/accumulate.wgsl"));
-const FEEDBACK: (&str, &str) = ("feedback.wgsl", include_str!("shaders/feedback.wgsl"));
-const DISPLAY: (&str, &str) = ("display.wgsl", include_str!("shaders/display.wgsl"));
+const GUTTER: WgslFile = ("gutter.wgsl", include_str!("shaders/gutter.wgsl"));
+const MIPGEN: WgslFile = ("mipgen.wgsl", include_str!("shaders/mipgen.wgsl"));
+const SCREEN: WgslFile = ("screen.wgsl", include_str!("shaders/screen.wgsl"));
+const REFERENCE: WgslFile = ("reference.wgsl", include_str!("shaders/reference.wgsl"));
+const ACCUMULATE: WgslFile = ("accumulate.wgsl", include_str!("shaders/accumulate.wgsl"));
+const FEEDBACK: WgslFile = ("feedback.wgsl", include_str!("shaders/feedback.wgsl"));
+
+/// The lobe file of `brdf`: the one place a lobe model meets the GPU (module doc). It defines
+/// `fn specular_lobe(scale: f32, c: f32, v: f32) -> f32`, the WGSL twin of
+/// [`Brdf::specular_f32`].
+pub fn lobe_file(brdf: Brdf) -> WgslFile {
+    match brdf {
+        Brdf::BlinnPhong => LOBE_BLINN_PHONG,
+    }
+}
 
 impl Shader {
     /// Every module.
-    pub const ALL: [Shader; 8] = [
+    pub const ALL: [Shader; 7] = [
         Shader::TslLighting,
         Shader::Gutter,
         Shader::Mipgen,
@@ -52,19 +85,24 @@ impl Shader {
         Shader::Reference,
         Shader::Accumulate,
         Shader::Feedback,
-        Shader::Display,
     ];
 
     /// The module's name: the file of its own pass.
     pub fn name(self) -> &'static str {
-        self.parts()
+        self.files()
             .last()
             .expect("every module has its own file")
             .0
     }
 
-    /// The files the module is made of, `(file name, text)`, in concatenation order.
-    pub fn parts(self) -> &'static [(&'static str, &'static str)] {
+    /// Whether the module shades (and so depends on the lobe model: its parts start with
+    /// [`lobe_file`] and `brdf.wgsl`).
+    pub fn shades(self) -> bool {
+        self.files().first() == Some(&BRDF)
+    }
+
+    /// The files of the module apart from the lobe file, in concatenation order.
+    fn files(self) -> &'static [WgslFile] {
         match self {
             Shader::TslLighting => &[BRDF, MESH_VERTEX, TSL_LIGHTING],
             Shader::Gutter => &[GUTTER],
@@ -73,20 +111,33 @@ impl Shader {
             Shader::Reference => &[BRDF, MESH_VERTEX, VIEW, REFERENCE],
             Shader::Accumulate => &[FULLSCREEN, ACCUMULATE],
             Shader::Feedback => &[FEEDBACK],
-            Shader::Display => &[FULLSCREEN, DISPLAY],
         }
     }
 
-    /// The assembled WGSL source.
-    pub fn source(self) -> String {
-        let mut s = String::new();
-        for (name, text) in self.parts() {
-            s.push_str("// ---- ");
-            s.push_str(name);
-            s.push_str(" ----\n");
-            s.push_str(text);
-            s.push('\n');
-        }
-        s
+    /// The files the module is made of for lobe model `brdf`, in concatenation order: the lobe
+    /// file first when the module [`Shader::shades`] (`brdf` is not used otherwise).
+    pub fn parts(self, brdf: Brdf) -> Vec<WgslFile> {
+        let lobe = self.shades().then(|| lobe_file(brdf));
+        lobe.into_iter()
+            .chain(self.files().iter().copied())
+            .collect()
     }
+
+    /// The assembled WGSL source for lobe model `brdf`.
+    pub fn source(self, brdf: Brdf) -> String {
+        assemble(&self.parts(brdf))
+    }
+}
+
+/// Concatenates WGSL files, each after a `// ---- name ----` line.
+pub fn assemble(files: &[WgslFile]) -> String {
+    let mut s = String::new();
+    for (name, text) in files {
+        s.push_str("// ---- ");
+        s.push_str(name);
+        s.push_str(" ----\n");
+        s.push_str(text);
+        s.push('\n');
+    }
+    s
 }

@@ -10,18 +10,28 @@
 //! from the CPU's (counted in `texels_shaded`).
 
 use crate::context::Gpu;
+use crate::error::GpuError;
+use crate::projection::view_z_row;
 use crate::resources::{
-    buffer_entry, pipeline_layout, shader_module, texture_entry, vertex_layout, ChainTextures,
+    bind_group, buffer_entry, index_buffer, pipeline_layout, shading_module, texture_entry,
+    vertex_layout, ChainTextures, MeshBuffers,
 };
 use crate::shaders::Shader;
 use crate::timing::Slot;
 use crate::uniforms::TslUniforms;
+use mipfit_core::Brdf;
+use mipfit_render::camera::Camera;
+use mipfit_render::plan::{DepthRange, LitPlan};
+use mipfit_render::render::Scene;
 use wgpu::ShaderStages as S;
 
 /// Format of the lit texture.
 pub const LIT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
 /// What the lighting pass clears the lit texture to: "no triangle covers this texel".
 pub const UNCOVERED: f64 = -1.0;
+
+/// Most integer UV offsets (instances) of the lighting pass.
+const MAX_UV_INSTANCES: u32 = 4096;
 
 /// Pipeline and layouts of the lighting pass.
 pub struct TslLightingPass {
@@ -31,15 +41,16 @@ pub struct TslLightingPass {
     uniform: wgpu::Buffer,
 }
 
-/// What one lighting pass draws.
+/// What one lighting pass draws ([`TslDraw::new`]).
 pub struct TslDraw<'a> {
     pub uniforms: TslUniforms,
     /// Level `m` of the lit texture (render target).
     pub target: &'a wgpu::TextureView,
     /// Depth texture of level `m`'s size.
     pub depth: &'a wgpu::TextureView,
-    pub vertices: &'a wgpu::Buffer,
-    pub indices: &'a wgpu::Buffer,
+    pub mesh: &'a MeshBuffers,
+    /// The plan's triangles when culling dropped some (`None`: the mesh's own index buffer).
+    pub culled: Option<wgpu::Buffer>,
     pub index_count: u32,
     /// `instances_x × instances_y` integer UV offsets.
     pub instances: u32,
@@ -48,8 +59,97 @@ pub struct TslDraw<'a> {
     pub lobes: &'a ChainTextures,
 }
 
+/// The frame a lighting pass belongs to: the scene and its buffers, the camera, and the plan's
+/// view-depth range.
+#[derive(Clone, Copy)]
+pub struct TslFrame<'a> {
+    pub scene: &'a Scene,
+    pub cam: &'a Camera,
+    pub depth: DepthRange,
+    pub mesh: &'a MeshBuffers,
+    pub lights: &'a wgpu::Buffer,
+    /// The TSL counters (fragments, covered texels), cleared at the start of the frame.
+    pub counters: &'a wgpu::Buffer,
+}
+
+impl<'a> TslDraw<'a> {
+    /// The lighting pass of `lit` (the plan's level `m` and triangles) into `target` (level
+    /// `m` of the lit texture) with depth buffer `depth`, shading `lobes`: the plan's triangles
+    /// (an index buffer of the kept ones when culling dropped any, in mesh order), the integer
+    /// UV offsets that cover the mesh's UV range, and the uniforms (view depth mapped affinely
+    /// into `[0, 1]` over the plan's depth range, with a margin).
+    ///
+    /// # Errors
+    /// [`GpuError::TooLarge`] when the UV range needs more than 4096 offsets.
+    pub fn new(
+        gpu: &Gpu,
+        frame: TslFrame<'a>,
+        lit: &LitPlan,
+        target: &'a wgpu::TextureView,
+        depth: &'a wgpu::TextureView,
+        lobes: &'a ChainTextures,
+    ) -> Result<TslDraw<'a>, GpuError> {
+        let TslFrame {
+            scene,
+            cam,
+            depth: range,
+            mesh,
+            lights,
+            counters,
+        } = frame;
+        let triangles = &scene.mesh.triangles;
+        let (culled, index_count) = if lit.triangles.len() < triangles.len() {
+            let kept: Vec<u32> = lit
+                .triangles
+                .iter()
+                .flat_map(|&t| triangles[t as usize])
+                .collect();
+            let count = kept.len() as u32;
+            (Some(index_buffer(gpu, "tsl indices", &kept)), count)
+        } else {
+            (None, mesh.index_count)
+        };
+        let (origin, nx, ny) = uv_offsets(mesh.uv_bounds);
+        if nx.saturating_mul(ny) > MAX_UV_INSTANCES {
+            return Err(GpuError::TooLarge {
+                what: format!("the texture coordinates' range ({nx}×{ny} repeats)"),
+                size: nx as u64 * ny as u64,
+                limit_name: "MAX_UV_INSTANCES",
+                limit: MAX_UV_INSTANCES as u64,
+            });
+        }
+        let extent = ((range.far - range.near) as f64).max(1e-12);
+        let scale = 0.98 / extent;
+        let uniforms = TslUniforms {
+            view_z: view_z_row(cam),
+            eye: cam.eye.to_array(),
+            kd: scene.surface.kd,
+            ks: scene.surface.ks,
+            light_count: scene.lights.len() as u32,
+            level: lit.level,
+            instances_x: nx,
+            offset_origin: origin,
+            depth_near: (range.near as f64 - 0.01 / scale) as f32,
+            depth_scale: scale as f32,
+        };
+        Ok(TslDraw {
+            uniforms,
+            target,
+            depth,
+            mesh,
+            culled,
+            index_count,
+            instances: nx * ny,
+            lights,
+            counters,
+            lobes,
+        })
+    }
+}
+
 impl TslLightingPass {
-    pub fn new(gpu: &Gpu) -> TslLightingPass {
+    /// The pipeline for lobe model `brdf`.
+    pub fn new(gpu: &Gpu, brdf: Brdf) -> TslLightingPass {
         let device = &gpu.device;
         let group0 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("tsl group 0"),
@@ -81,7 +181,7 @@ impl TslLightingPass {
                 texture_entry(1, true, S::FRAGMENT),
             ],
         });
-        let module = shader_module(gpu, Shader::TslLighting);
+        let module = shading_module(gpu, Shader::TslLighting, brdf);
         let layout = pipeline_layout(gpu, "tsl lighting", &[&group0, &lobes]);
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("tsl lighting"),
@@ -142,38 +242,17 @@ impl TslLightingPass {
     ) {
         gpu.queue
             .write_buffer(&self.uniform, 0, bytemuck::bytes_of(&d.uniforms));
-        let g0 = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("tsl group 0"),
-            layout: &self.group0,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: self.uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: d.lights.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: d.counters.as_entire_binding(),
-                },
+        let g0 = bind_group(
+            gpu,
+            "tsl group 0",
+            &self.group0,
+            &[
+                (0, self.uniform.as_entire_binding()),
+                (1, d.lights.as_entire_binding()),
+                (2, d.counters.as_entire_binding()),
             ],
-        });
-        let g1 = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("tsl lobes"),
-            layout: &self.lobes,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&d.lobes.a),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&d.lobes.p),
-                },
-            ],
-        });
+        );
+        let g1 = bind_group(gpu, "tsl lobes", &self.lobes, &d.lobes.bindings());
         let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("tsl lighting"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -206,8 +285,9 @@ impl TslLightingPass {
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &g0, &[]);
             pass.set_bind_group(1, &g1, &[]);
-            pass.set_vertex_buffer(0, d.vertices.slice(..));
-            pass.set_index_buffer(d.indices.slice(..), wgpu::IndexFormat::Uint32);
+            let indices = d.culled.as_ref().unwrap_or(&d.mesh.indices);
+            pass.set_vertex_buffer(0, d.mesh.vertices.slice(..));
+            pass.set_index_buffer(indices.slice(..), wgpu::IndexFormat::Uint32);
             pass.draw_indexed(0..d.index_count, 0, 0..d.instances);
         }
     }

@@ -6,8 +6,12 @@
 //! Fields are documented where they are declared, in the WGSL.
 #![allow(missing_docs)]
 
+use crate::projection::clip_from_world;
 use crate::shaders::Shader;
 use bytemuck::{Pod, Zeroable};
+use mipfit_render::camera::Camera;
+use mipfit_render::render::Scene;
+use mipfit_render::texture::Filter;
 use std::mem::{offset_of, size_of};
 
 /// `ViewUniforms` of `view.wgsl` (screen passes and reference).
@@ -26,6 +30,35 @@ pub struct ViewUniforms {
     pub lod_max: f32,
     pub max_aniso: f32,
     pub _pad: f32,
+}
+
+impl ViewUniforms {
+    /// The uniforms of a screen pass of `scene` seen by `cam` with near plane `near`: λ clamped
+    /// to `[lod_min, last level]`, `filter`'s anisotropy (at most 16).
+    pub fn new(
+        scene: &Scene,
+        cam: &Camera,
+        near: f64,
+        lod_min: u32,
+        filter: Filter,
+    ) -> ViewUniforms {
+        let (w0, h0) = scene.material.size();
+        ViewUniforms {
+            clip_from_world: clip_from_world(cam, near),
+            eye: cam.eye.to_array(),
+            kd: scene.surface.kd,
+            ks: scene.surface.ks,
+            light_count: scene.lights.len() as u32,
+            size0: [w0 as f32, h0 as f32],
+            lod_min: lod_min as f32,
+            lod_max: scene.material.level_count().saturating_sub(1) as f32,
+            max_aniso: match filter {
+                Filter::Trilinear => 1.0,
+                Filter::Anisotropic(n) => n.clamp(1, 16) as f32,
+            },
+            _pad: 0.0,
+        }
+    }
 }
 
 /// `TslUniforms` of `tsl_lighting.wgsl`.
@@ -67,16 +100,6 @@ pub struct MipUniforms {
 pub struct Tap {
     pub index: u32,
     pub weight: f32,
-}
-
-/// `DisplayUniforms` of `display.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
-pub struct DisplayUniforms {
-    pub scale: f32,
-    pub _pad0: f32,
-    pub _pad1: f32,
-    pub _pad2: f32,
 }
 
 /// The host-side layout of one WGSL struct.
@@ -154,14 +177,5 @@ pub fn layouts() -> Vec<StructLayout> {
         layout!(Shader::Gutter, JfaUniforms { size, step }),
         layout!(Shader::Mipgen, MipUniforms { coarse_size, _pad }),
         layout!(Shader::Mipgen, Tap { index, weight }),
-        layout!(
-            Shader::Display,
-            DisplayUniforms {
-                scale,
-                _pad0,
-                _pad1,
-                _pad2
-            }
-        ),
     ]
 }

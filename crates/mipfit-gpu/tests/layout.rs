@@ -2,12 +2,16 @@
 //! bytemuck) as in naga's reflection of the WGSL: a mismatch would silently feed the shader
 //! garbage.
 
+use mipfit_core::{Brdf, Named};
 use mipfit_gpu::uniforms::layouts;
 
 #[test]
 fn rust_structs_match_wgsl_layouts() {
-    for layout in layouts() {
-        let src = layout.shader.source();
+    for (layout, &brdf) in layouts()
+        .into_iter()
+        .flat_map(|l| Brdf::ALL.iter().map(move |b| (l.clone(), b)))
+    {
+        let src = layout.shader.source(brdf);
         let module = naga::front::wgsl::parse_str(&src).expect("shaders parse (tests/shaders.rs)");
         let ty = module
             .types

@@ -1,38 +1,89 @@
 //! Every WGSL module of the renderer parses and validates with naga (the version wgpu 30 uses),
-//! on any machine: no GPU needed.
+//! for every lobe model, on any machine: no GPU needed.
 
-use mipfit_gpu::shaders::Shader;
+use mipfit_core::{Brdf, Named};
+use mipfit_gpu::shaders::{lobe_file, Shader};
+
+fn validate(name: &str, src: &str) -> naga::Module {
+    let module = naga::front::wgsl::parse_str(src)
+        .unwrap_or_else(|e| panic!("{name}: parse error\n{}", e.emit_to_string(src)));
+    // The capabilities wgpu grants every adapter (no optional features needed).
+    let mut validator = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    );
+    validator
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{name}: validation error\n{}", e.emit_to_string(src)));
+    module
+}
 
 #[test]
-fn every_module_parses_and_validates() {
-    for shader in Shader::ALL {
-        let src = shader.source();
-        let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| {
-            panic!("{}: parse error\n{}", shader.name(), e.emit_to_string(&src))
-        });
-        // The capabilities wgpu grants every adapter (no optional features needed).
-        let mut validator = naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::default(),
-        );
-        validator.validate(&module).unwrap_or_else(|e| {
-            panic!(
-                "{}: validation error\n{}",
-                shader.name(),
-                e.emit_to_string(&src)
-            )
-        });
-        assert!(
-            !module.entry_points.is_empty(),
-            "{}: no entry point",
-            shader.name()
-        );
+fn every_module_parses_and_validates_for_every_lobe_model() {
+    for &brdf in Brdf::ALL {
+        for shader in Shader::ALL {
+            let name = format!("{} ({})", shader.name(), brdf.name());
+            let module = validate(&name, &shader.source(brdf));
+            assert!(!module.entry_points.is_empty(), "{name}: no entry point");
+        }
     }
 }
 
 #[test]
-fn brdf_is_shared_by_every_shading_pass() {
+fn every_shading_pass_starts_with_the_lobe_file_then_brdf() {
+    for &brdf in Brdf::ALL {
+        for shader in Shader::ALL {
+            let names: Vec<&str> = shader.parts(brdf).iter().map(|p| p.0).collect();
+            if shader.shades() {
+                assert_eq!(names[..2], [lobe_file(brdf).0, "brdf.wgsl"], "{names:?}");
+            } else {
+                assert!(
+                    !names
+                        .iter()
+                        .any(|n| n.starts_with("lobe_") || *n == "brdf.wgsl"),
+                    "{}: {names:?}",
+                    shader.name()
+                );
+            }
+        }
+    }
     for shader in [Shader::TslLighting, Shader::Screen, Shader::Reference] {
-        assert_eq!(shader.parts()[0].0, "brdf.wgsl", "{}", shader.name());
+        assert!(shader.shades(), "{}", shader.name());
+    }
+}
+
+/// Each lobe file defines exactly `fn specular_lobe(scale: f32, c: f32, v: f32) -> f32`, the
+/// signature `brdf.wgsl` calls.
+#[test]
+fn every_lobe_file_defines_specular_lobe() {
+    for &brdf in Brdf::ALL {
+        let (name, text) = lobe_file(brdf);
+        assert_eq!(name, format!("lobe_{}.wgsl", brdf.name().replace('-', "_")));
+        let module = validate(name, text);
+        let (_, f) = module
+            .functions
+            .iter()
+            .find(|(_, f)| f.name.as_deref() == Some("specular_lobe"))
+            .unwrap_or_else(|| panic!("{name}: no fn specular_lobe"));
+        let f32_ty = |h: naga::Handle<naga::Type>| {
+            matches!(
+                module.types[h].inner,
+                naga::TypeInner::Scalar(naga::Scalar::F32)
+            )
+        };
+        let args: Vec<&str> = f
+            .arguments
+            .iter()
+            .map(|a| a.name.as_deref().unwrap_or(""))
+            .collect();
+        assert_eq!(args, ["scale", "c", "v"], "{name}");
+        assert!(
+            f.arguments.iter().all(|a| f32_ty(a.ty)),
+            "{name}: f32 arguments"
+        );
+        assert!(
+            f.result.as_ref().is_some_and(|r| f32_ty(r.ty)),
+            "{name}: f32 result"
+        );
     }
 }

@@ -2,7 +2,9 @@
 //
 // Mirrors crates/mipfit-render/src/shading.rs line for line (`shade`, `shade_point`,
 // `Frame::new`) and glam's `normalize_or` / `any_orthonormal_vector`; prepended to every pass
-// that shades (tsl_lighting.wgsl, screen.wgsl, reference.wgsl) by string concatenation.
+// that shades (tsl_lighting.wgsl, screen.wgsl, reference.wgsl) by string concatenation, after
+// the lobe file of the scene's model (`lobe_<model>.wgsl`, chosen in shaders.rs), which defines
+// `specular_lobe(scale, c, v)`: the model's `Brdf::specular_f32`.
 //
 // Every pass that includes this file binds the scene's lights at @group(0) @binding(1): one
 // vec4 per directional light, xyz = unit world direction towards the light, w = intensity.
@@ -54,7 +56,8 @@ fn to_tangent(f: SurfaceFrame, d: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(dot(d, f.t), dot(d, f.b), dot(d, f.n));
 }
 
-// One lobe texel `[nx, ny, nz, k, p]` (n not necessarily unit).
+// One lobe texel `[nx, ny, nz, k, p]` (n not necessarily unit; p = the model's texture value of
+// the shape, `Brdf::texture_value`: for Blinn-Phong the power).
 struct Lobe {
     n: vec3<f32>,
     k: f32,
@@ -62,8 +65,8 @@ struct Lobe {
 }
 
 // `shade`: eq. 5 for tangent-space unit light `l` and view `v`:
-// E · (kd · max(0, N·L) + ks · k p max(0, N·H)^p), nothing from below the horizon (L_z ≤ 0),
-// no specular for V_z ≤ 0.
+// E · (kd · max(0, N·L) + specular_lobe(ks · k, N·H, p)) (Blinn-Phong: ks · k p max(0, N·H)^p),
+// nothing from below the horizon (L_z ≤ 0), no specular for V_z ≤ 0 or N·H ≤ 0.
 fn shade(texel: Lobe, l: vec3<f32>, v: vec3<f32>, intensity: f32, kd: f32, ks: f32) -> f32 {
     if l.z <= 0.0 {
         return 0.0;
@@ -75,7 +78,7 @@ fn shade(texel: Lobe, l: vec3<f32>, v: vec3<f32>, intensity: f32, kd: f32, ks: f
         let h = normalize_or(l + v, vec3<f32>(0.0));
         let c = dot(n, h);
         if c > 0.0 {
-            specular = ks * texel.k * texel.p * pow(c, texel.p);
+            specular = specular_lobe(ks * texel.k, c, texel.p);
         }
     }
     return intensity * (diffuse + specular);

@@ -1,5 +1,7 @@
-// mesh_vertex.wgsl — the vertex layout of the mesh buffer (renderer.rs uploads it in this
-// order), shared by the texture-space pass and the screen passes. Prepended before them.
+// mesh_vertex.wgsl — the vertex input of the mesh passes: one vertex of the mesh buffer as
+// resources.rs writes it (`MeshBuffers::upload`, 48 bytes) and declares it (`VERTEX_ATTRIBUTES`,
+// locations 0–3). Prepended, after the lobe file and brdf.wgsl, to the texture-space pass
+// (tsl_lighting.wgsl) and to the screen passes (before view.wgsl, whose `vs_main` reads it).
 
 struct VertexIn {
     @location(0) position: vec3<f32>,

@@ -1,6 +1,7 @@
-// display.wgsl — the viewer's present pass: a full-screen triangle (fullscreen.wgsl,
-// prepended) that copies the linear radiance of a screen pass (r channel, scaled by `scale`:
-// 1/spp for the reference) to the sRGB swapchain image, which encodes it.
+// display.wgsl — the viewer's present pass (present.rs): a full-screen triangle
+// (mipfit-gpu's fullscreen.wgsl, prepended) that copies the linear radiance of the renderer's
+// screen target (r channel, scaled by `scale`: `FrameTarget::radiance_scale`, 1/spp for the
+// reference) to the sRGB swapchain image, which encodes it.
 
 struct DisplayUniforms {
     scale: f32,

@@ -1,10 +1,8 @@
 //! Frames that cannot be rendered fail with the right [`GpuError`], never a panic or a hang.
-//! Skips without an adapter (see `tests/common`).
+//! Skips without an adapter (see `mipfit_gpu_tests::renderer`).
 
-mod common;
-
-use common::{camera, renderer, scene};
 use mipfit_gpu::GpuError;
+use mipfit_gpu_tests::{camera, renderer, scene};
 use mipfit_render::render::{Mode, RenderError, RenderOptions};
 
 #[test]

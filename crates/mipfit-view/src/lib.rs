@@ -1,24 +1,37 @@
-//! The interactive viewer: the GPU renderer in a window (winit 0.30, X11).
+//! mipfit-view: the interactive viewer of mipfit (`mipfit view`) — the GPU renderer of
+//! `mipfit-gpu` in a window (winit 0.30, X11).
 //!
 //! Controls: drag with the left button to orbit around the object's centre, the wheel to zoom;
 //! keys `1`–`5` switch modes (reference, screen-linear, screen-fitted, tsl, tsl-full), `A`
 //! toggles anisotropic filtering (16), `Esc` quits. The title shows the mode, `m`, `D` and the
 //! per-pass GPU milliseconds of the last frame.
 //!
-//! Each frame renders into the renderer's linear `Rgba32Float` target and a present pass
-//! (`shaders/display.wgsl`) copies it to the sRGB swapchain (the swapchain encodes sRGB, as the
-//! PNG output does). `ViewerOptions::frames` exits after that many frames and
-//! `ViewerOptions::screenshot` writes the last one as PNG (read back from the linear target,
-//! encoded like `mipfit render`'s output).
+//! Each frame renders into the renderer's linear `Rgba32Float` target
+//! ([`mipfit_gpu::GpuRenderer::render_to_target`], no read-back) and a present pass
+//! (`src/present.rs`, `shaders/display.wgsl`) copies it to the sRGB swapchain (the swapchain
+//! encodes sRGB, as the PNG output does). [`ViewerOptions::frames`] exits after that many
+//! frames and [`ViewerOptions::screenshot`] writes the last one as PNG (that frame is rendered
+//! with [`mipfit_gpu::GpuRenderer::render`], read back from the linear target and encoded like
+//! `mipfit render`'s output, then presented like the others).
+//!
+//! The camera is [`orbit_camera`]; at start (no drag) it is
+//! [`mipfit_render::camera::Camera::framing`]'s view, so a screenshot of the first frames is
+//! the CPU renderer's frame of the same scene and options (`tests/viewer.rs` compares them with
+//! FLIP).
 
-use crate::error::GpuError;
-use crate::renderer::GpuRenderer;
-use crate::resources::{buffer_entry, pipeline_layout, shader_module, texture_entry};
-use crate::shaders::Shader;
-use crate::uniforms::DisplayUniforms;
+#![warn(missing_docs)]
+
+mod error;
+mod present;
+
+pub use error::ViewError;
+
+use mipfit_gpu::wgpu;
+use mipfit_gpu::GpuRenderer;
 use mipfit_render::camera::{Camera, DEFAULT_FOV_Y_DEG};
-use mipfit_render::render::{Mode, RenderOptions, Scene};
+use mipfit_render::render::{FrameStats, Mode, RenderOptions, Scene};
 use mipfit_render::texture::Filter;
+use present::Present;
 use std::path::PathBuf;
 use std::sync::Arc;
 use winit::application::ApplicationHandler;
@@ -61,19 +74,65 @@ impl Default for ViewerOptions {
     }
 }
 
+/// The viewer's camera: looking at the centre of the mesh's bounding sphere from `distance`
+/// radii, the eye orbited by `yaw` about +Y (from the +Z side towards +X) and `pitch` towards
+/// +Y (radians), up +Y, the default field of view, a `width × height` image. At `yaw = pitch =
+/// 0` (the viewer's start) this is [`Camera::framing`]'s view.
+pub fn orbit_camera(
+    scene: &Scene,
+    distance: f32,
+    yaw: f32,
+    pitch: f32,
+    width: u32,
+    height: u32,
+) -> Camera {
+    let (centre, radius) = scene.mesh.bounding_sphere();
+    orbit(
+        glam::Vec3::from(centre),
+        radius.max(1e-6),
+        distance,
+        (yaw, pitch),
+        (width, height),
+    )
+}
+
+fn orbit(
+    centre: glam::Vec3,
+    radius: f32,
+    distance: f32,
+    (yaw, pitch): (f32, f32),
+    (width, height): (u32, u32),
+) -> Camera {
+    let dir = glam::Vec3::new(
+        pitch.cos() * yaw.sin(),
+        pitch.sin(),
+        pitch.cos() * yaw.cos(),
+    );
+    Camera {
+        eye: centre + dir * distance * radius,
+        target: centre,
+        up: glam::Vec3::Y,
+        fov_y_deg: DEFAULT_FOV_Y_DEG,
+        width,
+        height,
+        pan: [0.0, 0.0],
+    }
+}
+
 /// Opens a window and runs the viewer until it is closed (or after `opts.frames` frames).
 ///
 /// # Errors
-/// [`GpuError::Window`] when no window can be opened (no display) or the surface fails; the
-/// renderer's errors; [`GpuError::Io`] when the screenshot cannot be written.
-pub fn run_viewer(scene: Scene, opts: ViewerOptions) -> Result<(), GpuError> {
+/// [`ViewError::Window`] when no window can be opened (no display) or the surface fails;
+/// [`ViewError::Gpu`] for the renderer's errors; [`ViewError::Io`] when the screenshot cannot
+/// be written.
+pub fn run_viewer(scene: Scene, opts: ViewerOptions) -> Result<(), ViewError> {
     let mut builder = EventLoop::builder();
     // Allow a viewer outside the main thread (test harnesses, a CLI that renders elsewhere).
     #[cfg(all(unix, not(target_vendor = "apple"), not(target_os = "android")))]
     winit::platform::x11::EventLoopBuilderExtX11::with_any_thread(&mut builder, true);
     let event_loop = builder
         .build()
-        .map_err(|e| GpuError::Window(format!("cannot open the event loop: {e}")))?;
+        .map_err(|e| ViewError::Window(format!("cannot open the event loop: {e}")))?;
     event_loop.set_control_flow(ControlFlow::Poll);
     let renderer = GpuRenderer::new()?;
     let (centre, radius) = scene.mesh.bounding_sphere();
@@ -94,7 +153,7 @@ pub fn run_viewer(scene: Scene, opts: ViewerOptions) -> Result<(), GpuError> {
     };
     event_loop
         .run_app(&mut app)
-        .map_err(|e| GpuError::Window(format!("event loop: {e}")))?;
+        .map_err(|e| ViewError::Window(format!("event loop: {e}")))?;
     match app.error {
         Some(e) => Err(e),
         None => Ok(()),
@@ -106,9 +165,7 @@ struct WindowState {
     window: Arc<Window>,
     surface: wgpu::Surface<'static>,
     config: wgpu::SurfaceConfiguration,
-    layout: wgpu::BindGroupLayout,
-    pipeline: wgpu::RenderPipeline,
-    uniform: wgpu::Buffer,
+    present: Present,
 }
 
 struct App {
@@ -124,203 +181,108 @@ struct App {
     drag: Option<(f64, f64)>,
     state: Option<WindowState>,
     frame: u32,
-    error: Option<GpuError>,
+    error: Option<ViewError>,
 }
 
 impl App {
-    fn fail(&mut self, event_loop: &ActiveEventLoop, e: GpuError) {
+    fn fail(&mut self, event_loop: &ActiveEventLoop, e: ViewError) {
         self.error = Some(e);
         event_loop.exit();
     }
 
     fn camera(&self, width: u32, height: u32) -> Camera {
-        let dir = glam::Vec3::new(
-            self.pitch.cos() * self.yaw.sin(),
-            self.pitch.sin(),
-            self.pitch.cos() * self.yaw.cos(),
-        );
-        Camera {
-            eye: self.centre + dir * self.distance * self.radius,
-            target: self.centre,
-            up: glam::Vec3::Y,
-            fov_y_deg: DEFAULT_FOV_Y_DEG,
-            width,
-            height,
-            pan: [0.0, 0.0],
-        }
+        orbit(
+            self.centre,
+            self.radius,
+            self.distance,
+            (self.yaw, self.pitch),
+            (width, height),
+        )
     }
 
-    fn create_window(&mut self, event_loop: &ActiveEventLoop) -> Result<WindowState, GpuError> {
+    fn create_window(&mut self, event_loop: &ActiveEventLoop) -> Result<WindowState, ViewError> {
         let attrs = Window::default_attributes()
             .with_title("mipfit")
             .with_inner_size(PhysicalSize::new(self.opts.width, self.opts.height));
         let window = Arc::new(
             event_loop
                 .create_window(attrs)
-                .map_err(|e| GpuError::Window(format!("cannot open a window: {e}")))?,
+                .map_err(|e| ViewError::Window(format!("cannot open a window: {e}")))?,
         );
-        let gpu = &self.renderer.gpu;
-        let surface = gpu
-            .instance
+        let renderer = &self.renderer;
+        let surface = renderer
+            .instance()
             .create_surface(window.clone())
-            .map_err(|e| GpuError::Window(format!("cannot create a surface: {e}")))?;
-        if !gpu.adapter.is_surface_supported(&surface) {
-            return Err(GpuError::Window(
+            .map_err(|e| ViewError::Window(format!("cannot create a surface: {e}")))?;
+        let adapter = renderer.adapter();
+        if !adapter.is_surface_supported(&surface) {
+            return Err(ViewError::Window(
                 "the adapter cannot present to this window".into(),
             ));
         }
         let size = window.inner_size();
         let mut config = surface
-            .get_default_config(&gpu.adapter, size.width.max(1), size.height.max(1))
+            .get_default_config(adapter, size.width.max(1), size.height.max(1))
             .ok_or_else(|| {
-                GpuError::Window("the surface has no configuration for this adapter".into())
+                ViewError::Window("the surface has no configuration for this adapter".into())
             })?;
-        let caps = surface.get_capabilities(&gpu.adapter);
+        let caps = surface.get_capabilities(adapter);
         if let Some(f) = caps.formats.iter().find(|f| f.is_srgb()) {
             config.format = *f;
         }
         config.usage = wgpu::TextureUsages::RENDER_ATTACHMENT;
-        surface.configure(&gpu.device, &config);
-        let layout = gpu
-            .device
-            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("display"),
-                entries: &[
-                    buffer_entry(
-                        0,
-                        wgpu::BufferBindingType::Uniform,
-                        false,
-                        wgpu::ShaderStages::FRAGMENT,
-                    ),
-                    texture_entry(1, false, wgpu::ShaderStages::FRAGMENT),
-                ],
-            });
-        let module = shader_module(gpu, Shader::Display);
-        let pipeline = gpu
-            .device
-            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("display"),
-                layout: Some(&pipeline_layout(gpu, "display", &[&layout])),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                primitive: Default::default(),
-                depth_stencil: None,
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs_main"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: config.format,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            });
-        let uniform = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("display uniforms"),
-            size: std::mem::size_of::<DisplayUniforms>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        surface.configure(renderer.device(), &config);
+        let present = Present::new(renderer.device(), config.format);
         Ok(WindowState {
             window,
             surface,
             config,
-            layout,
-            pipeline,
-            uniform,
+            present,
         })
     }
 
     /// Renders and presents one frame; returns whether the viewer should exit.
-    fn redraw(&mut self) -> Result<bool, GpuError> {
+    fn redraw(&mut self) -> Result<bool, ViewError> {
         let Some(state) = self.state.as_ref() else {
             return Ok(false);
         };
         let (w, h) = (state.config.width, state.config.height);
         let last = self.opts.frames.is_some_and(|n| self.frame + 1 >= n);
-        let readback = last && self.opts.screenshot.is_some();
+        let screenshot = self.opts.screenshot.as_ref().filter(|_| last);
         let cam = self.camera(w, h);
-        let (frame, stats) =
-            self.renderer
-                .render_frame(&self.scene, &cam, &self.render, readback)?;
-        let gpu = &self.renderer.gpu;
+        let stats: FrameStats = match screenshot {
+            Some(path) => {
+                let frame = self.renderer.render(&self.scene, &cam, &self.render)?;
+                mipfit_report::output::write_image(path, &frame.image, true)?;
+                frame.stats
+            }
+            None => self
+                .renderer
+                .render_to_target(&self.scene, &cam, &self.render)?,
+        };
+        let renderer = &self.renderer;
         let texture = match state.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(t)
             | wgpu::CurrentSurfaceTexture::Suboptimal(t) => Some(t),
             wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
-                state.surface.configure(&gpu.device, &state.config);
+                state.surface.configure(renderer.device(), &state.config);
                 None
             }
             wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => None,
             wgpu::CurrentSurfaceTexture::Validation => {
-                return Err(GpuError::Validation("acquiring the swapchain image".into()));
+                return Err(mipfit_gpu::GpuError::Validation(
+                    "acquiring the swapchain image".into(),
+                )
+                .into());
             }
         };
-        if let (Some(texture), Some(targets)) = (texture, self.renderer.targets.as_ref()) {
-            let scale = if stats.shaded_as == Mode::Reference {
-                1.0 / self.render.spp.max(1) as f32
-            } else {
-                1.0
-            };
-            gpu.queue.write_buffer(
-                &state.uniform,
-                0,
-                bytemuck::bytes_of(&DisplayUniforms {
-                    scale,
-                    ..Default::default()
-                }),
-            );
-            let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("display"),
-                layout: &state.layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: state.uniform.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::TextureView(&targets.color_view),
-                    },
-                ],
-            });
+        if let (Some(texture), Some(target)) = (texture, renderer.target()) {
             let view = texture.texture.create_view(&Default::default());
-            let mut enc = gpu.device.create_command_encoder(&Default::default());
-            {
-                let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("display"),
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view: &view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })],
-                    depth_stencil_attachment: None,
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                });
-                pass.set_pipeline(&state.pipeline);
-                pass.set_bind_group(0, &group, &[]);
-                pass.draw(0..3, 0..1);
-            }
-            gpu.queue.submit([enc.finish()]);
+            state.present.draw(renderer, &target, &view);
             state.window.pre_present_notify();
-            gpu.queue.present(texture);
+            renderer.queue().present(texture);
         }
-        let times: Vec<String> = self
-            .renderer
+        let times: Vec<String> = renderer
             .last_pass_times()
             .iter()
             .map(|(n, ms)| format!("{n} {ms:.1}"))
@@ -338,9 +300,6 @@ impl App {
             times.join(", ")
         ));
         self.frame += 1;
-        if let (Some(frame), Some(path)) = (frame, self.opts.screenshot.as_ref()) {
-            mipfit_report::output::write_image(path, &frame.image, true)?;
-        }
         Ok(last)
     }
 }
@@ -368,7 +327,7 @@ impl ApplicationHandler for App {
                         state.config.height = size.height;
                         state
                             .surface
-                            .configure(&self.renderer.gpu.device, &state.config);
+                            .configure(self.renderer.device(), &state.config);
                     }
                 }
             }

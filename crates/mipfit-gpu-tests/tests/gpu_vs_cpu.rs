@@ -1,5 +1,5 @@
 //! The GPU renderer against the CPU renderer: every mode on the built-in plane and sphere with
-//! the stripes material (`tests/common`) at 128×128, mean FLIP within a stated threshold, and
+//! the stripes material (`mipfit_gpu_tests`) at 128×128, mean FLIP within a stated threshold, and
 //! the frame statistics that must agree (level m, lit level, shaded-as, distant level exactly;
 //! texels shaded and pixels covered within a stated tolerance).
 //!
@@ -7,9 +7,7 @@
 //! and stated beside it. Without an adapter each test prints `SKIP: no GPU adapter (set
 //! MIPFIT_REQUIRE_GPU=1 to fail)` and passes, unless `MIPFIT_REQUIRE_GPU=1`.
 
-mod common;
-
-use common::{camera, compare, material_npot, renderer, scene, scene_with};
+use mipfit_gpu_tests::{camera, compare, material_npot, renderer, scene, scene_with};
 use mipfit_render::level::LevelRule;
 use mipfit_render::render::{render, Mode, RenderOptions};
 use mipfit_render::texture::Filter;
@@ -18,7 +16,7 @@ use mipfit_render::texture::Filter;
 struct Case {
     name: &'static str,
     mesh: &'static str,
-    /// Camera distance (bounding-sphere radii) and elevation (degrees, see `common::camera`).
+    /// Camera distance (bounding-sphere radii) and elevation (degrees, see `mipfit_gpu_tests::camera`).
     distance: f32,
     elevation: f32,
     mode: Mode,

@@ -1,7 +1,14 @@
-//! Shared by the GPU tests: the test scenes, the renderer (one per test process), the skip
-//! rule and the failure images.
-
-#![allow(dead_code)]
+//! The harness of the GPU renderer's image tests (`tests/gpu_vs_cpu.rs`, `tests/errors.rs`, and
+//! the viewer's test in `mipfit-view`): the test scenes, the renderer (one per test process),
+//! the skip rule and the FLIP comparison that writes failure images.
+//!
+//! As wgpu keeps its GPU tests in a separate `tests` crate, this workspace-internal crate
+//! (`publish = false`) holds the tests that need image metrics (`mipfit-report`: FLIP, PNG), so
+//! that `mipfit-gpu` itself depends on none of them; its own tests need only naga (shader
+//! validation, uniform layouts).
+//!
+//! Without an adapter, a GPU test prints `SKIP: no GPU adapter (set MIPFIT_REQUIRE_GPU=1 to
+//! fail)` and passes, unless `MIPFIT_REQUIRE_GPU=1` ([`renderer`], [`skip`]).
 
 use mipfit_core::procedural::{lobe_map, Pattern};
 use mipfit_core::{build_chain, FitOptions};
@@ -113,6 +120,16 @@ pub fn skip_line(why: &str) {
         std::io::stderr(),
         "SKIP: {why} (set MIPFIT_REQUIRE_GPU=1 to fail)"
     );
+}
+
+/// Skips the calling test: fails when `MIPFIT_REQUIRE_GPU=1` (`why` and that variable in the
+/// message), else prints the SKIP line ([`skip_line`]).
+///
+/// # Panics
+/// When `MIPFIT_REQUIRE_GPU=1`.
+pub fn skip(why: &str) {
+    assert!(!require_gpu(), "{why} and MIPFIT_REQUIRE_GPU=1");
+    skip_line(why);
 }
 
 /// `target/gpu-test-failures/` of the workspace.
