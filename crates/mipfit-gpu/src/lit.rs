@@ -13,6 +13,7 @@ use crate::error::GpuError;
 use crate::mipgen::{MipStep, MipgenPass};
 use crate::tsl_lighting::LIT_FORMAT;
 use mipfit_core::level_size;
+use mipfit_render::render::Material;
 
 /// The lit texture and everything sized by it.
 pub struct LitTexture {
@@ -76,6 +77,25 @@ impl LitTexture {
             steps,
             depth: None,
         })
+    }
+
+    /// The lit texture in `slot`, (re)created when it does not have `material`'s level-0 size
+    /// and level count.
+    ///
+    /// # Errors
+    /// As [`LitTexture::new`].
+    pub fn for_material<'s>(
+        slot: &'s mut Option<LitTexture>,
+        gpu: &Gpu,
+        mipgen: &MipgenPass,
+        material: &Material,
+    ) -> Result<&'s mut LitTexture, GpuError> {
+        let (w0, h0) = material.size();
+        let levels = material.level_count();
+        if !matches!(slot, Some(l) if l.width0 == w0 && l.height0 == h0 && l.levels == levels) {
+            *slot = Some(LitTexture::new(gpu, mipgen, w0, h0, levels)?);
+        }
+        Ok(slot.as_mut().expect("created above"))
     }
 
     /// Size of level `level`.

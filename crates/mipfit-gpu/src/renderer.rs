@@ -460,13 +460,8 @@ impl GpuRenderer {
             Mode::Tsl | Mode::TslFull => {
                 let lit_plan = plan.lit.as_ref().expect("the plan lights tsl and tsl-full");
                 let m = lit_plan.level;
-                let (w0, h0) = scene.material.size();
-                let levels = scene.material.level_count();
-                if !matches!(&self.lit, Some(l) if l.width0 == w0 && l.height0 == h0 && l.levels == levels)
-                {
-                    self.lit = Some(LitTexture::new(gpu, &self.mipgen, w0, h0, levels)?);
-                }
-                let lit = self.lit.as_mut().expect("created above");
+                let lit =
+                    LitTexture::for_material(&mut self.lit, gpu, &self.mipgen, &scene.material)?;
                 let depth_view = lit.depth(gpu, m).clone();
                 let lit = &*lit;
                 let (wm, hm) = lit.level_size(m);

@@ -1,5 +1,6 @@
 // reference.wgsl — one sub-sample of the reference (eq. 1; crates/mipfit-render/src/render.rs
-// `render_reference`). Prepended with brdf.wgsl, mesh_vertex.wgsl and view.wgsl.
+// `render_reference`). Prepended with the lobe file (lobe_<model>.wgsl), brdf.wgsl,
+// mesh_vertex.wgsl and view.wgsl (shaders.rs).
 //
 // The pass runs once per offset of `mipfit_render::render::stratified_pattern`, with the
 // projection jittered so that the pixel centre lands where the CPU puts that sub-sample. Each

@@ -2,8 +2,8 @@
 // screen-linear and screen-fitted (the lobe chain sampled with hardware trilinear or
 // anisotropic filtering, shaded once per pixel, n renormalized in `shade`), `fs_tsl` for tsl
 // and tsl-full (the lit chain sampled; its sampler has lod_min_clamp = m), `fs_feedback` for the
-// feedback level rule (λ only). Prepended with
-// brdf.wgsl, mesh_vertex.wgsl and view.wgsl.
+// feedback level rule (λ only). Prepended with the lobe file (lobe_<model>.wgsl), brdf.wgsl,
+// mesh_vertex.wgsl and view.wgsl (shaders.rs).
 //
 // Output (Rgba32Float): r = radiance, g = 1 where the mesh covers the pixel centre, b = the
 // clamped λ of `lod_of` (for FrameStats::finest_level_read / lambda_read_min).

@@ -1,5 +1,6 @@
 // tsl_lighting.wgsl — the texture-space lighting pass (US 7,973,799 B2 FIG. 3 block 12, FIG. 5
-// step 33; crates/mipfit-render/src/tsl.rs steps 1–2). Prepended with brdf.wgsl and mesh_vertex.wgsl.
+// step 33; crates/mipfit-render/src/tsl.rs steps 1–2). Prepended with the lobe file
+// (lobe_<model>.wgsl), brdf.wgsl and mesh_vertex.wgsl (shaders.rs).
 //
 // The render target is the lit texture's level m (w_m × h_m texels, R32Float, cleared to −1 =
 // "not covered"). The vertex shader puts each vertex at its texture coordinate,

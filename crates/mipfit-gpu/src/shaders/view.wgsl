@@ -1,6 +1,6 @@
 // view.wgsl — the camera uniforms and the vertex shader of the screen passes (screen.wgsl,
 // reference.wgsl), and the level of detail the screen sampler computes, for the frame
-// statistics. Prepended after brdf.wgsl and mesh_vertex.wgsl.
+// statistics. Prepended after the lobe file, brdf.wgsl and mesh_vertex.wgsl.
 //
 // `clip_from_world` is mipfit-render's pinhole camera (camera.rs: x = cx + f X/z,
 // y = cy − f Y/z, z = −Z) as a matrix, with reversed depth `near / z` (depth test `Greater`:
