@@ -1,5 +1,6 @@
-// fullscreen.wgsl — the vertex shader of the full-screen passes (accumulate.wgsl,
-// display.wgsl): one triangle covering the target, from the vertex index alone.
+// fullscreen.wgsl — the vertex shader of the full-screen passes (accumulate.wgsl here, the
+// viewer's display.wgsl in mipfit-view through `shaders::FULLSCREEN`): one triangle covering
+// the target, from the vertex index alone.
 
 @vertex
 fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
