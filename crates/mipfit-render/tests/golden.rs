@@ -2,7 +2,7 @@
 //! plane, sphere and torus, trilinear against anisotropic ×16, both level rules and the switch
 //! past the distant level, each compared with a committed golden in `tests/golden/`.
 //!
-//! The GPU renderer is tested against the CPU renderer (`mipfit-gpu/tests/gpu_vs_cpu.rs`), so
+//! The GPU renderer is tested against the CPU renderer (`mipfit-gpu-tests/tests/gpu_vs_cpu.rs`), so
 //! a change to a decision they share (level selection, the distant level, culling, the
 //! reference pattern, the BRDF) moves both together and passes there. These goldens pin the
 //! CPU side, so such a change shows up here, in review, as a rewritten golden.
