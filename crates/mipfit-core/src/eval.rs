@@ -184,12 +184,7 @@ fn r2(i: usize, shift: [f64; 2]) -> [f64; 2] {
     ]
 }
 
-fn hash01(x: u64) -> f64 {
-    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-}
+use crate::random::hash01;
 
 /// Errors of `lobes[j]` (one candidate per chain) against `target`, by MIS.
 /// Returns `(e_j, ∫T²)`.

@@ -59,6 +59,7 @@ pub mod mip;
 pub mod model;
 pub mod names;
 pub mod procedural;
+pub mod random;
 pub mod target;
 
 pub use chain::{level_count, level_size, ChainInfo, LobeMap, ParamChain};

@@ -44,14 +44,7 @@ fn unit(v: [f64; 3]) -> [f32; 3] {
     [(v[0] / l) as f32, (v[1] / l) as f32, (v[2] / l) as f32]
 }
 
-fn hash(mut x: u64) -> f64 {
-    // SplitMix64 finalizer.
-    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^= x >> 31;
-    (x >> 11) as f64 / (1u64 << 53) as f64
-}
+use crate::random::hash01 as hash;
 
 fn value_noise(x: f64, y: f64, seed: u64) -> (f64, f64, f64) {
     // Smooth (C¹) value noise with analytic gradient.
