@@ -55,6 +55,35 @@ struct Cover {
     depth: f32,
 }
 
+/// Shades the covered texels of one level: eq. 5 with the texel's own lobe at the surface
+/// point its cover names.
+struct CoverShader<'a> {
+    mesh: &'a Mesh,
+    brdf: Brdf,
+    lobes: &'a Level<5>,
+    eye: Vec3,
+    lights: &'a [Light],
+    surface: &'a Surface,
+}
+
+impl CoverShader<'_> {
+    /// The radiance of texel `k`, covered by `c`.
+    #[inline]
+    fn shade(&self, k: usize, c: &Cover) -> f32 {
+        let tri = self.mesh.triangles[c.tri as usize];
+        let (pos, frame) = surface_at(self.mesh, tri, c.b);
+        shade_point(
+            self.brdf,
+            &self.lobes.texels[k],
+            &frame,
+            pos,
+            self.eye,
+            self.lights,
+            self.surface,
+        )
+    }
+}
+
 /// Whether texture-space lighting may skip a triangle: it faces away from the eye at all three
 /// vertices, or its screen bounding box misses the image.
 pub fn culled(mesh: &Mesh, tri: [u32; 3], cam: &Camera) -> bool {
@@ -189,25 +218,18 @@ pub fn shade_texture_space(
     let (cover, overlaps) = uv_raster(mesh, cam, w, h, &plan.triangles, None);
     let culled_triangles = (mesh.triangles.len() - plan.triangles.len()) as u64;
     let eye = cam.eye;
+    let shader = CoverShader {
+        mesh,
+        brdf,
+        lobes,
+        eye,
+        lights,
+        surface,
+    };
     let texels: Vec<[f32; 1]> = cover
         .par_iter()
         .enumerate()
-        .map(|(k, c)| match c {
-            None => [0.0],
-            Some(c) => {
-                let tri = mesh.triangles[c.tri as usize];
-                let (pos, frame) = surface_at(mesh, tri, c.b);
-                [shade_point(
-                    brdf,
-                    &lobes.texels[k],
-                    &frame,
-                    pos,
-                    eye,
-                    lights,
-                    surface,
-                )]
-            }
-        })
+        .map(|(k, c)| [c.as_ref().map_or(0.0, |c| shader.shade(k, c))])
         .collect();
     let mut lit: Vec<bool> = cover.iter().map(|c| c.is_some()).collect();
     let texels_shaded = lit.iter().filter(|&&l| l).count() as u64;
@@ -289,26 +311,21 @@ fn shade_read_texels(
         let wanted = |k: usize| mask.get_index(k) && filtered[k].is_none();
         let (cover, overlaps) = uv_raster(mesh, cam, w, h, &plan.triangles, Some(&wanted));
         overlapping_texels += overlaps;
-        let eye = cam.eye;
+        let shader = CoverShader {
+            mesh,
+            brdf,
+            lobes,
+            eye: cam.eye,
+            lights,
+            surface,
+        };
         let texels: Vec<[f32; 1]> = cover
             .par_iter()
             .zip(&filtered)
             .enumerate()
             .map(|(k, (c, f))| match (c, f) {
                 (_, Some(v)) => [*v],
-                (Some(c), None) => {
-                    let tri = mesh.triangles[c.tri as usize];
-                    let (pos, frame) = surface_at(mesh, tri, c.b);
-                    [shade_point(
-                        brdf,
-                        &lobes.texels[k],
-                        &frame,
-                        pos,
-                        eye,
-                        lights,
-                        surface,
-                    )]
-                }
+                (Some(c), None) => [shader.shade(k, c)],
                 (None, None) => [0.0],
             })
             .collect();
