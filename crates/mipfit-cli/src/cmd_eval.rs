@@ -15,12 +15,13 @@ use crate::output::print;
 use crate::progress::note;
 use crate::Context;
 use clap::Args;
-use mipfit_cli::scores::{ratio_table, score_with_baselines};
+use mipfit_cli::scores::{baseline_chains, ratio_table, score_beside};
 use mipfit_core::baseline::vmf;
 use mipfit_core::error::ErrorIntegral;
 use mipfit_core::eval::{EvalOptions, LevelScore};
 use mipfit_core::footprint::{level_stats, FootprintStats, LevelPlan};
-use mipfit_core::{Brdf, LobeMap, Named, ParamChain};
+use mipfit_core::{level_count, Brdf, LobeMap, Method, Named, ParamChain};
+use mipfit_render::image_measure::{measure_images, ImageMode, ImageOptions, ImageReport};
 use mipfit_io::{NormalReadOptions, NormalY};
 use std::path::PathBuf;
 
@@ -38,6 +39,11 @@ pub struct EvalArgs {
     /// Most texels scored per level (evenly spread).
     #[arg(long, value_name = "N", default_value_t = 48)]
     pub texels: usize,
+    /// Also measure what a viewer sees (SPEC §8): relative RMSE and shimmer of images of a
+    /// plane, the chain's parameters filtered and shaded per pixel (sampled) and its level ⌊λ⌋
+    /// shaded and filtered (tsl), float and 8-bit storage, beside the baselines.
+    #[arg(long)]
+    pub image: bool,
     #[command(flatten)]
     pub report: JsonArg,
 }
@@ -116,6 +122,124 @@ pub fn vmf_constant_line(c: f64, what: &str) -> String {
     )
 }
 
+/// The best baseline (smallest value) of `values` (the chain's first) and the chain's ratio to
+/// it, when that is positive.
+fn best_baseline(values: &[f64], names: &[Method]) -> (Option<&'static str>, Option<f64>) {
+    let best = (1..values.len()).min_by(|&i, &j| values[i].total_cmp(&values[j]));
+    match best {
+        Some(j) => (
+            Some(names[j - 1].name()),
+            (values[j] > 0.0).then(|| values[0] / values[j]),
+        ),
+        None => (None, None),
+    }
+}
+
+/// One row per mode, storage and figure: the chain's value, its baselines' and the ratio to the
+/// best baseline, `(mode, storage, figure, values)`.
+fn image_rows(r: &ImageReport, io: &ImageOptions) -> Vec<(ImageMode, usize, &'static str, Vec<f64>)> {
+    let mut rows = Vec::new();
+    for &mode in ImageMode::ALL {
+        for s in 0..io.storages.len() {
+            let f: Vec<_> = r.chains.iter().map(|c| c.figures(s, mode)).collect();
+            rows.push((mode, s, "rmse", f.iter().map(|f| f.rmse).collect()));
+            rows.push((mode, s, "shimmer", f.iter().map(|f| f.shimmer).collect()));
+        }
+    }
+    rows
+}
+
+/// The image measure as text: a header naming the scene, then one row per mode, storage and
+/// figure (the chain, the baselines, `÷best`: the chain over the best baseline, named).
+pub fn image_table(method: &str, r: &ImageReport, io: &ImageOptions, names: &[Method]) -> String {
+    let mut s = String::from(
+        "\nImage measure (SPEC §8; lower is better): relative RMSE sqrt(Σ(I−G)²/ΣG²), \
+         shimmer Σ|ΔI−ΔG|/Σ|G|\n",
+    );
+    s.push_str(&format!(
+        "{} configurations ({} λ × {} footprints × {} light/view pairs), {}-frame pans, \
+         {} pixel-frames per chain, mode and storage\n",
+        r.configurations,
+        io.lambdas.len(),
+        io.footprints.len(),
+        io.pairs.len(),
+        io.frames,
+        r.pixels
+    ));
+    s.push_str(&format!("mode     storage  figure   {method:<11}"));
+    for m in names {
+        s.push_str(&format!(" {:<11}", m.name()));
+    }
+    s.push_str(" ÷best\n");
+    for (mode, si, figure, values) in image_rows(r, io) {
+        s.push_str(&format!(
+            "{:<8} {:<8} {:<8}",
+            mode.name(),
+            io.storages[si].name(),
+            figure
+        ));
+        for v in &values {
+            s.push_str(&format!(" {v:<11.4e}"));
+        }
+        let (best, q) = best_baseline(&values, names);
+        match (best, q) {
+            (Some(b), Some(q)) => s.push_str(&format!(" {q:.3} ({b})\n")),
+            _ => s.push_str(" -\n"),
+        }
+    }
+    s
+}
+
+/// The image measure as JSON: the scene, then per mode and storage the chain's figures, the
+/// baselines' and the ratio of each figure to the best baseline.
+pub fn image_json(r: &ImageReport, io: &ImageOptions, names: &[Method]) -> serde_json::Value {
+    let fig = |f: mipfit_render::image_measure::ImageFigures| {
+        serde_json::json!({ "rmse": f.rmse, "shimmer": f.shimmer })
+    };
+    let mut modes = serde_json::Map::new();
+    for &mode in ImageMode::ALL {
+        let mut storages = serde_json::Map::new();
+        for (si, st) in io.storages.iter().enumerate() {
+            let f: Vec<_> = r.chains.iter().map(|c| c.figures(si, mode)).collect();
+            let mut baselines = serde_json::Map::new();
+            for (m, f) in names.iter().zip(&f[1..]) {
+                baselines.insert(m.name().into(), fig(*f));
+            }
+            let mut best = serde_json::Map::new();
+            for (figure, values) in [
+                ("rmse", f.iter().map(|f| f.rmse).collect::<Vec<_>>()),
+                ("shimmer", f.iter().map(|f| f.shimmer).collect()),
+            ] {
+                let (b, q) = best_baseline(&values, names);
+                best.insert(
+                    figure.into(),
+                    serde_json::json!({ "baseline": b, "ratio": q }),
+                );
+            }
+            storages.insert(
+                st.name().into(),
+                serde_json::json!({
+                    "chain": fig(f[0]),
+                    "baselines": baselines,
+                    "best_baseline": best,
+                }),
+            );
+        }
+        modes.insert(mode.name().into(), serde_json::Value::Object(storages));
+    }
+    serde_json::json!({
+        "configurations": r.configurations,
+        "pixel_frames": r.pixels,
+        "lambdas": io.lambdas,
+        "footprints": io.footprints.iter().map(|f| serde_json::json!({"ratio": f.ratio, "angle_deg": f.angle_deg})).collect::<Vec<_>>(),
+        "light_view_pairs": io.pairs.len(),
+        "frames": io.frames,
+        "pan_step_px": io.pan_step,
+        "max_screen": io.max_screen,
+        "modes": modes,
+    })
+}
+
 pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
     if a.texels == 0 {
         return Err(Fail::Usage("--texels must be at least 1".into()));
@@ -188,7 +312,29 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
             a.texels
         ),
     );
-    let scores = score_with_baselines(level0, &chain.levels, &opts);
+    let baselines = baseline_chains(level0, chain.info.brdf);
+    let scores = score_beside(level0, &chain.levels, &baselines, &opts);
+    let image = if a.image {
+        if chain.levels.len() != level_count(level0.width, level0.height) as usize {
+            return Err(Fail::Invalid(format!(
+                "{}: --image needs a full chain ({} levels), it has {}",
+                a.chain.display(),
+                level_count(level0.width, level0.height),
+                chain.levels.len()
+            )));
+        }
+        note(ctx.quiet, "measuring images (SPEC §8)…");
+        let io = ImageOptions {
+            brdf: chain.info.brdf,
+            ..ImageOptions::default()
+        };
+        let mut all: Vec<&[LobeMap]> = vec![&chain.levels];
+        all.extend(baselines.iter().map(|(_, c)| c.levels.as_slice()));
+        Some((measure_images(level0, &all, &io), io))
+    } else {
+        None
+    };
+    let names: Vec<Method> = baselines.iter().map(|(m, _)| *m).collect();
     let c = (chain.info.brdf == Brdf::BlinnPhong)
         .then(|| implied_vmf_constant(level0, &chain))
         .flatten();
@@ -204,6 +350,10 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
             "implied_vmf_constant": c,
             "levels": scores_json(&method, &scores, &opts),
         });
+        let mut v = v;
+        if let Some((r, io)) = &image {
+            v["image"] = image_json(r, io, &names);
+        }
         print(&format!(
             "{}\n",
             serde_json::to_string_pretty(&v).unwrap_or_default()
@@ -212,6 +362,9 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
         let mut s = table(&method, &scores, &opts);
         if let Some(c) = c {
             s.push_str(&vmf_constant_line(c, "the chain's powers"));
+        }
+        if let Some((r, io)) = &image {
+            s.push_str(&image_table(&method, r, io, &names));
         }
         print(&s)?;
     }

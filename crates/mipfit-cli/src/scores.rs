@@ -3,31 +3,45 @@
 
 use crate::table::{RatioRow, RatioTable};
 use mipfit_core::eval::{evaluate_chains, EvalOptions, LevelScore};
-use mipfit_core::{build_chain, FitOptions, LobeMap, Named};
+use mipfit_core::{build_chain, Brdf, FitOptions, LobeMap, Method, Named, ParamChain};
+
+/// The closed-form baselines of `brdf` ([`mipfit_core::Brdf::baselines`]) built from
+/// `level0`, full chains, in the order reports list them.
+pub fn baseline_chains(level0: &LobeMap, brdf: Brdf) -> Vec<(Method, ParamChain)> {
+    brdf.baselines()
+        .iter()
+        .map(|&m| {
+            let fit = FitOptions {
+                brdf,
+                method: m,
+                ..FitOptions::default()
+            };
+            (m, build_chain(level0, &fit, &|_| {}).0)
+        })
+        .collect()
+}
 
 /// Scores `chain` (levels of the same level 0) and, after it, the baselines of `opts.brdf`
-/// built from `level0` ([`mipfit_core::Brdf::baselines`]). Every chain is scored on the same
-/// directions, so ratios between them are meaningful.
+/// built from `level0` ([`baseline_chains`]). Every chain is scored on the same directions, so
+/// ratios between them are meaningful.
 pub fn score_with_baselines(
     level0: &LobeMap,
     chain: &[LobeMap],
     opts: &EvalOptions,
 ) -> Vec<LevelScore> {
-    let baselines: Vec<_> = opts
-        .brdf
-        .baselines()
-        .iter()
-        .map(|&m| {
-            let fit = FitOptions {
-                brdf: opts.brdf,
-                method: m,
-                ..FitOptions::default()
-            };
-            build_chain(level0, &fit, &|_| {}).0
-        })
-        .collect();
+    score_beside(level0, chain, &baseline_chains(level0, opts.brdf), opts)
+}
+
+/// [`score_with_baselines`] with baselines already built (`baselines` in
+/// [`baseline_chains`]' order).
+pub fn score_beside(
+    level0: &LobeMap,
+    chain: &[LobeMap],
+    baselines: &[(Method, ParamChain)],
+    opts: &EvalOptions,
+) -> Vec<LevelScore> {
     let mut all: Vec<&[LobeMap]> = vec![chain];
-    all.extend(baselines.iter().map(|c| c.levels.as_slice()));
+    all.extend(baselines.iter().map(|(_, c)| c.levels.as_slice()));
     evaluate_chains(level0, &all, opts)
 }
 

@@ -18,7 +18,9 @@
 //!    ([`shading::shade`]), one rasterizer ([`raster`]) and one sampler ([`texture`]).
 //! 5. **Measure**: RMSE, PSNR, FLIP, shimmer and cost along a camera path, images and an HTML
 //!    report live in the `mipfit-report` crate, which holds the heavy dependencies (FLIP's C++,
-//!    SVG plots) so that the renderers stay light.
+//!    SVG plots) so that the renderers stay light. What a viewer sees of a chain, without a
+//!    mesh or a reference render, is [`image_measure::measure_images`] (SPEC §8): the sampler's
+//!    own weights applied to the truth's radiance and to the chain's parameters.
 //!
 //! # Example
 //!
@@ -48,6 +50,7 @@
 
 pub mod camera;
 pub mod image;
+pub mod image_measure;
 pub mod level;
 pub mod plan;
 pub mod raster;
