@@ -216,12 +216,34 @@ pub fn image_json(r: &ImageReport, io: &ImageOptions, names: &[Method]) -> serde
                     serde_json::json!({ "baseline": b, "ratio": q }),
                 );
             }
+            let by_footprint: Vec<_> = io
+                .footprints
+                .iter()
+                .enumerate()
+                .map(|(fi, fp)| {
+                    let f: Vec<_> = r
+                        .chains
+                        .iter()
+                        .map(|c| c.by_footprint[fi][si][mode as usize].figures())
+                        .collect();
+                    let mut baselines = serde_json::Map::new();
+                    for (m, f) in names.iter().zip(&f[1..]) {
+                        baselines.insert(m.name().into(), fig(*f));
+                    }
+                    serde_json::json!({
+                        "ratio": fp.ratio,
+                        "chain": fig(f[0]),
+                        "baselines": baselines,
+                    })
+                })
+                .collect();
             storages.insert(
                 st.name().into(),
                 serde_json::json!({
                     "chain": fig(f[0]),
                     "baselines": baselines,
                     "best_baseline": best,
+                    "by_footprint": by_footprint,
                 }),
             );
         }

@@ -211,6 +211,7 @@ const USAGE: &[(&[&str], i32, &str)] = &[
     (&["fit", "--help"], 0, "--method"),
     (&["fit", "--help"], 0, "--output"),
     (&["eval", "--help"], 0, "--texels"),
+    (&["eval", "--help"], 0, "--image"),
     (&["info", "--help"], 0, "--json"),
     (&["demo", "--help"], 0, "--size"),
     (&[], 1, "Usage"),
@@ -1508,6 +1509,55 @@ fn eval_prints_a_table_against_the_baselines() {
     let r = mipfit(&s.args(&["eval", "{n}", "{out}/o.ktx2", "--texels", "0"]));
     assert_eq!(r.code, 1, "{}", r.stderr);
     one_line_error(&r.stderr, "--texels").unwrap();
+}
+
+/// `eval --image` adds the image measure (SPEC §8) for the chain and each baseline, in both
+/// modes and storages, to the JSON report and to the text one (beside the per-texel table).
+#[test]
+fn eval_image_reports_the_image_measure() {
+    let s = Scratch::new();
+    s.fit(&s.normal(), "o.ktx2", &[]);
+    let v = json(&ok(&s.args(&["-q", "eval", "--json", "--image", "{n}", "{out}/o.ktx2"])).stdout);
+    assert!(v["levels"].is_array(), "{v:#}");
+    let image = &v["image"];
+    assert!(image["configurations"].as_u64().unwrap_or(0) > 0, "{image:#}");
+    assert!(image["pixel_frames"].as_u64().unwrap_or(0) > 0, "{image:#}");
+    let finite = |x: &serde_json::Value, what: &str| {
+        let x = x
+            .as_f64()
+            .unwrap_or_else(|| panic!("{what}: not a number: {x}"));
+        assert!(x.is_finite() && x >= 0.0, "{what}: {x}");
+    };
+    for mode in ["sampled", "tsl"] {
+        for storage in ["float", "8bit"] {
+            let e = &image["modes"][mode][storage];
+            let baselines = e["baselines"]
+                .as_object()
+                .unwrap_or_else(|| panic!("{mode}/{storage}: no baselines in {image:#}"));
+            let names: Vec<&String> = baselines.keys().collect();
+            assert_eq!(names, ["linear", "toksvig", "vmf"], "{mode}/{storage}");
+            for f in ["rmse", "shimmer"] {
+                finite(&e["chain"][f], &format!("{mode}/{storage}/chain/{f}"));
+                for (b, figures) in baselines {
+                    finite(&figures[f], &format!("{mode}/{storage}/{b}/{f}"));
+                }
+                let best = &e["best_baseline"][f];
+                let name = best["baseline"].as_str().unwrap_or_default();
+                assert!(baselines.contains_key(name), "{mode}/{storage}/{f}: {best}");
+                finite(&best["ratio"], &format!("{mode}/{storage}/{f}/ratio"));
+            }
+        }
+    }
+    // Text: the per-texel table, then the image table.
+    let t = ok(&s.args(&["-q", "eval", "--image", "{n}", "{out}/o.ktx2"])).stdout;
+    let (texel, img) = (t.find("Mean error"), t.find("Image measure"));
+    assert!(texel.is_some() && img > texel, "{t}");
+    for row in ["sampled  float", "sampled  8bit", "tsl      float", "tsl      8bit"] {
+        assert!(t.contains(row), "no {row:?} row:\n{t}");
+    }
+    // Without --image, neither.
+    let v = json(&ok(&s.args(&["-q", "eval", "--json", "{n}", "{out}/o.ktx2"])).stdout);
+    assert!(v.get("image").is_none(), "{v:#}");
 }
 
 #[test]

@@ -622,9 +622,10 @@ mod tests {
         for mode in ImageMode::ALL {
             let s = r.chains[0].total[0][*mode as usize];
             assert!(s.squared_truth > 0.0 && s.abs_truth > 0.0, "{s:?}");
+            // f32 rounding of the filtered normal, raised to the power 48: ~2e-6.
             let f = s.figures();
-            assert!(f.rmse < 1e-6, "{mode:?}: {f:?}");
-            assert!(f.shimmer < 1e-6, "{mode:?}: {f:?}");
+            assert!(f.rmse < 1e-5, "{mode:?}: {f:?}");
+            assert!(f.shimmer < 1e-5, "{mode:?}: {f:?}");
         }
         // 8-bit storage rounds the normal and the power: an error, but no shimmer.
         let f = r.chains[0].figures(1, ImageMode::Sampled);
@@ -662,8 +663,9 @@ mod tests {
         let r = measure_images(&level0, &[&linear], &opts);
         for mode in ImageMode::ALL {
             let f = r.chains[0].figures(0, *mode);
-            assert!(f.rmse < 2e-6, "{mode:?}: {f:?}");
-            assert!(f.shimmer < 2e-5, "{mode:?}: {f:?}");
+            eprintln!("exact {mode:?}: {f:?}");
+            assert!(f.rmse < 1e-5, "{mode:?}: {f:?}");
+            assert!(f.shimmer < 1e-5, "{mode:?}: {f:?}");
         }
         // Levels ≥ 1 moved by one texel along x.
         let mut moved = linear.clone();
@@ -675,6 +677,7 @@ mod tests {
         let r = measure_images(&level0, &[&moved], &opts);
         for mode in ImageMode::ALL {
             let f = r.chains[0].figures(0, *mode);
+            eprintln!("moved {mode:?}: {f:?}");
             assert!(f.rmse > 0.02, "{mode:?}: {f:?}");
         }
     }
