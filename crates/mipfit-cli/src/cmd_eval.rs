@@ -21,8 +21,8 @@ use mipfit_core::error::ErrorIntegral;
 use mipfit_core::eval::{EvalOptions, LevelScore};
 use mipfit_core::footprint::{level_stats, FootprintStats, LevelPlan};
 use mipfit_core::{level_count, Brdf, LobeMap, Method, Named, ParamChain};
-use mipfit_render::image_measure::{measure_images, ImageMode, ImageOptions, ImageReport};
 use mipfit_io::{NormalReadOptions, NormalY};
+use mipfit_render::image_measure::{measure_images, ImageMode, ImageOptions, ImageReport};
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -137,7 +137,10 @@ fn best_baseline(values: &[f64], names: &[Method]) -> (Option<&'static str>, Opt
 
 /// One row per mode, storage and figure: the chain's value, its baselines' and the ratio to the
 /// best baseline, `(mode, storage, figure, values)`.
-fn image_rows(r: &ImageReport, io: &ImageOptions) -> Vec<(ImageMode, usize, &'static str, Vec<f64>)> {
+fn image_rows(
+    r: &ImageReport,
+    io: &ImageOptions,
+) -> Vec<(ImageMode, usize, &'static str, Vec<f64>)> {
     let mut rows = Vec::new();
     for &mode in ImageMode::ALL {
         for s in 0..io.storages.len() {
@@ -193,9 +196,7 @@ pub fn image_table(method: &str, r: &ImageReport, io: &ImageOptions, names: &[Me
 /// The image measure as JSON: the scene, then per mode and storage the chain's figures, the
 /// baselines' and the ratio of each figure to the best baseline.
 pub fn image_json(r: &ImageReport, io: &ImageOptions, names: &[Method]) -> serde_json::Value {
-    let fig = |f: mipfit_render::image_measure::ImageFigures| {
-        serde_json::json!({ "rmse": f.rmse, "shimmer": f.shimmer })
-    };
+    let fig = |f: mipfit_render::image_measure::ImageFigures| serde_json::json!({ "rmse": f.rmse, "shimmer": f.shimmer });
     let mut modes = serde_json::Map::new();
     for &mode in ImageMode::ALL {
         let mut storages = serde_json::Map::new();

@@ -1520,7 +1520,10 @@ fn eval_image_reports_the_image_measure() {
     let v = json(&ok(&s.args(&["-q", "eval", "--json", "--image", "{n}", "{out}/o.ktx2"])).stdout);
     assert!(v["levels"].is_array(), "{v:#}");
     let image = &v["image"];
-    assert!(image["configurations"].as_u64().unwrap_or(0) > 0, "{image:#}");
+    assert!(
+        image["configurations"].as_u64().unwrap_or(0) > 0,
+        "{image:#}"
+    );
     assert!(image["pixel_frames"].as_u64().unwrap_or(0) > 0, "{image:#}");
     let finite = |x: &serde_json::Value, what: &str| {
         let x = x
@@ -1552,7 +1555,12 @@ fn eval_image_reports_the_image_measure() {
     let t = ok(&s.args(&["-q", "eval", "--image", "{n}", "{out}/o.ktx2"])).stdout;
     let (texel, img) = (t.find("Mean error"), t.find("Image measure"));
     assert!(texel.is_some() && img > texel, "{t}");
-    for row in ["sampled  float", "sampled  8bit", "tsl      float", "tsl      8bit"] {
+    for row in [
+        "sampled  float",
+        "sampled  8bit",
+        "tsl      float",
+        "tsl      8bit",
+    ] {
         assert!(t.contains(row), "no {row:?} row:\n{t}");
     }
     // Without --image, neither.

@@ -72,7 +72,9 @@ impl Named for ImageMode {
 
     fn help(self) -> &'static str {
         match self {
-            ImageMode::Sampled => "the chain's parameters filtered by the sampler, shaded per pixel",
+            ImageMode::Sampled => {
+                "the chain's parameters filtered by the sampler, shaded per pixel"
+            }
             ImageMode::Tsl => "level ⌊λ⌋ shaded per texel, radiance filtered by the sampler",
         }
     }
@@ -177,7 +179,10 @@ impl Footprint {
     /// texture of level-0 size `w0 × h0`: the scale `2^λ` is raised by ulps until
     /// [`crate::texture::lod`] gives at least `lambda`, so that `⌊λ⌋` of an integer λ is λ.
     pub fn derivatives(self, lambda: f32, w0: u32, h0: u32) -> UvDerivatives {
-        let (c, s) = (self.angle_deg.to_radians().cos(), self.angle_deg.to_radians().sin());
+        let (c, s) = (
+            self.angle_deg.to_radians().cos(),
+            self.angle_deg.to_radians().sin(),
+        );
         let (w, h) = (w0 as f32, h0 as f32);
         let mut scale = lambda.exp2();
         loop {
@@ -238,10 +243,7 @@ pub fn light_view_pairs(n: usize, cone_deg: f32) -> Vec<LightView> {
 fn r2(i: u32) -> [f64; 2] {
     const A1: f64 = 0.754_877_666_246_692_8;
     const A2: f64 = 0.569_840_290_998_053_3;
-    [
-        (0.5 + A1 * i as f64).fract(),
-        (0.5 + A2 * i as f64).fract(),
-    ]
+    [(0.5 + A1 * i as f64).fract(), (0.5 + A2 * i as f64).fract()]
 }
 
 /// Options of [`measure_images`]; `Default` is the measure `mipfit eval --image` reports.
@@ -437,7 +439,10 @@ pub fn measure_images(level0: &LobeMap, chains: &[&[LobeMap]], opts: &ImageOptio
     let truth0 = stored_chain(std::slice::from_ref(level0), brdf, Storage::Float).levels;
     let empty = || ChainImage {
         total: vec![[ImageSums::default(); 2]; opts.storages.len()],
-        by_footprint: vec![vec![[ImageSums::default(); 2]; opts.storages.len()]; opts.footprints.len()],
+        by_footprint: vec![
+            vec![[ImageSums::default(); 2]; opts.storages.len()];
+            opts.footprints.len()
+        ],
     };
     let mut out: Vec<ChainImage> = chains.iter().map(|_| empty()).collect();
     for (si, &storage) in opts.storages.iter().enumerate() {
@@ -601,7 +606,10 @@ mod tests {
             for lambda in [1.0f32, 2.0, 3.0, 1.5] {
                 let d = fp.derivatives(lambda, 64, 48);
                 let l = lod(&d, 64, 48, fp.filter());
-                assert!(l.lambda >= lambda && l.lambda - lambda < 1e-5, "{fp:?} {lambda} {l:?}");
+                assert!(
+                    l.lambda >= lambda && l.lambda - lambda < 1e-5,
+                    "{fp:?} {lambda} {l:?}"
+                );
                 assert_eq!(l.probes, fp.ratio as u32, "{fp:?}");
             }
         }
