@@ -38,5 +38,8 @@ fn the_fit_beats_the_linear_baseline_in_the_sampled_mode() {
         r.chains[1].figures(0, ImageMode::Tsl)
     );
     assert!(l.rmse > 1.25 * f.rmse, "rmse: fit {f:?}, linear {l:?}");
-    assert!(l.shimmer > 1.25 * f.shimmer, "shimmer: fit {f:?}, linear {l:?}");
+    assert!(
+        l.shimmer > 1.25 * f.shimmer,
+        "shimmer: fit {f:?}, linear {l:?}"
+    );
 }
