@@ -272,7 +272,8 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
     mipfit_io::check_memory(
         &a.chain,
         format!("scoring the {}", header.describe()),
-        4 * header.read_chain_bytes(),
+        // The chain and its baselines; with --image also the four as sampled textures.
+        if a.image { 8 } else { 4 } * header.read_chain_bytes(),
         ctx.max_memory,
     )?;
     let chain = mipfit_io::read_chain(&a.chain)?;

@@ -37,9 +37,12 @@
 //! [`Storage::texel`]); the truth is the float level 0 in both.
 //!
 //! **Cost.** Per configuration at most `max_screen²` pixels, so the cost hardly grows with the
-//! map: with the defaults every chain is sampled at about 130 k pixel-frames (64² map: 71 k),
-//! per mode and storage. A 128² map with four chains takes about 1 s in release on one core.
-//! Deterministic: configurations run in parallel, their sums are added in a fixed order.
+//! map: with the defaults every chain is sampled at 99 168 pixel-frames on a 64² map and
+//! 198 496 on a 128² map (per mode and storage; 192 configurations of 4 frames). Measured with
+//! `mipfit eval --image --threads 1` (the chain and three baselines, both storages, both
+//! modes): 0.9 s on a 64² map, 1.9 s on a 128² map. Deterministic: configurations run in
+//! parallel and their sums are added in a fixed order, so the figures do not depend on the
+//! thread count.
 //!
 //! Known limitations: one directional light, grey radiance, a plane (no silhouettes and no
 //! perspective); `k` is not quantized by [`Storage::Unorm8`].
