@@ -102,6 +102,9 @@ pub struct FootprintStats {
     pub bxy: f64,
     /// Mean of `1/p` (the per-texel slope variance of a Blinn-Phong lobe, Olano & Baker 2010).
     pub inv_p_mean: f64,
+    /// Mean perceptual roughness `ρ̄` of the lobes, `ρ = (2/(p + 2))^{1/4}` (SPEC §7; what
+    /// engines filter linearly; the GGX baselines read it).
+    pub rho_mean: f64,
 }
 
 impl FootprintStats {
@@ -123,6 +126,7 @@ impl FootprintStats {
             byy: b[1] * b[1],
             bxy: b[0] * b[1],
             inv_p_mean: 1.0 / p.max(crate::lobe::MIN_POWER),
+            rho_mean: crate::lobe::roughness_from_power(p),
         }
     }
 
@@ -142,6 +146,7 @@ impl FootprintStats {
         self.byy += w * o.byy;
         self.bxy += w * o.bxy;
         self.inv_p_mean += w * o.inv_p_mean;
+        self.rho_mean += w * o.rho_mean;
     }
 
     /// Length of the mean normal, `r = |mean N_i|`.

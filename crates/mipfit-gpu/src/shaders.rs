@@ -48,6 +48,7 @@ const LOBE_BLINN_PHONG: WgslFile = (
     "lobe_blinn_phong.wgsl",
     include_str!("shaders/lobe_blinn_phong.wgsl"),
 );
+const LOBE_GGX: WgslFile = ("lobe_ggx.wgsl", include_str!("shaders/lobe_ggx.wgsl"));
 const BRDF: WgslFile = ("brdf.wgsl", include_str!("shaders/brdf.wgsl"));
 const VIEW: WgslFile = ("view.wgsl", include_str!("shaders/view.wgsl"));
 const MESH_VERTEX: WgslFile = ("mesh_vertex.wgsl", include_str!("shaders/mesh_vertex.wgsl"));
@@ -72,6 +73,7 @@ const FEEDBACK: WgslFile = ("feedback.wgsl", include_str!("shaders/feedback.wgsl
 pub fn lobe_file(brdf: Brdf) -> WgslFile {
     match brdf {
         Brdf::BlinnPhong => LOBE_BLINN_PHONG,
+        Brdf::Ggx => LOBE_GGX,
     }
 }
 

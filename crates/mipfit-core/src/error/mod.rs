@@ -1,4 +1,5 @@
 //! Error integrals (patent eq. 3 and eq. 4) and the quadrature that evaluates them.
+pub mod ggx;
 pub mod half_vector;
 pub mod light_view;
 pub mod quadrature;

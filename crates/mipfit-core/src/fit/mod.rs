@@ -47,6 +47,14 @@ pub enum Method {
     Vmf,
     /// CLEAN (isotropic LEAN).
     Clean,
+    /// GGX: vMF with `α'² = α² + 1/(2κ)`, Filament 1.9 and Unity HDRP
+    /// ([`crate::baseline::ggx::vmf_half`]).
+    VmfHalf,
+    /// GGX: Godot's roughness limiter, `ρ'² = ρ² + min(0.75/κ, 0.16)`
+    /// ([`crate::baseline::ggx::godot`]).
+    Godot,
+    /// GGX: EA's `ρ' = (ρ⁴ + 1/κ)^{1/4}` ([`crate::baseline::ggx::ea`]).
+    Ea,
 }
 
 impl Named for Method {
@@ -56,6 +64,9 @@ impl Named for Method {
         Method::Toksvig,
         Method::Vmf,
         Method::Clean,
+        Method::VmfHalf,
+        Method::Godot,
+        Method::Ea,
     ];
 
     /// Name used on the command line and in KTX2 metadata.
@@ -66,6 +77,9 @@ impl Named for Method {
             Method::Toksvig => "toksvig",
             Method::Vmf => "vmf",
             Method::Clean => "clean",
+            Method::VmfHalf => "vmf-half",
+            Method::Godot => "godot",
+            Method::Ea => "ea",
         }
     }
 
@@ -76,6 +90,9 @@ impl Named for Method {
             Method::Toksvig => "Toksvig 2005",
             Method::Vmf => "von Mises-Fisher, as Filament's roughness-prefilter",
             Method::Clean => "CLEAN: isotropic Gaussian of slope moments",
+            Method::VmfHalf => "GGX: vMF with 1/(2κ) (Filament 1.9, Unity HDRP)",
+            Method::Godot => "GGX: Godot's roughness limiter, ρ² + min(0.75/κ, 0.16)",
+            Method::Ea => "GGX: EA's (ρ⁴ + 1/κ)^¼",
         }
     }
 }
@@ -453,7 +470,7 @@ fn fit_level<M: LobeModel>(
                 TexelFit {
                     n: only.n,
                     p: only.p,
-                    k: only.c / only.p,
+                    k: only.c / M::amplitude(1.0, 1.0, only.p),
                     error: 0.0,
                     relative_error: 0.0,
                     iterations: 0,

@@ -39,6 +39,7 @@ impl LobeModel for BlinnPhong {
             Method::Toksvig => Some(baseline::toksvig::lobe),
             Method::Vmf => Some(baseline::vmf::lobe),
             Method::Clean => Some(baseline::clean::lobe),
+            Method::VmfHalf | Method::Godot | Method::Ea => None,
         }
     }
 

@@ -16,8 +16,10 @@
 //! How to add a model: see ARCHITECTURE.md, "Adding a lobe model".
 
 pub mod blinn_phong;
+pub mod ggx;
 
 pub use blinn_phong::BlinnPhong;
+pub use ggx::Ggx;
 
 use crate::error::{ErrorIntegral, QuadratureOptions, TexelError};
 use crate::fit::Method;
@@ -112,6 +114,9 @@ pub enum Brdf {
     /// fourth channel is the power `p`.
     #[default]
     BlinnPhong,
+    /// The GGX (Trowbridge–Reitz) NDF, `f(H) = k D(H; N, α)` (Walter et al. 2007; SPEC §7); the
+    /// chain's fourth channel is `α`, metadata `mipfit.brdf = ggx`.
+    Ggx,
 }
 
 /// Calls `$body` with `$m` bound to the [`LobeModel`] type of `$brdf`: the one place where a
@@ -122,6 +127,10 @@ macro_rules! with_model {
         match $brdf {
             $crate::model::Brdf::BlinnPhong => {
                 type $m = $crate::model::BlinnPhong;
+                $body
+            }
+            $crate::model::Brdf::Ggx => {
+                type $m = $crate::model::Ggx;
                 $body
             }
         }
@@ -167,22 +176,25 @@ impl Brdf {
     pub fn stored_name(self) -> &'static str {
         match self {
             Brdf::BlinnPhong => "power p",
+            Brdf::Ggx => "alpha (GGX)",
         }
     }
 }
 
 impl Named for Brdf {
-    const ALL: &'static [Brdf] = &[Brdf::BlinnPhong];
+    const ALL: &'static [Brdf] = &[Brdf::BlinnPhong, Brdf::Ggx];
 
     fn name(self) -> &'static str {
         match self {
             Brdf::BlinnPhong => "blinn-phong",
+            Brdf::Ggx => "ggx",
         }
     }
 
     fn help(self) -> &'static str {
         match self {
             Brdf::BlinnPhong => "normalized Blinn-Phong k p (N·H)^p, the patent's eq. 5",
+            Brdf::Ggx => "the GGX (Trowbridge-Reitz) NDF k D(H; N, α), α = ρ² (SPEC §7)",
         }
     }
 }

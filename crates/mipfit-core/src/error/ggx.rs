@@ -1,0 +1,516 @@
+//! The error of one GGX lobe against the target of one coarse texel, with its gradient: eq. 4
+//! (over half vectors) or eq. 3 through the exact `w(H_z)` weight, for [`crate::model::Ggx`].
+//!
+//! Based on: SPEC §7 (`e4_ggx = ∫_{H_z>0} (T − D(·; N, α))² dω`, eq. 3 with the same `w(H_z)`
+//! as [`super::light_view`]); Walter et al. 2007 eq. 33 and 35 (the NDF and the inverse CDF of
+//! `D (N·H)`, used here as a quadrature map); the balance heuristic of multiple importance
+//! sampling (Veach & Guibas 1995) with deterministic nodes, as [`super::quadrature`].
+//!
+//! The target is `T(H) = Σ_j c_j g(N_j·H; p_j)` with the GGX kernel `g = D/D(1)`, the
+//! candidate `f = k D(H; N, α)`, `α = sqrt(2/(p + 2))`. No closed form exists for the integral
+//! of a product of two GGX lobes about different axes, so every term is a quadrature of the
+//! integrand itself on the **union of patches**:
+//!
+//! - one *GGX patch* about every target component and one about the candidate: with `s` the
+//!   GGX sampling variable of the patch's own lobe, `tan²θ = α² s/(1 − s)` (the inverse CDF of
+//!   `D (N·H)`), and `s = v (2 − v)` (which removes the `1/cos` of that density at the patch's
+//!   equator), Gauss–Legendre in `v` and the midpoint rule in azimuth. For the patch's own lobe
+//!   the mapped integrand is a low polynomial in `s`, whatever `α` is, and GGX's long tails
+//!   reach the patch's equator `N·H = 0`, where the patch's domain (and the NDF) ends;
+//! - the hemisphere grid (Gauss–Legendre in `H_z`, midpoint in azimuth) for the band above the
+//!   horizon, where the GGX patches are tapered to zero by [`horizon_taper`].
+//!
+//! A node of patch `i` is weighted by `q_i / Σ_m q_m` (balance heuristic), `q` the patches'
+//! densities (`D (N·H) τ(H_z)`, and `(1 − τ + 10⁻⁶)/2π` for the grid), so that every region
+//! is counted once. The nodes of the target's patches, their weights and `T` there are
+//! computed once per texel; per evaluation only the candidate's patch is new (and the shares
+//! of the stored nodes, which the candidate's density lowers).
+//!
+//! Because the candidate's own patch takes part, `A`, `B` and `C` are all sums over the same
+//! nodes: the error `A − 2kB + k²C` is the quadrature of `(T − f)²` itself, accurate relative
+//! to itself even for nearly exact fits (no cancellation), and [`TexelError::direct_errors`]
+//! is the same sum. Node counts: 12 × 12 per patch and a 16 × 24 grid; the travel phase
+//! (`approx_*`) uses 6 × 8 and 8 × 12. Accuracy: see the tests (against a dense brute-force
+//! quadrature, `|Δe| ≲ 3·10⁻⁴ ∫T²`).
+//!
+//! Known limitations: a broad lobe (`α ≳ 0.5`) tilted away from the axis of other lobes jumps
+//! to zero at its equator `N_j·H = 0` inside their patches, a discontinuity only its own patch
+//! resolves exactly; sharp lobes inside the horizon band are integrated by the grid there.
+//!
+//! The gradient returned is the quadrature of the exact gradient of the integrand at the
+//! current nodes (the shares held fixed); it agrees with the derivative of the evaluated error
+//! to the accuracy of the quadrature.
+
+use super::light_view::eq3_weight;
+use super::quadrature::{frame, gauss_legendre_01, horizon_taper};
+use super::{ErrorIntegral, Moments, QuadratureOptions, TexelError};
+use crate::lobe::dot;
+use crate::model::ggx::{denom, kernel_a2};
+use crate::target::Comp;
+use std::f64::consts::{PI, TAU};
+use std::sync::OnceLock;
+
+/// GGX-patch nodes `(v, φ)` of the accurate quadrature.
+const PATCH: (usize, usize) = (12, 12);
+/// Hemisphere grid of the accurate quadrature.
+const HEMI: (usize, usize) = (16, 24);
+/// GGX-patch nodes of the travel-phase quadrature.
+const PATCH_COARSE: (usize, usize) = (6, 8);
+/// Hemisphere grid of the travel-phase quadrature.
+const HEMI_COARSE: (usize, usize) = (8, 12);
+/// Weight of the hemisphere grid's density away from the horizon band.
+const HEMI_FLOOR: f64 = 1e-6;
+/// Stored nodes whose share is below this are dropped: adding the candidate's patch only
+/// lowers a share, so they can never carry more than this fraction of the integrand there.
+const MIN_SHARE: f64 = 1e-9;
+
+/// One stored node: direction, `w · q_own · w3(H_z)` (the quadrature weight times its own
+/// patch's density, the eq. 3 weight folded in), `Σ q` of the target's patches and the grid,
+/// and `T` there.
+#[derive(Clone, Copy, Debug)]
+struct SNode {
+    h: [f64; 3],
+    wq: f64,
+    qsum: f64,
+    t: f64,
+}
+
+/// The target's nodes at one resolution, with `A = ∫ T² w` on them alone.
+#[derive(Clone, Debug)]
+struct NodeSet {
+    nodes: Vec<SNode>,
+    a: f64,
+    patch: (usize, usize),
+}
+
+/// The GGX error function of one texel ([`crate::model::Ggx`]; module doc).
+#[derive(Clone, Debug)]
+pub struct GgxProblem {
+    comps: Vec<Comp>,
+    /// `α_j²` and `1/(π α_j²)` of every component.
+    a2: Vec<(f64, f64)>,
+    integral: ErrorIntegral,
+    fine: OnceLock<NodeSet>,
+    coarse: OnceLock<NodeSet>,
+}
+
+/// Visits the nodes `(H, weight per solid angle, H·z)` of the GGX patch about the unit axis
+/// `z` for `α² = a2`, with `n = (n_v, n_φ)` (module doc). Weights integrate `∫ F dω` over the
+/// hemisphere `z·H > 0`: `w = 2π α² w_v / (n_φ (1 − β s)^{3/2})`.
+#[inline]
+fn for_patch_nodes(z: [f64; 3], a2: f64, n: (usize, usize), mut visit: impl FnMut([f64; 3], f64)) {
+    let (e1, e2) = frame(z);
+    let beta = 1.0 - a2;
+    let trig = azimuths(n.1);
+    let wphi = TAU * a2 / n.1 as f64;
+    for &(v, wv) in gauss_legendre_01(n.0) {
+        let s = v * (2.0 - v);
+        let d = 1.0 - beta * s;
+        let sd = d.sqrt();
+        let x = (1.0 - v) / sd;
+        let r = (1.0 - x * x).max(0.0).sqrt();
+        let w = wphi * wv / (d * sd);
+        for &(sp, cp) in trig {
+            let h = [
+                r * (cp * e1[0] + sp * e2[0]) + x * z[0],
+                r * (cp * e1[1] + sp * e2[1]) + x * z[1],
+                r * (cp * e1[2] + sp * e2[2]) + x * z[2],
+            ];
+            visit(h, w);
+        }
+    }
+}
+
+/// `(sin φ_k, cos φ_k)` at the midpoints of `n` equal azimuth steps (cached for n ≤ 64).
+fn azimuths(n: usize) -> &'static [(f64, f64)] {
+    static T: OnceLock<Vec<Vec<(f64, f64)>>> = OnceLock::new();
+    let t = T.get_or_init(|| {
+        (0..=64)
+            .map(|n| {
+                (0..n)
+                    .map(|k| ((k as f64 + 0.5) * TAU / n as f64).sin_cos())
+                    .collect()
+            })
+            .collect()
+    });
+    &t[n.min(64)]
+}
+
+/// The candidate lobe at one node: `D`, its density `D x τ` as a patch, `∂D/∂x`, `∂D/∂ln p`.
+struct Cand {
+    n: [f64; 3],
+    a2: f64,
+    p: f64,
+}
+
+impl Cand {
+    #[inline]
+    fn at(&self, h: [f64; 3], taper: f64) -> (f64, f64, f64, f64) {
+        let x = dot(self.n, h);
+        if x <= 0.0 {
+            return (0.0, 0.0, 0.0, 0.0);
+        }
+        let a2 = self.a2;
+        let q = denom(x, a2);
+        let q3 = q * q * q;
+        let d = a2 / (PI * q * q);
+        // ∂D/∂x = 4 α² β x / (π Q³); ∂D/∂α = 2α (Q − 2α² x²)/(π Q³), dα/d ln p = −α p/(2(p+2)).
+        let dx = 4.0 * a2 * (1.0 - a2) * x / (PI * q3);
+        let dlnp = -a2 * self.p * (q - 2.0 * a2 * x * x) / ((self.p + 2.0) * PI * q3);
+        (d, d * x * taper, dx, dlnp)
+    }
+}
+
+impl GgxProblem {
+    /// The problem for a target mixture (the quadrature nodes are built on first use).
+    /// `quad` is accepted for the [`crate::model::LobeModel::problem`] signature; GGX uses its
+    /// own node counts (module doc).
+    ///
+    /// # Panics
+    /// If `comps` is empty.
+    pub fn new(comps: &[Comp], integral: ErrorIntegral, _quad: QuadratureOptions) -> Self {
+        assert!(!comps.is_empty(), "GgxProblem needs a non-empty target");
+        GgxProblem {
+            comps: comps.to_vec(),
+            a2: comps
+                .iter()
+                .map(|c| {
+                    let a2 = 2.0 / (c.p + 2.0);
+                    (a2, 1.0 / (PI * a2))
+                })
+                .collect(),
+            integral,
+            fine: OnceLock::new(),
+            coarse: OnceLock::new(),
+        }
+    }
+
+    #[inline]
+    fn weight(&self, hz: f64) -> f64 {
+        match self.integral {
+            ErrorIntegral::Eq4 => 1.0,
+            ErrorIntegral::Eq3 => eq3_weight(hz),
+        }
+    }
+
+    /// `(T(h), Σ_j q_j(h) τ + q_grid(h))` at a direction above the horizon.
+    #[inline]
+    fn target_and_density(&self, h: [f64; 3], taper: f64) -> (f64, f64) {
+        let mut t = 0.0;
+        let mut q = 0.0;
+        for (c, &(a2, inv)) in self.comps.iter().zip(&self.a2) {
+            let x = dot(c.n, h);
+            if x > 0.0 {
+                let g = kernel_a2(x, a2);
+                t += c.c * g;
+                q += g * x * inv;
+            }
+        }
+        (t, q * taper + (1.0 - taper + HEMI_FLOOR) / TAU)
+    }
+
+    fn node_set(&self, patch: (usize, usize), hemi: (usize, usize)) -> NodeSet {
+        let mut nodes = Vec::with_capacity(self.comps.len() * patch.0 * patch.1 + hemi.0 * hemi.1);
+        let mut push = |h: [f64; 3], w: f64, own: Option<usize>| {
+            if h[2] <= 0.0 {
+                return;
+            }
+            let taper = horizon_taper(h[2]);
+            let (t, qsum) = self.target_and_density(h, taper);
+            let q_own = match own {
+                Some(j) => {
+                    let x = dot(self.comps[j].n, h);
+                    let (a2, inv) = self.a2[j];
+                    kernel_a2(x, a2) * x * inv * taper
+                }
+                None => (1.0 - taper + HEMI_FLOOR) / TAU,
+            };
+            if q_own <= MIN_SHARE * qsum {
+                return;
+            }
+            nodes.push(SNode {
+                h,
+                wq: w * q_own * self.weight(h[2]),
+                qsum,
+                t,
+            });
+        };
+        for (j, c) in self.comps.iter().enumerate() {
+            for_patch_nodes(c.n, self.a2[j].0, patch, |h, w| push(h, w, Some(j)));
+        }
+        let dphi = TAU / hemi.1 as f64;
+        for &(hz, wz) in gauss_legendre_01(hemi.0) {
+            let r = (1.0 - hz * hz).max(0.0).sqrt();
+            for &(sp, cp) in azimuths(hemi.1) {
+                push([r * cp, r * sp, hz], wz * dphi, None);
+            }
+        }
+        let a = nodes.iter().map(|nd| nd.wq / nd.qsum * nd.t * nd.t).sum();
+        NodeSet { nodes, a, patch }
+    }
+
+    fn fine(&self) -> &NodeSet {
+        self.fine.get_or_init(|| self.node_set(PATCH, HEMI))
+    }
+
+    fn coarse(&self) -> &NodeSet {
+        self.coarse.get_or_init(|| self.node_set(PATCH_COARSE, HEMI_COARSE))
+    }
+
+    /// Visits every node of `set` joined with the candidate's patch: `(weight, T, candidate
+    /// values)` with the balance-heuristic share folded into the weight.
+    #[inline]
+    fn for_joined_nodes(
+        &self,
+        set: &NodeSet,
+        cand: &Cand,
+        mut visit: impl FnMut(f64, [f64; 3], f64, (f64, f64, f64, f64)),
+    ) {
+        for nd in &set.nodes {
+            let taper = horizon_taper(nd.h[2]);
+            let cv = cand.at(nd.h, taper);
+            visit(nd.wq / (nd.qsum + cv.1), nd.h, nd.t, cv);
+        }
+        for_patch_nodes(cand.n, cand.a2, set.patch, |h, w| {
+            if h[2] <= 0.0 {
+                return;
+            }
+            let taper = horizon_taper(h[2]);
+            let cv = cand.at(h, taper);
+            if cv.1 <= 0.0 {
+                return;
+            }
+            let (t, qsum) = self.target_and_density(h, taper);
+            visit(w * cv.1 / (qsum + cv.1) * self.weight(h[2]), h, t, cv);
+        });
+    }
+
+    fn moments_on(&self, set: &NodeSet, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
+        let cand = Cand {
+            n,
+            a2: 2.0 / (p + 2.0),
+            p,
+        };
+        let mut m = Moments::default();
+        self.for_joined_nodes(set, &cand, |w, h, t, (d, _, dx, dlnp)| {
+            m.a += w * t * t;
+            if d <= 0.0 {
+                return;
+            }
+            m.b += w * t * d;
+            m.c += w * d * d;
+            let g = [dx * dot(h, dn[0]), dx * dot(h, dn[1]), dlnp];
+            for i in 0..3 {
+                m.db[i] += w * t * g[i];
+                m.dc[i] += w * 2.0 * d * g[i];
+            }
+        });
+        m
+    }
+}
+
+impl TexelError for GgxProblem {
+    fn comps(&self) -> &[Comp] {
+        &self.comps
+    }
+
+    fn integral(&self) -> ErrorIntegral {
+        self.integral
+    }
+
+    fn target(&self, h: [f64; 3]) -> f64 {
+        self.comps
+            .iter()
+            .zip(&self.a2)
+            .map(|(c, &(a2, _))| c.c * kernel_a2(dot(c.n, h), a2))
+            .sum()
+    }
+
+    fn target_energy(&self) -> f64 {
+        self.fine().a
+    }
+
+    fn approx_target_energy(&self) -> f64 {
+        self.coarse().a
+    }
+
+    /// `A` here is the quadrature of `∫T²` on the nodes joined with the candidate's patch, so
+    /// that `A − 2kB + k²C` is the quadrature of `(T − f)²` (module doc).
+    fn moments(&self, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
+        self.moments_on(self.fine(), n, p, dn)
+    }
+
+    fn approx_moments(&self, _a: f64, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
+        self.moments_on(self.coarse(), n, p, dn)
+    }
+
+    fn direct_errors(&self, candidates: &[([f64; 3], f64, f64)]) -> Vec<f64> {
+        candidates
+            .iter()
+            .map(|&(n, p, k)| {
+                let cand = Cand {
+                    n,
+                    a2: 2.0 / (p + 2.0),
+                    p,
+                };
+                let mut e = 0.0;
+                self.for_joined_nodes(self.fine(), &cand, |w, _, t, (d, _, _, _)| {
+                    let r = t - k * d;
+                    e += w * r * r;
+                });
+                e
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lobe::normalize;
+    use crate::model::ggx::ndf;
+    use crate::model::{Ggx, LobeModel};
+
+    /// Brute-force `∫_{H_z>0} (T − k D)² w dω`: the midpoint rule on a grid in `(θ, φ)` about
+    /// `+Z` graded towards every lobe by summing over patches of a partition of unity would be
+    /// complex; instead a product grid in `(H_z, φ)` fine enough for `α ≥ 0.05`.
+    pub(crate) fn brute_force(
+        comps: &[Comp],
+        n: [f64; 3],
+        k: f64,
+        alpha: f64,
+        integral: ErrorIntegral,
+    ) -> f64 {
+        let nt = 3000;
+        let np = 3000;
+        let mut sum = 0.0;
+        for i in 0..nt {
+            let z = (i as f64 + 0.5) / nt as f64;
+            let r = (1.0 - z * z).sqrt();
+            let w3 = match integral {
+                ErrorIntegral::Eq4 => 1.0,
+                ErrorIntegral::Eq3 => eq3_weight(z),
+            };
+            for j in 0..np {
+                let phi = (j as f64 + 0.5) * TAU / np as f64;
+                let h = [r * phi.cos(), r * phi.sin(), z];
+                let t: f64 = comps.iter().map(|c| c.c * Ggx::kernel(dot(c.n, h), c.p)).sum();
+                let f = k * ndf(dot(n, h), alpha);
+                sum += (t - f) * (t - f) * w3;
+            }
+        }
+        sum * TAU / (nt * np) as f64
+    }
+
+    fn comp(n: [f64; 3], p: f64) -> Comp {
+        Comp {
+            n: normalize(n),
+            p,
+            c: Ggx::amplitude(1.0, 1.0, p),
+        }
+    }
+
+    fn alpha(p: f64) -> f64 {
+        (2.0 / (p + 2.0)).sqrt()
+    }
+
+    #[test]
+    fn quadrature_matches_brute_force() {
+        let cases: Vec<(Vec<Comp>, [f64; 3], f64)> = vec![
+            (
+                vec![comp([0.0, 0.0, 1.0], 50.0)],
+                normalize([0.05, 0.0, 1.0]),
+                40.0,
+            ),
+            (
+                vec![comp([0.3, 0.0, 1.0], 200.0), comp([-0.3, 0.0, 1.0], 200.0)],
+                [0.0, 0.0, 1.0],
+                20.0,
+            ),
+            (
+                vec![comp([0.5, 0.2, 1.0], 2.0), comp([-0.1, 0.0, 1.0], 30.0)],
+                normalize([0.2, 0.1, 1.0]),
+                3.0,
+            ),
+            (
+                vec![comp([0.9, 0.0, 0.45], 8.0)],
+                normalize([0.8, 0.0, 0.5]),
+                6.0,
+            ),
+            (
+                vec![
+                    comp([0.1, 0.0, 1.0], 400.0),
+                    comp([-0.1, 0.05, 1.0], 100.0),
+                    comp([0.0, -0.2, 1.0], 30.0),
+                ],
+                normalize([0.0, 0.0, 1.0]),
+                60.0,
+            ),
+        ];
+        let mut worst: f64 = 0.0;
+        for integral in [ErrorIntegral::Eq4, ErrorIntegral::Eq3] {
+            for (comps, n, p) in &cases {
+                let prob = GgxProblem::new(comps, integral, QuadratureOptions::default());
+                let m = prob.moments(*n, *p, [[0.0; 3]; 2]);
+                let q = m.error(1.0);
+                let b = brute_force(comps, *n, 1.0, alpha(*p), integral);
+                let a = brute_force(comps, *n, 0.0, alpha(*p), integral);
+                let d = prob.direct_errors(&[(*n, *p, 1.0)])[0];
+                eprintln!(
+                    "{integral:?} rel err {:.2e}, err/A {:.2e} (E/A {:.3}); A {:.2e}; direct {:.2e}",
+                    q / b - 1.0,
+                    (q - b) / a,
+                    q / a,
+                    prob.target_energy() / a - 1.0,
+                    (d - q) / a
+                );
+                worst = worst.max(((q - b) / a).abs());
+                assert!(((d - q) / a).abs() < 1e-9);
+                assert!((prob.target_energy() / a - 1.0).abs() < 3e-4);
+            }
+        }
+        assert!(worst < 3e-4, "worst |Δe|/A = {worst:.2e}");
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences() {
+        let comps = vec![comp([0.3, 0.0, 1.0], 60.0), comp([-0.2, 0.1, 1.0], 90.0)];
+        let prob = GgxProblem::new(&comps, ErrorIntegral::Eq4, QuadratureOptions::default());
+        let n0 = normalize([0.05, 0.02, 1.0]);
+        let (e1, e2) = frame(n0);
+        let at = |x: [f64; 3]| {
+            let m = [
+                n0[0] + x[0] * e1[0] + x[1] * e2[0],
+                n0[1] + x[0] * e1[1] + x[1] * e2[1],
+                n0[2] + x[0] * e1[2] + x[1] * e2[2],
+            ];
+            let l = dot(m, m).sqrt();
+            let n = [m[0] / l, m[1] / l, m[2] / l];
+            let proj = |e: [f64; 3]| {
+                let d = dot(n, e);
+                [
+                    (e[0] - n[0] * d) / l,
+                    (e[1] - n[1] * d) / l,
+                    (e[2] - n[2] * d) / l,
+                ]
+            };
+            prob.moments(n, x[2].exp(), [proj(e1), proj(e2)])
+        };
+        let x = [0.01, -0.02, 30.0f64.ln()];
+        let g = at(x).gradient(1.0);
+        let scale = g.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        for i in 0..3 {
+            let h = 1e-5;
+            let mut xp = x;
+            xp[i] += h;
+            let mut xm = x;
+            xm[i] -= h;
+            let fd = (at(xp).error(1.0) - at(xm).error(1.0)) / (2.0 * h);
+            assert!(
+                (fd - g[i]).abs() < 2e-2 * scale,
+                "component {i}: analytic {} vs fd {fd}",
+                g[i]
+            );
+        }
+    }
+}
