@@ -97,6 +97,8 @@ pub struct GgxProblem {
     integral: ErrorIntegral,
     fine: OnceLock<NodeSet>,
     coarse: OnceLock<NodeSet>,
+    patch: (usize, usize),
+    hemi: (usize, usize),
 }
 
 /// Visits the nodes `(H, weight per solid angle, H·z)` of the GGX patch about the unit axis
@@ -174,7 +176,23 @@ impl GgxProblem {
     /// # Panics
     /// If `comps` is empty.
     pub fn new(comps: &[Comp], integral: ErrorIntegral, _quad: QuadratureOptions) -> Self {
+        Self::with_nodes(comps, integral, PATCH, HEMI)
+    }
+
+    /// [`GgxProblem::new`] with other node counts for the accurate quadrature: `patch` =
+    /// `(n_v, n_φ)` per GGX patch, `hemi` = the grid's `H_z` nodes on the horizon band and its
+    /// azimuths above it (defaults `(16, 16)`, `(12, 24)`); for dense reference integrals.
+    ///
+    /// # Panics
+    /// If `comps` is empty, or a count is outside `1..=64`.
+    pub fn with_nodes(
+        comps: &[Comp],
+        integral: ErrorIntegral,
+        patch: (usize, usize),
+        hemi: (usize, usize),
+    ) -> Self {
         assert!(!comps.is_empty(), "GgxProblem needs a non-empty target");
+        assert!(patch.1 <= 64 && hemi.1 <= 32, "GgxProblem: too many azimuths");
         GgxProblem {
             comps: comps.to_vec(),
             a2: comps
@@ -187,6 +205,8 @@ impl GgxProblem {
             integral,
             fine: OnceLock::new(),
             coarse: OnceLock::new(),
+            patch,
+            hemi,
         }
     }
 
@@ -269,7 +289,7 @@ impl GgxProblem {
     }
 
     fn fine(&self) -> &NodeSet {
-        self.fine.get_or_init(|| self.node_set(PATCH, HEMI))
+        self.fine.get_or_init(|| self.node_set(self.patch, self.hemi))
     }
 
     fn coarse(&self) -> &NodeSet {
