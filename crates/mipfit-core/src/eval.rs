@@ -385,4 +385,50 @@ mod tests {
         );
         assert!((e[0] - q).abs() < 0.01 * tt, "e: {} vs {q}", e[0]);
     }
+
+    #[test]
+    fn ggx_estimator_agrees_with_the_fitters_quadrature() {
+        use crate::error::ggx::GgxProblem;
+        use crate::model::{Ggx, LobeModel};
+        let n1 = [0.3f64, 0.0, (1.0f64 - 0.09).sqrt()];
+        let n2 = [-0.2f64, 0.1, (1.0f64 - 0.05).sqrt()];
+        let target = vec![
+            TLobe {
+                n: n1,
+                p: 80.0,
+                c: Ggx::amplitude(0.4, 1.0, 80.0),
+            },
+            TLobe {
+                n: n2,
+                p: 12.0,
+                c: Ggx::amplitude(0.6, 1.0, 12.0),
+            },
+        ];
+        let cand = Lobe {
+            n: [0.05, 0.03, (1.0f32 - 0.0034).sqrt()],
+            k: 1.0,
+            p: 30.0,
+        };
+        let opts = EvalOptions {
+            brdf: Brdf::Ggx,
+            target_samples: 8192,
+            uniform_samples: 2048,
+            lobe_samples: 4096,
+            ..Default::default()
+        };
+        let (e, tt) = score_texel::<Ggx>(&target, &[cand], &opts, 1);
+        let comps: Vec<Comp> = target
+            .iter()
+            .map(|t| Comp {
+                n: t.n,
+                p: t.p,
+                c: t.c,
+            })
+            .collect();
+        let prob = GgxProblem::new(&comps, ErrorIntegral::Eq4, QuadratureOptions::default());
+        let q = crate::error::TexelError::moments(&prob, widen(cand.n), 30.0, [[0.0; 3]; 2]).error(1.0);
+        let a = crate::error::TexelError::target_energy(&prob);
+        assert!((tt / a - 1.0).abs() < 0.01, "∫T²: {tt} vs {a}");
+        assert!((e[0] - q).abs() < 0.01 * tt, "e: {} vs {q}", e[0]);
+    }
 }

@@ -99,7 +99,7 @@ pub fn merge<M: LobeModel>(comps: &[Comp]) -> Comp {
     } else {
         comps[0].n
     };
-    let p = M::sharpness_of_resultant(len);
+    let p = M::merged_sharpness(comps, n, e_sum, len);
     Comp {
         n,
         p,

@@ -227,6 +227,26 @@ impl LobeModel for Ggx {
         (0.5 * (lo + hi)).exp()
     }
 
+    /// Slope variances added, not the first moment: `α'² = Σ e_i α_i² / e + 2 Σ e_i (1 − N_i·n) / e`
+    /// (`e_i` the components' energies), the convolution rule of the vMF filters (Karis 2018:
+    /// a spread of normals of angular variance `σ²` per axis adds `2σ²` to `α²`, and
+    /// `1 − N_i·n ≈ θ_i²/2`) applied to the cluster. GGX's tails make the mean resultant
+    /// length a measure of the tails more than of the peak: on a 32² noise map of mixed
+    /// roughness the moment-matched targets made the fit lose to the vMF filter at the 1×1
+    /// level under the exact target (e/∫T² 0.0372 vs 0.0346), and matching the peak instead
+    /// was worse still.
+    fn merged_sharpness(comps: &[Comp], n: [f64; 3], e_sum: f64, len: f64) -> f64 {
+        if e_sum <= 0.0 {
+            return Self::sharpness_of_resultant(len);
+        }
+        let mut a2 = 0.0;
+        for c in comps {
+            let e = Self::energy(c.c, c.p);
+            a2 += e * (2.0 / (c.p + 2.0) + 2.0 * (1.0 - dot(c.n, n)).max(0.0));
+        }
+        (2.0 / (a2 / e_sum).clamp(1e-300, 1.0) - 2.0).clamp(MIN_POWER, MAX_POWER)
+    }
+
     /// Peak over scale is `D(1) = (p + 2)/(2π)`, so `p = 2π x − 2`.
     #[inline]
     fn sharpness_of_peak(peak_over_k: f64) -> f64 {

@@ -72,6 +72,15 @@ pub trait LobeModel: Copy + Send + Sync + 'static {
     /// inverted, clamped to the valid range).
     fn sharpness_of_resultant(r: f64) -> f64;
 
+    /// The sharpness of the one component that replaces the cluster `comps` in a target
+    /// ([`crate::target::merge`]): with total energy `e_sum`, about the unit `n` (the direction of
+    /// the energy-weighted mean vector, of length `len`). Default: the moment-matched
+    /// [`LobeModel::sharpness_of_resultant`]`(len)`.
+    fn merged_sharpness(comps: &[Comp], n: [f64; 3], e_sum: f64, len: f64) -> f64 {
+        let _ = (comps, n, e_sum);
+        Self::sharpness_of_resultant(len)
+    }
+
     /// The sharpness of a lobe whose peak over its scale is `peak_over_k` (`p` itself for
     /// Blinn-Phong), clamped to the valid range: a start that matches a target's height.
     fn sharpness_of_peak(peak_over_k: f64) -> f64;
