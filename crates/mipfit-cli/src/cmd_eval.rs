@@ -32,6 +32,10 @@ pub struct EvalArgs {
     pub chain: PathBuf,
     #[command(flatten)]
     pub material: MaterialArgs,
+    /// Lobe model: may only restate the chain's own (its `mipfit.brdf` metadata), which is
+    /// what is scored.
+    #[arg(long, value_parser = named::<Brdf>())]
+    pub brdf: Option<Brdf>,
     /// Error integral to report.
     #[arg(long, value_parser = named::<ErrorIntegral>(), default_value = "eq4")]
     pub error: ErrorIntegral,
@@ -130,6 +134,14 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
     )?;
     let chain = mipfit_io::read_chain(&a.chain)?;
     a.material.check_against_chain(&a.chain, &chain)?;
+    if let Some(b) = a.brdf.filter(|&b| b != chain.info.brdf) {
+        return Err(Fail::Usage(format!(
+            "--brdf {} contradicts {}, which records brdf {}",
+            b.name(),
+            a.chain.display(),
+            chain.info.brdf.name()
+        )));
+    }
     // The chain's own convention, unless a flag restated it.
     let y = a
         .material

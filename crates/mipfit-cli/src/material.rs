@@ -22,8 +22,12 @@ pub struct MaterialArgs {
     #[arg(long)]
     pub fix_invalid: bool,
     /// Constant specular power p (default 64 when no map is given).
-    #[arg(long, value_name = "P", allow_negative_numbers = true, conflicts_with_all = ["power_map", "roughness_map", "gloss_map"])]
+    #[arg(long, value_name = "P", allow_negative_numbers = true, conflicts_with_all = ["roughness", "power_map", "roughness_map", "gloss_map"])]
     pub power: Option<f32>,
+    /// Constant perceptual roughness ρ in (0, 1], the GGX counterpart of --power: α = ρ²,
+    /// p = 2/α² − 2 (SPEC §7).
+    #[arg(long, value_name = "R", allow_negative_numbers = true, conflicts_with_all = ["power_map", "roughness_map", "gloss_map"])]
+    pub roughness: Option<f32>,
     /// Grey power map: p = value × --power-scale (value in [0, 1]; EXR floats as stored).
     #[arg(long, value_name = "FILE", conflicts_with_all = ["roughness_map", "gloss_map"])]
     pub power_map: Option<PathBuf>,
@@ -35,7 +39,8 @@ pub struct MaterialArgs {
         requires = "power_map"
     )]
     pub power_scale: f32,
-    /// Perceptual roughness map ρ: α = ρ², p = 2/α² − 2.
+    /// Perceptual roughness map ρ: α = ρ², p = 2/α² − 2 (for --brdf ggx: the GGX roughness
+    /// itself, α = ρ²).
     #[arg(long, value_name = "FILE", conflicts_with = "gloss_map")]
     pub roughness_map: Option<PathBuf>,
     /// Gloss map: ρ = 1 − gloss, then as --roughness-map.
@@ -47,6 +52,15 @@ pub struct MaterialArgs {
     /// Specular scale k (ks) of every texel (default 1).
     #[arg(long, value_name = "K", allow_negative_numbers = true)]
     pub ks: Option<f32>,
+}
+
+/// The sharpness of constant perceptual roughness `ρ` (`--roughness`): `α = ρ²`,
+/// `p = 2/α² − 2` ([`mipfit_core::model::ggx::sharpness_of_alpha`]), clamped to the powers the
+/// fitter accepts.
+pub fn roughness_power(rho: f32) -> f32 {
+    let alpha = (rho as f64 * rho as f64).max(1e-6);
+    mipfit_core::model::ggx::sharpness_of_alpha(alpha)
+        .clamp(mipfit_core::lobe::MIN_POWER, mipfit_core::lobe::MAX_POWER) as f32
 }
 
 /// Default constant power when no power option is given.
@@ -83,6 +97,8 @@ impl MaterialArgs {
                 path: p.clone(),
                 channel,
             }
+        } else if let Some(r) = self.roughness {
+            PowerSource::Constant(roughness_power(r))
         } else {
             PowerSource::Constant(self.power.unwrap_or(DEFAULT_POWER))
         }
@@ -117,6 +133,7 @@ impl MaterialArgs {
     /// Whether a flag says where the powers come from.
     pub fn names_power(&self) -> bool {
         self.power.is_some()
+            || self.roughness.is_some()
             || self.power_map.is_some()
             || self.roughness_map.is_some()
             || self.gloss_map.is_some()
@@ -154,6 +171,9 @@ impl MaterialArgs {
             };
             if !same {
                 let flag = match &source {
+                    PowerSource::Constant(_) if self.roughness.is_some() => {
+                        format!("--roughness {}", self.roughness.unwrap_or_default())
+                    }
                     PowerSource::Constant(p) => format!("--power {p}"),
                     PowerSource::PowerMap { path, .. } => format!("--power-map {}", path.display()),
                     PowerSource::RoughnessMap { path, .. } => {
@@ -178,6 +198,13 @@ impl MaterialArgs {
         }
         if let Some(k) = self.ks {
             require_positive("--ks", k)?;
+        }
+        if let Some(r) = self.roughness {
+            if !(r > 0.0 && r <= 1.0) {
+                return Err(Fail::Usage(format!(
+                    "--roughness must be in (0, 1], got {r}"
+                )));
+            }
         }
         require_positive("--power-scale", self.power_scale)
     }

@@ -1794,3 +1794,64 @@ fn closed_stdout_is_not_a_panic() {
     assert_no_panic(&stderr);
     assert_eq!(out.status.code(), Some(0), "{stderr}");
 }
+
+/// The fourth channel of every texel of level `level` of a KTX2 RGBA32F chain, read from the
+/// file's bytes (its level index), not through the decoder.
+fn stored_values(bytes: &[u8], level: usize) -> Vec<f32> {
+    let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().unwrap()) as usize;
+    let entry = 80 + 24 * level;
+    let (offset, length) = (u64_at(entry), u64_at(entry + 8));
+    bytes[offset..offset + length]
+        .chunks_exact(16)
+        .map(|t| f32::from_le_bytes(t[12..16].try_into().unwrap()))
+        .collect()
+}
+
+/// `fit --brdf ggx` writes a GGX chain (metadata `mipfit.brdf = ggx`, `α` in the fourth
+/// channel); `eval` scores it beside the GGX baselines, taking the model from the chain; a
+/// contradicting `--brdf` is a usage error naming both values.
+#[test]
+fn ggx_chain_fits_and_evaluates() {
+    let s = Scratch::new();
+    let chain = s.fit(&s.normal(), "g.ktx2", &["--brdf", "ggx", "--roughness", "0.5"]);
+    let bytes = std::fs::read(&chain).unwrap();
+    let key = b"mipfit.brdf\0ggx";
+    assert!(
+        bytes.windows(key.len()).any(|w| w == key),
+        "no mipfit.brdf = ggx"
+    );
+    // Level 0: ρ = 0.5 stored as α = ρ² = 0.25.
+    for a in stored_values(&bytes, 0) {
+        assert!((a - 0.25).abs() < 1e-5, "level 0 stores {a}, not α = 0.25");
+    }
+    let level1 = stored_values(&bytes, 1);
+    assert!(!level1.is_empty());
+    for a in &level1 {
+        assert!(*a > 0.0 && *a <= 1.0, "level 1 stores {a}, not an α in (0, 1]");
+    }
+    // Some texel of level 1 is rougher than level 0 (the normals spread).
+    assert!(level1.iter().any(|&a| a > 0.2501), "{level1:?}");
+    let r = ok(&s.args(&["-q", "eval", "{n}", "{out}/g.ktx2", "--json"]));
+    let v = json(&r.stdout);
+    assert_eq!(v["brdf"], "ggx", "{v}");
+    let levels = v["levels"].as_array().unwrap();
+    assert!(!levels.is_empty());
+    for l in levels {
+        for m in ["fit", "linear", "vmf", "toksvig", "vmf-half", "godot", "ea"] {
+            let e = l[m]["mean_relative_error"].as_f64();
+            assert!(e.is_some_and(|e| e.is_finite()), "{m} missing: {l}");
+        }
+        let fit = l["fit"]["mean_relative_error"].as_f64().unwrap();
+        let linear = l["linear"]["mean_relative_error"].as_f64().unwrap();
+        assert!(fit <= linear * 1.01 + 1e-9, "level {}: {fit} vs {linear}", l["level"]);
+    }
+    ok(&s.args(&["-q", "eval", "{n}", "{out}/g.ktx2", "--brdf", "ggx"]));
+    let r = mipfit(&s.args(&["eval", "{n}", "{out}/g.ktx2", "--brdf", "blinn-phong"]));
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    one_line_error(&r.stderr, "--brdf blinn-phong").unwrap();
+    one_line_error(&r.stderr, "brdf ggx").unwrap();
+    // --roughness outside (0, 1] is a usage error.
+    let r = mipfit(&s.args(&["fit", "{n}", "-o", "{out}/x.ktx2", "--brdf", "ggx", "--roughness", "1.5"]));
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    one_line_error(&r.stderr, "--roughness").unwrap();
+}
