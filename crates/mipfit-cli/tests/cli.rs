@@ -1813,7 +1813,11 @@ fn stored_values(bytes: &[u8], level: usize) -> Vec<f32> {
 #[test]
 fn ggx_chain_fits_and_evaluates() {
     let s = Scratch::new();
-    let chain = s.fit(&s.normal(), "g.ktx2", &["--brdf", "ggx", "--roughness", "0.5"]);
+    let chain = s.fit(
+        &s.normal(),
+        "g.ktx2",
+        &["--brdf", "ggx", "--roughness", "0.5"],
+    );
     let bytes = std::fs::read(&chain).unwrap();
     let key = b"mipfit.brdf\0ggx";
     assert!(
@@ -1827,7 +1831,10 @@ fn ggx_chain_fits_and_evaluates() {
     let level1 = stored_values(&bytes, 1);
     assert!(!level1.is_empty());
     for a in &level1 {
-        assert!(*a > 0.0 && *a <= 1.0, "level 1 stores {a}, not an α in (0, 1]");
+        assert!(
+            *a > 0.0 && *a <= 1.0,
+            "level 1 stores {a}, not an α in (0, 1]"
+        );
     }
     // Some texel of level 1 is rougher than level 0 (the normals spread).
     assert!(level1.iter().any(|&a| a > 0.2501), "{level1:?}");
@@ -1843,7 +1850,11 @@ fn ggx_chain_fits_and_evaluates() {
         }
         let fit = l["fit"]["mean_relative_error"].as_f64().unwrap();
         let linear = l["linear"]["mean_relative_error"].as_f64().unwrap();
-        assert!(fit <= linear * 1.01 + 1e-9, "level {}: {fit} vs {linear}", l["level"]);
+        assert!(
+            fit <= linear * 1.01 + 1e-9,
+            "level {}: {fit} vs {linear}",
+            l["level"]
+        );
     }
     ok(&s.args(&["-q", "eval", "{n}", "{out}/g.ktx2", "--brdf", "ggx"]));
     let r = mipfit(&s.args(&["eval", "{n}", "{out}/g.ktx2", "--brdf", "blinn-phong"]));
@@ -1851,7 +1862,16 @@ fn ggx_chain_fits_and_evaluates() {
     one_line_error(&r.stderr, "--brdf blinn-phong").unwrap();
     one_line_error(&r.stderr, "brdf ggx").unwrap();
     // --roughness outside (0, 1] is a usage error.
-    let r = mipfit(&s.args(&["fit", "{n}", "-o", "{out}/x.ktx2", "--brdf", "ggx", "--roughness", "1.5"]));
+    let r = mipfit(&s.args(&[
+        "fit",
+        "{n}",
+        "-o",
+        "{out}/x.ktx2",
+        "--brdf",
+        "ggx",
+        "--roughness",
+        "1.5",
+    ]));
     assert_eq!(r.code, 1, "{}", r.stderr);
     one_line_error(&r.stderr, "--roughness").unwrap();
 }

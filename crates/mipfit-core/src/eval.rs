@@ -426,7 +426,8 @@ mod tests {
             })
             .collect();
         let prob = GgxProblem::new(&comps, ErrorIntegral::Eq4, QuadratureOptions::default());
-        let q = crate::error::TexelError::moments(&prob, widen(cand.n), 30.0, [[0.0; 3]; 2]).error(1.0);
+        let q =
+            crate::error::TexelError::moments(&prob, widen(cand.n), 30.0, [[0.0; 3]; 2]).error(1.0);
         let a = crate::error::TexelError::target_energy(&prob);
         assert!((tt / a - 1.0).abs() < 0.01, "∫T²: {tt} vs {a}");
         assert!((e[0] - q).abs() < 0.01 * tt, "e: {} vs {q}", e[0]);

@@ -6,14 +6,14 @@
 //! hemisphere), i.e. not the fitter's own node counts. The GGX cases do the same with the GGX
 //! error ([`mipfit_core::error::ggx::GgxProblem`]) at 32 × 32 nodes per patch.
 
-use mipfit_core::error::quadrature::frame;
 use mipfit_core::error::ggx::GgxProblem;
+use mipfit_core::error::quadrature::frame;
 use mipfit_core::error::{ErrorIntegral, QuadratureOptions, TexelError, TexelProblem};
-use mipfit_core::model::{Ggx, LobeModel};
 use mipfit_core::fit::bfgs::BfgsOptions;
 use mipfit_core::fit::footprint_starts;
 use mipfit_core::fit::texel::{fit_texel, KMode};
 use mipfit_core::footprint::FootprintStats;
+use mipfit_core::model::{Ggx, LobeModel};
 use mipfit_core::target::Comp;
 use mipfit_core::Lobe;
 

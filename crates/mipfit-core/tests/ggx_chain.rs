@@ -18,10 +18,7 @@ fn check(map: &LobeMap) {
     let baselines: Vec<_> = Ggx::BASELINES
         .iter()
         .map(|&m| {
-            let o = FitOptions {
-                method: m,
-                ..fit
-            };
+            let o = FitOptions { method: m, ..fit };
             build_chain(map, &o, &|_| {}).0
         })
         .collect();

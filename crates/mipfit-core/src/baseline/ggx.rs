@@ -37,7 +37,11 @@ fn lobe_of_alpha_sq(s: &FootprintStats, alpha_sq: f64) -> Lobe {
 fn moments(s: &FootprintStats) -> (f64, f64) {
     let rho = s.rho_mean;
     let k = kappa(s.r());
-    let inv_k = if k.is_finite() { 1.0 / k.max(1e-12) } else { 0.0 };
+    let inv_k = if k.is_finite() {
+        1.0 / k.max(1e-12)
+    } else {
+        0.0
+    };
     (rho * rho * rho * rho, inv_k)
 }
 

@@ -192,7 +192,10 @@ impl GgxProblem {
         hemi: (usize, usize),
     ) -> Self {
         assert!(!comps.is_empty(), "GgxProblem needs a non-empty target");
-        assert!(patch.1 <= 64 && hemi.1 <= 32, "GgxProblem: too many azimuths");
+        assert!(
+            patch.1 <= 64 && hemi.1 <= 32,
+            "GgxProblem: too many azimuths"
+        );
         GgxProblem {
             comps: comps.to_vec(),
             a2: comps
@@ -289,11 +292,13 @@ impl GgxProblem {
     }
 
     fn fine(&self) -> &NodeSet {
-        self.fine.get_or_init(|| self.node_set(self.patch, self.hemi))
+        self.fine
+            .get_or_init(|| self.node_set(self.patch, self.hemi))
     }
 
     fn coarse(&self) -> &NodeSet {
-        self.coarse.get_or_init(|| self.node_set(PATCH_COARSE, HEMI_COARSE))
+        self.coarse
+            .get_or_init(|| self.node_set(PATCH_COARSE, HEMI_COARSE))
     }
 
     /// Visits every node of `set` joined with the candidate's patch: `(weight, T, candidate
@@ -434,7 +439,10 @@ mod tests {
             for j in 0..np {
                 let phi = (j as f64 + 0.5) * TAU / np as f64;
                 let h = [r * phi.cos(), r * phi.sin(), z];
-                let t: f64 = comps.iter().map(|c| c.c * Ggx::kernel(dot(c.n, h), c.p)).sum();
+                let t: f64 = comps
+                    .iter()
+                    .map(|c| c.c * Ggx::kernel(dot(c.n, h), c.p))
+                    .sum();
                 let f = k * ndf(dot(n, h), alpha);
                 sum += (t - f) * (t - f) * w3;
             }
