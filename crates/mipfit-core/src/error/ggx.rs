@@ -32,9 +32,11 @@
 //! Because the candidate's own patch takes part, `A`, `B` and `C` are all sums over the same
 //! nodes: the error `A − 2kB + k²C` is the quadrature of `(T − f)²` itself, accurate relative
 //! to itself even for nearly exact fits (no cancellation), and [`TexelError::direct_errors`]
-//! is the same sum. Node counts: 16 × 16 per patch and a grid of 12 × 48 on the horizon band
-//! and 6 × 24 above it; the travel phase
-//! (`approx_*`) uses 6 × 8 per patch and 6 × 24 + 3 × 12. Accuracy: see the tests (against a dense brute-force
+//! is the same sum. Node counts: 16 × 12 per patch and a grid of 12 × 32 on the horizon band
+//! and 6 × 16 above it; a component within `0.3 α` of a stronger one of about its width
+//! (factor 1.4) shares that one's patch. The travel phase (`approx_*`) integrates `A` and `B`
+//! on 4 × 6 target patches and a 4 × 16 + 2 × 8 grid, without a candidate patch, and takes
+//! `C = ∫ D² dω` in closed form. Accuracy: see the tests (against a dense brute-force
 //! quadrature, `|Δe| ≲ 3·10⁻⁴ ∫T²`).
 //!
 //! Known limitations: a broad lobe (`α ≳ 0.5`) tilted away from the axis of other lobes jumps
@@ -50,24 +52,29 @@ use super::quadrature::{frame, gauss_legendre_01, horizon_taper, HORIZON_BAND};
 use super::{ErrorIntegral, Moments, QuadratureOptions, TexelError};
 use crate::lobe::dot;
 use crate::model::ggx::{denom, kernel_a2};
+use crate::model::LobeModel;
 use crate::target::Comp;
 use std::f64::consts::{PI, TAU};
 use std::sync::OnceLock;
 
 /// GGX-patch nodes `(v, φ)` of the accurate quadrature.
-const PATCH: (usize, usize) = (16, 16);
+const PATCH: (usize, usize) = (16, 12);
 /// Hemisphere grid of the accurate quadrature: `H_z` nodes on the horizon band (half as many
 /// above it) × azimuths above the band (twice as many on it).
-const HEMI: (usize, usize) = (12, 24);
+const HEMI: (usize, usize) = (12, 16);
 /// GGX-patch nodes of the travel-phase quadrature.
-const PATCH_COARSE: (usize, usize) = (6, 8);
+const PATCH_COARSE: (usize, usize) = (4, 6);
 /// Hemisphere grid of the travel-phase quadrature.
-const HEMI_COARSE: (usize, usize) = (6, 12);
+const HEMI_COARSE: (usize, usize) = (4, 8);
+/// A component shares the patch of a stronger one whose `α` is within this factor of its own…
+const PATCH_SHARE_WIDTH: f64 = 1.4;
+/// …and whose axis is closer than this fraction of the smaller `α` (in radians).
+const PATCH_SHARE_ANGLE: f64 = 0.3;
 /// Weight of the hemisphere grid's density away from the horizon band.
 const HEMI_FLOOR: f64 = 1e-6;
 /// Stored nodes whose share is below this are dropped: adding the candidate's patch only
 /// lowers a share, so they can never carry more than this fraction of the integrand there.
-const MIN_SHARE: f64 = 1e-12;
+const MIN_SHARE: f64 = 1e-9;
 
 /// One stored node: direction, `w · q_own² · w3(H_z)` (the quadrature weight times the square
 /// of its own patch's density, the eq. 3 weight folded in), `Σ q²` of the target's patches and
@@ -78,6 +85,9 @@ struct SNode {
     wq: f64,
     qsum: f64,
     t: f64,
+    taper: f64,
+    /// `wq / qsum`: the node's weight with the target's patches alone.
+    w_alone: f64,
 }
 
 /// The target's nodes at one resolution, with `A = ∫ T² w` on them alone.
@@ -94,6 +104,9 @@ pub struct GgxProblem {
     comps: Vec<Comp>,
     /// `α_j²` and `1/(π α_j²)` of every component.
     a2: Vec<(f64, f64)>,
+    /// The target's patches: axis, `α²`, `1/(π α²)` (one per component, except components
+    /// that an earlier, stronger one's patch already fits: [`PATCH_SHARE_ANGLE`]).
+    axes: Vec<([f64; 3], f64, f64)>,
     integral: ErrorIntegral,
     fine: OnceLock<NodeSet>,
     coarse: OnceLock<NodeSet>,
@@ -147,7 +160,23 @@ fn azimuths(n: usize) -> &'static [(f64, f64)] {
 struct Cand {
     n: [f64; 3],
     a2: f64,
-    p: f64,
+    /// `α²/π`, `4 β`, `−p/(p + 2)`.
+    a2_pi: f64,
+    dx_k: f64,
+    dlnp_k: f64,
+}
+
+impl Cand {
+    fn new(n: [f64; 3], p: f64) -> Self {
+        let a2 = 2.0 / (p + 2.0);
+        Cand {
+            n,
+            a2,
+            a2_pi: a2 / PI,
+            dx_k: 4.0 * (1.0 - a2),
+            dlnp_k: -p / (p + 2.0),
+        }
+    }
 }
 
 impl Cand {
@@ -159,11 +188,11 @@ impl Cand {
         }
         let a2 = self.a2;
         let q = denom(x, a2);
-        let q3 = q * q * q;
-        let d = a2 / (PI * q * q);
+        let iq = 1.0 / q;
+        let d = self.a2_pi * iq * iq;
         // ∂D/∂x = 4 α² β x / (π Q³); ∂D/∂α = 2α (Q − 2α² x²)/(π Q³), dα/d ln p = −α p/(2(p+2)).
-        let dx = 4.0 * a2 * (1.0 - a2) * x / (PI * q3);
-        let dlnp = -a2 * self.p * (q - 2.0 * a2 * x * x) / ((self.p + 2.0) * PI * q3);
+        let dx = self.dx_k * x * d * iq;
+        let dlnp = self.dlnp_k * (q - 2.0 * a2 * x * x) * d * iq;
         (d, d * taper, dx, dlnp)
     }
 }
@@ -196,7 +225,27 @@ impl GgxProblem {
             patch.1 <= 64 && hemi.1 <= 32,
             "GgxProblem: too many azimuths"
         );
+        // Patches, strongest component first; a component within a fraction of the width of an
+        // existing patch of about its width gets none (its integrand is smooth on that one).
+        let mut order: Vec<usize> = (0..comps.len()).collect();
+        let energy = |c: &Comp| crate::model::Ggx::energy(c.c, c.p);
+        order.sort_by(|&a, &b| energy(&comps[b]).total_cmp(&energy(&comps[a])).then(a.cmp(&b)));
+        let mut axes: Vec<([f64; 3], f64, f64)> = Vec::new();
+        for &j in &order {
+            let c = &comps[j];
+            let a2 = 2.0 / (c.p + 2.0);
+            let covered = axes.iter().any(|&(n, b2, _)| {
+                let ratio = (a2 / b2).sqrt();
+                let width = PATCH_SHARE_ANGLE * a2.min(b2).sqrt();
+                (1.0 / PATCH_SHARE_WIDTH..PATCH_SHARE_WIDTH).contains(&ratio)
+                    && 1.0 - dot(n, c.n) < 0.5 * width * width
+            });
+            if !covered {
+                axes.push((c.n, a2, 1.0 / (PI * a2)));
+            }
+        }
         GgxProblem {
+            axes,
             comps: comps.to_vec(),
             a2: comps
                 .iter()
@@ -226,14 +275,12 @@ impl GgxProblem {
     fn target_and_density(&self, h: [f64; 3], taper: f64) -> (f64, f64) {
         let mut t = 0.0;
         let mut q = 0.0;
-        for (c, &(a2, inv)) in self.comps.iter().zip(&self.a2) {
-            let x = dot(c.n, h);
-            if x > 0.0 {
-                let g = kernel_a2(x, a2);
-                t += c.c * g;
-                let qj = g * inv * taper;
-                q += qj * qj;
-            }
+        for (c, &(a2, _)) in self.comps.iter().zip(&self.a2) {
+            t += c.c * kernel_a2(dot(c.n, h), a2);
+        }
+        for &(n, a2, inv) in &self.axes {
+            let qj = kernel_a2(dot(n, h), a2) * inv * taper;
+            q += qj * qj;
         }
         let qh = (1.0 - taper + HEMI_FLOOR) / TAU;
         (t, q + qh * qh)
@@ -249,9 +296,8 @@ impl GgxProblem {
             let (t, qsum) = self.target_and_density(h, taper);
             let q_own = match own {
                 Some(j) => {
-                    let x = dot(self.comps[j].n, h);
-                    let (a2, inv) = self.a2[j];
-                    let q = kernel_a2(x, a2) * inv * taper;
+                    let (n, a2, inv) = self.axes[j];
+                    let q = kernel_a2(dot(n, h), a2) * inv * taper;
                     q * q
                 }
                 None => {
@@ -267,10 +313,12 @@ impl GgxProblem {
                 wq: w * q_own * self.weight(h[2]),
                 qsum,
                 t,
+                taper,
+                w_alone: w * q_own * self.weight(h[2]) / qsum,
             });
         };
-        for (j, c) in self.comps.iter().enumerate() {
-            for_patch_nodes(c.n, self.a2[j].0, patch, |h, w| push(h, w, Some(j)));
+        for (j, &(n, a2, _)) in self.axes.iter().enumerate() {
+            for_patch_nodes(n, a2, patch, |h, w| push(h, w, Some(j)));
         }
         // The grid: Gauss–Legendre on the horizon band `[0, HORIZON_BAND]` (where it takes
         // over from the tapered patches) with twice the azimuths, and on the rest of `H_z`.
@@ -311,8 +359,7 @@ impl GgxProblem {
         mut visit: impl FnMut(f64, [f64; 3], f64, (f64, f64, f64, f64)),
     ) {
         for nd in &set.nodes {
-            let taper = horizon_taper(nd.h[2]);
-            let cv = cand.at(nd.h, taper);
+            let cv = cand.at(nd.h, nd.taper);
             visit(nd.wq / (nd.qsum + cv.1 * cv.1), nd.h, nd.t, cv);
         }
         for_patch_nodes(cand.n, cand.a2, set.patch, |h, w| {
@@ -331,11 +378,7 @@ impl GgxProblem {
     }
 
     fn moments_on(&self, set: &NodeSet, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
-        let cand = Cand {
-            n,
-            a2: 2.0 / (p + 2.0),
-            p,
-        };
+        let cand = Cand::new(n, p);
         let mut m = Moments::default();
         self.for_joined_nodes(set, &cand, |w, h, t, (d, _, dx, dlnp)| {
             m.a += w * t * t;
@@ -385,19 +428,48 @@ impl TexelError for GgxProblem {
         self.moments_on(self.fine(), n, p, dn)
     }
 
+    /// The travel phase's error: `A` and `B` on the coarse target nodes alone (no candidate
+    /// patch, so the shares are fixed), `C = ∫ D² dω` in closed form
+    /// ([`crate::model::ggx::d_squared_integral`], times `w(N_z)` for eq. 3): cheap, and
+    /// exact for `C` while the lobe clears the horizon.
     fn approx_moments(&self, _a: f64, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
-        self.moments_on(self.coarse(), n, p, dn)
+        let set = self.coarse();
+        let cand = Cand::new(n, p);
+        let mut m = Moments {
+            a: set.a,
+            ..Moments::default()
+        };
+        for nd in &set.nodes {
+            let (d, _, dx, dlnp) = cand.at(nd.h, 1.0);
+            if d <= 0.0 {
+                continue;
+            }
+            let w = nd.w_alone * nd.t;
+            m.b += w * d;
+            m.db[0] += w * dx * dot(nd.h, dn[0]);
+            m.db[1] += w * dx * dot(nd.h, dn[1]);
+            m.db[2] += w * dlnp;
+        }
+        let c_of = |p: f64| crate::model::ggx::d_squared_integral((2.0 / (p + 2.0)).sqrt());
+        let (c, h) = (c_of(p), 1e-4);
+        let dc_dlnp = (c_of(p * (h as f64).exp()) - c_of(p * (-h as f64).exp())) / (2.0 * h);
+        let (w3, dw3) = match self.integral {
+            ErrorIntegral::Eq4 => (1.0, 0.0),
+            ErrorIntegral::Eq3 => {
+                let z = n[2].clamp(1e-3, 1.0 - 1e-3);
+                (eq3_weight(z), (eq3_weight(z + 1e-3) - eq3_weight(z - 1e-3)) / 2e-3)
+            }
+        };
+        m.c = c * w3;
+        m.dc = [c * dw3 * dn[0][2], c * dw3 * dn[1][2], dc_dlnp * w3];
+        m
     }
 
     fn direct_errors(&self, candidates: &[([f64; 3], f64, f64)]) -> Vec<f64> {
         candidates
             .iter()
             .map(|&(n, p, k)| {
-                let cand = Cand {
-                    n,
-                    a2: 2.0 / (p + 2.0),
-                    p,
-                };
+                let cand = Cand::new(n, p);
                 let mut e = 0.0;
                 self.for_joined_nodes(self.fine(), &cand, |w, _, t, (d, _, _, _)| {
                     let r = t - k * d;
