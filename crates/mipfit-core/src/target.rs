@@ -67,8 +67,11 @@ impl Comp {
     }
 }
 
-/// Merges components by moment matching (energy and energy-weighted mean direction vector,
-/// [`LobeModel::resultant`]). Identical components merge exactly into themselves.
+/// Merges components: the merged component keeps the cluster's energy and the direction of
+/// its energy-weighted mean vector ([`LobeModel::resultant`]); its sharpness is
+/// [`LobeModel::merged_sharpness`] (Blinn-Phong: the moment match, whose mean resultant length
+/// is that of the cluster; GGX: the vMF convolution rule). Identical components merge exactly
+/// into themselves.
 pub fn merge<M: LobeModel>(comps: &[Comp]) -> Comp {
     if comps.len() == 1 {
         return comps[0];
