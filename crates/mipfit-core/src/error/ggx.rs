@@ -62,6 +62,15 @@ const PATCH: (usize, usize) = (16, 12);
 /// Hemisphere grid of the accurate quadrature: `H_z` nodes on the horizon band (half as many
 /// above it) × azimuths above the band (twice as many on it).
 const HEMI: (usize, usize) = (12, 16);
+/// Patch and grid of the accurate quadrature for *simple* targets: every component has
+/// `α ≤ SIMPLE_MAX_ALPHA` (within a factor 2 of each other) and `N_z ≥ SIMPLE_MIN_NZ`, and all
+/// are within
+/// `SIMPLE_SEPARATION · α_max` of each other (most texels of fine levels).
+const PATCH_SIMPLE: (usize, usize) = (12, 10);
+const HEMI_SIMPLE: (usize, usize) = (6, 12);
+const SIMPLE_MAX_ALPHA: f64 = 0.35;
+const SIMPLE_MIN_NZ: f64 = 0.8;
+const SIMPLE_SEPARATION: f64 = 2.0;
 /// GGX-patch nodes of the travel-phase quadrature.
 const PATCH_COARSE: (usize, usize) = (4, 6);
 /// Hemisphere grid of the travel-phase quadrature.
@@ -205,7 +214,25 @@ impl GgxProblem {
     /// # Panics
     /// If `comps` is empty.
     pub fn new(comps: &[Comp], integral: ErrorIntegral, _quad: QuadratureOptions) -> Self {
-        Self::with_nodes(comps, integral, PATCH, HEMI)
+        // Sharp components near the pole, close together (in units of their widths): their
+        // squares and their tails at the horizon are smooth on fewer nodes.
+        let alpha = |c: &Comp| (2.0 / (c.p + 2.0)).sqrt();
+        let a_max = comps.iter().map(alpha).fold(0.0, f64::max);
+        let a_min = comps.iter().map(alpha).fold(f64::INFINITY, f64::min);
+        let simple = a_max <= SIMPLE_MAX_ALPHA
+            && a_min >= 0.5 * a_max
+            && comps.iter().all(|c| c.n[2] >= SIMPLE_MIN_NZ)
+            && comps.iter().all(|c| {
+                comps.iter().all(|d| {
+                    let w = SIMPLE_SEPARATION * a_max;
+                    1.0 - dot(c.n, d.n) <= 0.5 * w * w
+                })
+            });
+        if simple {
+            Self::with_nodes(comps, integral, PATCH_SIMPLE, HEMI_SIMPLE)
+        } else {
+            Self::with_nodes(comps, integral, PATCH, HEMI)
+        }
     }
 
     /// [`GgxProblem::new`] with other node counts for the accurate quadrature: `patch` =
@@ -556,6 +583,15 @@ mod tests {
                 vec![comp([0.9, 0.0, 0.45], 8.0)],
                 normalize([0.8, 0.0, 0.5]),
                 6.0,
+            ),
+            (
+                vec![
+                    comp([0.05, 0.0, 1.0], 60.0),
+                    comp([-0.05, 0.1, 1.0], 40.0),
+                    comp([0.0, -0.1, 1.0], 80.0),
+                ],
+                normalize([0.02, 0.0, 1.0]),
+                30.0,
             ),
             (
                 vec![
