@@ -256,7 +256,11 @@ impl GgxProblem {
         // existing patch of about its width gets none (its integrand is smooth on that one).
         let mut order: Vec<usize> = (0..comps.len()).collect();
         let energy = |c: &Comp| crate::model::Ggx::energy(c.c, c.p);
-        order.sort_by(|&a, &b| energy(&comps[b]).total_cmp(&energy(&comps[a])).then(a.cmp(&b)));
+        order.sort_by(|&a, &b| {
+            energy(&comps[b])
+                .total_cmp(&energy(&comps[a]))
+                .then(a.cmp(&b))
+        });
         let mut axes: Vec<([f64; 3], f64, f64)> = Vec::new();
         for &j in &order {
             let c = &comps[j];
@@ -484,7 +488,10 @@ impl TexelError for GgxProblem {
             ErrorIntegral::Eq4 => (1.0, 0.0),
             ErrorIntegral::Eq3 => {
                 let z = n[2].clamp(1e-3, 1.0 - 1e-3);
-                (eq3_weight(z), (eq3_weight(z + 1e-3) - eq3_weight(z - 1e-3)) / 2e-3)
+                (
+                    eq3_weight(z),
+                    (eq3_weight(z + 1e-3) - eq3_weight(z - 1e-3)) / 2e-3,
+                )
             }
         };
         m.c = c * w3;
