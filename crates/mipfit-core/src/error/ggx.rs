@@ -482,8 +482,8 @@ impl TexelError for GgxProblem {
             m.db[2] += w * dlnp;
         }
         let c_of = |p: f64| crate::model::ggx::d_squared_integral((2.0 / (p + 2.0)).sqrt());
-        let (c, h) = (c_of(p), 1e-4);
-        let dc_dlnp = (c_of(p * (h as f64).exp()) - c_of(p * (-h as f64).exp())) / (2.0 * h);
+        let (c, h) = (c_of(p), 1e-4f64);
+        let dc_dlnp = (c_of(p * h.exp()) - c_of(p * (-h).exp())) / (2.0 * h);
         let (w3, dw3) = match self.integral {
             ErrorIntegral::Eq4 => (1.0, 0.0),
             ErrorIntegral::Eq3 => {
