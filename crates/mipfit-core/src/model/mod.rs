@@ -16,8 +16,10 @@
 //! How to add a model: see ARCHITECTURE.md, "Adding a lobe model".
 
 pub mod blinn_phong;
+pub mod ggx;
 
 pub use blinn_phong::BlinnPhong;
+pub use ggx::Ggx;
 
 use crate::error::{ErrorIntegral, QuadratureOptions, TexelError};
 use crate::fit::Method;
@@ -70,6 +72,15 @@ pub trait LobeModel: Copy + Send + Sync + 'static {
     /// inverted, clamped to the valid range).
     fn sharpness_of_resultant(r: f64) -> f64;
 
+    /// The sharpness of the one component that replaces the cluster `comps` in a target
+    /// ([`crate::target::merge`]): with total energy `e_sum`, about the unit `n` (the direction of
+    /// the energy-weighted mean vector, of length `len`). Default: the moment-matched
+    /// [`LobeModel::sharpness_of_resultant`]`(len)`.
+    fn merged_sharpness(comps: &[Comp], n: [f64; 3], e_sum: f64, len: f64) -> f64 {
+        let _ = (comps, n, e_sum);
+        Self::sharpness_of_resultant(len)
+    }
+
     /// The sharpness of a lobe whose peak over its scale is `peak_over_k` (`p` itself for
     /// Blinn-Phong), clamped to the valid range: a start that matches a target's height.
     fn sharpness_of_peak(peak_over_k: f64) -> f64;
@@ -112,6 +123,9 @@ pub enum Brdf {
     /// fourth channel is the power `p`.
     #[default]
     BlinnPhong,
+    /// The GGX (Trowbridge–Reitz) NDF, `f(H) = k D(H; N, α)` (Walter et al. 2007; SPEC §7); the
+    /// chain's fourth channel is `α`, metadata `mipfit.brdf = ggx`.
+    Ggx,
 }
 
 /// Calls `$body` with `$m` bound to the [`LobeModel`] type of `$brdf`: the one place where a
@@ -122,6 +136,10 @@ macro_rules! with_model {
         match $brdf {
             $crate::model::Brdf::BlinnPhong => {
                 type $m = $crate::model::BlinnPhong;
+                $body
+            }
+            $crate::model::Brdf::Ggx => {
+                type $m = $crate::model::Ggx;
                 $body
             }
         }
@@ -167,22 +185,25 @@ impl Brdf {
     pub fn stored_name(self) -> &'static str {
         match self {
             Brdf::BlinnPhong => "power p",
+            Brdf::Ggx => "alpha (GGX)",
         }
     }
 }
 
 impl Named for Brdf {
-    const ALL: &'static [Brdf] = &[Brdf::BlinnPhong];
+    const ALL: &'static [Brdf] = &[Brdf::BlinnPhong, Brdf::Ggx];
 
     fn name(self) -> &'static str {
         match self {
             Brdf::BlinnPhong => "blinn-phong",
+            Brdf::Ggx => "ggx",
         }
     }
 
     fn help(self) -> &'static str {
         match self {
             Brdf::BlinnPhong => "normalized Blinn-Phong k p (N·H)^p, the patent's eq. 5",
+            Brdf::Ggx => "the GGX (Trowbridge-Reitz) NDF k D(H; N, α), α = ρ² (SPEC §7)",
         }
     }
 }
