@@ -56,3 +56,62 @@ impl OutputArgs {
         self.report.json
     }
 }
+
+/// The engine-file flags of `mipfit export` and `mipfit fit --format` (one definition): the
+/// format and its options (`mipfit_export::ExportOptions`).
+#[derive(Args, Debug, Clone, Default)]
+pub struct ExportFormatArgs {
+    /// Engine files to write (mipfit export: required; mipfit fit: also write them beside the
+    /// chain as OUT_engine.*).
+    #[arg(long, value_parser = named::<mipfit_export::Format>(), value_name = "FORMAT")]
+    pub format: Option<mipfit_export::Format>,
+    /// png: bits per channel.
+    #[arg(long, value_name = "8|16", default_value_t = 8, value_parser = clap::builder::PossibleValuesParser::new(["8", "16"]).map(|s| s.parse::<u8>().expect("8 or 16")))]
+    pub bits: u8,
+    /// dds: BC7 normals (RGB) instead of BC5 (RG, z rebuilt by the reader).
+    #[arg(long)]
+    pub bc7: bool,
+    /// ktx2-uastc: UASTC rate-distortion optimization (smaller after zstd, a little more error).
+    #[arg(long)]
+    pub rdo: bool,
+    /// ktx2-uastc: zstd supercompression at LEVEL (1-22).
+    #[arg(long, value_name = "LEVEL", value_parser = clap::value_parser!(u32).range(1..=22))]
+    pub zstd: Option<u32>,
+    /// ktx2, ktx2-uastc: pack roughness into G of this metallic-roughness image (R occlusion
+    /// and B metallic kept; resized to each level's size): writes OUT_orm.ktx2 instead of
+    /// OUT_roughness.ktx2.
+    #[arg(long, value_name = "IMAGE")]
+    pub pack_mr: Option<PathBuf>,
+}
+
+impl ExportFormatArgs {
+    /// The library's options; a flag that does not apply to the format is a usage error.
+    pub fn options(&self, format: mipfit_export::Format) -> Result<mipfit_export::ExportOptions, crate::exit::Fail> {
+        use mipfit_export::Format as F;
+        let misuse = |flag: &str, formats: &str| {
+            Err(crate::exit::Fail::Usage(format!(
+                "{flag} is for --format {formats}, not {}",
+                format.name()
+            )))
+        };
+        if self.bits != 8 && format != F::Png {
+            return misuse("--bits", "png");
+        }
+        if self.bc7 && format != F::Dds {
+            return misuse("--bc7", "dds");
+        }
+        if (self.rdo || self.zstd.is_some()) && format != F::Ktx2Uastc {
+            return misuse(if self.rdo { "--rdo" } else { "--zstd" }, "ktx2-uastc");
+        }
+        if self.pack_mr.is_some() && !matches!(format, F::Ktx2 | F::Ktx2Uastc) {
+            return misuse("--pack-mr", "ktx2 or ktx2-uastc");
+        }
+        Ok(mipfit_export::ExportOptions {
+            bits: self.bits,
+            bc7: self.bc7,
+            rdo: self.rdo,
+            zstd: self.zstd,
+            pack_mr: self.pack_mr.clone(),
+        })
+    }
+}

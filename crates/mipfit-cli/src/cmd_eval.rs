@@ -21,15 +21,22 @@ use mipfit_core::error::ErrorIntegral;
 use mipfit_core::eval::{EvalOptions, LevelScore};
 use mipfit_core::footprint::{level_stats, FootprintStats, LevelPlan};
 use mipfit_core::{Brdf, LobeMap, Named, ParamChain};
+
 use mipfit_io::{NormalReadOptions, NormalY};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
 pub struct EvalArgs {
-    /// The normal map the chain was made from.
+    /// The normal map the chain was made from (with --exported: the chain).
     pub normal: PathBuf,
     /// The chain to score (.ktx2).
-    pub chain: PathBuf,
+    #[arg(required_unless_present = "exported")]
+    pub chain: Option<PathBuf>,
+    /// Score an exported file set (`mipfit export`: OUT.ktx2, OUT.dds or OUT_0.png) against
+    /// the chain instead: per level, the normals' angular error and |Δρ| that quantization and
+    /// compression added. Takes the chain as the only positional argument.
+    #[arg(long, value_name = "FILE")]
+    pub exported: Option<PathBuf>,
     #[command(flatten)]
     pub material: MaterialArgs,
     /// Error integral to report.
@@ -116,20 +123,85 @@ pub fn vmf_constant_line(c: f64, what: &str) -> String {
     )
 }
 
+/// `mipfit eval CHAIN --exported FILE`: what the export added, per level.
+fn run_exported(a: &EvalArgs, exported: &Path, ctx: &Context) -> Result<(), Fail> {
+    if a.chain.is_some() {
+        return Err(Fail::Usage(
+            "--exported takes one positional argument, the chain: mipfit eval CHAIN.ktx2 --exported FILE".into(),
+        ));
+    }
+    let chain_path = &a.normal;
+    let header = mipfit_io::probe_ktx2(chain_path)?;
+    mipfit_io::check_memory(
+        chain_path,
+        format!("scoring an export of the {}", header.describe()),
+        4 * header.read_chain_bytes(),
+        ctx.max_memory,
+    )?;
+    let chain = mipfit_io::read_chain(chain_path)?;
+    let set = mipfit_export::readback::read_exported(exported)?;
+    let levels = mipfit_export::EngineLevel::from_chain(&chain);
+    let errors = mipfit_export::readback::compare(&levels, &set)
+        .map_err(|m| Fail::Invalid(format!("{}: {m}", exported.display())))?;
+    if a.report.json {
+        let v = serde_json::json!({
+            "chain": chain_path.display().to_string(),
+            "exported": exported.display().to_string(),
+            "format": set.format.name(),
+            "encoding": set.encoding,
+            "files": set.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+            "levels": errors.iter().map(|e| serde_json::json!({
+                "level": e.level, "width": e.width, "height": e.height,
+                "mean_angle_deg": e.mean_angle_deg, "max_angle_deg": e.max_angle_deg,
+                "mean_abs_roughness": e.mean_abs_roughness, "max_abs_roughness": e.max_abs_roughness,
+            })).collect::<Vec<_>>(),
+        });
+        print(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&v).unwrap_or_default()
+        ))?;
+    } else {
+        let mut s = format!(
+            "Error the export adds per level: {} ({}) against {}\n",
+            exported.display(),
+            set.encoding,
+            chain_path.display()
+        );
+        s.push_str("level  size        mean angle°  max angle°  mean |Δρ|  max |Δρ|\n");
+        for e in &errors {
+            s.push_str(&format!(
+                "{:>5}  {:<10}  {:>11.4}  {:>10.4}  {:>9.5}  {:>8.5}\n",
+                e.level,
+                format!("{}x{}", e.width, e.height),
+                e.mean_angle_deg,
+                e.max_angle_deg,
+                e.mean_abs_roughness,
+                e.max_abs_roughness
+            ));
+        }
+        print(&s)?;
+    }
+    Ok(())
+}
+
 pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
+    if let Some(exported) = &a.exported {
+        return run_exported(a, exported, ctx);
+    }
+    let chain_path = a.chain.as_ref().expect("clap requires CHAIN without --exported");
     if a.texels == 0 {
         return Err(Fail::Usage("--texels must be at least 1".into()));
     }
     a.material.check()?;
-    let header = mipfit_io::probe_ktx2(&a.chain)?;
+    let header = mipfit_io::probe_ktx2(chain_path)?;
     mipfit_io::check_memory(
-        &a.chain,
+        chain_path,
         format!("scoring the {}", header.describe()),
         4 * header.read_chain_bytes(),
         ctx.max_memory,
     )?;
-    let chain = mipfit_io::read_chain(&a.chain)?;
-    a.material.check_against_chain(&a.chain, &chain)?;
+    let chain = mipfit_io::read_chain(chain_path)?;
+    a.material.check_against_chain(chain_path, &chain)?;
     // The chain's own convention, unless a flag restated it.
     let y = a
         .material
@@ -152,7 +224,7 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
     if (decoded.width, decoded.height) != (level0.width, level0.height) {
         return Err(Fail::Invalid(format!(
             "{}: chain is {}x{} but {} is {}x{}",
-            a.chain.display(),
+            chain_path.display(),
             level0.width,
             level0.height,
             a.normal.display(),
@@ -169,7 +241,7 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
     if max_dn > SAME_INPUT {
         return Err(Fail::Invalid(format!(
             "{}: its level 0 differs from {} read as {} (normals up to {max_dn:.3} apart): it was not made from this map",
-            a.chain.display(),
+            chain_path.display(),
             a.normal.display(),
             y.as_convention()
         )));
@@ -196,7 +268,7 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
     if a.report.json {
         let v = serde_json::json!({
             "normal": a.normal.display().to_string(),
-            "chain": a.chain.display().to_string(),
+            "chain": chain_path.display().to_string(),
             "brdf": chain.info.brdf.name(),
             "method": method,
             "power": chain.info.power_source,

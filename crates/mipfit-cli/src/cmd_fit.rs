@@ -1,6 +1,6 @@
 //! `mipfit fit NORMAL -o OUT.ktx2`: the parameter chain of SPEC §5, all levels.
 
-use crate::args::{named, OutputArgs};
+use crate::args::{named, ExportFormatArgs, OutputArgs};
 use crate::exit::Fail;
 use crate::material::MaterialArgs;
 use crate::output::print;
@@ -46,6 +46,18 @@ pub struct FitArgs {
     /// Also write per-level preview PNGs into DIR.
     #[arg(long, value_name = "DIR")]
     pub preview: Option<PathBuf>,
+    #[command(flatten)]
+    pub export: ExportFormatArgs,
+}
+
+/// Where `mipfit fit -o OUT.ktx2 --format F` writes its engine files: `OUT_engine.<ext>` beside
+/// the chain (and the files named after it, e.g. `OUT_engine_roughness.ktx2`).
+pub fn engine_output(out: &Path, format: mipfit_export::Format) -> PathBuf {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    out.with_file_name(format!("{stem}_engine.{}", format.extension()))
 }
 
 /// Options of the core from the flags.
@@ -178,12 +190,41 @@ pub fn run(a: &FitArgs, ctx: &Context) -> Result<(), Fail> {
     let quiet = ctx.quiet;
     let opts = fit_options(a)?;
     check_output(a)?;
+    let export = match a.export.format {
+        Some(f) => Some((f, a.export.options(f)?)),
+        None => None,
+    };
     let level0 = a.material.load(&a.normal, true, ctx)?;
+    // The engine files are checked before the fit, so that a long fit does not end in a refusal.
+    if let Some((format, eopts)) = &export {
+        let levels = mipfit_core::chain::level_count(level0.width, level0.height) as usize;
+        mipfit_export::check_export(
+            *format,
+            &a.normal,
+            (level0.width, level0.height, levels),
+            &engine_output(a.out.path(), *format),
+            eopts,
+            a.out.force,
+        )?;
+    }
     let (mut chain, reports, secs) = fit_with_progress(level0, &opts, quiet);
     let (width, height) = (chain.levels[0].width, chain.levels[0].height);
     chain.info.input_convention = a.material.convention();
     chain.info.power_source = a.material.power_source().describe();
-    let written = mipfit_io::write_chain(a.out.path(), &chain, a.out.force)?;
+    let mut written = mipfit_io::write_chain(a.out.path(), &chain, a.out.force)?;
+    if let Some((format, eopts)) = &export {
+        let out = engine_output(a.out.path(), *format);
+        match crate::cmd_export::export_chain(&chain, a.out.path(), *format, eopts, &out, a.out.force) {
+            Ok(files) => written.extend(files),
+            Err(e) => {
+                // Nothing partial: a failed export leaves no chain either.
+                for p in &written {
+                    let _ = std::fs::remove_file(p);
+                }
+                return Err(e);
+            }
+        }
+    }
     if let Some(dir) = &a.preview {
         if let Err(e) = mipfit_io::write_previews(dir, &chain, a.out.force) {
             // Nothing partial: a failed run leaves no chain either.

@@ -8,6 +8,7 @@ mod args;
 mod cmd_compare;
 mod cmd_demo;
 mod cmd_eval;
+mod cmd_export;
 mod cmd_fit;
 mod cmd_info;
 mod cmd_render;
@@ -92,6 +93,8 @@ enum Command {
     Fit(cmd_fit::FitArgs),
     /// Score a chain against the level-0 truth, beside linear, Toksvig and vMF.
     Eval(cmd_eval::EvalArgs),
+    /// Write engine files (KTX2 RGBA8/UASTC, DDS BC5/BC7+BC4, PNG per level) from a chain, with its levels.
+    Export(cmd_export::ExportArgs),
     /// Describe and validate a KTX2 chain.
     Info(cmd_info::InfoArgs),
     /// Render one frame: texture-space lighting, screen shading or the supersampled reference.
@@ -123,6 +126,7 @@ fn run(cli: Cli) -> Result<(), Fail> {
     match cli.command {
         Command::Fit(a) => cmd_fit::run(&a, &ctx),
         Command::Eval(a) => cmd_eval::run(&a, &ctx),
+        Command::Export(a) => cmd_export::run(&a, &ctx),
         Command::Info(a) => cmd_info::run(&a, &ctx),
         Command::Render(a) => cmd_render::run(&a, &ctx),
         Command::Compare(a) => cmd_compare::run(&a, &ctx),

@@ -38,13 +38,18 @@ pub use info::{ktx2_info, DfdBasicInfo, DfdSampleInfo, Ktx2Info, Ktx2LevelInfo};
 pub use problem::{Area, Problem, ProblemId, Severity};
 pub use validate::validate_ktx2;
 pub use write::{
-    chain_uniform_k, check_chain, encode_chain_ktx2, encode_k_ktx2, k_companion_path, write_chain,
+    chain_uniform_k, check_chain, encode_chain_ktx2, encode_k_ktx2, encode_levels_ktx2,
+    k_companion_path, write_chain,
 };
 
 /// `VK_FORMAT_R32G32B32A32_SFLOAT`: the chain's format (rgb = normal, a = power).
 pub const VK_FORMAT_R32G32B32A32_SFLOAT: u32 = 109;
 /// `VK_FORMAT_R32_SFLOAT`: the format of the per-texel `k` companion file.
 pub const VK_FORMAT_R32_SFLOAT: u32 = 100;
+/// `VK_FORMAT_R8G8B8A8_UNORM`: engine files of `mipfit-export` (normals, packed metallic-roughness).
+pub const VK_FORMAT_R8G8B8A8_UNORM: u32 = 37;
+/// `VK_FORMAT_R8_UNORM`: the roughness file of `mipfit-export`.
+pub const VK_FORMAT_R8_UNORM: u32 = 9;
 /// Value of `mipfit.ks` when `k` is stored per texel in the companion file.
 pub const KS_PER_TEXEL: &str = "per-texel";
 /// `KTXwriter` value: `mipfit <version>`.
@@ -134,6 +139,8 @@ pub(crate) fn texel_bytes(format: Format) -> Option<u64> {
     match format.value() {
         VK_FORMAT_R32G32B32A32_SFLOAT => Some(16),
         VK_FORMAT_R32_SFLOAT => Some(4),
+        VK_FORMAT_R8G8B8A8_UNORM => Some(4),
+        VK_FORMAT_R8_UNORM => Some(1),
         _ => None,
     }
 }

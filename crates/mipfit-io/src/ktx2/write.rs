@@ -215,6 +215,30 @@ pub fn write_chain(path: &Path, chain: &ParamChain, force: bool) -> Result<Vec<P
     }
 }
 
+/// Lays out a KTX2 file of uncompressed 8-bit levels (vkFormat 37 `R8G8B8A8_UNORM` or 9
+/// `R8_UNORM`) the way the chain is laid out (linear transfer, BT.709 primaries, `KTXorientation`
+/// `rd`, `KTXwriter`), with the extra key/value entries `kv`. `levels[0]` is the largest level,
+/// each tightly packed rows. Used by `mipfit-export` for its engine files.
+///
+/// # Panics
+/// For any other format.
+pub fn encode_levels_ktx2(
+    format: Format,
+    width: u32,
+    height: u32,
+    levels: &[Vec<u8>],
+    kv: Vec<(&str, String)>,
+) -> Vec<u8> {
+    assert!(
+        matches!(
+            format.value(),
+            super::VK_FORMAT_R8G8B8A8_UNORM | super::VK_FORMAT_R8_UNORM
+        ),
+        "encode_levels_ktx2: unsupported format {format:?}"
+    );
+    encode(format, width, height, levels, kv)
+}
+
 /// Serializes key/value entries, sorted by key bytes.
 fn encode_kvd(mut entries: Vec<(&str, String)>) -> Vec<u8> {
     entries.sort_by(|a, b| a.0.as_bytes().cmp(b.0.as_bytes()));
@@ -248,7 +272,7 @@ fn encode(
     let n = levels.len();
     let dfd_offset = Header::LENGTH + n * LevelIndex::LENGTH;
     let kvd_offset = dfd_offset + dfd.len();
-    let align = lcm(texel_bytes(format).expect("mipfit writes 109 or 100"), 4);
+    let align = lcm(texel_bytes(format).expect("mipfit writes 109, 100, 37 or 9"), 4);
 
     // Level data, smallest level first.
     let mut index = vec![
