@@ -86,7 +86,10 @@ pub struct ExportFormatArgs {
 
 impl ExportFormatArgs {
     /// The library's options; a flag that does not apply to the format is a usage error.
-    pub fn options(&self, format: mipfit_export::Format) -> Result<mipfit_export::ExportOptions, crate::exit::Fail> {
+    pub fn options(
+        &self,
+        format: mipfit_export::Format,
+    ) -> Result<mipfit_export::ExportOptions, crate::exit::Fail> {
         use mipfit_export::Format as F;
         let misuse = |flag: &str, formats: &str| {
             Err(crate::exit::Fail::Usage(format!(

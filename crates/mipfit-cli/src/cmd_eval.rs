@@ -188,7 +188,10 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
     if let Some(exported) = &a.exported {
         return run_exported(a, exported, ctx);
     }
-    let chain_path = a.chain.as_ref().expect("clap requires CHAIN without --exported");
+    let chain_path = a
+        .chain
+        .as_ref()
+        .expect("clap requires CHAIN without --exported");
     if a.texels == 0 {
         return Err(Fail::Usage("--texels must be at least 1".into()));
     }

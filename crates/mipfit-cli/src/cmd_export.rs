@@ -26,7 +26,12 @@ pub struct ExportArgs {
 /// Checks that `out` has the extension of `format`.
 pub fn check_extension(out: &Path, format: mipfit_export::Format) -> Result<(), Fail> {
     let ext = format.extension();
-    if out.extension().and_then(|e| e.to_str()).map(|e| e.eq_ignore_ascii_case(ext)) != Some(true) {
+    if out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.eq_ignore_ascii_case(ext))
+        != Some(true)
+    {
         return Err(Fail::Usage(format!(
             "{}: --format {} writes .{ext} files",
             out.display(),
@@ -45,7 +50,9 @@ pub fn export_chain(
     out: &Path,
     force: bool,
 ) -> Result<Vec<PathBuf>, Fail> {
-    Ok(mipfit_export::export(format, chain, chain_path, out, opts, force)?)
+    Ok(mipfit_export::export(
+        format, chain, chain_path, out, opts, force,
+    )?)
 }
 
 pub fn run(a: &ExportArgs, ctx: &Context) -> Result<(), Fail> {
@@ -71,7 +78,10 @@ pub fn run(a: &ExportArgs, ctx: &Context) -> Result<(), Fail> {
             "levels": chain.levels.len(),
             "output": written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
         });
-        print(&format!("{}\n", serde_json::to_string_pretty(&v).unwrap_or_default()))?;
+        print(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&v).unwrap_or_default()
+        ))?;
     } else {
         let mut s = String::new();
         for p in &written {

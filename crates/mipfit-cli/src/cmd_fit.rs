@@ -214,7 +214,14 @@ pub fn run(a: &FitArgs, ctx: &Context) -> Result<(), Fail> {
     let mut written = mipfit_io::write_chain(a.out.path(), &chain, a.out.force)?;
     if let Some((format, eopts)) = &export {
         let out = engine_output(a.out.path(), *format);
-        match crate::cmd_export::export_chain(&chain, a.out.path(), *format, eopts, &out, a.out.force) {
+        match crate::cmd_export::export_chain(
+            &chain,
+            a.out.path(),
+            *format,
+            eopts,
+            &out,
+            a.out.force,
+        ) {
             Ok(files) => written.extend(files),
             Err(e) => {
                 // Nothing partial: a failed export leaves no chain either.

@@ -63,11 +63,15 @@ impl Scratch {
         write_grey_map(&input.join("r.png"), 16, 12);
         write_normal_map(&input.join("odd.png"), 12, 10);
         // A metallic-roughness image of another size (resized to each level).
-        let mr = image::RgbImage::from_fn(8, 8, |x, y| image::Rgb([200 + x as u8, 17, 30 * y as u8]));
+        let mr =
+            image::RgbImage::from_fn(8, 8, |x, y| image::Rgb([200 + x as u8, 17, 30 * y as u8]));
         mr.save(input.join("mr.png")).unwrap();
         std::fs::write(input.join("not-a-chain.ktx2"), b"not a chain").unwrap();
         write_grey_map(&input.join("r-odd.png"), 12, 10);
-        for (map, rough, chain) in [("n.png", "r.png", "c.ktx2"), ("odd.png", "r-odd.png", "odd.ktx2")] {
+        for (map, rough, chain) in [
+            ("n.png", "r.png", "c.ktx2"),
+            ("odd.png", "r-odd.png", "odd.ktx2"),
+        ] {
             let arg = |name: &str| input.join(name).display().to_string();
             ok(&[
                 "-q".to_string(),
@@ -104,12 +108,20 @@ impl Scratch {
             "-o".into(),
             self.out.join(name).display().to_string(),
         ];
-        args.extend(extra.iter().map(|s| s.replace("{in}", &self.input.display().to_string())));
+        args.extend(
+            extra
+                .iter()
+                .map(|s| s.replace("{in}", &self.input.display().to_string())),
+        );
         let r = ok(&args);
         let written: Vec<PathBuf> = r.stdout.lines().map(PathBuf::from).collect();
         let after = entries(&self.out);
         let new: Vec<&String> = after.iter().filter(|e| !before.contains(e)).collect();
-        assert_eq!(new.len(), written.len(), "{args:?}: new files {new:?}, listed {written:?}");
+        assert_eq!(
+            new.len(),
+            written.len(),
+            "{args:?}: new files {new:?}, listed {written:?}"
+        );
         written
     }
 }
@@ -151,8 +163,22 @@ fn every_format_writes_the_chains_levels() {
     // ktx2: RGBA8 normals, R8 roughness.
     let f = s.export(&c, "ktx2", "a.ktx2", &[]);
     assert_eq!(names(&f), ["a.ktx2", "a_roughness.ktx2"]);
-    assert_eq!(ktx2_facts(&f[0]), (37, 16, 12, 5, 0, KHR_DF_TRANSFER_LINEAR, KHR_DF_MODEL_RGBSDA));
-    assert_eq!(ktx2_facts(&f[1]), (9, 16, 12, 5, 0, KHR_DF_TRANSFER_LINEAR, KHR_DF_MODEL_RGBSDA));
+    assert_eq!(
+        ktx2_facts(&f[0]),
+        (
+            37,
+            16,
+            12,
+            5,
+            0,
+            KHR_DF_TRANSFER_LINEAR,
+            KHR_DF_MODEL_RGBSDA
+        )
+    );
+    assert_eq!(
+        ktx2_facts(&f[1]),
+        (9, 16, 12, 5, 0, KHR_DF_TRANSFER_LINEAR, KHR_DF_MODEL_RGBSDA)
+    );
 
     // ktx2 with a packed metallic-roughness image.
     let f = s.export(&c, "ktx2", "p.ktx2", &["--pack-mr", "{in}/mr.png"]);
@@ -171,11 +197,17 @@ fn every_format_writes_the_chains_levels() {
     let f = s.export(&c, "ktx2-uastc", "u.ktx2", &[]);
     assert_eq!(names(&f), ["u.ktx2", "u_roughness.ktx2"]);
     for p in &f {
-        assert_eq!(ktx2_facts(p), (0, 16, 12, 5, 0, KHR_DF_TRANSFER_LINEAR, KHR_DF_MODEL_UASTC));
+        assert_eq!(
+            ktx2_facts(p),
+            (0, 16, 12, 5, 0, KHR_DF_TRANSFER_LINEAR, KHR_DF_MODEL_UASTC)
+        );
     }
     let f = s.export(&c, "ktx2-uastc", "z.ktx2", &["--rdo", "--zstd", "5"]);
     for p in &f {
-        assert_eq!(ktx2_facts(p), (0, 16, 12, 5, 2, KHR_DF_TRANSFER_LINEAR, KHR_DF_MODEL_UASTC));
+        assert_eq!(
+            ktx2_facts(p),
+            (0, 16, 12, 5, 2, KHR_DF_TRANSFER_LINEAR, KHR_DF_MODEL_UASTC)
+        );
     }
 
     // dds: BC5 + BC4, and BC7 + BC4.
@@ -185,8 +217,14 @@ fn every_format_writes_the_chains_levels() {
     ] {
         let f = s.export(&c, "dds", name, extra);
         let stem = name.trim_end_matches(".dds");
-        assert_eq!(names(&f), [name.to_string(), format!("{stem}_roughness.dds")]);
-        for (p, want) in f.iter().zip([normal_format, ddsfile::DxgiFormat::BC4_UNorm]) {
+        assert_eq!(
+            names(&f),
+            [name.to_string(), format!("{stem}_roughness.dds")]
+        );
+        for (p, want) in f
+            .iter()
+            .zip([normal_format, ddsfile::DxgiFormat::BC4_UNorm])
+        {
             let dds = ddsfile::Dds::read(&std::fs::read(p).unwrap()[..]).unwrap();
             assert_eq!(dds.get_dxgi_format(), Some(want), "{}", p.display());
             assert_eq!(dds.get_num_mipmap_levels(), 5);
@@ -215,7 +253,10 @@ fn every_format_writes_the_chains_levels() {
 fn max_length_error<'a>(texels: impl Iterator<Item = &'a [u8]>) -> f64 {
     texels
         .map(|t| {
-            let v: Vec<f64> = t[..3].iter().map(|&c| c as f64 / 255.0 * 2.0 - 1.0).collect();
+            let v: Vec<f64> = t[..3]
+                .iter()
+                .map(|&c| c as f64 / 255.0 * 2.0 - 1.0)
+                .collect();
             ((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() - 1.0).abs()
         })
         .fold(0.0, f64::max)
@@ -236,7 +277,9 @@ fn eight_bit_normals_are_unit_length_within_quantization() {
     }
     s.export(&s.chain(), "png", "g.png", &[]);
     for l in 0..SIZES.len() {
-        let img = image::open(s.out.join(format!("g_{l}.png"))).unwrap().to_rgb8();
+        let img = image::open(s.out.join(format!("g_{l}.png")))
+            .unwrap()
+            .to_rgb8();
         let e = max_length_error(img.pixels().map(|p| &p.0[..]));
         assert!(e <= bound, "png level {l}: length off by {e} > {bound}");
     }
@@ -259,8 +302,13 @@ fn eval_exported(chain: &Path, file: &Path) -> Vec<[f64; 4]> {
         .unwrap()
         .iter()
         .map(|l| {
-            ["mean_angle_deg", "max_angle_deg", "mean_abs_roughness", "max_abs_roughness"]
-                .map(|k| l[k].as_f64().unwrap())
+            [
+                "mean_angle_deg",
+                "max_angle_deg",
+                "mean_abs_roughness",
+                "max_abs_roughness",
+            ]
+            .map(|k| l[k].as_f64().unwrap())
         })
         .collect()
 }
@@ -271,13 +319,33 @@ fn eval_exported_reports_errors_below_the_bounds() {
     let c = s.chain();
     // RGBA8 / R8 and 8-bit PNG: quantization only, ≤ 0.5° by the brief's bound (the worst
     // case of half a step per component is about 0.39°), |Δρ| ≤ half a step (0.5/255) + rounding.
-    let q8 = Bounds { mean_angle: 0.5, max_angle: 0.5, mean_rho: 0.5 / 255.0 + 1e-6, max_rho: 0.5 / 255.0 + 1e-6 };
+    let q8 = Bounds {
+        mean_angle: 0.5,
+        max_angle: 0.5,
+        mean_rho: 0.5 / 255.0 + 1e-6,
+        max_rho: 0.5 / 255.0 + 1e-6,
+    };
     // 16-bit PNG: 257 times finer.
-    let q16 = Bounds { mean_angle: 0.01, max_angle: 0.01, mean_rho: 1e-5, max_rho: 1e-5 };
+    let q16 = Bounds {
+        mean_angle: 0.01,
+        max_angle: 0.01,
+        mean_rho: 1e-5,
+        max_rho: 1e-5,
+    };
     // The compressed formats: measured (see ARCHITECTURE.md, "engine files") and set with a
     // margin of about 2× the measured maximum.
-    let uastc = Bounds { mean_angle: UASTC_MEAN, max_angle: UASTC_MAX, mean_rho: 0.01, max_rho: 0.03 };
-    let bc5 = Bounds { mean_angle: BC5_MEAN, max_angle: BC5_MAX, mean_rho: 0.01, max_rho: 0.03 };
+    let uastc = Bounds {
+        mean_angle: UASTC_MEAN,
+        max_angle: UASTC_MAX,
+        mean_rho: 0.01,
+        max_rho: 0.03,
+    };
+    let bc5 = Bounds {
+        mean_angle: BC5_MEAN,
+        max_angle: BC5_MAX,
+        mean_rho: 0.01,
+        max_rho: 0.03,
+    };
     let cases: Vec<(&str, &str, Vec<&str>, &Bounds)> = vec![
         ("ktx2", "a.ktx2", vec![], &q8),
         ("ktx2", "p.ktx2", vec!["--pack-mr", "{in}/mr.png"], &q8),
@@ -294,8 +362,14 @@ fn eval_exported_reports_errors_below_the_bounds() {
         assert_eq!(levels.len(), SIZES.len(), "{name}");
         for (l, e) in levels.iter().enumerate() {
             println!("{format} {extra:?} level {l}: mean {:.4}° max {:.4}° mean |Δρ| {:.5} max |Δρ| {:.5}", e[0], e[1], e[2], e[3]);
-            assert!(e[0] <= b.mean_angle && e[1] <= b.max_angle, "{name} level {l}: angles {e:?}");
-            assert!(e[2] <= b.mean_rho && e[3] <= b.max_rho, "{name} level {l}: |Δρ| {e:?}");
+            assert!(
+                e[0] <= b.mean_angle && e[1] <= b.max_angle,
+                "{name} level {l}: angles {e:?}"
+            );
+            assert!(
+                e[2] <= b.mean_rho && e[3] <= b.max_rho,
+                "{name} level {l}: |Δρ| {e:?}"
+            );
         }
     }
 }
@@ -315,14 +389,28 @@ fn bad_input_fails_with_one_line_and_writes_nothing() {
     let not_chain = s.input.join("not-a-chain.ktx2");
     // Not a chain.
     fails(
-        &["export", &not_chain.display().to_string(), "--format", "ktx2", "-o", &out("a.ktx2")],
+        &[
+            "export",
+            &not_chain.display().to_string(),
+            "--format",
+            "ktx2",
+            "-o",
+            &out("a.ktx2"),
+        ],
         3,
         "not-a-chain.ktx2",
     );
     // UASTC needs a multiple of 4: the 12×10 chain is refused.
     let odd = s.input.join("odd.ktx2");
     let r = fails(
-        &["export", &odd.display().to_string(), "--format", "ktx2-uastc", "-o", &out("u.ktx2")],
+        &[
+            "export",
+            &odd.display().to_string(),
+            "--format",
+            "ktx2-uastc",
+            "-o",
+            &out("u.ktx2"),
+        ],
         3,
         "odd.ktx2",
     );
@@ -331,15 +419,39 @@ fn bad_input_fails_with_one_line_and_writes_nothing() {
     // An existing output is refused without --force and kept; with --force it is replaced.
     let chain = s.chain().display().to_string();
     std::fs::write(s.out.join("x_roughness.ktx2"), b"keep").unwrap();
-    let r = fails(&["export", &chain, "--format", "ktx2", "-o", &out("x.ktx2")], 3, "x_roughness.ktx2");
+    let r = fails(
+        &["export", &chain, "--format", "ktx2", "-o", &out("x.ktx2")],
+        3,
+        "x_roughness.ktx2",
+    );
     assert!(r.stderr.contains("--force"), "{}", r.stderr);
-    assert_eq!(std::fs::read(s.out.join("x_roughness.ktx2")).unwrap(), b"keep");
-    assert!(!s.out.join("x.ktx2").exists(), "a refused export wrote x.ktx2");
-    ok(&["-q", "export", &chain, "--format", "ktx2", "-o", &out("x.ktx2"), "--force"]);
-    assert_ne!(std::fs::read(s.out.join("x_roughness.ktx2")).unwrap(), b"keep");
+    assert_eq!(
+        std::fs::read(s.out.join("x_roughness.ktx2")).unwrap(),
+        b"keep"
+    );
+    assert!(
+        !s.out.join("x.ktx2").exists(),
+        "a refused export wrote x.ktx2"
+    );
+    ok(&[
+        "-q",
+        "export",
+        &chain,
+        "--format",
+        "ktx2",
+        "-o",
+        &out("x.ktx2"),
+        "--force",
+    ]);
+    assert_ne!(
+        std::fs::read(s.out.join("x_roughness.ktx2")).unwrap(),
+        b"keep"
+    );
     // The input is never overwritten, not even with --force.
     let before_chain = std::fs::read(s.chain()).unwrap();
-    let r = mipfit_raw(&["export", &chain, "--format", "ktx2", "-o", &chain, "--force"]);
+    let r = mipfit_raw(&[
+        "export", &chain, "--format", "ktx2", "-o", &chain, "--force",
+    ]);
     assert_eq!(r.code, 3, "{}", r.stderr);
     assert_eq!(std::fs::read(s.chain()).unwrap(), before_chain);
     // No temporary files anywhere.
@@ -391,7 +503,10 @@ fn fit_writes_the_chain_and_the_engine_files_beside_it() {
         "-o".into(),
         out.display().to_string(),
     ]);
-    assert_eq!(entries(&s.out), ["rock.ktx2", "rock_engine.dds", "rock_engine_roughness.dds"]);
+    assert_eq!(
+        entries(&s.out),
+        ["rock.ktx2", "rock_engine.dds", "rock_engine_roughness.dds"]
+    );
     // A second run without --force is refused before the fit, naming the first existing file.
     fails(
         &[
@@ -420,7 +535,10 @@ fn fit_writes_the_chain_and_the_engine_files_beside_it() {
         1,
         "--zstd",
     );
-    assert_eq!(entries(&s.out), ["rock.ktx2", "rock_engine.dds", "rock_engine_roughness.dds"]);
+    assert_eq!(
+        entries(&s.out),
+        ["rock.ktx2", "rock_engine.dds", "rock_engine_roughness.dds"]
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -463,14 +581,36 @@ fn ktx2_outputs_pass_ktx2check() {
     for file in &files {
         let mut cmd = Command::new(&tool);
         cmd.arg(file);
-        let r = run_with_timeout(cmd, &format!("ktx2check {}", file.display()), KTX2CHECK_LIMIT);
-        println!("ktx2check {}: exit {}\n{}{}", file.display(), r.code, r.stdout, r.stderr);
-        assert_eq!(r.code, 0, "ktx2check rejected {}:\n{}{}", file.display(), r.stdout, r.stderr);
+        let r = run_with_timeout(
+            cmd,
+            &format!("ktx2check {}", file.display()),
+            KTX2CHECK_LIMIT,
+        );
+        println!(
+            "ktx2check {}: exit {}\n{}{}",
+            file.display(),
+            r.code,
+            r.stdout,
+            r.stderr
+        );
+        assert_eq!(
+            r.code,
+            0,
+            "ktx2check rejected {}:\n{}{}",
+            file.display(),
+            r.stdout,
+            r.stderr
+        );
         for line in r.stdout.lines().map(str::trim) {
             let expected = line.is_empty()
                 || line.starts_with("Issues in: ")
-                || (line.starts_with("WARNING: Custom metadata \"mipfit.") && line.ends_with("\" found."));
-            assert!(expected, "ktx2check reported an issue in {}: {line}", file.display());
+                || (line.starts_with("WARNING: Custom metadata \"mipfit.")
+                    && line.ends_with("\" found."));
+            assert!(
+                expected,
+                "ktx2check reported an issue in {}: {line}",
+                file.display()
+            );
         }
     }
 }

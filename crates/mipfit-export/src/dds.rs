@@ -54,7 +54,12 @@ pub fn encode(levels: &[EngineLevel], role: Role, bc7: bool) -> Result<Vec<u8>, 
                 let rg: Vec<u8> = level
                     .normals
                     .iter()
-                    .flat_map(|n| [unorm8(encode_component(n[0])), unorm8(encode_component(n[1]))])
+                    .flat_map(|n| {
+                        [
+                            unorm8(encode_component(n[0])),
+                            unorm8(encode_component(n[1])),
+                        ]
+                    })
                     .collect();
                 let (p, pw, ph) = pad4(&rg, w, h, 2);
                 bc5::compress_blocks(&RgSurface {

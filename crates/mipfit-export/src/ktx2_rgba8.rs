@@ -30,7 +30,11 @@ pub fn content_key(role: Role) -> &'static str {
 
 /// The 8-bit data of every level for `role`: RGBA8 for normals and ORM (`orm[l][i]` = the
 /// image's (R, B) at texel `i` of level `l`), R8 for roughness. Level 0 first.
-pub fn raw_levels(levels: &[EngineLevel], role: Role, orm: Option<&[Vec<[u8; 2]>]>) -> Vec<Vec<u8>> {
+pub fn raw_levels(
+    levels: &[EngineLevel],
+    role: Role,
+    orm: Option<&[Vec<[u8; 2]>]>,
+) -> Vec<Vec<u8>> {
     levels
         .iter()
         .enumerate()

@@ -258,7 +258,10 @@ pub fn check_export(
         )));
     }
     if opts.bits != 0 && opts.bits != 8 && opts.bits != 16 {
-        return Err(invalid(format!("bit depth must be 8 or 16, not {}", opts.bits)));
+        return Err(invalid(format!(
+            "bit depth must be 8 or 16, not {}",
+            opts.bits
+        )));
     }
     if opts.pack_mr.is_some() && !matches!(format, Format::Ktx2 | Format::Ktx2Uastc) {
         return Err(invalid(format!(
@@ -314,18 +317,19 @@ pub fn encode(
             Format::Ktx2 => ktx2_rgba8::encode(&levels, role, orm.as_deref()),
             Format::Ktx2Uastc => {
                 let raw = ktx2_rgba8::raw_levels(&levels, role, orm.as_deref());
-                uastc::encode(&levels, role, &raw, opts)
-                    .map_err(|message| IoError::InvalidInput {
+                uastc::encode(&levels, role, &raw, opts).map_err(|message| {
+                    IoError::InvalidInput {
                         path: path.clone(),
                         message: format!("UASTC encoding failed: {message}"),
-                    })?
+                    }
+                })?
             }
-            Format::Dds => dds::encode(&levels, role, opts.bc7).map_err(|message| {
-                IoError::InvalidInput {
+            Format::Dds => {
+                dds::encode(&levels, role, opts.bc7).map_err(|message| IoError::InvalidInput {
                     path: path.clone(),
                     message: format!("DDS encoding failed: {message}"),
-                }
-            })?,
+                })?
+            }
             Format::Png => {
                 let l = level.expect("png paths carry their level");
                 png::encode(&levels[l], role, opts.bits == 16).map_err(|message| {
@@ -399,7 +403,12 @@ mod tests {
         let names: Vec<_> = p.iter().map(|(p, _, _)| p.display().to_string()).collect();
         assert_eq!(
             names,
-            ["d/rock_0.png", "d/rock_1.png", "d/rock_roughness_0.png", "d/rock_roughness_1.png"]
+            [
+                "d/rock_0.png",
+                "d/rock_1.png",
+                "d/rock_roughness_0.png",
+                "d/rock_roughness_1.png"
+            ]
         );
     }
 }

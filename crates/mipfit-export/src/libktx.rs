@@ -228,7 +228,13 @@ impl Texture {
     /// (width, height, levels) of the base level.
     pub fn dims(&self) -> (u32, u32, u32) {
         // SAFETY: tex is live.
-        unsafe { ((*self.0).baseWidth, (*self.0).baseHeight, (*self.0).numLevels) }
+        unsafe {
+            (
+                (*self.0).baseWidth,
+                (*self.0).baseHeight,
+                (*self.0).numLevels,
+            )
+        }
     }
 
     /// The bytes of `level` (`bytes` per texel), after [`Texture::transcode_rgba8`] or for

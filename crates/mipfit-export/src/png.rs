@@ -31,12 +31,21 @@ pub fn encode(level: &EngineLevel, role: Role, sixteen: bool) -> Result<Vec<u8>,
             ExtendedColorType::Rgb8,
         ),
         (Role::Normal, true) => (
-            values.iter().flat_map(|&v| unorm16(v).to_ne_bytes()).collect(),
+            values
+                .iter()
+                .flat_map(|&v| unorm16(v).to_ne_bytes())
+                .collect(),
             ExtendedColorType::Rgb16,
         ),
-        (_, false) => (values.iter().map(|&v| unorm8(v)).collect(), ExtendedColorType::L8),
+        (_, false) => (
+            values.iter().map(|&v| unorm8(v)).collect(),
+            ExtendedColorType::L8,
+        ),
         (_, true) => (
-            values.iter().flat_map(|&v| unorm16(v).to_ne_bytes()).collect(),
+            values
+                .iter()
+                .flat_map(|&v| unorm16(v).to_ne_bytes())
+                .collect(),
             ExtendedColorType::L16,
         ),
     };

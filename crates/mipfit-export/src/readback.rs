@@ -103,7 +103,11 @@ fn decode_ktx2(path: &Path) -> Result<(u32, u32, Vec<Vec<[u8; 4]>>, bool, String
                 crate::uastc::decode_rgba8(&bytes).map_err(|e| decode_err(path, e))?;
             let levels = levels
                 .into_iter()
-                .map(|l| l.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect())
+                .map(|l| {
+                    l.chunks_exact(4)
+                        .map(|c| [c[0], c[1], c[2], c[3]])
+                        .collect()
+                })
                 .collect();
             let zstd = if header.supercompression_scheme.is_some() {
                 " + zstd"
@@ -112,19 +116,34 @@ fn decode_ktx2(path: &Path) -> Result<(u32, u32, Vec<Vec<[u8; 4]>>, bool, String
             };
             Ok((w, h, levels, true, format!("UASTC{zstd}")))
         }
-        Some(f @ (mipfit_io::ktx2::VK_FORMAT_R8G8B8A8_UNORM | mipfit_io::ktx2::VK_FORMAT_R8_UNORM)) => {
-            let c = if f == mipfit_io::ktx2::VK_FORMAT_R8_UNORM { 1 } else { 4 };
+        Some(
+            f @ (mipfit_io::ktx2::VK_FORMAT_R8G8B8A8_UNORM | mipfit_io::ktx2::VK_FORMAT_R8_UNORM),
+        ) => {
+            let c = if f == mipfit_io::ktx2::VK_FORMAT_R8_UNORM {
+                1
+            } else {
+                4
+            };
             let mut levels = Vec::new();
             for (l, level) in reader.levels().enumerate() {
                 let n = (w >> l).max(1) as usize * (h >> l).max(1) as usize;
                 if level.data.len() != n * c {
-                    return Err(decode_err(path, format!("level {l} has {} bytes", level.data.len())));
+                    return Err(decode_err(
+                        path,
+                        format!("level {l} has {} bytes", level.data.len()),
+                    ));
                 }
                 levels.push(
                     level
                         .data
                         .chunks_exact(c)
-                        .map(|t| if c == 1 { [t[0], 0, 0, 0] } else { [t[0], t[1], t[2], t[3]] })
+                        .map(|t| {
+                            if c == 1 {
+                                [t[0], 0, 0, 0]
+                            } else {
+                                [t[0], t[1], t[2], t[3]]
+                            }
+                        })
                         .collect(),
                 );
             }
@@ -150,14 +169,21 @@ fn read_ktx2_set(path: &Path) -> Result<Exported, IoError> {
         return Err(IoError::Io {
             path: rough_path,
             op: "read",
-            error: std::io::Error::new(std::io::ErrorKind::NotFound, "no roughness file (nor _orm)"),
+            error: std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "no roughness file (nor _orm)",
+            ),
         });
     };
     let (rw, rh, rough, _, rwhat) = decode_ktx2(&second)?;
     if (rw, rh, rough.len()) != (w, h, normals.len()) {
         return Err(IoError::InvalidInput {
             path: second,
-            message: format!("{rw}x{rh}, {} levels: does not match {}", rough.len(), path.display()),
+            message: format!(
+                "{rw}x{rh}, {} levels: does not match {}",
+                rough.len(),
+                path.display()
+            ),
         });
     }
     let levels = normals
@@ -175,8 +201,15 @@ fn read_ktx2_set(path: &Path) -> Result<Exported, IoError> {
         })
         .collect();
     Ok(Exported {
-        format: if uastc { Format::Ktx2Uastc } else { Format::Ktx2 },
-        encoding: format!("{what} + {rwhat}{}", if channel == 1 { " (G of ORM)" } else { "" }),
+        format: if uastc {
+            Format::Ktx2Uastc
+        } else {
+            Format::Ktx2
+        },
+        encoding: format!(
+            "{what} + {rwhat}{}",
+            if channel == 1 { " (G of ORM)" } else { "" }
+        ),
         files: vec![path.to_path_buf(), second],
         levels,
     })
@@ -185,22 +218,30 @@ fn read_ktx2_set(path: &Path) -> Result<Exported, IoError> {
 /// Decodes one DDS file: (format, levels of (w, h, texels)).
 fn decode_dds(path: &Path) -> Result<(DxgiFormat, Vec<(u32, u32, Vec<[u8; 4]>)>), IoError> {
     let bytes = read(path)?;
-    let dds = Dds::read(&bytes[..]).map_err(|e| decode_err(path, format!("not a DDS file: {e}")))?;
+    let dds =
+        Dds::read(&bytes[..]).map_err(|e| decode_err(path, format!("not a DDS file: {e}")))?;
     let format = dds
         .get_dxgi_format()
-        .filter(|f| matches!(f, DxgiFormat::BC4_UNorm | DxgiFormat::BC5_UNorm | DxgiFormat::BC7_UNorm))
+        .filter(|f| {
+            matches!(
+                f,
+                DxgiFormat::BC4_UNorm | DxgiFormat::BC5_UNorm | DxgiFormat::BC7_UNorm
+            )
+        })
         .ok_or_else(|| IoError::Unsupported {
             path: path.to_path_buf(),
             message: "not a BC4/BC5/BC7 DDS file with a DX10 header".into(),
         })?;
     let (w0, h0) = (dds.get_width(), dds.get_height());
-    let data = dds.get_data(0).map_err(|e| decode_err(path, e.to_string()))?;
+    let data = dds
+        .get_data(0)
+        .map_err(|e| decode_err(path, e.to_string()))?;
     let mut offset = 0;
     let mut levels = Vec::new();
     for l in 0..dds.get_num_mipmap_levels() {
         let (w, h) = ((w0 >> l).max(1), (h0 >> l).max(1));
-        let (texels, next) =
-            crate::dds::decode_level(data, offset, format, w, h).map_err(|e| decode_err(path, e))?;
+        let (texels, next) = crate::dds::decode_level(data, offset, format, w, h)
+            .map_err(|e| decode_err(path, e))?;
         offset = next;
         levels.push((w, h, texels));
     }
@@ -265,11 +306,19 @@ fn read_png_set(path: &Path) -> Result<Exported, IoError> {
         let rp = with_suffix(&base, &format!("_roughness_{l}"), "png");
         let n = decode_png(&np)?;
         let r = decode_png(&rp)?;
-        sixteen |= matches!(n.color(), image::ColorType::Rgb16 | image::ColorType::Rgba16);
+        sixteen |= matches!(
+            n.color(),
+            image::ColorType::Rgb16 | image::ColorType::Rgba16
+        );
         if (n.width(), n.height()) != (r.width(), r.height()) {
             return Err(IoError::InvalidInput {
                 path: rp,
-                message: format!("{}x{} does not match {}", r.width(), r.height(), np.display()),
+                message: format!(
+                    "{}x{} does not match {}",
+                    r.width(),
+                    r.height(),
+                    np.display()
+                ),
             });
         }
         let (w, h) = (n.width(), n.height());
@@ -333,8 +382,9 @@ pub fn compare(chain: &[EngineLevel], exported: &Exported) -> Result<Vec<LevelEr
         for i in 0..c.normals.len() {
             let d = crate::unit(e.normals[i]);
             let n = c.normals[i];
-            let dot = (d[0] as f64 * n[0] as f64 + d[1] as f64 * n[1] as f64 + d[2] as f64 * n[2] as f64)
-                .clamp(-1.0, 1.0);
+            let dot =
+                (d[0] as f64 * n[0] as f64 + d[1] as f64 * n[1] as f64 + d[2] as f64 * n[2] as f64)
+                    .clamp(-1.0, 1.0);
             let a = dot.acos().to_degrees();
             sa += a;
             ma = ma.max(a);

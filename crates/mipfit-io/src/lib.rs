@@ -70,9 +70,9 @@ pub use decode::MAX_DECODE_BYTES;
 pub use error::{check_memory, check_not_same_file, format_bytes, ErrorKind, IoError};
 pub use ktx2::{
     chain_uniform_k, check_chain, decode_chain_ktx2, decode_chain_ktx2_with_k, encode_chain_ktx2,
-    encode_k_ktx2, encode_levels_ktx2, k_companion_path, ktx2_info, read_chain, validate_ktx2, write_chain, Area,
-    DfdBasicInfo, DfdSampleInfo, Ktx2Error, Ktx2ErrorKind, Ktx2Info, Ktx2LevelInfo, Problem,
-    ProblemId, Severity,
+    encode_k_ktx2, encode_levels_ktx2, k_companion_path, ktx2_info, read_chain, validate_ktx2,
+    write_chain, Area, DfdBasicInfo, DfdSampleInfo, Ktx2Error, Ktx2ErrorKind, Ktx2Info,
+    Ktx2LevelInfo, Problem, ProblemId, Severity,
 };
 pub use normal_map::{
     read_normal_map, DecodedNormals, EncodedLength, NormalReadOptions, NormalY,

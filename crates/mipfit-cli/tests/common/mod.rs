@@ -16,7 +16,12 @@ use std::time::{Duration, Instant};
 pub const BIN: &str = env!("CARGO_BIN_EXE_mipfit");
 
 /// Text that must never reach stderr: a panic (the hook turns it into "internal error").
-pub const PANIC_TEXT: &[&str] = &["panicked", "RUST_BACKTRACE", "stack backtrace", "internal error"];
+pub const PANIC_TEXT: &[&str] = &[
+    "panicked",
+    "RUST_BACKTRACE",
+    "stack backtrace",
+    "internal error",
+];
 
 /// What a finished child left.
 #[derive(Debug)]
@@ -57,7 +62,10 @@ pub fn run_with_timeout(mut cmd: Command, what: &str, limit: Duration) -> Run {
             Ok(None) => {
                 let _ = child.kill();
                 let _ = child.wait();
-                panic!("{what} ran for more than {} s and was killed", limit.as_secs());
+                panic!(
+                    "{what} ran for more than {} s and was killed",
+                    limit.as_secs()
+                );
             }
             Err(e) => panic!("waiting for {what}: {e}"),
         }
@@ -73,7 +81,11 @@ pub fn run_with_timeout(mut cmd: Command, what: &str, limit: Duration) -> Run {
 pub fn mipfit<S: AsRef<OsStr>>(args: &[S]) -> Run {
     let mut cmd = Command::new(BIN);
     cmd.args(args).env_remove("RUST_BACKTRACE");
-    run_with_timeout(cmd, &format!("mipfit {}", shown(args)), Duration::from_secs(300))
+    run_with_timeout(
+        cmd,
+        &format!("mipfit {}", shown(args)),
+        Duration::from_secs(300),
+    )
 }
 
 /// The arguments as one line, for messages.
@@ -102,7 +114,10 @@ pub fn assert_no_panic(stderr: &str) {
 pub fn one_line_error(stderr: &str, needle: &str) -> Result<(), String> {
     let lines: Vec<&str> = stderr.lines().collect();
     if lines.len() != 1 {
-        return Err(format!("stderr is {} lines, not one: {stderr:?}", lines.len()));
+        return Err(format!(
+            "stderr is {} lines, not one: {stderr:?}",
+            lines.len()
+        ));
     }
     if !stderr.ends_with('\n') || stderr.ends_with("\n\n") {
         return Err(format!("stderr is not one terminated line: {stderr:?}"));
@@ -119,7 +134,14 @@ pub fn one_line_error(stderr: &str, needle: &str) -> Result<(), String> {
 /// Runs `mipfit ARGS`, requires exit `code` and a one-line error naming `needle`.
 pub fn fails<S: AsRef<OsStr>>(args: &[S], code: i32, needle: &str) -> Run {
     let r = mipfit(args);
-    assert_eq!(r.code, code, "mipfit {}: exit {} (stderr {:?})", shown(args), r.code, r.stderr);
+    assert_eq!(
+        r.code,
+        code,
+        "mipfit {}: exit {} (stderr {:?})",
+        shown(args),
+        r.code,
+        r.stderr
+    );
     assert_no_panic(&r.stderr);
     if let Err(e) = one_line_error(&r.stderr, needle) {
         panic!("mipfit {}: {e}", shown(args));

@@ -272,7 +272,10 @@ fn encode(
     let n = levels.len();
     let dfd_offset = Header::LENGTH + n * LevelIndex::LENGTH;
     let kvd_offset = dfd_offset + dfd.len();
-    let align = lcm(texel_bytes(format).expect("mipfit writes 109, 100, 37 or 9"), 4);
+    let align = lcm(
+        texel_bytes(format).expect("mipfit writes 109, 100, 37 or 9"),
+        4,
+    );
 
     // Level data, smallest level first.
     let mut index = vec![
