@@ -358,6 +358,21 @@ pub struct LevelError {
     pub max_abs_roughness: f64,
 }
 
+/// The angle between `a` and `b` in degrees, in `f64` as `atan2(|a × b|, a · b)` (accurate
+/// for small angles, where `acos` of a rounded dot product is not).
+pub fn angle_deg(a: [f32; 3], b: [f32; 3]) -> f64 {
+    let a = a.map(f64::from);
+    let b = b.map(f64::from);
+    let cross = [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ];
+    let sin = (cross[0] * cross[0] + cross[1] * cross[1] + cross[2] * cross[2]).sqrt();
+    let cos = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    sin.atan2(cos).to_degrees()
+}
+
 /// Per-level errors of `exported` against the chain's levels (`EngineLevel::from_chain`).
 ///
 /// # Errors
@@ -380,12 +395,7 @@ pub fn compare(chain: &[EngineLevel], exported: &Exported) -> Result<Vec<LevelEr
         }
         let (mut sa, mut ma, mut sr, mut mr) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         for i in 0..c.normals.len() {
-            let d = crate::unit(e.normals[i]);
-            let n = c.normals[i];
-            let dot =
-                (d[0] as f64 * n[0] as f64 + d[1] as f64 * n[1] as f64 + d[2] as f64 * n[2] as f64)
-                    .clamp(-1.0, 1.0);
-            let a = dot.acos().to_degrees();
+            let a = angle_deg(e.normals[i], c.normals[i]);
             sa += a;
             ma = ma.max(a);
             let r = (e.roughness[i] as f64 - c.roughness[i] as f64).abs();
