@@ -6,7 +6,7 @@
 //! exit 3 and leaves no files, exporting twice gives the same bytes, and the KTX2 outputs pass
 //! KTX-Software's `ktx2check` (4.0, run with no standard input and a hard time limit).
 //!
-//! Inputs are made here: a 16×12 normal map with a 16×12 roughness map, made into a chain with
+//! Inputs are made here: a 64×48 normal map with a 64×48 roughness map, made into a chain with
 //! the closed-form linear method (the fit's cost is not what is tested), and a 12×10 chain,
 //! whose size UASTC refuses.
 
@@ -59,8 +59,8 @@ impl Scratch {
         let out = tmp.path().join("out");
         std::fs::create_dir(&input).unwrap();
         std::fs::create_dir(&out).unwrap();
-        write_normal_map(&input.join("n.png"), 16, 12);
-        write_grey_map(&input.join("r.png"), 16, 12);
+        write_normal_map(&input.join("n.png"), 64, 48);
+        write_grey_map(&input.join("r.png"), 64, 48);
         write_normal_map(&input.join("odd.png"), 12, 10);
         // A metallic-roughness image of another size (resized to each level).
         let mr =
@@ -126,8 +126,8 @@ impl Scratch {
     }
 }
 
-/// Level sizes of the 16×12 chain.
-const SIZES: [(u32, u32); 5] = [(16, 12), (8, 6), (4, 3), (2, 1), (1, 1)];
+/// Level sizes of the 64×48 chain.
+const SIZES: [(u32, u32); 7] = [(64, 48), (32, 24), (16, 12), (8, 6), (4, 3), (2, 1), (1, 1)];
 
 fn names(files: &[PathBuf]) -> Vec<String> {
     files
@@ -177,18 +177,18 @@ fn every_format_writes_the_chains_levels() {
     );
     assert_eq!(
         ktx2_facts(&f[1]),
-        (9, 16, 12, 5, 0, KHR_DF_TRANSFER_LINEAR, KHR_DF_MODEL_RGBSDA)
+        (9, 64, 48, 7, 0, KHR_DF_TRANSFER_LINEAR, KHR_DF_MODEL_RGBSDA)
     );
 
     // ktx2 with a packed metallic-roughness image.
     let f = s.export(&c, "ktx2", "p.ktx2", &["--pack-mr", "{in}/mr.png"]);
     assert_eq!(names(&f), ["p.ktx2", "p_orm.ktx2"]);
     assert_eq!(ktx2_facts(&f[1]).0, 37);
-    // R (occlusion) and B (metallic) come from the image: level 0 is it resized to 16×12.
+    // R (occlusion) and B (metallic) come from the image: level 0 is it resized to 64×48.
     let orm = std::fs::read(&f[1]).unwrap();
     let r = ktx2::Reader::new(&orm[..]).unwrap();
     let l0 = r.levels().next().unwrap().data;
-    assert_eq!(l0.len(), 16 * 12 * 4);
+    assert_eq!(l0.len(), 64 * 48 * 4);
     for t in l0.chunks_exact(4) {
         assert!(t[0] >= 199 && t[3] == 255, "ORM texel {t:?}");
     }
@@ -199,14 +199,14 @@ fn every_format_writes_the_chains_levels() {
     for p in &f {
         assert_eq!(
             ktx2_facts(p),
-            (0, 16, 12, 5, 0, KHR_DF_TRANSFER_LINEAR, KHR_DF_MODEL_UASTC)
+            (0, 64, 48, 7, 0, KHR_DF_TRANSFER_LINEAR, KHR_DF_MODEL_UASTC)
         );
     }
     let f = s.export(&c, "ktx2-uastc", "z.ktx2", &["--rdo", "--zstd", "5"]);
     for p in &f {
         assert_eq!(
             ktx2_facts(p),
-            (0, 16, 12, 5, 2, KHR_DF_TRANSFER_LINEAR, KHR_DF_MODEL_UASTC)
+            (0, 64, 48, 7, 2, KHR_DF_TRANSFER_LINEAR, KHR_DF_MODEL_UASTC)
         );
     }
 
@@ -227,8 +227,8 @@ fn every_format_writes_the_chains_levels() {
         {
             let dds = ddsfile::Dds::read(&std::fs::read(p).unwrap()[..]).unwrap();
             assert_eq!(dds.get_dxgi_format(), Some(want), "{}", p.display());
-            assert_eq!(dds.get_num_mipmap_levels(), 5);
-            assert_eq!((dds.get_width(), dds.get_height()), (16, 12));
+            assert_eq!(dds.get_num_mipmap_levels(), 7);
+            assert_eq!((dds.get_width(), dds.get_height()), (64, 48));
         }
     }
 
@@ -239,7 +239,7 @@ fn every_format_writes_the_chains_levels() {
     ] {
         let name = format!("g{bits}.png");
         let f = s.export(&c, "png", &name, &["--bits", bits]);
-        assert_eq!(f.len(), 10);
+        assert_eq!(f.len(), 14);
         for (l, &(w, h)) in SIZES.iter().enumerate() {
             let n = image::open(s.out.join(format!("g{bits}_{l}.png"))).unwrap();
             let r = image::open(s.out.join(format!("g{bits}_roughness_{l}.png"))).unwrap();
@@ -332,29 +332,23 @@ fn eval_exported_reports_errors_below_the_bounds() {
         mean_rho: 1e-5,
         max_rho: 1e-5,
     };
-    // The compressed formats: measured (see ARCHITECTURE.md, "engine files") and set with a
-    // margin of about 2× the measured maximum.
-    let uastc = Bounds {
-        mean_angle: UASTC_MEAN,
-        max_angle: UASTC_MAX,
-        mean_rho: 0.01,
-        max_rho: 0.03,
-    };
-    let bc5 = Bounds {
-        mean_angle: BC5_MEAN,
-        max_angle: BC5_MAX,
-        mean_rho: 0.01,
-        max_rho: 0.03,
-    };
+    // The compressed formats, measured on this chain (a high-frequency map: sin(1.3x), the
+    // hard case for 4×4 blocks; level by level, the largest mean and max over the levels) and
+    // set about 1.5× above: UASTC 2.8° / 8.7°, |Δρ| 0.0042 / 0.0098; UASTC RDO + zstd
+    // 3.6° / 14.6°, |Δρ| 0.0042 / 0.021; BC5 1.5° / 4.0°, BC7 2.0° / 6.2°, BC4 |Δρ| 0.0075 / 0.030.
+    let uastc = Bounds { mean_angle: 4.0, max_angle: 13.0, mean_rho: 0.0065, max_rho: 0.015 };
+    let rdo = Bounds { mean_angle: 5.5, max_angle: 22.0, mean_rho: 0.0065, max_rho: 0.032 };
+    let bc5 = Bounds { mean_angle: 2.25, max_angle: 6.0, mean_rho: 0.0115, max_rho: 0.045 };
+    let bc7 = Bounds { mean_angle: 3.0, max_angle: 9.3, mean_rho: 0.0115, max_rho: 0.045 };
     let cases: Vec<(&str, &str, Vec<&str>, &Bounds)> = vec![
         ("ktx2", "a.ktx2", vec![], &q8),
         ("ktx2", "p.ktx2", vec!["--pack-mr", "{in}/mr.png"], &q8),
         ("png", "g.png", vec![], &q8),
         ("png", "h.png", vec!["--bits", "16"], &q16),
         ("ktx2-uastc", "u.ktx2", vec![], &uastc),
-        ("ktx2-uastc", "z.ktx2", vec!["--rdo", "--zstd", "5"], &uastc),
+        ("ktx2-uastc", "z.ktx2", vec!["--rdo", "--zstd", "5"], &rdo),
         ("dds", "d.dds", vec![], &bc5),
-        ("dds", "e.dds", vec!["--bc7"], &bc5),
+        ("dds", "e.dds", vec!["--bc7"], &bc7),
     ];
     for (format, name, extra, b) in cases {
         let f = s.export(&c, format, name, &extra);
@@ -373,13 +367,6 @@ fn eval_exported_reports_errors_below_the_bounds() {
         }
     }
 }
-
-/// Measured on the 16×12 chain here (`cargo test -p mipfit-cli --test export_cli -- --nocapture`
-/// prints them), bounds about twice the measured largest value.
-const UASTC_MEAN: f64 = 3.0;
-const UASTC_MAX: f64 = 6.0;
-const BC5_MEAN: f64 = 3.0;
-const BC5_MAX: f64 = 6.0;
 
 #[test]
 fn bad_input_fails_with_one_line_and_writes_nothing() {

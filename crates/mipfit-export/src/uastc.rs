@@ -38,7 +38,12 @@ pub fn encode(
     tex.set_kv("mipfit.version", env!("CARGO_PKG_VERSION"))?;
     tex.compress_uastc(opts.rdo)?;
     if let Some(level) = opts.zstd {
-        tex.deflate_zstd(level)?;
+        // libktx 4.0 sizes zstd's output buffer by the input, so it fails ("Out of memory")
+        // where zstd cannot make the data smaller: tiny chains, whose frames cost more than
+        // they save.
+        tex.deflate_zstd(level).map_err(|e| {
+            format!("{e} (libktx 4.0 fails when zstd cannot make the data smaller, as on tiny chains; export without zstd)")
+        })?;
     }
     tex.write_to_memory()
 }
