@@ -167,9 +167,9 @@ fn every_format_writes_the_chains_levels() {
         ktx2_facts(&f[0]),
         (
             37,
-            16,
-            12,
-            5,
+            64,
+            48,
+            7,
             0,
             KHR_DF_TRANSFER_LINEAR,
             KHR_DF_MODEL_RGBSDA
@@ -332,14 +332,34 @@ fn eval_exported_reports_errors_below_the_bounds() {
         mean_rho: 1e-5,
         max_rho: 1e-5,
     };
-    // The compressed formats, measured on this chain (a high-frequency map: sin(1.3x), the
-    // hard case for 4×4 blocks; level by level, the largest mean and max over the levels) and
-    // set about 1.5× above: UASTC 2.8° / 8.7°, |Δρ| 0.0042 / 0.0098; UASTC RDO + zstd
-    // 3.6° / 14.6°, |Δρ| 0.0042 / 0.021; BC5 1.5° / 4.0°, BC7 2.0° / 6.2°, BC4 |Δρ| 0.0075 / 0.030.
-    let uastc = Bounds { mean_angle: 4.0, max_angle: 13.0, mean_rho: 0.0065, max_rho: 0.015 };
-    let rdo = Bounds { mean_angle: 5.5, max_angle: 22.0, mean_rho: 0.0065, max_rho: 0.032 };
-    let bc5 = Bounds { mean_angle: 2.25, max_angle: 6.0, mean_rho: 0.0115, max_rho: 0.045 };
-    let bc7 = Bounds { mean_angle: 3.0, max_angle: 9.3, mean_rho: 0.0115, max_rho: 0.045 };
+    // The compressed formats, measured on this chain (a high-frequency map, sin(1.3x): the
+    // hard case for 4×4 blocks; the largest per-level mean and max) and set about 1.5× above:
+    // UASTC 2.78° / 8.70°, |Δρ| 0.0008 / 0.020; UASTC RDO + zstd 3.58° / 14.6°, |Δρ| the same;
+    // BC5 1.48° / 4.03°, BC7 2.05° / 6.16°; BC4 |Δρ| 0.0017 / 0.037.
+    let uastc = Bounds {
+        mean_angle: 4.0,
+        max_angle: 13.0,
+        mean_rho: 0.002,
+        max_rho: 0.03,
+    };
+    let rdo = Bounds {
+        mean_angle: 5.5,
+        max_angle: 22.0,
+        mean_rho: 0.002,
+        max_rho: 0.03,
+    };
+    let bc5 = Bounds {
+        mean_angle: 2.25,
+        max_angle: 6.0,
+        mean_rho: 0.0035,
+        max_rho: 0.055,
+    };
+    let bc7 = Bounds {
+        mean_angle: 3.0,
+        max_angle: 9.3,
+        mean_rho: 0.0035,
+        max_rho: 0.055,
+    };
     let cases: Vec<(&str, &str, Vec<&str>, &Bounds)> = vec![
         ("ktx2", "a.ktx2", vec![], &q8),
         ("ktx2", "p.ktx2", vec!["--pack-mr", "{in}/mr.png"], &q8),
@@ -350,22 +370,26 @@ fn eval_exported_reports_errors_below_the_bounds() {
         ("dds", "d.dds", vec![], &bc5),
         ("dds", "e.dds", vec!["--bc7"], &bc7),
     ];
+    let mut failures = Vec::new();
     for (format, name, extra, b) in cases {
         let f = s.export(&c, format, name, &extra);
         let levels = eval_exported(&c, &f[0]);
         assert_eq!(levels.len(), SIZES.len(), "{name}");
         for (l, e) in levels.iter().enumerate() {
             println!("{format} {extra:?} level {l}: mean {:.4}° max {:.4}° mean |Δρ| {:.5} max |Δρ| {:.5}", e[0], e[1], e[2], e[3]);
-            assert!(
-                e[0] <= b.mean_angle && e[1] <= b.max_angle,
-                "{name} level {l}: angles {e:?}"
-            );
-            assert!(
-                e[2] <= b.mean_rho && e[3] <= b.max_rho,
-                "{name} level {l}: |Δρ| {e:?}"
-            );
+            if !(e[0] <= b.mean_angle && e[1] <= b.max_angle) {
+                failures.push(format!("{name} level {l}: angles {e:?}"));
+            }
+            if !(e[2] <= b.mean_rho && e[3] <= b.max_rho) {
+                failures.push(format!("{name} level {l}: |Δρ| {e:?}"));
+            }
         }
     }
+    assert!(
+        failures.is_empty(),
+        "above the bounds:\n{}",
+        failures.join("\n")
+    );
 }
 
 #[test]
@@ -462,8 +486,9 @@ fn exporting_twice_gives_identical_bytes() {
         ("dds", "dds", vec!["--bc7"]),
         ("png", "png", vec!["--bits", "16"]),
     ] {
-        let a = s.export(&c, format, &format!("{format}-a.{ext}"), &extra);
-        let b = s.export(&c, format, &format!("{format}-b.{ext}"), &extra);
+        let tag = format!("{format}{}", extra.join(""));
+        let a = s.export(&c, format, &format!("{tag}-a.{ext}"), &extra);
+        let b = s.export(&c, format, &format!("{tag}-b.{ext}"), &extra);
         for (x, y) in a.iter().zip(&b) {
             assert!(
                 std::fs::read(x).unwrap() == std::fs::read(y).unwrap(),
