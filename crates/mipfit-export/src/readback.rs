@@ -91,7 +91,13 @@ pub fn read_exported(path: &Path) -> Result<Exported, IoError> {
 }
 
 /// Decodes one KTX2 file to RGBA8 levels: (width, height, levels, UASTC?, what it is).
-fn decode_ktx2(path: &Path) -> Result<(u32, u32, Vec<Vec<[u8; 4]>>, bool, String), IoError> {
+/// A decoded KTX2 file: width, height, RGBA8 levels, whether it was UASTC, what it held.
+type Ktx2Decoded = (u32, u32, Vec<Vec<[u8; 4]>>, bool, String);
+
+/// A decoded DDS file: its format and its levels (width, height, RGBA8 texels).
+type DdsDecoded = (DxgiFormat, Vec<(u32, u32, Vec<[u8; 4]>)>);
+
+fn decode_ktx2(path: &Path) -> Result<Ktx2Decoded, IoError> {
     let bytes = read(path)?;
     let reader = ::ktx2::Reader::new(&bytes[..])
         .map_err(|e| decode_err(path, format!("not a KTX2 file: {e}")))?;
@@ -216,7 +222,7 @@ fn read_ktx2_set(path: &Path) -> Result<Exported, IoError> {
 }
 
 /// Decodes one DDS file: (format, levels of (w, h, texels)).
-fn decode_dds(path: &Path) -> Result<(DxgiFormat, Vec<(u32, u32, Vec<[u8; 4]>)>), IoError> {
+fn decode_dds(path: &Path) -> Result<DdsDecoded, IoError> {
     let bytes = read(path)?;
     let dds =
         Dds::read(&bytes[..]).map_err(|e| decode_err(path, format!("not a DDS file: {e}")))?;
