@@ -10,6 +10,7 @@ mod cmd_demo;
 mod cmd_eval;
 mod cmd_export;
 mod cmd_fit;
+mod cmd_gltf;
 mod cmd_info;
 mod cmd_render;
 mod cmd_view;
@@ -95,6 +96,8 @@ enum Command {
     Eval(cmd_eval::EvalArgs),
     /// Write engine files (KTX2 RGBA8/UASTC, DDS BC5/BC7+BC4, PNG per level) from a chain, with its levels.
     Export(cmd_export::ExportArgs),
+    /// Fit every normal-mapped material of a glTF (GGX) and write its textures as UASTC KTX2 (KHR_texture_basisu).
+    Gltf(cmd_gltf::GltfArgs),
     /// Describe and validate a KTX2 chain.
     Info(cmd_info::InfoArgs),
     /// Render one frame: texture-space lighting, screen shading or the supersampled reference.
@@ -127,6 +130,7 @@ fn run(cli: Cli) -> Result<(), Fail> {
         Command::Fit(a) => cmd_fit::run(&a, &ctx),
         Command::Eval(a) => cmd_eval::run(&a, &ctx),
         Command::Export(a) => cmd_export::run(&a, &ctx),
+        Command::Gltf(a) => cmd_gltf::run(&a, &ctx),
         Command::Info(a) => cmd_info::run(&a, &ctx),
         Command::Render(a) => cmd_render::run(&a, &ctx),
         Command::Compare(a) => cmd_compare::run(&a, &ctx),

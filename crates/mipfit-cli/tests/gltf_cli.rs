@@ -1,0 +1,321 @@
+//! `mipfit gltf`: converting the sample models' normal-mapped materials to fitted UASTC KTX2
+//! (`KHR_texture_basisu`), the JSON left as it was elsewhere, the refusals, and the Khronos
+//! validator on the outputs (tools/web).
+
+mod common;
+
+use common::{fails, ok, run_with_timeout};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+fn data(model: &str) -> PathBuf {
+    mipfit_cli::quality::data_dir().join(format!("gltf-sample-models/{model}/glTF/{model}.gltf"))
+}
+
+/// The sample model, or `None` with a SKIP line when the shared data is absent.
+fn model(name: &str) -> Option<PathBuf> {
+    let p = data(name);
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!("SKIP: {} not found (shared data absent)", p.display());
+        None
+    }
+}
+
+/// The JSON and BIN chunk of a GLB, or the JSON of a .gltf.
+fn read_out(path: &Path) -> (Value, Option<Vec<u8>>) {
+    let bytes = std::fs::read(path).unwrap();
+    if path.extension().is_some_and(|e| e == "glb") {
+        let glb = gltf::binary::Glb::from_slice(&bytes).expect("a valid GLB");
+        (
+            serde_json::from_slice(&glb.json).unwrap(),
+            glb.bin.map(|b| b.into_owned()),
+        )
+    } else {
+        (serde_json::from_slice(&bytes).unwrap(), None)
+    }
+}
+
+/// The bytes of image `i` of an output.
+fn image_bytes(out: &Path, json: &Value, bin: &Option<Vec<u8>>, i: usize) -> Vec<u8> {
+    let img = &json["images"][i];
+    if let Some(uri) = img["uri"].as_str() {
+        return std::fs::read(out.parent().unwrap().join(uri)).unwrap();
+    }
+    let v = &json["bufferViews"][img["bufferView"].as_u64().unwrap() as usize];
+    let off = v["byteOffset"].as_u64().unwrap_or(0) as usize;
+    let len = v["byteLength"].as_u64().unwrap() as usize;
+    bin.as_ref().unwrap()[off..off + len].to_vec()
+}
+
+/// KTX2 level count and level-0 size.
+fn ktx2_levels(bytes: &[u8]) -> (u32, u32, u32) {
+    assert_eq!(&bytes[..7], b"\xABKTX 20", "a KTX2 file");
+    let r = ktx2::Reader::new(bytes).expect("ktx2 parses");
+    let h = r.header();
+    (h.level_count, h.pixel_width, h.pixel_height)
+}
+
+fn full_chain(w: u32, h: u32) -> u32 {
+    32 - w.max(h).leading_zeros()
+}
+
+/// Checks a converted material: basisu textures with full chains (and a fallback unless
+/// `no_fallback`), roughnessFactor 1.
+fn check_material(out: &Path, json: &Value, bin: &Option<Vec<u8>>, m: usize, no_fallback: bool) {
+    let mat = &json["materials"][m];
+    let pbr = &mat["pbrMetallicRoughness"];
+    if let Some(f) = pbr.get("roughnessFactor") {
+        assert_eq!(f.as_f64(), Some(1.0));
+    }
+    if let Some(s) = mat["normalTexture"].get("scale") {
+        assert_eq!(s.as_f64(), Some(1.0));
+    }
+    for info in [&mat["normalTexture"], &pbr["metallicRoughnessTexture"]] {
+        let t = &json["textures"][info["index"].as_u64().unwrap() as usize];
+        let src = t["extensions"]["KHR_texture_basisu"]["source"]
+            .as_u64()
+            .expect("KHR_texture_basisu source") as usize;
+        assert_eq!(json["images"][src]["mimeType"], "image/ktx2");
+        let (levels, w, h) = ktx2_levels(&image_bytes(out, json, bin, src));
+        assert_eq!(levels, full_chain(w, h), "a full chain of {w}x{h}");
+        if no_fallback {
+            assert!(t.get("source").is_none());
+        } else {
+            let fb = t["source"].as_u64().expect("fallback source") as usize;
+            let b = image_bytes(out, json, bin, fb);
+            assert!(b.starts_with(b"\x89PNG") || b.starts_with(&[0xFF, 0xD8]));
+        }
+    }
+    assert!(json["extensionsUsed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|e| e == "KHR_texture_basisu"));
+    let required = json
+        .get("extensionsRequired")
+        .and_then(|r| r.as_array())
+        .is_some_and(|r| r.iter().any(|e| e == "KHR_texture_basisu"));
+    assert_eq!(required, no_fallback);
+}
+
+/// `node tools/web/validate.mjs FILE`: 0 errors; SKIP when node_modules is absent unless
+/// MIPFIT_REQUIRE_VALIDATORS=1.
+fn validate(out: &Path) {
+    let web = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tools/web");
+    let required = std::env::var("MIPFIT_REQUIRE_VALIDATORS").is_ok_and(|v| v == "1");
+    if !web.join("node_modules/gltf-validator").exists() {
+        assert!(
+            !required,
+            "tools/web/node_modules is absent (MIPFIT_REQUIRE_VALIDATORS=1)"
+        );
+        eprintln!("SKIP: glTF validator: run (cd tools/web && npm ci) to check {}", out.display());
+        return;
+    }
+    let mut cmd = Command::new("node");
+    cmd.arg(web.join("validate.mjs")).arg(out);
+    let r = run_with_timeout(cmd, "node tools/web/validate.mjs", Duration::from_secs(120));
+    eprintln!("{}", r.stdout);
+    assert_eq!(r.code, 0, "validator: {}{}", r.stdout, r.stderr);
+    assert!(r.stdout.contains(": 0 errors"), "{}", r.stdout);
+}
+
+fn convert(input: &Path, out: &Path, extra: &[&str]) -> Value {
+    let mut args = vec![
+        "gltf".to_string(),
+        input.display().to_string(),
+        "-o".into(),
+        out.display().to_string(),
+        "--json".into(),
+        "--quiet".into(),
+        "--max-size".into(),
+        "32".into(),
+    ];
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let r = ok(&args);
+    serde_json::from_str(&r.stdout).expect("JSON summary")
+}
+
+#[test]
+fn two_sided_plane_glb_and_gltf() {
+    let Some(input) = model("TwoSidedPlane") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let original: Value = serde_json::from_slice(&std::fs::read(&input).unwrap()).unwrap();
+    for name in ["out.glb", "out.gltf"] {
+        let out = dir.path().join(name);
+        let s = convert(&input, &out, &[]);
+        assert_eq!(s["materials_handled"], 1);
+        assert_eq!(s["textures_fitted"], 1);
+        let (json, bin) = read_out(&out);
+        check_material(&out, &json, &bin, 0, false);
+        // Meshes, nodes, samplers as they were.
+        for key in ["meshes", "nodes", "scenes", "samplers", "accessors"] {
+            assert_eq!(json[key], original[key], "{key}");
+        }
+        // Base colour untouched.
+        assert_eq!(
+            json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"],
+            original["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]
+        );
+        gltf::Gltf::from_slice(&std::fs::read(&out).unwrap()).expect("gltf crate parses it");
+        validate(&out);
+    }
+    // Existing output without --force, then with.
+    let out = dir.path().join("out.glb");
+    fails(
+        &["gltf", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--max-size", "32"],
+        3,
+        "out.glb",
+    );
+    convert(&input, &out, &["--force", "--no-fallback"]);
+    let (json, bin) = read_out(&out);
+    check_material(&out, &json, &bin, 0, true);
+    validate(&out);
+}
+
+#[test]
+fn normal_tangent_test_keeps_occlusion_and_metallic() {
+    let Some(input) = model("NormalTangentTest") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ntt.glb");
+    let s = convert(&input, &out, &[]);
+    assert_eq!(s["materials_handled"], 1);
+    let (json, bin) = read_out(&out);
+    check_material(&out, &json, &bin, 0, false);
+    // The occlusion texture is the metallic-roughness one: it points at the KTX2 too, whose
+    // R is the original occlusion.
+    let mat = &json["materials"][0];
+    assert_eq!(
+        mat["occlusionTexture"]["index"],
+        mat["pbrMetallicRoughness"]["metallicRoughnessTexture"]["index"]
+    );
+    validate(&out);
+}
+
+#[test]
+fn lantern_converts_with_max_size() {
+    let Some(input) = model("Lantern") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("lantern.gltf");
+    let s = convert(&input, &out, &[]);
+    assert_eq!(s["materials_handled"], 1);
+    let (json, bin) = read_out(&out);
+    check_material(&out, &json, &bin, 0, false);
+}
+
+/// A small model written here: two materials sharing a normal map and roughness, one without
+/// a normal map, an unknown extension and field; images as files.
+fn write_model(dir: &Path, normal_uri: &str) -> PathBuf {
+    let img = image::RgbImage::from_fn(16, 16, |x, y| {
+        image::Rgb([128 + (x as u8 * 7) % 60, 128 + (y as u8 * 5) % 60, 230])
+    });
+    img.save(dir.join("n.png")).unwrap();
+    let mr = image::RgbImage::from_fn(8, 8, |x, y| image::Rgb([200, 40 + (x * y) as u8, 10]));
+    mr.save(dir.join("mr.png")).unwrap();
+    let json = serde_json::json!({
+        "asset": { "version": "2.0", "extras": { "keep": [1, 2, 3] } },
+        "extensionsUsed": ["EXT_unknown"],
+        "x_custom": { "a": 1 },
+        "images": [ { "uri": normal_uri }, { "uri": "mr.png" } ],
+        "samplers": [ { "wrapS": 33071 } ],
+        "textures": [ { "source": 0, "sampler": 0 }, { "source": 1 } ],
+        "materials": [
+            { "name": "a", "normalTexture": { "index": 0, "texCoord": 0, "scale": 0.5,
+                "extensions": { "KHR_texture_transform": { "scale": [2, 2] } } },
+              "pbrMetallicRoughness": { "roughnessFactor": 0.5, "metallicRoughnessTexture": { "index": 1 } } },
+            { "name": "b", "normalTexture": { "index": 0, "scale": 0.5 },
+              "pbrMetallicRoughness": { "roughnessFactor": 0.5, "metallicRoughnessTexture": { "index": 1 } } },
+            { "name": "plain", "pbrMetallicRoughness": { "baseColorFactor": [1, 0, 0, 1] },
+              "extensions": { "EXT_unknown": { "z": true } } }
+        ]
+    });
+    let p = dir.join("m.gltf");
+    std::fs::write(&p, serde_json::to_vec_pretty(&json).unwrap()).unwrap();
+    p
+}
+
+#[test]
+fn shared_normal_map_is_fitted_once_and_the_rest_is_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = write_model(dir.path(), "n.png");
+    let original: Value = serde_json::from_slice(&std::fs::read(&input).unwrap()).unwrap();
+    let out = dir.path().join("o").join("m.glb");
+    std::fs::create_dir(dir.path().join("o")).unwrap();
+    let s = convert(&input, &out, &[]);
+    assert_eq!(s["materials_handled"], 2);
+    assert_eq!(s["textures_fitted"], 1, "{s}");
+    let (json, bin) = read_out(&out);
+    for m in 0..2 {
+        check_material(&out, &json, &bin, m, false);
+    }
+    assert_eq!(json["materials"][2], original["materials"][2]);
+    assert_eq!(json["asset"], original["asset"]);
+    assert_eq!(json["x_custom"], original["x_custom"]);
+    assert_eq!(json["samplers"], original["samplers"]);
+    let n = &json["materials"][0]["normalTexture"];
+    assert_eq!(n["texCoord"], 0);
+    assert_eq!(n["extensions"]["KHR_texture_transform"]["scale"], serde_json::json!([2, 2]));
+    assert_eq!(json["textures"][n["index"].as_u64().unwrap() as usize]["sampler"], 0);
+    // The roughness (8x8) was resized to the normal map's 16x16.
+    let t = &json["textures"][json["materials"][0]["pbrMetallicRoughness"]["metallicRoughnessTexture"]["index"]
+        .as_u64()
+        .unwrap() as usize];
+    let src = t["extensions"]["KHR_texture_basisu"]["source"].as_u64().unwrap() as usize;
+    let (levels, w, h) = ktx2_levels(&image_bytes(&out, &json, &bin, src));
+    assert_eq!((levels, w, h), (5, 16, 16));
+    validate(&out);
+}
+
+#[test]
+fn missing_image_is_one_line_and_no_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = write_model(dir.path(), "n.png");
+    std::fs::remove_file(dir.path().join("mr.png")).unwrap();
+    let out = dir.path().join("o.gltf");
+    fails(
+        &["gltf", input.to_str().unwrap(), "-o", out.to_str().unwrap()],
+        2,
+        "mr.png",
+    );
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n.starts_with('o'))
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn network_and_outside_uris_are_refused() {
+    for (uri, needle) in [("http://example.com/n.png", "http://example.com/n.png"), ("../x.png", "../x.png")] {
+        let dir = tempfile::tempdir().unwrap();
+        let input = write_model(dir.path(), uri);
+        let out = dir.path().join("o.glb");
+        fails(
+            &["gltf", input.to_str().unwrap(), "-o", out.to_str().unwrap()],
+            3,
+            needle,
+        );
+        assert!(!out.exists());
+    }
+}
+
+#[test]
+fn output_may_not_be_the_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = write_model(dir.path(), "n.png");
+    fails(
+        &["gltf", input.to_str().unwrap(), "-o", input.to_str().unwrap(), "--force"],
+        3,
+        "m.gltf",
+    );
+}
