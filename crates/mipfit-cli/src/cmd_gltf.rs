@@ -520,6 +520,24 @@ pub fn run(a: &GltfArgs, ctx: &Context) -> Result<(), Fail> {
             .push(m);
     }
 
+    // Every URI is checked, and every image the job needs read, before the first fit: a
+    // refusal or a missing file ends the run before any work.
+    for img in arr(&doc.json, "images").to_vec() {
+        if let Some(uri) = img.get("uri").and_then(|u| u.as_str()) {
+            if !uri.starts_with("data:") {
+                resolve_uri(&doc.input, &doc.dir, uri)?;
+            }
+        }
+    }
+    let needed: BTreeSet<usize> = groups
+        .keys()
+        .flat_map(|k| [Some(k.normal_image), k.mr_image])
+        .flatten()
+        .collect();
+    for &i in &needed {
+        doc.image_bytes(i)?;
+    }
+
     // Which materials reference each texture, and under which keys.
     let mut refs: BTreeMap<usize, BTreeSet<(usize, String)>> = BTreeMap::new();
     for (m, mat) in materials.iter().enumerate() {
@@ -649,11 +667,6 @@ pub fn run(a: &GltfArgs, ctx: &Context) -> Result<(), Fail> {
             add_extension_name(&mut json, "extensionsRequired");
         }
     }
-    let needed: BTreeSet<usize> = groups
-        .keys()
-        .flat_map(|k| [Some(k.normal_image), k.mr_image])
-        .flatten()
-        .collect();
     let written = write_output(&mut doc, json, new_images, a, glb, &needed, ctx.quiet)?;
     let handled: usize = groups.values().map(|m| m.len()).sum();
     if a.out.json() {

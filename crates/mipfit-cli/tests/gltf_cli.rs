@@ -223,7 +223,7 @@ fn write_model(dir: &Path, normal_uri: &str) -> PathBuf {
     mr.save(dir.join("mr.png")).unwrap();
     let json = serde_json::json!({
         "asset": { "version": "2.0", "extras": { "keep": [1, 2, 3] } },
-        "extensionsUsed": ["EXT_unknown"],
+        "extensionsUsed": ["EXT_unknown", "KHR_texture_transform"],
         "x_custom": { "a": 1 },
         "images": [ { "uri": normal_uri }, { "uri": "mr.png" } ],
         "samplers": [ { "wrapS": 33071 } ],
