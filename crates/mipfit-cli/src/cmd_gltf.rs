@@ -95,7 +95,10 @@ pub fn resolve_uri(input: &Path, dir: &Path, uri: &str) -> Result<PathBuf, Fail>
             .chars()
             .all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c))
         {
-            return Err(invalid(input, format!("refusing the URI {uri:?}: unsupported scheme")));
+            return Err(invalid(
+                input,
+                format!("refusing the URI {uri:?}: unsupported scheme"),
+            ));
         }
     }
     let decoded = percent_decode(uri);
@@ -151,7 +154,10 @@ struct Doc {
 }
 
 fn arr<'a>(v: &'a Value, key: &str) -> &'a [Value] {
-    v.get(key).and_then(|a| a.as_array()).map(|a| a.as_slice()).unwrap_or(&[])
+    v.get(key)
+        .and_then(|a| a.as_array())
+        .map(|a| a.as_slice())
+        .unwrap_or(&[])
 }
 
 fn idx(v: &Value, key: &str) -> Option<usize> {
@@ -234,7 +240,10 @@ impl Doc {
         }
         match idx(&img, "bufferView") {
             Some(v) => self.view_bytes(v),
-            None => Err(invalid(&self.input, format!("image {i} has no uri or bufferView"))),
+            None => Err(invalid(
+                &self.input,
+                format!("image {i} has no uri or bufferView"),
+            )),
         }
     }
 
@@ -327,7 +336,10 @@ fn fit_key(doc: &mut Doc, key: &FitKey, a: &GltfArgs, ctx: &Context) -> Result<F
     }
     mipfit_io::check_memory(
         &doc.input,
-        format!("fitting the {w}x{h} normal map of image {}", key.normal_image),
+        format!(
+            "fitting the {w}x{h} normal map of image {}",
+            key.normal_image
+        ),
         crate::material::fit_bytes(w, h) + 64 * w as u64 * h as u64,
         ctx.max_memory,
     )?;
@@ -434,8 +446,17 @@ fn add_extension_name(v: &mut Value, key: &str) {
 
 /// Points texture `t` (or a copy of it, when `copy`) at the KTX2 image `ktx` with `fallback`
 /// as its source (none with `--no-fallback`); returns the texture's index.
-fn basisu_texture(json: &mut Value, t: usize, copy: bool, ktx: usize, fallback: Option<usize>) -> usize {
-    let mut tex = arr(json, "textures").get(t).cloned().unwrap_or_else(|| json!({}));
+fn basisu_texture(
+    json: &mut Value,
+    t: usize,
+    copy: bool,
+    ktx: usize,
+    fallback: Option<usize>,
+) -> usize {
+    let mut tex = arr(json, "textures")
+        .get(t)
+        .cloned()
+        .unwrap_or_else(|| json!({}));
     let obj = tex.as_object_mut().expect("texture object");
     match fallback {
         Some(f) => {
@@ -634,12 +655,18 @@ pub fn run(a: &GltfArgs, ctx: &Context) -> Result<(), Fail> {
                 .entry("pbrMetallicRoughness")
                 .or_insert_with(|| json!({}));
             let pbr = pbr.as_object_mut().ok_or_else(|| {
-                invalid(&a.input, format!("material {m}: pbrMetallicRoughness is not an object"))
+                invalid(
+                    &a.input,
+                    format!("material {m}: pbrMetallicRoughness is not an object"),
+                )
             })?;
             if pbr.contains_key("roughnessFactor") {
                 pbr.insert("roughnessFactor".into(), 1.0.into());
             }
-            match pbr.get_mut("metallicRoughnessTexture").and_then(|t| t.as_object_mut()) {
+            match pbr
+                .get_mut("metallicRoughnessTexture")
+                .and_then(|t| t.as_object_mut())
+            {
                 Some(info) => {
                     info.insert("index".into(), new_mrt.into());
                 }
@@ -679,7 +706,10 @@ pub fn run(a: &GltfArgs, ctx: &Context) -> Result<(), Fail> {
             "fits": fits,
             "files_written": written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
         });
-        print(&format!("{}\n", serde_json::to_string_pretty(&v).unwrap_or_default()))?;
+        print(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&v).unwrap_or_default()
+        ))?;
     } else {
         print(&format!(
             "{handled} materials handled, {} normal maps fitted (GGX), {} files written\n",
@@ -713,7 +743,13 @@ fn sanitized_stem(out: &Path) -> String {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default()
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
     if s.is_empty() {
         "out".into()
@@ -750,7 +786,10 @@ fn write_output(
     let mut placed: Vec<(usize, Vec<u8>, &'static str)> = Vec::new();
     for i in 0..n_old_images {
         let img = &doc.json["images"][i];
-        let uri = img.get("uri").and_then(|u| u.as_str()).map(|s| s.to_string());
+        let uri = img
+            .get("uri")
+            .and_then(|u| u.as_str())
+            .map(|s| s.to_string());
         if let Some(uri) = uri {
             if !glb && uri.starts_with("data:") {
                 continue;
@@ -760,7 +799,10 @@ fn write_output(
             let bytes = match doc.uri_bytes(&uri) {
                 Ok(b) => b,
                 Err(Fail::Io(m)) if !needed.contains(&i) => {
-                    note(quiet, &format!("mipfit: warning: {m} (image {i} keeps its URI)"));
+                    note(
+                        quiet,
+                        &format!("mipfit: warning: {m} (image {i} keeps its URI)"),
+                    );
                     continue;
                 }
                 Err(e) => return Err(e),
@@ -779,7 +821,10 @@ fn write_output(
         let mut starts = Vec::new();
         for (i, b) in doc.buffers.iter().enumerate() {
             let data = b.as_ref().ok_or_else(|| {
-                invalid(&doc.input, format!("buffer {i} has no data (no uri and not the GLB's BIN)"))
+                invalid(
+                    &doc.input,
+                    format!("buffer {i} has no data (no uri and not the GLB's BIN)"),
+                )
             })?;
             starts.push(bin.len());
             bin.extend_from_slice(data);
@@ -836,7 +881,10 @@ fn write_output(
                 continue;
             }
             let data = b.as_ref().ok_or_else(|| {
-                invalid(&doc.input, format!("buffer {i} has no data (no uri and not the GLB's BIN)"))
+                invalid(
+                    &doc.input,
+                    format!("buffer {i} has no data (no uri and not the GLB's BIN)"),
+                )
             })?;
             let name = format!("{stem}_buffer{i}.bin");
             json["buffers"][i]["uri"] = name.clone().into();
@@ -852,8 +900,7 @@ fn write_output(
             written_names.push(name.clone());
             files.push((out_dir.join(&name), bytes));
         }
-        let text =
-            serde_json::to_vec_pretty(&json).map_err(|e| Fail::Internal(e.to_string()))?;
+        let text = serde_json::to_vec_pretty(&json).map_err(|e| Fail::Internal(e.to_string()))?;
         files.push((out.to_path_buf(), text));
     }
     let mut inputs: Vec<&Path> = vec![doc.input.as_path()];
@@ -861,7 +908,10 @@ fn write_output(
     for (p, _) in &files {
         mipfit_io::check_not_same_file(p, &inputs)?;
     }
-    let refs: Vec<(&Path, &[u8])> = files.iter().map(|(p, b)| (p.as_path(), b.as_slice())).collect();
+    let refs: Vec<(&Path, &[u8])> = files
+        .iter()
+        .map(|(p, b)| (p.as_path(), b.as_slice()))
+        .collect();
     mipfit_io::write_files_atomic(&refs, a.out.force)?;
     Ok(files.into_iter().map(|(p, _)| p).collect())
 }
@@ -876,7 +926,14 @@ mod tests {
         let d = Path::new("d");
         assert!(resolve_uri(i, d, "a.png").is_ok());
         assert!(resolve_uri(i, d, "sub/a%20b.png").is_ok());
-        for bad in ["../x.png", "/etc/passwd", "http://x/a.png", "https://x", "file:///a", "a/../../b"] {
+        for bad in [
+            "../x.png",
+            "/etc/passwd",
+            "http://x/a.png",
+            "https://x",
+            "file:///a",
+            "a/../../b",
+        ] {
             assert!(resolve_uri(i, d, bad).is_err(), "{bad}");
         }
     }

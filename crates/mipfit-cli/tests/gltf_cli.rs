@@ -112,7 +112,10 @@ fn validate(out: &Path) {
             !required,
             "tools/web/node_modules is absent (MIPFIT_REQUIRE_VALIDATORS=1)"
         );
-        eprintln!("SKIP: glTF validator: run (cd tools/web && npm ci) to check {}", out.display());
+        eprintln!(
+            "SKIP: glTF validator: run (cd tools/web && npm ci) to check {}",
+            out.display()
+        );
         return;
     }
     let mut cmd = Command::new("node");
@@ -168,7 +171,14 @@ fn two_sided_plane_glb_and_gltf() {
     // Existing output without --force, then with.
     let out = dir.path().join("out.glb");
     fails(
-        &["gltf", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--max-size", "32"],
+        &[
+            "gltf",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--max-size",
+            "32",
+        ],
         3,
         "out.glb",
     );
@@ -263,13 +273,22 @@ fn shared_normal_map_is_fitted_once_and_the_rest_is_kept() {
     assert_eq!(json["samplers"], original["samplers"]);
     let n = &json["materials"][0]["normalTexture"];
     assert_eq!(n["texCoord"], 0);
-    assert_eq!(n["extensions"]["KHR_texture_transform"]["scale"], serde_json::json!([2, 2]));
-    assert_eq!(json["textures"][n["index"].as_u64().unwrap() as usize]["sampler"], 0);
+    assert_eq!(
+        n["extensions"]["KHR_texture_transform"]["scale"],
+        serde_json::json!([2, 2])
+    );
+    assert_eq!(
+        json["textures"][n["index"].as_u64().unwrap() as usize]["sampler"],
+        0
+    );
     // The roughness (8x8) was resized to the normal map's 16x16.
-    let t = &json["textures"][json["materials"][0]["pbrMetallicRoughness"]["metallicRoughnessTexture"]["index"]
+    let t = &json["textures"][json["materials"][0]["pbrMetallicRoughness"]
+        ["metallicRoughnessTexture"]["index"]
         .as_u64()
         .unwrap() as usize];
-    let src = t["extensions"]["KHR_texture_basisu"]["source"].as_u64().unwrap() as usize;
+    let src = t["extensions"]["KHR_texture_basisu"]["source"]
+        .as_u64()
+        .unwrap() as usize;
     let (levels, w, h) = ktx2_levels(&image_bytes(&out, &json, &bin, src));
     assert_eq!((levels, w, h), (5, 16, 16));
     validate(&out);
@@ -296,7 +315,10 @@ fn missing_image_is_one_line_and_no_output() {
 
 #[test]
 fn network_and_outside_uris_are_refused() {
-    for (uri, needle) in [("http://example.com/n.png", "http://example.com/n.png"), ("../x.png", "../x.png")] {
+    for (uri, needle) in [
+        ("http://example.com/n.png", "http://example.com/n.png"),
+        ("../x.png", "../x.png"),
+    ] {
         let dir = tempfile::tempdir().unwrap();
         let input = write_model(dir.path(), uri);
         let out = dir.path().join("o.glb");
@@ -314,7 +336,13 @@ fn output_may_not_be_the_input() {
     let dir = tempfile::tempdir().unwrap();
     let input = write_model(dir.path(), "n.png");
     fails(
-        &["gltf", input.to_str().unwrap(), "-o", input.to_str().unwrap(), "--force"],
+        &[
+            "gltf",
+            input.to_str().unwrap(),
+            "-o",
+            input.to_str().unwrap(),
+            "--force",
+        ],
         3,
         "m.gltf",
     );
