@@ -328,7 +328,7 @@ fn fit_key(doc: &mut Doc, key: &FitKey, a: &GltfArgs, ctx: &Context) -> Result<F
             h /= 2;
         }
     }
-    if w % 4 != 0 || h % 4 != 0 {
+    if !w.is_multiple_of(4) || !h.is_multiple_of(4) {
         return Err(invalid(
             &doc.input,
             format!("image {}: UASTC (KHR_texture_basisu) needs a size that is a multiple of 4, it is {w}x{h}", key.normal_image),
@@ -759,7 +759,7 @@ fn sanitized_stem(out: &Path) -> String {
 }
 
 fn pad4(v: &mut Vec<u8>, byte: u8) {
-    while v.len() % 4 != 0 {
+    while !v.len().is_multiple_of(4) {
         v.push(byte);
     }
 }
