@@ -347,3 +347,55 @@ fn output_may_not_be_the_input() {
         "m.gltf",
     );
 }
+
+/// The KTX2 image of a material's texture info, decoded (RGBA8 per level).
+fn decoded(out: &Path, json: &Value, bin: &Option<Vec<u8>>, info: &Value) -> Vec<Vec<u8>> {
+    let t = &json["textures"][info["index"].as_u64().unwrap() as usize];
+    let src = t["extensions"]["KHR_texture_basisu"]["source"]
+        .as_u64()
+        .unwrap() as usize;
+    let (_, _, levels) =
+        mipfit_export::uastc::decode_rgba8(&image_bytes(out, json, bin, src)).expect("UASTC");
+    levels
+}
+
+#[test]
+fn occlusion_metallic_kept_factor_and_scale_folded() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = write_model(dir.path(), "n.png");
+    let out = dir.path().join("f.glb");
+    convert(&input, &out, &[]);
+    let (json, bin) = read_out(&out);
+    let mat = &json["materials"][0];
+    let mr = decoded(
+        &out,
+        &json,
+        &bin,
+        &mat["pbrMetallicRoughness"]["metallicRoughnessTexture"],
+    );
+    assert_eq!(mr.len(), 5);
+    // R (200) and B (10) of the original, G = 0.5 × the original G (40..89) at level 0.
+    for px in mr[0].chunks(4) {
+        assert!((px[0] as i32 - 200).abs() <= 8, "R {}", px[0]);
+        assert!((px[2] as i32 - 10).abs() <= 8, "B {}", px[2]);
+        assert!((15..=52).contains(&px[1]), "G {}", px[1]);
+    }
+    // The scale (0.5) is in the normals: level 0's mean |x| is about half the original's.
+    let n = decoded(&out, &json, &bin, &mat["normalTexture"]);
+    let orig = image::open(dir.path().join("n.png")).unwrap().to_rgb8();
+    let mean_x = |v: &mut dyn Iterator<Item = u8>| {
+        let (s, c) = v.fold((0.0, 0), |(s, c), x| {
+            (s + (x as f64 / 127.5 - 1.0).abs(), c + 1)
+        });
+        s / c as f64
+    };
+    let fitted = mean_x(&mut n[0].chunks(4).map(|p| p[0]));
+    let original = mean_x(&mut orig.pixels().map(|p| p[0]));
+    assert!(
+        fitted < 0.7 * original && fitted > 0.3 * original,
+        "mean |x|: fitted {fitted}, original {original}"
+    );
+    // The fallbacks mean what the KTX2 files mean: our level 0 as PNG (scale and factor folded).
+    let t = &json["textures"][mat["normalTexture"]["index"].as_u64().unwrap() as usize];
+    assert_ne!(t["source"], 0);
+}
