@@ -139,6 +139,7 @@ fn convert(input: &Path, out: &Path, extra: &[&str]) -> Value {
     ];
     args.extend(extra.iter().map(|s| s.to_string()));
     let r = ok(&args);
+    assert_eq!(r.stderr, "", "--quiet: nothing on stderr");
     serde_json::from_str(&r.stdout).expect("JSON summary")
 }
 
@@ -245,7 +246,8 @@ fn write_model(dir: &Path, normal_uri: &str) -> PathBuf {
             { "name": "b", "normalTexture": { "index": 0, "scale": 0.5 },
               "pbrMetallicRoughness": { "roughnessFactor": 0.5, "metallicRoughnessTexture": { "index": 1 } } },
             { "name": "plain", "pbrMetallicRoughness": { "baseColorFactor": [1, 0, 0, 1] },
-              "extensions": { "EXT_unknown": { "z": true } } }
+              "extensions": { "EXT_unknown": { "z": true } } },
+            { "name": "c", "pbrMetallicRoughness": { "baseColorTexture": { "index": 0 } } }
         ]
     });
     let p = dir.join("m.gltf");
@@ -268,6 +270,10 @@ fn shared_normal_map_is_fitted_once_and_the_rest_is_kept() {
         check_material(&out, &json, &bin, m, false);
     }
     assert_eq!(json["materials"][2], original["materials"][2]);
+    // Texture 0 is also material c's base colour: it stays, a and b got a copy.
+    assert_eq!(json["materials"][3], original["materials"][3]);
+    assert_eq!(json["textures"][0], original["textures"][0]);
+    assert_ne!(json["materials"][0]["normalTexture"]["index"], 0);
     assert_eq!(json["asset"], original["asset"]);
     assert_eq!(json["x_custom"], original["x_custom"]);
     assert_eq!(json["samplers"], original["samplers"]);
