@@ -466,12 +466,11 @@ fn basisu_texture(
             obj.remove("source");
         }
     }
-    let ext = obj
-        .entry("extensions")
-        .or_insert_with(|| json!({}))
-        .as_object_mut()
-        .map(|e| e.insert(BASISU.into(), json!({ "source": ktx })));
-    let _ = ext;
+    let extensions = obj.entry("extensions").or_insert_with(|| json!({}));
+    if !extensions.is_object() {
+        *extensions = json!({});
+    }
+    extensions[BASISU] = json!({ "source": ktx });
     if copy {
         push(json, "textures", tex)
     } else {
