@@ -40,3 +40,53 @@ pub trait TexelError: Sync {
     /// far below `A` (where `A − 2kB + k²C` cancels to noise): for ranking nearly exact fits.
     fn direct_errors(&self, candidates: &[([f64; 3], f64, f64)]) -> Vec<f64>;
 }
+
+/// Shared checks of [`TexelError`] implementations (every lobe model's error).
+#[cfg(test)]
+pub(crate) mod checks {
+    use super::TexelError;
+    use crate::error::quadrature::frame;
+    use crate::lobe::{dot, normalize};
+
+    /// The analytic gradient of `prob`'s error (two direction parameters about a tilted normal,
+    /// and `ln p` at `p = 30`) equals central finite differences within 2 % of its largest
+    /// component.
+    pub(crate) fn gradient_matches_finite_differences(prob: &impl TexelError) {
+        let n0 = normalize([0.05, 0.02, 1.0]);
+        let (e1, e2) = frame(n0);
+        let at = |x: [f64; 3]| {
+            let m = [
+                n0[0] + x[0] * e1[0] + x[1] * e2[0],
+                n0[1] + x[0] * e1[1] + x[1] * e2[1],
+                n0[2] + x[0] * e1[2] + x[1] * e2[2],
+            ];
+            let l = dot(m, m).sqrt();
+            let n = [m[0] / l, m[1] / l, m[2] / l];
+            let proj = |e: [f64; 3]| {
+                let d = dot(n, e);
+                [
+                    (e[0] - n[0] * d) / l,
+                    (e[1] - n[1] * d) / l,
+                    (e[2] - n[2] * d) / l,
+                ]
+            };
+            prob.moments(n, x[2].exp(), [proj(e1), proj(e2)])
+        };
+        let x = [0.01, -0.02, 30.0f64.ln()];
+        let g = at(x).gradient(1.0);
+        let scale = g.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        for i in 0..3 {
+            let h = 1e-5;
+            let mut xp = x;
+            xp[i] += h;
+            let mut xm = x;
+            xm[i] -= h;
+            let fd = (at(xp).error(1.0) - at(xm).error(1.0)) / (2.0 * h);
+            assert!(
+                (fd - g[i]).abs() < 2e-2 * scale,
+                "component {i}: analytic {} vs fd {fd}",
+                g[i]
+            );
+        }
+    }
+}
