@@ -6,84 +6,12 @@
 //! bad-input corpus of `mipfit-io` (`crates/mipfit-io/tests/bad/`, see its README). Most checks
 //! are tables: arguments with `{placeholders}`, the expected exit code, and a substring.
 
+mod common;
+
+use common::{assert_no_panic, mipfit, ok, one_line_error, BIN, PANIC_TEXT};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-
-const BIN: &str = env!("CARGO_BIN_EXE_mipfit");
-
-/// Text that must never reach stderr: a panic (the hook turns it into "internal error").
-const PANIC_TEXT: &[&str] = &[
-    "panicked",
-    "RUST_BACKTRACE",
-    "stack backtrace",
-    "internal error",
-];
-
-// ---------------------------------------------------------------------------------------------
-// Running the binary
-// ---------------------------------------------------------------------------------------------
-
-#[derive(Debug)]
-struct Run {
-    code: i32,
-    stdout: String,
-    stderr: String,
-}
-
-fn mipfit<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
-    let out = Command::new(BIN)
-        .args(args)
-        .env_remove("RUST_BACKTRACE")
-        .stdin(Stdio::null())
-        .output()
-        .expect("cannot start mipfit");
-    Run {
-        // A signal (no exit code) fails every comparison below.
-        code: out.status.code().unwrap_or(-1),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
-
-/// Runs and requires exit 0.
-fn ok<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Run {
-    let r = mipfit(args);
-    let shown: Vec<_> = args
-        .iter()
-        .map(|a| a.as_ref().to_string_lossy().into_owned())
-        .collect();
-    assert_eq!(r.code, 0, "mipfit {shown:?} failed:\n{}", r.stderr);
-    assert_no_panic(&r.stderr);
-    r
-}
-
-fn assert_no_panic(stderr: &str) {
-    for t in PANIC_TEXT {
-        assert!(!stderr.contains(t), "panic text {t:?} on stderr:\n{stderr}");
-    }
-}
-
-/// The error contract: exactly one line on stderr, `mipfit: ...`, naming `needle`.
-fn one_line_error(stderr: &str, needle: &str) -> Result<(), String> {
-    let lines: Vec<&str> = stderr.lines().collect();
-    if lines.len() != 1 {
-        return Err(format!(
-            "stderr is {} lines, not one: {stderr:?}",
-            lines.len()
-        ));
-    }
-    if !stderr.ends_with('\n') || stderr.ends_with("\n\n") {
-        return Err(format!("stderr is not one terminated line: {stderr:?}"));
-    }
-    if !lines[0].starts_with("mipfit: ") {
-        return Err(format!("stderr does not start with 'mipfit: ': {stderr:?}"));
-    }
-    if !lines[0].contains(needle) {
-        return Err(format!("stderr does not name {needle:?}: {stderr:?}"));
-    }
-    Ok(())
-}
 
 // ---------------------------------------------------------------------------------------------
 // Inputs
@@ -1839,6 +1767,7 @@ fn closed_stdout_is_not_a_panic() {
     // `mipfit info X | head -c 1`, through a real pipe reader that reads one byte.
     let mut child = Command::new(BIN)
         .args(s.args(&["info", "{out}/o.ktx2"]))
+        .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
