@@ -161,6 +161,7 @@ fn render_one(
         surface: Surface {
             kd: DEFAULT_KD,
             ks: DEFAULT_KS,
+            ..Surface::default()
         },
         distant_tolerance: mipfit_core::distant::DEFAULT_TOLERANCE,
         mesh_limits: MeshLimits::default(),

@@ -242,6 +242,7 @@ impl SceneArgs {
             surface: Surface {
                 kd: self.kd,
                 ks: self.specular,
+                ..Surface::default()
             },
             distant_tolerance: self.distant_tolerance,
             mesh_limits: MeshLimits {

@@ -12,7 +12,7 @@
 
 use mipfit_core::distant::DEFAULT_TOLERANCE;
 use mipfit_core::procedural::{lobe_map, Pattern};
-use mipfit_core::{build_chain, FitOptions};
+use mipfit_core::{build_chain, Brdf, FitOptions};
 use mipfit_gpu::{GpuError, GpuRenderer};
 use mipfit_mesh::builtin_mesh;
 use mipfit_render::camera::Camera;
@@ -22,8 +22,9 @@ use mipfit_render::shading::{Light, Surface, DEFAULT_KD, DEFAULT_KS};
 use std::path::PathBuf;
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
-/// Stripes (period 8, 30°), p = 64, k = 1, `width × height`, fitted with the default options.
-fn stripes(width: u32, height: u32) -> Material {
+/// Stripes (period 8, 30°), p = 64, k = 1, `width × height`, fitted with the default options
+/// for lobe model `brdf`.
+fn stripes(width: u32, height: u32, brdf: Brdf) -> Material {
     let map = lobe_map(
         &Pattern::Stripes {
             period: 8.0,
@@ -34,20 +35,34 @@ fn stripes(width: u32, height: u32) -> Material {
         64.0,
         1.0,
     );
-    let (chain, _) = build_chain(&map, &FitOptions::default(), &|_| {});
+    let opts = FitOptions {
+        brdf,
+        ..FitOptions::default()
+    };
+    let (chain, _) = build_chain(&map, &opts, &|_| {});
     Material::new(&chain, DEFAULT_TOLERANCE)
 }
 
 /// The small procedural material of the tests: 128² stripes.
 pub fn material() -> &'static Material {
     static M: OnceLock<Material> = OnceLock::new();
-    M.get_or_init(|| stripes(128, 128))
+    M.get_or_init(|| stripes(128, 128, Brdf::BlinnPhong))
 }
+
+/// The 128² stripes fitted as a GGX chain (Cook–Torrance shading, SPEC §7).
+pub fn material_ggx() -> &'static Material {
+    static M: OnceLock<Material> = OnceLock::new();
+    M.get_or_init(|| stripes(128, 128, Brdf::Ggx))
+}
+
+/// Specular scale of the GGX scenes: Cook–Torrance carries its own reflectance (`F0 = 0.04`),
+/// so the chain's `k` is used as it is (eq. 5's `ks = 0.01` would hide the highlight).
+pub const GGX_KS: f32 = 1.0;
 
 /// The same stripes at a non-power-of-two size, 100 × 60 (fractional box-filter weights).
 pub fn material_npot() -> &'static Material {
     static M: OnceLock<Material> = OnceLock::new();
-    M.get_or_init(|| stripes(100, 60))
+    M.get_or_init(|| stripes(100, 60, Brdf::BlinnPhong))
 }
 
 /// A built-in mesh with the test material, the CLI's default light and surface.
@@ -57,6 +72,16 @@ pub fn scene(mesh: &str) -> Scene {
 
 /// A built-in mesh with `material`, the CLI's default light and surface.
 pub fn scene_with(mesh: &str, material: &Material) -> Scene {
+    scene_with_ks(mesh, material, DEFAULT_KS)
+}
+
+/// A built-in mesh with the GGX stripes ([`material_ggx`]) at `ks =` [`GGX_KS`].
+pub fn scene_ggx(mesh: &str) -> Scene {
+    scene_with_ks(mesh, material_ggx(), GGX_KS)
+}
+
+/// A built-in mesh with `material`, the CLI's default light, and specular scale `ks`.
+pub fn scene_with_ks(mesh: &str, material: &Material, ks: f32) -> Scene {
     let mesh = builtin_mesh(mesh).expect("a built-in mesh");
     Scene::new(
         mesh,
@@ -67,7 +92,8 @@ pub fn scene_with(mesh: &str, material: &Material) -> Scene {
         }],
         Surface {
             kd: DEFAULT_KD,
-            ks: DEFAULT_KS,
+            ks,
+            ..Surface::default()
         },
     )
 }

@@ -7,7 +7,7 @@
 //! and stated beside it. Without an adapter each test prints `SKIP: no GPU adapter (set
 //! MIPFIT_REQUIRE_GPU=1 to fail)` and passes, unless `MIPFIT_REQUIRE_GPU=1`.
 
-use mipfit_gpu_tests::{camera, compare, material_npot, renderer, scene, scene_with};
+use mipfit_gpu_tests::{camera, compare, material_npot, renderer, scene, scene_ggx, scene_with};
 use mipfit_render::level::LevelRule;
 use mipfit_render::render::{render, Mode, RenderOptions};
 use mipfit_render::texture::Filter;
@@ -23,6 +23,8 @@ struct Case {
     filter: Filter,
     cull: bool,
     npot: bool,
+    /// The GGX stripes (`mipfit_gpu_tests::scene_ggx`, Cook–Torrance) instead of Blinn-Phong.
+    ggx: bool,
     rule: LevelRule,
     /// Mean FLIP allowed.
     threshold: f64,
@@ -40,6 +42,7 @@ const BASE: Case = Case {
     filter: Filter::Trilinear,
     cull: true,
     npot: false,
+    ggx: false,
     rule: LevelRule::Bound,
     threshold: 0.05,
     shaded_as: Mode::ScreenFitted,
@@ -52,6 +55,8 @@ fn check(case: Case) {
     };
     let scene = if case.npot {
         scene_with(case.mesh, material_npot())
+    } else if case.ggx {
+        scene_ggx(case.mesh)
     } else {
         scene(case.mesh)
     };
@@ -117,6 +122,68 @@ fn check(case: Case) {
     let flip =
         compare(name, &cpu.image, &g.image, case.threshold).unwrap_or_else(|e| panic!("{e}"));
     println!("{name}: mean FLIP {flip:.4} (threshold {})", case.threshold);
+}
+
+// ---- GGX (Cook–Torrance, SPEC §7): the Blinn-Phong cases' views and FLIP bounds ----
+
+#[test]
+fn ggx_sphere_reference() {
+    check(Case {
+        name: "ggx-sphere-reference",
+        mode: Mode::Reference,
+        ggx: true,
+        threshold: 0.002,
+        shaded_as: Mode::Reference,
+        ..SPHERE
+    });
+}
+
+#[test]
+fn ggx_sphere_screen_fitted() {
+    check(Case {
+        name: "ggx-sphere-screen-fitted",
+        ggx: true,
+        threshold: 0.005,
+        ..SPHERE
+    });
+}
+
+#[test]
+fn ggx_sphere_tsl() {
+    check(Case {
+        name: "ggx-sphere-tsl",
+        mode: Mode::Tsl,
+        ggx: true,
+        threshold: 0.005,
+        shaded_as: Mode::Tsl,
+        lit_level: Some(0),
+        ..SPHERE
+    });
+}
+
+#[test]
+fn ggx_plane_screen_fitted() {
+    check(Case {
+        name: "ggx-plane-screen-fitted",
+        ggx: true,
+        threshold: 0.02,
+        ..BASE
+    });
+}
+
+#[test]
+fn ggx_plane_tsl() {
+    check(Case {
+        name: "ggx-plane-tsl",
+        distance: 5.0,
+        elevation: 0.0,
+        mode: Mode::Tsl,
+        ggx: true,
+        threshold: 0.005,
+        shaded_as: Mode::Tsl,
+        lit_level: Some(1),
+        ..BASE
+    });
 }
 
 // ---- plane, oblique (55°, 2.5 radii): m = 0, strong anisotropy ----

@@ -92,6 +92,7 @@ fn main() {
         Surface {
             kd: DEFAULT_KD,
             ks: DEFAULT_KS,
+            ..Surface::default()
         },
     );
     let cam = Camera::framing(centre, radius, 3.0, width, height);

@@ -58,7 +58,7 @@
 //!     mesh,
 //!     Material::new(&chain, mipfit_core::distant::DEFAULT_TOLERANCE),
 //!     vec![Light { direction: glam::Vec3::new(0.3, 0.4, 1.0).normalize(), intensity: 1.0 }],
-//!     Surface { kd: 0.1, ks: 0.01 },
+//!     Surface { kd: 0.1, ks: 0.01, f0: 0.04 },
 //! );
 //! let cam = Camera::framing(centre, radius, 3.0, 64, 64);
 //! let opts = RenderOptions { mode: Mode::Tsl, ..RenderOptions::default() };

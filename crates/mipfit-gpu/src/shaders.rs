@@ -1,8 +1,8 @@
 //! The WGSL modules of the renderer, assembled from the files in `src/shaders/` by string
 //! concatenation (WGSL has no `#include`). Every pass that shades (the texture-space lighting
 //! pass, the screen passes, the reference) starts with the lobe file of the scene's model
-//! ([`lobe_file`]), then `brdf.wgsl` (eq. 5, whose `shade` calls the lobe file's
-//! `specular_lobe`), then `mesh_vertex.wgsl` (the vertex buffer's layout) and, on screen,
+//! ([`lobe_file`]), then `brdf.wgsl` (whose `shade` calls the lobe file's
+//! `specular_shade`), then `mesh_vertex.wgsl` (the vertex buffer's layout) and, on screen,
 //! `view.wgsl` (camera uniforms, the screen vertex shader and the LOD); `fullscreen.wgsl` is the
 //! vertex stage of the full-screen passes. [`Shader::parts`] lists each module's files.
 //!
@@ -11,8 +11,11 @@
 //! The specular lobe is the one part of the shading that depends on the lobe model
 //! ([`mipfit_core::Brdf`], from the material: [`mipfit_render::render::Material::brdf`]). Each
 //! model has one file `shaders/lobe_<model>.wgsl` defining
-//! `fn specular_lobe(scale: f32, c: f32, v: f32) -> f32`, the exact mirror of the model's
-//! [`mipfit_core::model::LobeModel::specular_f32`] (same operations in the same order), and
+//! `fn specular_lobe(scale: f32, c: f32, v: f32) -> f32` and
+//! `fn specular_shade(scale, n_dot_h, n_dot_l, n_dot_v, v_dot_h, v, f0: f32) -> f32`, the exact
+//! mirrors of the model's [`mipfit_core::model::LobeModel::specular_f32`] and
+//! [`mipfit_core::model::LobeModel::shade_specular_f32`] (same operations in the same order;
+//! Blinn-Phong's shading term is its lobe, GGX's is Cook–Torrance), and
 //! [`lobe_file`] holds the one `match` from [`mipfit_core::Brdf`] to that file. The renderer
 //! compiles its shading pipelines for the scene's model (Blinn-Phong at start-up; rebuilt when a
 //! scene of another model arrives). **Adding a lobe model to the GPU is one new
@@ -68,8 +71,8 @@ const ACCUMULATE: WgslFile = ("accumulate.wgsl", include_str!("shaders/accumulat
 const FEEDBACK: WgslFile = ("feedback.wgsl", include_str!("shaders/feedback.wgsl"));
 
 /// The lobe file of `brdf`: the one place a lobe model meets the GPU (module doc). It defines
-/// `fn specular_lobe(scale: f32, c: f32, v: f32) -> f32`, the WGSL twin of
-/// [`Brdf::specular_f32`].
+/// `fn specular_lobe(scale: f32, c: f32, v: f32) -> f32` and `fn specular_shade(…) -> f32`, the
+/// WGSL twins of [`Brdf::specular_f32`] and [`Brdf::shade_specular_f32`].
 pub fn lobe_file(brdf: Brdf) -> WgslFile {
     match brdf {
         Brdf::BlinnPhong => LOBE_BLINN_PHONG,

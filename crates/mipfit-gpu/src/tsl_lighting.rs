@@ -131,6 +131,8 @@ impl<'a> TslDraw<'a> {
             offset_origin: origin,
             depth_near: (range.near as f64 - 0.01 / scale) as f32,
             depth_scale: scale as f32,
+            f0: scene.surface.f0,
+            ..TslUniforms::default()
         };
         Ok(TslDraw {
             uniforms,

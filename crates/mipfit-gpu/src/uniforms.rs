@@ -29,7 +29,7 @@ pub struct ViewUniforms {
     pub lod_min: f32,
     pub lod_max: f32,
     pub max_aniso: f32,
-    pub _pad: f32,
+    pub f0: f32,
 }
 
 impl ViewUniforms {
@@ -56,7 +56,7 @@ impl ViewUniforms {
                 Filter::Trilinear => 1.0,
                 Filter::Anisotropic(n) => n.clamp(1, 16) as f32,
             },
-            _pad: 0.0,
+            f0: scene.surface.f0,
         }
     }
 }
@@ -75,6 +75,10 @@ pub struct TslUniforms {
     pub offset_origin: [i32; 2],
     pub depth_near: f32,
     pub depth_scale: f32,
+    pub f0: f32,
+    pub _pad0: f32,
+    pub _pad1: f32,
+    pub _pad2: f32,
 }
 
 /// `JfaUniforms` of `gutter.wgsl`.
@@ -141,7 +145,7 @@ pub fn layouts() -> Vec<StructLayout> {
                 lod_min,
                 lod_max,
                 max_aniso,
-                _pad
+                f0
             }
         ),
         layout!(
@@ -156,7 +160,7 @@ pub fn layouts() -> Vec<StructLayout> {
                 lod_min,
                 lod_max,
                 max_aniso,
-                _pad
+                f0
             }
         ),
         layout!(
@@ -171,7 +175,11 @@ pub fn layouts() -> Vec<StructLayout> {
                 instances_x,
                 offset_origin,
                 depth_near,
-                depth_scale
+                depth_scale,
+                f0,
+                _pad0,
+                _pad1,
+                _pad2
             }
         ),
         layout!(Shader::Gutter, JfaUniforms { size, step }),

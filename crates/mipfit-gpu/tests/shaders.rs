@@ -52,38 +52,49 @@ fn every_shading_pass_starts_with_the_lobe_file_then_brdf() {
     }
 }
 
-/// Each lobe file defines exactly `fn specular_lobe(scale: f32, c: f32, v: f32) -> f32`, the
-/// signature `brdf.wgsl` calls.
+/// Each lobe file defines exactly `fn specular_lobe(scale: f32, c: f32, v: f32) -> f32` and
+/// `fn specular_shade(scale, n_dot_h, n_dot_l, n_dot_v, v_dot_h, v, f0: f32) -> f32`, the
+/// signatures `brdf.wgsl` and the model seam (`LobeModel::specular_f32`,
+/// `LobeModel::shade_specular_f32`) expect.
 #[test]
 fn every_lobe_file_defines_specular_lobe() {
     for &brdf in Brdf::ALL {
         let (name, text) = lobe_file(brdf);
         assert_eq!(name, format!("lobe_{}.wgsl", brdf.name().replace('-', "_")));
         let module = validate(name, text);
-        let (_, f) = module
-            .functions
-            .iter()
-            .find(|(_, f)| f.name.as_deref() == Some("specular_lobe"))
-            .unwrap_or_else(|| panic!("{name}: no fn specular_lobe"));
         let f32_ty = |h: naga::Handle<naga::Type>| {
             matches!(
                 module.types[h].inner,
                 naga::TypeInner::Scalar(naga::Scalar::F32)
             )
         };
-        let args: Vec<&str> = f
-            .arguments
-            .iter()
-            .map(|a| a.name.as_deref().unwrap_or(""))
-            .collect();
-        assert_eq!(args, ["scale", "c", "v"], "{name}");
-        assert!(
-            f.arguments.iter().all(|a| f32_ty(a.ty)),
-            "{name}: f32 arguments"
-        );
-        assert!(
-            f.result.as_ref().is_some_and(|r| f32_ty(r.ty)),
-            "{name}: f32 result"
-        );
+        let signatures: [(&str, &[&str]); 2] = [
+            ("specular_lobe", &["scale", "c", "v"]),
+            (
+                "specular_shade",
+                &["scale", "n_dot_h", "n_dot_l", "n_dot_v", "v_dot_h", "v", "f0"],
+            ),
+        ];
+        for (fname, want) in signatures {
+            let (_, f) = module
+                .functions
+                .iter()
+                .find(|(_, f)| f.name.as_deref() == Some(fname))
+                .unwrap_or_else(|| panic!("{name}: no fn {fname}"));
+            let args: Vec<&str> = f
+                .arguments
+                .iter()
+                .map(|a| a.name.as_deref().unwrap_or(""))
+                .collect();
+            assert_eq!(args, want, "{name}: {fname}");
+            assert!(
+                f.arguments.iter().all(|a| f32_ty(a.ty)),
+                "{name}: {fname}: f32 arguments"
+            );
+            assert!(
+                f.result.as_ref().is_some_and(|r| f32_ty(r.ty)),
+                "{name}: {fname}: f32 result"
+            );
+        }
     }
 }

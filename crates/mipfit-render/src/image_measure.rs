@@ -300,6 +300,7 @@ impl Default for ImageOptions {
             surface: Surface {
                 kd: DEFAULT_KD,
                 ks: DEFAULT_KS,
+                ..Surface::default()
             },
         }
     }

@@ -30,7 +30,7 @@
 //! use mipfit_render::camera::Camera;
 //! use mipfit_mesh::builtin_mesh;
 //! use mipfit_render::render::{render, Material, Mode, RenderOptions, Scene};
-//! use mipfit_render::shading::{Light, Surface, DEFAULT_KD, DEFAULT_KS};
+//! use mipfit_render::shading::{Light, Surface, DEFAULT_F0, DEFAULT_KD, DEFAULT_KS};
 //!
 //! // Vertical stripes (the patent's FIG. 1B) on a UV sphere, seen from 8 radii.
 //! let map = lobe_map(&Pattern::Stripes { period: 8.0, tilt_deg: 30.0 }, 64, 64, 64.0, 1.0);
@@ -38,7 +38,7 @@
 //! let mesh = builtin_mesh("sphere").unwrap();
 //! let (centre, radius) = mesh.bounding_sphere();
 //! let light = Light { direction: glam::Vec3::new(0.3, 0.4, 1.0).normalize(), intensity: 1.0 };
-//! let scene = Scene::new(mesh, Material::new(&chain, 0.05), vec![light], Surface { kd: DEFAULT_KD, ks: DEFAULT_KS });
+//! let scene = Scene::new(mesh, Material::new(&chain, 0.05), vec![light], Surface { kd: DEFAULT_KD, ks: DEFAULT_KS, f0: DEFAULT_F0 });
 //! let cam = Camera::framing(centre, radius, 8.0, 64, 64);
 //! let frame = render(&scene, &cam, &RenderOptions { mode: Mode::Tsl, ..Default::default() }).unwrap();
 //! // The lit texture was shaded at the level the screen reads, never finer.

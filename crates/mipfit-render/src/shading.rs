@@ -1,13 +1,19 @@
-//! The BRDF of the patent (eq. 5) and the surface frame it is evaluated in. One place: the
-//! texture-space pass, the screen passes and the reference all call [`shade`]; the GPU
-//! renderer's WGSL mirrors it line for line.
+//! The BRDF of the renderers and the surface frame it is evaluated in. One place: the
+//! texture-space pass, the screen passes, the reference and the image measure all call
+//! [`shade`]; the GPU renderer's WGSL mirrors it line for line.
 //!
 //! Based on: US 7,973,799 B2 eq. 5, `l = kd (N·L) + ks p (N·H)^p`, with the lobe of one texel
 //! `f(H) = k p max(0, N·H)^p` (SPEC §3). Here the radiance of one directional light of
-//! intensity `E` is `E · (kd · max(0, N·L) + ks · k p max(0, N·H)^p)`, where `N, k, p` come from
-//! the material's chain, `kd` and `ks` from the scene. Light from below the shading frame's
-//! horizon (`L_z ≤ 0`) contributes nothing; the specular term also needs `V_z > 0` (the fitted
-//! error integrals cover exactly `L_z > 0, V_z > 0`).
+//! intensity `E` is `E · (kd · max(0, N·L) + S)`, where `N, k` and the shape come from the
+//! material's chain, `kd`, `ks` and `F0` from the scene, and the specular term `S` is the lobe
+//! model's ([`Brdf::shade_specular_f32`]):
+//! - Blinn-Phong (eq. 5): `S = ks · k p max(0, N·H)^p`;
+//! - GGX (SPEC §7): Cook–Torrance `S = ks · k · D G F / (4 (N·L)(N·V)) · N·L`, GGX `D` (Walter
+//!   et al. 2007), height-correlated Smith `G` (Heitz 2014), Schlick `F` with `F0`
+//!   ([`Surface::f0`], default [`DEFAULT_F0`]).
+//!
+//! Light from below the shading frame's horizon (`L_z ≤ 0`) contributes nothing; the specular
+//! term also needs `V_z > 0` (the fitted error integrals cover exactly `L_z > 0, V_z > 0`).
 
 use glam::Vec3;
 use mipfit_core::Brdf;
@@ -26,12 +32,28 @@ pub struct Surface {
     pub kd: f32,
     /// Specular scale `ks` (multiplies the chain's per-texel `k`).
     pub ks: f32,
+    /// Fresnel reflectance at normal incidence of the Cook–Torrance models (GGX: Schlick's
+    /// `F0`); Blinn-Phong (eq. 5) has no Fresnel term and ignores it.
+    pub f0: f32,
+}
+
+impl Default for Surface {
+    /// [`DEFAULT_KD`], [`DEFAULT_KS`], [`DEFAULT_F0`].
+    fn default() -> Surface {
+        Surface {
+            kd: DEFAULT_KD,
+            ks: DEFAULT_KS,
+            f0: DEFAULT_F0,
+        }
+    }
 }
 
 /// Default `kd`: a dark surface, so that the specular differences the patent is about show.
 pub const DEFAULT_KD: f32 = 0.1;
 /// Default `ks`: a power-64 lobe of `k = 1` peaks at `64 · ks = 0.64`.
 pub const DEFAULT_KS: f32 = 0.01;
+/// Default `F0` (SPEC §7): 0.04, the reflectance of common dielectrics (index of refraction 1.5).
+pub const DEFAULT_F0: f32 = 0.04;
 
 /// An orthonormal tangent frame at a surface point: tangent `t`, bitangent `b` (normal map
 /// `+Y`), normal `n`, all world space.
@@ -61,8 +83,9 @@ impl Frame {
 
 /// Radiance of one lobe texel `[nx, ny, nz, k, v]` of lobe model `brdf` (tangent-space normal,
 /// not necessarily unit: it is normalized here; `v` the model's texture value, Blinn-Phong's
-/// power) for tangent-space unit light `l` and view `v`, eq. 5:
-/// `E · (kd · max(0, N·L) + ks · k f̂(N·H))`, `f̂` from [`Brdf::specular_f32`].
+/// power) for tangent-space unit light `l` and view `v` (module doc):
+/// `E · (kd · max(0, N·L) + S)`, `S` = [`Brdf::shade_specular_f32`] of `ks · k` (eq. 5's
+/// `ks · k f̂(N·H)` for Blinn-Phong, Cook–Torrance for GGX).
 #[inline]
 pub fn shade(
     brdf: Brdf,
@@ -82,7 +105,15 @@ pub fn shade(
         let h = (l + v).normalize_or_zero();
         let c = n.dot(h);
         if c > 0.0 {
-            specular = brdf.specular_f32(s.ks * texel[3], c, texel[4]);
+            specular = brdf.shade_specular_f32(
+                s.ks * texel[3],
+                c,
+                n.dot(l),
+                n.dot(v),
+                v.dot(h),
+                texel[4],
+                s.f0,
+            );
         }
     }
     light_intensity * (diffuse + specular)

@@ -7,9 +7,11 @@
 //! reference pattern, the BRDF) moves both together and passes there. These goldens pin the
 //! CPU side, so such a change shows up here, in review, as a rewritten golden.
 //!
-//! - **Material**: fitted in the test (default `FitOptions`) from a 32×32 procedural map of
+//! - **Material**: fitted in the test (default `FitOptions`) from a 64×64 procedural map of
 //!   hemispherical bumps at power 64, so the goldens also pin the fitter's output as the
-//!   renderer sees it.
+//!   renderer sees it. The `ggx-` frames fit the same map with [`Brdf::Ggx`] (a GGX chain,
+//!   α = sqrt(2/66) ≈ 0.17 at level 0) and shade it with Cook–Torrance (SPEC §7) at `ks = 1`
+//!   ([`GGX_KS`]) and the default `F0 = 0.04`; the others are Blinn-Phong (eq. 5).
 //! - **Goldens**: `NAME.bin` (magic `MFGOLD1\0`, width and height as little-endian `u32`, then
 //!   `width × height` little-endian `f32` radiances, row-major, then one coverage byte per
 //!   pixel) and `NAME.json` (the frame statistics in [`STAT_KEYS`]). The images are grey
@@ -27,7 +29,7 @@
 
 use mipfit_core::distant::DEFAULT_TOLERANCE;
 use mipfit_core::procedural::{lobe_map, Pattern};
-use mipfit_core::{build_chain, FitOptions, Named};
+use mipfit_core::{build_chain, Brdf, FitOptions, Named};
 use mipfit_mesh::builtin_mesh;
 use mipfit_render::camera::Camera;
 use mipfit_render::image::{to_srgb8, Image};
@@ -45,6 +47,10 @@ const HEIGHT: u32 = 40;
 /// Sub-samples of `reference`.
 const SPP: u32 = 16;
 const MAGIC: &[u8; 8] = b"MFGOLD1\0";
+/// Specular scale of the GGX frames: Cook–Torrance carries its own reflectance (`F`, with
+/// `F0 = 0.04`), so the chain's `k ≈ 1` is used as it is; eq. 5's default `ks = 0.01` would
+/// leave a GGX highlight at 1 % of its physical value.
+const GGX_KS: f32 = 1.0;
 
 /// The frame statistics compared exactly (every integer or name field of `FrameStats` that
 /// `mipfit render --json` reports; the floats `lambda_min`, `lambda_read_min` and `seconds`
@@ -75,6 +81,7 @@ struct Golden {
     mode: Mode,
     aniso: u32,
     rule: LevelRule,
+    brdf: Brdf,
 }
 
 /// Per mesh, the camera of its "every mode" frames.
@@ -101,6 +108,15 @@ const fn frame(
         mode,
         aniso,
         rule,
+        brdf: Brdf::BlinnPhong,
+    }
+}
+
+/// A GGX frame on the sphere's "every mode" view.
+const fn ggx(name: &'static str, mode: Mode) -> Golden {
+    Golden {
+        brdf: Brdf::Ggx,
+        ..frame(name, "sphere", 3.0, [30.0, 15.0], mode, 1, LevelRule::Bound)
     }
 }
 
@@ -132,30 +148,60 @@ const FRAMES: &[Golden] = &[
     frame("torus-tsl-feedback", "torus", 3.5, [0.0, 40.0], Mode::Tsl, 1, LevelRule::Feedback),
     // Far enough that m ≥ D: tsl is shaded as screen-fitted.
     frame("plane-far-tsl", "plane", 12.0, [0.0, 0.0], Mode::Tsl, 1, LevelRule::Bound),
+    // A GGX chain shaded with Cook–Torrance (SPEC §7).
+    ggx("ggx-sphere-screen-fitted", Mode::ScreenFitted),
+    ggx("ggx-sphere-tsl", Mode::Tsl),
+    ggx("ggx-sphere-reference", Mode::Reference),
 ];
 
-fn material() -> &'static Material {
-    static MATERIAL: OnceLock<Material> = OnceLock::new();
-    MATERIAL.get_or_init(|| {
+fn material(brdf: Brdf) -> &'static Material {
+    static MATERIALS: [OnceLock<Material>; 2] = [OnceLock::new(), OnceLock::new()];
+    let slot = match brdf {
+        Brdf::BlinnPhong => 0,
+        Brdf::Ggx => 1,
+    };
+    MATERIALS[slot].get_or_init(|| {
         // Distant level 2 (a texel of level 2 covers a whole bump), so a far frame can pass it.
         let level0 = lobe_map(&Pattern::Bumps { period: 8.0 }, 64, 64, 64.0, 1.0);
-        let (chain, _) = build_chain(&level0, &FitOptions::default(), &|_| {});
+        let opts = FitOptions {
+            brdf,
+            ..FitOptions::default()
+        };
+        let (chain, _) = build_chain(&level0, &opts, &|_| {});
+        assert_eq!(chain.info.brdf, brdf);
         Material::new(&chain, DEFAULT_TOLERANCE)
     })
 }
 
-fn render_golden(g: &Golden) -> Frame {
-    let light = Light {
+/// The golden's light: one directional light, intensity 1.
+fn golden_light() -> Light {
+    Light {
         direction: glam::Vec3::new(0.3, 0.4, 1.0).normalize(),
         intensity: 1.0,
-    };
+    }
+}
+
+fn render_golden(g: &Golden) -> Frame {
+    render_with_ks(
+        g,
+        match g.brdf {
+            Brdf::BlinnPhong => DEFAULT_KS,
+            Brdf::Ggx => GGX_KS,
+        },
+    )
+}
+
+/// [`render_golden`] with specular scale `ks`.
+fn render_with_ks(g: &Golden, ks: f32) -> Frame {
+    let light = golden_light();
     let scene = Scene::new(
         builtin_mesh(g.mesh).expect("built-in mesh"),
-        material().clone(),
+        material(g.brdf).clone(),
         vec![light],
         Surface {
             kd: DEFAULT_KD,
-            ks: DEFAULT_KS,
+            ks,
+            ..Surface::default()
         },
     );
     let (centre, radius) = scene.mesh.bounding_sphere();
@@ -494,7 +540,8 @@ fn golden_set_covers_every_mode_mesh_filter_and_rule() {
                     && g.distance == distance
                     && g.orbit == orbit
                     && g.aniso == 1
-                    && g.rule == LevelRule::Bound),
+                    && g.rule == LevelRule::Bound
+                    && g.brdf == Brdf::BlinnPhong),
                 "no golden of {} on {mesh}",
                 mode.name()
             );
@@ -510,6 +557,15 @@ fn golden_set_covers_every_mode_mesh_filter_and_rule() {
         }
     }
     assert!(FRAMES.iter().any(|g| g.rule == LevelRule::Feedback));
+    for mode in [Mode::ScreenFitted, Mode::Tsl, Mode::Reference] {
+        assert!(
+            FRAMES
+                .iter()
+                .any(|g| g.brdf == Brdf::Ggx && g.mesh == "sphere" && g.mode == mode),
+            "no GGX golden of {} on the sphere",
+            mode.name()
+        );
+    }
     let mut names: Vec<&str> = FRAMES.iter().map(|g| g.name).collect();
     names.sort_unstable();
     names.dedup();
@@ -562,5 +618,54 @@ fn golden_cases_exercise_what_they_name() {
         let tsl = by_name(&format!("{mesh}-tsl")).stats;
         assert_eq!(tsl.shaded_as, Mode::Tsl, "{mesh}: {tsl:?}");
         assert!(tsl.texels_shaded > 0, "{mesh}: {tsl:?}");
+    }
+}
+
+/// The GGX frames are plausible Cook–Torrance images: every radiance finite and non-negative,
+/// the specular part (the frame minus the same frame at `ks = 0`) non-negative and visible, and
+/// its brightest pixel near the sphere's mirror point (where the sphere's normal is the half
+/// vector of the light and the eye), within a quarter of the sphere's radius on screen.
+#[test]
+fn ggx_frames_are_plausible_cook_torrance() {
+    for g in FRAMES.iter().filter(|g| g.brdf == Brdf::Ggx) {
+        let lit = render_golden(g);
+        let dark = render_with_ks(g, 0.0);
+        let mut best = (0.0f32, 0usize);
+        for (i, (a, b)) in lit.image.pixels.iter().zip(&dark.image.pixels).enumerate() {
+            assert!(a[0].is_finite() && a[0] >= 0.0, "{}: pixel {i} = {}", g.name, a[0]);
+            let spec = a[0] - b[0];
+            assert!(spec >= -1e-6, "{}: pixel {i}: specular {spec}", g.name);
+            if lit.covered[i] && spec > best.0 {
+                best = (spec, i);
+            }
+        }
+        assert!(best.0 > 0.05, "{}: brightest specular {}", g.name, best.0);
+        // The mirror point P = c + r N, N = normalize(L + normalize(eye − P)), by iteration.
+        let mesh = builtin_mesh(g.mesh).expect("built-in mesh");
+        let (centre, radius) = mesh.bounding_sphere();
+        let cam = Camera::orbiting(centre, radius, g.distance, g.orbit, WIDTH, HEIGHT);
+        let c = glam::Vec3::from(centre);
+        let l = golden_light().direction;
+        let mut n = (l + (cam.eye - c).normalize()).normalize();
+        for _ in 0..20 {
+            let p = c + radius * n;
+            n = (l + (cam.eye - p).normalize()).normalize();
+        }
+        let axes = cam.axes();
+        let f = cam.focal_px();
+        let [cx, cy] = cam.principal_point();
+        let project = |p: glam::Vec3| {
+            let q = cam.to_view(&axes, p);
+            [cx + f * q.x / -q.z, cy - f * q.y / -q.z]
+        };
+        let mirror = project(c + radius * n);
+        let r_px = f * radius / cam.to_view(&axes, c).z.abs();
+        let (x, y) = ((best.1 as u32 % WIDTH) as f32 + 0.5, (best.1 as u32 / WIDTH) as f32 + 0.5);
+        let dist = ((x - mirror[0]).powi(2) + (y - mirror[1]).powi(2)).sqrt();
+        assert!(
+            dist < 0.25 * r_px,
+            "{}: brightest specular at ({x}, {y}), mirror point at {mirror:?} (sphere radius {r_px} px)",
+            g.name
+        );
     }
 }

@@ -42,6 +42,7 @@ fn scene(mesh: &str) -> Scene {
         Surface {
             kd: DEFAULT_KD,
             ks: DEFAULT_KS,
+            ..Surface::default()
         },
     )
 }

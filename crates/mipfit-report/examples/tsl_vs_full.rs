@@ -21,6 +21,7 @@ fn main() {
         Surface {
             kd: DEFAULT_KD,
             ks: DEFAULT_KS,
+            ..Surface::default()
         },
     );
     let (c, r) = scene.mesh.bounding_sphere();

@@ -312,6 +312,59 @@ impl LobeModel for Ggx {
         let d = cos * cos * (a2 - 1.0) + 1.0;
         scale * a2 / (std::f32::consts::PI * d * d)
     }
+
+    /// Cook–Torrance (SPEC §7), times `N·L`:
+    /// `scale · D(N·H; α) · Vis(N·L, N·V; α) · F(V·H) · N·L`, `α = v²`, with
+    /// - `D` the GGX NDF (Walter et al. 2007 eq. 33, as [`Ggx::specular_f32`]);
+    /// - `Vis = G₂/(4 (N·L)(N·V)) = 0.5 / (N·L sqrt((N·V)² (1 − α²) + α²) + N·V sqrt((N·L)² (1 − α²) + α²))`,
+    ///   the height-correlated Smith masking-shadowing of GGX (Heitz 2014, "Understanding the
+    ///   Masking-Shadowing Function in Microfacet-Based BRDFs", eq. 99 with Λ of eq. 72), in the
+    ///   visibility form of Karis 2013 ("Real Shading in Unreal Engine 4") and Filament;
+    /// - `F = F0 + (1 − F0)(1 − V·H)⁵` (Schlick 1994, "An Inexpensive BRDF Model for
+    ///   Physically-based Rendering", eq. 15), `V·H` clamped to `[0, 1]`.
+    ///
+    /// 0 where `N·L ≤ 0` or `N·V ≤ 0` (the perturbed normal faces away from the light or the eye).
+    /// WGSL twin: `specular_shade` in `lobe_ggx.wgsl`, the same operations in the same order.
+    #[inline]
+    fn shade_specular_f32(
+        scale: f32,
+        n_dot_h: f32,
+        n_dot_l: f32,
+        n_dot_v: f32,
+        v_dot_h: f32,
+        v: f32,
+        f0: f32,
+    ) -> f32 {
+        if n_dot_l <= 0.0 || n_dot_v <= 0.0 {
+            return 0.0;
+        }
+        let a2 = v * v * v * v;
+        let d = n_dot_h * n_dot_h * (a2 - 1.0) + 1.0;
+        let ndf = a2 / (std::f32::consts::PI * d * d);
+        let g_v = n_dot_l * (n_dot_v * n_dot_v * (1.0 - a2) + a2).sqrt();
+        let g_l = n_dot_v * (n_dot_l * n_dot_l * (1.0 - a2) + a2).sqrt();
+        let vis = 0.5 / (g_v + g_l);
+        let m = 1.0 - v_dot_h.clamp(0.0, 1.0);
+        let m2 = m * m;
+        let fresnel = f0 + (1.0 - f0) * (m2 * m2 * m);
+        scale * ndf * vis * fresnel * n_dot_l
+    }
+}
+
+/// [`Ggx::shade_specular_f32`] written plainly in `f64` from the textbook forms (for tests):
+/// `D G₂ F / (4 (N·L)(N·V)) · N·L`, with `G₂ = 1/(1 + Λ(V) + Λ(L))`,
+/// `Λ(ω) = (−1 + sqrt(1 + α² tan²θ_ω))/2` (Heitz 2014 eqs. 72, 99), `F` Schlick's.
+pub fn cook_torrance_f64(n_dot_h: f64, n_dot_l: f64, n_dot_v: f64, v_dot_h: f64, alpha: f64, f0: f64) -> f64 {
+    if n_dot_l <= 0.0 || n_dot_v <= 0.0 || n_dot_h <= 0.0 {
+        return 0.0;
+    }
+    let lambda = |c: f64| {
+        let tan2 = (1.0 - c * c) / (c * c);
+        0.5 * (-1.0 + (1.0 + alpha * alpha * tan2).sqrt())
+    };
+    let g2 = 1.0 / (1.0 + lambda(n_dot_v) + lambda(n_dot_l));
+    let f = f0 + (1.0 - f0) * (1.0 - v_dot_h.clamp(0.0, 1.0)).powi(5);
+    ndf(n_dot_h, alpha) * g2 * f / (4.0 * n_dot_l * n_dot_v) * n_dot_l
 }
 
 #[cfg(test)]
@@ -371,6 +424,67 @@ mod tests {
         let x = 0.97;
         let lobe = Ggx::amplitude(1.0, 1.0, 30.0) * Ggx::kernel(x, 30.0);
         assert!((lobe / ndf(x, 0.25) - 1.0).abs() < 1e-12);
+    }
+
+    /// Cook–Torrance as shaded (f32) agrees with the plain f64 form at the same (f32-rounded)
+    /// cosines within 5e-4 relative (f32 rounding of `1 − β (N·H)²` near the peak of the
+    /// sharpest lobe, α = 0.04, is the largest term), and with `F = 1` its directional albedo
+    /// `∫ f (N·L) dω_L` is at most 1 + 2e-3 (the quadrature's tolerance; single scattering
+    /// loses energy at high α, Heitz 2014 §6) and close to 1 for smooth lobes seen from above.
+    /// The integral is taken over `H` (`dω_L = 4 (V·H) dω_H`, `L = 2 (V·H) H − V`) on a grid
+    /// graded towards `H = N`, where `D` peaks for every view.
+    #[test]
+    fn cook_torrance_matches_f64_and_conserves_energy() {
+        for &rho in &[0.2f32, 0.35, 0.5, 0.7, 0.9, 1.0] {
+            let alpha = (rho as f64) * (rho as f64);
+            for &theta_v in &[0.0f64, 0.5, 1.0, 1.3, 1.5] {
+                let view = [theta_v.sin(), 0.0, theta_v.cos()];
+                let (n, m) = (600, 600);
+                let mut albedo = 0.0f64;
+                let mut worst = 0.0f64;
+                for i in 0..n {
+                    // θ_H = (π/2) t², dθ_H = π t dt.
+                    let t = (i as f64 + 0.5) / n as f64;
+                    let th = 0.5 * PI * t * t;
+                    let dth = PI * t / n as f64;
+                    let (st, ct) = th.sin_cos();
+                    for j in 0..m {
+                        let phi = TAU * (j as f64 + 0.5) / m as f64;
+                        let h = [st * phi.cos(), st * phi.sin(), ct];
+                        let vh = dot(view, h);
+                        let l = [
+                            2.0 * vh * h[0] - view[0],
+                            2.0 * vh * h[1] - view[1],
+                            2.0 * vh * h[2] - view[2],
+                        ];
+                        if vh <= 0.0 || l[2] <= 0.0 {
+                            continue;
+                        }
+                        let c = [h[2], l[2], view[2], vh].map(|x| x as f32);
+                        let f = Ggx::shade_specular_f32(1.0, c[0], c[1], c[2], c[3], rho, 1.0);
+                        let c = c.map(f64::from);
+                        let want = cook_torrance_f64(c[0], c[1], c[2], c[3], alpha, 1.0);
+                        if want > 1e-6 {
+                            worst = worst.max((f as f64 - want).abs() / want);
+                        }
+                        // f carries N·L already.
+                        albedo += f as f64 * 4.0 * vh * st * dth * TAU / m as f64;
+                    }
+                }
+                assert!(worst < 5e-4, "ρ {rho} θv {theta_v}: f32 vs f64 relative {worst}");
+                assert!(albedo <= 1.0 + 2e-3, "ρ {rho} θv {theta_v}: albedo {albedo}");
+                assert!(albedo > 0.3, "ρ {rho} θv {theta_v}: albedo {albedo}");
+                if rho <= 0.35 && theta_v <= 0.5 {
+                    assert!(albedo > 0.95, "ρ {rho} θv {theta_v}: albedo {albedo}");
+                }
+            }
+        }
+        // F0 = 0.04 at normal incidence on the mirror direction: F = F0 exactly.
+        let with_f0 = Ggx::shade_specular_f32(1.0, 1.0, 1.0, 1.0, 1.0, 0.5, 0.04);
+        let plain = Ggx::shade_specular_f32(1.0, 1.0, 1.0, 1.0, 1.0, 0.5, 1.0);
+        assert!((with_f0 / plain - 0.04).abs() < 1e-6);
+        // Below the perturbed horizon: nothing.
+        assert_eq!(Ggx::shade_specular_f32(1.0, 0.9, -0.1, 0.5, 0.5, 0.5, 0.04), 0.0);
     }
 
     #[test]

@@ -114,6 +114,29 @@ pub trait LobeModel: Copy + Send + Sync + 'static {
     /// for a lobe whose texture value is `v` ([`LobeModel::texture_value`]). The GPU's WGSL
     /// twin is `specular_lobe` in `mipfit-gpu`'s `shaders/lobe_<model>.wgsl`.
     fn specular_f32(scale: f32, cos: f32, v: f32) -> f32;
+
+    /// The specular radiance factor the renderers shade for one light, in `f32`: reflected
+    /// radiance over light intensity, `N·L` included, for a lobe of scale `scale` (`ks · k`) and
+    /// texture value `v`, with `n_dot_h = N·H > 0` and the cosines `N·L`, `N·V`, `V·H` of the
+    /// texel's normal `N` (tangent space, unit light and view). `f0` is the Fresnel reflectance
+    /// at normal incidence of models that have one ([`crate::model::Ggx`]: Cook–Torrance).
+    ///
+    /// Default: the patent's eq. 5, `scale · f̂(N·H)` = [`LobeModel::specular_f32`], exactly (the
+    /// other arguments unused), which is what Blinn-Phong shades. The GPU's WGSL twin is
+    /// `specular_shade` in `mipfit-gpu`'s `shaders/lobe_<model>.wgsl`.
+    #[inline]
+    fn shade_specular_f32(
+        scale: f32,
+        n_dot_h: f32,
+        n_dot_l: f32,
+        n_dot_v: f32,
+        v_dot_h: f32,
+        v: f32,
+        f0: f32,
+    ) -> f32 {
+        let _ = (n_dot_l, n_dot_v, v_dot_h, f0);
+        Self::specular_f32(scale, n_dot_h, v)
+    }
 }
 
 /// The specular lobe model of a chain.
@@ -151,6 +174,22 @@ impl Brdf {
     #[inline]
     pub fn specular_f32(self, scale: f32, cos: f32, v: f32) -> f32 {
         with_model!(self, M => M::specular_f32(scale, cos, v))
+    }
+
+    /// [`LobeModel::shade_specular_f32`] of this model.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn shade_specular_f32(
+        self,
+        scale: f32,
+        n_dot_h: f32,
+        n_dot_l: f32,
+        n_dot_v: f32,
+        v_dot_h: f32,
+        v: f32,
+        f0: f32,
+    ) -> f32 {
+        with_model!(self, M => M::shade_specular_f32(scale, n_dot_h, n_dot_l, n_dot_v, v_dot_h, v, f0))
     }
 
     /// [`LobeModel::texture_value`] of this model.

@@ -4,7 +4,9 @@
 // `Frame::new`) and glam's `normalize_or` / `any_orthonormal_vector`; prepended to every pass
 // that shades (tsl_lighting.wgsl, screen.wgsl, reference.wgsl) by string concatenation, after
 // the lobe file of the scene's model (`lobe_<model>.wgsl`, chosen in shaders.rs), which defines
-// `specular_lobe(scale, c, v)`: the model's `Brdf::specular_f32`.
+// `specular_lobe(scale, c, v)` (the model's `Brdf::specular_f32`) and
+// `specular_shade(scale, n_dot_h, n_dot_l, n_dot_v, v_dot_h, v, f0)` (its
+// `Brdf::shade_specular_f32`: eq. 5 for Blinn-Phong, Cook–Torrance for GGX).
 //
 // Every pass that includes this file binds the scene's lights at @group(0) @binding(1): one
 // vec4 per directional light, xyz = unit world direction towards the light, w = intensity.
@@ -64,10 +66,11 @@ struct Lobe {
     p: f32,
 }
 
-// `shade`: eq. 5 for tangent-space unit light `l` and view `v`:
-// E · (kd · max(0, N·L) + specular_lobe(ks · k, N·H, p)) (Blinn-Phong: ks · k p max(0, N·H)^p),
+// `shade`, for tangent-space unit light `l` and view `v`:
+// E · (kd · max(0, N·L) + specular_shade(ks · k, N·H, N·L, N·V, V·H, p, f0))
+// (Blinn-Phong, eq. 5: ks · k p max(0, N·H)^p; GGX: Cook–Torrance),
 // nothing from below the horizon (L_z ≤ 0), no specular for V_z ≤ 0 or N·H ≤ 0.
-fn shade(texel: Lobe, l: vec3<f32>, v: vec3<f32>, intensity: f32, kd: f32, ks: f32) -> f32 {
+fn shade(texel: Lobe, l: vec3<f32>, v: vec3<f32>, intensity: f32, kd: f32, ks: f32, f0: f32) -> f32 {
     if l.z <= 0.0 {
         return 0.0;
     }
@@ -78,19 +81,19 @@ fn shade(texel: Lobe, l: vec3<f32>, v: vec3<f32>, intensity: f32, kd: f32, ks: f
         let h = normalize_or(l + v, vec3<f32>(0.0));
         let c = dot(n, h);
         if c > 0.0 {
-            specular = specular_lobe(ks * texel.k, c, texel.p);
+            specular = specular_shade(ks * texel.k, c, dot(n, l), dot(n, v), dot(v, h), texel.p, f0);
         }
     }
     return intensity * (diffuse + specular);
 }
 
 // `shade_point`: all lights at a point with frame `frame`, world position `pos`, seen from `eye`.
-fn shade_point(texel: Lobe, frame: SurfaceFrame, pos: vec3<f32>, eye: vec3<f32>, light_count: u32, kd: f32, ks: f32) -> f32 {
+fn shade_point(texel: Lobe, frame: SurfaceFrame, pos: vec3<f32>, eye: vec3<f32>, light_count: u32, kd: f32, ks: f32, f0: f32) -> f32 {
     let v = to_tangent(frame, normalize_or(eye - pos, frame.n));
     var out = 0.0;
     for (var i = 0u; i < light_count; i++) {
         let light = lights[i];
-        out += shade(texel, to_tangent(frame, light.xyz), v, light.w, kd, ks);
+        out += shade(texel, to_tangent(frame, light.xyz), v, light.w, kd, ks, f0);
     }
     return out;
 }

@@ -4,10 +4,35 @@
 // perceptual roughness ρ, α = ρ²).
 //
 // The exact mirror of `mipfit_core::model::Ggx::specular_f32` (same operations in the same
-// order), called by `shade` in brdf.wgsl with `scale = ks · k`.
+// order). `specular_shade`, which `shade` in brdf.wgsl calls with `scale = ks · k`, is
+// Cook–Torrance (SPEC §7), the mirror of `Ggx::shade_specular_f32`.
 
 fn specular_lobe(scale: f32, c: f32, v: f32) -> f32 {
     let a2 = v * v * v * v;
     let d = c * c * (a2 - 1.0) + 1.0;
     return scale * a2 / (3.14159265358979323846 * d * d);
+}
+
+// `Ggx::shade_specular_f32`: Cook–Torrance times N·L,
+//   scale · D(N·H; α) · Vis · F(V·H) · N·L, α = v²,
+//   D   = α² / (π ((N·H)² (α² − 1) + 1)²)                       (Walter et al. 2007 eq. 33)
+//   Vis = G₂ / (4 (N·L)(N·V))
+//       = 0.5 / (N·L sqrt((N·V)² (1 − α²) + α²) + N·V sqrt((N·L)² (1 − α²) + α²))
+//         height-correlated Smith G₂ of GGX (Heitz 2014 eq. 99), visibility form of Karis 2013
+//   F   = F0 + (1 − F0) (1 − V·H)⁵, V·H clamped to [0, 1]        (Schlick 1994 eq. 15)
+// 0 where N·L ≤ 0 or N·V ≤ 0. Same operations in the same order as the Rust.
+fn specular_shade(scale: f32, n_dot_h: f32, n_dot_l: f32, n_dot_v: f32, v_dot_h: f32, v: f32, f0: f32) -> f32 {
+    if n_dot_l <= 0.0 || n_dot_v <= 0.0 {
+        return 0.0;
+    }
+    let a2 = v * v * v * v;
+    let d = n_dot_h * n_dot_h * (a2 - 1.0) + 1.0;
+    let ndf = a2 / (3.14159265358979323846 * d * d);
+    let g_v = n_dot_l * sqrt(n_dot_v * n_dot_v * (1.0 - a2) + a2);
+    let g_l = n_dot_v * sqrt(n_dot_l * n_dot_l * (1.0 - a2) + a2);
+    let vis = 0.5 / (g_v + g_l);
+    let m = 1.0 - clamp(v_dot_h, 0.0, 1.0);
+    let m2 = m * m;
+    let fresnel = f0 + (1.0 - f0) * (m2 * m2 * m);
+    return scale * ndf * vis * fresnel * n_dot_l;
 }

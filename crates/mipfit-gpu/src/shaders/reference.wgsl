@@ -47,7 +47,7 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
         let w = weights[k];
         if w > 0.0 {
             let t = fetch(xi + offsets[k].x, yi + offsets[k].y, size);
-            sum += w * shade_point(t, frame, in.world, view.eye, view.light_count, view.kd, view.ks);
+            sum += w * shade_point(t, frame, in.world, view.eye, view.light_count, view.kd, view.ks, view.f0);
             taps += 1.0;
         }
     }

@@ -23,7 +23,7 @@ fn fs_direct(in: VsOut) -> @location(0) vec4<f32> {
     let a = textureSample(lobe_a, samp, in.uv);
     let p = textureSample(lobe_p, samp, in.uv).x;
     let frame = make_frame(in.normal, in.tangent.xyz, in.tangent.w);
-    let v = shade_point(Lobe(a.xyz, a.w, p), frame, in.world, view.eye, view.light_count, view.kd, view.ks);
+    let v = shade_point(Lobe(a.xyz, a.w, p), frame, in.world, view.eye, view.light_count, view.kd, view.ks, view.f0);
     return vec4<f32>(v, 1.0, lambda, 0.0);
 }
 

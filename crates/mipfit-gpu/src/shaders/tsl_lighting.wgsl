@@ -28,6 +28,11 @@ struct TslUniforms {
     offset_origin: vec2<i32>,
     depth_near: f32,
     depth_scale: f32,
+    // Schlick's F0 of the Cook–Torrance models (shading.rs `Surface::f0`).
+    f0: f32,
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
 }
 
 struct Counters {
@@ -68,5 +73,5 @@ fn fs_main(in: VsOut) -> @location(0) f32 {
     let a = textureLoad(lobe_a, texel, i32(tsl.level));
     let p = textureLoad(lobe_p, texel, i32(tsl.level)).x;
     let frame = make_frame(in.normal, in.tangent.xyz, in.tangent.w);
-    return shade_point(Lobe(a.xyz, a.w, p), frame, in.world, tsl.eye, tsl.light_count, tsl.kd, tsl.ks);
+    return shade_point(Lobe(a.xyz, a.w, p), frame, in.world, tsl.eye, tsl.light_count, tsl.kd, tsl.ks, tsl.f0);
 }

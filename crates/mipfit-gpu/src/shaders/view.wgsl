@@ -20,7 +20,8 @@ struct ViewUniforms {
     lod_max: f32,
     // 1 for trilinear, N for anisotropic filtering with at most N samples.
     max_aniso: f32,
-    _pad: f32,
+    // Schlick's F0 of the Cook–Torrance models (shading.rs `Surface::f0`).
+    f0: f32,
 }
 
 @group(0) @binding(0) var<uniform> view: ViewUniforms;
