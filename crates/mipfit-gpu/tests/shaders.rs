@@ -72,7 +72,9 @@ fn every_lobe_file_defines_specular_lobe() {
             ("specular_lobe", &["scale", "c", "v"]),
             (
                 "specular_shade",
-                &["scale", "n_dot_h", "n_dot_l", "n_dot_v", "v_dot_h", "v", "f0"],
+                &[
+                    "scale", "n_dot_h", "n_dot_l", "n_dot_v", "v_dot_h", "v", "f0",
+                ],
             ),
         ];
         for (fname, want) in signatures {

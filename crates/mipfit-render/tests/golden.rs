@@ -632,7 +632,12 @@ fn ggx_frames_are_plausible_cook_torrance() {
         let dark = render_with_ks(g, 0.0);
         let mut best = (0.0f32, 0usize);
         for (i, (a, b)) in lit.image.pixels.iter().zip(&dark.image.pixels).enumerate() {
-            assert!(a[0].is_finite() && a[0] >= 0.0, "{}: pixel {i} = {}", g.name, a[0]);
+            assert!(
+                a[0].is_finite() && a[0] >= 0.0,
+                "{}: pixel {i} = {}",
+                g.name,
+                a[0]
+            );
             let spec = a[0] - b[0];
             assert!(spec >= -1e-6, "{}: pixel {i}: specular {spec}", g.name);
             if lit.covered[i] && spec > best.0 {
@@ -660,7 +665,10 @@ fn ggx_frames_are_plausible_cook_torrance() {
         };
         let mirror = project(c + radius * n);
         let r_px = f * radius / cam.to_view(&axes, c).z.abs();
-        let (x, y) = ((best.1 as u32 % WIDTH) as f32 + 0.5, (best.1 as u32 / WIDTH) as f32 + 0.5);
+        let (x, y) = (
+            (best.1 as u32 % WIDTH) as f32 + 0.5,
+            (best.1 as u32 / WIDTH) as f32 + 0.5,
+        );
         let dist = ((x - mirror[0]).powi(2) + (y - mirror[1]).powi(2)).sqrt();
         assert!(
             dist < 0.25 * r_px,

@@ -354,7 +354,14 @@ impl LobeModel for Ggx {
 /// [`Ggx::shade_specular_f32`] written plainly in `f64` from the textbook forms (for tests):
 /// `D G₂ F / (4 (N·L)(N·V)) · N·L`, with `G₂ = 1/(1 + Λ(V) + Λ(L))`,
 /// `Λ(ω) = (−1 + sqrt(1 + α² tan²θ_ω))/2` (Heitz 2014 eqs. 72, 99), `F` Schlick's.
-pub fn cook_torrance_f64(n_dot_h: f64, n_dot_l: f64, n_dot_v: f64, v_dot_h: f64, alpha: f64, f0: f64) -> f64 {
+pub fn cook_torrance_f64(
+    n_dot_h: f64,
+    n_dot_l: f64,
+    n_dot_v: f64,
+    v_dot_h: f64,
+    alpha: f64,
+    f0: f64,
+) -> f64 {
     if n_dot_l <= 0.0 || n_dot_v <= 0.0 || n_dot_h <= 0.0 {
         return 0.0;
     }
@@ -471,8 +478,14 @@ mod tests {
                         albedo += f as f64 * 4.0 * vh * st * dth * TAU / m as f64;
                     }
                 }
-                assert!(worst < 5e-4, "ρ {rho} θv {theta_v}: f32 vs f64 relative {worst}");
-                assert!(albedo <= 1.0 + 2e-3, "ρ {rho} θv {theta_v}: albedo {albedo}");
+                assert!(
+                    worst < 5e-4,
+                    "ρ {rho} θv {theta_v}: f32 vs f64 relative {worst}"
+                );
+                assert!(
+                    albedo <= 1.0 + 2e-3,
+                    "ρ {rho} θv {theta_v}: albedo {albedo}"
+                );
                 assert!(albedo > 0.3, "ρ {rho} θv {theta_v}: albedo {albedo}");
                 if rho <= 0.35 && theta_v <= 0.5 {
                     assert!(albedo > 0.95, "ρ {rho} θv {theta_v}: albedo {albedo}");
@@ -484,7 +497,10 @@ mod tests {
         let plain = Ggx::shade_specular_f32(1.0, 1.0, 1.0, 1.0, 1.0, 0.5, 1.0);
         assert!((with_f0 / plain - 0.04).abs() < 1e-6);
         // Below the perturbed horizon: nothing.
-        assert_eq!(Ggx::shade_specular_f32(1.0, 0.9, -0.1, 0.5, 0.5, 0.5, 0.04), 0.0);
+        assert_eq!(
+            Ggx::shade_specular_f32(1.0, 0.9, -0.1, 0.5, 0.5, 0.5, 0.04),
+            0.0
+        );
     }
 
     #[test]
