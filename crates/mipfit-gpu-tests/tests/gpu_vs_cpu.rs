@@ -128,6 +128,7 @@ fn check(case: Case) {
 
 #[test]
 fn ggx_sphere_reference() {
+    // Measured 0.0003.
     check(Case {
         name: "ggx-sphere-reference",
         mode: Mode::Reference,
@@ -140,6 +141,7 @@ fn ggx_sphere_reference() {
 
 #[test]
 fn ggx_sphere_screen_fitted() {
+    // Measured 0.0011.
     check(Case {
         name: "ggx-sphere-screen-fitted",
         ggx: true,
@@ -150,6 +152,7 @@ fn ggx_sphere_screen_fitted() {
 
 #[test]
 fn ggx_sphere_tsl() {
+    // Measured 0.0012.
     check(Case {
         name: "ggx-sphere-tsl",
         mode: Mode::Tsl,
@@ -163,6 +166,7 @@ fn ggx_sphere_tsl() {
 
 #[test]
 fn ggx_plane_screen_fitted() {
+    // Measured 0.0025.
     check(Case {
         name: "ggx-plane-screen-fitted",
         ggx: true,
@@ -173,6 +177,7 @@ fn ggx_plane_screen_fitted() {
 
 #[test]
 fn ggx_plane_tsl() {
+    // Measured 0.0012.
     check(Case {
         name: "ggx-plane-tsl",
         distance: 5.0,
