@@ -405,3 +405,127 @@ fn occlusion_metallic_kept_factor_and_scale_folded() {
     let t = &json["textures"][mat["normalTexture"]["index"].as_u64().unwrap() as usize];
     assert_ne!(t["source"], 0);
 }
+
+/// Where `tools/web/three-check.mjs` can run: node_modules (three, puppeteer-core) and a
+/// chromium (`CHROMIUM`, or /usr/bin/chromium[-browser] as the script looks for it). `None`
+/// with a SKIP line when one is absent; a failure under MIPFIT_REQUIRE_VALIDATORS=1.
+fn three_check_script() -> Option<PathBuf> {
+    let web = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tools/web");
+    let required = std::env::var("MIPFIT_REQUIRE_VALIDATORS").is_ok_and(|v| v == "1");
+    let modules = ["three/build/three.module.js", "puppeteer-core/package.json"]
+        .iter()
+        .all(|m| web.join("node_modules").join(m).exists());
+    let chromium = std::env::var_os("CHROMIUM")
+        .map(PathBuf::from)
+        .into_iter()
+        .chain(["/usr/bin/chromium", "/usr/bin/chromium-browser"].map(PathBuf::from))
+        .any(|p| p.exists());
+    let missing = match (modules, chromium) {
+        (true, true) => return Some(web.join("three-check.mjs")),
+        (false, _) => "tools/web/node_modules (three, puppeteer-core): run (cd tools/web && npm ci)",
+        (true, false) => "chromium: apt-get install chromium (or set CHROMIUM)",
+    };
+    assert!(!required, "{missing} (MIPFIT_REQUIRE_VALIDATORS=1)");
+    eprintln!("SKIP: three.js check: {missing}");
+    None
+}
+
+/// The largest difference of one channel between two RGBA8 images.
+fn max_diff(a: &[u8], b: &[u8]) -> u8 {
+    assert_eq!(a.len(), b.len(), "sizes differ");
+    a.iter().zip(b).map(|(x, y)| x.abs_diff(*y)).max().unwrap_or(0)
+}
+
+/// three.js's transcoded texels (Basis transcoder, RGBA32) and the GPU's copy of a level
+/// against libktx's decode of the same KTX2 level. Both decode the same UASTC blocks, which
+/// are bit-exact by the UASTC spec: measured 0 on every compared level (three r187,
+/// swiftshader), so 1 is a margin for rounding in another transcoder build, not for a wrong
+/// level (a neighbouring level of a fitted chain differs by far more).
+const THREE_TOLERANCE: u8 = 1;
+
+/// A real client: three.js (GLTFLoader + KTX2Loader) in headless Chromium loads a
+/// `mipfit gltf` output; every KTX2 texture arrives as a CompressedTexture with all of our
+/// levels, its coarse levels (8x8 and below) transcoded and uploaded as we stored them, and a
+/// frame renders.
+#[test]
+fn three_js_loads_every_level_as_stored() {
+    let Some(input) = model("TwoSidedPlane") else {
+        return;
+    };
+    let Some(script) = three_check_script() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("three.glb");
+    convert(&input, &out, &[]);
+    let (json, bin) = read_out(&out);
+    let mut cmd = Command::new("node");
+    cmd.arg(&script).arg(&out);
+    let r = run_with_timeout(
+        cmd,
+        "node tools/web/three-check.mjs",
+        Duration::from_secs(120),
+    );
+    assert_eq!(r.code, 0, "three-check: {}{}", r.stdout, r.stderr);
+    let got: Value = serde_json::from_str(r.stdout.trim()).expect("three-check prints JSON");
+    assert_eq!(got["webgl2"], true, "{}", got["gl_renderer"]);
+    assert_eq!(got["gl_error"], 0);
+    assert_eq!(got["render"]["gl_error"], 0);
+    assert!(
+        got["render"]["lit"].as_u64().unwrap() > 0,
+        "blank frame: {}",
+        got["render"]
+    );
+    let mat = &json["materials"][0];
+    let mut worst = 0u8;
+    let mut compared = 0;
+    for (info, slot) in [
+        (&mat["normalTexture"], "normalMap"),
+        (&mat["pbrMetallicRoughness"]["metallicRoughnessTexture"], "roughnessMap"),
+    ] {
+        let t = &json["textures"][info["index"].as_u64().unwrap() as usize];
+        let src = t["extensions"]["KHR_texture_basisu"]["source"]
+            .as_u64()
+            .unwrap() as usize;
+        let (count, w, h) = ktx2_levels(&image_bytes(&out, &json, &bin, src));
+        let ours = decoded(&out, &json, &bin, info);
+        let tex = got["textures"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["material"] == 0 && e["slot"] == slot)
+            .unwrap_or_else(|| panic!("three has no {slot}: {got}"));
+        assert_eq!(tex["class"], "CompressedTexture", "{slot}");
+        assert_eq!(tex["mipmaps"], count, "{slot}: mip count");
+        assert_eq!((tex["width"].clone(), tex["height"].clone()), (w.into(), h.into()));
+        assert_eq!(tex["format_name"], "RGBAFormat", "{slot}: RGBA32 asked for");
+        assert_eq!(tex["generate_mipmaps"], false, "{slot}");
+        let levels = tex["levels"].as_array().unwrap();
+        assert!(
+            levels.iter().any(|l| l["width"].as_u64().unwrap() >= 4),
+            "{slot}: no 4x4 or larger level reported"
+        );
+        for l in levels {
+            let i = l["level"].as_u64().unwrap() as usize;
+            let (lw, lh) = ((w >> i).max(1) as u64, (h >> i).max(1) as u64);
+            assert_eq!((l["width"].as_u64(), l["height"].as_u64()), (Some(lw), Some(lh)));
+            for side in ["cpu", "gpu"] {
+                let px: Vec<u8> = l[side]
+                    .as_array()
+                    .unwrap_or_else(|| panic!("{slot} level {i}: no {side} texels"))
+                    .iter()
+                    .map(|v| v.as_u64().unwrap() as u8)
+                    .collect();
+                let d = max_diff(&px, &ours[i]);
+                eprintln!("three {slot} level {i} ({lw}x{lh}) {side}: max difference {d}");
+                assert!(
+                    d <= THREE_TOLERANCE,
+                    "{slot} level {i} {side}: differs by {d} from the KTX2 level"
+                );
+                worst = worst.max(d);
+                compared += 1;
+            }
+        }
+    }
+    eprintln!("three.js: {compared} levels compared, max difference {worst}");
+}
