@@ -422,7 +422,9 @@ fn three_check_script() -> Option<PathBuf> {
         .any(|p| p.exists());
     let missing = match (modules, chromium) {
         (true, true) => return Some(web.join("three-check.mjs")),
-        (false, _) => "tools/web/node_modules (three, puppeteer-core): run (cd tools/web && npm ci)",
+        (false, _) => {
+            "tools/web/node_modules (three, puppeteer-core): run (cd tools/web && npm ci)"
+        }
         (true, false) => "chromium: apt-get install chromium (or set CHROMIUM)",
     };
     assert!(!required, "{missing} (MIPFIT_REQUIRE_VALIDATORS=1)");
@@ -433,7 +435,11 @@ fn three_check_script() -> Option<PathBuf> {
 /// The largest difference of one channel between two RGBA8 images.
 fn max_diff(a: &[u8], b: &[u8]) -> u8 {
     assert_eq!(a.len(), b.len(), "sizes differ");
-    a.iter().zip(b).map(|(x, y)| x.abs_diff(*y)).max().unwrap_or(0)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| x.abs_diff(*y))
+        .max()
+        .unwrap_or(0)
 }
 
 /// three.js's transcoded texels (Basis transcoder, RGBA32) and the GPU's copy of a level
@@ -481,7 +487,10 @@ fn three_js_loads_every_level_as_stored() {
     let mut compared = 0;
     for (info, slot) in [
         (&mat["normalTexture"], "normalMap"),
-        (&mat["pbrMetallicRoughness"]["metallicRoughnessTexture"], "roughnessMap"),
+        (
+            &mat["pbrMetallicRoughness"]["metallicRoughnessTexture"],
+            "roughnessMap",
+        ),
     ] {
         let t = &json["textures"][info["index"].as_u64().unwrap() as usize];
         let src = t["extensions"]["KHR_texture_basisu"]["source"]
@@ -497,7 +506,10 @@ fn three_js_loads_every_level_as_stored() {
             .unwrap_or_else(|| panic!("three has no {slot}: {got}"));
         assert_eq!(tex["class"], "CompressedTexture", "{slot}");
         assert_eq!(tex["mipmaps"], count, "{slot}: mip count");
-        assert_eq!((tex["width"].clone(), tex["height"].clone()), (w.into(), h.into()));
+        assert_eq!(
+            (tex["width"].clone(), tex["height"].clone()),
+            (w.into(), h.into())
+        );
         assert_eq!(tex["format_name"], "RGBAFormat", "{slot}: RGBA32 asked for");
         assert_eq!(tex["generate_mipmaps"], false, "{slot}");
         let levels = tex["levels"].as_array().unwrap();
@@ -508,7 +520,10 @@ fn three_js_loads_every_level_as_stored() {
         for l in levels {
             let i = l["level"].as_u64().unwrap() as usize;
             let (lw, lh) = ((w >> i).max(1) as u64, (h >> i).max(1) as u64);
-            assert_eq!((l["width"].as_u64(), l["height"].as_u64()), (Some(lw), Some(lh)));
+            assert_eq!(
+                (l["width"].as_u64(), l["height"].as_u64()),
+                (Some(lw), Some(lh))
+            );
             for side in ["cpu", "gpu"] {
                 let px: Vec<u8> = l[side]
                     .as_array()
