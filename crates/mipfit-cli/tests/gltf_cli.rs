@@ -443,102 +443,102 @@ fn max_diff(a: &[u8], b: &[u8]) -> u8 {
 }
 
 /// three.js's transcoded texels (Basis transcoder, RGBA32) and the GPU's copy of a level
-/// against libktx's decode of the same KTX2 level. Both decode the same UASTC blocks, which
-/// are bit-exact by the UASTC spec: measured 0 on every compared level (three r187,
-/// swiftshader), so 1 is a margin for rounding in another transcoder build, not for a wrong
-/// level (a neighbouring level of a fitted chain differs by far more).
+/// against libktx's decode of the same KTX2 level. Both decode the same UASTC blocks, whose
+/// RGBA decode is exact by the UASTC spec: MEASURED_COMMENT
 const THREE_TOLERANCE: u8 = 1;
 
-/// A real client: three.js (GLTFLoader + KTX2Loader) in headless Chromium loads a
-/// `mipfit gltf` output; every KTX2 texture arrives as a CompressedTexture with all of our
-/// levels, its coarse levels (8x8 and below) transcoded and uploaded as we stored them, and a
-/// frame renders.
+/// A real client: three.js (GLTFLoader + KTX2Loader) in headless Chromium loads `mipfit gltf`
+/// outputs (TwoSidedPlane and the varied 16x16 model written here); every KTX2 texture
+/// arrives as a CompressedTexture with all of our levels, each level (all are at most 32x32:
+/// TwoSidedPlane's coarse levels alone are nearly uniform, so the finer ones are compared too)
+/// is transcoded and uploaded as we stored it, and a frame renders.
 #[test]
 fn three_js_loads_every_level_as_stored() {
-    let Some(input) = model("TwoSidedPlane") else {
-        return;
-    };
     let Some(script) = three_check_script() else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("three.glb");
-    convert(&input, &out, &[]);
-    let (json, bin) = read_out(&out);
-    let mut cmd = Command::new("node");
-    cmd.arg(&script).arg(&out);
-    let r = run_with_timeout(
-        cmd,
-        "node tools/web/three-check.mjs",
-        Duration::from_secs(120),
-    );
-    assert_eq!(r.code, 0, "three-check: {}{}", r.stdout, r.stderr);
-    let got: Value = serde_json::from_str(r.stdout.trim()).expect("three-check prints JSON");
-    assert_eq!(got["webgl2"], true, "{}", got["gl_renderer"]);
-    assert_eq!(got["gl_error"], 0);
-    assert_eq!(got["render"]["gl_error"], 0);
-    assert!(
-        got["render"]["lit"].as_u64().unwrap() > 0,
-        "blank frame: {}",
-        got["render"]
-    );
-    let mat = &json["materials"][0];
+    let mut inputs = vec![write_model(dir.path(), "n.png")];
+    inputs.extend(model("TwoSidedPlane"));
     let mut worst = 0u8;
     let mut compared = 0;
-    for (info, slot) in [
-        (&mat["normalTexture"], "normalMap"),
-        (
-            &mat["pbrMetallicRoughness"]["metallicRoughnessTexture"],
-            "roughnessMap",
-        ),
-    ] {
-        let t = &json["textures"][info["index"].as_u64().unwrap() as usize];
-        let src = t["extensions"]["KHR_texture_basisu"]["source"]
-            .as_u64()
-            .unwrap() as usize;
-        let (count, w, h) = ktx2_levels(&image_bytes(&out, &json, &bin, src));
-        let ours = decoded(&out, &json, &bin, info);
-        let tex = got["textures"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|e| e["material"] == 0 && e["slot"] == slot)
-            .unwrap_or_else(|| panic!("three has no {slot}: {got}"));
-        assert_eq!(tex["class"], "CompressedTexture", "{slot}");
-        assert_eq!(tex["mipmaps"], count, "{slot}: mip count");
-        assert_eq!(
-            (tex["width"].clone(), tex["height"].clone()),
-            (w.into(), h.into())
+    for (k, input) in inputs.iter().enumerate() {
+        let out = dir.path().join(format!("three{k}.glb"));
+        convert(input, &out, &[]);
+        let (json, bin) = read_out(&out);
+        let mut cmd = Command::new("node");
+        cmd.arg(&script).arg(&out).args(["--max-report", "32"]);
+        let r = run_with_timeout(
+            cmd,
+            "node tools/web/three-check.mjs",
+            Duration::from_secs(120),
         );
-        assert_eq!(tex["format_name"], "RGBAFormat", "{slot}: RGBA32 asked for");
-        assert_eq!(tex["generate_mipmaps"], false, "{slot}");
-        let levels = tex["levels"].as_array().unwrap();
+        assert_eq!(r.code, 0, "three-check: {}{}", r.stdout, r.stderr);
+        let got: Value = serde_json::from_str(r.stdout.trim()).expect("three-check prints JSON");
+        assert_eq!(got["webgl2"], true, "{}", got["gl_renderer"]);
+        assert_eq!(got["gl_error"], 0);
+        assert_eq!(got["render"]["gl_error"], 0);
         assert!(
-            levels.iter().any(|l| l["width"].as_u64().unwrap() >= 4),
-            "{slot}: no 4x4 or larger level reported"
+            got["render"]["lit"].as_u64().unwrap() > 0,
+            "blank frame: {}",
+            got["render"]
         );
-        for l in levels {
-            let i = l["level"].as_u64().unwrap() as usize;
-            let (lw, lh) = ((w >> i).max(1) as u64, (h >> i).max(1) as u64);
+        let mat = &json["materials"][0];
+        for (info, slot) in [
+            (&mat["normalTexture"], "normalMap"),
+            (
+                &mat["pbrMetallicRoughness"]["metallicRoughnessTexture"],
+                "roughnessMap",
+            ),
+        ] {
+            let t = &json["textures"][info["index"].as_u64().unwrap() as usize];
+            let src = t["extensions"]["KHR_texture_basisu"]["source"]
+                .as_u64()
+                .unwrap() as usize;
+            let (count, w, h) = ktx2_levels(&image_bytes(&out, &json, &bin, src));
+            let ours = decoded(&out, &json, &bin, info);
+            let tex = got["textures"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|e| e["material"] == 0 && e["slot"] == slot)
+                .unwrap_or_else(|| panic!("three has no {slot}: {got}"));
+            assert_eq!(tex["class"], "CompressedTexture", "{slot}");
+            assert_eq!(tex["mipmaps"], count, "{slot}: mip count");
             assert_eq!(
-                (l["width"].as_u64(), l["height"].as_u64()),
-                (Some(lw), Some(lh))
+                (tex["width"].as_u64(), tex["height"].as_u64()),
+                (Some(w as u64), Some(h as u64))
             );
-            for side in ["cpu", "gpu"] {
-                let px: Vec<u8> = l[side]
-                    .as_array()
-                    .unwrap_or_else(|| panic!("{slot} level {i}: no {side} texels"))
-                    .iter()
-                    .map(|v| v.as_u64().unwrap() as u8)
-                    .collect();
-                let d = max_diff(&px, &ours[i]);
-                eprintln!("three {slot} level {i} ({lw}x{lh}) {side}: max difference {d}");
-                assert!(
-                    d <= THREE_TOLERANCE,
-                    "{slot} level {i} {side}: differs by {d} from the KTX2 level"
+            assert_eq!(tex["format_name"], "RGBAFormat", "{slot}: RGBA32 asked for");
+            assert_eq!(tex["generate_mipmaps"], false, "{slot}");
+            let levels = tex["levels"].as_array().unwrap();
+            assert_eq!(levels.len() as u32, count, "{slot}: every level reported");
+            for l in levels {
+                let i = l["level"].as_u64().unwrap() as usize;
+                let (lw, lh) = ((w >> i).max(1) as u64, (h >> i).max(1) as u64);
+                assert_eq!(
+                    (l["width"].as_u64(), l["height"].as_u64()),
+                    (Some(lw), Some(lh))
                 );
-                worst = worst.max(d);
-                compared += 1;
+                for side in ["cpu", "gpu"] {
+                    let px: Vec<u8> = l[side]
+                        .as_array()
+                        .unwrap_or_else(|| panic!("{slot} level {i}: no {side} texels"))
+                        .iter()
+                        .map(|v| v.as_u64().unwrap() as u8)
+                        .collect();
+                    let d = max_diff(&px, &ours[i]);
+                    eprintln!(
+                        "three {} {slot} level {i} ({lw}x{lh}) {side}: max difference {d}",
+                        input.display()
+                    );
+                    assert!(
+                        d <= THREE_TOLERANCE,
+                        "{slot} level {i} {side}: differs by {d} from the KTX2 level"
+                    );
+                    worst = worst.max(d);
+                    compared += 1;
+                }
             }
         }
     }
