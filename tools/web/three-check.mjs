@@ -106,7 +106,13 @@ async function run() {
 		if (k.endsWith('Supported')) ktx2.workerConfig[k] = false;
 	}
 	const gltf = await new GLTFLoader().setKTX2Loader(ktx2).loadAsync('/model/${encodeURIComponent(modelName)}');
-	const scene = gltf.scene;
+	const materials = await gltf.parser.getDependencies('material');
+	// A file without a scene (materials only): a unit quad shows its first material.
+	let scene = gltf.scene;
+	if (!scene) {
+		scene = new THREE.Scene();
+		if (materials[0]) scene.add(new THREE.Mesh(new THREE.PlaneGeometry(1, 1), materials[0]));
+	}
 	const box = new THREE.Box3().setFromObject(scene);
 	const centre = box.getCenter(new THREE.Vector3());
 	const radius = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 1e-3);
@@ -150,7 +156,6 @@ async function run() {
 		return data ? Array.from(data) : null;
 	}
 	const formatName = (f) => Object.keys(THREE).find((k) => k.endsWith('Format') && THREE[k] === f) ?? String(f);
-	const materials = await gltf.parser.getDependencies('material');
 	out.textures = [];
 	materials.forEach((m, mi) => {
 		for (const slot of ['normalMap', 'roughnessMap', 'metalnessMap', 'aoMap', 'map', 'emissiveMap']) {

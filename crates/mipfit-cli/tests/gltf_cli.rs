@@ -445,11 +445,9 @@ fn max_diff(a: &[u8], b: &[u8]) -> u8 {
 /// three.js's transcoded texels (Basis transcoder, RGBA32) and the GPU's copy of a level
 /// against libktx's decode of the same KTX2 level. Both decode the same UASTC blocks, whose
 /// RGBA decode is exact by the UASTC spec, so the expected difference is 0; 1 is a margin
-/// for rounding in another transcoder build. Measured so far: three's transcoded levels and
-/// the GPU read-back were identical (0) on every level of earlier `mipfit gltf` outputs of
-/// TwoSidedPlane and NormalTangentTest; the comparison with libktx has not been run yet (the
-/// first build of this test ran out of time). If it shows more than 1, find out why; do not
-/// raise this.
+/// for rounding in another transcoder build. Measured (three r187, swiftshader): 0 on all 44
+/// compared levels (both models, cpu and gpu). If it ever shows more than 1, find out why; do
+/// not raise this.
 const THREE_TOLERANCE: u8 = 1;
 
 /// A real client: three.js (GLTFLoader + KTX2Loader) in headless Chromium loads `mipfit gltf`
