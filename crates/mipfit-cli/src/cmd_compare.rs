@@ -59,14 +59,16 @@ pub fn variants(base: &RenderOptions, with_feedback: bool) -> Vec<Variant> {
                 level_rule: LevelRule::Feedback,
                 ..*base
             },
+            scene: 0,
         });
     }
     v
 }
 
-/// Runs a comparison with a progress bar, on the CPU renderer or (`gpu`) the GPU renderer.
+/// Runs a comparison with a progress bar, on the CPU renderer or (`gpu`) the GPU renderer;
+/// each variant renders its scene of `scenes` ([`Variant::scene`]).
 pub fn compare_with_progress(
-    scene: &Scene,
+    scenes: &[&Scene],
     variants: &[Variant],
     path: &CameraPath,
     size: (u32, u32),
@@ -81,11 +83,11 @@ pub fn compare_with_progress(
         note(quiet, &format!("compare: on {}", g.adapter_info()));
         let mut on_gpu =
             |s: &Scene, cam: &mipfit_render::camera::Camera, o: &RenderOptions| g.render(s, cam, o);
-        run_comparison(scene, variants, path, size, &mut on_gpu, &progress)?
+        run_comparison(scenes, variants, path, size, &mut on_gpu, &progress)?
     } else {
         let mut cpu =
             |s: &Scene, cam: &mipfit_render::camera::Camera, o: &RenderOptions| render(s, cam, o);
-        run_comparison(scene, variants, path, size, &mut cpu, &progress).map_err(Fail::from)?
+        run_comparison(scenes, variants, path, size, &mut cpu, &progress).map_err(Fail::from)?
     };
     pb.finish_and_clear();
     Ok(c)
@@ -120,6 +122,7 @@ pub fn describe(
         "mesh": mesh_name(setup),
         "triangles": scene.mesh.triangles.len(),
         "material": material_name(setup),
+        "brdf": scene.material.brdf.name(),
         "texture": [w, h],
         "levels": scene.material.level_count(),
         "distant_level": {
@@ -131,7 +134,7 @@ pub fn describe(
         "fov_deg": view.fov_y_deg,
         "lights": scene.lights.iter().map(|l| serde_json::json!({"direction": l.direction.to_array(), "intensity": l.intensity})).collect::<Vec<_>>(),
         "kd": setup.surface.kd,
-        "specular": setup.surface.ks,
+        "specular": scene.surface.ks,
         "spp": opts.spp,
         "aniso": opts.filter.max_aniso(),
         "level_rule": opts.level_rule.name(),
@@ -213,7 +216,7 @@ pub fn run(a: &CompareArgs, ctx: &Context) -> Result<(), Fail> {
     let scene = a.scene.load_scene(ctx)?.scene;
     let base = a.scene.options(Mode::Tsl);
     let vars = variants(&base, a.with_feedback);
-    let c = compare_with_progress(&scene, &vars, &path, a.scene.size, a.scene.gpu, quiet)?;
+    let c = compare_with_progress(&[&scene], &vars, &path, a.scene.size, a.scene.gpu, quiet)?;
     let setup = a.scene.setup()?;
     let view = a.scene.view(a.scene.distance);
     let description = describe(&setup, &view, &base, &scene);
@@ -265,13 +268,14 @@ pub fn intro(setup: &SceneSetup, view: &View, opts: &RenderOptions, scene: &Scen
     let aniso = opts.filter.max_aniso();
     vec![
         format!(
-            "Mesh {} ({} triangles), material {} ({}x{}, {} levels), image {}x{}, {} sub-samples per reference pixel, {}.",
+            "Mesh {} ({} triangles), material {} ({}x{}, {} levels of {} lobes), image {}x{}, {} sub-samples per reference pixel, {}.",
             mesh_name(setup),
             scene.mesh.triangles.len(),
             material_name(setup).unwrap_or_else(|| "(built in)".to_string()),
             w,
             h,
             scene.material.level_count(),
+            scene.material.brdf.name(),
             view.size.0,
             view.size.1,
             opts.spp,

@@ -1,7 +1,7 @@
 //! `mipfit demo`: the whole job on a built-in procedural map — vertical stripes, as the
-//! patent's FIG. 1B — writing `./mipfit-demo/` (chain, previews, eval table, and the
-//! comparison report of every renderer on the Stanford bunny, as FIG. 1, 2 and 4) and saying
-//! where.
+//! patent's FIG. 1B — writing `./mipfit-demo/` (chain, previews, eval table, the comparison
+//! report of every renderer on the Stanford bunny, as FIG. 1, 2 and 4, and on Spot, a unique
+//! UV layout; and the GGX floor, [`crate::demo_floor`]) and saying where.
 
 use crate::args::OutputArgs;
 use crate::cmd_eval::{implied_vmf_constant, scores_json, table, vmf_constant_line};
@@ -14,11 +14,11 @@ use clap::Args;
 use mipfit_cli::scores::score_with_baselines;
 use mipfit_core::eval::EvalOptions;
 use mipfit_core::procedural::{lobe_map, Pattern};
-use mipfit_core::FitOptions;
+use mipfit_core::{Brdf, FitOptions, Named};
 use mipfit_mesh::MeshLimits;
 use mipfit_render::render::{Mode, RenderOptions};
 use mipfit_render::setup::{MaterialSource, MeshSource, SceneSetup, View};
-use mipfit_render::shading::{Surface, DEFAULT_KD, DEFAULT_KS};
+use mipfit_render::shading::{default_ks, Surface, DEFAULT_KD};
 use std::path::Path;
 
 #[derive(Args, Debug)]
@@ -45,6 +45,9 @@ pub struct DemoArgs {
     /// Image size of the rendered comparison.
     #[arg(long, value_name = "WxH", default_value = "256x256", value_parser = crate::scene_args::parse_size)]
     pub image: (u32, u32),
+    /// Lobe model of the chain, its baselines and the renders (ggx: Cook–Torrance, SPEC §7).
+    #[arg(long, value_parser = crate::args::named::<Brdf>(), default_value = "blinn-phong")]
+    pub brdf: Brdf,
     /// Skip the rendered comparison (chain and eval only).
     #[arg(long)]
     pub no_render: bool,
@@ -68,11 +71,17 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
     note(
         quiet,
         &format!(
-            "demo: {0}x{0} vertical stripes (period 16 texels, ±30°), p = {1}",
-            a.size, a.power
+            "demo: {0}x{0} vertical stripes (period 16 texels, ±30°), p = {1}, {2} lobes",
+            a.size,
+            a.power,
+            a.brdf.name()
         ),
     );
-    let (mut chain, reports, secs) = fit_with_progress(level0, &FitOptions::default(), quiet);
+    let fit_options = FitOptions {
+        brdf: a.brdf,
+        ..FitOptions::default()
+    };
+    let (mut chain, reports, secs) = fit_with_progress(level0, &fit_options, quiet);
     chain.info.input_convention = "normal-y=up".into();
     chain.info.power_source = format!("power={} (procedural stripes)", a.power);
     std::fs::create_dir_all(out)
@@ -83,7 +92,10 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
     mipfit_io::write_previews(&previews, &chain, true)?;
 
     note(quiet, "demo: scoring the chain against the level-0 truth…");
-    let eval = EvalOptions::default();
+    let eval = EvalOptions {
+        brdf: a.brdf,
+        ..EvalOptions::default()
+    };
     let scores = score_with_baselines(&chain.levels[0], &chain.levels, &eval);
     let mut text = format!(
         "mipfit demo: {0}x{0} vertical stripes, p = {1}, fitted in {secs:.2} s\n\n",
@@ -92,12 +104,15 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
     text.push_str(&report_table(&reports, mipfit_core::fit::Method::Fit));
     text.push('\n');
     text.push_str(&table("fit", &scores, &eval));
-    if let Some(c) = implied_vmf_constant(&chain.levels[0], &chain) {
+    let implied = (a.brdf == Brdf::BlinnPhong)
+        .then(|| implied_vmf_constant(&chain.levels[0], &chain))
+        .flatten();
+    if let Some(c) = implied {
         text.push_str(&vmf_constant_line(c, "the fit"));
     }
     mipfit_io::write_atomic(&out.join("eval.txt"), text.as_bytes(), true)?;
     let json = serde_json::json!({
-        "pattern": "stripes", "size": a.size, "power": a.power, "fit_seconds": secs,
+        "pattern": "stripes", "size": a.size, "power": a.power, "brdf": a.brdf.name(), "fit_seconds": secs,
         "chain": chain_path.display().to_string(),
         "levels": scores_json("fit", &scores, &eval),
     });
@@ -118,6 +133,19 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
     }
     if !a.no_render {
         render_report(a, &chain_path, ctx)?;
+        let floor = crate::demo_floor::render_floor(
+            &out.join("report-floor"),
+            &chain.levels[0],
+            a.image,
+            quiet,
+        )?;
+        note(
+            quiet,
+            &format!(
+                "demo: the floor (GGX):\n{}",
+                crate::cmd_compare::summary_table(&floor)
+            ),
+        );
     }
     note(
         quiet,
@@ -132,15 +160,14 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
     Ok(())
 }
 
-/// The demo's two comparisons: the bunny (`OUT/report/`, the patent's figures) and the
-/// built-in UV sphere (`OUT/report-sphere/`, a unique UV layout, where texture-space lighting
-/// has no overlapping or strongly stretched texels).
+/// The demo's two comparisons of every renderer: the bunny (`OUT/report/`, the patent's
+/// figures) and Keenan Crane's Spot (`OUT/report-spot/`, a unique UV layout, where
+/// texture-space lighting has no overlapping texels).
 fn render_report(a: &DemoArgs, chain_path: &Path, ctx: &Context) -> Result<(), Fail> {
     let bunny = "the Stanford bunny with vertical stripes (the patent's FIG. 1, 2 and 4; cylindrical UVs, which overlap at the ears and stretch on horizontal surfaces)";
-    let sphere =
-        "a UV sphere with the same stripes (a unique UV layout: no overlaps, mild stretch)";
+    let spot = "Keenan Crane's Spot with the same stripes (its own unique UV layout: no overlaps)";
     render_one(a, chain_path, "bunny", bunny, "report", ctx)?;
-    render_one(a, chain_path, "sphere", sphere, "report-sphere", ctx)
+    render_one(a, chain_path, "spot", spot, "report-spot", ctx)
 }
 
 fn render_one(
@@ -160,7 +187,7 @@ fn render_one(
         orbit: [0.0, 0.0],
         surface: Surface {
             kd: DEFAULT_KD,
-            ks: DEFAULT_KS,
+            ks: default_ks(a.brdf),
             ..Surface::default()
         },
         distant_tolerance: mipfit_core::distant::DEFAULT_TOLERANCE,
@@ -194,8 +221,14 @@ fn render_one(
         quiet,
         &format!("demo: rendering every mode along a dolly: {what}…"),
     );
-    let c =
-        crate::cmd_compare::compare_with_progress(&scene, &vars, &path, view.size, false, quiet)?;
+    let c = crate::cmd_compare::compare_with_progress(
+        &[&scene],
+        &vars,
+        &path,
+        view.size,
+        false,
+        quiet,
+    )?;
     let dir = a.out.path().join(folder);
     let description = crate::cmd_compare::describe(&setup, &view, &options, &scene);
     let mut intro = vec![format!(

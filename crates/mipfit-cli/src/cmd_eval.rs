@@ -356,14 +356,7 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
     )?;
     let chain = mipfit_io::read_chain(chain_path)?;
     a.material.check_against_chain(chain_path, &chain)?;
-    if let Some(b) = a.brdf.filter(|&b| b != chain.info.brdf) {
-        return Err(Fail::Usage(format!(
-            "--brdf {} contradicts {}, which records brdf {}",
-            b.name(),
-            chain_path.display(),
-            chain.info.brdf.name()
-        )));
-    }
+    crate::scene_args::check_brdf_against_chain(a.brdf, chain_path, &chain)?;
     // The chain's own convention, unless a flag restated it.
     let y = a
         .material
@@ -434,10 +427,7 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
             )));
         }
         note(ctx.quiet, "measuring images (SPEC §8)…");
-        let io = ImageOptions {
-            brdf: chain.info.brdf,
-            ..ImageOptions::default()
-        };
+        let io = ImageOptions::for_brdf(chain.info.brdf);
         let mut all: Vec<&[LobeMap]> = vec![&chain.levels];
         all.extend(baselines.iter().map(|(_, c)| c.levels.as_slice()));
         Some((measure_images(level0, &all, &io), io))

@@ -1,5 +1,7 @@
-//! The quality table: `fit` against linear, Toksvig and vMF on every normal map in
-//! `../shared/data` and on procedural maps, per level, on the same independent error.
+//! The quality table: `fit` against the closed-form baselines of its lobe model (Blinn-Phong:
+//! linear, Toksvig, vMF; GGX: linear, vMF and the constants engines use, SPEC §7) on every
+//! normal map in `../shared/data` and on procedural maps: per level on the same independent
+//! error (eq. 4), and per map on the image measure of SPEC §8 in both modes.
 //!
 //! Each map is decoded whole and a fixed crop of [`CROP_W`]×[`CROP_H`] texels at its centre is
 //! fitted (non-square and non-power-of-two on purpose: levels 10×7 and 5×3 of the crop do not
@@ -7,23 +9,32 @@
 //! `cargo run --release -p mipfit-cli --example quality_table` (writes `docs/quality.md` and
 //! `crates/mipfit-cli/tests/quality_table.json`); `tests/quality.rs` recomputes and checks it.
 
-use crate::scores::score_with_baselines;
+use crate::scores::{baseline_chains, score_beside};
 use crate::table::{RatioRow, RatioTable};
 use mipfit_core::eval::EvalOptions;
 use mipfit_core::fit::Method;
 use mipfit_core::procedural::{lobe_map, standard_patterns};
-use mipfit_core::Named;
-use mipfit_core::{build_chain, FitOptions, Lobe, LobeMap};
+use mipfit_core::{build_chain, Brdf, FitOptions, Lobe, LobeMap, Named};
 use mipfit_io::{load_lobes, MapChannel, NormalReadOptions, NormalY, PowerSource};
+use mipfit_render::image_measure::{measure_images, ImageMode, ImageOptions, Storage};
 use std::path::{Path, PathBuf};
 
 pub const CROP_W: u32 = 160;
 pub const CROP_H: u32 = 120;
-/// Constant power used for maps without their own roughness map.
+/// Constant power used for maps without their own roughness map (for GGX the same lobe
+/// sharpness: α = sqrt(2/(p + 2)) ≈ 0.174, perceptual roughness ≈ 0.417).
 pub const POWER: f32 = 64.0;
 
-/// The methods compared, in column order.
-pub const METHODS: [Method; 4] = [Method::Fit, Method::Linear, Method::Toksvig, Method::Vmf];
+/// The lobe models of the table, in section order.
+pub const BRDFS: [Brdf; 2] = [Brdf::BlinnPhong, Brdf::Ggx];
+
+/// The methods compared for `brdf`, in column order: the fit, then the model's baselines
+/// ([`Brdf::baselines`]).
+pub fn methods(brdf: Brdf) -> Vec<Method> {
+    std::iter::once(Method::Fit)
+        .chain(brdf.baselines().iter().copied())
+        .collect()
+}
 
 /// One input of the table.
 #[derive(Clone, Debug)]
@@ -208,39 +219,69 @@ pub fn level0(e: &Entry, data: &Path) -> Result<LobeMap, String> {
 
 /// Evaluation options of the table (fewer texels than `mipfit eval`'s default, to keep the
 /// test quick).
-pub fn eval_options() -> EvalOptions {
+pub fn eval_options(brdf: Brdf) -> EvalOptions {
     EvalOptions {
+        brdf,
         max_texels: 24,
         ..EvalOptions::default()
     }
 }
 
-/// One row: per level, the mean e/∫T² of each method in [`METHODS`] order.
+/// Image-measure options of the table: `mipfit eval --image`'s configurations, the chains as
+/// written (float storage).
+pub fn image_options(brdf: Brdf) -> ImageOptions {
+    ImageOptions {
+        storages: vec![Storage::Float],
+        ..ImageOptions::for_brdf(brdf)
+    }
+}
+
+/// The image figures of one chain: relative RMSE and shimmer, sampled then tsl
+/// (SPEC §8, float storage).
+pub type ImageCells = [f64; 4];
+
+/// One row: one map under one lobe model.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
     pub name: String,
-    pub levels: Vec<[f64; 4]>,
+    pub brdf: Brdf,
+    /// Per level 1.., the mean e/∫T² of each method of [`methods`]`(brdf)`, in order.
+    pub levels: Vec<Vec<f64>>,
+    /// Per method of [`methods`]`(brdf)`: [`ImageCells`].
+    pub image: Vec<ImageCells>,
 }
 
-/// Computes the row of one entry: the fit scored beside the baselines
-/// ([`crate::scores::score_with_baselines`]).
-pub fn row(e: &Entry, data: &Path) -> Result<Row, String> {
+/// Computes the row of one entry under `brdf`: the fit scored beside the baselines on the
+/// estimator ([`crate::scores::score_beside`]) and on the image measure.
+pub fn row(e: &Entry, data: &Path, brdf: Brdf) -> Result<Row, String> {
     let l0 = level0(e, data)?;
-    let fit = build_chain(&l0, &FitOptions::default(), &|_| {}).0;
-    let scores = score_with_baselines(&l0, &fit.levels, &eval_options());
+    let opts = FitOptions {
+        brdf,
+        ..FitOptions::default()
+    };
+    let fit = build_chain(&l0, &opts, &|_| {}).0;
+    let baselines = baseline_chains(&l0, brdf);
+    let scores = score_beside(&l0, &fit.levels, &baselines, &eval_options(brdf));
+    let mut chains: Vec<&[LobeMap]> = vec![&fit.levels];
+    chains.extend(baselines.iter().map(|(_, c)| c.levels.as_slice()));
+    let report = measure_images(&l0, &chains, &image_options(brdf));
+    let image = report
+        .chains
+        .iter()
+        .map(|c| {
+            let s = c.figures(0, ImageMode::Sampled);
+            let t = c.figures(0, ImageMode::Tsl);
+            [s.rmse, s.shimmer, t.rmse, t.shimmer]
+        })
+        .collect();
     Ok(Row {
         name: e.name.clone(),
+        brdf,
         levels: scores
             .iter()
-            .map(|s| {
-                [
-                    s.mean_relative_error[0],
-                    s.mean_relative_error[1],
-                    s.mean_relative_error[2],
-                    s.mean_relative_error[3],
-                ]
-            })
+            .map(|s| s.mean_relative_error.clone())
             .collect(),
+        image,
     })
 }
 
@@ -249,9 +290,17 @@ pub fn to_json(rows: &[Row]) -> serde_json::Value {
     serde_json::json!({
         "crop": [CROP_W, CROP_H],
         "power": POWER,
-        "columns": METHODS.iter().map(|m| m.name()).collect::<Vec<_>>(),
-        "rows": rows.iter().map(|r| serde_json::json!({"name": r.name, "levels": r.levels})).collect::<Vec<_>>(),
+        "columns": BRDFS.iter().map(|&b| (b.name().to_string(), methods(b).iter().map(|m| m.name()).collect::<Vec<_>>().into())).collect::<serde_json::Map<String, serde_json::Value>>(),
+        "image_columns": ["sampled_rmse", "sampled_shimmer", "tsl_rmse", "tsl_shimmer"],
+        "rows": rows.iter().map(|r| serde_json::json!({"name": r.name, "brdf": r.brdf.name(), "levels": r.levels, "image": r.image})).collect::<Vec<_>>(),
     })
+}
+
+fn numbers(v: &serde_json::Value) -> Option<Vec<f64>> {
+    v.as_array()?
+        .iter()
+        .map(serde_json::Value::as_f64)
+        .collect()
 }
 
 /// Parses [`to_json`]'s output.
@@ -260,80 +309,156 @@ pub fn from_json(v: &serde_json::Value) -> Option<Vec<Row>> {
         .as_array()?
         .iter()
         .map(|r| {
+            let brdf = Brdf::from_name(r["brdf"].as_str()?)?;
+            let n = methods(brdf).len();
             let levels = r["levels"]
                 .as_array()?
                 .iter()
-                .map(|l| {
-                    let a = l.as_array()?;
-                    Some([
-                        a.first()?.as_f64()?,
-                        a.get(1)?.as_f64()?,
-                        a.get(2)?.as_f64()?,
-                        a.get(3)?.as_f64()?,
-                    ])
-                })
+                .map(|l| numbers(l).filter(|l| l.len() == n))
                 .collect::<Option<Vec<_>>>()?;
+            let image = r["image"]
+                .as_array()?
+                .iter()
+                .map(|c| numbers(c)?.try_into().ok())
+                .collect::<Option<Vec<ImageCells>>>()?;
+            (image.len() == n).then_some(())?;
             Some(Row {
                 name: r["name"].as_str()?.to_string(),
+                brdf,
                 levels,
+                image,
             })
         })
         .collect()
 }
 
-/// The table as Markdown, with its do-not-edit header.
+/// The best closed form of a row's columns: the least value of the baselines other than
+/// linear (which no engine ships as a fix; it is what they do without one).
+pub fn best_closed_form(brdf: Brdf, values: &[f64]) -> f64 {
+    methods(brdf)
+        .iter()
+        .zip(values)
+        .filter(|(m, _)| !matches!(m, Method::Fit | Method::Linear))
+        .map(|(_, &v)| v)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// A lobe model as section titles spell it.
+fn title(brdf: Brdf) -> &'static str {
+    match brdf {
+        Brdf::BlinnPhong => "Blinn-Phong",
+        Brdf::Ggx => "GGX",
+    }
+}
+
+/// Largest and geometric mean of `num ÷ den` over the pairs with both positive.
+fn ratio_summary(pairs: impl Iterator<Item = (f64, f64)>) -> (f64, f64, usize) {
+    let logs: Vec<f64> = pairs
+        .filter(|&(a, b)| a > 0.0 && b > 0.0)
+        .map(|(a, b)| (a / b).ln())
+        .collect();
+    let worst = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max).exp();
+    let geo = (logs.iter().sum::<f64>() / logs.len().max(1) as f64).exp();
+    (worst, geo, logs.len())
+}
+
+/// The table as Markdown, with its do-not-edit header: per lobe model, the per-level table
+/// and the image tables.
 pub fn to_markdown(rows: &[Row]) -> String {
     let mut s = String::new();
     s.push_str("<!-- DO NOT EDIT: generated by `cargo run --release -p mipfit-cli --example quality_table`; checked by crates/mipfit-cli/tests/quality.rs -->\n");
     s.push_str("# Quality table\n\n");
     s.push_str(&format!(
-        "Mean error `e/∫T²` (eq. 4, relative to the target's energy; lower is better) of each method per MIP level, \
-         measured by the independent estimator of `mipfit_core::eval` (24 texels per level, evenly spread) against the \
-         level-0 truth. Inputs: a {CROP_W}×{CROP_H} centre crop of every normal map in `../shared/data` at constant \
-         power p = {POWER} (DirectX maps decoded with `--normal-y down`), three maps with their own roughness maps, \
-         and the procedural patterns. Ratios are fit ÷ baseline (below 1: the fit is better).\n\n"
+        "Inputs: a {CROP_W}×{CROP_H} centre crop of every normal map in `../shared/data` at constant \
+         power p = {POWER} (for GGX the same sharpness, α ≈ 0.174; DirectX maps decoded with `--normal-y down`), \
+         three maps with their own roughness maps, and the procedural patterns. Each map is fitted under both lobe \
+         models and scored beside that model's closed-form baselines (SPEC §7). Ratios are fit ÷ baseline (below 1: \
+         the fit is better).\n\n\
+         - **Per texel**: mean error `e/∫T²` (eq. 4, relative to the target's energy; lower is better) per MIP level, \
+         measured by the independent estimator of `mipfit_core::eval` (24 texels per level, evenly spread) against \
+         the level-0 truth.\n\
+         - **Image** (SPEC §8, `mipfit eval --image`): relative RMSE of what a viewer sees against shade-then-filter \
+         truth, the chain as written (float), over λ = 1…4.5, three footprints and eight light/view pairs; \
+         *sampled* filters the parameters and shades per pixel (every engine), *tsl* shades level ⌊λ⌋ and filters \
+         the radiance (the patent). Blinn-Phong at ks = 0.01, GGX Cook–Torrance at ks = 1, F0 = 0.04, kd = 0.1.\n"
     ));
-    let table = RatioTable {
-        columns: METHODS.iter().map(|m| m.name().to_string()).collect(),
-        rows: rows
-            .iter()
-            .flat_map(|r| {
-                r.levels.iter().enumerate().map(|(i, l)| RatioRow {
-                    group: if i == 0 {
-                        r.name.clone()
-                    } else {
-                        String::new()
-                    },
-                    level: i as u32 + 1,
-                    size: (0, 0),
-                    values: l.to_vec(),
+    for brdf in BRDFS {
+        let rows: Vec<&Row> = rows.iter().filter(|r| r.brdf == brdf).collect();
+        if rows.is_empty() {
+            continue;
+        }
+        let columns: Vec<String> = methods(brdf).iter().map(|m| m.name().to_string()).collect();
+        s.push_str(&format!("\n## {}: per texel\n\n", title(brdf)));
+        let table = RatioTable {
+            columns: columns.clone(),
+            key: "level".into(),
+            rows: rows
+                .iter()
+                .flat_map(|r| {
+                    r.levels.iter().enumerate().map(|(i, l)| RatioRow {
+                        group: if i == 0 {
+                            r.name.clone()
+                        } else {
+                            String::new()
+                        },
+                        key: (i + 1).to_string(),
+                        size: (0, 0),
+                        values: l.clone(),
+                    })
                 })
-            })
-            .collect(),
-    };
-    s.push_str(&table.to_markdown());
-    let all: Vec<&[f64; 4]> = rows.iter().flat_map(|r| r.levels.iter()).collect();
-    let worst = |j: usize| {
-        all.iter()
-            .map(|l| if l[j] > 0.0 { l[0] / l[j] } else { 0.0 })
-            .fold(0.0, f64::max)
-    };
-    let geo = |j: usize| {
-        let v: Vec<f64> = all
-            .iter()
-            .filter(|l| l[j] > 0.0 && l[0] > 0.0)
-            .map(|l| (l[0] / l[j]).ln())
-            .collect();
-        (v.iter().sum::<f64>() / v.len().max(1) as f64).exp()
-    };
-    s.push_str(&format!(
-        "\nSummary over {} (map, level) cells: fit ÷ toksvig is at most {:.3} (geometric mean {:.3}); fit ÷ vmf at most {:.3} (geometric mean {:.3}); fit ÷ linear geometric mean {:.3}.\n",
-        all.len(),
-        worst(2),
-        geo(2),
-        worst(3),
-        geo(3),
-        geo(1)
-    ));
+                .collect(),
+        };
+        s.push_str(&table.to_markdown());
+        let cells: Vec<&Vec<f64>> = rows.iter().flat_map(|r| r.levels.iter()).collect();
+        let mut line = format!("\nSummary over {} (map, level) cells:", cells.len());
+        for (j, m) in methods(brdf).iter().enumerate().skip(1) {
+            let (worst, geo, _) = ratio_summary(cells.iter().map(|l| (l[0], l[j])));
+            line.push_str(&format!(
+                " fit ÷ {} at most {worst:.3} (geometric mean {geo:.3});",
+                m.name()
+            ));
+        }
+        line.pop();
+        s.push_str(&line);
+        s.push_str(".\n");
+        for (mode, col) in [("sampled", 0), ("tsl", 2)] {
+            s.push_str(&format!("\n## {}: image RMSE, {mode}\n\n", title(brdf)));
+            let table = RatioTable {
+                columns: columns.clone(),
+                key: "mode".into(),
+                rows: rows
+                    .iter()
+                    .map(|r| RatioRow {
+                        group: r.name.clone(),
+                        key: mode.into(),
+                        size: (0, 0),
+                        values: r.image.iter().map(|c| c[col]).collect(),
+                    })
+                    .collect(),
+            };
+            s.push_str(&table.to_markdown());
+            let best = |r: &&Row, c: usize| {
+                let v: Vec<f64> = r.image.iter().map(|x| x[c]).collect();
+                (v[0], best_closed_form(brdf, &v))
+            };
+            let (worst, geo, n) = ratio_summary(rows.iter().map(|r| best(r, col)));
+            let above = rows
+                .iter()
+                .filter(|r| {
+                    let (f, b) = best(r, col);
+                    f > b
+                })
+                .map(|r| r.name.as_str())
+                .collect::<Vec<_>>();
+            let (sworst, sgeo, _) = ratio_summary(rows.iter().map(|r| best(r, col + 1)));
+            s.push_str(&format!(
+                "\nOver {n} maps: fit ÷ the best closed form (the least of the baselines but linear) is at most {worst:.3} \
+                 (geometric mean {geo:.3}); the fit is above it on {}{}. Shimmer, fit ÷ the best closed form: at most \
+                 {sworst:.3} (geometric mean {sgeo:.3}).\n",
+                if above.is_empty() { "no map".to_string() } else { format!("{} map(s): ", above.len()) },
+                above.join(", ")
+            ));
+        }
+    }
     s
 }

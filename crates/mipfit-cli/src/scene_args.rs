@@ -17,12 +17,12 @@ use crate::progress::note;
 use crate::Context;
 use clap::Args;
 use mipfit_core::distant::DEFAULT_TOLERANCE;
-use mipfit_core::{LobeMap, ParamChain};
+use mipfit_core::{Brdf, FitOptions, LobeMap, Named, ParamChain};
 use mipfit_mesh::{builtin_mesh, MeshLimits, UvProjection, BUILTIN_MESHES};
 use mipfit_render::level::LevelRule;
 use mipfit_render::render::{Mode, RenderOptions};
 use mipfit_render::setup::{LoadedScene, MaterialSource, MeshSource, SceneSetup, View};
-use mipfit_render::shading::{Surface, DEFAULT_KD, DEFAULT_KS};
+use mipfit_render::shading::{default_ks, Surface, DEFAULT_KD, DEFAULT_KS};
 use mipfit_render::texture::Filter;
 use std::path::{Path, PathBuf};
 
@@ -32,7 +32,8 @@ pub struct SceneArgs {
     /// JSON scene file whose keys set these flags (the command line wins).
     #[arg(long, value_name = "FILE")]
     pub scene: Option<PathBuf>,
-    /// Built-in mesh (plane, sphere, torus, bunny) or an OBJ, glTF (.gltf/.glb) or PLY file.
+    /// Built-in mesh (plane, floor, sphere, torus, bunny, spot) or an OBJ, glTF (.gltf/.glb) or
+    /// PLY file.
     #[arg(long, value_name = "NAME|FILE", default_value = "bunny")]
     pub mesh: String,
     /// Generate texture coordinates for a mesh that has none.
@@ -46,6 +47,11 @@ pub struct SceneArgs {
     pub normal: Option<PathBuf>,
     #[command(flatten)]
     pub material: MaterialArgs,
+    /// Lobe model of a map fitted on the fly (--normal, or a glTF mesh's own normal texture;
+    /// default blinn-phong). With --chain it may only restate the chain's own (`mipfit.brdf`),
+    /// which is what both renderers shade: GGX chains with Cook–Torrance (SPEC §7).
+    #[arg(long, value_parser = named::<Brdf>())]
+    pub brdf: Option<Brdf>,
     /// Camera distance from the mesh centre, in bounding-sphere radii (> 1).
     #[arg(
         long,
@@ -84,9 +90,10 @@ pub struct SceneArgs {
     /// Diffuse albedo kd of eq. 5.
     #[arg(long, value_name = "KD", default_value_t = DEFAULT_KD, allow_negative_numbers = true)]
     pub kd: f32,
-    /// Specular scale of eq. 5 (multiplies the chain's k).
-    #[arg(long = "specular", value_name = "KS", default_value_t = DEFAULT_KS, allow_negative_numbers = true)]
-    pub specular: f32,
+    /// Specular scale (multiplies the chain's k): eq. 5's ks for Blinn-Phong (default 0.01),
+    /// the Cook–Torrance term's scale for GGX (default 1).
+    #[arg(long = "specular", value_name = "KS", allow_negative_numbers = true)]
+    pub specular: Option<f32>,
     /// Image shift in pixels (sub-pixel motion for sequences).
     #[arg(long, value_name = "DX,DY", default_value = "0,0", value_parser = parse_vec2, allow_negative_numbers = true)]
     pub pan: [f32; 2],
@@ -181,7 +188,9 @@ impl SceneArgs {
                 self.kd
             )));
         }
-        require_positive("--specular", self.specular)?;
+        if let Some(ks) = self.specular {
+            require_positive("--specular", ks)?;
+        }
         for l in &self.light {
             if l.iter().all(|&c| c == 0.0) {
                 return Err(Fail::Usage("--light must not be the zero vector".into()));
@@ -241,7 +250,7 @@ impl SceneArgs {
             orbit: self.orbit,
             surface: Surface {
                 kd: self.kd,
-                ks: self.specular,
+                ks: self.specular.unwrap_or(DEFAULT_KS),
                 ..Surface::default()
             },
             distant_tolerance: self.distant_tolerance,
@@ -277,6 +286,7 @@ impl SceneArgs {
         };
         check_scene_memory(&setup, ctx)?;
         let quiet = ctx.quiet;
+        let fit_options = self.fit_options();
         let mut fit = |level0: LobeMap, normal: &Path| -> ParamChain {
             note(
                 quiet,
@@ -287,22 +297,30 @@ impl SceneArgs {
                     level0.height
                 ),
             );
-            let (chain, _, secs) = crate::cmd_fit::fit_with_progress(
-                level0,
-                &mipfit_core::FitOptions::default(),
-                quiet,
-            );
+            let (chain, _, secs) = crate::cmd_fit::fit_with_progress(level0, &fit_options, quiet);
             note(quiet, &format!("fitted in {secs:.1} s"));
             chain
         };
-        let loaded = setup.load(&mut fit)?;
+        let mut loaded = setup.load(&mut fit)?;
+        if self.specular.is_none() {
+            loaded.scene.surface.ks = default_ks(loaded.scene.material.brdf);
+        }
         if let MaterialSource::Chain(path) = &setup.material {
             self.material.check_against_chain(path, &loaded.chain)?;
+            check_brdf_against_chain(self.brdf, path, &loaded.chain)?;
         }
         for w in &loaded.warnings {
             note(quiet, &format!("mipfit: warning: {w}"));
         }
         Ok(loaded)
+    }
+
+    /// How a map fitted on the fly is fitted: the `fit` defaults with `--brdf`.
+    pub fn fit_options(&self) -> FitOptions {
+        FitOptions {
+            brdf: self.brdf.unwrap_or_default(),
+            ..FitOptions::default()
+        }
     }
 
     /// Where the camera is.
@@ -325,6 +343,23 @@ impl SceneArgs {
             distant_override: self.distant_level,
             level_rule: self.level_rule,
         }
+    }
+}
+
+/// Refuses a `--brdf` that is not the chain's own lobe model (`mipfit.brdf`), naming both.
+pub fn check_brdf_against_chain(
+    brdf: Option<Brdf>,
+    path: &Path,
+    chain: &ParamChain,
+) -> Result<(), Fail> {
+    match brdf {
+        Some(b) if b != chain.info.brdf => Err(Fail::Usage(format!(
+            "--brdf {} contradicts {}, which records brdf {}",
+            b.name(),
+            path.display(),
+            chain.info.brdf.name()
+        ))),
+        _ => Ok(()),
     }
 }
 

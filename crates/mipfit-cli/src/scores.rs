@@ -61,6 +61,7 @@ pub fn ratio_table(
 ) -> RatioTable {
     RatioTable {
         columns: columns(name, opts),
+        key: "level".into(),
         rows: scores
             .iter()
             .enumerate()
@@ -70,7 +71,7 @@ pub fn ratio_table(
                 } else {
                     String::new()
                 },
-                level: s.level,
+                key: s.level.to_string(),
                 size: (s.width, s.height),
                 values: s.mean_relative_error.clone(),
             })

@@ -7,15 +7,18 @@
 pub struct RatioTable {
     /// Method names: the chain's, then the baselines'.
     pub columns: Vec<String>,
+    /// What the rows' keys are (`level`, `mode`): the second column's header.
+    pub key: String,
     pub rows: Vec<RatioRow>,
 }
 
-/// One level of one map.
+/// One level (or other key) of one map.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RatioRow {
     /// The map (Markdown only; shown on its first level).
     pub group: String,
-    pub level: u32,
+    /// The row's key: its level, or what [`RatioTable::key`] names.
+    pub key: String,
     /// The level's size (text only).
     pub size: (u32, u32),
     /// One value per column.
@@ -38,7 +41,7 @@ impl RatioTable {
             .iter()
             .map(|c| format!("÷{c}").chars().count() + 1)
             .collect();
-        let mut s = format!("level  size        {:<10}", self.columns[0]);
+        let mut s = format!("{:>5}  size        {:<10}", self.key, self.columns[0]);
         for c in &self.columns[1..] {
             s.push_str(&format!(" {c:<10}"));
         }
@@ -54,7 +57,7 @@ impl RatioTable {
         for r in &self.rows {
             s.push_str(&format!(
                 "{:>5}  {:<10} ",
-                r.level,
+                r.key,
                 format!("{}x{}", r.size.0, r.size.1)
             ));
             for v in &r.values {
@@ -73,9 +76,9 @@ impl RatioTable {
         s
     }
 
-    /// The Markdown header and rows: `| map | level | <methods…> | ÷<baseline>… |`.
+    /// The Markdown header and rows: `| map | <key> | <methods…> | ÷<baseline>… |`.
     pub fn to_markdown(&self) -> String {
-        let mut s = String::from("| map | level |");
+        let mut s = format!("| map | {} |", self.key);
         for c in &self.columns {
             s.push_str(&format!(" {c} |"));
         }
@@ -88,7 +91,7 @@ impl RatioTable {
         }
         s.push('\n');
         for r in &self.rows {
-            s.push_str(&format!("| {} | {} |", r.group, r.level));
+            s.push_str(&format!("| {} | {} |", r.group, r.key));
             for v in &r.values {
                 s.push_str(&format!(" {v:.4e} |"));
             }

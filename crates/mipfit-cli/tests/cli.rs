@@ -1623,8 +1623,9 @@ fn demo_writes_chain_tables_and_previews() {
     for f in ["stripes.ktx2", "eval.txt", "eval.json"] {
         assert!(dir.join(f).is_file(), "demo wrote no {f}");
     }
-    // The comparison reports: bunny and sphere, each self-contained.
-    for folder in ["report", "report-sphere"] {
+    // The comparison reports: bunny, Spot and the GGX floor, each self-contained.
+    assert!(dir.join("report-floor/close-ups.png").is_file());
+    for folder in ["report", "report-spot", "report-floor"] {
         for f in [
             "report.html",
             "side-by-side.png",

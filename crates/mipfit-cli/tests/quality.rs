@@ -1,5 +1,6 @@
 //! The committed quality table (`docs/quality.md`, `tests/quality_table.json`) is reproduced
-//! by the code, and shows `fit` at or below Toksvig and vMF at every level of every map.
+//! by the code, and shows `fit` at or below every baseline of its lobe model (Blinn-Phong and
+//! GGX) at every level of every map.
 //!
 //! Tolerances, stated: recomputed values must match the committed ones within 2% relative
 //! (the computation is deterministic; the margin covers other platforms' libm), and "at or
@@ -8,7 +9,8 @@
 //!
 //! Needs `../shared/data` (or `MIPFIT_DATA`); it is part of the project's checkout and CI.
 
-use mipfit_cli::quality::{data_dir, entries, from_json, row, Row};
+use mipfit_cli::quality::{data_dir, entries, from_json, row, Row, BRDFS};
+use mipfit_core::{Brdf, Named};
 
 const MATCH_TOLERANCE: f64 = 0.02;
 const ESTIMATOR_PRECISION: f64 = 0.01;
@@ -19,55 +21,70 @@ fn committed() -> Vec<Row> {
     from_json(&v).expect("quality_table.json has the expected shape")
 }
 
-#[test]
-fn quality_table_is_reproduced_and_fit_beats_baselines() {
+fn differs(got: f64, want: f64) -> bool {
+    (got - want).abs() > MATCH_TOLERANCE * want.abs() + 1e-12
+}
+
+/// Every row of lobe model `brdf` recomputed: the committed figures (per level and image)
+/// are reproduced, and the fit is at or below every baseline at every level.
+fn check(brdf: Brdf) {
     let data = data_dir();
     assert!(
         data.is_dir(),
         "shared data not found at {} (set MIPFIT_DATA)",
         data.display()
     );
-    let table = committed();
+    let table: Vec<Row> = committed().into_iter().filter(|r| r.brdf == brdf).collect();
     let entries = entries();
     assert_eq!(
         table.len(),
         entries.len(),
-        "table rows vs entries: regenerate the table"
+        "{} rows vs entries: regenerate the table",
+        brdf.name()
     );
     let mut failures = Vec::new();
     for (e, want) in entries.iter().zip(&table) {
         assert_eq!(e.name, want.name);
-        let got = row(e, &data).unwrap_or_else(|err| panic!("{}: {err}", e.name));
-        assert_eq!(
-            got.levels.len(),
-            want.levels.len(),
-            "{}: level count",
-            e.name
-        );
+        let got = row(e, &data, brdf).unwrap_or_else(|err| panic!("{}: {err}", e.name));
+        let name = format!("{} ({})", e.name, brdf.name());
+        assert_eq!(got.levels.len(), want.levels.len(), "{name}: level count");
         for (lvl, (g, w)) in got.levels.iter().zip(&want.levels).enumerate() {
-            for j in 0..4 {
-                let tol = MATCH_TOLERANCE * w[j].abs() + 1e-12;
-                if (g[j] - w[j]).abs() > tol {
+            for (j, (&gv, &wv)) in g.iter().zip(w).enumerate() {
+                if differs(gv, wv) {
                     failures.push(format!(
-                        "{} level {}: column {j} is {:.6e}, table says {:.6e}",
-                        e.name,
-                        lvl + 1,
-                        g[j],
-                        w[j]
+                        "{name} level {}: column {j} is {gv:.6e}, table says {wv:.6e}",
+                        lvl + 1
                     ));
                 }
             }
-            let best_baseline = g[2].min(g[3]);
+            let best_baseline = g[1..].iter().copied().fold(f64::INFINITY, f64::min);
             if g[0] > best_baseline * (1.0 + ESTIMATOR_PRECISION) + 1e-12 {
                 failures.push(format!(
-                    "{} level {}: fit {:.4e} above min(toksvig, vmf) {:.4e}",
-                    e.name,
+                    "{name} level {}: fit {:.4e} above the best baseline {best_baseline:.4e}",
                     lvl + 1,
                     g[0],
-                    best_baseline
                 ));
+            }
+        }
+        for (j, (g, w)) in got.image.iter().zip(&want.image).enumerate() {
+            for (c, (&gv, &wv)) in g.iter().zip(w).enumerate() {
+                if differs(gv, wv) {
+                    failures.push(format!(
+                        "{name} image column {j} figure {c} is {gv:.6e}, table says {wv:.6e}"
+                    ));
+                }
             }
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn blinn_phong_table_is_reproduced_and_fit_beats_baselines() {
+    check(BRDFS[0]);
+}
+
+#[test]
+fn ggx_table_is_reproduced_and_fit_beats_baselines() {
+    check(BRDFS[1]);
 }

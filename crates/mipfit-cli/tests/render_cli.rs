@@ -1,17 +1,12 @@
 //! Black-box tests of `mipfit render` and `mipfit compare`: outputs, JSON, scene files, and bad
 //! input (one line, documented exit code, nothing written).
 
-use std::process::Command;
+mod common;
 
-const BIN: &str = env!("CARGO_BIN_EXE_mipfit");
-
+/// `mipfit ARGS` through the shared runner (no standard input, a hard time limit).
 fn run(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(BIN).args(args).output().expect("run mipfit");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    let r = common::mipfit(args);
+    (r.code, r.stdout, r.stderr)
 }
 
 /// A small fitted chain for the tests (the demo's stripes, 32×32).
@@ -342,19 +337,22 @@ fn gpu_without_an_adapter_fails_cleanly() {
     let args = [
         "--quiet", "render", "--gpu", "--mesh", "plane", "--chain", &c, "--size", "16x16", "-o", o,
     ];
-    let res = Command::new(BIN)
-        .args(args)
+    let mut cmd = std::process::Command::new(common::BIN);
+    cmd.args(args)
         .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
         .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
-        .env("WGPU_BACKEND", "vulkan")
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&res.stderr);
+        .env("WGPU_BACKEND", "vulkan");
+    let res = common::run_with_timeout(
+        cmd,
+        "mipfit render --gpu",
+        std::time::Duration::from_secs(300),
+    );
+    let err = res.stderr;
     let lines: Vec<&str> = err
         .lines()
         .filter(|l| !l.contains("XDG_RUNTIME_DIR"))
         .collect();
-    assert_eq!(res.status.code(), Some(2), "{err}");
+    assert_eq!(res.code, 2, "{err}");
     assert_eq!(lines.len(), 1, "{err}");
     assert!(lines[0].starts_with("mipfit: GPU: no GPU adapter"), "{err}");
     assert!(!out.exists());
@@ -413,4 +411,100 @@ fn scene_file_keys_become_flags_and_bad_keys_name_the_file() {
         );
         assert!(!o2.exists());
     }
+}
+
+/// `--brdf ggx` on `render`: a map fitted on the fly gets the GGX chain `mipfit fit --brdf ggx`
+/// writes (the same frame, byte for byte), shaded with Cook–Torrance (not the Blinn-Phong
+/// frame); with `--chain` the flag may only restate the chain's model; `compare` reports it.
+#[test]
+fn brdf_ggx_fits_on_the_fly_and_must_agree_with_a_chain() {
+    let tmp = tempfile::tempdir().unwrap();
+    chain(tmp.path());
+    // The demo's input as an 8-bit PNG: a normal map like any other.
+    let normal = tmp.path().join("previews/level-00-normal.png");
+    let normal = normal.to_str().unwrap();
+    let p = |name: &str| tmp.path().join(name).display().to_string();
+    let (code, _, err) = run(&[
+        "-q",
+        "fit",
+        normal,
+        "--brdf",
+        "ggx",
+        "--roughness",
+        "0.4",
+        "-o",
+        &p("ggx.ktx2"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let frame = |extra: &[&str], out: &str| -> Vec<u8> {
+        let mut args = vec!["-q", "render", "--mesh", "plane", "--size", "32x32"];
+        args.extend_from_slice(extra);
+        let o = p(out);
+        args.extend_from_slice(&["-o", &o]);
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 0, "render {extra:?}: {err}");
+        std::fs::read(&o).unwrap()
+    };
+    let from_chain = frame(&["--chain", &p("ggx.ktx2")], "chain.png");
+    let on_the_fly = frame(
+        &["--normal", normal, "--brdf", "ggx", "--roughness", "0.4"],
+        "fly.png",
+    );
+    assert_eq!(
+        from_chain, on_the_fly,
+        "render --brdf ggx is not the fit --brdf ggx chain's frame"
+    );
+    let restated = frame(
+        &["--chain", &p("ggx.ktx2"), "--brdf", "ggx"],
+        "restated.png",
+    );
+    assert_eq!(from_chain, restated);
+    let blinn_phong = frame(&["--normal", normal, "--roughness", "0.4"], "bp.png");
+    assert_ne!(
+        from_chain, blinn_phong,
+        "GGX and Blinn-Phong frames are identical"
+    );
+
+    let (code, _, err) = run(&[
+        "-q",
+        "render",
+        "--mesh",
+        "plane",
+        "--chain",
+        &p("ggx.ktx2"),
+        "--brdf",
+        "blinn-phong",
+        "--size",
+        "32x32",
+        "-o",
+        &p("no.png"),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    common::one_line_error(&err, "records brdf ggx").unwrap();
+    assert!(!tmp.path().join("no.png").exists());
+
+    let out = p("cmp");
+    let (code, _, err) = run(&[
+        "-q",
+        "compare",
+        "--mesh",
+        "plane",
+        "--chain",
+        &p("ggx.ktx2"),
+        "--size",
+        "16x16",
+        "--spp",
+        "4",
+        "--stops",
+        "1",
+        "--frames",
+        "1",
+        "-o",
+        &out,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let metrics = std::fs::read_to_string(tmp.path().join("cmp/metrics.json")).unwrap();
+    let m: serde_json::Value = serde_json::from_str(&metrics).unwrap();
+    assert_eq!(m["scene"]["brdf"], "ggx", "{metrics}");
+    assert_eq!(m["scene"]["specular"], 1.0, "GGX's default ks: {metrics}");
 }

@@ -31,7 +31,7 @@ use rayon::prelude::*;
 /// integrals per error evaluation.
 pub const MAX_COMPONENTS: usize = 16;
 /// Most components kept per texel on small levels (see [`components_for_level`]).
-pub const MAX_COMPONENTS_SMALL_LEVELS: usize = 64;
+pub const MAX_COMPONENTS_SMALL_LEVELS: usize = 256;
 
 /// Components kept per texel on a level of `texels` texels: [`MAX_COMPONENTS`], raised towards
 /// [`MAX_COMPONENTS_SMALL_LEVELS`] while `texels × K²` stays under 2²⁰ (the cost of a level

@@ -1,4 +1,5 @@
-//! Built-in meshes: a subdivided plane, a UV sphere, a torus and the Stanford bunny.
+//! Built-in meshes: a subdivided plane, a tiled floor, a UV sphere, a torus, the Stanford bunny
+//! and Keenan Crane's Spot.
 //!
 //! Based on: the usual parametric surfaces, laid out so that, seen from outside, `u` runs to
 //! the right and `v` downwards (the image convention of [`crate`]): the tangent frame is
@@ -15,6 +16,10 @@
 //! [`UvProjection::Cylindrical`] UVs: a normal map whose stripes vary along `u` gives the
 //! vertical stripes of the patent's FIG. 1.
 //!
+//! Spot is Keenan Crane's `spot_triangulated.obj` (public domain, see
+//! `assets/keenan-crane-spot/SOURCE.md`), embedded, centred and scaled the same way, with its
+//! own unique UV layout: the mesh on which texture-space lighting has nothing overlapping.
+//!
 //! All built-ins go through the same validation and MikkTSpace tangents as loaded meshes.
 
 use std::f64::consts::PI;
@@ -23,27 +28,41 @@ use std::path::Path;
 use super::{finish_mesh, ply, Mesh, MeshLimits, RawMesh, UvProjection};
 
 /// Names accepted by [`builtin_mesh`].
-pub const BUILTIN_MESHES: &[&str] = &["plane", "sphere", "torus", "bunny"];
+pub const BUILTIN_MESHES: &[&str] = &["plane", "floor", "sphere", "torus", "bunny", "spot"];
 
 /// The embedded Stanford bunny (ASCII PLY).
 const BUNNY_PLY: &[u8] = include_bytes!("../assets/stanford-bunny/bun_zipper_res2.ply");
+
+/// The embedded Spot (OBJ).
+const SPOT_OBJ: &[u8] = include_bytes!("../assets/keenan-crane-spot/spot_triangulated.obj");
+
+/// The floor's size in tiles (one texture repeat per unit): across (X) and in depth (Z).
+pub const FLOOR_TILES: [u32; 2] = [16, 48];
 
 /// A built-in mesh by name (see [`BUILTIN_MESHES`]), `None` for an unknown name.
 ///
 /// - `plane`: 2 × 2 in the XY plane facing `+Z`, centred at the origin, a 16 × 16 grid of quads;
 ///   UVs `[0, 1]²` with `uv = (0, 0)` at `(−1, +1, 0)` (so `T = +X`, `B = +Y`).
+/// - `floor`: [`FLOOR_TILES`] = 16 × 48 units in the XZ plane facing `+Y`, centred at the
+///   origin, one quad per unit; UVs repeat once per unit (`u` along `+X`, `v` along `+Z`, so
+///   `T = +X`, `B = −Z`). Seen from `+Z` at a grazing angle it recedes to the horizon and shows
+///   every MIP level in one frame. Texture-space lighting does not apply to it: every tile maps
+///   to the same texels.
 /// - `sphere`: unit UV sphere, 64 segments × 32 rings; `u` around `+Y` (seam at the back, `−Z`;
 ///   `u = 0.5` faces `+Z`), `v` from the top pole (`v = 0`) to the bottom (`v = 1`); pole
 ///   vertices are one per segment, at the segment's middle `u`.
 /// - `torus`: major radius 1 in the XY plane (axis `+Z`, the hole faces the viewer on `+Z`),
 ///   minor radius 0.4, 64 × 32; `u` around the major circle, `v` around the tube.
 /// - `bunny`: the Stanford bunny (see the module doc), radius-1 bounding sphere, cylindrical UVs.
+/// - `spot`: Keenan Crane's Spot (see the module doc), radius-1 bounding sphere, its own UVs.
 pub fn builtin_mesh(name: &str) -> Option<Mesh> {
     let raw = match name {
         "plane" => plane(16),
+        "floor" => floor(FLOOR_TILES[0] as usize, FLOOR_TILES[1] as usize),
         "sphere" => sphere(64, 32),
         "torus" => torus(64, 32, 1.0, 0.4),
         "bunny" => return Some(bunny()),
+        "spot" => return Some(spot()),
         _ => return None,
     };
     Some(finish(raw, None))
@@ -63,6 +82,26 @@ fn plane(n: usize) -> RawMesh {
         let (u, v) = (i as f64 / n as f64, j as f64 / n as f64);
         ([2.0 * u - 1.0, 1.0 - 2.0 * v, 0.0], [0.0, 0.0, 1.0])
     })
+}
+
+/// `cols × rows` unit tiles in the XZ plane facing `+Y`, `uv = (x, z)` from the corner
+/// `(−cols/2, 0, −rows/2)`.
+fn floor(cols: usize, rows: usize) -> RawMesh {
+    let mut raw = grid("floor", cols, rows, |i, j| {
+        let (x, z) = (i as f64 - cols as f64 / 2.0, j as f64 - rows as f64 / 2.0);
+        ([x, 0.0, z], [0.0, 1.0, 0.0])
+    });
+    for (k, uv) in raw
+        .uvs
+        .as_mut()
+        .expect("grid has UVs")
+        .iter_mut()
+        .enumerate()
+    {
+        let (i, j) = (k % (cols + 1), k / (cols + 1));
+        *uv = [i as f32, j as f32];
+    }
+    raw
 }
 
 /// `P(u, v) = (−sin φ sin θ, cos θ, −cos φ sin θ)` with `φ = 2πu`, `θ = πv`.
@@ -156,6 +195,17 @@ fn bunny() -> Mesh {
     raw.name = "bunny".into();
     normalize_to_unit_sphere(&mut raw.positions);
     finish(raw, Some(UvProjection::Cylindrical))
+}
+
+fn spot() -> Mesh {
+    // Embedded, known size: no budget.
+    let mut raw = match super::obj::parse_obj(SPOT_OBJ, Path::new("spot"), &MeshLimits::NONE) {
+        Ok(raw) => raw,
+        Err(e) => panic!("embedded spot does not parse: {e}"),
+    };
+    raw.name = "spot".into();
+    normalize_to_unit_sphere(&mut raw.positions);
+    finish(raw, None)
 }
 
 /// Moves the bounding-box centre to the origin and scales the farthest point to distance 1.

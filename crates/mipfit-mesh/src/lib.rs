@@ -47,7 +47,7 @@ use std::path::Path;
 
 use mipfit_io::IoError;
 
-pub use builtin::{builtin_mesh, BUILTIN_MESHES};
+pub use builtin::{builtin_mesh, BUILTIN_MESHES, FLOOR_TILES};
 pub use limits::MeshLimits;
 pub use tangents::generate_tangents;
 pub use uv::{generate_uvs, UvProjection};

@@ -447,6 +447,50 @@ fn plane_frame_is_x_right_y_up() {
 }
 
 #[test]
+fn floor_tiles_the_texture_once_per_unit_with_x_right_and_minus_z_up() {
+    let mesh = builtin_mesh("floor").unwrap();
+    let [cols, rows] = mipfit_mesh::FLOOR_TILES;
+    assert_eq!(mesh.triangles.len(), (2 * cols * rows) as usize);
+    let (lo, hi) = mesh
+        .uvs
+        .iter()
+        .fold(([f32::MAX; 2], [f32::MIN; 2]), |(lo, hi), uv| {
+            (
+                [lo[0].min(uv[0]), lo[1].min(uv[1])],
+                [hi[0].max(uv[0]), hi[1].max(uv[1])],
+            )
+        });
+    assert_eq!((lo, hi), ([0.0, 0.0], [cols as f32, rows as f32]));
+    for (i, t) in mesh.tangents.iter().enumerate() {
+        let n = mesh.normals[i];
+        assert_eq!(n, [0.0, 1.0, 0.0]);
+        let tangent = [t[0], t[1], t[2]];
+        let b = scale(cross(n, tangent), t[3]);
+        assert!(dot(tangent, [1.0, 0.0, 0.0]) > 0.9999, "T = {t:?}");
+        assert!(dot(b, [0.0, 0.0, -1.0]) > 0.9999, "B = {b:?}");
+    }
+    // One unit of floor is one repeat of the texture.
+    let (c, r) = mesh.bounding_sphere();
+    assert!(dot(c, c).sqrt() < 1e-6);
+    let want = ((cols * cols + rows * rows) as f32).sqrt() / 2.0;
+    assert!((r - want).abs() < 1e-4, "radius {r}, want {want}");
+}
+
+#[test]
+fn spot_builtin_is_centred_unit_with_its_own_uvs() {
+    let mesh = builtin_mesh("spot").unwrap();
+    assert_eq!(mesh.triangles.len(), 5856);
+    let (c, r) = mesh.bounding_sphere();
+    assert!(
+        dot(c, c).sqrt() < 0.05 && (r - 1.0).abs() < 0.05,
+        "centre {c:?}, radius {r}"
+    );
+    // Its own layout, not a projection: the UVs span the file's ranges.
+    let umin = mesh.uvs.iter().map(|uv| uv[0]).fold(f32::MAX, f32::min);
+    assert!((umin + 0.052).abs() < 0.01, "u min {umin}");
+}
+
+#[test]
 fn sphere_frames_follow_u_and_point_up_without_seam_triangles() {
     let mesh = builtin_mesh("sphere").unwrap();
     assert_eq!(

@@ -306,6 +306,23 @@ impl Default for ImageOptions {
     }
 }
 
+impl ImageOptions {
+    /// The default measure for chains of lobe model `brdf`, at that model's default specular
+    /// scale ([`crate::shading::default_ks`]: eq. 5's 0.01 for Blinn-Phong, 1 for GGX's
+    /// Cook–Torrance, whose highlight would otherwise vanish under the diffuse term).
+    pub fn for_brdf(brdf: Brdf) -> ImageOptions {
+        let d = ImageOptions::default();
+        ImageOptions {
+            brdf,
+            surface: Surface {
+                ks: crate::shading::default_ks(brdf),
+                ..d.surface
+            },
+            ..d
+        }
+    }
+}
+
 /// The sums behind the figures of one chain, mode and storage. Additive: the sums of a set of
 /// configurations are the sums of theirs.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -96,11 +96,14 @@ pub struct Material {
 }
 
 impl Material {
-    /// Prepares a material from a fitted parameter chain: builds its linear chain (eq. 2) from
-    /// level 0 and takes the distant level for tolerance `tolerance` from the chain's metadata
+    /// Prepares a material from a fitted parameter chain: builds its linear chain (eq. 2; for
+    /// GGX the linear baseline of SPEC §7) from level 0 and takes the distant level for tolerance `tolerance` from the chain's metadata
     /// ([`mipfit_core::distant::from_metadata`]) or computes it.
     pub fn new(chain: &ParamChain, tolerance: f64) -> Material {
+        // The linear chain of the chain's own model: for GGX, box-filtered normals and
+        // perceptual roughness (what engines do by default), not Blinn-Phong power.
         let linear_opts = FitOptions {
+            brdf: chain.info.brdf,
             method: Method::Linear,
             ..FitOptions::default()
         };

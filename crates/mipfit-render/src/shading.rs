@@ -52,6 +52,19 @@ impl Default for Surface {
 pub const DEFAULT_KD: f32 = 0.1;
 /// Default `ks`: a power-64 lobe of `k = 1` peaks at `64 · ks = 0.64`.
 pub const DEFAULT_KS: f32 = 0.01;
+/// Default `ks` of the Cook–Torrance models (GGX): 1, the microfacet BRDF as it stands (its
+/// `D G F` already carries the energy that eq. 5's `ks` scales for Blinn-Phong).
+pub const DEFAULT_KS_COOK_TORRANCE: f32 = 1.0;
+
+/// The default specular scale of lobe model `brdf`: [`DEFAULT_KS`] for Blinn-Phong (eq. 5),
+/// [`DEFAULT_KS_COOK_TORRANCE`] for GGX.
+pub fn default_ks(brdf: Brdf) -> f32 {
+    match brdf {
+        Brdf::BlinnPhong => DEFAULT_KS,
+        Brdf::Ggx => DEFAULT_KS_COOK_TORRANCE,
+    }
+}
+
 /// Default `F0` (SPEC §7): 0.04, the reflectance of common dielectrics (index of refraction 1.5).
 pub const DEFAULT_F0: f32 = 0.04;
 

@@ -41,11 +41,15 @@ pub fn dolly(near: f32, far: f32, stops: u32) -> Vec<f32> {
         .collect()
 }
 
-/// One renderer configuration of a comparison: a label and its options.
+/// One renderer configuration of a comparison: a label, its options and which of the
+/// comparison's scenes it renders (the scenes share the mesh and camera path and differ in the
+/// material, e.g. a baseline's chain rendered as `screen-fitted`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Variant {
     pub label: String,
     pub options: RenderOptions,
+    /// Index into the scenes given to [`run_comparison`] (0: the first).
+    pub scene: usize,
 }
 
 impl Variant {
@@ -54,6 +58,7 @@ impl Variant {
         Variant {
             label: mode.name().to_string(),
             options: RenderOptions { mode, ..*base },
+            scene: 0,
         }
     }
 }
@@ -134,10 +139,14 @@ fn masked(img: &Image, mask: &[bool]) -> Image {
 }
 
 /// Renders every variant (the first must be a [`Mode::Reference`]) along `path` with
-/// `render_frame` (the CPU [`mipfit_render::render::render`], or a GPU renderer) and scores them.
+/// `render_frame` (the CPU [`mipfit_render::render::render`], or a GPU renderer), each in its
+/// scene of `scenes` (the first sets the camera path), and scores them against the first.
 /// `progress(done, total)` is called after every frame.
+///
+/// # Panics
+/// If the first variant is not a reference or a variant's scene is not in `scenes`.
 pub fn run_comparison<E>(
-    scene: &Scene,
+    scenes: &[&Scene],
     variants: &[Variant],
     path: &CameraPath,
     size: (u32, u32),
@@ -149,6 +158,11 @@ pub fn run_comparison<E>(
         Some(Mode::Reference),
         "the first variant is the reference"
     );
+    assert!(
+        variants.iter().all(|v| v.scene < scenes.len()),
+        "every variant's scene is given"
+    );
+    let scene = scenes[0];
     let total = (path.distances.len() * variants.len()) as u64 * path.frames as u64;
     let mut done = 0;
     let mut results = Vec::new();
@@ -159,7 +173,7 @@ pub fn run_comparison<E>(
             let mut seq = Vec::new();
             for t in 0..path.frames {
                 let cam = path_camera(scene, path, distance, t, size);
-                seq.push(render_frame(scene, &cam, &variant.options)?);
+                seq.push(render_frame(scenes[variant.scene], &cam, &variant.options)?);
                 done += 1;
                 progress(done, total);
             }
