@@ -48,6 +48,9 @@ pub struct DemoArgs {
     /// Skip the rendered comparison (chain and eval only).
     #[arg(long)]
     pub no_render: bool,
+    /// Skip the web page (OUT/web/: three.js, linear mips beside mipfit's).
+    #[arg(long)]
+    pub no_web: bool,
 }
 
 pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
@@ -118,6 +121,9 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
     }
     if !a.no_render {
         render_report(a, &chain_path, ctx)?;
+    }
+    if !a.no_web {
+        crate::demo_web::write(out, &pattern, a.size, a.power, ctx)?;
     }
     note(
         quiet,

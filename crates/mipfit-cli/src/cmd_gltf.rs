@@ -54,7 +54,7 @@ pub struct GltfArgs {
     pub max_size: Option<u32>,
 }
 
-const BASISU: &str = "KHR_texture_basisu";
+pub(crate) const BASISU: &str = "KHR_texture_basisu";
 
 fn invalid(path: &Path, message: impl std::fmt::Display) -> Fail {
     Fail::Invalid(format!("{}: {message}", path.display()))
@@ -420,7 +420,7 @@ struct NewImage {
     mime: &'static str,
 }
 
-fn push(v: &mut Value, key: &str, item: Value) -> usize {
+pub(crate) fn push(v: &mut Value, key: &str, item: Value) -> usize {
     let a = v
         .as_object_mut()
         .expect("object")
@@ -757,10 +757,32 @@ fn sanitized_stem(out: &Path) -> String {
     }
 }
 
-fn pad4(v: &mut Vec<u8>, byte: u8) {
+pub(crate) fn pad4(v: &mut Vec<u8>, byte: u8) {
     while !v.len().is_multiple_of(4) {
         v.push(byte);
     }
+}
+
+/// A GLB file (glTF 2.0 binary container): the JSON chunk (`json`, padded with spaces) and,
+/// when `bin` is not empty, the BIN chunk (`bin`, which the caller has padded to 4 bytes).
+pub(crate) fn glb_container(json: &Value, bin: &[u8]) -> Result<Vec<u8>, Fail> {
+    let mut text = serde_json::to_vec(json).map_err(|e| Fail::Internal(e.to_string()))?;
+    pad4(&mut text, b' ');
+    let has_buffer = !bin.is_empty();
+    let total = 12 + 8 + text.len() + if has_buffer { 8 + bin.len() } else { 0 };
+    let mut g = Vec::with_capacity(total);
+    g.extend_from_slice(b"glTF");
+    g.extend_from_slice(&2u32.to_le_bytes());
+    g.extend_from_slice(&(total as u32).to_le_bytes());
+    g.extend_from_slice(&(text.len() as u32).to_le_bytes());
+    g.extend_from_slice(b"JSON");
+    g.extend_from_slice(&text);
+    if has_buffer {
+        g.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+        g.extend_from_slice(b"BIN\0");
+        g.extend_from_slice(bin);
+    }
+    Ok(g)
 }
 
 /// Writes the output: `.glb` with every buffer and image in its BIN chunk, or `.gltf` with
@@ -857,22 +879,7 @@ fn write_output(
         } else if let Some(o) = json.as_object_mut() {
             o.remove("buffers");
         }
-        let mut text = serde_json::to_vec(&json).map_err(|e| Fail::Internal(e.to_string()))?;
-        pad4(&mut text, b' ');
-        let total = 12 + 8 + text.len() + if has_buffer { 8 + bin.len() } else { 0 };
-        let mut g = Vec::with_capacity(total);
-        g.extend_from_slice(b"glTF");
-        g.extend_from_slice(&2u32.to_le_bytes());
-        g.extend_from_slice(&(total as u32).to_le_bytes());
-        g.extend_from_slice(&(text.len() as u32).to_le_bytes());
-        g.extend_from_slice(b"JSON");
-        g.extend_from_slice(&text);
-        if has_buffer {
-            g.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-            g.extend_from_slice(b"BIN\0");
-            g.extend_from_slice(&bin);
-        }
-        files.push((out.to_path_buf(), g));
+        files.push((out.to_path_buf(), glb_container(&json, &bin)?));
     } else {
         for (i, b) in doc.buffers.iter().enumerate() {
             let uri = doc.json["buffers"][i].get("uri").and_then(|u| u.as_str());

@@ -14,6 +14,7 @@ mod cmd_gltf;
 mod cmd_info;
 mod cmd_render;
 mod cmd_view;
+mod demo_web;
 mod material;
 mod output;
 mod progress;

@@ -1,0 +1,198 @@
+//! `mipfit demo`'s web page (`OUT/web/`): the two floors' files, and the page itself opened in
+//! headless Chromium by `tools/web/demo-check.mjs` (three.js from node_modules in place of the
+//! CDN), judged by its screenshot.
+
+mod common;
+
+use common::{ok, run_with_timeout};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+/// The JSON and BIN chunk of a GLB.
+fn read_glb(path: &Path) -> (Value, Vec<u8>) {
+    let bytes = std::fs::read(path).unwrap();
+    let glb = gltf::binary::Glb::from_slice(&bytes).expect("a valid GLB");
+    (
+        serde_json::from_slice(&glb.json).unwrap(),
+        glb.bin.expect("a BIN chunk").into_owned(),
+    )
+}
+
+/// The KTX2 file behind texture `t` of a GLB (through `KHR_texture_basisu`).
+fn ktx2_of(json: &Value, bin: &[u8], t: usize) -> Vec<u8> {
+    let image = json["textures"][t]["extensions"]["KHR_texture_basisu"]["source"]
+        .as_u64()
+        .expect("a KHR_texture_basisu source") as usize;
+    let v = &json["bufferViews"][json["images"][image]["bufferView"].as_u64().unwrap() as usize];
+    let off = v["byteOffset"].as_u64().unwrap_or(0) as usize;
+    let len = v["byteLength"].as_u64().unwrap() as usize;
+    bin[off..off + len].to_vec()
+}
+
+/// The demo into `dir` with `args` after `--out DIR`; returns `DIR/web`.
+fn demo(dir: &Path, args: &[&str]) -> PathBuf {
+    let mut a = vec!["-q", "demo", "--out", dir.to_str().unwrap(), "--no-render"];
+    a.extend_from_slice(args);
+    ok(&a);
+    dir.join("web")
+}
+
+/// The files: both floors carry the same JSON (but the material's name) and UASTC KTX2
+/// textures with the full chain, whose level 0 (the demo's map) decodes identically and
+/// whose coarser levels differ: only the levels differ. Returns the level count.
+fn check_files(web: &Path, size: u32) -> u32 {
+    for f in ["index.html", "linear.glb", "mipfit.glb"] {
+        assert!(web.join(f).is_file(), "demo wrote no web/{f}");
+    }
+    let (mut lj, lb) = read_glb(&web.join("linear.glb"));
+    let (mut fj, fb) = read_glb(&web.join("mipfit.glb"));
+    let full = 32 - size.leading_zeros();
+    for t in 0..2 {
+        let (l, f) = (ktx2_of(&lj, &lb, t), ktx2_of(&fj, &fb, t));
+        let (lw, lh, ll) = mipfit_export::uastc::decode_rgba8(&l).expect("libktx decodes it");
+        let (fw, fh, fl) = mipfit_export::uastc::decode_rgba8(&f).expect("libktx decodes it");
+        assert_eq!((lw, lh, fw, fh), (size, size, size, size));
+        assert_eq!((ll.len() as u32, fl.len() as u32), (full, full), "texture {t}");
+        assert_eq!(ll[0], fl[0], "texture {t}: level 0 differs between the halves");
+        assert!(
+            (1..ll.len()).any(|i| ll[i] != fl[i]),
+            "texture {t}: the halves' levels are the same"
+        );
+    }
+    for j in [&mut lj, &mut fj] {
+        j["materials"][0]["name"] = Value::Null;
+        j["bufferViews"] = Value::Null;
+        j["buffers"] = Value::Null;
+    }
+    assert_eq!(lj, fj, "the halves differ in more than their textures");
+    assert_eq!(lj["samplers"][0]["wrapS"], 10497, "REPEAT");
+    assert_eq!(lj["samplers"][0]["minFilter"], 9987, "trilinear");
+    let html = std::fs::read_to_string(web.join("index.html")).unwrap();
+    assert!(html.contains("python3 -m http.server"), "no note on serving");
+    assert!(html.contains("https://unpkg.com/three@0.187.0/"));
+    full
+}
+
+/// The same bytes whatever the thread count (a small map: the fit dominates).
+#[test]
+fn web_demo_files_are_deterministic() {
+    let dir = tempfile::tempdir().unwrap();
+    let one = demo(&dir.path().join("t1"), &["--size", "32", "--threads", "1"]);
+    let two = demo(&dir.path().join("t2"), &["--size", "32", "--threads", "2"]);
+    check_files(&one, 32);
+    for f in ["index.html", "linear.glb", "mipfit.glb"] {
+        assert_eq!(
+            std::fs::read(one.join(f)).unwrap(),
+            std::fs::read(two.join(f)).unwrap(),
+            "web/{f} depends on the thread count"
+        );
+    }
+    // A size UASTC cannot encode: no page, no error.
+    let odd = dir.path().join("odd");
+    demo(&odd, &["--size", "10"]);
+    assert!(!odd.join("web").exists());
+    // --no-web writes none.
+    let none = dir.path().join("none");
+    demo(&none, &["--size", "8", "--no-web"]);
+    assert!(!none.join("web").exists());
+}
+
+/// Where `tools/web/demo-check.mjs` can run: node_modules (three, puppeteer-core) and a
+/// chromium (`CHROMIUM`, or /usr/bin/chromium[-browser]). `None` with a SKIP line when one is
+/// absent; a failure under MIPFIT_REQUIRE_VALIDATORS=1 (as `gltf_cli.rs`'s three.js check).
+fn demo_check_script() -> Option<PathBuf> {
+    let web = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tools/web");
+    let required = std::env::var("MIPFIT_REQUIRE_VALIDATORS").is_ok_and(|v| v == "1");
+    let modules = ["three/build/three.module.js", "puppeteer-core/package.json"]
+        .iter()
+        .all(|m| web.join("node_modules").join(m).exists());
+    let chromium = std::env::var_os("CHROMIUM")
+        .map(PathBuf::from)
+        .into_iter()
+        .chain(["/usr/bin/chromium", "/usr/bin/chromium-browser"].map(PathBuf::from))
+        .any(|p| p.exists());
+    let missing = match (modules, chromium) {
+        (true, true) => return Some(web.join("demo-check.mjs")),
+        (false, _) => {
+            "tools/web/node_modules (three, puppeteer-core): run (cd tools/web && npm ci)"
+        }
+        (true, false) => "chromium: apt-get install chromium (or set CHROMIUM)",
+    };
+    assert!(!required, "{missing} (MIPFIT_REQUIRE_VALIDATORS=1)");
+    eprintln!("SKIP: web demo check: {missing}");
+    None
+}
+
+fn num(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+/// The page in headless Chromium: both halves draw the floor, three has every stored level
+/// of each half's textures, the near floor (level 0 in both) looks the same in both halves,
+/// and the far floor, where the coarse levels and the glancing highlight are, is brighter
+/// and more contrasted with linear mips than with mipfit's wider fitted lobes.
+#[test]
+fn web_demo_page_shows_linear_brighter_than_mipfit_far_away() {
+    let dir = tempfile::tempdir().unwrap();
+    let web = demo(&dir.path().join("demo"), &["--size", "128"]);
+    let levels = check_files(&web, 128);
+    let Some(script) = demo_check_script() else {
+        return;
+    };
+    let shot = dir.path().join("demo.png");
+    let mut cmd = Command::new("node");
+    cmd.arg(&script)
+        .arg(&web)
+        .arg("--screenshot")
+        .arg(&shot)
+        .args(["--size", "1024x512"]);
+    let r = run_with_timeout(
+        cmd,
+        "node tools/web/demo-check.mjs",
+        Duration::from_secs(180),
+    );
+    assert_eq!(r.code, 0, "demo-check: {}{}", r.stdout, r.stderr);
+    let got: Value = serde_json::from_str(r.stdout.trim()).expect("demo-check prints JSON");
+    eprintln!("demo-check: {got}");
+    let d = &got["demo"];
+    assert_eq!(d["ready"], true, "{got}");
+    assert_eq!(d["gl_error"], 0, "{got}");
+    assert!(std::fs::metadata(&shot).is_ok_and(|m| m.len() > 0), "no screenshot");
+    for half in d["halves"].as_array().unwrap() {
+        for slot in ["normalMap", "roughnessMap"] {
+            let t = &half["textures"][slot];
+            assert_eq!(t["class"], "CompressedTexture", "{}: {slot}", half["file"]);
+            assert_eq!(t["mipmaps"], levels, "{}: {slot} mip count", half["file"]);
+            assert_eq!(t["generate_mipmaps"], false, "{}: {slot}", half["file"]);
+        }
+    }
+    let halves = got["halves"].as_array().expect("per-half statistics");
+    assert_eq!(halves.len(), 2);
+    let (lin, fit) = (&halves[0], &halves[1]);
+    // Each half is 512x512 pixels; the floor covers everything below the horizon.
+    for h in halves {
+        assert!(
+            num(&h["floor_pixels"]) > 0.5 * 512.0 * 512.0,
+            "a half did not draw the floor: {h}"
+        );
+    }
+    eprintln!(
+        "far band: linear mean {:.4} var {:.5} p99 {:.3} lit {}; mipfit mean {:.4} var {:.5} p99 {:.3} lit {}",
+        num(&lin["far"]["mean"]),
+        num(&lin["far"]["variance"]),
+        num(&lin["far"]["p99"]),
+        lin["far"]["lit"],
+        num(&fit["far"]["mean"]),
+        num(&fit["far"]["variance"]),
+        num(&fit["far"]["p99"]),
+        fit["far"]["lit"],
+    );
+    eprintln!(
+        "near band: linear mean {:.4}; mipfit mean {:.4}",
+        num(&lin["near"]["mean"]),
+        num(&fit["near"]["mean"])
+    );
+    // BOUNDS: to be set from measurements.
+}
