@@ -93,6 +93,11 @@ const server = http.createServer(async (req, res) => {
 		const url = new URL(req.url, 'http://127.0.0.1');
 		let p = decodeURIComponent(url.pathname);
 		if (p === '/') p = '/index.html';
+		if (p === '/favicon.ico') {
+			res.writeHead(204);
+			res.end();
+			return;
+		}
 		const full = await fileUnder(webDir, p.slice(1));
 		if (full === null) {
 			res.writeHead(404);

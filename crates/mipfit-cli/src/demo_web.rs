@@ -185,7 +185,7 @@ fn floor_glb(chain: &ParamChain, label: &str) -> Result<Vec<u8>, Fail> {
         "samplers": [{ "magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497 }],
     });
     let mut bin = Vec::new();
-    let mut accessor = |json: &mut Value, bin: &mut Vec<u8>, data: &[f32], ty: &str| {
+    let accessor = |json: &mut Value, bin: &mut Vec<u8>, data: &[f32], ty: &str| {
         let v = view(json, bin, &f32_bytes(data), Some(ARRAY_BUFFER));
         let n = match ty {
             "VEC2" => 2,

@@ -54,8 +54,15 @@ fn check_files(web: &Path, size: u32) -> u32 {
         let (lw, lh, ll) = mipfit_export::uastc::decode_rgba8(&l).expect("libktx decodes it");
         let (fw, fh, fl) = mipfit_export::uastc::decode_rgba8(&f).expect("libktx decodes it");
         assert_eq!((lw, lh, fw, fh), (size, size, size, size));
-        assert_eq!((ll.len() as u32, fl.len() as u32), (full, full), "texture {t}");
-        assert_eq!(ll[0], fl[0], "texture {t}: level 0 differs between the halves");
+        assert_eq!(
+            (ll.len() as u32, fl.len() as u32),
+            (full, full),
+            "texture {t}"
+        );
+        assert_eq!(
+            ll[0], fl[0],
+            "texture {t}: level 0 differs between the halves"
+        );
         assert!(
             (1..ll.len()).any(|i| ll[i] != fl[i]),
             "texture {t}: the halves' levels are the same"
@@ -70,7 +77,10 @@ fn check_files(web: &Path, size: u32) -> u32 {
     assert_eq!(lj["samplers"][0]["wrapS"], 10497, "REPEAT");
     assert_eq!(lj["samplers"][0]["minFilter"], 9987, "trilinear");
     let html = std::fs::read_to_string(web.join("index.html")).unwrap();
-    assert!(html.contains("python3 -m http.server"), "no note on serving");
+    assert!(
+        html.contains("python3 -m http.server"),
+        "no note on serving"
+    );
     assert!(html.contains("https://unpkg.com/three@0.187.0/"));
     full
 }
@@ -159,7 +169,10 @@ fn web_demo_page_shows_linear_brighter_than_mipfit_far_away() {
     let d = &got["demo"];
     assert_eq!(d["ready"], true, "{got}");
     assert_eq!(d["gl_error"], 0, "{got}");
-    assert!(std::fs::metadata(&shot).is_ok_and(|m| m.len() > 0), "no screenshot");
+    assert!(
+        std::fs::metadata(&shot).is_ok_and(|m| m.len() > 0),
+        "no screenshot"
+    );
     for half in d["halves"].as_array().unwrap() {
         for slot in ["normalMap", "roughnessMap"] {
             let t = &half["textures"][slot];
@@ -194,5 +207,27 @@ fn web_demo_page_shows_linear_brighter_than_mipfit_far_away() {
         num(&lin["near"]["mean"]),
         num(&fit["near"]["mean"])
     );
-    // BOUNDS: to be set from measurements.
+    // Bounds from the measurement of this test (three r187 in Chromium's swiftshader,
+    // `--size 128`, 1024x512): far band, linear / mipfit: variance 0.0784 / 0.0266 (ratio
+    // 2.95), 99th percentile 0.982 / 0.700, lit pixels 5996 / 3206 (1.87×); near band means
+    // 0.1007 / 0.1014 (0.7 % apart). Each bound keeps about half of the measured gap (near:
+    // 4× the measured difference) as margin; do not loosen them to make a change pass.
+    let (lf, ff) = (&lin["far"], &fit["far"]);
+    assert!(
+        num(&lf["variance"]) > 2.0 * num(&ff["variance"]),
+        "far band: linear should be more contrasted (a narrow bright streak): {lf} vs {ff}"
+    );
+    assert!(
+        num(&lf["p99"]) > num(&ff["p99"]) + 0.15,
+        "far band: linear's highlight should be brighter: {lf} vs {ff}"
+    );
+    assert!(
+        num(&lf["lit"]) > 1.3 * num(&ff["lit"]),
+        "far band: linear should have more bright pixels: {lf} vs {ff}"
+    );
+    let (ln, fnear) = (num(&lin["near"]["mean"]), num(&fit["near"]["mean"]));
+    assert!(
+        (ln - fnear).abs() <= 0.03 * ln.max(fnear),
+        "near band (level 0 in both halves) should match: {ln} vs {fnear}"
+    );
 }
