@@ -51,6 +51,9 @@ pub struct DemoArgs {
     /// Skip the rendered comparison (chain and eval only).
     #[arg(long)]
     pub no_render: bool,
+    /// Skip the web page (OUT/web/: three.js, linear mips beside mipfit's).
+    #[arg(long)]
+    pub no_web: bool,
 }
 
 pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
@@ -146,6 +149,9 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
                 crate::cmd_compare::summary_table(&floor)
             ),
         );
+    }
+    if !a.no_web {
+        crate::demo_web::write(out, &pattern, a.size, a.power, ctx)?;
     }
     note(
         quiet,

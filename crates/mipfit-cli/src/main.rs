@@ -15,6 +15,7 @@ mod cmd_info;
 mod cmd_render;
 mod cmd_view;
 mod demo_floor;
+mod demo_web;
 mod material;
 mod output;
 mod progress;
