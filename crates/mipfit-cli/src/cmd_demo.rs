@@ -139,7 +139,7 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
         let floor = crate::demo_floor::render_floor(
             &out.join("report-floor"),
             &chain.levels[0],
-            a.image,
+            (a.image.0 * 3 / 2, (a.image.0 * 3 / 4).max(1)),
             quiet,
         )?;
         note(
@@ -172,14 +172,24 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
 fn render_report(a: &DemoArgs, chain_path: &Path, ctx: &Context) -> Result<(), Fail> {
     let bunny = "the Stanford bunny with vertical stripes (the patent's FIG. 1, 2 and 4; cylindrical UVs, which overlap at the ears and stretch on horizontal surfaces)";
     let spot = "Keenan Crane's Spot with the same stripes (its own unique UV layout: no overlaps)";
-    render_one(a, chain_path, "bunny", bunny, "report", ctx)?;
-    render_one(a, chain_path, "spot", spot, "report-spot", ctx)
+    render_one(a, chain_path, "bunny", [0.0, 0.0], bunny, "report", ctx)?;
+    // Spot faces −Z: seen from the front right and a little above.
+    render_one(
+        a,
+        chain_path,
+        "spot",
+        [135.0, 15.0],
+        spot,
+        "report-spot",
+        ctx,
+    )
 }
 
 fn render_one(
     a: &DemoArgs,
     chain_path: &Path,
     mesh: &str,
+    orbit: [f32; 2],
     what: &str,
     folder: &str,
     ctx: &Context,
@@ -190,7 +200,7 @@ fn render_one(
         material: MaterialSource::Chain(chain_path.to_path_buf()),
         lights_view: Vec::new(),
         light_intensity: 1.0,
-        orbit: [0.0, 0.0],
+        orbit,
         surface: Surface {
             kd: DEFAULT_KD,
             ks: default_ks(a.brdf),

@@ -24,14 +24,20 @@ use std::path::Path;
 /// The camera: just outside the floor's bounding sphere (in radii), pitched down by
 /// [`PITCH_DEG`] over the near edge, looking along `−Z`.
 pub const DISTANCE: f32 = 1.02;
-/// Degrees above the floor's plane, seen from the floor's centre: the eye is about 1.3 units
-/// above the floor.
-pub const PITCH_DEG: f32 = 3.0;
-/// Vertical field of view, degrees.
-pub const FOV_DEG: f32 = 30.0;
-/// Direction towards the light (world): ahead of the camera, 3° above the horizon, so that the
-/// mirror direction of the view meets it about 25 units out (the far half of the floor).
-pub const LIGHT: [f32; 3] = [0.0, 0.052, -1.0];
+/// Degrees above the floor's plane, seen from the floor's centre: the eye is about 2.7 units
+/// above the floor, which it sees from about 8 units ahead to its far edge 50 units away.
+pub const PITCH_DEG: f32 = 6.0;
+/// Vertical field of view, degrees (the image is twice as wide as high).
+pub const FOV_DEG: f32 = 24.0;
+/// Direction towards the light (world): ahead of the camera, 4° above the horizon, so that the
+/// mirror direction of the view meets it in the far half of the floor.
+pub const LIGHT: [f32; 3] = [0.0, 0.07, -1.0];
+/// The light's intensity: Cook–Torrance at grazing angles (Fresnel towards 1, `1/(4 N·L N·V)`)
+/// peaks far above 1, and a display clamps what a highlight shows; at 0.25 the reference's
+/// highlight stays mostly below 1.
+pub const LIGHT_INTENSITY: f32 = 0.25;
+/// Anisotropic filtering of the screen modes, as engines set it for floors.
+pub const ANISO: u32 = 16;
 /// Sub-samples per reference pixel: far pixels cover hundreds of texels.
 pub const REFERENCE_SPP: u32 = 256;
 /// Frames of the pan (shimmer).
@@ -66,7 +72,7 @@ pub fn render_floor(
     let mesh = builtin_mesh("floor").expect("built-in floor");
     let lights = vec![Light {
         direction: glam::Vec3::from(LIGHT).normalize(),
-        intensity: 1.0,
+        intensity: LIGHT_INTENSITY,
     }];
     let surface = Surface {
         kd: DEFAULT_KD,
@@ -82,6 +88,7 @@ pub fn render_floor(
     let vmf_scene = Scene::new(mesh, Material::new(&vmf, tolerance), lights, surface);
     let base = RenderOptions {
         spp: REFERENCE_SPP,
+        filter: mipfit_render::texture::Filter::from_aniso(ANISO),
         ..RenderOptions::default()
     };
     let variant = |label: &str, mode: Mode, scene: usize| Variant {
@@ -126,6 +133,8 @@ pub fn render_floor(
         "orbit": [0.0, PITCH_DEG],
         "distance_radii": DISTANCE,
         "light": LIGHT,
+        "light_intensity": LIGHT_INTENSITY,
+        "aniso": ANISO,
         "kd": surface.kd,
         "specular": surface.ks,
         "f0": surface.f0,
@@ -133,7 +142,7 @@ pub fn render_floor(
     });
     let intro = vec![
         "mipfit demo: the floor. The demo's stripes as GGX lobes on a 16 × 48 unit floor (one texture repeat per unit), seen at a grazing angle so that one frame reads every MIP level; a light just above the horizon puts the highlight in the far half.".to_string(),
-        "Side by side as an engine samples each chain (trilinear, shaded per pixel): linear mips (box-filtered normals and perceptual roughness), vMF (α'² = α² + 2/κ) and mipfit's fitted chain, scored against the supersampled Cook–Torrance reference over a sub-pixel pan (shimmer). close-ups.png magnifies the band below the horizon.".to_string(),
+        "Side by side as an engine samples each chain (anisotropic filtering ×16, shaded per pixel): linear mips (box-filtered normals and perceptual roughness), vMF (α'² = α² + 2/κ) and mipfit's fitted chain, scored against the supersampled Cook–Torrance reference over a sub-pixel pan (shimmer). close-ups.png magnifies the band below the horizon.".to_string(),
     ];
     let files = write_comparison(
         dir,

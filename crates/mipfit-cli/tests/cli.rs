@@ -1645,6 +1645,7 @@ fn demo_writes_chain_tables_and_previews() {
         );
     }
     assert!(r.stderr.contains("report written to"), "{}", r.stderr);
+    floor_beats_linear_mips(&dir.join("report-floor/metrics.json"));
     let previews = dir.join("previews");
     assert!(previews.is_dir());
     // 32x32: 6 levels, two previews each.
@@ -1698,6 +1699,28 @@ fn demo_writes_chain_tables_and_previews() {
         "no score table:\n{}",
         r.stdout
     );
+}
+
+/// The demo's GGX floor: mipfit's chain, sampled as engines sample (`screen-fitted`, ×16
+/// anisotropic), is closer to the supersampled reference than linear mips and shimmers less.
+/// Measured fit ÷ linear (demo `--size` 32 / 64 / 128): RMSE 0.943 / 0.943 / 0.880, shimmer
+/// 0.690 / 0.695 / 0.768 (and fit ÷ vMF 0.98–1.01 on both). The bounds leave a margin of
+/// about half the measured gain.
+fn floor_beats_linear_mips(metrics: &Path) {
+    let m = json(&std::fs::read_to_string(metrics).unwrap());
+    let stop = m["stops"][0].as_array().expect("one stop");
+    let get = |label: &str, key: &str| {
+        stop.iter()
+            .find(|r| r["label"] == label)
+            .and_then(|r| r[key].as_f64())
+            .unwrap_or_else(|| panic!("no {label} {key} in {m:#}"))
+    };
+    let (rmse, shimmer) = (
+        get("mipfit", "rmse") / get("linear", "rmse"),
+        get("mipfit", "shimmer") / get("linear", "shimmer"),
+    );
+    assert!(rmse < 0.97, "floor RMSE mipfit / linear = {rmse}");
+    assert!(shimmer < 0.85, "floor shimmer mipfit / linear = {shimmer}");
 }
 
 /// The independent-estimator table of a demo report, from its title line on.
