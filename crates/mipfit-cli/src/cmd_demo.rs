@@ -134,11 +134,27 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
     } else {
         print(&text)?;
     }
+    // The floor and the web page show GGX lobes: the demo's chain when it is GGX, else the
+    // GGX fit of the same map, made once for both.
+    let ggx = if a.brdf == Brdf::Ggx || (a.no_render && a.no_web) {
+        None
+    } else {
+        note(
+            quiet,
+            "demo: fitting the GGX chain of the same map (floor, web page)…",
+        );
+        let opts = FitOptions {
+            brdf: Brdf::Ggx,
+            ..FitOptions::default()
+        };
+        Some(fit_with_progress(chain.levels[0].clone(), &opts, quiet).0)
+    };
+    let ggx = ggx.as_ref().unwrap_or(&chain);
     if !a.no_render {
         render_report(a, &chain_path, ctx)?;
         let floor = crate::demo_floor::render_floor(
             &out.join("report-floor"),
-            &chain.levels[0],
+            ggx,
             (a.image.0 * 3 / 2, (a.image.0 * 3 / 4).max(1)),
             quiet,
         )?;
@@ -151,7 +167,7 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
         );
     }
     if !a.no_web {
-        crate::demo_web::write(out, &pattern, a.size, a.power, ctx)?;
+        crate::demo_web::write(out, ggx, ctx)?;
     }
     note(
         quiet,

@@ -13,7 +13,7 @@
 use crate::cmd_compare::{compare_with_progress, summary_table};
 use crate::exit::Fail;
 use crate::progress::note;
-use mipfit_core::{build_chain, Brdf, FitOptions, LobeMap, Method, Named, ParamChain};
+use mipfit_core::{build_chain, Brdf, FitOptions, Method, Named, ParamChain};
 use mipfit_mesh::{builtin_mesh, FLOOR_TILES};
 use mipfit_render::image::Image;
 use mipfit_render::render::{Material, Mode, RenderOptions, Scene};
@@ -48,26 +48,21 @@ pub const ZOOM: u32 = 4;
 /// Labels of the variants, in order: the reference, then what a viewer would compare.
 pub const LABELS: [&str; 4] = ["reference", "linear", "vmf", "mipfit"];
 
-/// Fits and renders the floor comparison into `dir` and returns the comparison; `level0` is
-/// the demo's map (its powers are the GGX sharpness).
+/// Renders the floor comparison of `fitted` (the demo's GGX chain) beside the GGX vMF chain
+/// of its level 0 into `dir`, and returns the comparison.
 pub fn render_floor(
     dir: &Path,
-    level0: &LobeMap,
+    fitted: &ParamChain,
     size: (u32, u32),
     quiet: bool,
 ) -> Result<Comparison, Fail> {
-    let ggx = |method| FitOptions {
+    assert_eq!(fitted.info.brdf, Brdf::Ggx, "the floor shows a GGX chain");
+    let vmf_options = FitOptions {
         brdf: Brdf::Ggx,
-        method,
+        method: Method::Vmf,
         ..FitOptions::default()
     };
-    note(
-        quiet,
-        "demo: fitting the GGX chain of the floor (and its vMF baseline)…",
-    );
-    let (fitted, _, _) =
-        crate::cmd_fit::fit_with_progress(level0.clone(), &ggx(Method::Fit), quiet);
-    let vmf: ParamChain = build_chain(level0, &ggx(Method::Vmf), &|_| {}).0;
+    let vmf: ParamChain = build_chain(&fitted.levels[0], &vmf_options, &|_| {}).0;
     let tolerance = mipfit_core::distant::DEFAULT_TOLERANCE;
     let mesh = builtin_mesh("floor").expect("built-in floor");
     let lights = vec![Light {
@@ -81,7 +76,7 @@ pub fn render_floor(
     };
     let scene = Scene::new(
         mesh.clone(),
-        Material::new(&fitted, tolerance),
+        Material::new(fitted, tolerance),
         lights.clone(),
         surface,
     );

@@ -23,12 +23,10 @@
 //! Limitations: UASTC needs level 0 a multiple of 4, so other `--size`s write no page (a
 //! note says so); three.js samples with anisotropy 1 (its default), as the page states.
 
-use crate::cmd_fit::fit_with_progress;
 use crate::cmd_gltf::{glb_container, pad4, push, BASISU};
 use crate::exit::Fail;
 use crate::progress::note;
 use crate::Context;
-use mipfit_core::procedural::{lobe_map, Pattern};
 use mipfit_core::{build_chain, Brdf, FitOptions, Method, ParamChain};
 use mipfit_export::{EngineLevel, ExportOptions, Role};
 use serde_json::{json, Value};
@@ -54,20 +52,15 @@ const HALVES: [(&str, &str); 2] = [
 ];
 
 /// Writes `out/web/`: `linear.glb`, `mipfit.glb` (the floor with each chain) and `index.html`.
-/// Fits the GGX chain of `pattern` at `size`² with power `power` (the demo's map, as a GGX
-/// lobe of the same width), builds the GGX linear baseline from the same level 0, and encodes
-/// both alike. Returns the files written, or none when `size` is not a multiple of 4.
+/// `fitted` is the demo's GGX chain; the GGX linear baseline is built from its level 0, and
+/// both are encoded alike. Returns the files written, or none when the chain's size is not a
+/// multiple of 4.
 ///
 /// # Errors
 /// I/O errors writing the files; UASTC encoding failures (internal).
-pub fn write(
-    out: &Path,
-    pattern: &Pattern,
-    size: u32,
-    power: f32,
-    ctx: &Context,
-) -> Result<Vec<PathBuf>, Fail> {
+pub fn write(out: &Path, fitted: &ParamChain, ctx: &Context) -> Result<Vec<PathBuf>, Fail> {
     let quiet = ctx.quiet;
+    let size = fitted.levels[0].width;
     if !size.is_multiple_of(4) {
         note(
             quiet,
@@ -75,13 +68,8 @@ pub fn write(
         );
         return Ok(Vec::new());
     }
-    note(
-        quiet,
-        "demo: fitting the GGX chain and its linear baseline for the web page…",
-    );
-    let level0 = lobe_map(pattern, size, size, power, 1.0);
     let linear = build_chain(
-        &level0,
+        &fitted.levels[0],
         &FitOptions {
             brdf: Brdf::Ggx,
             method: Method::Linear,
@@ -90,20 +78,11 @@ pub fn write(
         &|_| {},
     )
     .0;
-    let fitted = fit_with_progress(
-        level0,
-        &FitOptions {
-            brdf: Brdf::Ggx,
-            ..FitOptions::default()
-        },
-        quiet,
-    )
-    .0;
     let dir = out.join("web");
     std::fs::create_dir_all(&dir)
         .map_err(|e| Fail::Io(format!("{}: cannot create directory: {e}", dir.display())))?;
     let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
-    for ((name, label), chain) in HALVES.iter().zip([&linear, &fitted]) {
+    for ((name, label), chain) in HALVES.iter().zip([&linear, fitted]) {
         files.push((dir.join(name), floor_glb(chain, label)?));
     }
     files.push((dir.join("index.html"), page(size, linear.levels.len())?));
