@@ -26,12 +26,11 @@
 // "error"), 2 usage, missing chromium or node_modules.
 
 import http from 'node:http';
-import { readFile, stat, writeFile } from 'node:fs/promises';
-import { existsSync, readFileSync } from 'node:fs';
+import { readFile, writeFile } from 'node:fs/promises';
+import { readFileSync } from 'node:fs';
 import path from 'node:path';
-import { fileURLToPath } from 'node:url';
+import { fileUnder, launch, requireTools, threeDir, types } from './browser.mjs';
 
-const here = path.dirname(fileURLToPath(import.meta.url));
 const args = process.argv.slice(2);
 let dir = null;
 let shot = null;
@@ -48,45 +47,11 @@ if (!dir || !shot || !sizeMatch) {
 	process.exit(2);
 }
 const [W, H] = [Number(sizeMatch[1]), Number(sizeMatch[2])];
-const threeDir = path.join(here, 'node_modules/three');
-let puppeteer;
-try {
-	puppeteer = (await import('puppeteer-core')).default;
-} catch (e) {
-	console.error(`demo-check: cannot load puppeteer-core (run 'npm ci' in tools/web): ${e.message}`);
-	process.exit(2);
-}
-if (!existsSync(path.join(threeDir, 'build/three.module.js'))) {
-	console.error("demo-check: node_modules/three is absent (run 'npm ci' in tools/web)");
-	process.exit(2);
-}
+const { puppeteer, chromium } = await requireTools('demo-check');
 const threeVersion = JSON.parse(readFileSync(path.join(threeDir, 'package.json'), 'utf8')).version;
-const chromium =
-	process.env.CHROMIUM ??
-	['/usr/bin/chromium', '/usr/bin/chromium-browser'].find((p) => existsSync(p));
-if (!chromium) {
-	console.error('demo-check: no chromium (apt-get install chromium, or set CHROMIUM)');
-	process.exit(2);
-}
 
 const webDir = path.resolve(dir);
 const cdn = `https://unpkg.com/three@${threeVersion}/`;
-const types = {
-	'.html': 'text/html',
-	'.js': 'text/javascript',
-	'.mjs': 'text/javascript',
-	'.wasm': 'application/wasm',
-	'.glb': 'model/gltf-binary',
-	'.ktx2': 'image/ktx2',
-	'.png': 'image/png',
-};
-
-/// The file under `root` that `rel` names, or null (outside it, or not a file).
-async function fileUnder(root, rel) {
-	const full = path.join(root, rel);
-	if (!full.startsWith(root + path.sep)) return null;
-	return (await stat(full).catch(() => null))?.isFile() ? full : null;
-}
 
 const server = http.createServer(async (req, res) => {
 	try {
@@ -185,19 +150,7 @@ let code = 0;
 const log = [];
 const served = [];
 try {
-	browser = await puppeteer.launch({
-		executablePath: chromium,
-		headless: true,
-		args: [
-			'--no-sandbox',
-			'--headless=new',
-			'--use-angle=swiftshader',
-			'--enable-unsafe-swiftshader',
-			'--ignore-gpu-blocklist',
-			'--no-first-run',
-			'--disable-extensions',
-		],
-	});
+	browser = await launch(puppeteer, chromium);
 	const tab = await browser.newPage();
 	// Room for the page's header above the canvas.
 	await tab.setViewport({ width: W, height: H + 400, deviceScaleFactor: 1 });

@@ -21,12 +21,10 @@
 // "error"), 2 usage, missing chromium or node_modules.
 
 import http from 'node:http';
-import { readFile, stat } from 'node:fs/promises';
-import { existsSync } from 'node:fs';
+import { readFile } from 'node:fs/promises';
 import path from 'node:path';
-import { fileURLToPath } from 'node:url';
+import { fileUnder, launch, requireTools, threeDir, types } from './browser.mjs';
 
-const here = path.dirname(fileURLToPath(import.meta.url));
 const args = process.argv.slice(2);
 let file = null;
 let maxReport = 8;
@@ -39,40 +37,10 @@ if (!file || !(maxReport >= 1)) {
 	console.error('usage: node three-check.mjs FILE.glb|FILE.gltf [--max-report N]');
 	process.exit(2);
 }
-const threeDir = path.join(here, 'node_modules/three');
-let puppeteer;
-try {
-	puppeteer = (await import('puppeteer-core')).default;
-} catch (e) {
-	console.error(`three-check: cannot load puppeteer-core (run 'npm ci' in tools/web): ${e.message}`);
-	process.exit(2);
-}
-if (!existsSync(path.join(threeDir, 'build/three.module.js'))) {
-	console.error("three-check: node_modules/three is absent (run 'npm ci' in tools/web)");
-	process.exit(2);
-}
-const chromium =
-	process.env.CHROMIUM ??
-	['/usr/bin/chromium', '/usr/bin/chromium-browser'].find((p) => existsSync(p));
-if (!chromium) {
-	console.error('three-check: no chromium (apt-get install chromium, or set CHROMIUM)');
-	process.exit(2);
-}
+const { puppeteer, chromium } = await requireTools('three-check');
 
 const modelDir = path.resolve(path.dirname(file));
 const modelName = path.basename(file);
-const types = {
-	'.html': 'text/html',
-	'.js': 'text/javascript',
-	'.mjs': 'text/javascript',
-	'.wasm': 'application/wasm',
-	'.glb': 'model/gltf-binary',
-	'.gltf': 'model/gltf+json',
-	'.ktx2': 'image/ktx2',
-	'.png': 'image/png',
-	'.jpg': 'image/jpeg',
-	'.bin': 'application/octet-stream',
-};
 
 const page = `<!doctype html>
 <html><head><meta charset="utf-8">
@@ -203,13 +171,11 @@ const server = http.createServer(async (req, res) => {
 			res.end(page);
 			return;
 		} else if (p.startsWith('/model/')) {
-			full = path.join(modelDir, p.slice('/model/'.length));
-			if (!full.startsWith(modelDir + path.sep)) full = null;
+			full = await fileUnder(modelDir, p.slice('/model/'.length));
 		} else if (p.startsWith('/three/')) {
-			full = path.join(threeDir, p.slice('/three/'.length));
-			if (!full.startsWith(threeDir + path.sep)) full = null;
+			full = await fileUnder(threeDir, p.slice('/three/'.length));
 		}
-		if (full === null || !(await stat(full).catch(() => null))?.isFile()) {
+		if (full === null) {
 			res.writeHead(404);
 			res.end();
 			return;
@@ -231,19 +197,7 @@ let browser;
 let code = 0;
 const log = [];
 try {
-	browser = await puppeteer.launch({
-		executablePath: chromium,
-		headless: true,
-		args: [
-			'--no-sandbox',
-			'--headless=new',
-			'--use-angle=swiftshader',
-			'--enable-unsafe-swiftshader',
-			'--ignore-gpu-blocklist',
-			'--no-first-run',
-			'--disable-extensions',
-		],
-	});
+	browser = await launch(puppeteer, chromium);
 	const tab = await browser.newPage();
 	tab.on('console', (m) => log.push(`${m.type()}: ${m.text()}`));
 	tab.on('pageerror', (e) => log.push(`pageerror: ${e.message}`));

@@ -406,32 +406,6 @@ fn occlusion_metallic_kept_factor_and_scale_folded() {
     assert_ne!(t["source"], 0);
 }
 
-/// Where `tools/web/three-check.mjs` can run: node_modules (three, puppeteer-core) and a
-/// chromium (`CHROMIUM`, or /usr/bin/chromium[-browser] as the script looks for it). `None`
-/// with a SKIP line when one is absent; a failure under MIPFIT_REQUIRE_VALIDATORS=1.
-fn three_check_script() -> Option<PathBuf> {
-    let web = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tools/web");
-    let required = std::env::var("MIPFIT_REQUIRE_VALIDATORS").is_ok_and(|v| v == "1");
-    let modules = ["three/build/three.module.js", "puppeteer-core/package.json"]
-        .iter()
-        .all(|m| web.join("node_modules").join(m).exists());
-    let chromium = std::env::var_os("CHROMIUM")
-        .map(PathBuf::from)
-        .into_iter()
-        .chain(["/usr/bin/chromium", "/usr/bin/chromium-browser"].map(PathBuf::from))
-        .any(|p| p.exists());
-    let missing = match (modules, chromium) {
-        (true, true) => return Some(web.join("three-check.mjs")),
-        (false, _) => {
-            "tools/web/node_modules (three, puppeteer-core): run (cd tools/web && npm ci)"
-        }
-        (true, false) => "chromium: apt-get install chromium (or set CHROMIUM)",
-    };
-    assert!(!required, "{missing} (MIPFIT_REQUIRE_VALIDATORS=1)");
-    eprintln!("SKIP: three.js check: {missing}");
-    None
-}
-
 /// The largest difference of one channel between two RGBA8 images.
 fn max_diff(a: &[u8], b: &[u8]) -> u8 {
     assert_eq!(a.len(), b.len(), "sizes differ");
@@ -457,7 +431,7 @@ const THREE_TOLERANCE: u8 = 1;
 /// is transcoded and uploaded as we stored it, and a frame renders.
 #[test]
 fn three_js_loads_every_level_as_stored() {
-    let Some(script) = three_check_script() else {
+    let Some(script) = common::browser_script("three-check.mjs", "three.js check") else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();

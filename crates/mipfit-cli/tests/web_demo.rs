@@ -109,32 +109,6 @@ fn web_demo_files_are_deterministic() {
     assert!(!none.join("web").exists());
 }
 
-/// Where `tools/web/demo-check.mjs` can run: node_modules (three, puppeteer-core) and a
-/// chromium (`CHROMIUM`, or /usr/bin/chromium[-browser]). `None` with a SKIP line when one is
-/// absent; a failure under MIPFIT_REQUIRE_VALIDATORS=1 (as `gltf_cli.rs`'s three.js check).
-fn demo_check_script() -> Option<PathBuf> {
-    let web = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tools/web");
-    let required = std::env::var("MIPFIT_REQUIRE_VALIDATORS").is_ok_and(|v| v == "1");
-    let modules = ["three/build/three.module.js", "puppeteer-core/package.json"]
-        .iter()
-        .all(|m| web.join("node_modules").join(m).exists());
-    let chromium = std::env::var_os("CHROMIUM")
-        .map(PathBuf::from)
-        .into_iter()
-        .chain(["/usr/bin/chromium", "/usr/bin/chromium-browser"].map(PathBuf::from))
-        .any(|p| p.exists());
-    let missing = match (modules, chromium) {
-        (true, true) => return Some(web.join("demo-check.mjs")),
-        (false, _) => {
-            "tools/web/node_modules (three, puppeteer-core): run (cd tools/web && npm ci)"
-        }
-        (true, false) => "chromium: apt-get install chromium (or set CHROMIUM)",
-    };
-    assert!(!required, "{missing} (MIPFIT_REQUIRE_VALIDATORS=1)");
-    eprintln!("SKIP: web demo check: {missing}");
-    None
-}
-
 fn num(v: &Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
 }
@@ -148,7 +122,7 @@ fn web_demo_page_shows_linear_brighter_than_mipfit_far_away() {
     let dir = tempfile::tempdir().unwrap();
     let web = demo(&dir.path().join("demo"), &["--size", "128"]);
     let levels = check_files(&web, 128);
-    let Some(script) = demo_check_script() else {
+    let Some(script) = common::browser_script("demo-check.mjs", "web demo check") else {
         return;
     };
     let shot = dir.path().join("demo.png");

@@ -158,3 +158,31 @@ pub fn entries(dir: &Path) -> Vec<String> {
     v.sort();
     v
 }
+
+/// Where a `tools/web` browser script (`script`, e.g. `three-check.mjs`) can run: node_modules
+/// (three, puppeteer-core) and a chromium (`CHROMIUM`, or /usr/bin/chromium[-browser] as the
+/// scripts look for it). `None` with a SKIP line naming `what` when one is absent; a failure
+/// under MIPFIT_REQUIRE_VALIDATORS=1 (CI).
+pub fn browser_script(script: &str, what: &str) -> Option<std::path::PathBuf> {
+    use std::path::PathBuf;
+    let web = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tools/web");
+    let required = std::env::var("MIPFIT_REQUIRE_VALIDATORS").is_ok_and(|v| v == "1");
+    let modules = ["three/build/three.module.js", "puppeteer-core/package.json"]
+        .iter()
+        .all(|m| web.join("node_modules").join(m).exists());
+    let chromium = std::env::var_os("CHROMIUM")
+        .map(PathBuf::from)
+        .into_iter()
+        .chain(["/usr/bin/chromium", "/usr/bin/chromium-browser"].map(PathBuf::from))
+        .any(|p| p.exists());
+    let missing = match (modules, chromium) {
+        (true, true) => return Some(web.join(script)),
+        (false, _) => {
+            "tools/web/node_modules (three, puppeteer-core): run (cd tools/web && npm ci)"
+        }
+        (true, false) => "chromium: apt-get install chromium (or set CHROMIUM)",
+    };
+    assert!(!required, "{missing} (MIPFIT_REQUIRE_VALIDATORS=1)");
+    eprintln!("SKIP: {what}: {missing}");
+    None
+}
