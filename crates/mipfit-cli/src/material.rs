@@ -91,6 +91,7 @@ impl MaterialArgs {
             PowerSource::RoughnessMap {
                 path: p.clone(),
                 channel,
+                factor: 1.0,
             }
         } else if let Some(p) = &self.gloss_map {
             PowerSource::GlossMap {

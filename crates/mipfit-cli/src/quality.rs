@@ -209,6 +209,7 @@ pub fn level0(e: &Entry, data: &Path) -> Result<LobeMap, String> {
         Some((path, channel)) => PowerSource::RoughnessMap {
             path: data.join(path),
             channel,
+            factor: 1.0,
         },
         None => PowerSource::Constant(POWER),
     };

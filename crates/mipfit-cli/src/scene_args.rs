@@ -231,10 +231,26 @@ impl SceneArgs {
             MaterialSource::Chain(chain.clone())
         } else if let Some(normal) = &self.normal {
             MaterialSource::Fit(self.material.normal_source(normal))
-        } else if mesh.normal_texture()?.is_some() {
+        } else if let Some(own) = mesh.material()? {
+            // The mesh's own material: its normal texture, and its roughness unless a flag
+            // gives the powers (roughnessFactor × G of metallicRoughnessTexture, or the factor).
+            let power = if self.material.names_power() {
+                self.material.power_source()
+            } else {
+                match own.metallic_roughness {
+                    Some(path) => mipfit_io::PowerSource::RoughnessMap {
+                        path,
+                        channel: mipfit_io::MapChannel::G,
+                        factor: own.roughness_factor,
+                    },
+                    None => mipfit_io::PowerSource::Constant(crate::material::roughness_power(
+                        own.roughness_factor,
+                    )),
+                }
+            };
             MaterialSource::MeshTexture {
                 read: self.material.normal_options(),
-                power: self.material.power_source(),
+                power,
                 ks: self.material.ks(),
             }
         } else {
@@ -381,14 +397,22 @@ pub fn check_scene_memory(setup: &SceneSetup, ctx: &Context) -> Result<(), Fail>
             let fit = crate::material::fit_bytes(h.width, h.height);
             (n.path.clone(), texels, h.normal_map_bytes() + fit)
         }
-        MaterialSource::MeshTexture { .. } => {
+        MaterialSource::MeshTexture { power, .. } => {
             let Some(tex) = setup.mesh.normal_texture()? else {
                 return Ok(());
             };
             let h = mipfit_io::probe_image(&tex)?;
             let texels = h.width as u64 * h.height as u64;
             let fit = crate::material::fit_bytes(h.width, h.height);
-            (tex, texels, h.normal_map_bytes() + fit)
+            let map = match power {
+                mipfit_io::PowerSource::Constant(_) => 0,
+                mipfit_io::PowerSource::PowerMap { path, .. }
+                | mipfit_io::PowerSource::RoughnessMap { path, .. }
+                | mipfit_io::PowerSource::GlossMap { path, .. } => {
+                    mipfit_io::probe_image(path)?.scalar_map_bytes()
+                }
+            };
+            (tex, texels, h.normal_map_bytes() + fit + map)
         }
     };
     let needed = decode + texels * RENDER_BYTES_PER_TEXEL;

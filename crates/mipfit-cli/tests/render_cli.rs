@@ -325,6 +325,52 @@ fn gltf_material_size_is_checked_and_its_normal_texture_used() {
     assert_eq!(code, 0, "{err}");
     let j: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert!(j["pixels_covered"].as_u64().unwrap() > 0, "{stdout}");
+
+    // The mesh's own roughness (metallicRoughnessTexture G × roughnessFactor, here 1) is the
+    // material's unless a flag gives the powers: the frame is the one the explicit flags give,
+    // and not the default constant power's.
+    let dir = gltf.parent().unwrap();
+    let normal = dir.join("TwoSidedPlane_Normal.png");
+    let rough = dir.join("TwoSidedPlane_MetallicRoughness.png");
+    let frame = |extra: &[&str], name: &str| -> Vec<u8> {
+        let o = tmp.path().join(name);
+        let mut args = vec![
+            "--quiet",
+            "render",
+            "--mesh",
+            g,
+            "--brdf",
+            "ggx",
+            "--orbit",
+            "0,60",
+            "--distance",
+            "2",
+            "--size",
+            "32x32",
+        ];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["-o", o.to_str().unwrap()]);
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 0, "{extra:?}: {err}");
+        std::fs::read(&o).unwrap()
+    };
+    let own = frame(&[], "own.png");
+    let explicit = frame(
+        &[
+            "--normal",
+            normal.to_str().unwrap(),
+            "--roughness-map",
+            rough.to_str().unwrap(),
+            "--map-channel",
+            "g",
+        ],
+        "explicit.png",
+    );
+    assert_eq!(
+        own, explicit,
+        "the mesh's own roughness is not its material's"
+    );
+    assert_ne!(own, frame(&["--power", "64"], "p64.png"));
 }
 
 /// `--gpu` without an adapter: one line, exit 2, nothing written; the CPU path still works.

@@ -164,8 +164,13 @@ pub enum PowerSource {
         scale: f32,
         channel: MapChannel,
     },
-    /// A perceptual-roughness map: `p = power_from_roughness(ρ)`.
-    RoughnessMap { path: PathBuf, channel: MapChannel },
+    /// A perceptual-roughness map: `p = power_from_roughness(ρ)` of `ρ = factor · value`
+    /// (`factor` 1 unless a glTF material's `roughnessFactor` scales its texture).
+    RoughnessMap {
+        path: PathBuf,
+        channel: MapChannel,
+        factor: f32,
+    },
     /// A gloss (smoothness) map: `ρ = 1 − gloss`, then as roughness.
     GlossMap { path: PathBuf, channel: MapChannel },
 }
@@ -192,8 +197,17 @@ impl PowerSource {
             } => {
                 format!("power-map={}{}*{scale}", path.display(), ch(*channel))
             }
-            PowerSource::RoughnessMap { path, channel } => {
-                format!("roughness-map={}{}", path.display(), ch(*channel))
+            PowerSource::RoughnessMap {
+                path,
+                channel,
+                factor,
+            } => {
+                let f = if *factor == 1.0 {
+                    String::new()
+                } else {
+                    format!("*{factor}")
+                };
+                format!("roughness-map={}{}{f}", path.display(), ch(*channel))
             }
             PowerSource::GlossMap { path, channel } => {
                 format!("gloss-map={}{}", path.display(), ch(*channel))
@@ -232,6 +246,12 @@ pub fn load_lobes(
                 format!("specular power must be finite and > 0 (got {p})"),
             ));
         }
+        PowerSource::RoughnessMap { factor, .. } if !(factor.is_finite() && *factor >= 0.0) => {
+            return Err(IoError::invalid(
+                normal,
+                format!("roughness factor must be finite and >= 0 (got {factor})"),
+            ));
+        }
         PowerSource::PowerMap { scale, .. } if !(scale.is_finite() && *scale > 0.0) => {
             return Err(IoError::invalid(
                 normal,
@@ -260,12 +280,16 @@ pub fn load_lobes(
                 .map(|&v| clamp(v as f64 * *scale as f64))
                 .collect()
         }
-        PowerSource::RoughnessMap { path, channel } => {
+        PowerSource::RoughnessMap {
+            path,
+            channel,
+            factor,
+        } => {
             let map = read_matching(path, *channel, normal, normals.width, normals.height)?;
             warnings.extend(map.warnings.iter().cloned());
             map.values
                 .iter()
-                .map(|&v| clamp(power_from_roughness((v as f64).min(1.0))))
+                .map(|&v| clamp(power_from_roughness((*factor as f64 * v as f64).min(1.0))))
                 .collect()
         }
         PowerSource::GlossMap { path, channel } => {

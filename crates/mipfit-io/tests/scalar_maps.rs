@@ -73,8 +73,24 @@ fn power_roughness_and_gloss_maps() {
     let rm = PowerSource::RoughnessMap {
         path: map_path.clone(),
         channel: MapChannel::Auto,
+        factor: 1.0,
     };
     let (map, _, _) = load_lobes(&n, &opts(), &rm, 1.0).unwrap();
+    // A glTF roughnessFactor scales the texture's roughness before the mapping.
+    let half = PowerSource::RoughnessMap {
+        path: map_path.clone(),
+        channel: MapChannel::Auto,
+        factor: 0.5,
+    };
+    let (scaled, _, _) = load_lobes(&n, &opts(), &half, 1.0).unwrap();
+    for (l, &rho) in scaled.lobes.iter().zip(&v) {
+        let want = (power_from_roughness(0.5 * rho).clamp(MIN_POWER, MAX_POWER)) as f32;
+        assert!(
+            (l.p - want).abs() <= 1e-3 * want,
+            "factor 0.5, rho {rho}: p {} want {want}",
+            l.p
+        );
+    }
     for (l, &rho) in map.lobes.iter().zip(&v) {
         let want = power_from_roughness(rho) as f32;
         assert!(
@@ -114,6 +130,7 @@ fn mismatched_sizes_name_both() {
     let src = PowerSource::RoughnessMap {
         path: m.clone(),
         channel: MapChannel::Auto,
+        factor: 1.0,
     };
     let e = load_lobes(&n, &opts(), &src, 1.0).unwrap_err();
     assert!(matches!(e, IoError::InvalidInput { .. }), "{e}");

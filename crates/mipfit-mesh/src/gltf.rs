@@ -22,7 +22,7 @@
 //! skinning and morph targets are not read; UVs come from the one set the material's normal
 //! texture uses (default `TEXCOORD_0`).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use ::gltf::accessor::{DataType, Dimensions};
 use ::gltf::buffer::{Data, Source};
@@ -651,35 +651,67 @@ fn read_all<T>(
     Ok(values)
 }
 
-/// The normal texture the glTF file's materials use, as a file path (the first material that
-/// has one, its image given by URI; embedded or data-URI images give `None`).
+/// What the renderers take from a glTF material: its normal texture and its roughness.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshMaterial {
+    /// The normal texture's file.
+    pub normal: PathBuf,
+    /// `pbrMetallicRoughness.metallicRoughnessTexture`'s file (perceptual roughness in G), when
+    /// it has one given by URI.
+    pub metallic_roughness: Option<PathBuf>,
+    /// `pbrMetallicRoughness.roughnessFactor` (default 1): multiplies the texture's G, or is
+    /// the roughness itself without a texture.
+    pub roughness_factor: f32,
+}
+
+/// The first material of the glTF file that has a normal texture given by URI (embedded or
+/// data-URI images give `None`), with its roughness.
 ///
 /// Used to check that a parameter chain has the size the mesh's material expects, and to fit
-/// the material's own normal map when no other is given.
+/// the material's own normal map and roughness when no other is given.
 ///
 /// # Errors
 /// As the loader: [`IoError::Io`] for an unreadable file, [`IoError::Decode`] for invalid
 /// JSON/GLB.
-pub fn normal_texture(path: &Path) -> Result<Option<std::path::PathBuf>, IoError> {
+pub fn material(path: &Path) -> Result<Option<MeshMaterial>, IoError> {
     let bytes = std::fs::read(path).map_err(|e| IoError::Io {
         path: path.to_path_buf(),
         op: "read",
         error: e,
     })?;
     let (document, _) = parse_document(&bytes, path)?;
-    for material in document.materials() {
-        if let Some(normal) = material.normal_texture() {
-            if let ::gltf::image::Source::Uri { uri, .. } = normal.texture().source().source() {
-                if uri.starts_with("data:") {
-                    return Ok(None);
-                }
-                let dir = path.parent().unwrap_or(Path::new("."));
-                return Ok(Some(dir.join(percent_decode(uri))));
-            }
-            return Ok(None);
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let file = |texture: ::gltf::Texture| match texture.source().source() {
+        ::gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => {
+            Some(dir.join(percent_decode(uri)))
         }
+        _ => None,
+    };
+    for m in document.materials() {
+        let Some(normal) = m.normal_texture() else {
+            continue;
+        };
+        let Some(normal) = file(normal.texture()) else {
+            return Ok(None);
+        };
+        let pbr = m.pbr_metallic_roughness();
+        return Ok(Some(MeshMaterial {
+            normal,
+            metallic_roughness: pbr
+                .metallic_roughness_texture()
+                .and_then(|t| file(t.texture())),
+            roughness_factor: pbr.roughness_factor(),
+        }));
     }
     Ok(None)
+}
+
+/// The normal texture the glTF file's materials use, as a file path ([`material`]'s).
+///
+/// # Errors
+/// As [`material`].
+pub fn normal_texture(path: &Path) -> Result<Option<PathBuf>, IoError> {
+    Ok(material(path)?.map(|m| m.normal))
 }
 
 /// Decodes `%XX` escapes of a URI path (glTF image URIs are URI-encoded).

@@ -59,6 +59,15 @@ impl MeshSource {
     /// # Errors
     /// The glTF cannot be read or parsed.
     pub fn normal_texture(&self) -> Result<Option<PathBuf>, IoError> {
+        Ok(self.material()?.map(|m| m.normal))
+    }
+
+    /// The glTF mesh's own material (normal texture and roughness,
+    /// [`mipfit_mesh::gltf::material`]); `None` for other meshes.
+    ///
+    /// # Errors
+    /// The glTF cannot be read or parsed.
+    pub fn material(&self) -> Result<Option<mipfit_mesh::gltf::MeshMaterial>, IoError> {
         let Some(path) = self.path() else {
             return Ok(None);
         };
@@ -69,7 +78,7 @@ impl MeshSource {
         if !is_gltf {
             return Ok(None);
         }
-        mipfit_mesh::gltf::normal_texture(path)
+        mipfit_mesh::gltf::material(path)
     }
 }
 
