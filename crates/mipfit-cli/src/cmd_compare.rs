@@ -133,7 +133,7 @@ pub fn describe(
         "size": [view.size.0, view.size.1],
         "fov_deg": view.fov_y_deg,
         "lights": scene.lights.iter().map(|l| serde_json::json!({"direction": l.direction.to_array(), "intensity": l.intensity})).collect::<Vec<_>>(),
-        "kd": setup.surface.kd,
+        "kd": scene.surface.kd,
         "specular": scene.surface.ks,
         "spp": opts.spp,
         "aniso": opts.filter.max_aniso(),

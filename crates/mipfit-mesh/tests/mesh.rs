@@ -438,15 +438,19 @@ fn plane_frame_is_x_right_y_up() {
         .position(|p| *p == [-1.0, 1.0, 0.0])
         .unwrap();
     assert_eq!(mesh.uvs[top_left], [0.0, 0.0]);
-    for (i, t) in mesh.tangents.iter().enumerate() {
-        let n = mesh.normals[i];
-        assert_eq!(n, [0.0, 0.0, 1.0]);
-        let tangent = [t[0], t[1], t[2]];
-        let b = scale(cross(n, tangent), t[3]);
-        assert!(dot(tangent, [1.0, 0.0, 0.0]) > 0.9999, "T = {t:?}");
-        assert!(dot(b, [0.0, 1.0, 0.0]) > 0.9999, "B = {b:?}");
-    }
+    assert_flat_frame(&mesh, [0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
     assert_eq!(tangent_agreement(&mesh), 1.0);
+}
+
+/// Every vertex of a flat mesh has normal `n`, tangent `t` and bitangent `b` (`B = w N×T`).
+fn assert_flat_frame(mesh: &Mesh, n: V3, t: V3, b: V3) {
+    for (i, t4) in mesh.tangents.iter().enumerate() {
+        assert_eq!(mesh.normals[i], n);
+        let tangent = [t4[0], t4[1], t4[2]];
+        let bitangent = scale(cross(n, tangent), t4[3]);
+        assert!(dot(tangent, t) > 0.9999, "T = {t4:?}");
+        assert!(dot(bitangent, b) > 0.9999, "B = {bitangent:?}");
+    }
 }
 
 #[test]
@@ -464,14 +468,7 @@ fn floor_tiles_the_texture_once_per_unit_with_x_right_and_minus_z_up() {
             )
         });
     assert_eq!((lo, hi), ([0.0, 0.0], [cols as f32, rows as f32]));
-    for (i, t) in mesh.tangents.iter().enumerate() {
-        let n = mesh.normals[i];
-        assert_eq!(n, [0.0, 1.0, 0.0]);
-        let tangent = [t[0], t[1], t[2]];
-        let b = scale(cross(n, tangent), t[3]);
-        assert!(dot(tangent, [1.0, 0.0, 0.0]) > 0.9999, "T = {t:?}");
-        assert!(dot(b, [0.0, 0.0, -1.0]) > 0.9999, "B = {b:?}");
-    }
+    assert_flat_frame(&mesh, [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]);
     // One unit of floor is one repeat of the texture.
     let (c, r) = mesh.bounding_sphere();
     assert!(dot(c, c).sqrt() < 1e-6);
