@@ -8,7 +8,7 @@ use crate::progress::{bar, note};
 use crate::Context;
 use clap::Args;
 use mipfit_core::error::ErrorIntegral;
-use mipfit_core::fit::{work_units, InitMode, LevelReport, Method};
+use mipfit_core::fit::{work_units, InitMode, LevelReport, Method, Objective};
 use mipfit_core::{build_chain_owned, Brdf, FitOptions, LobeMap, Named, ParamChain};
 use mipfit_io::IoError;
 use std::path::{Path, PathBuf};
@@ -30,6 +30,10 @@ pub struct FitArgs {
     /// How coarse levels are made.
     #[arg(long, value_parser = named::<Method>(), default_value = "fit")]
     pub method: Method,
+    /// What the fit minimizes: `sampled` (what a GPU's sampler shows) or `texel` (the
+    /// patent's per-texel optimum).
+    #[arg(long, value_parser = named::<Objective>(), default_value = "sampled")]
+    pub objective: Objective,
     /// Error integral the fit minimizes.
     #[arg(long, value_parser = named::<ErrorIntegral>(), default_value = "eq4")]
     pub error: ErrorIntegral,
@@ -83,6 +87,7 @@ pub fn fit_options(a: &FitArgs) -> Result<FitOptions, Fail> {
     Ok(FitOptions {
         brdf: a.brdf,
         method: a.method,
+        objective: a.objective,
         error: a.error,
         init: a.init,
         fit_k: a.fit_ks,

@@ -12,7 +12,7 @@
 use crate::scores::{baseline_chains, score_beside};
 use crate::table::{RatioRow, RatioTable};
 use mipfit_core::eval::EvalOptions;
-use mipfit_core::fit::Method;
+use mipfit_core::fit::{Method, Objective};
 use mipfit_core::procedural::{lobe_map, standard_patterns};
 use mipfit_core::{build_chain, Brdf, FitOptions, Lobe, LobeMap, Named};
 use mipfit_io::{load_lobes, MapChannel, NormalReadOptions, NormalY, PowerSource};
@@ -31,10 +31,24 @@ pub const BRDFS: [Brdf; 2] = [Brdf::BlinnPhong, Brdf::Ggx];
 /// The methods compared for `brdf`, in column order: the fit, then the model's baselines
 /// ([`Brdf::baselines`]).
 pub fn methods(brdf: Brdf) -> Vec<Method> {
-    std::iter::once(Method::Fit)
-        .chain(brdf.baselines().iter().copied())
+    brdf.baselines().to_vec()
+}
+
+/// The column of the fit made with `--objective texel` (the patent's per-texel optimum).
+pub const FIT_TEXEL: &str = "fit-texel";
+
+/// The table's columns under `brdf`: `fit` (the default objective, what a GPU's sampler
+/// shows), [`FIT_TEXEL`], then the baselines of [`methods`].
+pub fn columns(brdf: Brdf) -> Vec<String> {
+    ["fit", FIT_TEXEL]
+        .into_iter()
+        .map(String::from)
+        .chain(methods(brdf).iter().map(|m| m.name().to_string()))
         .collect()
 }
+
+/// Index of the first baseline in [`columns`].
+pub const FIRST_BASELINE: usize = 2;
 
 /// One input of the table.
 #[derive(Clone, Debug)]
@@ -261,7 +275,13 @@ pub fn row(e: &Entry, data: &Path, brdf: Brdf) -> Result<Row, String> {
         ..FitOptions::default()
     };
     let fit = build_chain(&l0, &opts, &|_| {}).0;
-    let baselines = baseline_chains(&l0, brdf);
+    let texel = FitOptions {
+        objective: Objective::Texel,
+        ..opts
+    };
+    // The per-texel fit is scored as the first column beside the default fit.
+    let mut baselines = vec![(Method::Fit, build_chain(&l0, &texel, &|_| {}).0)];
+    baselines.extend(baseline_chains(&l0, brdf));
     let scores = score_beside(&l0, &fit.levels, &baselines, &eval_options(brdf));
     let mut chains: Vec<&[LobeMap]> = vec![&fit.levels];
     chains.extend(baselines.iter().map(|(_, c)| c.levels.as_slice()));
@@ -291,7 +311,7 @@ pub fn to_json(rows: &[Row]) -> serde_json::Value {
     serde_json::json!({
         "crop": [CROP_W, CROP_H],
         "power": POWER,
-        "columns": BRDFS.iter().map(|&b| (b.name().to_string(), methods(b).iter().map(|m| m.name()).collect::<Vec<_>>().into())).collect::<serde_json::Map<String, serde_json::Value>>(),
+        "columns": BRDFS.iter().map(|&b| (b.name().to_string(), columns(b).into())).collect::<serde_json::Map<String, serde_json::Value>>(),
         "image_columns": ["sampled_rmse", "sampled_shimmer", "tsl_rmse", "tsl_shimmer"],
         "rows": rows.iter().map(|r| serde_json::json!({"name": r.name, "brdf": r.brdf.name(), "levels": r.levels, "image": r.image})).collect::<Vec<_>>(),
     })
@@ -311,7 +331,7 @@ pub fn from_json(v: &serde_json::Value) -> Option<Vec<Row>> {
         .iter()
         .map(|r| {
             let brdf = Brdf::from_name(r["brdf"].as_str()?)?;
-            let n = methods(brdf).len();
+            let n = columns(brdf).len();
             let levels = r["levels"]
                 .as_array()?
                 .iter()
@@ -338,8 +358,8 @@ pub fn from_json(v: &serde_json::Value) -> Option<Vec<Row>> {
 pub fn best_closed_form(brdf: Brdf, values: &[f64]) -> f64 {
     methods(brdf)
         .iter()
-        .zip(values)
-        .filter(|(m, _)| !matches!(m, Method::Fit | Method::Linear))
+        .zip(&values[FIRST_BASELINE..])
+        .filter(|(m, _)| **m != Method::Linear)
         .map(|(_, &v)| v)
         .fold(f64::INFINITY, f64::min)
 }
@@ -373,8 +393,10 @@ pub fn to_markdown(rows: &[Row]) -> String {
         "Inputs: a {CROP_W}×{CROP_H} centre crop of every normal map in `../shared/data` at constant \
          power p = {POWER} (for GGX the same sharpness, α ≈ 0.174; DirectX maps decoded with `--normal-y down`), \
          three maps with their own roughness maps, and the procedural patterns. Each map is fitted under both lobe \
-         models and scored beside that model's closed-form baselines (SPEC §7). Ratios are fit ÷ baseline (below 1: \
-         the fit is better).\n\n\
+         models and scored beside that model's closed-form baselines (SPEC §7). `fit` is the default objective \
+         (`--objective sampled`: the box-filtered normal, the sharpness fitted), `{FIT_TEXEL}` the patent's \
+         per-texel optimum (`--objective texel`). Ratios are fit ÷ each other column (below 1: the fit is \
+         better).\n\n\
          - **Per texel**: mean error `e/∫T²` (eq. 4, relative to the target's energy; lower is better) per MIP level, \
          measured by the independent estimator of `mipfit_core::eval` (24 texels per level, evenly spread) against \
          the level-0 truth.\n\
@@ -388,7 +410,7 @@ pub fn to_markdown(rows: &[Row]) -> String {
         if rows.is_empty() {
             continue;
         }
-        let columns: Vec<String> = methods(brdf).iter().map(|m| m.name().to_string()).collect();
+        let columns = columns(brdf);
         s.push_str(&format!("\n## {}: per texel\n\n", title(brdf)));
         let table = RatioTable {
             columns: columns.clone(),
@@ -412,16 +434,26 @@ pub fn to_markdown(rows: &[Row]) -> String {
         s.push_str(&table.to_markdown());
         let cells: Vec<&Vec<f64>> = rows.iter().flat_map(|r| r.levels.iter()).collect();
         let mut line = format!("\nSummary over {} (map, level) cells:", cells.len());
-        for (j, m) in methods(brdf).iter().enumerate().skip(1) {
+        for (j, name) in columns.iter().enumerate().skip(1) {
             let (worst, geo, _) = ratio_summary(cells.iter().map(|l| (l[0], l[j])));
             line.push_str(&format!(
-                " fit ÷ {} at most {worst:.3} (geometric mean {geo:.3});",
-                m.name()
+                " fit ÷ {name} at most {worst:.3} (geometric mean {geo:.3});"
             ));
         }
         line.pop();
         s.push_str(&line);
         s.push_str(".\n");
+        let (worst, geo, _) = ratio_summary(cells.iter().map(|l| {
+            let best = l[FIRST_BASELINE..]
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min);
+            (l[1], best)
+        }));
+        s.push_str(&format!(
+            "\n{FIT_TEXEL} (the patent's per-texel optimum, `--objective texel`) ÷ the best baseline of \
+             each cell: at most {worst:.3} (geometric mean {geo:.3}).\n"
+        ));
         for (mode, col) in [("sampled", 0), ("tsl", 2)] {
             s.push_str(&format!("\n## {}: image RMSE, {mode}\n\n", title(brdf)));
             let table = RatioTable {
@@ -452,10 +484,26 @@ pub fn to_markdown(rows: &[Row]) -> String {
                 .map(|r| r.name.as_str())
                 .collect::<Vec<_>>();
             let (sworst, sgeo, _) = ratio_summary(rows.iter().map(|r| best(r, col + 1)));
+            let texel = |r: &&Row, c: usize| {
+                let v: Vec<f64> = r.image.iter().map(|x| x[c]).collect();
+                (v[1], best_closed_form(brdf, &v))
+            };
+            let (tworst, tgeo, _) = ratio_summary(rows.iter().map(|r| texel(r, col)));
+            let tabove = rows
+                .iter()
+                .filter(|r| {
+                    let (f, b) = texel(r, col);
+                    f > b
+                })
+                .count();
+            let (dworst, dgeo, _) =
+                ratio_summary(rows.iter().map(|r| (r.image[0][col], r.image[1][col])));
             s.push_str(&format!(
                 "\nOver {n} maps: fit ÷ the best closed form (the least of the baselines but linear) is at most {worst:.3} \
                  (geometric mean {geo:.3}); the fit is above it on {}{}. Shimmer, fit ÷ the best closed form: at most \
-                 {sworst:.3} (geometric mean {sgeo:.3}).\n",
+                 {sworst:.3} (geometric mean {sgeo:.3}). {FIT_TEXEL} ÷ the best closed form: at most {tworst:.3} \
+                 (geometric mean {tgeo:.3}), above it on {tabove} map(s); fit ÷ {FIT_TEXEL}: at most {dworst:.3} \
+                 (geometric mean {dgeo:.3}).\n",
                 if above.is_empty() { "no map".to_string() } else { format!("{} map(s): ", above.len()) },
                 above.join(", ")
             ));

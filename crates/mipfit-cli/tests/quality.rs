@@ -9,7 +9,9 @@
 //!
 //! Needs `../shared/data` (or `MIPFIT_DATA`); it is part of the project's checkout and CI.
 
-use mipfit_cli::quality::{data_dir, entries, from_json, row, Row, BRDFS};
+use mipfit_cli::quality::{
+    data_dir, entries, from_json, row, Row, BRDFS, FIRST_BASELINE, FIT_TEXEL,
+};
 use mipfit_core::{Brdf, Named};
 
 const MATCH_TOLERANCE: f64 = 0.02;
@@ -57,12 +59,15 @@ fn check(brdf: Brdf) {
                     ));
                 }
             }
-            let best_baseline = g[1..].iter().copied().fold(f64::INFINITY, f64::min);
-            if g[0] > best_baseline * (1.0 + ESTIMATOR_PRECISION) + 1e-12 {
+            let best_baseline = g[FIRST_BASELINE..]
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min);
+            if g[1] > best_baseline * (1.0 + ESTIMATOR_PRECISION) + 1e-12 {
                 failures.push(format!(
-                    "{name} level {}: fit {:.4e} above the best baseline {best_baseline:.4e}",
+                    "{name} level {}: {FIT_TEXEL} {:.4e} above the best baseline {best_baseline:.4e}",
                     lvl + 1,
-                    g[0],
+                    g[1],
                 ));
             }
         }

@@ -63,7 +63,9 @@ pub mod random;
 pub mod target;
 
 pub use chain::{level_count, level_size, ChainInfo, LobeMap, ParamChain};
-pub use fit::{build_chain, build_chain_owned, FitOptions, InitMode, LevelReport, Method};
+pub use fit::{
+    build_chain, build_chain_owned, FitOptions, InitMode, LevelReport, Method, Objective,
+};
 pub use lobe::Lobe;
 pub use model::Brdf;
 pub use names::Named;

@@ -31,7 +31,7 @@ use crate::target::{Source, TargetLevel};
 use bfgs::BfgsOptions;
 use init_table::{is_sample, Answer, FootprintFrame, InitTable};
 use rayon::prelude::*;
-use texel::{fit_texel, KMode, LobeParams, TexelFit};
+use texel::{fit_texel, fit_texel_sharpness, KMode, LobeParams, TexelFit};
 
 /// How coarse levels are made.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -129,12 +129,47 @@ impl Named for InitMode {
     }
 }
 
+/// What the fit of a coarse texel minimizes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Objective {
+    /// What the viewer sees when a GPU samples the chain (default): the normal is the
+    /// footprint's box-filtered normal, the one the sampler's own blending of the level below
+    /// reproduces, and only the sharpness is fitted to the footprint (eq. 4 or eq. 3 over
+    /// `ln p`). Per-texel optimal normals sit on one mode of a bimodal footprint and flip from
+    /// texel to texel; interpolated by the sampler they shade worse than the closed forms
+    /// (docs/quality.md, "Objectives").
+    #[default]
+    Sampled,
+    /// The patent's per-texel optimum: normal and sharpness both fitted.
+    Texel,
+}
+
+impl Named for Objective {
+    const ALL: &'static [Objective] = &[Objective::Sampled, Objective::Texel];
+
+    fn name(self) -> &'static str {
+        match self {
+            Objective::Sampled => "sampled",
+            Objective::Texel => "texel",
+        }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            Objective::Sampled => "what a GPU's sampler shows: the box-filtered normal, the sharpness fitted to the footprint (default)",
+            Objective::Texel => "the patent's per-texel optimum: normal and sharpness fitted",
+        }
+    }
+}
+
 /// Options of [`build_chain`]. `Default` gives the documented defaults.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FitOptions {
     /// The lobe model (default Blinn-Phong).
     pub brdf: Brdf,
     pub method: Method,
+    /// What the fit minimizes (default [`Objective::Sampled`]).
+    pub objective: Objective,
     /// Error integral minimized (default eq. 4).
     pub error: ErrorIntegral,
     pub init: InitMode,
@@ -154,6 +189,7 @@ impl Default for FitOptions {
         FitOptions {
             brdf: Brdf::BlinnPhong,
             method: Method::Fit,
+            objective: Objective::Sampled,
             error: ErrorIntegral::Eq4,
             init: InitMode::Table,
             fit_k: false,
@@ -311,7 +347,11 @@ pub fn build_chain_for<M: LobeModel>(
         },
         input_convention: String::new(),
         power_source: String::new(),
-        extra: Vec::new(),
+        extra: if opts.method == Method::Fit && !opts.reference {
+            vec![("objective".to_string(), opts.objective.name().to_string())]
+        } else {
+            Vec::new()
+        },
     };
     (ParamChain { levels, info }, reports)
 }
@@ -401,7 +441,8 @@ fn fit_level<M: LobeModel>(
     let mut table = InitTable::default();
     // The precise fits of the table's texels, by texel index (sorted).
     let mut sample_fits: Vec<(usize, TexelFit)> = Vec::new();
-    if opts.init == InitMode::Table {
+    let sampled = opts.objective == Objective::Sampled;
+    if opts.init == InitMode::Table && !sampled {
         let samples: Vec<usize> = (0..plan.len())
             .filter(|&i| is_sample(i, opts.table_fraction))
             .collect();
@@ -477,6 +518,12 @@ fn fit_level<M: LobeModel>(
                     evaluations: 0,
                     converged: true,
                 }
+            } else if sampled {
+                // The linear filter's normal (the first start) is held; every baseline's
+                // sharpness is scored accurately.
+                let mut held = vec![standard(s)];
+                held.extend(starts.iter().copied());
+                fit_texel_sharpness(&prob, &held, 1 + M::BASELINES.len(), k_mode(s), &opts.bfgs)
             } else {
                 fit_texel(&prob, &starts, k_mode(s), &opts.bfgs)
             };

@@ -176,6 +176,52 @@ pub fn fit_texel_with<P: TexelError>(
     k: KMode,
     opts: &BfgsOptions,
 ) -> TexelFit {
+    fit_texel_impl(problem, starts, accurate_starts, k, opts, true)
+}
+
+/// Fits the sharpness alone, the normal held at `starts[0].n` (every start's normal is
+/// replaced by it, duplicates dropped): the objective [`crate::fit::Objective::Sampled`]. The
+/// same two phases and guarantees as [`fit_texel_with`] (never worse, by the fitter's accurate
+/// error, than the first `accurate_starts` starts), over the one variable `ln p`.
+///
+/// # Panics
+/// If `starts` is empty.
+pub fn fit_texel_sharpness<P: TexelError>(
+    problem: &P,
+    starts: &[LobeParams],
+    accurate_starts: usize,
+    k: KMode,
+    opts: &BfgsOptions,
+) -> TexelFit {
+    assert!(!starts.is_empty());
+    let n = starts[0].n;
+    let mut held: Vec<LobeParams> = Vec::with_capacity(starts.len());
+    for s in starts {
+        let c = LobeParams { n, p: s.p };
+        if !held.contains(&c) {
+            held.push(c);
+        }
+    }
+    fit_texel_impl(
+        problem,
+        &held,
+        accurate_starts.min(held.len()),
+        k,
+        opts,
+        false,
+    )
+}
+
+/// The fit of one texel; `free_normal = false` holds the normal at the starts' (the gradient
+/// along `u` and `v` is zero, so BFGS never leaves `u = v = 0`).
+fn fit_texel_impl<P: TexelError>(
+    problem: &P,
+    starts: &[LobeParams],
+    accurate_starts: usize,
+    k: KMode,
+    opts: &BfgsOptions,
+    free_normal: bool,
+) -> TexelFit {
     assert!(!starts.is_empty());
     // The scale of the travel phase; the accurate ∫T² is computed only if the polish runs.
     let a_sg = problem.approx_target_energy();
@@ -204,6 +250,10 @@ pub fn fit_texel_with<P: TexelError>(
         let mut g = m.gradient(kk);
         if clamped {
             g[2] = 0.0;
+        }
+        if !free_normal {
+            g[0] = 0.0;
+            g[1] = 0.0;
         }
         (m.error(kk) / a_sg, [g[0] / a_sg, g[1] / a_sg, g[2] / a_sg])
     };
@@ -270,6 +320,10 @@ pub fn fit_texel_with<P: TexelError>(
         let mut g = m.gradient(kk);
         if clamped {
             g[2] = 0.0;
+        }
+        if !free_normal {
+            g[0] = 0.0;
+            g[1] = 0.0;
         }
         (m.error(kk) / a, [g[0] / a, g[1] / a, g[2] / a])
     };
