@@ -13,6 +13,10 @@
 //! baselines under the fitter's error. `InitMode::Toksvig` and `InitMode::Standard` start from
 //! that one lobe alone, for comparison.
 //!
+//! [`Objective::Sampled`] (the default) holds every coarse texel's normal at the footprint's
+//! box-filtered normal and fits the sharpness alone; [`Objective::Texel`] is the patent's
+//! per-texel optimum over both (ARCHITECTURE.md "The fit", "Objective").
+//!
 //! Deterministic: every texel is computed independently from the previous level, in parallel
 //! with rayon, and statistics are reduced in texel order afterwards.
 
