@@ -370,6 +370,7 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
     let read = NormalReadOptions {
         y,
         fix_invalid: a.material.fix_invalid,
+        ..NormalReadOptions::DEFAULT
     };
     let decoded = mipfit_io::read_normal_map(&a.normal, &read)?;
     for w in &decoded.warnings {

@@ -8,12 +8,14 @@
 //! `.glb` container is read with the `gltf` crate (`gltf::binary::Glb`).
 //!
 //! Per converted material (SPEC §7, GGX): normals are the normal map's RGB `·2 − 1` with the
-//! XY scaled by `normalTexture.scale` and renormalized (the scale is then 1); perceptual
-//! roughness is `roughnessFactor × G` of `metallicRoughnessTexture` (resized to the normal
-//! map's size first when it differs: three.js #20138), or the factor alone (then
-//! `roughnessFactor` is 1). The metallic-roughness KTX2 keeps R (occlusion, when shared) and B
-//! (metallic) of the original image, resized to each level, with G = the fitted roughness. A
-//! normal texture used by several materials with the same roughness input is fitted once.
+//! XY scaled by `normalTexture.scale` and renormalized (`mipfit_io::scaled_normal`; the scale
+//! is then 1); perceptual roughness is `roughnessFactor × G` of `metallicRoughnessTexture`
+//! (resampled to the normal map's size first when it differs, three.js #20138, by
+//! `mipfit_io::resample`: the renderers read a glTF material with the same two functions), or
+//! the factor alone (then `roughnessFactor` is 1). The metallic-roughness KTX2 keeps R
+//! (occlusion, when shared) and B (metallic) of the original image, resized to each level, with
+//! G = the fitted roughness. A normal texture used by several materials with the same
+//! roughness input is fitted once.
 //!
 //! Safety: URIs are relative paths inside the input's directory (no scheme but `data:`, no
 //! `..`, no absolute path); new file names come from image and buffer indices, never from
@@ -348,19 +350,22 @@ fn fit_key(doc: &mut Doc, key: &FitKey, a: &GltfArgs, ctx: &Context) -> Result<F
         Some(i) => Some(doc.decode_image(i)?),
         None => None,
     };
-    let mr0 = mr.as_ref().map(|m| sized(m, w, h));
+    // G (roughness) at the normal map's size: the renderers' resampling of a glTF material's
+    // own roughness texture (`mipfit_io::MapSize::Resample`), the same function.
+    let rough0 = mr.as_ref().map(|m| {
+        let g: Vec<f32> = m.pixels().map(|p| p[1] as f32 / 255.0).collect();
+        mipfit_io::resample(&g, m.width(), m.height(), w, h)
+    });
     let scale = f32::from_bits(key.scale_bits);
     let factor = f32::from_bits(key.factor_bits);
     let lobes = normal
         .pixels()
         .enumerate()
         .map(|(i, p)| {
-            let c = |v: u8| v as f32 / 255.0 * 2.0 - 1.0;
-            let n = mipfit_export::unit([c(p[0]) * scale, c(p[1]) * scale, c(p[2])]);
-            let g = mr0
-                .as_ref()
-                .map(|m| m.as_raw()[4 * i + 1] as f32 / 255.0)
-                .unwrap_or(1.0);
+            let c = |v: u8| v as f64 / 255.0 * 2.0 - 1.0;
+            // normalTexture.scale, as the renderers fold it (`NormalReadOptions::scale`).
+            let n = mipfit_io::scaled_normal([c(p[0]), c(p[1]), c(p[2])], scale as f64);
+            let g = rough0.as_ref().map(|r| r[i]).unwrap_or(1.0);
             let rho = (g * factor).clamp(1e-3, 1.0);
             Lobe {
                 n,

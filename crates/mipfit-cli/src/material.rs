@@ -8,7 +8,7 @@ use crate::progress::note;
 use crate::Context;
 use clap::Args;
 use mipfit_core::{LobeMap, Named, ParamChain};
-use mipfit_io::{MapChannel, NormalReadOptions, NormalY, PowerSource};
+use mipfit_io::{MapChannel, MapSize, NormalReadOptions, NormalY, PowerSource};
 use mipfit_render::setup::NormalSource;
 use std::path::{Path, PathBuf};
 
@@ -118,6 +118,7 @@ impl MaterialArgs {
         NormalReadOptions {
             y: self.normal_y.unwrap_or_default(),
             fix_invalid: self.fix_invalid,
+            ..NormalReadOptions::DEFAULT
         }
     }
 
@@ -210,13 +211,15 @@ impl MaterialArgs {
         require_positive("--power-scale", self.power_scale)
     }
 
-    /// The normal map `normal` with these flags.
+    /// The normal map `normal` with these flags; a power map of another size is refused (the
+    /// user gave both files).
     pub fn normal_source(&self, normal: &Path) -> NormalSource {
         NormalSource {
             path: normal.to_path_buf(),
             read: self.normal_options(),
             power: self.power_source(),
             ks: self.ks(),
+            map_size: MapSize::Exact,
         }
     }
 

@@ -15,7 +15,7 @@ use mipfit_core::eval::EvalOptions;
 use mipfit_core::fit::Method;
 use mipfit_core::procedural::{lobe_map, standard_patterns};
 use mipfit_core::{build_chain, Brdf, FitOptions, Lobe, LobeMap, Named};
-use mipfit_io::{load_lobes, MapChannel, NormalReadOptions, NormalY, PowerSource};
+use mipfit_io::{load_lobes, MapChannel, MapSize, NormalReadOptions, NormalY, PowerSource};
 use mipfit_render::image_measure::{measure_images, ImageMode, ImageOptions, Storage};
 use std::path::{Path, PathBuf};
 
@@ -204,6 +204,7 @@ pub fn level0(e: &Entry, data: &Path) -> Result<LobeMap, String> {
     let opts = NormalReadOptions {
         y: if e.y_down { NormalY::Down } else { NormalY::Up },
         fix_invalid: true,
+        ..NormalReadOptions::DEFAULT
     };
     let power = match e.roughness {
         Some((path, channel)) => PowerSource::RoughnessMap {
@@ -213,8 +214,8 @@ pub fn level0(e: &Entry, data: &Path) -> Result<LobeMap, String> {
         },
         None => PowerSource::Constant(POWER),
     };
-    let (m, _, _) =
-        load_lobes(&data.join(normal), &opts, &power, 1.0).map_err(|e| e.to_string())?;
+    let (m, _, _) = load_lobes(&data.join(normal), &opts, &power, 1.0, MapSize::Exact)
+        .map_err(|e| e.to_string())?;
     Ok(crop(&m, CROP_W, CROP_H))
 }
 

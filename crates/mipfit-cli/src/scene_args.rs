@@ -18,6 +18,7 @@ use crate::Context;
 use clap::Args;
 use mipfit_core::distant::DEFAULT_TOLERANCE;
 use mipfit_core::{Brdf, FitOptions, LobeMap, Named, ParamChain};
+use mipfit_io::{MapSize, NormalReadOptions};
 use mipfit_mesh::{builtin_mesh, MeshLimits, UvProjection, BUILTIN_MESHES};
 use mipfit_render::level::LevelRule;
 use mipfit_render::render::{Mode, RenderOptions};
@@ -232,12 +233,14 @@ impl SceneArgs {
         } else if let Some(normal) = &self.normal {
             MaterialSource::Fit(self.material.normal_source(normal))
         } else if let Some(own) = mesh.material()? {
-            // The mesh's own material: its normal texture, and its roughness unless a flag
-            // gives the powers (roughnessFactor × G of metallicRoughnessTexture, or the factor).
-            let power = if self.material.names_power() {
-                self.material.power_source()
+            // The mesh's own material: its normal texture with its scale, and its roughness
+            // unless a flag gives the powers (roughnessFactor × G of metallicRoughnessTexture,
+            // resampled to the normal texture's size where it differs, as `mipfit gltf` does;
+            // or the factor). A map given by a flag must have the normal texture's size.
+            let (power, map_size) = if self.material.names_power() {
+                (self.material.power_source(), MapSize::Exact)
             } else {
-                match own.metallic_roughness {
+                let power = match own.metallic_roughness {
                     Some(path) => mipfit_io::PowerSource::RoughnessMap {
                         path,
                         channel: mipfit_io::MapChannel::G,
@@ -246,12 +249,17 @@ impl SceneArgs {
                     None => mipfit_io::PowerSource::Constant(crate::material::roughness_power(
                         own.roughness_factor,
                     )),
-                }
+                };
+                (power, MapSize::Resample)
             };
             MaterialSource::MeshTexture {
-                read: self.material.normal_options(),
+                read: NormalReadOptions {
+                    scale: own.normal_scale,
+                    ..self.material.normal_options()
+                },
                 power,
                 ks: self.material.ks(),
+                map_size,
             }
         } else {
             return Err(Fail::Usage(
@@ -409,7 +417,14 @@ pub fn check_scene_memory(setup: &SceneSetup, ctx: &Context) -> Result<(), Fail>
                 mipfit_io::PowerSource::PowerMap { path, .. }
                 | mipfit_io::PowerSource::RoughnessMap { path, .. }
                 | mipfit_io::PowerSource::GlossMap { path, .. } => {
-                    mipfit_io::probe_image(path)?.scalar_map_bytes()
+                    let m = mipfit_io::probe_image(path)?;
+                    // Resampled: the f64 rows between the two passes and the f32 result.
+                    let resampled = if (m.width, m.height) == (h.width, h.height) {
+                        0
+                    } else {
+                        m.height as u64 * h.width as u64 * 8 + texels * 4
+                    };
+                    m.scalar_map_bytes() + resampled
                 }
             };
             (tex, texels, h.normal_map_bytes() + fit + map)

@@ -554,3 +554,264 @@ fn brdf_ggx_fits_on_the_fly_and_must_agree_with_a_chain() {
     assert_eq!(m["scene"]["brdf"], "ggx", "{metrics}");
     assert_eq!(m["scene"]["specular"], 1.0, "GGX's default ks: {metrics}");
 }
+
+/// A one-quad glTF (`NAME.gltf` + `NAME.bin`, the quad in z = 0 facing +Z, UVs over [0, 1]²)
+/// whose one material is `material`, with `images` as the image URIs (textures 0, 1, … are
+/// images 0, 1, …).
+fn write_quad_gltf(
+    dir: &std::path::Path,
+    name: &str,
+    images: &[&str],
+    material: serde_json::Value,
+) -> std::path::PathBuf {
+    let mut bin = Vec::new();
+    let positions = [
+        [-1.0f32, -1.0, 0.0],
+        [1.0, -1.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [-1.0, 1.0, 0.0],
+    ];
+    let uvs = [[0.0f32, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
+    for p in positions {
+        p.iter()
+            .for_each(|c| bin.extend_from_slice(&c.to_le_bytes()));
+    }
+    for _ in 0..4 {
+        [0.0f32, 0.0, 1.0]
+            .iter()
+            .for_each(|c| bin.extend_from_slice(&c.to_le_bytes()));
+    }
+    for uv in uvs {
+        uv.iter()
+            .for_each(|c| bin.extend_from_slice(&c.to_le_bytes()));
+    }
+    for i in [0u16, 1, 2, 0, 2, 3] {
+        bin.extend_from_slice(&i.to_le_bytes());
+    }
+    std::fs::write(dir.join(format!("{name}.bin")), &bin).unwrap();
+    let json = serde_json::json!({
+        "asset": { "version": "2.0" },
+        "scene": 0,
+        "scenes": [{ "nodes": [0] }],
+        "nodes": [{ "mesh": 0 }],
+        "meshes": [{ "primitives": [{
+            "attributes": { "POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2 },
+            "indices": 3, "material": 0, "mode": 4 }] }],
+        "buffers": [{ "uri": format!("{name}.bin"), "byteLength": bin.len() }],
+        "bufferViews": [
+            { "buffer": 0, "byteOffset": 0, "byteLength": 48 },
+            { "buffer": 0, "byteOffset": 48, "byteLength": 48 },
+            { "buffer": 0, "byteOffset": 96, "byteLength": 32 },
+            { "buffer": 0, "byteOffset": 128, "byteLength": 12 }
+        ],
+        "accessors": [
+            { "bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+              "min": [-1, -1, 0], "max": [1, 1, 0] },
+            { "bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC3" },
+            { "bufferView": 2, "componentType": 5126, "count": 4, "type": "VEC2" },
+            { "bufferView": 3, "componentType": 5123, "count": 6, "type": "SCALAR" }
+        ],
+        "images": images.iter().map(|u| serde_json::json!({ "uri": u })).collect::<Vec<_>>(),
+        "textures": (0..images.len()).map(|i| serde_json::json!({ "source": i })).collect::<Vec<_>>(),
+        "materials": [material]
+    });
+    let path = dir.join(format!("{name}.gltf"));
+    std::fs::write(&path, serde_json::to_vec_pretty(&json).unwrap()).unwrap();
+    path
+}
+
+/// A 16×16 8-bit normal map with normals tilted both ways on both axes (codes 98…157).
+fn write_tilted_normal_map(path: &std::path::Path) -> image::RgbImage {
+    let img = image::RgbImage::from_fn(16, 16, |x, y| {
+        image::Rgb([98 + (x as u8 * 7) % 60, 98 + (y as u8 * 11) % 60, 230])
+    });
+    img.save(path).unwrap();
+    img
+}
+
+/// A linear float frame written by `render -o F.exr`.
+fn exr_frame(path: &std::path::Path) -> Vec<f32> {
+    image::open(path).unwrap().to_rgb32f().into_raw()
+}
+
+fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+/// A glTF mesh's own material folds `normalTexture.scale` into its normals as glTF defines it
+/// (x and y scaled, renormalized; `mipfit gltf` folds it with the same function): scale 0.5
+/// renders differently from scale 1, and as the normal map pre-scaled by hand (a signed float
+/// EXR) does, within float rounding.
+#[test]
+fn gltf_normal_scale_is_folded_into_the_rendered_normals() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let normal = write_tilted_normal_map(&dir.join("n.png"));
+    let material = |scale: f64| {
+        serde_json::json!({
+            "normalTexture": { "index": 0, "scale": scale },
+            "pbrMetallicRoughness": { "roughnessFactor": 0.5 }
+        })
+    };
+    let half = write_quad_gltf(dir, "half", &["n.png"], material(0.5));
+    let one = write_quad_gltf(dir, "one", &["n.png"], material(1.0));
+    // The same normals scaled by hand: normalize((2v − 1) · (0.5, 0.5, 1)), stored signed.
+    let pre = dir.join("prescaled.exr");
+    image::Rgb32FImage::from_fn(16, 16, |x, y| {
+        let p = normal.get_pixel(x, y);
+        let c = |i: usize| p[i] as f64 / 255.0 * 2.0 - 1.0;
+        let (nx, ny, nz) = (c(0) * 0.5, c(1) * 0.5, c(2));
+        let len = (nx * nx + ny * ny + nz * nz).sqrt();
+        image::Rgb([(nx / len) as f32, (ny / len) as f32, (nz / len) as f32])
+    })
+    .save(&pre)
+    .unwrap();
+    let frame = |mesh: &std::path::Path, extra: &[&str], name: &str| -> Vec<f32> {
+        let o = dir.join(name);
+        let mut args = vec![
+            "--quiet",
+            "render",
+            "--mesh",
+            mesh.to_str().unwrap(),
+            "--brdf",
+            "ggx",
+            "--mode",
+            "screen-fitted",
+            "--distance",
+            "1.6",
+            "--size",
+            "32x32",
+        ];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["-o", o.to_str().unwrap()]);
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 0, "{name}: {err}");
+        exr_frame(&o)
+    };
+    let scaled = frame(&half, &[], "half.exr");
+    let unscaled = frame(&one, &[], "one.exr");
+    let by_hand = frame(
+        &one,
+        &["--normal", pre.to_str().unwrap(), "--roughness", "0.5"],
+        "by-hand.exr",
+    );
+    let peak = unscaled.iter().fold(0.0f32, |m, &v| m.max(v));
+    assert!(peak > 0.0, "a black frame");
+    let to_hand = max_abs_diff(&scaled, &by_hand);
+    let to_one = max_abs_diff(&scaled, &unscaled);
+    assert!(
+        to_hand <= 1e-4 * peak,
+        "scale 0.5 is not the pre-scaled map's frame: max difference {to_hand} (peak {peak})"
+    );
+    assert!(
+        to_one > 0.05 * peak,
+        "scale 0.5 renders as scale 1 does: max difference {to_one} (peak {peak})"
+    );
+}
+
+/// A glTF material's `metallicRoughnessTexture` of another size than its normal texture is
+/// resampled to the normal texture's size (`mipfit_io::resample`, as `mipfit gltf` does), not
+/// refused: the frame is the one the explicit flags give with that resampled roughness; a
+/// `--roughness-map` of the wrong size given on the command line is still refused.
+#[test]
+fn gltf_roughness_texture_of_another_size_is_resampled() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_tilted_normal_map(&dir.join("n.png"));
+    // 8×8 ORM-like: R occlusion, G roughness 0.16…0.98, B metallic.
+    let mr = image::RgbImage::from_fn(8, 8, |x, y| {
+        image::Rgb([200, 40 + ((x * 29 + y * 13) % 211) as u8, 10])
+    });
+    mr.save(dir.join("mr.png")).unwrap();
+    let gltf = write_quad_gltf(
+        dir,
+        "m",
+        &["n.png", "mr.png"],
+        serde_json::json!({
+            "normalTexture": { "index": 0 },
+            "pbrMetallicRoughness": { "metallicRoughnessTexture": { "index": 1 } }
+        }),
+    );
+    // The resampled roughness, stored as floats so that nothing is rounded.
+    let g: Vec<f32> = mr.pixels().map(|p| p[1] as f32 / 255.0).collect();
+    let r16 = mipfit_io::resample(&g, 8, 8, 16, 16);
+    let rough = dir.join("rough16.exr");
+    image::Rgb32FImage::from_fn(16, 16, |x, y| {
+        let v = r16[(y * 16 + x) as usize];
+        image::Rgb([v, v, v])
+    })
+    .save(&rough)
+    .unwrap();
+    let render = |extra: &[&str], name: &str| {
+        let o = dir.join(name);
+        let mut args = vec![
+            "--quiet",
+            "render",
+            "--mesh",
+            gltf.to_str().unwrap(),
+            "--brdf",
+            "ggx",
+            "--mode",
+            "screen-fitted",
+            "--distance",
+            "1.6",
+            "--size",
+            "32x32",
+        ];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["-o", o.to_str().unwrap()]);
+        let (code, _, err) = run(&args);
+        (code, err, o)
+    };
+    let (code, err, own) = render(&[], "own.exr");
+    assert_eq!(code, 0, "the glTF's own 8x8 roughness was refused: {err}");
+    let n = dir.join("n.png");
+    let (code, err, explicit) = render(
+        &[
+            "--normal",
+            n.to_str().unwrap(),
+            "--roughness-map",
+            rough.to_str().unwrap(),
+            "--map-channel",
+            "r",
+        ],
+        "explicit.exr",
+    );
+    assert_eq!(code, 0, "{err}");
+    let (own, explicit) = (exr_frame(&own), exr_frame(&explicit));
+    assert_eq!(
+        own, explicit,
+        "the glTF's roughness is not its resampled texture"
+    );
+    let (code, err, constant) = render(&["--roughness", "0.5"], "constant.exr");
+    assert_eq!(code, 0, "{err}");
+    assert!(max_abs_diff(&own, &exr_frame(&constant)) > 0.0);
+    // The user's own map of the wrong size: refused, naming it and both sizes.
+    let mr_path = dir.join("mr.png");
+    for extra in [
+        vec![
+            "--roughness-map",
+            mr_path.to_str().unwrap(),
+            "--map-channel",
+            "g",
+        ],
+        vec![
+            "--normal",
+            n.to_str().unwrap(),
+            "--roughness-map",
+            mr_path.to_str().unwrap(),
+            "--map-channel",
+            "g",
+        ],
+    ] {
+        let (code, err, out) = render(&extra, "refused.exr");
+        assert_eq!(code, 3, "{extra:?}: {err}");
+        common::one_line_error(&err, "mr.png").unwrap();
+        assert!(err.contains("8x8") && err.contains("16x16"), "{err}");
+        assert!(!out.exists());
+    }
+}

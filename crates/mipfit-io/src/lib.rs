@@ -14,8 +14,9 @@
 //!    Grey texels (encoded length `|2v − 1|` below [`MIN_ENCODED_LENGTH`]) are invalid normals,
 //!    and a map whose mean encoded length is far from 1 gets a warning.
 //! 2. **Power source → level-0 lobes** ([`load_lobes`]): a constant power, or a power,
-//!    roughness or gloss map of the same size ([`PowerSource`], [`read_scalar_map`]), and a
-//!    uniform `ks`, give the `LobeMap` that `mipfit-core` fits.
+//!    roughness or gloss map of the same size ([`PowerSource`], [`read_scalar_map`]; or of
+//!    another size, resampled, with [`MapSize::Resample`] and [`resample()`]), and a uniform
+//!    `ks`, give the `LobeMap` that `mipfit-core` fits.
 //! 3. **Chain → KTX2** ([`write_chain`], [`encode_chain_ktx2`]): vkFormat 109
 //!    (R32G32B32A32_SFLOAT), rgba = (n, p), full chain, exactly as the KTX 2.0 specification and
 //!    libktx lay it out, with the chain's provenance in `mipfit.*` metadata; per-texel `k` goes
@@ -63,6 +64,7 @@ pub mod ktx2;
 pub mod normal_map;
 pub mod preview;
 pub mod probe;
+pub mod resample;
 pub mod scalar_map;
 
 pub use atomic::{write_atomic, write_files_atomic};
@@ -75,9 +77,10 @@ pub use ktx2::{
     Ktx2LevelInfo, Problem, ProblemId, Severity,
 };
 pub use normal_map::{
-    read_normal_map, DecodedNormals, EncodedLength, NormalReadOptions, NormalY,
+    read_normal_map, scaled_normal, DecodedNormals, EncodedLength, NormalReadOptions, NormalY,
     MEAN_ENCODED_LENGTH_BAND, MIN_ENCODED_LENGTH,
 };
 pub use preview::write_previews;
 pub use probe::{probe_image, probe_ktx2, ImageFileFormat, ImageHeader, Ktx2Header};
-pub use scalar_map::{load_lobes, read_scalar_map, MapChannel, PowerSource, ScalarMap};
+pub use resample::resample;
+pub use scalar_map::{load_lobes, read_scalar_map, MapChannel, MapSize, PowerSource, ScalarMap};

@@ -13,11 +13,13 @@
 //! 3. Grey + alpha files (two channels): `x` = grey, `y` = alpha, `z = sqrt(max(0, 1 − x² − y²))`.
 //!    RGBA files: alpha is ignored.
 //! 4. [`NormalY::Down`] (DirectX): `y → −y`.
-//! 5. Renormalize. An invalid normal is an error, or `+Z` with
-//!    [`NormalReadOptions::fix_invalid`]: a non-finite vector, and a vector whose **encoded
-//!    length** `|2v − 1|` (before renormalization) is below [`MIN_ENCODED_LENGTH`] — a grey
-//!    texel, `v ≈ (0.5, 0.5, 0.5)`, encodes no direction (a height map or a mask fed as a normal
-//!    map), and renormalizing it would give an arbitrary one.
+//! 5. Renormalize, after scaling `x` and `y` by [`NormalReadOptions::scale`] (glTF's
+//!    `normalTexture.scale`, 1 by default: [`scaled_normal`]). An invalid normal is an error,
+//!    or `+Z` with [`NormalReadOptions::fix_invalid`]: a non-finite vector, and a vector whose
+//!    **encoded length** `|2v − 1|` (before scaling and renormalization) is below
+//!    [`MIN_ENCODED_LENGTH`] — a grey texel, `v ≈ (0.5, 0.5, 0.5)`, encodes no direction (a
+//!    height map or a mask fed as a normal map), and renormalizing it would give an arbitrary
+//!    one.
 //!
 //! The grey rule applies to `[0, 1]`-encoded three-channel files (integer files, and float
 //! files without negative values). It does not apply, and only a zero-length vector is invalid,
@@ -96,14 +98,50 @@ impl mipfit_core::Named for NormalY {
     }
 }
 
-/// How to read a normal map. `Default`: Y up, invalid normals are an error.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// How to read a normal map. `Default`: Y up, invalid normals are an error, scale 1.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NormalReadOptions {
     /// Green channel convention of the file.
     pub y: NormalY,
     /// Replace invalid normals (non-finite, or shorter than [`MIN_ENCODED_LENGTH`] where that
     /// applies) with `+Z` (counted in [`DecodedNormals::fixed_invalid`]) instead of failing.
     pub fix_invalid: bool,
+    /// glTF's `normalTexture.scale`: the decoded `x` and `y` are multiplied by it before the
+    /// normal is renormalized ([`scaled_normal`]); 1 reads the file as stored. The grey rule
+    /// judges the encoded length before scaling.
+    pub scale: f32,
+}
+
+impl NormalReadOptions {
+    /// Y up, invalid normals are an error, scale 1 (the `Default`).
+    pub const DEFAULT: NormalReadOptions = NormalReadOptions {
+        y: NormalY::Up,
+        fix_invalid: false,
+        scale: 1.0,
+    };
+}
+
+impl Default for NormalReadOptions {
+    fn default() -> NormalReadOptions {
+        NormalReadOptions::DEFAULT
+    }
+}
+
+/// The unit normal of a decoded tangent-space vector `n` under glTF's `normalTexture.scale`
+/// `s` (glTF 2.0 §3.9.3): `normalize(n · (s, s, 1))`; `s = 1` is plain renormalization. A
+/// zero or non-finite result is `+Z`.
+///
+/// The one implementation of the scale: [`read_normal_map`] applies it to every texel, and
+/// `mipfit gltf` to the normal maps it fits.
+#[inline]
+pub fn scaled_normal(n: [f64; 3], scale: f64) -> [f32; 3] {
+    let (x, y, z) = (n[0] * scale, n[1] * scale, n[2]);
+    let len = (x * x + y * y + z * z).sqrt();
+    if len > 0.0 && len.is_finite() {
+        [(x / len) as f32, (y / len) as f32, (z / len) as f32]
+    } else {
+        [0.0, 0.0, 1.0]
+    }
 }
 
 /// A decoded normal map: unit normals, tangent space, +Y up, row-major from the file's first row.
@@ -158,6 +196,7 @@ pub fn read_normal_map(path: &Path, opts: &NormalReadOptions) -> Result<DecodedN
     // A float file with any negative value stores signed normals directly.
     let signed = px.float && (0..n).any(|t| (0..used).any(|c| px.value(t, c) < 0.0));
     let flip = if opts.y == NormalY::Down { -1.0 } else { 1.0 };
+    let scale = opts.scale as f64;
     // Where the encoded length means something (see the module documentation).
     let grey_rule = !two_channel && !signed;
     let min_len = if grey_rule { MIN_ENCODED_LENGTH } else { 0.0 };
@@ -190,7 +229,7 @@ pub fn read_normal_map(path: &Path, opts: &NormalReadOptions) -> Result<DecodedN
             finite += 1;
         }
         if len > min_len && len.is_finite() {
-            normals.push([(x / len) as f32, (y / len) as f32, (z / len) as f32]);
+            normals.push(scaled_normal([x, y, z], scale));
         } else {
             invalid += 1;
             if first_invalid.is_none() {

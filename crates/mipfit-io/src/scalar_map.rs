@@ -12,8 +12,13 @@
 //! - roughness map: `p = power_from_roughness(ρ)`, `ρ = min(value, 1)`;
 //! - gloss map: `ρ = 1 − min(value, 1)`, then as roughness.
 //!
-//! Limitations: one channel per map; a map must have exactly the normal map's size (no
-//! resampling).
+//! A map must have the normal map's size ([`MapSize::Exact`], the default: a map of another
+//! size given by a user is a mistake), unless the caller asks for [`MapSize::Resample`] (a glTF
+//! material, whose textures are sampled independently at the same UV): the values are then
+//! resampled to the normal map's size by [`crate::resample::resample`] before the mapping to
+//! powers.
+//!
+//! Limitations: one channel per map.
 
 use std::path::{Path, PathBuf};
 
@@ -23,6 +28,7 @@ use mipfit_core::{Lobe, LobeMap};
 use crate::decode::{decode_image, pixels, Pixels};
 use crate::error::IoError;
 use crate::normal_map::{read_normal_map, NormalReadOptions};
+use crate::resample::resample;
 
 /// Which channel of a map file holds the value.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -152,6 +158,19 @@ fn first_colour_texel(px: &Pixels<'_>) -> Option<usize> {
     })
 }
 
+/// What [`load_lobes`] does with a power, roughness or gloss map whose size differs from the
+/// normal map's.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum MapSize {
+    /// Refuse it, naming both sizes (the default: a map given for a normal map must match it).
+    #[default]
+    Exact,
+    /// Resample its values to the normal map's size ([`crate::resample::resample`], the
+    /// triangle filter) before mapping them to powers: a glTF material's
+    /// `metallicRoughnessTexture` and `normalTexture` need not have the same size.
+    Resample,
+}
+
 /// Where the level-0 specular powers come from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum PowerSource {
@@ -216,7 +235,8 @@ impl PowerSource {
     }
 }
 
-/// Builds the level-0 lobes: normals from `normal`, powers from `power`, `k = ks` everywhere.
+/// Builds the level-0 lobes: normals from `normal`, powers from `power`, `k = ks` everywhere;
+/// a map of another size than the normal map's is refused or resampled as `size` says.
 ///
 /// Powers are clamped to `[MIN_POWER, MAX_POWER]` (after the mapping of the module docs).
 /// Returns the map, the warnings of all files read, and the number of invalid normals replaced
@@ -225,13 +245,14 @@ impl PowerSource {
 /// # Errors
 /// Everything [`read_normal_map`] and [`read_scalar_map`] return, and [`IoError::InvalidInput`]
 /// for: a constant power or `scale` that is not finite and `> 0`; `ks` not finite and `> 0`
-/// (these name the normal map's path); a map whose size differs from the normal map's (naming
-/// both sizes); a negative map value.
+/// (these name the normal map's path); with [`MapSize::Exact`], a map whose size differs from
+/// the normal map's (naming both sizes); a negative map value.
 pub fn load_lobes(
     normal: &Path,
     nopts: &NormalReadOptions,
     power: &PowerSource,
     ks: f32,
+    size: MapSize,
 ) -> Result<(LobeMap, Vec<String>, usize), IoError> {
     if !(ks.is_finite() && ks > 0.0) {
         return Err(IoError::invalid(
@@ -273,7 +294,13 @@ pub fn load_lobes(
             scale,
             channel,
         } => {
-            let map = read_matching(path, *channel, normal, normals.width, normals.height)?;
+            let map = read_matching(
+                path,
+                *channel,
+                normal,
+                (normals.width, normals.height),
+                size,
+            )?;
             warnings.extend(map.warnings.iter().cloned());
             map.values
                 .iter()
@@ -285,7 +312,13 @@ pub fn load_lobes(
             channel,
             factor,
         } => {
-            let map = read_matching(path, *channel, normal, normals.width, normals.height)?;
+            let map = read_matching(
+                path,
+                *channel,
+                normal,
+                (normals.width, normals.height),
+                size,
+            )?;
             warnings.extend(map.warnings.iter().cloned());
             map.values
                 .iter()
@@ -293,7 +326,13 @@ pub fn load_lobes(
                 .collect()
         }
         PowerSource::GlossMap { path, channel } => {
-            let map = read_matching(path, *channel, normal, normals.width, normals.height)?;
+            let map = read_matching(
+                path,
+                *channel,
+                normal,
+                (normals.width, normals.height),
+                size,
+            )?;
             warnings.extend(map.warnings.iter().cloned());
             map.values
                 .iter()
@@ -316,16 +355,17 @@ pub fn load_lobes(
     Ok((map, warnings, normals.fixed_invalid))
 }
 
-/// Reads a scalar map and checks its size against the normal map and its values for sign.
+/// Reads a scalar map, checks its values for sign, and checks its size against the normal
+/// map's `(width, height)` or resamples it to that size.
 fn read_matching(
     path: &Path,
     channel: MapChannel,
     normal: &Path,
-    width: u32,
-    height: u32,
+    (width, height): (u32, u32),
+    size: MapSize,
 ) -> Result<ScalarMap, IoError> {
-    let map = read_scalar_map(path, channel)?;
-    if (map.width, map.height) != (width, height) {
+    let mut map = read_scalar_map(path, channel)?;
+    if (map.width, map.height) != (width, height) && size == MapSize::Exact {
         return Err(IoError::invalid(
             path,
             format!(
@@ -347,6 +387,10 @@ fn read_matching(
                 t / w
             ),
         ));
+    }
+    if (map.width, map.height) != (width, height) {
+        map.values = resample(&map.values, map.width, map.height, width, height);
+        (map.width, map.height) = (width, height);
     }
     Ok(map)
 }

@@ -9,10 +9,12 @@ use mipfit_io::{read_normal_map, ErrorKind, IoError, NormalReadOptions, NormalY}
 const UP: NormalReadOptions = NormalReadOptions {
     y: NormalY::Up,
     fix_invalid: false,
+    ..NormalReadOptions::DEFAULT
 };
 const DOWN: NormalReadOptions = NormalReadOptions {
     y: NormalY::Down,
     fix_invalid: false,
+    ..NormalReadOptions::DEFAULT
 };
 
 fn unit(v: [f64; 3]) -> [f64; 3] {
@@ -116,6 +118,43 @@ fn png16_and_rgba_alpha_ignored() {
             1.0 / 20000.0,
             &format!("texel {t}"),
         );
+    }
+}
+
+/// glTF's `normalTexture.scale`: x and y scaled, then renormalized (`normalize(n · (s, s, 1))`,
+/// glTF 2.0 §3.9.3), after the DirectX flip; scale 1 is the file as stored, bit for bit; the
+/// grey rule judges the file's own vector, so scale 0 flattens rather than refuses.
+#[test]
+fn normal_scale_is_folded_in_as_gltf_defines_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("n16.png");
+    let d = directions();
+    let img: ImageBuffer<Rgb<u16>, Vec<u16>> = ImageBuffer::from_fn(2, 3, |x, y| {
+        let n = d[(y * 2 + x) as usize];
+        Rgb([encode16(n[0]), encode16(n[1]), encode16(n[2])])
+    });
+    img.save(&path).unwrap();
+    let plain = read_normal_map(&path, &UP).unwrap();
+    let one = read_normal_map(&path, &NormalReadOptions { scale: 1.0, ..UP }).unwrap();
+    assert_eq!(plain, one);
+    for (s, opts) in [(0.5, UP), (2.0, UP), (0.5, DOWN), (-1.0, UP)] {
+        let dn = read_normal_map(&path, &NormalReadOptions { scale: s, ..opts }).unwrap();
+        let flip = if opts.y == NormalY::Down { -1.0 } else { 1.0 };
+        for (t, n) in d.iter().enumerate() {
+            let s64 = s as f64;
+            let want = unit([n[0] * s64, n[1] * flip * s64, n[2]]);
+            assert_close(
+                dn.normals[t],
+                want,
+                1.0 / 10000.0,
+                &format!("scale {s}, texel {t}"),
+            );
+        }
+    }
+    let flat = read_normal_map(&path, &NormalReadOptions { scale: 0.0, ..UP }).unwrap();
+    assert_eq!(flat.fixed_invalid, 0);
+    for (t, n) in flat.normals.iter().enumerate() {
+        assert_close(*n, [0.0, 0.0, 1.0], 1e-6, &format!("scale 0, texel {t}"));
     }
 }
 
@@ -295,6 +334,7 @@ fn invalid_normals_error_or_fix() {
         &NormalReadOptions {
             y: NormalY::Up,
             fix_invalid: true,
+            ..NormalReadOptions::DEFAULT
         },
     )
     .unwrap();
@@ -334,6 +374,7 @@ fn exr_half_float() {
 const FIX: NormalReadOptions = NormalReadOptions {
     y: NormalY::Up,
     fix_invalid: true,
+    ..NormalReadOptions::DEFAULT
 };
 
 /// True for a "is this a normal map?" warning.

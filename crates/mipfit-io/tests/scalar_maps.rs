@@ -4,7 +4,10 @@ use std::path::{Path, PathBuf};
 
 use image::{ImageBuffer, Luma, LumaA, Rgb, Rgba};
 use mipfit_core::lobe::{power_from_roughness, MAX_POWER, MIN_POWER};
-use mipfit_io::{load_lobes, read_scalar_map, IoError, MapChannel, NormalReadOptions, PowerSource};
+use mipfit_io::{
+    load_lobes, read_scalar_map, resample, IoError, MapChannel, MapSize, NormalReadOptions,
+    PowerSource,
+};
 
 fn flat_normal_map(dir: &Path, w: u32, h: u32) -> PathBuf {
     let path = dir.join(format!("n{w}x{h}.png"));
@@ -22,8 +25,14 @@ fn opts() -> NormalReadOptions {
 fn constant_power() {
     let dir = tempfile::tempdir().unwrap();
     let n = flat_normal_map(dir.path(), 3, 2);
-    let (map, warnings, fixed) =
-        load_lobes(&n, &opts(), &PowerSource::Constant(64.0), 0.5).unwrap();
+    let (map, warnings, fixed) = load_lobes(
+        &n,
+        &opts(),
+        &PowerSource::Constant(64.0),
+        0.5,
+        MapSize::Exact,
+    )
+    .unwrap();
     assert_eq!((map.width, map.height, map.lobes.len()), (3, 2, 6));
     assert!(warnings.is_empty());
     assert_eq!(fixed, 0);
@@ -32,14 +41,35 @@ fn constant_power() {
         assert!(l.n[2] > 0.9999);
     }
     for bad in [0.0, -1.0, f32::NAN, f32::INFINITY] {
-        let e = load_lobes(&n, &opts(), &PowerSource::Constant(bad), 1.0).unwrap_err();
+        let e = load_lobes(
+            &n,
+            &opts(),
+            &PowerSource::Constant(bad),
+            1.0,
+            MapSize::Exact,
+        )
+        .unwrap_err();
         assert!(matches!(e, IoError::InvalidInput { .. }), "{e}");
         assert!(e.to_string().contains("specular power"), "{e}");
     }
-    let e = load_lobes(&n, &opts(), &PowerSource::Constant(8.0), f32::NAN).unwrap_err();
+    let e = load_lobes(
+        &n,
+        &opts(),
+        &PowerSource::Constant(8.0),
+        f32::NAN,
+        MapSize::Exact,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("ks"), "{e}");
     // Clamped to the core's range.
-    let (map, _, _) = load_lobes(&n, &opts(), &PowerSource::Constant(1.0e9), 1.0).unwrap();
+    let (map, _, _) = load_lobes(
+        &n,
+        &opts(),
+        &PowerSource::Constant(1.0e9),
+        1.0,
+        MapSize::Exact,
+    )
+    .unwrap();
     assert_eq!(map.lobes[0].p, MAX_POWER as f32);
 }
 
@@ -59,7 +89,7 @@ fn power_roughness_and_gloss_maps() {
         scale: 1000.0,
         channel: MapChannel::Auto,
     };
-    let (map, _, _) = load_lobes(&n, &opts(), &pm, 1.0).unwrap();
+    let (map, _, _) = load_lobes(&n, &opts(), &pm, 1.0, MapSize::Exact).unwrap();
     let got: Vec<f32> = map.lobes.iter().map(|l| l.p).collect();
     let want: Vec<f32> = v
         .iter()
@@ -75,14 +105,14 @@ fn power_roughness_and_gloss_maps() {
         channel: MapChannel::Auto,
         factor: 1.0,
     };
-    let (map, _, _) = load_lobes(&n, &opts(), &rm, 1.0).unwrap();
+    let (map, _, _) = load_lobes(&n, &opts(), &rm, 1.0, MapSize::Exact).unwrap();
     // A glTF roughnessFactor scales the texture's roughness before the mapping.
     let half = PowerSource::RoughnessMap {
         path: map_path.clone(),
         channel: MapChannel::Auto,
         factor: 0.5,
     };
-    let (scaled, _, _) = load_lobes(&n, &opts(), &half, 1.0).unwrap();
+    let (scaled, _, _) = load_lobes(&n, &opts(), &half, 1.0, MapSize::Exact).unwrap();
     for (l, &rho) in scaled.lobes.iter().zip(&v) {
         let want = (power_from_roughness(0.5 * rho).clamp(MIN_POWER, MAX_POWER)) as f32;
         assert!(
@@ -108,7 +138,7 @@ fn power_roughness_and_gloss_maps() {
         path: map_path,
         channel: MapChannel::Auto,
     };
-    let (map, _, _) = load_lobes(&n, &opts(), &gm, 1.0).unwrap();
+    let (map, _, _) = load_lobes(&n, &opts(), &gm, 1.0, MapSize::Exact).unwrap();
     for (l, &g) in map.lobes.iter().zip(&v) {
         let want = power_from_roughness(1.0 - g) as f32;
         assert!(
@@ -132,11 +162,49 @@ fn mismatched_sizes_name_both() {
         channel: MapChannel::Auto,
         factor: 1.0,
     };
-    let e = load_lobes(&n, &opts(), &src, 1.0).unwrap_err();
+    let e = load_lobes(&n, &opts(), &src, 1.0, MapSize::Exact).unwrap_err();
     assert!(matches!(e, IoError::InvalidInput { .. }), "{e}");
     let s = e.to_string();
     assert!(s.starts_with(&m.display().to_string()), "{s}");
     assert!(s.contains("4x2") && s.contains("4x4"), "{s}");
+}
+
+/// With `MapSize::Resample` a map of another size is resampled to the normal map's size (a
+/// glTF material's roughness texture): its values are those of `resample`, mapped to powers
+/// as a map of the right size would be; negative values are still refused.
+#[test]
+fn mismatched_sizes_are_resampled_when_asked() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = flat_normal_map(dir.path(), 4, 4);
+    let m = dir.path().join("small.png");
+    let codes = [20u8, 90, 160, 250, 60, 130, 200, 10];
+    ImageBuffer::from_fn(4, 2, |x, y| Luma([codes[(y * 4 + x) as usize]]))
+        .save(&m)
+        .unwrap();
+    let src = PowerSource::RoughnessMap {
+        path: m.clone(),
+        channel: MapChannel::Auto,
+        factor: 0.8,
+    };
+    let (map, _, _) = load_lobes(&n, &opts(), &src, 1.0, MapSize::Resample).unwrap();
+    assert_eq!((map.width, map.height), (4, 4));
+    let values: Vec<f32> = codes.iter().map(|&c| c as f32 / 255.0).collect();
+    let resampled = resample(&values, 4, 2, 4, 4);
+    for (lobe, &v) in map.lobes.iter().zip(&resampled) {
+        let p = power_from_roughness((0.8f32 as f64 * v as f64).min(1.0)) as f32;
+        assert_eq!(lobe.p, p);
+    }
+    // Not a copy of the rows: the rows between the map's two rows are blends of both.
+    assert_ne!(map.lobes[4].p, map.lobes[0].p);
+    // The same file read at its own size gives its own powers (no resampling).
+    let n42 = flat_normal_map(dir.path(), 4, 2);
+    let (own, _, _) = load_lobes(&n42, &opts(), &src, 1.0, MapSize::Resample).unwrap();
+    for (lobe, &v) in own.lobes.iter().zip(&values) {
+        assert_eq!(
+            lobe.p,
+            power_from_roughness((0.8f32 as f64 * v as f64).min(1.0)) as f32
+        );
+    }
 }
 
 #[test]
@@ -218,7 +286,7 @@ fn exr_maps_as_stored_and_bad_values() {
         scale: 2.0,
         channel: MapChannel::R,
     };
-    let (map, _, _) = load_lobes(&n, &opts(), &src, 1.0).unwrap();
+    let (map, _, _) = load_lobes(&n, &opts(), &src, 1.0, MapSize::Exact).unwrap();
     assert_eq!((map.lobes[0].p, map.lobes[1].p), (500.0, 5.0));
 
     let neg = write("neg.exr", [1.0, -0.5]);
@@ -227,7 +295,7 @@ fn exr_maps_as_stored_and_bad_values() {
         scale: 1.0,
         channel: MapChannel::R,
     };
-    let e = load_lobes(&n, &opts(), &src, 1.0).unwrap_err();
+    let e = load_lobes(&n, &opts(), &src, 1.0, MapSize::Exact).unwrap_err();
     assert!(matches!(e, IoError::InvalidInput { .. }), "{e}");
     assert!(
         e.to_string()
@@ -244,7 +312,7 @@ fn exr_maps_as_stored_and_bad_values() {
         scale: 0.0,
         channel: MapChannel::R,
     };
-    assert!(load_lobes(&n, &opts(), &src, 1.0).is_err());
+    assert!(load_lobes(&n, &opts(), &src, 1.0, MapSize::Exact).is_err());
 }
 
 #[test]

@@ -651,11 +651,15 @@ fn read_all<T>(
     Ok(values)
 }
 
-/// What the renderers take from a glTF material: its normal texture and its roughness.
+/// What the renderers take from a glTF material: its normal texture (with its scale) and its
+/// roughness.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MeshMaterial {
     /// The normal texture's file.
     pub normal: PathBuf,
+    /// `normalTexture.scale` (default 1): the sampled normal's x and y are multiplied by it,
+    /// then renormalized (glTF 2.0 §3.9.3; `mipfit_io::scaled_normal`).
+    pub normal_scale: f32,
     /// `pbrMetallicRoughness.metallicRoughnessTexture`'s file (perceptual roughness in G), when
     /// it has one given by URI.
     pub metallic_roughness: Option<PathBuf>,
@@ -665,7 +669,7 @@ pub struct MeshMaterial {
 }
 
 /// The first material of the glTF file that has a normal texture given by URI (embedded or
-/// data-URI images give `None`), with its roughness.
+/// data-URI images give `None`), with its scale and roughness.
 ///
 /// Used to check that a parameter chain has the size the mesh's material expects, and to fit
 /// the material's own normal map and roughness when no other is given.
@@ -691,12 +695,14 @@ pub fn material(path: &Path) -> Result<Option<MeshMaterial>, IoError> {
         let Some(normal) = m.normal_texture() else {
             continue;
         };
+        let normal_scale = normal.scale();
         let Some(normal) = file(normal.texture()) else {
             return Ok(None);
         };
         let pbr = m.pbr_metallic_roughness();
         return Ok(Some(MeshMaterial {
             normal,
+            normal_scale,
             metallic_roughness: pbr
                 .metallic_roughness_texture()
                 .and_then(|t| file(t.texture())),

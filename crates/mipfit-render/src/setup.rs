@@ -12,7 +12,7 @@ use crate::camera::Camera;
 use crate::render::{Material, Scene};
 use crate::shading::{Light, Surface};
 use mipfit_core::{LobeMap, ParamChain};
-use mipfit_io::{IoError, NormalReadOptions, PowerSource};
+use mipfit_io::{IoError, MapSize, NormalReadOptions, PowerSource};
 use mipfit_mesh::{
     builtin_mesh, load_mesh_report_with, LoadOptions, Mesh, MeshLimits, UvProjection,
 };
@@ -62,7 +62,7 @@ impl MeshSource {
         Ok(self.material()?.map(|m| m.normal))
     }
 
-    /// The glTF mesh's own material (normal texture and roughness,
+    /// The glTF mesh's own material (normal texture with its scale, and roughness,
     /// [`mipfit_mesh::gltf::material`]); `None` for other meshes.
     ///
     /// # Errors
@@ -90,6 +90,9 @@ pub struct NormalSource {
     pub power: PowerSource,
     /// Specular scale of every texel.
     pub ks: f32,
+    /// What a power map of another size than the normal map's gets: refused
+    /// ([`MapSize::Exact`], a map the user gave) or resampled (a glTF material's own texture).
+    pub map_size: MapSize,
 }
 
 impl NormalSource {
@@ -99,7 +102,7 @@ impl NormalSource {
     /// The map (or its power/roughness map) cannot be read or is invalid.
     pub fn load(&self) -> Result<(LobeMap, Vec<String>), IoError> {
         let (map, mut warnings, fixed) =
-            mipfit_io::load_lobes(&self.path, &self.read, &self.power, self.ks)?;
+            mipfit_io::load_lobes(&self.path, &self.read, &self.power, self.ks, self.map_size)?;
         if fixed > 0 {
             warnings.push(format!(
                 "{}: replaced {fixed} invalid normals with +Z",
@@ -117,12 +120,14 @@ pub enum MaterialSource {
     Chain(PathBuf),
     /// A normal map, fitted when the scene is loaded.
     Fit(NormalSource),
-    /// The normal texture of the glTF mesh's material, fitted with `read` and `power`
-    /// (its path comes from the mesh).
+    /// The normal texture of the glTF mesh's material, fitted with `read` (whose `scale` is
+    /// the material's `normalTexture.scale`), `power` and `map_size` (its path comes from the
+    /// mesh).
     MeshTexture {
         read: NormalReadOptions,
         power: PowerSource,
         ks: f32,
+        map_size: MapSize,
     },
 }
 
@@ -185,7 +190,12 @@ impl SceneSetup {
         let chain = match &self.material {
             MaterialSource::Chain(path) => mipfit_io::read_chain(path)?,
             MaterialSource::Fit(normal) => fit_normal(normal, fit, &mut warnings)?,
-            MaterialSource::MeshTexture { read, power, ks } => {
+            MaterialSource::MeshTexture {
+                read,
+                power,
+                ks,
+                map_size,
+            } => {
                 let mesh_path = self.mesh.path().unwrap_or(Path::new("the mesh"));
                 let path = expected.clone().ok_or_else(|| IoError::InvalidInput {
                     path: mesh_path.to_path_buf(),
@@ -196,6 +206,7 @@ impl SceneSetup {
                     read: *read,
                     power: power.clone(),
                     ks: *ks,
+                    map_size: *map_size,
                 };
                 fit_normal(&normal, fit, &mut warnings)?
             }
