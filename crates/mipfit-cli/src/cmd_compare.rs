@@ -144,13 +144,22 @@ pub fn describe(
 /// The comparison's table as text (stdout).
 pub fn summary_table(c: &Comparison) -> String {
     let mut s = format!(
-        "{:>8}  {:<14} {:<14} {:>3} {:>4} {:>9} {:>8} {:>9} {:>12}\n",
-        "distance", "renderer", "shaded as", "m", "D", "RMSE", "FLIP", "shimmer", "texels/pixel"
+        "{:>8}  {:<14} {:<14} {:>3} {:>4} {:>9} {:>8} {:>9} {:>11} {:>12}\n",
+        "distance",
+        "renderer",
+        "shaded as",
+        "m",
+        "D",
+        "RMSE",
+        "FLIP",
+        "shimmer",
+        "RMSE/truth",
+        "texels/pixel"
     );
     for stop in &c.results {
         for r in stop {
             s.push_str(&format!(
-                "{:>8.2}  {:<14} {:<14} {:>3} {:>4} {:>9.5} {:>8.4} {:>9.5} {:>12.2}\n",
+                "{:>8.2}  {:<14} {:<14} {:>3} {:>4} {:>9.5} {:>8.4} {:>9.5} {:>11.5} {:>12.2}\n",
                 r.distance,
                 r.label,
                 r.shaded_as,
@@ -159,6 +168,7 @@ pub fn summary_table(c: &Comparison) -> String {
                 r.rmse,
                 r.flip,
                 r.shimmer,
+                r.truth_rmse,
                 r.texels_per_pixel
             ));
         }

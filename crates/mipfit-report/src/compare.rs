@@ -1,6 +1,12 @@
 //! `mipfit compare`: every mode on one camera path — a dolly from near to far with a sub-pixel
 //! pan at each stop — scored against `reference`: error, shimmer and cost against distance.
 //!
+//! Each variant is also scored against the **shade-then-filter truth** of SPEC §8: level 0 lit
+//! in texture space and MIP-mapped with the box filter, sampled with *that variant's* sampler
+//! (`tsl-full` with the variant's filter; [`truth_options`]). Its difference from a variant is
+//! only the non-linearity MIP fitting is about; the box-supersampled `reference` also differs
+//! from every sampler by the reconstruction filter, which no chain can fix.
+//!
 //! Metrics are taken over the pixels that every frame of the stop covers fully (all
 //! `reference` sub-samples see the mesh, and the screen modes' pixel centres do): silhouette
 //! anti-aliasing, which no mode is about, does not count. Outside that mask both images are set
@@ -82,6 +88,11 @@ pub struct StopResult {
     pub flip: f64,
     /// [`crate::metrics::shimmer`] against the reference sequence, masked.
     pub shimmer: f64,
+    /// RMSE against the shade-then-filter truth of this variant's sampler (module doc),
+    /// masked like [`StopResult::rmse`].
+    pub truth_rmse: f64,
+    /// [`crate::metrics::shimmer`] against the truth's sequence, masked.
+    pub truth_shimmer: f64,
     /// [`crate::metrics::temporal_change`] of this mode's sequence, masked.
     pub temporal_change: f64,
     /// Mean per frame.
@@ -138,6 +149,16 @@ fn masked(img: &Image, mask: &[bool]) -> Image {
     }
 }
 
+/// The options of the shade-then-filter truth for a variant rendered with `o`: `tsl-full` (level
+/// 0 lit, box-filtered, sampled) with the variant's sampler.
+pub fn truth_options(o: &RenderOptions) -> RenderOptions {
+    RenderOptions {
+        mode: Mode::TslFull,
+        distant_override: None,
+        ..*o
+    }
+}
+
 /// Renders every variant (the first must be a [`Mode::Reference`]) along `path` with
 /// `render_frame` (the CPU [`mipfit_render::render::render`], or a GPU renderer), each in its
 /// scene of `scenes` (the first sets the camera path), and scores them against the first.
@@ -163,7 +184,25 @@ pub fn run_comparison<E>(
         "every variant's scene is given"
     );
     let scene = scenes[0];
-    let total = (path.distances.len() * variants.len()) as u64 * path.frames as u64;
+    // The truths: one per distinct (scene, sampler), taken from a variant that renders exactly
+    // that, else rendered besides (`extra`).
+    let mut truths: Vec<(usize, RenderOptions)> = Vec::new();
+    let truth_of: Vec<usize> = variants
+        .iter()
+        .map(|v| {
+            let key = (v.scene, truth_options(&v.options));
+            truths.iter().position(|t| *t == key).unwrap_or_else(|| {
+                truths.push(key);
+                truths.len() - 1
+            })
+        })
+        .collect();
+    let rendered_by: Vec<Option<usize>> = truths
+        .iter()
+        .map(|t| variants.iter().position(|v| (v.scene, v.options) == *t))
+        .collect();
+    let extra = rendered_by.iter().filter(|r| r.is_none()).count();
+    let total = (path.distances.len() * (variants.len() + extra)) as u64 * path.frames as u64;
     let mut done = 0;
     let mut results = Vec::new();
     let mut all_frames = Vec::new();
@@ -179,7 +218,25 @@ pub fn run_comparison<E>(
             }
             frames.push(seq);
         }
-        // The mask: covered fully in every frame of every mode.
+        // The truths no variant rendered, after the variants' frames.
+        let mut truth_seq: Vec<usize> = Vec::with_capacity(truths.len());
+        for (t, by) in truths.iter().zip(&rendered_by) {
+            match by {
+                Some(v) => truth_seq.push(*v),
+                None => {
+                    let mut seq = Vec::new();
+                    for f in 0..path.frames {
+                        let cam = path_camera(scene, path, distance, f, size);
+                        seq.push(render_frame(scenes[t.0], &cam, &t.1)?);
+                        done += 1;
+                        progress(done, total);
+                    }
+                    truth_seq.push(frames.len());
+                    frames.push(seq);
+                }
+            }
+        }
+        // The mask: covered fully in every frame of every mode and truth.
         let n = (size.0 * size.1) as usize;
         let mask: Vec<bool> = (0..n)
             .map(|p| frames.iter().all(|seq| seq.iter().all(|f| f.covered[p])))
@@ -199,13 +256,22 @@ pub fn run_comparison<E>(
         for (mi, variant) in variants.iter().enumerate() {
             let seq = &frames[mi];
             let imgs = &images[mi];
+            let truth = &images[truth_seq[truth_of[mi]]];
             let k = seq.len() as f64;
-            let mse: f64 = imgs
-                .iter()
-                .zip(reference)
-                .map(|(a, r)| rmse(r, a).powi(2) * scale)
-                .sum::<f64>()
-                / k;
+            let mse_against = |r: &[Image]| {
+                imgs.iter()
+                    .zip(r)
+                    .map(|(a, r)| rmse(r, a).powi(2) * scale)
+                    .sum::<f64>()
+                    / k
+            };
+            let mse = mse_against(reference);
+            let truth_mse = mse_against(truth);
+            let truth_shimmer = if seq.len() >= 2 {
+                shimmer(imgs, truth) * scale
+            } else {
+                0.0
+            };
             let flip_mean: f64 = imgs
                 .iter()
                 .zip(reference)
@@ -237,6 +303,8 @@ pub fn run_comparison<E>(
                 psnr: crate::metrics::psnr_from_rmse(mse.sqrt()),
                 flip: flip_mean,
                 shimmer: sh,
+                truth_rmse: truth_mse.sqrt(),
+                truth_shimmer,
                 temporal_change: tc,
                 texels_shaded: texels,
                 pixels_covered: pixels,
@@ -251,6 +319,7 @@ pub fn run_comparison<E>(
             });
         }
         results.push(stop);
+        frames.truncate(variants.len());
         all_frames.push(
             frames
                 .into_iter()
@@ -417,6 +486,8 @@ pub fn comparison_report(
                 },
                 format!("{:.4}", r.flip),
                 format!("{:.5}", r.shimmer),
+                format!("{:.5}", r.truth_rmse),
+                format!("{:.5}", r.truth_shimmer),
                 format!("{:.0}", r.texels_shaded),
                 format!("{:.0}", r.pixels_covered),
                 format!("{:.2}", r.texels_per_pixel),
@@ -445,6 +516,14 @@ pub fn comparison_report(
                 ],
             },
             Section {
+                heading: "Error against the shade-then-filter truth".into(),
+                text: vec!["RMSE against level 0 lit in texture space, box-filtered and sampled with each renderer's own sampler (SPEC §8): what is left is the error of the chain, not of the reconstruction filter. A tsl-full renderer is its own truth (0).".into()],
+                items: vec![
+                    plot("RMSE against the truth", "RMSE", true, &|r| r.truth_rmse, false),
+                    plot("shimmer against the truth", "shimmer", true, &|r| r.truth_shimmer, false),
+                ],
+            },
+            Section {
                 heading: "Shimmer".into(),
                 text: vec!["Mean absolute frame-to-frame change under a sub-pixel pan that the reference sequence does not have (metrics::shimmer); the reference's own frame-to-frame change is plotted as temporal change.".into()],
                 items: vec![
@@ -465,7 +544,7 @@ pub fn comparison_report(
                 text: vec![],
                 items: vec![Item::Table(Table {
                     caption: "per stop and renderer (means over the stop's frames)".into(),
-                    header: ["distance", "renderer", "shaded as", "m", "lit level", "D", "finest read", "RMSE", "PSNR dB", "FLIP", "shimmer", "texels", "pixels", "texels/pixel", "seconds"].map(String::from).to_vec(),
+                    header: ["distance", "renderer", "shaded as", "m", "lit level", "D", "finest read", "RMSE", "PSNR dB", "FLIP", "shimmer", "RMSE vs truth", "shimmer vs truth", "texels", "pixels", "texels/pixel", "seconds"].map(String::from).to_vec(),
                     rows,
                 })],
             },
@@ -514,4 +593,84 @@ pub fn write_comparison(
         .collect();
     mipfit_io::write_files_atomic(&refs, force)?;
     Ok(files.into_iter().map(|(p, _)| p).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mipfit_core::procedural::{lobe_map, Pattern};
+    use mipfit_core::{build_chain, FitOptions};
+    use mipfit_render::render::{render, Material};
+    use mipfit_render::shading::{Light, Surface};
+    use mipfit_render::texture::Filter;
+
+    fn scene() -> Scene {
+        let level0 = lobe_map(
+            &Pattern::Stripes {
+                period: 4.0,
+                tilt_deg: 30.0,
+            },
+            32,
+            32,
+            64.0,
+            1.0,
+        );
+        let chain = build_chain(&level0, &FitOptions::default(), &|_| {}).0;
+        Scene::new(
+            mipfit_mesh::builtin::builtin_mesh("plane").expect("plane"),
+            Material::new(&chain, mipfit_core::distant::DEFAULT_TOLERANCE),
+            vec![Light {
+                direction: glam::Vec3::new(0.3, 0.4, 1.0).normalize(),
+                intensity: 1.0,
+            }],
+            Surface::default(),
+        )
+    }
+
+    /// The truth of a variant is `tsl-full` with its own sampler: rendered besides when no
+    /// variant is that (and left out of the frames), taken from the variant that is; a
+    /// `tsl-full` variant is its own truth, and the box-supersampled reference is not.
+    #[test]
+    fn every_variant_is_scored_against_tsl_full_with_its_own_sampler() {
+        let scene = scene();
+        let base = RenderOptions {
+            spp: 4,
+            filter: Filter::Anisotropic(4),
+            ..RenderOptions::default()
+        };
+        let path = CameraPath {
+            distances: vec![1.5, 4.0],
+            frames: 2,
+            pan_step: [0.25, 0.125],
+            pan: [0.0, 0.0],
+            orbit: [0.0, 30.0],
+            fov_y_deg: 40.0,
+        };
+        let run = |modes: &[Mode]| {
+            let variants: Vec<Variant> = modes.iter().map(|&m| Variant::of(m, &base)).collect();
+            run_comparison(
+                &[&scene],
+                &variants,
+                &path,
+                (48, 48),
+                &mut |s, c, o| render(s, c, o),
+                &|_, _| {},
+            )
+            .expect("renders")
+        };
+        let without = run(&[Mode::Reference, Mode::ScreenFitted]);
+        let with = run(&[Mode::Reference, Mode::ScreenFitted, Mode::TslFull]);
+        assert!(without.frames.iter().all(|stop| stop.len() == 2));
+        for (a, b) in without.results.iter().zip(&with.results) {
+            let (reference, fitted, full) = (&b[0], &b[1], &b[2]);
+            assert_eq!(a[1].truth_rmse, fitted.truth_rmse);
+            assert_eq!(a[1].truth_shimmer, fitted.truth_shimmer);
+            assert!(fitted.truth_rmse > 0.0, "{fitted:?}");
+            assert_eq!((full.truth_rmse, full.truth_shimmer), (0.0, 0.0));
+            assert!(
+                full.rmse > 0.0 && reference.truth_rmse > 0.0,
+                "{full:?} {reference:?}"
+            );
+        }
+    }
 }
