@@ -17,6 +17,8 @@
 //!    roughness or gloss map of the same size ([`PowerSource`], [`read_scalar_map`]; or of
 //!    another size, resampled, with [`MapSize::Resample`] and [`resample()`]), and a uniform
 //!    `ks`, give the `LobeMap` that `mipfit-core` fits.
+//!    A glTF material's base colour ([`read_colour_map`]) is decoded from sRGB to linear RGB
+//!    for the renderers.
 //! 3. **Chain → KTX2** ([`write_chain`], [`encode_chain_ktx2`]): vkFormat 109
 //!    (R32G32B32A32_SFLOAT), rgba = (n, p), full chain, exactly as the KTX 2.0 specification and
 //!    libktx lay it out, with the chain's provenance in `mipfit.*` metadata; per-texel `k` goes
@@ -58,6 +60,7 @@
 #![forbid(unsafe_code)]
 
 pub mod atomic;
+pub mod colour_map;
 mod decode;
 pub mod error;
 pub mod ktx2;
@@ -68,6 +71,7 @@ pub mod resample;
 pub mod scalar_map;
 
 pub use atomic::{write_atomic, write_files_atomic};
+pub use colour_map::{read_colour_map, srgb_to_linear, ColourMap};
 pub use decode::MAX_DECODE_BYTES;
 pub use error::{check_memory, check_not_same_file, format_bytes, ErrorKind, IoError};
 pub use ktx2::{
