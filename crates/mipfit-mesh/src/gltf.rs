@@ -651,8 +651,8 @@ fn read_all<T>(
     Ok(values)
 }
 
-/// What the renderers take from a glTF material: its normal texture (with its scale) and its
-/// roughness.
+/// What the renderers take from a glTF material: its normal texture (with its scale), its
+/// roughness, and its base colour and metallic (glTF's metal/rough model).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MeshMaterial {
     /// The normal texture's file.
@@ -666,10 +666,23 @@ pub struct MeshMaterial {
     /// `pbrMetallicRoughness.roughnessFactor` (default 1): multiplies the texture's G, or is
     /// the roughness itself without a texture.
     pub roughness_factor: f32,
+    /// `pbrMetallicRoughness.baseColorTexture`'s file (sRGB-encoded RGB), when it has one
+    /// given by URI.
+    pub base_color: Option<PathBuf>,
+    /// `pbrMetallicRoughness.baseColorFactor` (linear RGBA, default 1, 1, 1, 1): multiplies the
+    /// decoded texture, or is the base colour itself without one.
+    pub base_color_factor: [f32; 4],
+    /// `pbrMetallicRoughness.metallicFactor` (default 1): multiplies B of
+    /// `metallicRoughnessTexture`, or is the metallic value itself without one.
+    pub metallic_factor: f32,
+    /// The material's textures that exist but are not files (embedded in a buffer or a
+    /// `data:` URI), by their glTF names (`baseColorTexture`, `metallicRoughnessTexture`): they
+    /// are not read, and their factors stand alone.
+    pub embedded: Vec<&'static str>,
 }
 
 /// The first material of the glTF file that has a normal texture given by URI (embedded or
-/// data-URI images give `None`), with its scale and roughness.
+/// data-URI images give `None`), with its scale, roughness, base colour and metallic.
 ///
 /// Used to check that a parameter chain has the size the mesh's material expects, and to fit
 /// the material's own normal map and roughness when no other is given.
@@ -700,13 +713,32 @@ pub fn material(path: &Path) -> Result<Option<MeshMaterial>, IoError> {
             return Ok(None);
         };
         let pbr = m.pbr_metallic_roughness();
+        let mut embedded = Vec::new();
+        let mut read = |texture: Option<::gltf::Texture>, name: &'static str| {
+            let texture = texture?;
+            let path = file(texture);
+            if path.is_none() {
+                embedded.push(name);
+            }
+            path
+        };
+        let metallic_roughness = read(
+            pbr.metallic_roughness_texture().map(|t| t.texture()),
+            "metallicRoughnessTexture",
+        );
+        let base_color = read(
+            pbr.base_color_texture().map(|t| t.texture()),
+            "baseColorTexture",
+        );
         return Ok(Some(MeshMaterial {
             normal,
             normal_scale,
-            metallic_roughness: pbr
-                .metallic_roughness_texture()
-                .and_then(|t| file(t.texture())),
+            metallic_roughness,
             roughness_factor: pbr.roughness_factor(),
+            base_color,
+            base_color_factor: pbr.base_color_factor(),
+            metallic_factor: pbr.metallic_factor(),
+            embedded,
         }));
     }
     Ok(None)
