@@ -134,6 +134,10 @@ pub fn describe(
         "fov_deg": view.fov_y_deg,
         "lights": scene.lights.iter().map(|l| serde_json::json!({"direction": l.direction.to_array(), "intensity": l.intensity})).collect::<Vec<_>>(),
         "kd": scene.surface.kd,
+        // A glTF material's base colour and metallic: per-texel kd (unless --kd) and F0.
+        "appearance": scene.material.appearance.as_ref().map(|a| {
+            if a.kd_from_base { "base colour and metallic" } else { "metallic (kd given)" }
+        }),
         "specular": scene.surface.ks,
         "spp": opts.spp,
         "aniso": opts.filter.max_aniso(),

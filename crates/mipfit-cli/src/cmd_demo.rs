@@ -222,6 +222,7 @@ fn render_one(
             ks: default_ks(a.brdf),
             ..Surface::default()
         },
+        explicit_kd: false,
         distant_tolerance: mipfit_core::distant::DEFAULT_TOLERANCE,
         mesh_limits: MeshLimits::default(),
     };

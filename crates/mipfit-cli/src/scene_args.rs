@@ -88,9 +88,10 @@ pub struct SceneArgs {
         allow_negative_numbers = true
     )]
     pub light_intensity: f32,
-    /// Diffuse albedo kd of eq. 5.
-    #[arg(long, value_name = "KD", default_value_t = DEFAULT_KD, allow_negative_numbers = true)]
-    pub kd: f32,
+    /// Diffuse albedo kd of eq. 5 (default 0.1; a glTF mesh's material: (1 − metallic) × its
+    /// base colour's luminance, unless given).
+    #[arg(long, value_name = "KD", allow_negative_numbers = true)]
+    pub kd: Option<f32>,
     /// Specular scale (multiplies the chain's k): eq. 5's ks for Blinn-Phong (default 0.01),
     /// the Cook–Torrance term's scale for GGX (default 1).
     #[arg(long = "specular", value_name = "KS", allow_negative_numbers = true)]
@@ -183,10 +184,9 @@ impl SceneArgs {
             )));
         }
         require_positive("--light-intensity", self.light_intensity)?;
-        if !(self.kd.is_finite() && self.kd >= 0.0) {
+        if let Some(kd) = self.kd.filter(|kd| !(kd.is_finite() && *kd >= 0.0)) {
             return Err(Fail::Usage(format!(
-                "--kd must be a finite number ≥ 0 (got {})",
-                self.kd
+                "--kd must be a finite number ≥ 0 (got {kd})"
             )));
         }
         if let Some(ks) = self.specular {
@@ -273,10 +273,11 @@ impl SceneArgs {
             light_intensity: self.light_intensity,
             orbit: self.orbit,
             surface: Surface {
-                kd: self.kd,
+                kd: self.kd.unwrap_or(DEFAULT_KD),
                 ks: self.specular.unwrap_or(DEFAULT_KS),
                 ..Surface::default()
             },
+            explicit_kd: self.kd.is_some(),
             distant_tolerance: self.distant_tolerance,
             mesh_limits: MeshLimits {
                 max_bytes: u64::MAX,
@@ -430,7 +431,16 @@ pub fn check_scene_memory(setup: &SceneSetup, ctx: &Context) -> Result<(), Fail>
             (tex, texels, h.normal_map_bytes() + fit + map)
         }
     };
-    let needed = decode + texels * RENDER_BYTES_PER_TEXEL;
+    let mut needed = decode + texels * RENDER_BYTES_PER_TEXEL;
+    // A glTF material's appearance: its chain ([Y, metallic], 8 B per texel over all levels,
+    // 11 B) and the decoded base colour.
+    if let Some(own) = setup.mesh.material()? {
+        needed += texels * 11;
+        // (A missing file is a warning when the scene loads, not a refusal here.)
+        if let Some(Ok(h)) = own.base_color.as_ref().map(|b| mipfit_io::probe_image(b)) {
+            needed += h.normal_map_bytes();
+        }
+    }
     mipfit_io::check_memory(&path, "rendering this material", needed, ctx.max_memory)?;
     Ok(())
 }

@@ -815,3 +815,138 @@ fn gltf_roughness_texture_of_another_size_is_resampled() {
         assert!(!out.exists());
     }
 }
+
+/// A glTF mesh's base colour and metallic shade it (glTF's metal/rough model, radiance grey):
+/// `kd = (1 − metallic) × the linear luminance of baseColorFactor × the sRGB-decoded
+/// baseColorTexture`, metallic = `metallicFactor` × B of `metallicRoughnessTexture`; an
+/// explicit `--kd` wins over the base colour's.
+#[test]
+fn gltf_base_colour_and_metallic_set_kd_and_an_explicit_kd_wins() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_tilted_normal_map(&dir.join("n.png"));
+    // sRGB 188 is linear 0.50289 on every channel (so the luminance too).
+    image::RgbImage::from_pixel(8, 8, image::Rgb([188, 188, 188]))
+        .save(dir.join("base.png"))
+        .unwrap();
+    // Roughness 0.5 in G, metallic 1 in B.
+    image::RgbImage::from_pixel(16, 16, image::Rgb([255, 128, 255]))
+        .save(dir.join("mr.png"))
+        .unwrap();
+    let pbr = |extra: serde_json::Value| {
+        let mut m = serde_json::json!({ "normalTexture": { "index": 0 } });
+        m["pbrMetallicRoughness"] = extra;
+        m
+    };
+    let white = write_quad_gltf(
+        dir,
+        "white",
+        &["n.png"],
+        pbr(serde_json::json!({ "metallicFactor": 0.0, "roughnessFactor": 0.5 })),
+    );
+    let textured = write_quad_gltf(
+        dir,
+        "textured",
+        &["n.png", "base.png"],
+        pbr(
+            serde_json::json!({ "metallicFactor": 0.0, "roughnessFactor": 0.5,
+            "baseColorTexture": { "index": 1 } }),
+        ),
+    );
+    let half_metal = write_quad_gltf(
+        dir,
+        "half",
+        &["n.png", "mr.png"],
+        pbr(serde_json::json!({ "metallicFactor": 0.5,
+            "metallicRoughnessTexture": { "index": 1 } })),
+    );
+    let frame = |mesh: &std::path::Path, extra: &[&str], name: &str| -> Vec<f32> {
+        let o = dir.join(name);
+        let mut args = vec![
+            "--quiet",
+            "render",
+            "--mesh",
+            mesh.to_str().unwrap(),
+            "--mode",
+            "screen-fitted",
+            "--distance",
+            "1.6",
+            "--size",
+            "32x32",
+        ];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["-o", o.to_str().unwrap()]);
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 0, "{name}: {err}");
+        exr_frame(&o)
+    };
+    let eq = |a: &[f32], b: &[f32], what: &str| {
+        let d = max_abs_diff(a, b);
+        assert!(d < 1e-5, "{what}: max difference {d}");
+    };
+    // A white dielectric: kd = 1.
+    let w = frame(&white, &[], "white.exr");
+    eq(
+        &w,
+        &frame(&white, &["--kd", "1"], "white-kd1.exr"),
+        "white = kd 1",
+    );
+    // Its texture decoded from sRGB: kd = 0.50289, not 188/255 = 0.737.
+    let t = frame(&textured, &[], "textured.exr");
+    eq(
+        &t,
+        &frame(&textured, &["--kd", "0.502886"], "t-kd.exr"),
+        "sRGB 188 = kd 0.502886",
+    );
+    assert!(max_abs_diff(&t, &frame(&textured, &["--kd", "0.737"], "t-raw.exr")) > 1e-3);
+    // Metallic 0.5 × B = 1: kd = 0.5 (and F0 half way to white).
+    let h = frame(&half_metal, &[], "half.exr");
+    eq(
+        &h,
+        &frame(&half_metal, &["--kd", "0.5"], "half-kd.exr"),
+        "metallic 0.5 = kd 0.5",
+    );
+    // An explicit --kd wins: with the same F0 (metallic 0), the two materials render alike.
+    eq(
+        &frame(&white, &["--kd", "0.1"], "w01.exr"),
+        &frame(&textured, &["--kd", "0.1"], "t01.exr"),
+        "--kd 0.1 on both",
+    );
+    assert!(
+        max_abs_diff(&w, &t) > 1e-3,
+        "the base colour changes nothing"
+    );
+    // A base colour file that is missing: a warning naming it, and the factor alone.
+    let missing = write_quad_gltf(
+        dir,
+        "missing",
+        &["n.png", "gone.png"],
+        pbr(
+            serde_json::json!({ "metallicFactor": 0.0, "roughnessFactor": 0.5,
+            "baseColorTexture": { "index": 1 } }),
+        ),
+    );
+    let o = dir.join("missing.exr");
+    let r = common::mipfit(&[
+        "render",
+        "--mesh",
+        missing.to_str().unwrap(),
+        "--mode",
+        "screen-fitted",
+        "--distance",
+        "1.6",
+        "--size",
+        "32x32",
+        "-o",
+        o.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(
+        r.stderr
+            .lines()
+            .any(|l| l.contains("gone.png") && l.contains("factor stands alone")),
+        "{}",
+        r.stderr
+    );
+    eq(&exr_frame(&o), &w, "a missing base colour = its factor");
+}

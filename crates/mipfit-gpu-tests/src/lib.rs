@@ -15,6 +15,7 @@ use mipfit_core::procedural::{lobe_map, Pattern};
 use mipfit_core::{build_chain, Brdf, FitOptions};
 use mipfit_gpu::{GpuError, GpuRenderer};
 use mipfit_mesh::builtin_mesh;
+use mipfit_render::appearance::Appearance;
 use mipfit_render::camera::Camera;
 use mipfit_render::image::{from_srgb8, Image};
 use mipfit_render::render::{Material, Scene};
@@ -53,6 +54,33 @@ pub fn material() -> &'static Material {
 pub fn material_ggx() -> &'static Material {
     static M: OnceLock<Material> = OnceLock::new();
     M.get_or_init(|| stripes(128, 128, Brdf::Ggx))
+}
+
+/// The GGX stripes with a glTF-like appearance ([`mipfit_render::appearance::Appearance`],
+/// `kd` and `F0` from it): base colour luminance a ramp from 0.1 to 0.9 across u, metallic 1 on
+/// the squares of a 16-texel checkerboard and 0 elsewhere, so that coarse levels blend metals
+/// and dielectrics.
+pub fn material_ggx_appearance() -> &'static Material {
+    static M: OnceLock<Material> = OnceLock::new();
+    M.get_or_init(|| {
+        let mut m = material_ggx().clone();
+        let (w, h) = m.size();
+        let texels = (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                let base = 0.1 + 0.8 * x as f32 / (w - 1) as f32;
+                let metal = ((x / 16 + y / 16) % 2) as f32;
+                [base, metal]
+            })
+            .collect();
+        m.appearance = Some(Appearance::new(w, h, texels, true));
+        m
+    })
+}
+
+/// A built-in mesh with [`material_ggx_appearance`] at `ks =` [`GGX_KS`].
+pub fn scene_ggx_appearance(mesh: &str) -> Scene {
+    scene_with_ks(mesh, material_ggx_appearance(), GGX_KS)
 }
 
 /// Specular scale of the GGX scenes: Cook–Torrance carries its own reflectance (`F0 = 0.04`),

@@ -7,7 +7,9 @@
 //! and stated beside it. Without an adapter each test prints `SKIP: no GPU adapter (set
 //! MIPFIT_REQUIRE_GPU=1 to fail)` and passes, unless `MIPFIT_REQUIRE_GPU=1`.
 
-use mipfit_gpu_tests::{camera, compare, material_npot, renderer, scene, scene_ggx, scene_with};
+use mipfit_gpu_tests::{
+    camera, compare, material_npot, renderer, scene, scene_ggx, scene_ggx_appearance, scene_with,
+};
 use mipfit_render::level::LevelRule;
 use mipfit_render::render::{render, Mode, RenderOptions};
 use mipfit_render::texture::Filter;
@@ -25,6 +27,9 @@ struct Case {
     npot: bool,
     /// The GGX stripes (`mipfit_gpu_tests::scene_ggx`, Cook–Torrance) instead of Blinn-Phong.
     ggx: bool,
+    /// The GGX stripes with per-texel base colour and metallic
+    /// (`mipfit_gpu_tests::scene_ggx_appearance`).
+    appearance: bool,
     rule: LevelRule,
     /// Mean FLIP allowed.
     threshold: f64,
@@ -43,6 +48,7 @@ const BASE: Case = Case {
     cull: true,
     npot: false,
     ggx: false,
+    appearance: false,
     rule: LevelRule::Bound,
     threshold: 0.05,
     shaded_as: Mode::ScreenFitted,
@@ -55,6 +61,8 @@ fn check(case: Case) {
     };
     let scene = if case.npot {
         scene_with(case.mesh, material_npot())
+    } else if case.appearance {
+        scene_ggx_appearance(case.mesh)
     } else if case.ggx {
         scene_ggx(case.mesh)
     } else {
@@ -184,6 +192,75 @@ fn ggx_plane_tsl() {
         elevation: 0.0,
         mode: Mode::Tsl,
         ggx: true,
+        threshold: 0.005,
+        shaded_as: Mode::Tsl,
+        lit_level: Some(1),
+        ..BASE
+    });
+}
+
+// ---- a glTF-like appearance (per-texel kd and F0 from base colour and metallic) on the GGX
+// stripes: the GGX cases' views and FLIP bounds. A GPU that ignores the appearance measures
+// 0.09–0.47 on these cases. ----
+
+#[test]
+fn appearance_sphere_reference() {
+    // Measured 0.0006 (the GGX case's bound).
+    check(Case {
+        name: "appearance-sphere-reference",
+        mode: Mode::Reference,
+        appearance: true,
+        threshold: 0.002,
+        shaded_as: Mode::Reference,
+        ..SPHERE
+    });
+}
+
+#[test]
+fn appearance_sphere_screen_fitted() {
+    // Measured 0.0027 (the GGX case's bound).
+    check(Case {
+        name: "appearance-sphere-screen-fitted",
+        appearance: true,
+        threshold: 0.005,
+        ..SPHERE
+    });
+}
+
+#[test]
+fn appearance_sphere_tsl() {
+    // Measured 0.0023 (the GGX case's bound).
+    check(Case {
+        name: "appearance-sphere-tsl",
+        mode: Mode::Tsl,
+        appearance: true,
+        threshold: 0.005,
+        shaded_as: Mode::Tsl,
+        lit_level: Some(0),
+        ..SPHERE
+    });
+}
+
+#[test]
+fn appearance_plane_screen_fitted() {
+    // Measured 0.0056 (the GGX case's bound).
+    check(Case {
+        name: "appearance-plane-screen-fitted",
+        appearance: true,
+        threshold: 0.02,
+        ..BASE
+    });
+}
+
+#[test]
+fn appearance_plane_tsl() {
+    // Measured 0.0019 (the GGX case's bound).
+    check(Case {
+        name: "appearance-plane-tsl",
+        distance: 5.0,
+        elevation: 0.0,
+        mode: Mode::Tsl,
+        appearance: true,
         threshold: 0.005,
         shaded_as: Mode::Tsl,
         lit_level: Some(1),

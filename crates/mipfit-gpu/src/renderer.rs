@@ -128,8 +128,8 @@ impl SceneBuffers {
     }
 }
 
-/// The material's two chains on the GPU, each uploaded when a frame reads it and its content
-/// changed.
+/// The material's two chains on the GPU (each with the material's appearance), each uploaded
+/// when a frame reads it and its content changed.
 #[derive(Default)]
 struct Chains {
     fitted: Option<ChainTextures>,
@@ -149,9 +149,10 @@ impl Chains {
             DirectChain::Linear => (&material.linear, &mut self.linear),
             DirectChain::Fitted => (&material.fitted, &mut self.fitted),
         };
-        let fingerprint = chain_fingerprint(chain);
+        let appearance = material.appearance.as_ref();
+        let fingerprint = chain_fingerprint(chain, appearance);
         if slot.as_ref().map(|c| c.fingerprint) != Some(fingerprint) {
-            *slot = Some(ChainTextures::upload(gpu, chain, fingerprint)?);
+            *slot = Some(ChainTextures::upload(gpu, chain, appearance, fingerprint)?);
         }
         Ok(slot.as_ref().expect("uploaded above"))
     }

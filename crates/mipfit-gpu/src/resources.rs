@@ -5,13 +5,18 @@
 //! Formats: a lobe chain `[nx, ny, nz, k, p]` is two textures with every level of the chain,
 //! `Rgba32Float` (n, k) and `R32Float` (p), read with the same sampler at the same coordinates,
 //! so all five components are filtered with the same weights as on the CPU. 32-bit floats keep
-//! the CPU's values exactly (p reaches thousands; f16 would round it).
+//! the CPU's values exactly (p reaches thousands; f16 would round it). The material's
+//! appearance (`mipfit_render::appearance::Appearance`, `[Y, metallic]` of a glTF material) is
+//! a third texture of the same levels, `Rg32Float`, uploaded with each chain and bound beside
+//! it ([`APPEARANCE_BINDING`]); a material without one binds a 1×1 texture the shaders do not
+//! read (their `appearance` uniform is 0).
 
 use crate::context::Gpu;
 use crate::error::GpuError;
 use crate::shaders::Shader;
 use mipfit_core::Brdf;
 use mipfit_mesh::Mesh;
+use mipfit_render::appearance::Appearance;
 use mipfit_render::texture::LobeChain;
 use wgpu::util::DeviceExt;
 
@@ -62,16 +67,27 @@ pub fn mesh_fingerprint(mesh: &Mesh) -> u64 {
     ])
 }
 
-/// Fingerprint of a lobe chain.
-pub fn chain_fingerprint(chain: &LobeChain) -> u64 {
-    let mut parts: Vec<&[u8]> = Vec::with_capacity(chain.levels.len());
+/// Fingerprint of a lobe chain and the appearance uploaded with it.
+pub fn chain_fingerprint(chain: &LobeChain, appearance: Option<&Appearance>) -> u64 {
+    let mut parts: Vec<&[u8]> = Vec::with_capacity(2 * chain.levels.len() + 2);
     let dims = [chain.width0, chain.height0, chain.base];
     parts.push(bytemuck::cast_slice(&dims));
     for l in &chain.levels {
         parts.push(bytemuck::cast_slice(&l.texels));
     }
+    let tag = [appearance.is_some() as u32];
+    parts.push(bytemuck::cast_slice(&tag));
+    if let Some(a) = appearance {
+        for l in &a.levels.levels {
+            parts.push(bytemuck::cast_slice(&l.texels));
+        }
+    }
     fingerprint(&parts)
 }
+
+/// The binding (group 1) of the appearance texture in every pass that reads lobes
+/// (`appearance_tex` of the WGSL).
+pub const APPEARANCE_BINDING: u32 = 4;
 
 /// The mesh on the GPU.
 pub struct MeshBuffers {
@@ -157,49 +173,44 @@ pub fn index_buffer(gpu: &Gpu, label: &str, indices: &[u32]) -> wgpu::Buffer {
         })
 }
 
-/// One lobe chain as the two textures of the module doc.
+/// One lobe chain as the two textures of the module doc, with the material's appearance.
 pub struct ChainTextures {
     pub fingerprint: u64,
     /// (nx, ny, nz, k), all levels.
     pub a: wgpu::TextureView,
     /// p, all levels.
     pub p: wgpu::TextureView,
+    /// `[Y, metallic]`, all levels; 1×1 without an appearance.
+    pub appearance: wgpu::TextureView,
 }
 
 impl ChainTextures {
-    /// The two textures at bindings 0 (n, k) and 1 (p), as every pass that reads lobes binds
-    /// them (`lobe_a`, `lobe_p` of the WGSL).
-    pub fn bindings(&self) -> [(u32, wgpu::BindingResource<'_>); 2] {
-        [(0, texture(&self.a)), (1, texture(&self.p))]
+    /// The textures at bindings 0 (n, k), 1 (p) and [`APPEARANCE_BINDING`], as every pass
+    /// that reads lobes binds them (`lobe_a`, `lobe_p`, `appearance_tex` of the WGSL).
+    pub fn bindings(&self) -> [(u32, wgpu::BindingResource<'_>); 3] {
+        [
+            (0, texture(&self.a)),
+            (1, texture(&self.p)),
+            (APPEARANCE_BINDING, texture(&self.appearance)),
+        ]
     }
 
-    /// Uploads `chain` (which must start at level 0 and hold every level).
+    /// Uploads `chain` (which must start at level 0 and hold every level) and `appearance`
+    /// (of the same levels).
     ///
     /// # Errors
     /// [`GpuError::TooLarge`] above `max_texture_dimension_2d`.
     pub fn upload(
         gpu: &Gpu,
         chain: &LobeChain,
+        appearance: Option<&Appearance>,
         fingerprint: u64,
     ) -> Result<ChainTextures, GpuError> {
         let (w0, h0) = (chain.width0, chain.height0);
         gpu.check_texture_size("the material texture", w0, h0)?;
         let levels = chain.levels.len() as u32;
         let make = |label: &str, format: wgpu::TextureFormat| {
-            gpu.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: wgpu::Extent3d {
-                    width: w0,
-                    height: h0,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: levels,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-                view_formats: &[],
-            })
+            texture_with_levels(gpu, label, (w0, h0), levels, format)
         };
         let ta = make("lobes (n, k)", wgpu::TextureFormat::Rgba32Float);
         let tp = make("lobes p", wgpu::TextureFormat::R32Float);
@@ -210,38 +221,101 @@ impl ChainTextures {
                 a.extend_from_slice(&[t[0], t[1], t[2], t[3]]);
                 p.push(t[4]);
             }
-            let size = wgpu::Extent3d {
-                width: level.width,
-                height: level.height,
-                depth_or_array_layers: 1,
-            };
-            for (tex, bytes, texel) in [
-                (&ta, bytemuck::cast_slice(&a), 16),
-                (&tp, bytemuck::cast_slice(&p), 4),
-            ] {
-                gpu.queue.write_texture(
-                    wgpu::TexelCopyTextureInfo {
-                        texture: tex,
-                        mip_level: i as u32,
-                        origin: wgpu::Origin3d::ZERO,
-                        aspect: wgpu::TextureAspect::All,
-                    },
-                    bytes,
-                    wgpu::TexelCopyBufferLayout {
-                        offset: 0,
-                        bytes_per_row: Some(level.width * texel),
-                        rows_per_image: Some(level.height),
-                    },
-                    size,
-                );
-            }
+            write_level(
+                gpu,
+                &ta,
+                i as u32,
+                (level.width, level.height),
+                bytemuck::cast_slice(&a),
+                16,
+            );
+            write_level(
+                gpu,
+                &tp,
+                i as u32,
+                (level.width, level.height),
+                bytemuck::cast_slice(&p),
+                4,
+            );
         }
+        let rg = wgpu::TextureFormat::Rg32Float;
+        let tm = match appearance {
+            Some(app) => {
+                let t = texture_with_levels(gpu, "appearance", (w0, h0), levels, rg);
+                for (i, level) in app.levels.levels.iter().enumerate().take(levels as usize) {
+                    let bytes = bytemuck::cast_slice(&level.texels);
+                    write_level(gpu, &t, i as u32, (level.width, level.height), bytes, 8);
+                }
+                t
+            }
+            None => {
+                let t = texture_with_levels(gpu, "no appearance", (1, 1), 1, rg);
+                write_level(gpu, &t, 0, (1, 1), bytemuck::cast_slice(&[0.0f32; 2]), 8);
+                t
+            }
+        };
         Ok(ChainTextures {
             fingerprint,
             a: ta.create_view(&Default::default()),
             p: tp.create_view(&Default::default()),
+            appearance: tm.create_view(&Default::default()),
         })
     }
+}
+
+/// A sampled 2-D texture of level-0 size `(w0, h0)` with `levels` levels, written by queue
+/// copies ([`write_level`]).
+fn texture_with_levels(
+    gpu: &Gpu,
+    label: &str,
+    (w0, h0): (u32, u32),
+    levels: u32,
+    format: wgpu::TextureFormat,
+) -> wgpu::Texture {
+    gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: w0,
+            height: h0,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: levels,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    })
+}
+
+/// Writes level `level` (`(w, h)` texels of `texel_bytes` each, row-major) of `texture`.
+fn write_level(
+    gpu: &Gpu,
+    texture: &wgpu::Texture,
+    level: u32,
+    (w, h): (u32, u32),
+    bytes: &[u8],
+    texel_bytes: u32,
+) {
+    gpu.queue.write_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: level,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        bytes,
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(w * texel_bytes),
+            rows_per_image: Some(h),
+        },
+        wgpu::Extent3d {
+            width: w,
+            height: h,
+            depth_or_array_layers: 1,
+        },
+    );
 }
 
 /// Bind group layout entry of a sampled 2-D float texture.

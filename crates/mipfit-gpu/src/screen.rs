@@ -17,7 +17,7 @@
 use crate::context::Gpu;
 use crate::resources::{
     bind_group, buffer_entry, pipeline_layout, shading_module, texture, texture_entry,
-    vertex_layout, ChainTextures,
+    vertex_layout, ChainTextures, APPEARANCE_BINDING,
 };
 use crate::shaders::Shader;
 use crate::timing::Slot;
@@ -139,6 +139,7 @@ impl ScreenPass {
             entries: &[
                 texture_entry(0, true, S::FRAGMENT),
                 texture_entry(1, true, S::FRAGMENT),
+                texture_entry(APPEARANCE_BINDING, true, S::FRAGMENT),
                 sampler_entry,
             ],
         });
@@ -187,8 +188,8 @@ impl ScreenPass {
         let samp = (3, wgpu::BindingResource::Sampler(sampler));
         let (pipeline, group) = match input {
             ScreenInput::Lobes(chain) => {
-                let [a, p] = chain.bindings();
-                let group = bind_group(gpu, "screen lobes", &self.lobes, &[a, p, samp]);
+                let [a, p, appearance] = chain.bindings();
+                let group = bind_group(gpu, "screen lobes", &self.lobes, &[a, p, appearance, samp]);
                 (&self.direct, group)
             }
             ScreenInput::Lit(lit) => {

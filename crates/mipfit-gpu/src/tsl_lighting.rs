@@ -14,11 +14,11 @@ use crate::error::GpuError;
 use crate::projection::view_z_row;
 use crate::resources::{
     bind_group, buffer_entry, index_buffer, pipeline_layout, shading_module, texture_entry,
-    vertex_layout, ChainTextures, MeshBuffers,
+    vertex_layout, ChainTextures, MeshBuffers, APPEARANCE_BINDING,
 };
 use crate::shaders::Shader;
 use crate::timing::Slot;
-use crate::uniforms::TslUniforms;
+use crate::uniforms::{appearance_flags, TslUniforms};
 use mipfit_core::Brdf;
 use mipfit_render::camera::Camera;
 use mipfit_render::plan::{DepthRange, LitPlan};
@@ -118,6 +118,7 @@ impl<'a> TslDraw<'a> {
                 limit: MAX_UV_INSTANCES as u64,
             });
         }
+        let (appearance, kd_from_base) = appearance_flags(scene);
         let extent = ((range.far - range.near) as f64).max(1e-12);
         let scale = 0.98 / extent;
         let uniforms = TslUniforms {
@@ -132,6 +133,8 @@ impl<'a> TslDraw<'a> {
             depth_near: (range.near as f64 - 0.01 / scale) as f32,
             depth_scale: scale as f32,
             f0: scene.surface.f0,
+            appearance,
+            kd_from_base,
             ..TslUniforms::default()
         };
         Ok(TslDraw {
@@ -181,6 +184,7 @@ impl TslLightingPass {
             entries: &[
                 texture_entry(0, true, S::FRAGMENT),
                 texture_entry(1, true, S::FRAGMENT),
+                texture_entry(APPEARANCE_BINDING, true, S::FRAGMENT),
             ],
         });
         let module = shading_module(gpu, Shader::TslLighting, brdf);

@@ -30,6 +30,19 @@ pub struct ViewUniforms {
     pub lod_max: f32,
     pub max_aniso: f32,
     pub f0: f32,
+    pub appearance: u32,
+    pub kd_from_base: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+/// `appearance` and `kd_from_base` of the uniforms: whether `scene`'s material has an
+/// appearance ([`mipfit_render::appearance::Appearance`]) and takes `kd` from it.
+pub fn appearance_flags(scene: &Scene) -> (u32, u32) {
+    match &scene.material.appearance {
+        Some(a) => (1, a.kd_from_base as u32),
+        None => (0, 0),
+    }
 }
 
 impl ViewUniforms {
@@ -43,6 +56,7 @@ impl ViewUniforms {
         filter: Filter,
     ) -> ViewUniforms {
         let (w0, h0) = scene.material.size();
+        let (appearance, kd_from_base) = appearance_flags(scene);
         ViewUniforms {
             clip_from_world: clip_from_world(cam, near),
             eye: cam.eye.to_array(),
@@ -57,6 +71,10 @@ impl ViewUniforms {
                 Filter::Anisotropic(n) => n.clamp(1, 16) as f32,
             },
             f0: scene.surface.f0,
+            appearance,
+            kd_from_base,
+            _pad0: 0,
+            _pad1: 0,
         }
     }
 }
@@ -76,9 +94,9 @@ pub struct TslUniforms {
     pub depth_near: f32,
     pub depth_scale: f32,
     pub f0: f32,
+    pub appearance: u32,
+    pub kd_from_base: u32,
     pub _pad0: f32,
-    pub _pad1: f32,
-    pub _pad2: f32,
 }
 
 /// `JfaUniforms` of `gutter.wgsl`.
@@ -145,7 +163,11 @@ pub fn layouts() -> Vec<StructLayout> {
                 lod_min,
                 lod_max,
                 max_aniso,
-                f0
+                f0,
+                appearance,
+                kd_from_base,
+                _pad0,
+                _pad1
             }
         ),
         layout!(
@@ -160,7 +182,11 @@ pub fn layouts() -> Vec<StructLayout> {
                 lod_min,
                 lod_max,
                 max_aniso,
-                f0
+                f0,
+                appearance,
+                kd_from_base,
+                _pad0,
+                _pad1
             }
         ),
         layout!(
@@ -177,9 +203,9 @@ pub fn layouts() -> Vec<StructLayout> {
                 depth_near,
                 depth_scale,
                 f0,
-                _pad0,
-                _pad1,
-                _pad2
+                appearance,
+                kd_from_base,
+                _pad0
             }
         ),
         layout!(Shader::Gutter, JfaUniforms { size, step }),

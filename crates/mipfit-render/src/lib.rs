@@ -6,7 +6,8 @@
 //! 1. **Scene.** A [`mipfit_mesh::Mesh`] (OBJ, glTF, PLY or built in: the `mipfit-mesh` crate), a [`camera::Camera`] looking at
 //!    its centre, directional lights and a material: a [`mipfit_core::ParamChain`] of
 //!    Blinn-Phong lobes, prepared as a [`render::Material`] (fitted and linear chains, distant
-//!    level) inside a [`render::Scene`].
+//!    level, and a glTF material's base colour and metallic, [`appearance::Appearance`])
+//!    inside a [`render::Scene`].
 //! 2. **Level selection** ([`level::select_level`]): the finest level `m` the screen pass can
 //!    read this frame, from the least texel movement of every triangle at its closest
 //!    configuration (SPEC §2 A4); or [`level::LevelRule::Feedback`].
@@ -48,6 +49,7 @@
 #![forbid(unsafe_code)]
 #![allow(clippy::needless_range_loop)]
 
+pub mod appearance;
 pub mod camera;
 pub mod image;
 pub mod image_measure;

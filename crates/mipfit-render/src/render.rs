@@ -11,6 +11,7 @@
 //! Screen passes sample once per pixel at its centre, with analytic UV derivatives, through the
 //! Vulkan-rule sampler of [`crate::texture`] (trilinear, or anisotropic with `--aniso N`).
 
+use crate::appearance::Appearance;
 use crate::camera::Camera;
 use crate::image::Image;
 use crate::level::{LevelRule, TexelRates};
@@ -84,8 +85,8 @@ impl serde::Serialize for Mode {
     }
 }
 
-/// A material ready to render: the fitted chain, the linear chain of the same level 0, and the
-/// distant level.
+/// A material ready to render: the fitted chain, the linear chain of the same level 0, the
+/// distant level, and the base colour and metallic where a glTF material gives them.
 #[derive(Clone, Debug)]
 pub struct Material {
     /// The lobe model of both chains (from the chain's metadata).
@@ -93,6 +94,9 @@ pub struct Material {
     pub fitted: LobeChain,
     pub linear: LobeChain,
     pub distant: DistantLevel,
+    /// Per-texel `kd` and `F0` ([`Appearance`], the chains' sizes); `None`: the scene's
+    /// [`Surface`] everywhere.
+    pub appearance: Option<Appearance>,
 }
 
 impl Material {
@@ -118,6 +122,33 @@ impl Material {
             fitted,
             linear: lobe_chain(&linear),
             distant,
+            appearance: None,
+        }
+    }
+
+    /// The surface at a screen sample: the scene's, or the appearance's filtered at `uv` with
+    /// the lobes' sampler ([`sample_filtered`], the same LOD, probes and taps).
+    #[inline]
+    pub fn surface_at(
+        &self,
+        scene: &Surface,
+        uv: [f32; 2],
+        d: &UvDerivatives,
+        filter: Filter,
+    ) -> Surface {
+        match &self.appearance {
+            Some(a) => a.surface(scene, sample_filtered(&a.levels, uv, d, filter).0),
+            None => *scene,
+        }
+    }
+
+    /// The surface at texel `(x, y)` of level `level` (`REPEAT`): the scene's, or the
+    /// appearance's texel there.
+    #[inline]
+    pub fn surface_of_texel(&self, scene: &Surface, level: u32, x: i64, y: i64) -> Surface {
+        match &self.appearance {
+            Some(a) => a.surface(scene, a.levels.level(level).fetch(x, y)),
+            None => *scene,
         }
     }
 
@@ -433,6 +464,9 @@ fn screen_direct(
                 return (0.0, false, None);
             };
             let (texel, info) = sample_filtered(chain, s.uv, &s.d, filter);
+            let surface = scene
+                .material
+                .surface_at(&scene.surface, s.uv, &s.d, filter);
             let v = shade_point(
                 scene.material.brdf,
                 &texel,
@@ -440,7 +474,7 @@ fn screen_direct(
                 s.pos,
                 cam.eye,
                 &scene.lights,
-                &scene.surface,
+                &surface,
             );
             (v, true, Some((info.finest_level, info.lambda)))
         })
@@ -459,8 +493,7 @@ fn screen_tsl(
 ) -> (Vec<f32>, Vec<bool>) {
     let lit = shade_texture_space(
         &scene.mesh,
-        scene.material.brdf,
-        &scene.material.fitted,
+        &scene.material,
         plan,
         cam,
         &scene.lights,
@@ -524,15 +557,8 @@ fn render_reference(
             for ((x, y), w) in level0.bilinear_taps(uv) {
                 if w > 0.0 {
                     let t = level0.fetch(x, y);
-                    sum += w * shade_point(
-                        brdf,
-                        &t,
-                        &frame,
-                        pos,
-                        cam.eye,
-                        &scene.lights,
-                        &scene.surface,
-                    );
+                    let surface = scene.material.surface_of_texel(&scene.surface, 0, x, y);
+                    sum += w * shade_point(brdf, &t, &frame, pos, cam.eye, &scene.lights, &surface);
                     shades += 1;
                 }
             }

@@ -6,13 +6,17 @@
 //! for a glTF mesh whose material names a normal texture — that texture, fitted. Fitting is the
 //! caller's (a closure), so that it can show progress and choose options. A chain whose size
 //! differs from the normal texture the glTF mesh names is refused: its UVs were made for that
-//! texture.
+//! texture. A glTF mesh's material also gives the shading its base colour and metallic
+//! ([`crate::appearance`], whatever the chain's source): `baseColorFactor` × the sRGB-decoded
+//! `baseColorTexture`, `metallicFactor` × B of `metallicRoughnessTexture`, each resampled to the
+//! chain's level-0 size where it differs ([`mipfit_io::resample`]).
 
+use crate::appearance::{luminance, Appearance};
 use crate::camera::Camera;
 use crate::render::{Material, Scene};
 use crate::shading::{Light, Surface};
 use mipfit_core::{LobeMap, ParamChain};
-use mipfit_io::{IoError, MapSize, NormalReadOptions, PowerSource};
+use mipfit_io::{IoError, MapChannel, MapSize, NormalReadOptions, PowerSource};
 use mipfit_mesh::{
     builtin_mesh, load_mesh_report_with, LoadOptions, Mesh, MeshLimits, UvProjection,
 };
@@ -144,6 +148,9 @@ pub struct SceneSetup {
     /// [`Camera::orbiting`]).
     pub orbit: [f32; 2],
     pub surface: Surface,
+    /// `surface.kd` was given explicitly: it wins over a glTF material's base colour (whose
+    /// metallic still sets `F0`, [`Appearance::kd_from_base`]).
+    pub explicit_kd: bool,
     /// Tolerance of the distant level ([`mipfit_core::distant`]).
     pub distant_tolerance: f64,
     /// The mesh loader's memory budget.
@@ -186,7 +193,8 @@ impl SceneSetup {
     ) -> Result<LoadedScene, IoError> {
         let mut warnings = Vec::new();
         let mesh = self.load_mesh(&mut warnings)?;
-        let expected = self.mesh.normal_texture()?;
+        let own = self.mesh.material()?;
+        let expected = own.as_ref().map(|m| m.normal.clone());
         let chain = match &self.material {
             MaterialSource::Chain(path) => mipfit_io::read_chain(path)?,
             MaterialSource::Fit(normal) => fit_normal(normal, fit, &mut warnings)?,
@@ -231,7 +239,18 @@ impl SceneSetup {
                 }
             }
         }
-        let material = Material::new(&chain, self.distant_tolerance);
+        let mut material = Material::new(&chain, self.distant_tolerance);
+        if let Some(own) = &own {
+            let mesh_path = self.mesh.path().unwrap_or(Path::new("the mesh"));
+            let (w0, h0) = material.size();
+            material.appearance = Some(gltf_appearance(
+                own,
+                (w0, h0),
+                !self.explicit_kd,
+                mesh_path,
+                &mut warnings,
+            )?);
+        }
         let scene = Scene::new(mesh, material, self.lights_world(), self.surface);
         Ok(LoadedScene {
             scene,
@@ -280,6 +299,67 @@ impl SceneSetup {
             })
             .collect()
     }
+}
+
+/// The base colour and metallic of glTF material `m` at the chain's level-0 size `(w, h)`
+/// (module doc): `[Y, metallic]` per texel, `Y` the linear luminance of `baseColorFactor` ×
+/// the decoded `baseColorTexture`, metallic `metallicFactor` × B of `metallicRoughnessTexture`
+/// clamped to `[0, 1]`; textures of another size resampled. Warns (naming `mesh`) about
+/// textures that are not files.
+fn gltf_appearance(
+    m: &mipfit_mesh::gltf::MeshMaterial,
+    (w, h): (u32, u32),
+    kd_from_base: bool,
+    mesh: &Path,
+    warnings: &mut Vec<String>,
+) -> Result<Appearance, IoError> {
+    let n = w as usize * h as usize;
+    let f = m.base_color_factor;
+    let factor_alone = vec![luminance([f[0], f[1], f[2]]); n];
+    let base = match m.base_color.as_ref().map(|p| mipfit_io::read_colour_map(p)) {
+        Some(Ok(c)) => {
+            let y: Vec<f32> = c
+                .rgb
+                .iter()
+                .map(|t| luminance([t[0] * f[0], t[1] * f[1], t[2] * f[2]]))
+                .collect();
+            mipfit_io::resample(&y, c.width, c.height, w, h)
+        }
+        // A base colour file that is missing or unreadable (the sample Lantern lacks its own):
+        // the factor alone, with a warning; a file that is there but corrupt is an error.
+        Some(Err(e @ IoError::Io { .. })) => {
+            warnings.push(format!("{e} (the base colour factor stands alone)"));
+            factor_alone
+        }
+        Some(Err(e)) => return Err(e),
+        None => factor_alone,
+    };
+    let metallic = match &m.metallic_roughness {
+        Some(path) => {
+            let map = mipfit_io::read_scalar_map(path, MapChannel::B)?;
+            // The roughness read of the same file may have said the same already.
+            for w in map.warnings {
+                if !warnings.contains(&w) {
+                    warnings.push(w);
+                }
+            }
+            let v: Vec<f32> = map.values.iter().map(|&b| b * m.metallic_factor).collect();
+            mipfit_io::resample(&v, map.width, map.height, w, h)
+        }
+        None => vec![m.metallic_factor; n],
+    };
+    for name in &m.embedded {
+        warnings.push(format!(
+            "{}: the material's {name} is not a file (embedded); it is not read, its factor stands alone",
+            mesh.display()
+        ));
+    }
+    let texels = base
+        .iter()
+        .zip(&metallic)
+        .map(|(&y, &m)| [y.max(0.0), m.clamp(0.0, 1.0)])
+        .collect();
+    Ok(Appearance::new(w, h, texels, kd_from_base))
 }
 
 /// The map a power source reads, if any.

@@ -10,7 +10,8 @@
 //!    point nearer the camera wins, ties to the lower triangle index: texture-space lighting
 //!    needs a unique UV layout, and this keeps the visible side right where it has none.
 //! 2. **Shade.** Each covered texel evaluates eq. 5 with its own point-sampled lobe of level
-//!    `m` (`N, k, p` of texel `(x, y)` of level `m`), the surface frame and position
+//!    `m` (`N, k, p` of texel `(x, y)` of level `m`; and its `kd`, `F0` from the same texel of
+//!    the material's appearance, [`crate::appearance`]), the surface frame and position
 //!    interpolated affinely in UV space, the view vector from that position to the eye.
 //!    Triangles that face away from the camera everywhere, or whose screen bounding box misses
 //!    the image, are culled (option): the screen pass cannot read them.
@@ -23,8 +24,9 @@
 use crate::camera::Camera;
 use crate::plan::{LitPlan, ReadSet};
 use crate::raster::{SnappedTriangle, SUBPIXEL};
+use crate::render::Material;
 use crate::shading::{shade_point, Frame, Light, Surface};
-use crate::texture::{Level, LobeChain, MipChain};
+use crate::texture::{Level, MipChain};
 use glam::Vec3;
 use mipfit_core::chain::axis_weights;
 use mipfit_core::Brdf;
@@ -55,23 +57,52 @@ struct Cover {
     depth: f32,
 }
 
-/// Shades the covered texels of one level: eq. 5 with the texel's own lobe at the surface
-/// point its cover names.
+/// Shades the covered texels of one level: eq. 5 with the texel's own lobe (and surface) at
+/// the surface point its cover names.
 struct CoverShader<'a> {
     mesh: &'a Mesh,
     brdf: Brdf,
+    material: &'a Material,
+    level: u32,
     lobes: &'a Level<5>,
     eye: Vec3,
     lights: &'a [Light],
     surface: &'a Surface,
 }
 
-impl CoverShader<'_> {
+impl<'a> CoverShader<'a> {
+    fn new(
+        mesh: &'a Mesh,
+        material: &'a Material,
+        level: u32,
+        eye: Vec3,
+        lights: &'a [Light],
+        surface: &'a Surface,
+    ) -> Self {
+        CoverShader {
+            mesh,
+            brdf: material.brdf,
+            material,
+            level,
+            lobes: material.fitted.level(level),
+            eye,
+            lights,
+            surface,
+        }
+    }
+
     /// The radiance of texel `k`, covered by `c`.
     #[inline]
     fn shade(&self, k: usize, c: &Cover) -> f32 {
         let tri = self.mesh.triangles[c.tri as usize];
         let (pos, frame) = surface_at(self.mesh, tri, c.b);
+        let w = self.lobes.width as usize;
+        let surface = self.material.surface_of_texel(
+            self.surface,
+            self.level,
+            (k % w) as i64,
+            (k / w) as i64,
+        );
         shade_point(
             self.brdf,
             &self.lobes.texels[k],
@@ -79,7 +110,7 @@ impl CoverShader<'_> {
             pos,
             self.eye,
             self.lights,
-            self.surface,
+            &surface,
         )
     }
 }
@@ -199,33 +230,24 @@ pub fn fill_gutter(level: &mut Level<1>, lit: &mut [bool]) -> u64 {
 }
 
 /// Shades the lit texture of `plan` (its level `m` and triangles, [`crate::plan::LitPlan`]) with
-/// the lobes of `material` and builds its MIP chain.
+/// the fitted lobes (and appearance) of `material` and builds its MIP chain.
 pub fn shade_texture_space(
     mesh: &Mesh,
-    brdf: Brdf,
-    material: &LobeChain,
+    material: &Material,
     plan: &LitPlan,
     cam: &Camera,
     lights: &[Light],
     surface: &Surface,
 ) -> LitTexture {
     let m = plan.level;
-    let lobes = material.level(m);
+    let lobes = material.fitted.level(m);
     let (w, h) = (lobes.width, lobes.height);
     if let Some(reads) = &plan.reads {
-        return shade_read_texels(mesh, brdf, material, plan, reads, cam, lights, surface);
+        return shade_read_texels(mesh, material, plan, reads, cam, lights, surface);
     }
     let (cover, overlaps) = uv_raster(mesh, cam, w, h, &plan.triangles, None);
     let culled_triangles = (mesh.triangles.len() - plan.triangles.len()) as u64;
-    let eye = cam.eye;
-    let shader = CoverShader {
-        mesh,
-        brdf,
-        lobes,
-        eye,
-        lights,
-        surface,
-    };
+    let shader = CoverShader::new(mesh, material, m, cam.eye, lights, surface);
     let texels: Vec<[f32; 1]> = cover
         .par_iter()
         .enumerate()
@@ -239,7 +261,7 @@ pub fn shade_texture_space(
         texels,
     };
     let gutter_texels = fill_gutter(&mut level, &mut lit);
-    let chain = MipChain::box_filtered(material.width0, material.height0, m, level);
+    let chain = MipChain::box_filtered(material.fitted.width0, material.fitted.height0, m, level);
     LitTexture {
         chain,
         texels_shaded,
@@ -256,23 +278,21 @@ pub fn shade_texture_space(
 /// with its own lobe, or, where no triangle covers it, takes the gutter value of the nearest
 /// lit texel ([`fill_gutter`]). Texels nobody reads are not lit. With every texel of level `m`
 /// and above read, this is exactly the single-level pass.
-#[allow(clippy::too_many_arguments)]
 fn shade_read_texels(
     mesh: &Mesh,
-    brdf: Brdf,
-    material: &LobeChain,
+    material: &Material,
     plan: &LitPlan,
     reads: &ReadSet,
     cam: &Camera,
     lights: &[Light],
     surface: &Surface,
 ) -> LitTexture {
-    let (w0, h0) = (material.width0, material.height0);
+    let (w0, h0) = (material.fitted.width0, material.fitted.height0);
     let mut levels: Vec<Level<1>> = Vec::with_capacity(reads.levels.len());
     let (mut texels_shaded, mut gutter_texels, mut overlapping_texels) = (0u64, 0u64, 0u64);
     for (i, mask) in reads.levels.iter().enumerate() {
         let l = reads.base + i as u32;
-        let lobes = material.level(l);
+        let lobes = material.fitted.level(l);
         let (w, h) = (lobes.width, lobes.height);
         let n = w as usize * h as usize;
         // 1. Box filters of read texels whose inputs are all read.
@@ -311,14 +331,7 @@ fn shade_read_texels(
         let wanted = |k: usize| mask.get_index(k) && filtered[k].is_none();
         let (cover, overlaps) = uv_raster(mesh, cam, w, h, &plan.triangles, Some(&wanted));
         overlapping_texels += overlaps;
-        let shader = CoverShader {
-            mesh,
-            brdf,
-            lobes,
-            eye: cam.eye,
-            lights,
-            surface,
-        };
+        let shader = CoverShader::new(mesh, material, l, cam.eye, lights, surface);
         let texels: Vec<[f32; 1]> = cover
             .par_iter()
             .zip(&filtered)

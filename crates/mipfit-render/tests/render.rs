@@ -549,22 +549,112 @@ fn texel_feedback_with_every_texel_read_is_the_single_level_pass() {
             }),
             ..dense.clone()
         };
-        let shade = |p: &LitPlan| {
-            shade_texture_space(
-                &s.mesh,
-                s.material.brdf,
-                chain,
-                p,
-                &cam,
-                &s.lights,
-                &s.surface,
-            )
-        };
+        let shade =
+            |p: &LitPlan| shade_texture_space(&s.mesh, &s.material, p, &cam, &s.lights, &s.surface);
         let (a, b) = (shade(&dense), shade(&sparse));
         assert_eq!(a.chain, b.chain, "level {m}");
         assert_eq!(
             (a.texels_shaded, a.gutter_texels, a.overlapping_texels),
             (b.texels_shaded, b.gutter_texels, b.overlapping_texels)
         );
+    }
+}
+
+/// A glTF metal/rough appearance ([`mipfit_render::appearance`]) in every pass: a white metal
+/// (`Y = 1`, metallic 1) is the scene-wide surface `kd = 0`, `F0 = 1`, and a white dielectric
+/// `kd = 1`, `F0` the scene's; against the default surface (`kd = 0.1`, `F0 = 0.04`) the metal
+/// has no diffuse term (darker away from the highlight) and a stronger specular one (brighter
+/// at it).
+#[test]
+fn metallic_white_base_is_specular_without_diffuse() {
+    use mipfit_core::Brdf;
+    use mipfit_render::appearance::Appearance;
+    let level0 = lobe_map(
+        &Pattern::Stripes {
+            period: 8.0,
+            tilt_deg: 30.0,
+        },
+        64,
+        64,
+        64.0,
+        1.0,
+    );
+    let opts = FitOptions {
+        brdf: Brdf::Ggx,
+        ..FitOptions::default()
+    };
+    let chain = build_chain(&level0, &opts, &|_| {}).0;
+    let plain = Material::new(&chain, mipfit_core::distant::DEFAULT_TOLERANCE);
+    let with = |texel: [f32; 2]| {
+        let mut m = plain.clone();
+        m.appearance = Some(Appearance::new(64, 64, vec![texel; 64 * 64], true));
+        m
+    };
+    let light = Light {
+        direction: glam::Vec3::new(0.3, 0.4, 1.0).normalize(),
+        intensity: 1.0,
+    };
+    let make = |material: Material, kd: f32, f0: f32| {
+        Scene::new(
+            builtin_mesh("sphere").unwrap(),
+            material,
+            vec![light],
+            Surface { kd, ks: 1.0, f0 },
+        )
+    };
+    let default = make(plain.clone(), DEFAULT_KD, 0.04);
+    let metal = make(with([1.0, 1.0]), DEFAULT_KD, 0.04);
+    let dielectric = make(with([1.0, 0.0]), DEFAULT_KD, 0.04);
+    let cam = camera(&default, 3.0, 48, [0.0, 0.0]);
+    let frame = |s: &Scene, mode: Mode| -> Vec<f32> {
+        let opts = RenderOptions {
+            mode,
+            spp: 4,
+            ..RenderOptions::default()
+        };
+        let f = render(s, &cam, &opts).unwrap();
+        f.image.pixels.iter().map(|p| p[0]).collect()
+    };
+    let close = |a: &[f32], b: &[f32]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max)
+    };
+    for mode in [Mode::ScreenFitted, Mode::TslFull, Mode::Reference] {
+        let (d, m) = (frame(&default, mode), frame(&metal, mode));
+        // The metal is the surface kd = 0, F0 = 1; the dielectric kd = 1, F0 = 0.04.
+        let as_metal = frame(&make(plain.clone(), 0.0, 1.0), mode);
+        assert!(close(&m, &as_metal) < 1e-5, "{mode}: metal");
+        let as_white = frame(&make(plain.clone(), 1.0, 0.04), mode);
+        assert!(
+            close(&frame(&dielectric, mode), &as_white) < 1e-5,
+            "{mode}: dielectric"
+        );
+        // The specular part alone at the default F0 tells highlight from diffuse pixels.
+        let spec = frame(&make(plain.clone(), 0.0, 0.04), mode);
+        let peak = |v: &[f32]| v.iter().fold(0.0f32, |a, &b| a.max(b));
+        assert!(
+            peak(&m) > 2.0 * peak(&d),
+            "{mode}: metal peak {} vs default {}",
+            peak(&m),
+            peak(&d)
+        );
+        // Where the default is nearly all diffuse (over 50× its specular part), the metal
+        // (at most 25× that specular part: F0 1 against 0.04) is darker: it has no diffuse.
+        let diffuse_px: Vec<usize> = (0..d.len()).filter(|&i| d[i] > 50.0 * spec[i]).collect();
+        assert!(
+            diffuse_px.len() > 50,
+            "{mode}: {} diffuse pixels",
+            diffuse_px.len()
+        );
+        for &i in &diffuse_px {
+            assert!(
+                m[i] < 0.5 * d[i],
+                "{mode}: pixel {i}: metal {} default {}",
+                m[i],
+                d[i]
+            );
+        }
     }
 }

@@ -87,6 +87,19 @@ fn shade(texel: Lobe, l: vec3<f32>, v: vec3<f32>, intensity: f32, kd: f32, ks: f
     return intensity * (diffuse + specular);
 }
 
+// appearance.rs `Appearance::surface`: (kd, f0) at one texel [Y, metallic] of the material's
+// appearance, kd = (1 − m) Y (the scene's kd unless `kd_from_base`), f0 = (1 − m) f0 + m Y;
+// the scene's kd and f0 where the material has none (`appearance` 0).
+fn surface_kd_f0(texel: vec2<f32>, kd: f32, f0: f32, appearance: u32, kd_from_base: u32) -> vec2<f32> {
+    if appearance == 0u {
+        return vec2<f32>(kd, f0);
+    }
+    let y = texel.x;
+    let m = texel.y;
+    let d = select(kd, (1.0 - m) * y, kd_from_base != 0u);
+    return vec2<f32>(d, (1.0 - m) * f0 + m * y);
+}
+
 // `shade_point`: all lights at a point with frame `frame`, world position `pos`, seen from `eye`.
 fn shade_point(texel: Lobe, frame: SurfaceFrame, pos: vec3<f32>, eye: vec3<f32>, light_count: u32, kd: f32, ks: f32, f0: f32) -> f32 {
     let v = to_tangent(frame, normalize_or(eye - pos, frame.n));

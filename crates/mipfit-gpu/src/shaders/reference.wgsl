@@ -13,6 +13,8 @@
 
 @group(1) @binding(0) var lobe_a: texture_2d<f32>;
 @group(1) @binding(1) var lobe_p: texture_2d<f32>;
+// The material's appearance [Y, metallic] at level 0 (1×1 and unread without one).
+@group(1) @binding(4) var appearance_tex: texture_2d<f32>;
 
 // n·⌊x/n⌋ subtracted in float (exact for |x| < 2^24), then one correction either way: integer
 // `%` is scalar in software rasterizers such as llvmpipe.
@@ -25,6 +27,15 @@ fn fetch(x: i32, y: i32, size: vec2<i32>) -> Lobe {
     let q = vec2<i32>(wrap(x, size.x), wrap(y, size.y));
     let a = textureLoad(lobe_a, q, 0);
     return Lobe(a.xyz, a.w, textureLoad(lobe_p, q, 0).x);
+}
+
+// The surface (kd, f0) of level-0 texel (x, y) (render.rs `Material::surface_of_texel`).
+fn fetch_surface(x: i32, y: i32, size: vec2<i32>) -> vec2<f32> {
+    var look = vec2<f32>(0.0);
+    if view.appearance != 0u {
+        look = textureLoad(appearance_tex, vec2<i32>(wrap(x, size.x), wrap(y, size.y)), 0).xy;
+    }
+    return surface_kd_f0(look, view.kd, view.f0, view.appearance, view.kd_from_base);
 }
 
 @fragment
@@ -47,7 +58,8 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
         let w = weights[k];
         if w > 0.0 {
             let t = fetch(xi + offsets[k].x, yi + offsets[k].y, size);
-            sum += w * shade_point(t, frame, in.world, view.eye, view.light_count, view.kd, view.ks, view.f0);
+            let s = fetch_surface(xi + offsets[k].x, yi + offsets[k].y, size);
+            sum += w * shade_point(t, frame, in.world, view.eye, view.light_count, s.x, view.ks, s.y);
             taps += 1.0;
         }
     }

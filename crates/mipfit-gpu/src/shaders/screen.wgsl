@@ -16,14 +16,19 @@
 @group(1) @binding(1) var lobe_p: texture_2d<f32>;
 @group(1) @binding(2) var lit: texture_2d<f32>;
 @group(1) @binding(3) var samp: sampler;
+// The material's appearance [Y, metallic] (fs_direct), the lobes' levels, sampled with the same
+// sampler at the same coordinates (render.rs `Material::surface_at`); 1×1 without one.
+@group(1) @binding(4) var appearance_tex: texture_2d<f32>;
 
 @fragment
 fn fs_direct(in: VsOut) -> @location(0) vec4<f32> {
     let lambda = lod_of(dpdx(in.uv), dpdy(in.uv));
     let a = textureSample(lobe_a, samp, in.uv);
     let p = textureSample(lobe_p, samp, in.uv).x;
+    let look = textureSample(appearance_tex, samp, in.uv).xy;
+    let s = surface_kd_f0(look, view.kd, view.f0, view.appearance, view.kd_from_base);
     let frame = make_frame(in.normal, in.tangent.xyz, in.tangent.w);
-    let v = shade_point(Lobe(a.xyz, a.w, p), frame, in.world, view.eye, view.light_count, view.kd, view.ks, view.f0);
+    let v = shade_point(Lobe(a.xyz, a.w, p), frame, in.world, view.eye, view.light_count, s.x, view.ks, s.y);
     return vec4<f32>(v, 1.0, lambda, 0.0);
 }
 

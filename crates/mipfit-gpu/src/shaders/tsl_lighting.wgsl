@@ -30,9 +30,10 @@ struct TslUniforms {
     depth_scale: f32,
     // Schlick's F0 of the Cook–Torrance models (shading.rs `Surface::f0`).
     f0: f32,
+    // As view.wgsl's: the material's appearance, and whether kd comes from it.
+    appearance: u32,
+    kd_from_base: u32,
     _pad0: f32,
-    _pad1: f32,
-    _pad2: f32,
 }
 
 struct Counters {
@@ -44,6 +45,8 @@ struct Counters {
 @group(0) @binding(2) var<storage, read_write> counters: Counters;
 @group(1) @binding(0) var lobe_a: texture_2d<f32>;
 @group(1) @binding(1) var lobe_p: texture_2d<f32>;
+// The material's appearance [Y, metallic], the lobes' levels (1×1 and unread without one).
+@group(1) @binding(4) var appearance_tex: texture_2d<f32>;
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
@@ -72,6 +75,12 @@ fn fs_main(in: VsOut) -> @location(0) f32 {
     let texel = vec2<i32>(floor(in.clip.xy));
     let a = textureLoad(lobe_a, texel, i32(tsl.level));
     let p = textureLoad(lobe_p, texel, i32(tsl.level)).x;
+    // The surface of the same texel (tsl.rs `CoverShader::shade`).
+    var look = vec2<f32>(0.0);
+    if tsl.appearance != 0u {
+        look = textureLoad(appearance_tex, texel, i32(tsl.level)).xy;
+    }
+    let s = surface_kd_f0(look, tsl.kd, tsl.f0, tsl.appearance, tsl.kd_from_base);
     let frame = make_frame(in.normal, in.tangent.xyz, in.tangent.w);
-    return shade_point(Lobe(a.xyz, a.w, p), frame, in.world, tsl.eye, tsl.light_count, tsl.kd, tsl.ks, tsl.f0);
+    return shade_point(Lobe(a.xyz, a.w, p), frame, in.world, tsl.eye, tsl.light_count, s.x, tsl.ks, s.y);
 }

@@ -22,6 +22,12 @@ struct ViewUniforms {
     max_aniso: f32,
     // Schlick's F0 of the Cook–Torrance models (shading.rs `Surface::f0`).
     f0: f32,
+    // 1 when the material has an appearance (appearance_tex: [Y, metallic], surface_kd_f0).
+    appearance: u32,
+    // 1 when kd comes from the base colour, 0 when the scene's kd wins.
+    kd_from_base: u32,
+    _pad0: u32,
+    _pad1: u32,
 }
 
 @group(0) @binding(0) var<uniform> view: ViewUniforms;
