@@ -338,9 +338,9 @@ fn gltf_appearance(
         Some(path) => {
             let map = mipfit_io::read_scalar_map(path, MapChannel::B)?;
             // The roughness read of the same file may have said the same already.
-            for w in map.warnings {
-                if !warnings.contains(&w) {
-                    warnings.push(w);
+            for warning in map.warnings {
+                if !warnings.contains(&warning) {
+                    warnings.push(warning);
                 }
             }
             let v: Vec<f32> = map.values.iter().map(|&b| b * m.metallic_factor).collect();
