@@ -402,7 +402,7 @@ pub fn to_markdown(rows: &[Row]) -> String {
          measured by the independent estimator of `mipfit_core::eval` (24 texels per level, evenly spread) against \
          the level-0 truth.\n\
          - **Image** (SPEC §8, `mipfit eval --image`): relative RMSE of what a viewer sees against shade-then-filter \
-         truth, the chain as written (float), over λ = 1…4.5, three footprints and eight light/view pairs; \
+         truth, the chain as written (float), over λ = 1…4.5, three footprints and 128 light/view pairs; \
          *sampled* filters the parameters and shades per pixel (every engine), *tsl* shades level ⌊λ⌋ and filters \
          the radiance (the patent). Blinn-Phong at ks = 0.01, GGX Cook–Torrance at ks = 1, F0 = 0.04, kd = 0.1.\n"
     ));

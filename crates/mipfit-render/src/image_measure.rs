@@ -23,7 +23,7 @@
 //! **Scene.** A plane facing the camera, orthographic: every pixel has the same derivatives,
 //! set directly in texels. Each configuration is one λ (default 1.0, 1.5, …, 4.5), one
 //! [`Footprint`] (default isotropic, 4:1 and 16:1 with `N` = the ratio) and one light/view pair
-//! of [`light_view_pairs`] (default 8, half vectors within 50° of the normal), seen through a
+//! of [`light_view_pairs`] (default 128, half vectors within 50° of the normal; see below), seen through a
 //! pan of [`ImageOptions::frames`] frames that each move the camera by a sub-pixel step. Its
 //! screen covers the texture about once along each axis (`⌈size₀/ρ⌉` pixels, the footprint `ρ`
 //! along that axis), clamped to `[4, max_screen]` (default 32); each pair looks at its own
@@ -36,11 +36,20 @@
 //! chain as written) and [`Storage::Unorm8`] (the chain's textures as 8-bit: see
 //! [`Storage::texel`]); the truth is the float level 0 in both.
 //!
+//! **Why 128 pairs.** The pairs are a quadrature of the light/view directions, and it must
+//! resolve the lobe's peak. A GGX lobe of α ≈ 0.17 falls to half its peak 6.4° from its
+//! normal. With 8 pairs (an earlier default) the innermost half vector is 12.5° from the
+//! normal, so on a near-flat map every pair landed in the tails, and the figures scored tail
+//! shape alone. There the least widening always won: linear beat every closed form and every
+//! fit. With 128 pairs (innermost 3.1°) the figures have converged to a few percent. GGX,
+//! sampled mode, fit ÷ the best closed form, at 8 / 16 / 32 / 64 / 128 / 256 pairs:
+//! TwoSidedPlane crop 1.353 / 0.981 / 0.936 / 0.940 / 0.951 / 0.953, and linear ÷ the best
+//! 0.96 / 1.11 / 1.34 / 1.36 / 1.36 / 1.39. The flatter rosewood crop: 1.419 at 32 pairs,
+//! 0.981 at 128, 0.958 at 256.
+//!
 //! **Cost.** Per configuration at most `max_screen²` pixels, so the cost hardly grows with the
-//! map: with the defaults every chain is sampled at 99 168 pixel-frames on a 64² map and
-//! 198 496 on a 128² map (per mode and storage; 192 configurations of 4 frames). Measured with
-//! `mipfit eval --image --threads 1` (the chain and three baselines, both storages, both
-//! modes): 0.9 s on a 64² map, 1.9 s on a 128² map. Deterministic: configurations run in
+//! map: with the defaults every chain is sampled at 1 586 688 pixel-frames on a 64² map and
+//! 3 175 936 on a 128² map (per mode and storage; 3072 configurations of 4 frames). Deterministic: configurations run in
 //! parallel and their sums are added in a fixed order, so the figures do not depend on the
 //! thread count.
 //!
@@ -258,7 +267,7 @@ pub struct ImageOptions {
     pub lambdas: Vec<f32>,
     /// Footprints (default isotropic at 0°, 4:1 at 30°, 16:1 at 120°).
     pub footprints: Vec<Footprint>,
-    /// Light/view pairs (default [`light_view_pairs`]`(8, 50.0)`).
+    /// Light/view pairs (default [`light_view_pairs`]`(128, 50.0)`: module doc, "Why 128 pairs").
     pub pairs: Vec<LightView>,
     /// Frames of each configuration's pan (default 4; shimmer needs at least 2).
     pub frames: u32,
@@ -292,7 +301,7 @@ impl Default for ImageOptions {
                     angle_deg: 120.0,
                 },
             ],
-            pairs: light_view_pairs(8, 50.0),
+            pairs: light_view_pairs(128, 50.0),
             frames: 4,
             pan_step: [0.25, 0.125],
             max_screen: 32,
