@@ -63,10 +63,16 @@ fn check_files(web: &Path, size: u32) -> u32 {
             ll[0], fl[0],
             "texture {t}: level 0 differs between the halves"
         );
-        assert!(
-            (1..ll.len()).any(|i| ll[i] != fl[i]),
-            "texture {t}: the halves' levels are the same"
-        );
+        if t == 0 {
+            // The normal texture: the default objective (`sampled`) holds every coarse texel's
+            // normal at the box-filtered normal, which is the linear filter's.
+            assert_eq!(ll, fl, "normal texture: the halves' levels differ");
+        } else {
+            assert!(
+                (1..ll.len()).any(|i| ll[i] != fl[i]),
+                "texture {t}: the halves' levels are the same"
+            );
+        }
     }
     for j in [&mut lj, &mut fj] {
         j["materials"][0]["name"] = Value::Null;
