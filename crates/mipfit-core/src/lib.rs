@@ -47,6 +47,7 @@
 // Small fixed-size vector maths indexes parallel arrays; index loops read like the formulas.
 #![allow(clippy::needless_range_loop)]
 
+pub mod aniso;
 pub mod baseline;
 pub mod chain;
 pub mod distant;

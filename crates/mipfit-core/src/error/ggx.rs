@@ -428,6 +428,113 @@ impl GgxProblem {
     }
 }
 
+/// An anisotropic GGX candidate (SPEC §7, the lobe `KHR_materials_anisotropy` carries): unit
+/// normal `n`, unit tangent `t ⟂ n` (the direction of `α_t`), `b = n × t`, and `α_t, α_b`.
+#[derive(Clone, Copy, Debug)]
+struct AnisoCand {
+    n: [f64; 3],
+    t: [f64; 3],
+    b: [f64; 3],
+    at: f64,
+    ab: f64,
+    /// `1/(π α_t α_b)`.
+    inv: f64,
+}
+
+impl AnisoCand {
+    /// `D(H) = 1 / (π α_t α_b ((H·t/α_t)² + (H·b/α_b)² + (H·N)²)²)` for `N·H > 0`, else 0.
+    #[inline]
+    fn d(&self, h: [f64; 3]) -> f64 {
+        let z = dot(self.n, h);
+        if z <= 0.0 {
+            return 0.0;
+        }
+        let x = dot(self.t, h) / self.at;
+        let y = dot(self.b, h) / self.ab;
+        let q = x * x + y * y + z * z;
+        self.inv / (q * q)
+    }
+}
+
+impl GgxProblem {
+    /// The error `e = ∫ (T − k D)² w dω` of the anisotropic GGX lobe `k D(H; n, t, α_t, α_b)`
+    /// (SPEC §7; `t` a unit tangent orthogonal to the unit normal `n`) against this target,
+    /// on the accurate nodes joined with the candidate's own patch, as
+    /// [`TexelError::direct_errors`] does for an isotropic lobe.
+    ///
+    /// The candidate's patch is the isotropic patch of `α = 1` with its slopes stretched by
+    /// `(α_t, α_b)` along `(t, b)`: anisotropic GGX is that linear transform of the slope
+    /// distribution (Heitz 2014, §5.3), so its own integrand is resolved exactly as an
+    /// isotropic lobe's is on its patch (for `α_t = α_b = α` the nodes and weights are the
+    /// isotropic patch's). A node of slope `m₁` moves to slope `(α_t m₁ₓ, α_b m₁ᵧ)`, and with
+    /// `dω = cos³θ d²m` its weight is multiplied by `α_t α_b (cos θ' / cos θ₁)³`. The share
+    /// density is `D τ`, as an isotropic candidate's.
+    pub fn aniso_error(&self, n: [f64; 3], t: [f64; 3], alpha_t: f64, alpha_b: f64, k: f64) -> f64 {
+        let b = cross(n, t);
+        let cand = AnisoCand {
+            n,
+            t,
+            b,
+            at: alpha_t,
+            ab: alpha_b,
+            inv: 1.0 / (PI * alpha_t * alpha_b),
+        };
+        let set = self.fine();
+        let mut e = 0.0;
+        for nd in &set.nodes {
+            let d = cand.d(nd.h);
+            let q = d * nd.taper;
+            let r = nd.t - k * d;
+            e += nd.wq / (nd.qsum + q * q) * r * r;
+        }
+        let (n_v, n_phi) = set.patch;
+        let trig = azimuths(n_phi);
+        let wphi = TAU / n_phi as f64;
+        for &(v, wv) in gauss_legendre_01(n_v) {
+            let c1 = 1.0 - v;
+            if c1 <= 0.0 {
+                continue;
+            }
+            let tan1 = (1.0 - c1 * c1).max(0.0).sqrt() / c1;
+            let w1 = wphi * wv;
+            for &(sp, cp) in trig {
+                let (x, y) = (alpha_t * tan1 * cp, alpha_b * tan1 * sp);
+                let c = 1.0 / (x * x + y * y + 1.0).sqrt();
+                let h = [
+                    c * (x * t[0] + y * b[0] + n[0]),
+                    c * (x * t[1] + y * b[1] + n[1]),
+                    c * (x * t[2] + y * b[2] + n[2]),
+                ];
+                if h[2] <= 0.0 {
+                    continue;
+                }
+                let taper = horizon_taper(h[2]);
+                let d = cand.d(h);
+                let q = d * taper;
+                if q <= 0.0 {
+                    continue;
+                }
+                let ratio = c / c1;
+                let w = w1 * alpha_t * alpha_b * ratio * ratio * ratio;
+                let (tv, qsum) = self.target_and_density(h, taper);
+                let q2 = q * q;
+                let r = tv - k * d;
+                e += w * q2 / (qsum + q2) * self.weight(h[2]) * r * r;
+            }
+        }
+        e
+    }
+}
+
+#[inline]
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
 impl TexelError for GgxProblem {
     fn comps(&self) -> &[Comp] {
         &self.comps
@@ -566,6 +673,56 @@ mod tests {
 
     fn alpha(p: f64) -> f64 {
         (2.0 / (p + 2.0)).sqrt()
+    }
+
+    /// An isotropic candidate scores the same through [`GgxProblem::aniso_error`] as through
+    /// [`TexelError::direct_errors`] (the stretched patch is the isotropic one), and an
+    /// anisotropic one matches a brute-force grid.
+    #[test]
+    fn anisotropic_error_matches_isotropic_and_brute_force() {
+        let comps = vec![comp([0.3, 0.0, 1.0], 200.0), comp([-0.3, 0.0, 1.0], 200.0)];
+        let prob = GgxProblem::new(&comps, ErrorIntegral::Eq4, QuadratureOptions::default());
+        let n = [0.0, 0.0, 1.0];
+        let t = [1.0, 0.0, 0.0];
+        for &(p, k) in &[(20.0, 1.0), (60.0, 0.8)] {
+            let a = alpha(p);
+            let iso = prob.direct_errors(&[(n, p, k)])[0];
+            let an = prob.aniso_error(n, t, a, a, k);
+            assert!((an / iso - 1.0).abs() < 1e-9, "p {p}: {an} vs {iso}");
+        }
+        let brute = |t: [f64; 3], at: f64, ab: f64, k: f64| {
+            let b = cross(n, t);
+            let (nt, np) = (3000, 3000);
+            let mut sum = 0.0;
+            for i in 0..nt {
+                let z = (i as f64 + 0.5) / nt as f64;
+                let r = (1.0 - z * z).sqrt();
+                for j in 0..np {
+                    let phi = (j as f64 + 0.5) * TAU / np as f64;
+                    let h = [r * phi.cos(), r * phi.sin(), z];
+                    let tv: f64 = comps.iter().map(|c| c.c * Ggx::kernel(dot(c.n, h), c.p)).sum();
+                    let (x, y) = (dot(t, h) / at, dot(b, h) / ab);
+                    let q = x * x + y * y + z * z;
+                    let f = k / (PI * at * ab * q * q);
+                    sum += (tv - f) * (tv - f);
+                }
+            }
+            sum * TAU / (nt * np) as f64
+        };
+        let a_t = prob.target_energy();
+        for &(t, at, ab, k) in &[
+            ([1.0, 0.0, 0.0], 0.45, 0.12, 1.0),
+            (normalize([1.0, 1.0, 0.0]), 0.3, 0.15, 0.9),
+            ([0.0, 1.0, 0.0], 0.5, 0.2, 1.0),
+        ] {
+            let q = prob.aniso_error(n, t, at, ab, k);
+            let bf = brute(t, at, ab, k);
+            assert!((q - bf).abs() < 2e-3 * a_t, "t {t:?} α {at}/{ab}: {q} vs {bf} (∫T² {a_t})");
+        }
+        // The lobe stretched along the two components' axis beats the one across it.
+        let along = prob.aniso_error(n, [1.0, 0.0, 0.0], 0.45, 0.12, 1.0);
+        let across = prob.aniso_error(n, [0.0, 1.0, 0.0], 0.45, 0.12, 1.0);
+        assert!(along < 0.7 * across, "{along} vs {across}");
     }
 
     #[test]

@@ -1,0 +1,550 @@
+//! Anisotropic GGX lobes, as `KHR_materials_anisotropy` carries them, fitted per coarse texel.
+//!
+//! Based on: SPEC §7 (a tangent-space direction `d`, axial; a strength `s ∈ [0, 1]`;
+//! `α_t = mix(α, 1, s²)` along `d`, `α_b = α` across it; the NDF
+//! `D = 1 / (π α_t α_b ((H·t/α_t)² + (H·b/α_b)² + (H·N)²)²)` with `t` = `d` made orthogonal to
+//! `N`, `b = N × t`); the glTF extension `KHR_materials_anisotropy` (the same lobe, the
+//! direction stored as RG in `[−1, 1] → [0, 1]`, the strength as B); Heitz 2014 §5.3 (the
+//! anisotropic NDF as a stretch of the slopes, used by the quadrature,
+//! [`GgxProblem::aniso_error`]).
+//!
+//! **Why.** An isotropic lobe cannot hold a footprint whose normals spread along one axis
+//! (brushed metal, grooves, stripes): the best one is round and too wide across the grain or
+//! too narrow along it. The lobe glTF can carry is stretched along one tangent direction.
+//!
+//! **The fit** ([`fit_anisotropy`]) runs on a finished isotropic GGX chain, level by level,
+//! and holds what that chain holds: each texel's normal and `k`. Per texel it minimizes the
+//! same error integral as the isotropic fit (eq. 4 or eq. 3, against the same target of
+//! level-0 lobes, [`crate::target::TargetLevel`]) over `(α_b, s, direction)`:
+//! - two starts: the chain's own lobe (`s = 0`, `α_b = α`) and a closed form from the
+//!   footprint's slope covariance about the held normal (principal axis `t`, eigenvalues
+//!   `λ₁ ≥ λ₂`, `α_t² = ᾱ² + 2λ₁`, `α_b² = ᾱ² + 2λ₂` with `ᾱ²` the components' energy-weighted
+//!   mean `α²`: vMF's `α'² = α² + 2/κ` axis by axis, which for an isotropic spread gives the
+//!   isotropic closed form);
+//! - Nelder–Mead from the better start over `(ln α_b, s, θ)` (`θ` the angle of `t` in the
+//!   tangent plane of the normal), at most [`AnisoOptions::max_evaluations`] evaluations;
+//! - the texel stays isotropic (strength 0, the chain's `α` unchanged) unless the anisotropic
+//!   lobe lowers the error by at least [`AnisoOptions::min_gain`]. Where it is kept, the
+//!   chain's sharpness becomes that of `α_b` (glTF's roughness is `α_b`'s).
+//!
+//! So the fitted error is never above the isotropic chain's, texel by texel.
+//!
+//! **The direction's sign.** `d` and `−d` are the same lobe, but a GPU averages the stored
+//! vectors, and two opposite vectors average to nothing. After a level is fitted its
+//! directions are made consistent in raster order: each texel's `d` is flipped if it points
+//! away from the strength-weighted sum of the directions already decided around it (left,
+//! upper-left, up, upper-right, and the four texels of the finer level under it). Isotropic
+//! texels take that neighbourhood's direction (their strength is 0, so it does not change how
+//! they shade, and the sampler's blend of directions stays smooth).
+//!
+//! Known limitations: the normal is held at the isotropic chain's (the sampled objective's
+//! box-filtered normal by default); `k` is not refitted.
+
+use crate::chain::{level_count, ParamChain};
+use crate::error::ggx::GgxProblem;
+use crate::error::{ErrorIntegral, QuadratureOptions, TexelError};
+use crate::fit::ProgressFn;
+use crate::footprint::LevelPlan;
+use crate::lobe::{dot, normalize, MAX_POWER};
+use crate::model::ggx::{alpha_of_sharpness, sharpness_of_alpha};
+use crate::model::{Brdf, Ggx, LobeModel};
+use crate::target::{Source, TargetLevel};
+use rayon::prelude::*;
+
+/// One texel's anisotropy (SPEC §7): the unit tangent-space direction `d` of `α_t` and the
+/// strength `s` (0: isotropic).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aniso {
+    pub d: [f32; 2],
+    pub s: f32,
+}
+
+impl Aniso {
+    /// Strength 0 along `+u`.
+    pub const ISOTROPIC: Aniso = Aniso { d: [1.0, 0.0], s: 0.0 };
+}
+
+/// The anisotropy of one level, row-major like [`crate::LobeMap`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnisoMap {
+    pub width: u32,
+    pub height: u32,
+    pub texels: Vec<Aniso>,
+}
+
+impl AnisoMap {
+    /// A map of isotropic texels.
+    pub fn isotropic(width: u32, height: u32) -> Self {
+        AnisoMap {
+            width,
+            height,
+            texels: vec![Aniso::ISOTROPIC; width as usize * height as usize],
+        }
+    }
+}
+
+/// `α_t = mix(α_b, 1, s²)` (SPEC §7).
+#[inline]
+pub fn alpha_t(alpha_b: f64, s: f64) -> f64 {
+    alpha_b + (1.0 - alpha_b) * s * s
+}
+
+/// The strength whose `α_t` is `alpha_t` across `alpha_b`: `s = sqrt((α_t − α_b)/(1 − α_b))`,
+/// clamped to `[0, 1]`.
+#[inline]
+pub fn strength_of(alpha_t: f64, alpha_b: f64) -> f64 {
+    if alpha_b >= 1.0 {
+        return 0.0;
+    }
+    ((alpha_t - alpha_b) / (1.0 - alpha_b)).clamp(0.0, 1.0).sqrt()
+}
+
+/// The unit tangent `t` of direction `d` at unit normal `n` (SPEC §7: `(d, 0)` made orthogonal
+/// to `n`); `None` where `(d, 0)` is parallel to `n`.
+#[inline]
+pub fn tangent_of_direction(n: [f64; 3], d: [f64; 2]) -> Option<[f64; 3]> {
+    let v = [d[0], d[1], 0.0];
+    let c = dot(n, v);
+    let t = [v[0] - c * n[0], v[1] - c * n[1], v[2] - c * n[2]];
+    let l = dot(t, t).sqrt();
+    (l > 1e-9).then(|| [t[0] / l, t[1] / l, t[2] / l])
+}
+
+/// The unit direction `d` whose tangent at `n` is the unit tangent `t ⟂ n` (the inverse of
+/// [`tangent_of_direction`]): `(d, 0) = t + c n` with `c = −t_z/n_z`.
+#[inline]
+pub fn direction_of_tangent(n: [f64; 3], t: [f64; 3]) -> [f64; 2] {
+    let c = -t[2] / n[2].max(1e-6);
+    let d = [t[0] + c * n[0], t[1] + c * n[1]];
+    let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    if l > 1e-12 {
+        [d[0] / l, d[1] / l]
+    } else {
+        [1.0, 0.0]
+    }
+}
+
+/// Options of [`fit_anisotropy`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AnisoOptions {
+    /// The error integral (the isotropic chain's).
+    pub error: ErrorIntegral,
+    /// A texel becomes anisotropic only if its error falls by at least this fraction
+    /// (default 0.02: below that the isotropic lobe is as good, and strength 0 filters best).
+    pub min_gain: f64,
+    /// Error evaluations per texel of the Nelder–Mead search (default 60).
+    pub max_evaluations: usize,
+}
+
+impl Default for AnisoOptions {
+    fn default() -> Self {
+        AnisoOptions {
+            error: ErrorIntegral::Eq4,
+            min_gain: 0.02,
+            max_evaluations: 60,
+        }
+    }
+}
+
+/// The result of one texel's fit ([`fit_texel_aniso`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AnisoTexelFit {
+    pub aniso: Aniso,
+    /// The sharpness of `α_b` (the isotropic lobe's own where the texel stays isotropic).
+    pub p: f64,
+    /// `e / ∫T²` of the isotropic lobe and of the result.
+    pub relative_error_iso: f64,
+    pub relative_error: f64,
+    pub evaluations: usize,
+}
+
+/// The unit axes `(e₁, e₂)` of the tangent plane at `n` in which the angle `θ` of the search
+/// is measured: `e₁` is `+u` made orthogonal to `n`.
+fn plane_axes(n: [f64; 3]) -> ([f64; 3], [f64; 3]) {
+    let e1 = tangent_of_direction(n, [1.0, 0.0])
+        .or_else(|| tangent_of_direction(n, [0.0, 1.0]))
+        .unwrap_or([1.0, 0.0, 0.0]);
+    let e2 = [
+        n[1] * e1[2] - n[2] * e1[1],
+        n[2] * e1[0] - n[0] * e1[2],
+        n[0] * e1[1] - n[1] * e1[0],
+    ];
+    (e1, e2)
+}
+
+/// The closed-form start (module doc): `(θ, α_t, α_b)` from the components' slope covariance
+/// about `n` in the axes `(e₁, e₂)`.
+fn covariance_start(
+    problem: &GgxProblem,
+    n: [f64; 3],
+    e1: [f64; 3],
+    e2: [f64; 3],
+) -> (f64, f64, f64) {
+    let (mut sw, mut sa2, mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for c in problem.comps() {
+        let z = dot(c.n, n);
+        if z <= 0.1 {
+            continue;
+        }
+        let w = Ggx::energy(c.c, c.p);
+        let (x, y) = (dot(c.n, e1) / z, dot(c.n, e2) / z);
+        let a = alpha_of_sharpness(c.p);
+        sw += w;
+        sa2 += w * a * a;
+        sxx += w * x * x;
+        syy += w * y * y;
+        sxy += w * x * y;
+    }
+    if sw <= 0.0 {
+        return (0.0, 1.0, 1.0);
+    }
+    let (a2, xx, yy, xy) = (sa2 / sw, sxx / sw, syy / sw, sxy / sw);
+    let theta = 0.5 * (2.0 * xy).atan2(xx - yy);
+    let mid = 0.5 * (xx + yy);
+    let rad = (0.25 * (xx - yy) * (xx - yy) + xy * xy).sqrt();
+    let (l1, l2) = (mid + rad, (mid - rad).max(0.0));
+    (
+        theta,
+        (a2 + 2.0 * l1).sqrt().min(1.0),
+        (a2 + 2.0 * l2).sqrt().min(1.0),
+    )
+}
+
+/// Fits the anisotropic lobe of one texel whose isotropic lobe is `(n, p, k)` (module doc).
+pub fn fit_texel_aniso(
+    problem: &GgxProblem,
+    n: [f64; 3],
+    p: f64,
+    k: f64,
+    opts: &AnisoOptions,
+) -> AnisoTexelFit {
+    let n = normalize(n);
+    let alpha = alpha_of_sharpness(p);
+    let a_min = alpha_of_sharpness(MAX_POWER);
+    let energy = problem.target_energy();
+    let (e1, e2) = plane_axes(n);
+    let tangent = |theta: f64| {
+        let (s, c) = theta.sin_cos();
+        normalize([
+            c * e1[0] + s * e2[0],
+            c * e1[1] + s * e2[1],
+            c * e1[2] + s * e2[2],
+        ])
+    };
+    let mut evaluations = 0;
+    // x = (ln α_b, s, θ).
+    let mut eval = |x: &[f64; 3]| {
+        evaluations += 1;
+        let ab = x[0].exp().clamp(a_min, 1.0);
+        let s = x[1].clamp(0.0, 1.0);
+        problem.aniso_error(n, tangent(x[2]), alpha_t(ab, s), ab, k)
+    };
+    let (theta0, at_cf, ab_cf) = covariance_start(problem, n, e1, e2);
+    let iso_x = [alpha.ln(), 0.0, theta0];
+    let e_iso = eval(&iso_x);
+    let cf_x = [
+        ab_cf.max(a_min).ln(),
+        strength_of(at_cf, ab_cf.max(a_min)),
+        theta0,
+    ];
+    let e_cf = eval(&cf_x);
+    let start = if e_cf < e_iso { cf_x } else { iso_x };
+    let step = [0.15, 0.15, 0.25];
+    let (best_x, best_e) = nelder_mead(&mut eval, start, step, opts.max_evaluations);
+    let (best_x, best_e) = if e_cf < best_e && e_cf < e_iso {
+        (cf_x, e_cf)
+    } else {
+        (best_x, best_e)
+    };
+    let rel = |e: f64| if energy > 0.0 { e / energy } else { 0.0 };
+    let s = best_x[1].clamp(0.0, 1.0);
+    if !(best_e < (1.0 - opts.min_gain) * e_iso) || s < 1e-3 {
+        return AnisoTexelFit {
+            aniso: Aniso::ISOTROPIC,
+            p,
+            relative_error_iso: rel(e_iso),
+            relative_error: rel(e_iso),
+            evaluations,
+        };
+    }
+    let ab = best_x[0].exp().clamp(a_min, 1.0);
+    let d = direction_of_tangent(n, tangent(best_x[2]));
+    AnisoTexelFit {
+        aniso: Aniso {
+            d: [d[0] as f32, d[1] as f32],
+            s: s as f32,
+        },
+        p: sharpness_of_alpha(ab),
+        relative_error_iso: rel(e_iso),
+        relative_error: rel(best_e),
+        evaluations,
+    }
+}
+
+/// Nelder–Mead (Nelder & Mead 1965, the standard coefficients 1, 2, ½, ½) in three dimensions
+/// from `start` with a simplex of `step` along each axis, at most `max_evals` evaluations
+/// (after the `n + 1` of the simplex). Written here: `mipfit-core` depends on rayon alone, and
+/// three parameters need forty lines, not a crate.
+fn nelder_mead(
+    f: &mut impl FnMut(&[f64; 3]) -> f64,
+    start: [f64; 3],
+    step: [f64; 3],
+    max_evals: usize,
+) -> ([f64; 3], f64) {
+    let mut pts: Vec<([f64; 3], f64)> = Vec::with_capacity(4);
+    pts.push((start, f(&start)));
+    for i in 0..3 {
+        let mut x = start;
+        x[i] += step[i];
+        pts.push((x, f(&x)));
+    }
+    let mut evals = 0;
+    let along = |a: &[f64; 3], b: &[f64; 3], t: f64| {
+        [
+            a[0] + t * (b[0] - a[0]),
+            a[1] + t * (b[1] - a[1]),
+            a[2] + t * (b[2] - a[2]),
+        ]
+    };
+    while evals < max_evals {
+        pts.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let (lo, hi) = (pts[0].1, pts[3].1);
+        if hi - lo <= 1e-6 * lo.abs().max(1e-300) {
+            break;
+        }
+        let mut c = [0.0; 3];
+        for p in &pts[..3] {
+            for i in 0..3 {
+                c[i] += p.0[i] / 3.0;
+            }
+        }
+        let worst = pts[3].0;
+        let r = along(&c, &worst, -1.0);
+        let fr = f(&r);
+        evals += 1;
+        if fr < pts[0].1 {
+            let e = along(&c, &worst, -2.0);
+            let fe = f(&e);
+            evals += 1;
+            pts[3] = if fe < fr { (e, fe) } else { (r, fr) };
+        } else if fr < pts[2].1 {
+            pts[3] = (r, fr);
+        } else {
+            let (x, fx) = if fr < pts[3].1 {
+                let x = along(&c, &r, 0.5);
+                (x, f(&x))
+            } else {
+                let x = along(&c, &worst, 0.5);
+                (x, f(&x))
+            };
+            evals += 1;
+            if fx < pts[3].1.min(fr) {
+                pts[3] = (x, fx);
+            } else {
+                let best = pts[0].0;
+                for p in pts.iter_mut().skip(1) {
+                    p.0 = along(&best, &p.0, 0.5);
+                    p.1 = f(&p.0);
+                    evals += 1;
+                }
+            }
+        }
+    }
+    pts.sort_by(|a, b| a.1.total_cmp(&b.1));
+    pts[0]
+}
+
+/// Fits the anisotropy of every level ≥ 1 of the isotropic GGX chain `chain` (module doc),
+/// and sets the sharpness of each anisotropic texel to its `α_b`'s. Returns one map per
+/// level (level 0 isotropic) and records `mipfit.lobe = aniso` in the chain's info.
+///
+/// # Panics
+/// If the chain is not GGX.
+pub fn fit_anisotropy(
+    chain: &mut ParamChain,
+    opts: &AnisoOptions,
+    progress: ProgressFn<'_>,
+) -> Vec<AnisoMap> {
+    assert_eq!(chain.info.brdf, Brdf::Ggx, "anisotropic lobes are GGX's");
+    let (w0, h0) = (chain.levels[0].width, chain.levels[0].height);
+    let mut maps = vec![AnisoMap::isotropic(w0, h0)];
+    let mut prev_targets: Option<TargetLevel> = None;
+    for level in 1..level_count(w0, h0) {
+        let plan = LevelPlan::new(w0, h0, level);
+        let targets = {
+            let source = match (&prev_targets, plan.source_level) {
+                (Some(t), s) if s > 0 => Source::Level(t),
+                _ => Source::Level0(&chain.levels[0]),
+            };
+            TargetLevel::build::<Ggx>(&plan, source)
+        };
+        let lobes = &chain.levels[level as usize].lobes;
+        let fits: Vec<AnisoTexelFit> = (0..lobes.len())
+            .into_par_iter()
+            .map(|i| {
+                let comps = targets.get(i);
+                let l = lobes[i];
+                let problem = GgxProblem::new(&comps, opts.error, QuadratureOptions::default());
+                let n = [l.n[0] as f64, l.n[1] as f64, l.n[2] as f64];
+                let fit = fit_texel_aniso(&problem, n, l.p as f64, l.k as f64, opts);
+                progress(1);
+                fit
+            })
+            .collect();
+        let lobes = &mut chain.levels[level as usize].lobes;
+        for (l, f) in lobes.iter_mut().zip(&fits) {
+            l.p = f.p as f32;
+        }
+        let mut map = AnisoMap {
+            width: plan.dst_w,
+            height: plan.dst_h,
+            texels: fits.iter().map(|f| f.aniso).collect(),
+        };
+        make_directions_consistent(&mut map, maps.last().filter(|_| level > 1));
+        maps.push(map);
+        prev_targets = Some(targets);
+    }
+    chain
+        .info
+        .extra
+        .retain(|(k, _)| k != "lobe");
+    chain
+        .info
+        .extra
+        .push(("lobe".to_string(), "aniso".to_string()));
+    maps
+}
+
+/// The sign pass of the module doc: flips directions to agree with the strength-weighted
+/// directions decided before them (raster order, and the finer level `finer` under them), and
+/// gives isotropic texels that neighbourhood's direction.
+pub fn make_directions_consistent(map: &mut AnisoMap, finer: Option<&AnisoMap>) {
+    let (w, h) = (map.width as i64, map.height as i64);
+    for y in 0..h {
+        for x in 0..w {
+            let mut r = [0.0f64; 2];
+            let mut add = |a: &Aniso| {
+                r[0] += a.s as f64 * a.d[0] as f64;
+                r[1] += a.s as f64 * a.d[1] as f64;
+            };
+            for (dx, dy) in [(-1, 0), (-1, -1), (0, -1), (1, -1)] {
+                let (nx, ny) = (x + dx, y + dy);
+                if (0..w).contains(&nx) && (0..h).contains(&ny) {
+                    add(&map.texels[(ny * w + nx) as usize]);
+                }
+            }
+            if let Some(f) = finer {
+                let (fw, fh) = (f.width as i64, f.height as i64);
+                for fy in (2 * y).min(fh - 1)..=(2 * y + 1).min(fh - 1) {
+                    for fx in (2 * x).min(fw - 1)..=(2 * x + 1).min(fw - 1) {
+                        add(&f.texels[(fy * fw + fx) as usize]);
+                    }
+                }
+            }
+            let t = &mut map.texels[(y * w + x) as usize];
+            let len = (r[0] * r[0] + r[1] * r[1]).sqrt();
+            if t.s > 0.0 {
+                let agree = if len > 1e-9 {
+                    t.d[0] as f64 * r[0] + t.d[1] as f64 * r[1]
+                } else {
+                    // Nothing decided nearby: the half-plane of +u (then +v).
+                    if t.d[0] != 0.0 {
+                        t.d[0] as f64
+                    } else {
+                        t.d[1] as f64
+                    }
+                };
+                if agree < 0.0 {
+                    t.d = [-t.d[0], -t.d[1]];
+                }
+            } else if len > 1e-9 {
+                t.d = [(r[0] / len) as f32, (r[1] / len) as f32];
+            } else {
+                t.d = Aniso::ISOTROPIC.d;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::target::Comp;
+
+    fn comp(n: [f64; 3], p: f64) -> Comp {
+        Comp {
+            n: normalize(n),
+            p,
+            c: Ggx::amplitude(1.0, 1.0, p),
+        }
+    }
+
+    #[test]
+    fn strength_round_trips_and_direction_maps_to_its_tangent() {
+        for &(ab, s) in &[(0.1, 0.5), (0.3, 0.9), (0.05, 0.2)] {
+            assert!((strength_of(alpha_t(ab, s), ab) - s).abs() < 1e-12);
+        }
+        let n = normalize([0.3, -0.2, 1.0]);
+        for &d in &[[1.0, 0.0], [0.6, 0.8], [-0.28, 0.96]] {
+            let t = tangent_of_direction(n, d).unwrap();
+            assert!(dot(t, n).abs() < 1e-12);
+            let back = direction_of_tangent(n, t);
+            assert!((back[0] - d[0]).abs() < 1e-9 && (back[1] - d[1]).abs() < 1e-9, "{d:?} → {back:?}");
+        }
+    }
+
+    /// A groove's normals, spread along u: the fitted lobe is stretched along u, with an
+    /// error well below the best isotropic lobe's; a footprint of one lobe stays isotropic.
+    #[test]
+    fn a_grooved_footprint_gets_a_lobe_along_its_spread() {
+        // Normals spread evenly over ±0.25 along u, closer than their own width (α ≈ 0.1).
+        let comps: Vec<Comp> = (0..11)
+            .map(|i| Comp {
+                c: Ggx::amplitude(1.0 / 11.0, 1.0, 200.0),
+                ..comp([-0.25 + 0.05 * i as f64, 0.0, 1.0], 200.0)
+            })
+            .collect();
+        let prob = GgxProblem::new(&comps, ErrorIntegral::Eq4, QuadratureOptions::default());
+        let n = [0.0, 0.0, 1.0];
+        // The best isotropic sharpness for this held normal, by a scan.
+        let (p_iso, _) = (0..200)
+            .map(|i| 2.0 * 1.04f64.powi(i))
+            .map(|p| (p, prob.direct_errors(&[(n, p, 1.0)])[0]))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        let fit = fit_texel_aniso(&prob, n, p_iso, 1.0, &AnisoOptions::default());
+        assert!(fit.aniso.s > 0.3, "{fit:?}");
+        assert!(fit.aniso.d[0].abs() > 0.95, "direction along u: {fit:?}");
+        assert!(
+            fit.relative_error < 0.4 * fit.relative_error_iso,
+            "{fit:?}"
+        );
+        let single = vec![comp([0.0, 0.0, 1.0], 100.0)];
+        let prob = GgxProblem::new(&single, ErrorIntegral::Eq4, QuadratureOptions::default());
+        let fit = fit_texel_aniso(&prob, n, 100.0, 1.0, &AnisoOptions::default());
+        assert_eq!(fit.aniso, Aniso::ISOTROPIC);
+        assert_eq!(fit.p, 100.0);
+    }
+
+    #[test]
+    fn directions_are_made_consistent_and_isotropic_texels_follow_their_neighbours() {
+        let a = |d: [f32; 2], s: f32| Aniso { d, s };
+        let mut map = AnisoMap {
+            width: 3,
+            height: 1,
+            texels: vec![a([1.0, 0.0], 0.5), a([-1.0, 0.0], 0.5), a([1.0, 0.0], 0.0)],
+        };
+        map.texels[2].d = [0.0, 1.0];
+        make_directions_consistent(&mut map, None);
+        assert_eq!(map.texels[1].d, [1.0, 0.0]);
+        assert_eq!(map.texels[2].d, [1.0, 0.0]);
+        // The first texel, with nothing before it, points into +u.
+        let mut map = AnisoMap {
+            width: 1,
+            height: 1,
+            texels: vec![a([-0.6, 0.8], 0.5)],
+        };
+        make_directions_consistent(&mut map, None);
+        assert_eq!(map.texels[0].d, [0.6, -0.8]);
+    }
+}
