@@ -6,6 +6,7 @@
 use crate::args::OutputArgs;
 use crate::cmd_eval::{implied_vmf_constant, scores_json, table, vmf_constant_line};
 use crate::cmd_fit::{fit_with_progress, report_table};
+use mipfit_core::aniso::LobeShape;
 use crate::exit::Fail;
 use crate::output::print;
 use crate::progress::note;
@@ -84,7 +85,7 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
         brdf: a.brdf,
         ..FitOptions::default()
     };
-    let (mut chain, reports, secs) = fit_with_progress(level0, &fit_options, quiet);
+    let (mut chain, reports, secs) = fit_with_progress(level0, &fit_options, LobeShape::Iso, quiet);
     chain.info.input_convention = "normal-y=up".into();
     chain.info.power_source = format!("power={} (procedural stripes)", a.power);
     std::fs::create_dir_all(out)
@@ -147,7 +148,7 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
             brdf: Brdf::Ggx,
             ..FitOptions::default()
         };
-        Some(fit_with_progress(chain.levels[0].clone(), &opts, quiet).0)
+        Some(fit_with_progress(chain.levels[0].clone(), &opts, LobeShape::Iso, quiet).0)
     };
     let ggx = ggx.as_ref().unwrap_or(&chain);
     if !a.no_render {

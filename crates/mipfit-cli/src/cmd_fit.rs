@@ -7,6 +7,7 @@ use crate::output::print;
 use crate::progress::{bar, note};
 use crate::Context;
 use clap::Args;
+use mipfit_core::aniso::{AnisoOptions, LobeShape};
 use mipfit_core::error::ErrorIntegral;
 use mipfit_core::fit::{work_units, InitMode, LevelReport, Method, Objective};
 use mipfit_core::{build_chain_owned, Brdf, FitOptions, LobeMap, Named, ParamChain};
@@ -34,6 +35,10 @@ pub struct FitArgs {
     /// patent's per-texel optimum).
     #[arg(long, value_parser = named::<Objective>(), default_value = "sampled")]
     pub objective: Objective,
+    /// Lobe shape: `aniso` also fits the anisotropic GGX lobe of KHR_materials_anisotropy per
+    /// texel (needs `--brdf ggx`; written as OUT.aniso.ktx2 beside the chain).
+    #[arg(long, value_parser = named::<LobeShape>(), default_value = "iso")]
+    pub lobe: LobeShape,
     /// Error integral the fit minimizes.
     #[arg(long, value_parser = named::<ErrorIntegral>(), default_value = "eq4")]
     pub error: ErrorIntegral,
@@ -79,6 +84,11 @@ pub fn fit_options(a: &FitArgs) -> Result<FitOptions, Fail> {
             a.brdf.name()
         )));
     }
+    if a.lobe == LobeShape::Aniso && (a.brdf != Brdf::Ggx || a.method != Method::Fit) {
+        return Err(Fail::Usage(
+            "--lobe aniso is a fitted GGX lobe: use --brdf ggx with --method fit".into(),
+        ));
+    }
     if a.reference && a.brdf != Brdf::BlinnPhong {
         return Err(Fail::Usage(
             "--reference is the patent's Blinn-Phong fit; use --brdf blinn-phong".into(),
@@ -102,15 +112,24 @@ pub fn fit_options(a: &FitArgs) -> Result<FitOptions, Fail> {
 pub fn fit_with_progress(
     level0: LobeMap,
     opts: &FitOptions,
+    lobe: LobeShape,
     quiet: bool,
 ) -> (ParamChain, Vec<LevelReport>, f64) {
+    let units = work_units(level0.width, level0.height);
     let pb = bar(
-        work_units(level0.width, level0.height),
+        if lobe == LobeShape::Aniso { 2 * units } else { units },
         opts.method.name(),
         quiet,
     );
     let t = Instant::now();
     let (mut chain, reports) = build_chain_owned(level0, opts, &|n| pb.inc(n));
+    if lobe == LobeShape::Aniso {
+        let aopts = AnisoOptions {
+            error: opts.error,
+            ..AnisoOptions::default()
+        };
+        mipfit_core::aniso::fit_anisotropy(&mut chain, &aopts, &|n| pb.inc(n));
+    }
     pb.finish_and_clear();
     let seconds = t.elapsed().as_secs_f64();
     mipfit_core::distant::record(&mut chain, mipfit_core::distant::DEFAULT_TOLERANCE);
@@ -212,7 +231,7 @@ pub fn run(a: &FitArgs, ctx: &Context) -> Result<(), Fail> {
             a.out.force,
         )?;
     }
-    let (mut chain, reports, secs) = fit_with_progress(level0, &opts, quiet);
+    let (mut chain, reports, secs) = fit_with_progress(level0, &opts, a.lobe, quiet);
     let (width, height) = (chain.levels[0].width, chain.levels[0].height);
     chain.info.input_convention = a.material.convention();
     chain.info.power_source = a.material.power_source().describe();
@@ -251,6 +270,7 @@ pub fn run(a: &FitArgs, ctx: &Context) -> Result<(), Fail> {
             "input": a.normal.display().to_string(),
             "output": written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
             "brdf": opts.brdf.name(),
+            "lobe": a.lobe.name(),
             "method": opts.method.name(),
             "error_integral": chain.info.error_integral,
             "width": width, "height": height,

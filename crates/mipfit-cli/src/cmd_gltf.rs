@@ -24,6 +24,7 @@
 
 use crate::args::OutputArgs;
 use crate::cmd_fit::fit_with_progress;
+use mipfit_core::aniso::LobeShape;
 use crate::exit::Fail;
 use crate::material::roughness_power;
 use crate::output::print;
@@ -383,7 +384,7 @@ fn fit_key(doc: &mut Doc, key: &FitKey, a: &GltfArgs, ctx: &Context) -> Result<F
         brdf: Brdf::Ggx,
         ..FitOptions::default()
     };
-    let (chain, _, _) = fit_with_progress(level0, &opts, ctx.quiet);
+    let (chain, _, _) = fit_with_progress(level0, &opts, LobeShape::Iso, ctx.quiet);
     let levels = EngineLevel::from_chain(&chain);
     // R and B of the original image per level (255 / 255 without one: occlusion 1, metallic
     // = metallicFactor).

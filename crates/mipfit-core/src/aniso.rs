@@ -51,6 +51,37 @@ use crate::model::{Brdf, Ggx, LobeModel};
 use crate::target::{Source, TargetLevel};
 use rayon::prelude::*;
 
+/// The shape of a chain's lobes (`--lobe`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum LobeShape {
+    /// Round lobes: normal and sharpness per texel.
+    #[default]
+    Iso,
+    /// GGX lobes stretched along a fitted tangent direction, as `KHR_materials_anisotropy`
+    /// carries them ([`fit_anisotropy`]).
+    Aniso,
+}
+
+impl crate::Named for LobeShape {
+    const ALL: &'static [LobeShape] = &[LobeShape::Iso, LobeShape::Aniso];
+
+    fn name(self) -> &'static str {
+        match self {
+            LobeShape::Iso => "iso",
+            LobeShape::Aniso => "aniso",
+        }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            LobeShape::Iso => "isotropic lobes (default)",
+            LobeShape::Aniso => {
+                "anisotropic GGX lobes (KHR_materials_anisotropy: direction, strength), written as NAME.aniso.ktx2"
+            }
+        }
+    }
+}
+
 /// One texel's anisotropy (SPEC §7): the unit tangent-space direction `d` of `α_t` and the
 /// strength `s` (0: isotropic).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -354,9 +385,23 @@ fn nelder_mead(
     pts[0]
 }
 
+/// What [`fit_anisotropy`] did at one level.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct AnisoLevelReport {
+    pub level: u32,
+    /// Mean `e/∫T²` of the isotropic chain's lobes and of the result (the fit's quadrature).
+    pub mean_relative_error_iso: f64,
+    pub mean_relative_error: f64,
+    /// Fraction of the level's texels that became anisotropic.
+    pub anisotropic_fraction: f64,
+    pub mean_evaluations: f64,
+    pub seconds: f64,
+}
+
 /// Fits the anisotropy of every level ≥ 1 of the isotropic GGX chain `chain` (module doc),
-/// and sets the sharpness of each anisotropic texel to its `α_b`'s. Returns one map per
-/// level (level 0 isotropic) and records `mipfit.lobe = aniso` in the chain's info.
+/// and sets the sharpness of each anisotropic texel to its `α_b`'s. Stores one map per
+/// level (level 0 isotropic) in `chain.aniso`, records `mipfit.lobe = aniso` in the chain's
+/// info, and returns what happened at each level.
 ///
 /// # Panics
 /// If the chain is not GGX.
@@ -364,12 +409,14 @@ pub fn fit_anisotropy(
     chain: &mut ParamChain,
     opts: &AnisoOptions,
     progress: ProgressFn<'_>,
-) -> Vec<AnisoMap> {
+) -> Vec<AnisoLevelReport> {
     assert_eq!(chain.info.brdf, Brdf::Ggx, "anisotropic lobes are GGX's");
     let (w0, h0) = (chain.levels[0].width, chain.levels[0].height);
     let mut maps = vec![AnisoMap::isotropic(w0, h0)];
     let mut prev_targets: Option<TargetLevel> = None;
+    let mut reports = Vec::new();
     for level in 1..level_count(w0, h0) {
+        let started = std::time::Instant::now();
         let plan = LevelPlan::new(w0, h0, level);
         let targets = {
             let source = match (&prev_targets, plan.source_level) {
@@ -391,6 +438,15 @@ pub fn fit_anisotropy(
                 fit
             })
             .collect();
+        let n = fits.len().max(1) as f64;
+        reports.push(AnisoLevelReport {
+            level,
+            mean_relative_error_iso: fits.iter().map(|f| f.relative_error_iso).sum::<f64>() / n,
+            mean_relative_error: fits.iter().map(|f| f.relative_error).sum::<f64>() / n,
+            anisotropic_fraction: fits.iter().filter(|f| f.aniso.s > 0.0).count() as f64 / n,
+            mean_evaluations: fits.iter().map(|f| f.evaluations as f64).sum::<f64>() / n,
+            seconds: started.elapsed().as_secs_f64(),
+        });
         let lobes = &mut chain.levels[level as usize].lobes;
         for (l, f) in lobes.iter_mut().zip(&fits) {
             l.p = f.p as f32;
@@ -412,7 +468,8 @@ pub fn fit_anisotropy(
         .info
         .extra
         .push(("lobe".to_string(), "aniso".to_string()));
-    maps
+    chain.aniso = Some(maps);
+    reports
 }
 
 /// The sign pass of the module doc: flips directions to agree with the strength-weighted

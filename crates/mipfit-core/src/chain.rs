@@ -77,6 +77,9 @@ pub struct ChainInfo {
 pub struct ParamChain {
     pub levels: Vec<LobeMap>,
     pub info: ChainInfo,
+    /// The anisotropy of every level (`--lobe aniso`, [`crate::aniso`]; the companion file
+    /// `NAME.aniso.ktx2`), or `None` for isotropic lobes.
+    pub aniso: Option<Vec<crate::aniso::AnisoMap>>,
 }
 
 /// Size of MIP level `level` along one axis of length `size0`: `max(1, floor(size0 / 2^level))`.

@@ -62,6 +62,7 @@ fn main() {
             power_source: "synthetic".into(),
             extra: Vec::new(),
         },
+        aniso: None,
     };
     match mipfit_io::write_chain(&path, &chain, true) {
         Ok(files) => {

@@ -56,11 +56,12 @@
 //! Known limitations: one directional light, grey radiance, a plane (no silhouettes and no
 //! perspective); `k` is not quantized by [`Storage::Unorm8`].
 
-use crate::shading::{shade, Surface, DEFAULT_KD, DEFAULT_KS};
+use crate::shading::{shade, shade_aniso, Surface, ANISO_TEXEL, DEFAULT_KD, DEFAULT_KS};
 use crate::texture::{lod, sample_filtered, Filter, Level, LobeChain, MipChain, UvDerivatives};
 use glam::Vec3;
 use mipfit_core::lobe::{MAX_POWER, MIN_POWER};
-use mipfit_core::{level_count, Brdf, Lobe, LobeMap, Named};
+use mipfit_core::aniso::{Aniso, AnisoMap};
+use mipfit_core::{level_count, Brdf, Lobe, LobeMap, Named, ParamChain};
 use rayon::prelude::*;
 
 /// What the viewer's pixel is computed from (module doc).
@@ -149,6 +150,126 @@ impl Storage {
                 let rho = (unorm8(rho as f32) as f64).max(1.0 / 255.0);
                 let p = (2.0 / rho.powi(4) - 2.0).clamp(MIN_POWER, MAX_POWER) as f32;
                 [n[0], n[1], n[2], lobe.k, brdf.texture_value(p)]
+            }
+        }
+    }
+}
+
+impl Storage {
+    /// The sampled texel `[nx, ny, nz, k, v, d_x, d_y, s]` of an anisotropic GGX lobe
+    /// ([`crate::shading::shade_aniso`]): [`Storage::texel`]'s five, then the direction and
+    /// the strength; [`Storage::Unorm8`] stores them as glTF's `anisotropyTexture` does (RG =
+    /// `d` in `[−1, 1] → [0, 1]`, B = `s`, 8 bits each).
+    pub fn aniso_texel(self, lobe: &Lobe, a: &Aniso, brdf: Brdf) -> [f32; ANISO_TEXEL] {
+        let t = self.texel(lobe, brdf);
+        let (d, s) = match self {
+            Storage::Float => (a.d, a.s),
+            Storage::Unorm8 => (
+                a.d.map(|c| 2.0 * unorm8(0.5 * c + 0.5) - 1.0),
+                unorm8(a.s),
+            ),
+        };
+        [t[0], t[1], t[2], t[3], t[4], d[0], d[1], s]
+    }
+}
+
+/// One chain to measure: its levels and, for anisotropic lobes (`--lobe aniso`), its
+/// anisotropy.
+#[derive(Clone, Copy, Debug)]
+pub struct MeasuredChain<'a> {
+    pub levels: &'a [LobeMap],
+    pub aniso: Option<&'a [AnisoMap]>,
+}
+
+impl<'a> MeasuredChain<'a> {
+    /// The chain's levels and anisotropy.
+    pub fn of(chain: &'a ParamChain) -> Self {
+        MeasuredChain {
+            levels: &chain.levels,
+            aniso: chain.aniso.as_deref(),
+        }
+    }
+}
+
+impl<'a> From<&'a [LobeMap]> for MeasuredChain<'a> {
+    fn from(levels: &'a [LobeMap]) -> Self {
+        MeasuredChain {
+            levels,
+            aniso: None,
+        }
+    }
+}
+
+/// A chain's sampled textures: isotropic texels, or anisotropic ones.
+enum Stored {
+    Iso(LobeChain),
+    Aniso(MipChain<ANISO_TEXEL>),
+}
+
+impl Stored {
+    fn new(chain: &MeasuredChain<'_>, brdf: Brdf, storage: Storage) -> Stored {
+        let Some(aniso) = chain.aniso else {
+            return Stored::Iso(stored_chain(chain.levels, brdf, storage));
+        };
+        Stored::Aniso(MipChain {
+            width0: chain.levels[0].width,
+            height0: chain.levels[0].height,
+            base: 0,
+            levels: chain
+                .levels
+                .iter()
+                .zip(aniso)
+                .map(|(m, a)| Level {
+                    width: m.width,
+                    height: m.height,
+                    texels: m
+                        .lobes
+                        .iter()
+                        .zip(&a.texels)
+                        .map(|(l, a)| storage.aniso_texel(l, a, brdf))
+                        .collect(),
+                })
+                .collect(),
+        })
+    }
+
+    /// The sampled mode's pixel: the parameters filtered, then shaded.
+    #[inline]
+    fn sample_shaded(
+        &self,
+        uv: [f32; 2],
+        d: &UvDerivatives,
+        filter: Filter,
+        pair: &LightView,
+        opts: &ImageOptions,
+    ) -> f32 {
+        match self {
+            Stored::Iso(c) => {
+                let t = sample_filtered(c, uv, d, filter).0;
+                shade(opts.brdf, &t, pair.light, pair.view, 1.0, &opts.surface)
+            }
+            Stored::Aniso(c) => {
+                let t = sample_filtered(c, uv, d, filter).0;
+                shade_aniso(&t, pair.light, pair.view, 1.0, &opts.surface)
+            }
+        }
+    }
+
+    /// Level `m` shaded texel by texel (the tsl mode's lit level).
+    fn shade_level(&self, m: u32, brdf: Brdf, pair: &LightView, surface: &Surface) -> Level<1> {
+        match self {
+            Stored::Iso(c) => shade_level(brdf, c.level(m), pair, surface),
+            Stored::Aniso(c) => {
+                let level = c.level(m);
+                Level {
+                    width: level.width,
+                    height: level.height,
+                    texels: level
+                        .texels
+                        .par_iter()
+                        .map(|t| [shade_aniso(t, pair.light, pair.view, 1.0, surface)])
+                        .collect(),
+                }
             }
         }
     }
@@ -433,13 +554,37 @@ fn shade_level(brdf: Brdf, level: &Level<5>, pair: &LightView, surface: &Surface
 /// If a chain is not a full chain of `level0`'s size (`level_count` levels), or
 /// `opts.frames` is 0.
 pub fn measure_images(level0: &LobeMap, chains: &[&[LobeMap]], opts: &ImageOptions) -> ImageReport {
+    let chains: Vec<MeasuredChain<'_>> = chains.iter().map(|&c| c.into()).collect();
+    measure_chains(level0, &chains, opts)
+}
+
+/// [`measure_images`] of chains that may have anisotropic lobes ([`MeasuredChain`]): those
+/// are sampled with their direction and strength and shaded by
+/// [`crate::shading::shade_aniso`] in both modes.
+///
+/// # Panics
+/// As [`measure_images`], and for an anisotropic chain when `opts.brdf` is not GGX or its
+/// anisotropy does not match its levels.
+pub fn measure_chains(
+    level0: &LobeMap,
+    chains: &[MeasuredChain<'_>],
+    opts: &ImageOptions,
+) -> ImageReport {
     let (w0, h0) = (level0.width, level0.height);
     let n_levels = level_count(w0, h0);
     for c in chains {
+        let l = c.levels;
         assert!(
-            c.len() == n_levels as usize && (c[0].width, c[0].height) == (w0, h0),
+            l.len() == n_levels as usize && (l[0].width, l[0].height) == (w0, h0),
             "the image measure needs full chains of {w0}x{h0} ({n_levels} levels)"
         );
+        if let Some(a) = c.aniso {
+            assert!(opts.brdf == Brdf::Ggx, "anisotropic lobes are GGX's");
+            assert!(
+                a.len() == l.len() && a.iter().zip(l).all(|(a, m)| a.texels.len() == m.lobes.len()),
+                "the anisotropy does not match the chain"
+            );
+        }
     }
     assert!(opts.frames >= 1, "at least one frame");
     let brdf = opts.brdf;
@@ -476,9 +621,9 @@ pub fn measure_images(level0: &LobeMap, chains: &[&[LobeMap]], opts: &ImageOptio
     };
     let mut out: Vec<ChainImage> = chains.iter().map(|_| empty()).collect();
     for (si, &storage) in opts.storages.iter().enumerate() {
-        let stored: Vec<LobeChain> = chains
+        let stored: Vec<Stored> = chains
             .iter()
-            .map(|c| stored_chain(c, brdf, storage))
+            .map(|c| Stored::new(c, brdf, storage))
             .collect();
         for (pi, pair) in opts.pairs.iter().enumerate() {
             let truth = MipChain::box_filtered(
@@ -497,7 +642,7 @@ pub fn measure_images(level0: &LobeMap, chains: &[&[LobeMap]], opts: &ImageOptio
                                 w0,
                                 h0,
                                 m,
-                                shade_level(brdf, s.level(m), pair, &opts.surface),
+                                s.shade_level(m, brdf, pair, &opts.surface),
                             )
                         })
                         .collect()
@@ -539,7 +684,7 @@ fn measure_view(
     origin: [f64; 2],
     pair: &LightView,
     truth: &MipChain<1>,
-    stored: &[LobeChain],
+    stored: &[Stored],
     lit: &[&MipChain<1>],
     opts: &ImageOptions,
 ) -> Vec<[ImageSums; 2]> {
@@ -563,8 +708,7 @@ fn measure_view(
                 let k = py as usize * nx as usize + px as usize;
                 let g = sample_filtered(truth, uv, d, view.filter).0[0];
                 for c in 0..stored.len() {
-                    let t = sample_filtered(&stored[c], uv, d, view.filter).0;
-                    let sampled = shade(opts.brdf, &t, pair.light, pair.view, 1.0, &opts.surface);
+                    let sampled = stored[c].sample_shaded(uv, d, view.filter, pair, opts);
                     let tsl = sample_filtered(lit[c], uv, d, view.filter).0[0];
                     let prev = &mut prev_i[c * n + k];
                     for (mode, i) in [sampled, tsl].into_iter().enumerate() {

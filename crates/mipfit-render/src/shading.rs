@@ -132,6 +132,55 @@ pub fn shade(
     light_intensity * (diffuse + specular)
 }
 
+/// The channels of an anisotropic lobe texel: [`shade`]'s five, then the tangent-space
+/// direction `(d_x, d_y)` and the strength `s` (SPEC §7).
+pub const ANISO_TEXEL: usize = 8;
+
+/// [`shade`] for an anisotropic GGX texel `[nx, ny, nz, k, ρ, d_x, d_y, s]` (SPEC §7, the lobe
+/// of `KHR_materials_anisotropy`): the direction is filtered as a vector and normalized here
+/// (made orthogonal to `N`), as the extension's shaders do; the strength is filtered as a
+/// scalar. Strength 0, or a direction parallel to `N`, shades as [`shade`] with [`Brdf::Ggx`].
+#[inline]
+pub fn shade_aniso(
+    texel: &[f32; ANISO_TEXEL],
+    l: Vec3,
+    v: Vec3,
+    light_intensity: f32,
+    s: &Surface,
+) -> f32 {
+    let iso = [texel[0], texel[1], texel[2], texel[3], texel[4]];
+    let strength = texel[7].clamp(0.0, 1.0);
+    if l.z <= 0.0 {
+        return 0.0;
+    }
+    let n = Vec3::new(texel[0], texel[1], texel[2]).normalize_or(Vec3::Z);
+    let d = Vec3::new(texel[5], texel[6], 0.0);
+    let t = (d - n * n.dot(d)).normalize_or_zero();
+    if strength <= 0.0 || t == Vec3::ZERO {
+        return shade(Brdf::Ggx, &iso, l, v, light_intensity, s);
+    }
+    let b = n.cross(t);
+    let diffuse = s.kd * n.dot(l).max(0.0);
+    let mut specular = 0.0;
+    if v.z > 0.0 {
+        let h = (l + v).normalize_or_zero();
+        let local = |x: Vec3| [t.dot(x), b.dot(x), n.dot(x)];
+        if n.dot(h) > 0.0 {
+            specular = mipfit_core::model::ggx::shade_specular_aniso_f32(
+                s.ks * texel[3],
+                local(h),
+                local(l),
+                local(v),
+                v.dot(h),
+                texel[4],
+                strength,
+                s.f0,
+            );
+        }
+    }
+    light_intensity * (diffuse + specular)
+}
+
 /// Radiance of all `lights` at a point with frame `frame`, world position `pos`, seen from
 /// `eye`, shading the lobe texel `texel`.
 #[inline]

@@ -357,7 +357,14 @@ pub fn build_chain_for<M: LobeModel>(
             Vec::new()
         },
     };
-    (ParamChain { levels, info }, reports)
+    (
+        ParamChain {
+            levels,
+            info,
+            aniso: None,
+        },
+        reports,
+    )
 }
 
 /// The starts every texel is offered under `InitMode::Table`, besides the table's answer and

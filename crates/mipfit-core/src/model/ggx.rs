@@ -351,6 +351,50 @@ impl LobeModel for Ggx {
     }
 }
 
+/// The anisotropic GGX lobe's Cook–Torrance term (SPEC §7, the form `KHR_materials_anisotropy`
+/// shades), times `N·L`: [`Ggx::shade_specular_f32`] with
+/// - `D = 1 / (π α_t α_b ((H·t/α_t)² + (H·b/α_b)² + (H·N)²)²)`;
+/// - `Vis = 0.5 / (N·L |(α_t T·V, α_b B·V, N·V)| + N·V |(α_t T·L, α_b B·L, N·L)|)`, the
+///   height-correlated Smith term with the projected roughness (Heitz 2014 eq. 99; the glTF
+///   extension's `V_GGX_anisotropic`);
+///
+/// `α = ρ²` from the texture value `rho`, `α_t = mix(α, 1, s²)`, `α_b = α`. Each `*_dot_*`
+/// argument is the dot product of the frame's axis (`t`, `b`, `n`) with `h`, `l` or `v`. For
+/// `s = 0` it equals [`Ggx::shade_specular_f32`] up to rounding. WGSL twin:
+/// `specular_shade_aniso` in `lobe_ggx.wgsl`.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn shade_specular_aniso_f32(
+    scale: f32,
+    h: [f32; 3],
+    l: [f32; 3],
+    v: [f32; 3],
+    v_dot_h: f32,
+    rho: f32,
+    strength: f32,
+    f0: f32,
+) -> f32 {
+    // h, l, v are (t·x, b·x, n·x).
+    let (n_dot_l, n_dot_v) = (l[2], v[2]);
+    if n_dot_l <= 0.0 || n_dot_v <= 0.0 || h[2] <= 0.0 {
+        return 0.0;
+    }
+    let ab = rho * rho;
+    let at = ab + (1.0 - ab) * strength * strength;
+    let x = h[0] / at;
+    let y = h[1] / ab;
+    let q = x * x + y * y + h[2] * h[2];
+    let ndf = 1.0 / (std::f32::consts::PI * at * ab * q * q);
+    let len = |a: f32, b: f32, c: f32| (a * a + b * b + c * c).sqrt();
+    let g_v = n_dot_l * len(at * v[0], ab * v[1], n_dot_v);
+    let g_l = n_dot_v * len(at * l[0], ab * l[1], n_dot_l);
+    let vis = 0.5 / (g_v + g_l);
+    let m = 1.0 - v_dot_h.clamp(0.0, 1.0);
+    let m2 = m * m;
+    let fresnel = f0 + (1.0 - f0) * (m2 * m2 * m);
+    scale * ndf * vis * fresnel * n_dot_l
+}
+
 /// [`Ggx::shade_specular_f32`] written plainly in `f64` from the textbook forms (for tests):
 /// `D G₂ F / (4 (N·L)(N·V)) · N·L`, with `G₂ = 1/(1 + Λ(V) + Λ(L))`,
 /// `Λ(ω) = (−1 + sqrt(1 + α² tan²θ_ω))/2` (Heitz 2014 eqs. 72, 99), `F` Schlick's.
@@ -407,6 +451,34 @@ mod tests {
         }
         let a = 1e-3;
         assert!((d_squared_integral(a) * 3.0 * PI * a * a - 1.0).abs() < 1e-3);
+    }
+
+    /// With strength 0 the anisotropic term is the isotropic one; with strength > 0 it
+    /// is brighter along `t` than across it for a half vector tilted by the same angle.
+    #[test]
+    fn the_anisotropic_term_reduces_to_the_isotropic_one() {
+        let unit = |v: [f32; 3]| {
+            let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            [v[0] / l, v[1] / l, v[2] / l]
+        };
+        let dot = |a: [f32; 3], b: [f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        for &(l, v) in &[
+            ([0.3f32, 0.1, 1.0], [-0.2f32, 0.05, 1.0]),
+            ([0.8, -0.4, 0.5], [-0.1, 0.6, 0.9]),
+        ] {
+            let (l, v) = (unit(l), unit(v));
+            let h = unit([l[0] + v[0], l[1] + v[1], l[2] + v[2]]);
+            for &rho in &[0.2f32, 0.5, 0.9] {
+                let iso = Ggx::shade_specular_f32(1.0, h[2], l[2], v[2], dot(v, h), rho, 0.04);
+                let an = shade_specular_aniso_f32(1.0, h, l, v, dot(v, h), rho, 0.0, 0.04);
+                assert!((an / iso - 1.0).abs() < 1e-5, "ρ {rho}: {an} vs {iso}");
+            }
+        }
+        let tilt = |h: [f32; 3]| {
+            let h = unit(h);
+            shade_specular_aniso_f32(1.0, h, [0.0, 0.0, 1.0], h, h[2], 0.4, 0.6, 0.04)
+        };
+        assert!(tilt([0.3, 0.0, 1.0]) > 2.0 * tilt([0.0, 0.3, 1.0]));
     }
 
     #[test]

@@ -24,7 +24,7 @@ use super::error::{Ktx2Error, Ktx2ErrorKind};
 use super::info::{ktx2_info, Ktx2Info, Ktx2LevelInfo};
 use super::problem::{Area, ProblemId};
 use super::validate::validate_ktx2;
-use super::write::k_companion_path;
+use super::write::{aniso_companion_path, k_companion_path};
 use super::{
     get, KS_PER_TEXEL, RESERVED_KEYS, VK_FORMAT_R32G32B32A32_SFLOAT, VK_FORMAT_R32_SFLOAT,
 };
@@ -191,6 +191,7 @@ fn decode_chain(bytes: &[u8], k_bytes: Option<&[u8]>) -> Result<ParamChain, Ktx2
     Ok(ParamChain {
         levels,
         info: chain_info,
+        aniso: None,
     })
 }
 
@@ -257,7 +258,8 @@ pub fn decode_chain_ktx2_with_k(bytes: &[u8], k_bytes: &[u8]) -> Result<ParamCha
     decode_chain(bytes, Some(k_bytes))
 }
 
-/// Reads a chain file, and its companion `<stem>.k.ktx2` when `mipfit.ks = per-texel`.
+/// Reads a chain file, and its companion `<stem>.k.ktx2` when `mipfit.ks = per-texel`, and
+/// `<stem>.aniso.ktx2` when `mipfit.lobe = aniso`.
 ///
 /// # Errors
 /// - [`IoError::Io`]: a file cannot be read.
@@ -271,7 +273,7 @@ pub fn read_chain(path: &Path) -> Result<ParamChain, IoError> {
         return Err(IoError::decode(path, "empty file"));
     }
     let k_path = k_companion_path(path);
-    match decode_chain(&bytes, None) {
+    let mut chain = match decode_chain(&bytes, None) {
         Err(e) if e.kind == Ktx2ErrorKind::NeedsCompanion => {
             let k_bytes = read_bytes(&k_path)?;
             if k_bytes.is_empty() {
@@ -280,7 +282,94 @@ pub fn read_chain(path: &Path) -> Result<ParamChain, IoError> {
             decode_chain(&bytes, Some(&k_bytes)).map_err(|e| e.into_io(path, &k_path))
         }
         other => other.map_err(|e| e.into_io(path, &k_path)),
+    }?;
+    if has_aniso(&chain) {
+        let a_path = aniso_companion_path(path);
+        let a_bytes = read_bytes(&a_path)?;
+        if a_bytes.is_empty() {
+            return Err(IoError::decode(&a_path, "empty file"));
+        }
+        chain.aniso =
+            Some(decode_aniso_ktx2(&a_bytes, &chain).map_err(|e| e.into_io(&a_path, &a_path))?);
     }
+    Ok(chain)
+}
+
+/// Whether the chain's metadata says its lobes are anisotropic (`mipfit.lobe = aniso`), so
+/// that its anisotropy is in the companion `<stem>.aniso.ktx2`.
+pub fn has_aniso(chain: &ParamChain) -> bool {
+    chain
+        .info
+        .extra
+        .iter()
+        .any(|(k, v)| k == "lobe" && v == "aniso")
+}
+
+/// Decodes the anisotropy companion of `chain` (vkFormat 109, rgba = `(d_x, d_y, s, 0)`, the
+/// chain's size and level count; see [`super::write`]).
+///
+/// # Errors
+/// As [`decode_chain_ktx2`]; `Inconsistent` for another size or level count; `InvalidValue`
+/// for a non-finite value, a strength outside `[0, 1]` or a direction of zero length.
+pub fn decode_aniso_ktx2(
+    bytes: &[u8],
+    chain: &ParamChain,
+) -> Result<Vec<mipfit_core::aniso::AnisoMap>, Ktx2Error> {
+    use mipfit_core::aniso::{Aniso, AnisoMap};
+    let info = open(bytes, VK_FORMAT_R32G32B32A32_SFLOAT)?;
+    let first = &chain.levels[0];
+    if (info.pixel_width, info.pixel_height, info.levels.len())
+        != (first.width, first.height, chain.levels.len())
+    {
+        return Err(Ktx2Error::new(
+            Ktx2ErrorKind::Inconsistent,
+            format!(
+                "anisotropy is {}x{} with {} levels, but the chain is {}x{} with {} levels",
+                info.pixel_width,
+                info.pixel_height,
+                info.levels.len(),
+                first.width,
+                first.height,
+                chain.levels.len()
+            ),
+        ));
+    }
+    let mut maps = Vec::with_capacity(info.levels.len());
+    for lv in &info.levels {
+        let data = level_data(bytes, lv)?;
+        let mut texels = Vec::with_capacity(lv.width as usize * lv.height as usize);
+        for (t, texel) in data.chunks_exact(16).enumerate() {
+            let (dx, dy, s) = (f32_at(texel, 0), f32_at(texel, 4), f32_at(texel, 8));
+            let bad = if !(dx.is_finite() && dy.is_finite() && s.is_finite()) {
+                Some("non-finite value")
+            } else if !(0.0..=1.0).contains(&s) {
+                Some("strength outside [0, 1]")
+            } else if dx * dx + dy * dy < 1e-6 {
+                Some("direction of zero length")
+            } else {
+                None
+            };
+            if let Some(what) = bad {
+                let w = lv.width as usize;
+                return Err(Ktx2Error::new(
+                    Ktx2ErrorKind::InvalidValue,
+                    format!(
+                        "anisotropy level {} texel ({}, {}): {what} ({dx}, {dy}, {s})",
+                        lv.level,
+                        t % w,
+                        t / w
+                    ),
+                ));
+            }
+            texels.push(Aniso { d: [dx, dy], s });
+        }
+        maps.push(AnisoMap {
+            width: lv.width,
+            height: lv.height,
+            texels,
+        });
+    }
+    Ok(maps)
 }
 
 /// The error of a per-texel chain decoded without its companion.

@@ -32,14 +32,14 @@ pub mod write;
 use ::ktx2::dfd::{Basic, Block};
 use ::ktx2::{ColorPrimaries, Format, TransferFunction};
 
-pub use decode::{decode_chain_ktx2, decode_chain_ktx2_with_k, read_chain};
+pub use decode::{decode_aniso_ktx2, decode_chain_ktx2, decode_chain_ktx2_with_k, has_aniso, read_chain};
 pub use error::{Ktx2Error, Ktx2ErrorKind};
 pub use info::{ktx2_info, DfdBasicInfo, DfdSampleInfo, Ktx2Info, Ktx2LevelInfo};
 pub use problem::{Area, Problem, ProblemId, Severity};
 pub use validate::validate_ktx2;
 pub use write::{
-    chain_uniform_k, check_chain, encode_chain_ktx2, encode_k_ktx2, encode_levels_ktx2,
-    k_companion_path, write_chain,
+    aniso_companion_path, chain_uniform_k, check_chain, encode_aniso_ktx2, encode_chain_ktx2,
+    encode_k_ktx2, encode_levels_ktx2, k_companion_path, write_chain,
 };
 
 /// `VK_FORMAT_R32G32B32A32_SFLOAT`: the chain's format (rgb = normal, a = power).

@@ -29,6 +29,11 @@
 //! vkFormat 100 (`VK_FORMAT_R32_SFLOAT`, 4-byte alignment), keys `KTXorientation`, `KTXwriter`,
 //! `mipfit.content` = `k` and `mipfit.version`.
 //!
+//! A chain with anisotropic lobes (`mipfit.lobe` = `aniso`) has a companion
+//! `<stem>.aniso.ktx2` with the same layout and vkFormat 109, rgba = `(d_x, d_y, s, 0)` (SPEC
+//! §7), keys `KTXorientation`, `KTXwriter`, `mipfit.content` = `anisotropy` and
+//! `mipfit.version`.
+//!
 //! Limitations: 2-D textures only (no arrays, cube maps or 3-D); no supercompression; metadata
 //! strings have NUL characters removed (a NUL would end the value).
 
@@ -79,6 +84,29 @@ pub fn check_chain(chain: &ParamChain) -> Result<(), Ktx2Error> {
                 level.lobes.len(),
                 w as usize * h as usize
             ));
+        }
+    }
+    if let Some(maps) = &chain.aniso {
+        if maps.len() != chain.levels.len() {
+            return fail(format!(
+                "{} anisotropy levels for {} levels",
+                maps.len(),
+                chain.levels.len()
+            ));
+        }
+        for (l, (m, level)) in maps.iter().zip(&chain.levels).enumerate() {
+            if (m.width, m.height) != (level.width, level.height)
+                || m.texels.len() != level.lobes.len()
+            {
+                return fail(format!(
+                    "anisotropy level {l} is {}x{} with {} texels, expected {}x{}",
+                    m.width,
+                    m.height,
+                    m.texels.len(),
+                    level.width,
+                    level.height
+                ));
+            }
         }
     }
     Ok(())
@@ -191,8 +219,56 @@ pub fn k_companion_path(path: &Path) -> PathBuf {
     path.with_file_name(format!("{stem}.k.ktx2"))
 }
 
+/// The companion file of `path` that holds the anisotropy (`--lobe aniso`):
+/// `<stem>.aniso.ktx2` in the same directory (SPEC §7).
+pub fn aniso_companion_path(path: &Path) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!("{stem}.aniso.ktx2"))
+}
+
+/// Encodes the anisotropy of a chain (`chain.aniso`) as a KTX2 file, vkFormat 109 with the
+/// layout of [`encode_chain_ktx2`]: rgba = `(d_x, d_y, s, 0)` per texel (SPEC §7), keys
+/// `mipfit.content` = `anisotropy` and `mipfit.version`.
+///
+/// # Panics
+/// If the chain has no anisotropy or [`check_chain`] fails.
+pub fn encode_aniso_ktx2(chain: &ParamChain) -> Vec<u8> {
+    if let Err(e) = check_chain(chain) {
+        panic!("encode_aniso_ktx2: malformed chain: {e}");
+    }
+    let maps = chain.aniso.as_ref().expect("encode_aniso_ktx2: no anisotropy");
+    let levels: Vec<Vec<u8>> = maps
+        .iter()
+        .map(|m| {
+            let mut data = Vec::with_capacity(m.texels.len() * 16);
+            for a in &m.texels {
+                for v in [a.d[0], a.d[1], a.s, 0.0] {
+                    data.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+            data
+        })
+        .collect();
+    let kv = vec![
+        ("mipfit.content", "anisotropy".to_string()),
+        ("mipfit.version", env!("CARGO_PKG_VERSION").to_string()),
+    ];
+    let first = &chain.levels[0];
+    encode(
+        Format::R32G32B32A32_SFLOAT,
+        first.width,
+        first.height,
+        &levels,
+        kv,
+    )
+}
+
 /// Writes a chain to `path` (and its per-texel `k` to [`k_companion_path`] when `k` is not
-/// uniform), atomically (see [`crate::atomic`]). Returns the files written.
+/// uniform, and its anisotropy to [`aniso_companion_path`] when it has one), atomically (see
+/// [`crate::atomic`]: every file or none). Returns the files written.
 ///
 /// With a uniform `k`, a companion left beside `path` by an earlier per-texel write is not
 /// touched; readers ignore it, because they only look for it when `mipfit.ks` is `per-texel`.
@@ -203,16 +279,16 @@ pub fn k_companion_path(path: &Path) -> PathBuf {
 /// - [`IoError::Io`]: the file system refused.
 pub fn write_chain(path: &Path, chain: &ParamChain, force: bool) -> Result<Vec<PathBuf>, IoError> {
     check_chain(chain).map_err(|e| IoError::invalid(path, format!("cannot write chain: {e}")))?;
-    let main = encode_chain_ktx2(chain);
-    if chain_uniform_k(chain).is_some() {
-        write_files_atomic(&[(path, &main)], force)?;
-        Ok(vec![path.to_path_buf()])
-    } else {
-        let kpath = k_companion_path(path);
-        let k = encode_k_ktx2(chain);
-        write_files_atomic(&[(path, &main), (&kpath, &k)], force)?;
-        Ok(vec![path.to_path_buf(), kpath])
+    let mut files: Vec<(PathBuf, Vec<u8>)> = vec![(path.to_path_buf(), encode_chain_ktx2(chain))];
+    if chain_uniform_k(chain).is_none() {
+        files.push((k_companion_path(path), encode_k_ktx2(chain)));
     }
+    if chain.aniso.is_some() {
+        files.push((aniso_companion_path(path), encode_aniso_ktx2(chain)));
+    }
+    let refs: Vec<(&Path, &[u8])> = files.iter().map(|(p, b)| (p.as_path(), b.as_slice())).collect();
+    write_files_atomic(&refs, force)?;
+    Ok(files.into_iter().map(|(p, _)| p).collect())
 }
 
 /// Lays out a KTX2 file of uncompressed 8-bit levels (vkFormat 37 `R8G8B8A8_UNORM` or 9

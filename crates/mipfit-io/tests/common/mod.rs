@@ -67,6 +67,7 @@ pub fn random_chain(w: u32, h: u32, seed: u64, k: impl Fn(usize, usize) -> f32) 
     ParamChain {
         levels,
         info: info(),
+        aniso: None,
     }
 }
 
