@@ -11,7 +11,8 @@
 //   detectSupport found (`native_support`), then turns every one off so that the Basis
 //   transcoder writes RGBA32 (uncompressed RGBA8 levels that can be compared texel by texel);
 // - loads the file with GLTFLoader + KTX2Loader (transcoder from three/examples/jsm/libs/basis);
-// - for every material texture slot: the texture class, the number of mipmaps, the size and
+// - every material's class and anisotropy factors (`materials`);
+// - for every material texture slot (anisotropyMap included): the texture class, the number of mipmaps, the size and
 //   format, and for each level of at most N×N texels (default 8) the transcoded RGBA (`cpu`)
 //   and the same level read back from the GPU texture after the frame (`gpu`, through a
 //   framebuffer bound to that level: what was uploaded);
@@ -124,9 +125,15 @@ async function run() {
 		return data ? Array.from(data) : null;
 	}
 	const formatName = (f) => Object.keys(THREE).find((k) => k.endsWith('Format') && THREE[k] === f) ?? String(f);
+	// Each material's class and its KHR_materials_anisotropy factors (three's names).
+	out.materials = materials.map((m) => ({
+		type: m.type,
+		anisotropy: m.anisotropy ?? null,
+		anisotropy_rotation: m.anisotropyRotation ?? null,
+	}));
 	out.textures = [];
 	materials.forEach((m, mi) => {
-		for (const slot of ['normalMap', 'roughnessMap', 'metalnessMap', 'aoMap', 'map', 'emissiveMap']) {
+		for (const slot of ['normalMap', 'roughnessMap', 'metalnessMap', 'aoMap', 'map', 'emissiveMap', 'anisotropyMap']) {
 			const tex = m[slot];
 			if (!tex) continue;
 			const e = {

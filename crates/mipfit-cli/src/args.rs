@@ -115,6 +115,8 @@ impl ExportFormatArgs {
             rdo: self.rdo,
             zstd: self.zstd,
             pack_mr: self.pack_mr.clone(),
+            // Set from the chain by the export itself.
+            anisotropy: false,
         })
     }
 }

@@ -227,7 +227,10 @@ pub fn run(a: &FitArgs, ctx: &Context) -> Result<(), Fail> {
             &a.normal,
             (level0.width, level0.height, levels),
             &engine_output(a.out.path(), *format),
-            eopts,
+            &mipfit_export::ExportOptions {
+                anisotropy: a.lobe == LobeShape::Aniso,
+                ..eopts.clone()
+            },
             a.out.force,
         )?;
     }

@@ -33,7 +33,7 @@ use crate::Context;
 use clap::Args;
 use image::imageops::FilterType;
 use image::RgbaImage;
-use mipfit_core::{Brdf, FitOptions, Lobe, LobeMap};
+use mipfit_core::{Brdf, FitOptions, Lobe, LobeMap, Named};
 use mipfit_export::{EngineLevel, ExportOptions, Role};
 use mipfit_io::IoError;
 use serde_json::{json, Value};
@@ -55,7 +55,14 @@ pub struct GltfArgs {
     /// before fitting (a power of two keeps UASTC's multiple-of-4 rule); for quick runs.
     #[arg(long, value_name = "N")]
     pub max_size: Option<u32>,
+    /// Lobe shape: `aniso` also fits anisotropic GGX lobes and writes them as
+    /// KHR_materials_anisotropy (an `anisotropyTexture`, UASTC, with all levels).
+    #[arg(long, value_parser = crate::args::named::<LobeShape>(), default_value = "iso")]
+    pub lobe: LobeShape,
 }
+
+/// The glTF extension that carries anisotropic lobes.
+pub(crate) const ANISOTROPY: &str = "KHR_materials_anisotropy";
 
 pub(crate) const BASISU: &str = "KHR_texture_basisu";
 
@@ -308,6 +315,8 @@ struct Fitted {
     mr_ktx2: Vec<u8>,
     normal_png: Vec<u8>,
     mr_png: Vec<u8>,
+    /// `--lobe aniso`: the anisotropy texture (UASTC) and its level 0 as PNG.
+    aniso: Option<(Vec<u8>, Vec<u8>)>,
     width: u32,
     height: u32,
     levels: usize,
@@ -384,7 +393,7 @@ fn fit_key(doc: &mut Doc, key: &FitKey, a: &GltfArgs, ctx: &Context) -> Result<F
         brdf: Brdf::Ggx,
         ..FitOptions::default()
     };
-    let (chain, _, _) = fit_with_progress(level0, &opts, LobeShape::Iso, ctx.quiet);
+    let (chain, _, _) = fit_with_progress(level0, &opts, a.lobe, ctx.quiet);
     let levels = EngineLevel::from_chain(&chain);
     // R and B of the original image per level (255 / 255 without one: occlusion 1, metallic
     // = metallicFactor).
@@ -408,11 +417,16 @@ fn fit_key(doc: &mut Doc, key: &FitKey, a: &GltfArgs, ctx: &Context) -> Result<F
     };
     let (normal_ktx2, normal_png) = enc(Role::Normal, None)?;
     let (mr_ktx2, mr_png) = enc(Role::Orm, Some(&orm))?;
+    let aniso = match chain.aniso {
+        Some(_) => Some(enc(Role::Anisotropy, None)?),
+        None => None,
+    };
     Ok(Fitted {
         normal_ktx2,
         mr_ktx2,
         normal_png,
         mr_png,
+        aniso,
         width: w,
         height: h,
         levels: levels.len(),
@@ -437,15 +451,15 @@ pub(crate) fn push(v: &mut Value, key: &str, item: Value) -> usize {
     a.len() - 1
 }
 
-fn add_extension_name(v: &mut Value, key: &str) {
+fn add_extension_name(v: &mut Value, key: &str, name: &str) {
     let a = v
         .as_object_mut()
         .expect("object")
         .entry(key)
         .or_insert_with(|| Value::Array(Vec::new()));
     if let Some(a) = a.as_array_mut() {
-        if !a.iter().any(|e| e == BASISU) {
-            a.push(Value::from(BASISU));
+        if !a.iter().any(|e| e == name) {
+            a.push(Value::from(name));
         }
     }
 }
@@ -521,6 +535,12 @@ pub fn run(a: &GltfArgs, ctx: &Context) -> Result<(), Fail> {
             continue;
         };
         let Some(t) = idx(nt, "index") else { continue };
+        if a.lobe == LobeShape::Aniso && mat.pointer(&format!("/extensions/{ANISOTROPY}")).is_some() {
+            return Err(invalid(
+                &a.input,
+                format!("material {m} already has {ANISOTROPY}; --lobe aniso fits isotropic materials (run without it to keep the material's own anisotropy)"),
+            ));
+        }
         let normal_image = texture_source(&doc, t)?;
         let scale = nt.get("scale").and_then(|s| s.as_f64()).unwrap_or(1.0) as f32;
         let pbr = mat.get("pbrMetallicRoughness");
@@ -598,6 +618,13 @@ pub fn run(a: &GltfArgs, ctx: &Context) -> Result<(), Fail> {
         };
         let n_ktx = image(f.normal_ktx2, "image/ktx2", &mut json);
         let mr_ktx = image(f.mr_ktx2, "image/ktx2", &mut json);
+        // The anisotropy texture: a new texture with the normal texture's sampler, its level 0
+        // as the PNG fallback.
+        let aniso_images = f.aniso.map(|(ktx, png)| {
+            let k = image(ktx, "image/ktx2", &mut json);
+            let p = (!a.no_fallback).then(|| image(png, "image/png", &mut json));
+            (k, p)
+        });
         // The fallback: the original image where it still means the same, else our level 0.
         let n_fallback = if a.no_fallback {
             None
@@ -646,6 +673,10 @@ pub fn run(a: &GltfArgs, ctx: &Context) -> Result<(), Fail> {
         };
         textures_converted.insert(new_nt);
         textures_converted.insert(new_mrt);
+        let new_at = aniso_images.map(|(k, p)| basisu_texture(&mut json, nt, true, k, p));
+        if let Some(t) = new_at {
+            textures_converted.insert(t);
+        }
         for &m in mats {
             let mat = &mut json["materials"][m];
             let normal_info = mat["normalTexture"].clone();
@@ -683,6 +714,23 @@ pub fn run(a: &GltfArgs, ctx: &Context) -> Result<(), Fail> {
                     pbr.insert("metallicRoughnessTexture".into(), Value::Object(info));
                 }
             }
+            if let Some(at) = new_at {
+                // Same texCoord and KHR_texture_transform as the normal map; the texture holds
+                // the direction in tangent space and the strength, so the factors are neutral.
+                let mut info = normal_info.as_object().cloned().unwrap_or_default();
+                info.remove("scale");
+                info.insert("index".into(), at.into());
+                let mat = json["materials"][m].as_object_mut().expect("material object");
+                let ext = mat.entry("extensions").or_insert_with(|| json!({}));
+                if !ext.is_object() {
+                    *ext = json!({});
+                }
+                ext[ANISOTROPY] = json!({
+                    "anisotropyStrength": 1.0,
+                    "anisotropyRotation": 0.0,
+                    "anisotropyTexture": Value::Object(info),
+                });
+            }
         }
         fits.push(json!({
             "normal_image": key.normal_image,
@@ -691,12 +739,16 @@ pub fn run(a: &GltfArgs, ctx: &Context) -> Result<(), Fail> {
             "normal_scale": scale,
             "materials": mats,
             "width": f.width, "height": f.height, "levels": f.levels,
+            "lobe": a.lobe.name(),
         }));
     }
     if !groups.is_empty() {
-        add_extension_name(&mut json, "extensionsUsed");
+        add_extension_name(&mut json, "extensionsUsed", BASISU);
         if a.no_fallback {
-            add_extension_name(&mut json, "extensionsRequired");
+            add_extension_name(&mut json, "extensionsRequired", BASISU);
+        }
+        if a.lobe == LobeShape::Aniso {
+            add_extension_name(&mut json, "extensionsUsed", ANISOTROPY);
         }
     }
     let written = write_output(&mut doc, json, new_images, a, glb, &needed, ctx.quiet)?;

@@ -521,3 +521,97 @@ fn three_js_loads_every_level_as_stored() {
     }
     eprintln!("three.js: {compared} levels compared, max difference {worst}");
 }
+
+/// `--lobe aniso`: each fitted material gets KHR_materials_anisotropy with an
+/// `anisotropyTexture` (UASTC, all levels, the normal map's texCoord and transform); the output
+/// validates; three.js reads the extension (factors 1 and 0) and uploads every level of the
+/// texture as stored; level 0 is isotropic (strength 0) and coarser levels are not.
+#[test]
+fn anisotropic_lobes_are_written_as_khr_materials_anisotropy() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = write_model(dir.path(), "n.png");
+    let out = dir.path().join("aniso.glb");
+    let summary = convert(&input, &out, &["--lobe", "aniso"]);
+    assert_eq!(summary["fits"][0]["lobe"], "aniso");
+    let (json, bin) = read_out(&out);
+    let used = json["extensionsUsed"].as_array().unwrap();
+    assert!(used.iter().any(|e| e == "KHR_materials_anisotropy"), "{used:?}");
+    let mut infos = Vec::new();
+    for m in [0, 1] {
+        let mat = &json["materials"][m];
+        let ext = &mat["extensions"]["KHR_materials_anisotropy"];
+        assert_eq!(ext["anisotropyStrength"], 1.0);
+        assert_eq!(ext["anisotropyRotation"], 0.0);
+        let info = &ext["anisotropyTexture"];
+        assert_eq!(info["texCoord"], mat["normalTexture"]["texCoord"]);
+        assert_eq!(
+            info["extensions"]["KHR_texture_transform"],
+            mat["normalTexture"]["extensions"]["KHR_texture_transform"]
+        );
+        infos.push(info.clone());
+    }
+    // The two materials share one fit, so one texture.
+    assert_eq!(infos[0]["index"], infos[1]["index"]);
+    assert!(json["materials"][2].get("extensions").unwrap().get("KHR_materials_anisotropy").is_none());
+    let levels = decoded(&out, &json, &bin, &infos[0]);
+    assert_eq!(levels.len(), 5, "16x16: every level");
+    let strength = |l: &[u8]| l.chunks(4).map(|t| t[2]).max().unwrap();
+    assert!(strength(&levels[0]) <= 4, "level 0 is isotropic: B up to {}", strength(&levels[0]));
+    assert!(
+        levels[1..].iter().any(|l| strength(l) > 20),
+        "some coarse texel is anisotropic"
+    );
+    validate(&out);
+
+    let Some(script) = common::browser_script("three-check.mjs", "three.js check") else {
+        return;
+    };
+    let mut cmd = Command::new("node");
+    cmd.arg(&script).arg(&out).args(["--max-report", "16"]);
+    let r = run_with_timeout(cmd, "node tools/web/three-check.mjs", Duration::from_secs(120));
+    assert_eq!(r.code, 0, "three-check: {}{}", r.stdout, r.stderr);
+    let got: Value = serde_json::from_str(r.stdout.trim()).expect("three-check prints JSON");
+    assert_eq!(got["materials"][0]["type"], "MeshPhysicalMaterial");
+    assert_eq!(got["materials"][0]["anisotropy"], 1.0);
+    assert_eq!(got["materials"][0]["anisotropy_rotation"], 0.0);
+    let tex = got["textures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["material"] == 0 && e["slot"] == "anisotropyMap")
+        .unwrap_or_else(|| panic!("three has no anisotropyMap: {got}"));
+    assert_eq!(tex["class"], "CompressedTexture");
+    assert_eq!(tex["mipmaps"], levels.len());
+    let reported = tex["levels"].as_array().unwrap();
+    assert_eq!(reported.len(), levels.len());
+    for l in reported {
+        let i = l["level"].as_u64().unwrap() as usize;
+        let px: Vec<u8> = l["cpu"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap() as u8)
+            .collect();
+        let d = max_diff(&px, &levels[i]);
+        assert!(d <= THREE_TOLERANCE, "anisotropyMap level {i}: differs by {d}");
+    }
+}
+
+/// A material that already carries anisotropy is refused under `--lobe aniso` (its own
+/// anisotropy is not an input of the fit), with one line and no output.
+#[test]
+fn lobe_aniso_refuses_a_material_with_its_own_anisotropy() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = write_model(dir.path(), "n.png");
+    let mut json: Value = serde_json::from_slice(&std::fs::read(&input).unwrap()).unwrap();
+    json["materials"][1]["extensions"] =
+        serde_json::json!({ "KHR_materials_anisotropy": { "anisotropyStrength": 0.5 } });
+    std::fs::write(&input, serde_json::to_vec(&json).unwrap()).unwrap();
+    let out = dir.path().join("o.glb");
+    fails(
+        &["gltf", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--lobe", "aniso"],
+        3,
+        "material 1 already has KHR_materials_anisotropy",
+    );
+    assert!(!out.exists());
+}

@@ -35,12 +35,12 @@ pub fn pad4(data: &[u8], w: u32, h: u32, c: usize) -> (Vec<u8>, u32, u32) {
 pub fn format_of(role: Role, bc7: bool) -> DxgiFormat {
     match (role, bc7) {
         (Role::Normal, false) => DxgiFormat::BC5_UNorm,
-        (Role::Normal, true) => DxgiFormat::BC7_UNorm,
+        (Role::Normal, true) | (Role::Anisotropy, _) => DxgiFormat::BC7_UNorm,
         _ => DxgiFormat::BC4_UNorm,
     }
 }
 
-/// The DDS file of `role` (normals or roughness).
+/// The DDS file of `role` (normals, roughness, or the anisotropy texture, always BC7).
 ///
 /// # Errors
 /// `ddsfile`'s message when it cannot lay out the file.
@@ -69,19 +69,27 @@ pub fn encode(levels: &[EngineLevel], role: Role, bc7: bool) -> Result<Vec<u8>, 
                     stride: pw * 2,
                 })
             }
-            (Role::Normal, true) => {
-                let rgba: Vec<u8> = level
-                    .normals
-                    .iter()
-                    .flat_map(|n| {
-                        [
-                            unorm8(encode_component(n[0])),
-                            unorm8(encode_component(n[1])),
-                            unorm8(encode_component(n[2])),
-                            255,
-                        ]
-                    })
-                    .collect();
+            (Role::Normal, true) | (Role::Anisotropy, _) => {
+                let rgba: Vec<u8> = match role {
+                    Role::Anisotropy => level
+                        .anisotropy_rgb()
+                        .expect("the anisotropy role needs an anisotropic chain")
+                        .iter()
+                        .flat_map(|t| [unorm8(t[0]), unorm8(t[1]), unorm8(t[2]), 255])
+                        .collect(),
+                    _ => level
+                        .normals
+                        .iter()
+                        .flat_map(|n| {
+                            [
+                                unorm8(encode_component(n[0])),
+                                unorm8(encode_component(n[1])),
+                                unorm8(encode_component(n[2])),
+                                255,
+                            ]
+                        })
+                        .collect(),
+                };
                 let (p, pw, ph) = pad4(&rgba, w, h, 4);
                 bc7::compress_blocks(
                     &bc7::opaque_basic_settings(),

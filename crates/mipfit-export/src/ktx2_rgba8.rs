@@ -25,6 +25,7 @@ pub fn content_key(role: Role) -> &'static str {
         Role::Normal => "normal",
         Role::Roughness => "roughness",
         Role::Orm => "occlusion-roughness-metallic",
+        Role::Anisotropy => "anisotropy",
     }
 }
 
@@ -61,6 +62,12 @@ pub fn raw_levels(
                     .flat_map(|(&r, &[o, m])| [o, unorm8(r), m, 255])
                     .collect()
             }
+            Role::Anisotropy => level
+                .anisotropy_rgb()
+                .expect("the anisotropy role needs an anisotropic chain")
+                .iter()
+                .flat_map(|t| [unorm8(t[0]), unorm8(t[1]), unorm8(t[2]), 255])
+                .collect(),
         })
         .collect()
 }
@@ -69,7 +76,7 @@ pub fn raw_levels(
 pub fn format_of(role: Role) -> Format {
     match role {
         Role::Roughness => Format::R8_UNORM,
-        Role::Normal | Role::Orm => Format::R8G8B8A8_UNORM,
+        Role::Normal | Role::Orm | Role::Anisotropy => Format::R8G8B8A8_UNORM,
     }
 }
 

@@ -21,6 +21,10 @@
 //! | `dds` | `OUT.dds`: BC5 (RG = `n.xy·0.5 + 0.5`, the reader rebuilds z) or BC7 (RGB as above); `OUT_roughness.dds`: BC4 ρ; DX10 headers |
 //! | `png` | `OUT_L.png`: RGB normal of level `L`; `OUT_roughness_L.png`: grey ρ of level `L`; 8 or 16 bit |
 //!
+//! An anisotropic chain (`--lobe aniso`) adds `OUT_anisotropy.<ext>` (PNG:
+//! `OUT_anisotropy_L.png`): `KHR_materials_anisotropy`'s `anisotropyTexture`, RG = direction
+//! `d·0.5 + 0.5`, B = strength (RGBA8 KTX2, UASTC, BC7 DDS, RGB PNG).
+//!
 //! Every KTX2 file has linear transfer (`KHR_DF_TRANSFER_LINEAR`): the values are data, not
 //! colour. Known limitations: 2-D textures only; the DXT-era DDS header of BC5/BC4 files is
 //! the DX10 one (old readers that only know FourCC `ATI2`/`ATI1` do not read them).
@@ -63,17 +67,21 @@ pub struct EngineLevel {
     pub normals: Vec<[f32; 3]>,
     /// Perceptual roughness `ρ ∈ [0, 1]`.
     pub roughness: Vec<f32>,
+    /// For anisotropic chains (`--lobe aniso`), per texel `(d_x, d_y, s)`: the unit
+    /// tangent-space direction and the strength of `KHR_materials_anisotropy` (SPEC §7).
+    pub anisotropy: Option<Vec<[f32; 3]>>,
 }
 
 impl EngineLevel {
     /// Every level of `chain`: its normals renormalized, its sharpness as
     /// [`perceptual_roughness`]. The chain's lobes hold `p` already (read_chain applies
-    /// `Brdf::sharpness_of_stored`).
+    /// `Brdf::sharpness_of_stored`), and its anisotropy when it has one.
     pub fn from_chain(chain: &ParamChain) -> Vec<EngineLevel> {
         chain
             .levels
             .iter()
-            .map(|level| EngineLevel {
+            .enumerate()
+            .map(|(l, level)| EngineLevel {
                 width: level.width,
                 height: level.height,
                 normals: level.lobes.iter().map(|l| unit(l.n)).collect(),
@@ -82,8 +90,25 @@ impl EngineLevel {
                     .iter()
                     .map(|l| perceptual_roughness(l.p))
                     .collect(),
+                anisotropy: chain.aniso.as_ref().map(|maps| {
+                    maps[l]
+                        .texels
+                        .iter()
+                        .map(|a| [a.d[0], a.d[1], a.s])
+                        .collect()
+                }),
             })
             .collect()
+    }
+
+    /// The anisotropy texture's RGB in `[0, 1]` (glTF `anisotropyTexture`: RG = `d·0.5 + 0.5`,
+    /// B = `s`), or `None` for an isotropic level.
+    pub fn anisotropy_rgb(&self) -> Option<Vec<[f32; 3]>> {
+        self.anisotropy.as_ref().map(|a| {
+            a.iter()
+                .map(|t| [encode_component(t[0]), encode_component(t[1]), t[2]])
+                .collect()
+        })
     }
 }
 
@@ -175,6 +200,10 @@ pub struct ExportOptions {
     /// KTX2 formats: a metallic-roughness image (R = occlusion, B = metallic) into whose G the
     /// roughness goes: the roughness file becomes `OUT_orm.ktx2`, RGBA8.
     pub pack_mr: Option<PathBuf>,
+    /// Also the anisotropy texture (`--lobe aniso` chains): [`export`] and [`encode`] set it
+    /// from the chain; set it to check the outputs of a chain not yet fitted
+    /// ([`check_export`]).
+    pub anisotropy: bool,
 }
 
 /// The role of one exported file.
@@ -184,6 +213,9 @@ pub enum Role {
     Roughness,
     /// Occlusion, roughness, metallic (R, G, B).
     Orm,
+    /// `KHR_materials_anisotropy`'s `anisotropyTexture`: RG = direction `d·0.5 + 0.5`,
+    /// B = strength.
+    Anisotropy,
 }
 
 /// `out` without its extension, as a string path prefix (`dir/name.ktx2` → `dir/name`).
@@ -210,23 +242,32 @@ pub fn output_paths(
             } else {
                 (stem_path(out, "_roughness", ext), Role::Roughness, None)
             };
-            vec![(stem_path(out, "", ext), Role::Normal, None), second]
-        }
-        Format::Dds => vec![
-            (stem_path(out, "", ext), Role::Normal, None),
-            (stem_path(out, "_roughness", ext), Role::Roughness, None),
-        ],
-        Format::Png => {
-            let mut v = Vec::with_capacity(2 * levels);
-            for l in 0..levels {
-                v.push((stem_path(out, &format!("_{l}"), ext), Role::Normal, Some(l)));
+            let mut v = vec![(stem_path(out, "", ext), Role::Normal, None), second];
+            if opts.anisotropy {
+                v.push((stem_path(out, "_anisotropy", ext), Role::Anisotropy, None));
             }
-            for l in 0..levels {
-                v.push((
-                    stem_path(out, &format!("_roughness_{l}"), ext),
-                    Role::Roughness,
-                    Some(l),
-                ));
+            v
+        }
+        Format::Dds => {
+            let mut v = vec![
+                (stem_path(out, "", ext), Role::Normal, None),
+                (stem_path(out, "_roughness", ext), Role::Roughness, None),
+            ];
+            if opts.anisotropy {
+                v.push((stem_path(out, "_anisotropy", ext), Role::Anisotropy, None));
+            }
+            v
+        }
+        Format::Png => {
+            let mut v = Vec::with_capacity(3 * levels);
+            let mut roles = vec![("", Role::Normal), ("_roughness", Role::Roughness)];
+            if opts.anisotropy {
+                roles.push(("_anisotropy", Role::Anisotropy));
+            }
+            for (suffix, role) in roles {
+                for l in 0..levels {
+                    v.push((stem_path(out, &format!("{suffix}_{l}"), ext), role, Some(l)));
+                }
             }
             v
         }
@@ -306,6 +347,10 @@ pub fn encode(
     opts: &ExportOptions,
 ) -> Result<Vec<(PathBuf, Vec<u8>)>, IoError> {
     let levels = EngineLevel::from_chain(chain);
+    let opts = &ExportOptions {
+        anisotropy: chain.aniso.is_some(),
+        ..opts.clone()
+    };
     let paths = output_paths(format, out, levels.len(), opts);
     let orm = match &opts.pack_mr {
         Some(mr) => Some(ktx2_rgba8::load_mr(mr, &levels)?),
@@ -364,6 +409,10 @@ pub fn export(
         path: chain_path.to_path_buf(),
         message: "chain has no levels".into(),
     })?;
+    let opts = &ExportOptions {
+        anisotropy: chain.aniso.is_some(),
+        ..opts.clone()
+    };
     check_export(
         format,
         chain_path,

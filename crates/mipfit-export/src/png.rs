@@ -23,14 +23,18 @@ pub fn encode(level: &EngineLevel, role: Role, sixteen: bool) -> Result<Vec<u8>,
             .iter()
             .flat_map(|n| n.map(encode_component))
             .collect(),
+        Role::Anisotropy => level
+            .anisotropy_rgb()
+            .ok_or("the anisotropy texture of an isotropic chain")?
+            .concat(),
         _ => level.roughness.clone(),
     };
     let (bytes, color) = match (role, sixteen) {
-        (Role::Normal, false) => (
+        (Role::Normal | Role::Anisotropy, false) => (
             values.iter().map(|&v| unorm8(v)).collect::<Vec<u8>>(),
             ExtendedColorType::Rgb8,
         ),
-        (Role::Normal, true) => (
+        (Role::Normal | Role::Anisotropy, true) => (
             values
                 .iter()
                 .flat_map(|&v| unorm16(v).to_ne_bytes())

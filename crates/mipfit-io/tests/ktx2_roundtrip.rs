@@ -5,7 +5,7 @@ mod common;
 
 use common::{assert_chains_bit_equal, random_chain, u32_at, u64_at, Rng};
 use mipfit_io::{
-    decode_chain_ktx2, decode_chain_ktx2_with_k, encode_chain_ktx2, encode_k_ktx2,
+    aniso_companion_path, decode_aniso_ktx2, encode_aniso_ktx2, decode_chain_ktx2, decode_chain_ktx2_with_k, encode_chain_ktx2, encode_k_ktx2,
     k_companion_path, ktx2_info, read_chain, validate_ktx2, write_chain, ErrorKind, IoError,
     Ktx2ErrorKind, Problem, ProblemId,
 };
@@ -192,6 +192,82 @@ fn per_texel_k_uses_a_companion_file() {
     let e = read_chain(&path).unwrap_err();
     assert_eq!(e.kind(), ErrorKind::Io, "{e}");
     assert!(e.to_string().contains("chain.k.ktx2"), "{e}");
+}
+
+/// `chain` with anisotropy: every level's texels get a direction and strength from `seed`.
+fn with_aniso(mut chain: mipfit_core::ParamChain, seed: u64) -> mipfit_core::ParamChain {
+    use mipfit_core::aniso::{Aniso, AnisoMap};
+    let mut rng = Rng::new(seed);
+    chain.aniso = Some(
+        chain
+            .levels
+            .iter()
+            .map(|m| AnisoMap {
+                width: m.width,
+                height: m.height,
+                texels: (0..m.lobes.len())
+                    .map(|_| {
+                        let a = rng.f32() * std::f32::consts::TAU;
+                        Aniso {
+                            d: [a.cos(), a.sin()],
+                            s: rng.f32(),
+                        }
+                    })
+                    .collect(),
+            })
+            .collect(),
+    );
+    chain
+        .info
+        .extra
+        .push(("lobe".to_string(), "aniso".to_string()));
+    chain
+}
+
+#[test]
+fn anisotropy_round_trips_through_its_companion_file() {
+    let chain = with_aniso(random_chain(6, 3, 11, |_, _| 1.0), 12);
+    let aniso = encode_aniso_ktx2(&chain);
+    assert_eq!(validate_ktx2(&aniso), Vec::<Problem>::new());
+    let info = ktx2_info(&aniso).unwrap();
+    assert_eq!((info.vk_format, info.level_count), (109, 3));
+    assert_eq!(info.value("mipfit.content"), Some("anisotropy"));
+    let maps = decode_aniso_ktx2(&aniso, &chain).unwrap();
+    assert_eq!(Some(&maps), chain.aniso.as_ref());
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("brushed.ktx2");
+    let written = write_chain(&path, &chain, false).unwrap();
+    assert_eq!(written, vec![path.clone(), dir.path().join("brushed.aniso.ktx2")]);
+    assert_eq!(std::fs::read(&written[1]).unwrap(), aniso);
+    let back = read_chain(&path).unwrap();
+    assert_chains_bit_equal(&chain, &back);
+    assert_eq!(back.aniso, chain.aniso);
+
+    // A companion of another size, or with a strength outside [0, 1], names the companion.
+    let a_path = aniso_companion_path(&path);
+    std::fs::write(&a_path, encode_aniso_ktx2(&with_aniso(random_chain(3, 3, 5, |_, _| 1.0), 1)))
+        .unwrap();
+    let e = read_chain(&path).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::InvalidInput, "{e}");
+    assert!(e.to_string().starts_with(&a_path.display().to_string()), "{e}");
+    assert!(e.to_string().contains("anisotropy is 3x3"), "{e}");
+    let mut bad = chain.clone();
+    bad.aniso.as_mut().unwrap()[1].texels[0].s = 1.5;
+    std::fs::write(&a_path, encode_aniso_ktx2(&bad)).unwrap();
+    let e = read_chain(&path).unwrap_err();
+    assert!(e.to_string().contains("strength outside [0, 1]"), "{e}");
+    // A missing companion is an I/O error naming it.
+    std::fs::remove_file(&a_path).unwrap();
+    let e = read_chain(&path).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Io, "{e}");
+    assert!(e.to_string().contains("brushed.aniso.ktx2"), "{e}");
+    // Anisotropy of the wrong shape is refused before anything is written.
+    let mut short = chain.clone();
+    short.aniso.as_mut().unwrap().pop();
+    let other = dir.path().join("short.ktx2");
+    assert!(write_chain(&other, &short, false).is_err());
+    assert!(!other.exists() && !aniso_companion_path(&other).exists());
 }
 
 #[test]

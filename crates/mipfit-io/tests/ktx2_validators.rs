@@ -42,6 +42,17 @@ fn sample_files(dir: &Path) -> (Vec<PathBuf>, PathBuf) {
     }
     let per_texel = random_chain(5, 3, 8, |l, t| 0.25 + (l + t) as f32 / 16.0);
     files.extend(write_chain(&dir.join("k-5x3.ktx2"), &per_texel, false).unwrap());
+    // An anisotropic chain: its companion NAME.aniso.ktx2 is checked like the others.
+    let mut aniso = random_chain(4, 2, 10, |_, _| 1.0);
+    aniso.aniso = Some(
+        aniso
+            .levels
+            .iter()
+            .map(|m| mipfit_core::aniso::AnisoMap::isotropic(m.width, m.height))
+            .collect(),
+    );
+    aniso.info.extra.push(("lobe".into(), "aniso".into()));
+    files.extend(write_chain(&dir.join("aniso-4x2.ktx2"), &aniso, false).unwrap());
     let mut bad = encode_chain_ktx2(&random_chain(4, 4, 9, |_, _| 1.0));
     bad[16] = 3; // typeSize
     let bad_path = dir.join("bad-typesize.ktx2");
