@@ -15,7 +15,7 @@ fn main() {
         let t_iso = t.elapsed().as_secs_f64();
         let mut an = iso.clone();
         let t = std::time::Instant::now();
-        let reps = fit_anisotropy(&mut an, &AnisoOptions::default(), &|_| {});
+        let me: usize = std::env::var("ME").ok().and_then(|v| v.parse().ok()).unwrap_or(60); let reps = fit_anisotropy(&mut an, &AnisoOptions { max_evaluations: me, ..AnisoOptions::default() }, &|_| {}); for r in &reps { eprintln!("  L{} {:.3} ev {:.0}", r.level, r.mean_relative_error / r.mean_relative_error_iso.max(1e-300), r.mean_evaluations); }
         let t_an = t.elapsed().as_secs_f64();
         let base = baseline_chains(&l0, Brdf::Ggx);
         let mut chains = vec![MeasuredChain::of(&iso), MeasuredChain::of(&an)];

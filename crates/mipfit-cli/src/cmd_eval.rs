@@ -15,14 +15,14 @@ use crate::output::print;
 use crate::progress::note;
 use crate::Context;
 use clap::Args;
-use mipfit_cli::scores::{baseline_chains, ratio_table, score_beside};
+use mipfit_cli::scores::{baseline_chains, ratio_table, score_chains_beside};
 use mipfit_core::baseline::vmf;
 use mipfit_core::error::ErrorIntegral;
 use mipfit_core::eval::{EvalOptions, LevelScore};
 use mipfit_core::footprint::{level_stats, FootprintStats, LevelPlan};
 use mipfit_core::{level_count, Brdf, LobeMap, Method, Named, ParamChain};
 use mipfit_io::{NormalReadOptions, NormalY};
-use mipfit_render::image_measure::{measure_images, ImageMode, ImageOptions, ImageReport};
+use mipfit_render::image_measure::{measure_chains, ImageMode, ImageOptions, ImageReport, MeasuredChain};
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -417,7 +417,7 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
         ),
     );
     let baselines = baseline_chains(level0, chain.info.brdf);
-    let scores = score_beside(level0, &chain.levels, &baselines, &opts);
+    let scores = score_chains_beside(level0, &[&chain], &baselines, &opts);
     let image = if a.image {
         if chain.levels.len() != level_count(level0.width, level0.height) as usize {
             return Err(Fail::Invalid(format!(
@@ -429,9 +429,9 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
         }
         note(ctx.quiet, "measuring images (SPEC §8)…");
         let io = ImageOptions::for_brdf(chain.info.brdf);
-        let mut all: Vec<&[LobeMap]> = vec![&chain.levels];
-        all.extend(baselines.iter().map(|(_, c)| c.levels.as_slice()));
-        Some((measure_images(level0, &all, &io), io))
+        let mut all = vec![MeasuredChain::of(&chain)];
+        all.extend(baselines.iter().map(|(_, c)| MeasuredChain::of(c)));
+        Some((measure_chains(level0, &all, &io), io))
     } else {
         None
     };

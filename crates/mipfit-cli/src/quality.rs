@@ -9,14 +9,15 @@
 //! `cargo run --release -p mipfit-cli --example quality_table` (writes `docs/quality.md` and
 //! `crates/mipfit-cli/tests/quality_table.json`); `tests/quality.rs` recomputes and checks it.
 
-use crate::scores::{baseline_chains, score_beside};
+use crate::scores::{baseline_chains, score_beside, score_chains_beside};
+use mipfit_core::aniso::{fit_anisotropy, AnisoOptions};
 use crate::table::{RatioRow, RatioTable};
 use mipfit_core::eval::EvalOptions;
 use mipfit_core::fit::{Method, Objective};
 use mipfit_core::procedural::{lobe_map, standard_patterns};
-use mipfit_core::{build_chain, Brdf, FitOptions, Lobe, LobeMap, Named};
+use mipfit_core::{build_chain, Brdf, FitOptions, Lobe, LobeMap, Named, ParamChain};
 use mipfit_io::{load_lobes, MapChannel, MapSize, NormalReadOptions, NormalY, PowerSource};
-use mipfit_render::image_measure::{measure_images, ImageMode, ImageOptions, Storage};
+use mipfit_render::image_measure::{measure_chains, ImageMode, ImageOptions, MeasuredChain, Storage};
 use std::path::{Path, PathBuf};
 
 pub const CROP_W: u32 = 160;
@@ -256,6 +257,9 @@ pub fn image_options(brdf: Brdf) -> ImageOptions {
 /// (SPEC §8, float storage).
 pub type ImageCells = [f64; 4];
 
+/// The anisotropic columns of a GGX row (`--lobe aniso`), in order: [`ANISO_COLUMNS`].
+pub const ANISO_COLUMNS: [&str; 2] = ["fit-aniso", "aniso-moments"];
+
 /// One row: one map under one lobe model.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
@@ -264,6 +268,17 @@ pub struct Row {
     /// Per level 1.., the mean e/∫T² of each method of [`methods`]`(brdf)`, in order.
     pub levels: Vec<Vec<f64>>,
     /// Per method of [`methods`]`(brdf)`: [`ImageCells`].
+    pub image: Vec<ImageCells>,
+    /// GGX: the anisotropic chains of [`ANISO_COLUMNS`] (the default fit with `--lobe aniso`,
+    /// and the closed form of LEAN's moments on the linear normals), per level and in images.
+    pub aniso: Option<AnisoRow>,
+}
+
+/// The anisotropic figures of one GGX map: per level 1.. the mean e/∫T² of each of
+/// [`ANISO_COLUMNS`], and their [`ImageCells`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnisoRow {
+    pub levels: Vec<Vec<f64>>,
     pub image: Vec<ImageCells>,
 }
 
@@ -284,10 +299,31 @@ pub fn row(e: &Entry, data: &Path, brdf: Brdf) -> Result<Row, String> {
     let mut baselines = vec![(Method::Fit, build_chain(&l0, &texel, &|_| {}).0)];
     baselines.extend(baseline_chains(&l0, brdf));
     let scores = score_beside(&l0, &fit.levels, &baselines, &eval_options(brdf));
-    let mut chains: Vec<&[LobeMap]> = vec![&fit.levels];
-    chains.extend(baselines.iter().map(|(_, c)| c.levels.as_slice()));
-    let report = measure_images(&l0, &chains, &image_options(brdf));
-    let image = report
+    // GGX: the default fit with anisotropic lobes, and the anisotropic closed form on the
+    // linear chain's normals (the box-filtered normal, which the fit holds too).
+    let aniso: Vec<ParamChain> = if brdf == Brdf::Ggx {
+        let mut an = fit.clone();
+        fit_anisotropy(&mut an, &AnisoOptions::default(), &|_| {});
+        let mut moments = baselines
+            .iter()
+            .find(|(m, _)| *m == Method::Linear)
+            .expect("GGX has a linear baseline")
+            .1
+            .clone();
+        let cf = AnisoOptions {
+            closed_form: true,
+            ..AnisoOptions::default()
+        };
+        fit_anisotropy(&mut moments, &cf, &|_| {});
+        vec![an, moments]
+    } else {
+        Vec::new()
+    };
+    let mut chains = vec![MeasuredChain::of(&fit)];
+    chains.extend(baselines.iter().map(|(_, c)| MeasuredChain::of(c)));
+    chains.extend(aniso.iter().map(MeasuredChain::of));
+    let report = measure_chains(&l0, &chains, &image_options(brdf));
+    let mut image: Vec<ImageCells> = report
         .chains
         .iter()
         .map(|c| {
@@ -296,6 +332,17 @@ pub fn row(e: &Entry, data: &Path, brdf: Brdf) -> Result<Row, String> {
             [s.rmse, s.shimmer, t.rmse, t.shimmer]
         })
         .collect();
+    let aniso = (!aniso.is_empty()).then(|| {
+        let refs: Vec<&ParamChain> = aniso.iter().collect();
+        let scores = score_chains_beside(&l0, &refs, &[], &eval_options(brdf));
+        AnisoRow {
+            levels: scores
+                .iter()
+                .map(|s| s.mean_relative_error.clone())
+                .collect(),
+            image: image.split_off(image.len() - ANISO_COLUMNS.len()),
+        }
+    });
     Ok(Row {
         name: e.name.clone(),
         brdf,
@@ -304,6 +351,7 @@ pub fn row(e: &Entry, data: &Path, brdf: Brdf) -> Result<Row, String> {
             .map(|s| s.mean_relative_error.clone())
             .collect(),
         image,
+        aniso,
     })
 }
 
@@ -314,7 +362,14 @@ pub fn to_json(rows: &[Row]) -> serde_json::Value {
         "power": POWER,
         "columns": BRDFS.iter().map(|&b| (b.name().to_string(), columns(b).into())).collect::<serde_json::Map<String, serde_json::Value>>(),
         "image_columns": ["sampled_rmse", "sampled_shimmer", "tsl_rmse", "tsl_shimmer"],
-        "rows": rows.iter().map(|r| serde_json::json!({"name": r.name, "brdf": r.brdf.name(), "levels": r.levels, "image": r.image})).collect::<Vec<_>>(),
+        "aniso_columns": ANISO_COLUMNS,
+        "rows": rows.iter().map(|r| {
+            let mut v = serde_json::json!({"name": r.name, "brdf": r.brdf.name(), "levels": r.levels, "image": r.image});
+            if let Some(a) = &r.aniso {
+                v["aniso"] = serde_json::json!({"levels": a.levels, "image": a.image});
+            }
+            v
+        }).collect::<Vec<_>>(),
     })
 }
 
@@ -344,11 +399,30 @@ pub fn from_json(v: &serde_json::Value) -> Option<Vec<Row>> {
                 .map(|c| numbers(c)?.try_into().ok())
                 .collect::<Option<Vec<ImageCells>>>()?;
             (image.len() == n).then_some(())?;
+            let aniso = match r.get("aniso") {
+                None => None,
+                Some(a) => {
+                    let m = ANISO_COLUMNS.len();
+                    let levels = a["levels"]
+                        .as_array()?
+                        .iter()
+                        .map(|l| numbers(l).filter(|l| l.len() == m))
+                        .collect::<Option<Vec<_>>>()?;
+                    let image = a["image"]
+                        .as_array()?
+                        .iter()
+                        .map(|c| numbers(c)?.try_into().ok())
+                        .collect::<Option<Vec<ImageCells>>>()?;
+                    (image.len() == m).then_some(())?;
+                    Some(AnisoRow { levels, image })
+                }
+            };
             Some(Row {
                 name: r["name"].as_str()?.to_string(),
                 brdf,
                 levels,
                 image,
+                aniso,
             })
         })
         .collect()
@@ -509,6 +583,75 @@ pub fn to_markdown(rows: &[Row]) -> String {
                 above.join(", ")
             ));
         }
+        if rows.iter().any(|r| r.aniso.is_some()) {
+            s.push_str(&aniso_markdown(brdf, &rows));
+        }
     }
+    s
+}
+
+/// The anisotropic section of a GGX table (module doc of [`mipfit_core::aniso`]).
+fn aniso_markdown(brdf: Brdf, rows: &[&Row]) -> String {
+    let mut s = String::new();
+    let [fa, am] = ANISO_COLUMNS;
+    s.push_str(&format!(
+        "\n## {}: anisotropic lobes (`--lobe aniso`)\n\n\
+         `{fa}` is the default fit with anisotropic lobes (KHR_materials_anisotropy: direction, strength; \
+         `mipfit_core::aniso`); `{am}` is the anisotropic closed form: LEAN's slope moments of each footprint \
+         (Olano & Baker 2010) carried as the same glTF lobe by vMF's rule axis by axis, on the box-filtered \
+         normal. *best iso* is the best isotropic closed form (the least of the baselines but linear); *best* \
+         is the least of *best iso* and `{am}`. Image RMSE and shimmer as above; *per texel* is the geometric \
+         mean over the levels of `{fa}` (or `{am}`) ÷ `fit` (the independent estimator).\n\n\
+         | map | per texel {fa} ÷ fit | per texel {am} ÷ fit | sampled {fa} | {am} | fit | best iso | {fa} ÷ best | tsl {fa} | {am} | fit | best iso | {fa} ÷ best | shimmer sampled {fa} ÷ best | shimmer tsl {fa} ÷ best |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        title(brdf)
+    ));
+    // Per mode: (fit-aniso, best closed form of linear/toksvig/vmf/… and aniso-moments).
+    let best = |r: &Row, c: usize| {
+        let a = r.aniso.as_ref().expect("GGX rows have aniso");
+        let v: Vec<f64> = r.image.iter().map(|x| x[c]).collect();
+        let iso = best_closed_form(brdf, &v);
+        (a.image[0][c], iso.min(a.image[1][c]), iso)
+    };
+    let mut ratios = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+    for r in rows {
+        let Some(a) = &r.aniso else { continue };
+        let (_, geo_texel, _) =
+            ratio_summary(a.levels.iter().zip(&r.levels).map(|(x, l)| (x[0], l[0])));
+        let (_, geo_moments, _) =
+            ratio_summary(a.levels.iter().zip(&r.levels).map(|(x, l)| (x[1], l[0])));
+        let mut line = format!("| {} | {geo_texel:.3} | {geo_moments:.3} |", r.name);
+        for (k, c) in [0usize, 2].into_iter().enumerate() {
+            let (f, b, iso) = best(r, c);
+            line.push_str(&format!(
+                " {:.4} | {:.4} | {:.4} | {iso:.4} | {:.3} |",
+                f,
+                a.image[1][c],
+                r.image[0][c],
+                f / b
+            ));
+            ratios[k].push((f, b));
+        }
+        for (k, c) in [1usize, 3].into_iter().enumerate() {
+            let (f, b, _) = best(r, c);
+            line.push_str(&format!(" {:.3} |", f / b));
+            ratios[2 + k].push((f, b));
+        }
+        line.push('\n');
+        s.push_str(&line);
+    }
+    let summary = |v: &[(f64, f64)]| {
+        let (worst, geo, n) = ratio_summary(v.iter().copied());
+        let above = v.iter().filter(|(f, b)| f > b).count();
+        let mean = v.iter().map(|(f, b)| f / b).sum::<f64>() / v.len().max(1) as f64;
+        format!("mean {mean:.3}, geometric mean {geo:.3}, at most {worst:.3}, above 1 on {above} of {n} maps")
+    };
+    s.push_str(&format!(
+        "\n{fa} ÷ the best closed form (isotropic or `{am}`), image RMSE: sampled {}; tsl {}. Shimmer: sampled {}; tsl {}.\n",
+        summary(&ratios[0]),
+        summary(&ratios[1]),
+        summary(&ratios[2]),
+        summary(&ratios[3])
+    ));
     s
 }

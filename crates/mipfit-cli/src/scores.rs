@@ -45,6 +45,25 @@ pub fn score_beside(
     evaluate_chains(level0, &all, opts)
 }
 
+/// [`score_beside`] for chains that may hold anisotropic lobes (`--lobe aniso`): each is
+/// scored as the lobe it holds ([`mipfit_core::eval::evaluate_chains_aniso`]).
+pub fn score_chains_beside(
+    level0: &LobeMap,
+    chains: &[&ParamChain],
+    baselines: &[(Method, ParamChain)],
+    opts: &EvalOptions,
+) -> Vec<LevelScore> {
+    let all: Vec<&ParamChain> = chains
+        .iter()
+        .copied()
+        .chain(baselines.iter().map(|(_, c)| c))
+        .collect();
+    let levels: Vec<&[LobeMap]> = all.iter().map(|c| c.levels.as_slice()).collect();
+    let aniso: Vec<Option<&[mipfit_core::aniso::AnisoMap]>> =
+        all.iter().map(|c| c.aniso.as_deref()).collect();
+    mipfit_core::eval::evaluate_chains_aniso(level0, &levels, &aniso, opts)
+}
+
 /// The column names of [`score_with_baselines`]'s scores: `name`, then the baselines'.
 pub fn columns(name: &str, opts: &EvalOptions) -> Vec<String> {
     let mut v = vec![name.to_string()];

@@ -10,7 +10,7 @@
 //! Needs `../shared/data` (or `MIPFIT_DATA`); it is part of the project's checkout and CI.
 
 use mipfit_cli::quality::{
-    data_dir, entries, from_json, row, Row, BRDFS, FIRST_BASELINE, FIT_TEXEL,
+    data_dir, entries, from_json, row, Row, ANISO_COLUMNS, BRDFS, FIRST_BASELINE, FIT_TEXEL,
 };
 use mipfit_core::{Brdf, Named};
 
@@ -69,6 +69,41 @@ fn check(brdf: Brdf) {
                     lvl + 1,
                     g[1],
                 ));
+            }
+        }
+        assert_eq!(got.aniso.is_some(), want.aniso.is_some(), "{name}: anisotropic columns");
+        if let (Some(ga), Some(wa)) = (&got.aniso, &want.aniso) {
+            for (lvl, (g, w)) in ga.levels.iter().zip(&wa.levels).enumerate() {
+                for (j, (&gv, &wv)) in g.iter().zip(w).enumerate() {
+                    if differs(gv, wv) {
+                        failures.push(format!(
+                            "{name} level {}: {} is {gv:.6e}, table says {wv:.6e}",
+                            lvl + 1,
+                            ANISO_COLUMNS[j]
+                        ));
+                    }
+                }
+                // The anisotropic fit starts from the default fit's lobe and keeps it unless it
+                // does better: never above it, texel by texel, so not on average either.
+                let fit = got.levels[lvl][0];
+                if g[0] > fit * (1.0 + ESTIMATOR_PRECISION) + 1e-12 {
+                    failures.push(format!(
+                        "{name} level {}: {} {:.4e} above fit {fit:.4e}",
+                        lvl + 1,
+                        ANISO_COLUMNS[0],
+                        g[0]
+                    ));
+                }
+            }
+            for (j, (g, w)) in ga.image.iter().zip(&wa.image).enumerate() {
+                for (c, (&gv, &wv)) in g.iter().zip(w).enumerate() {
+                    if differs(gv, wv) {
+                        failures.push(format!(
+                            "{name} image {} figure {c} is {gv:.6e}, table says {wv:.6e}",
+                            ANISO_COLUMNS[j]
+                        ));
+                    }
+                }
             }
         }
         for (j, (g, w)) in got.image.iter().zip(&want.image).enumerate() {

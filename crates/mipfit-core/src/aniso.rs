@@ -163,8 +163,19 @@ pub struct AnisoOptions {
     /// A texel becomes anisotropic only if its error falls by at least this fraction
     /// (default 0.02: below that the isotropic lobe is as good, and strength 0 filters best).
     pub min_gain: f64,
-    /// Error evaluations per texel of the Nelder–Mead search (default 60).
+    /// Error evaluations per texel of the Nelder–Mead search (default 30: on the aluminium
+    /// crop of the quality table, 60 lowered the per-level error by at most 2 % more and the
+    /// image RMSE by 0.2 %, at 1.7× the time).
     pub max_evaluations: usize,
+    /// Texels whose isotropic lobe's `e/∫T²` is below this stay isotropic without a search
+    /// (default 10⁻³: the quadrature resolves errors to about that fraction of `∫T²`,
+    /// [`crate::error::ggx`], so smaller gains cannot be told from its noise; such footprints
+    /// are nearly uniform). The gain [`AnisoOptions::min_gain`] must also exceed it.
+    pub min_error: f64,
+    /// No fit: every texel takes the closed form from its footprint's slope moments (module
+    /// doc: LEAN's moments, Olano & Baker 2010, carried as the glTF lobe by vMF's rule axis by
+    /// axis), whatever its error. The anisotropic closed-form baseline (`aniso-moments`).
+    pub closed_form: bool,
 }
 
 impl Default for AnisoOptions {
@@ -172,7 +183,9 @@ impl Default for AnisoOptions {
         AnisoOptions {
             error: ErrorIntegral::Eq4,
             min_gain: 0.02,
-            max_evaluations: 60,
+            max_evaluations: 30,
+            min_error: 1e-3,
+            closed_form: false,
         }
     }
 }
@@ -183,7 +196,8 @@ pub struct AnisoTexelFit {
     pub aniso: Aniso,
     /// The sharpness of `α_b` (the isotropic lobe's own where the texel stays isotropic).
     pub p: f64,
-    /// `e / ∫T²` of the isotropic lobe and of the result.
+    /// `e / ∫T²` of the isotropic lobe and of the result (both 0 for
+    /// [`AnisoOptions::closed_form`], which evaluates nothing).
     pub relative_error_iso: f64,
     pub relative_error: f64,
     pub evaluations: usize,
@@ -271,8 +285,37 @@ pub fn fit_texel_aniso(
         problem.aniso_error(n, tangent(x[2]), alpha_t(ab, s), ab, k)
     };
     let (theta0, at_cf, ab_cf) = covariance_start(problem, n, e1, e2);
+    if opts.closed_form {
+        let ab = ab_cf.max(a_min);
+        let s = strength_of(at_cf, ab);
+        return AnisoTexelFit {
+            aniso: if s < 1e-3 {
+                Aniso::ISOTROPIC
+            } else {
+                let d = direction_of_tangent(n, tangent(theta0));
+                Aniso {
+                    d: [d[0] as f32, d[1] as f32],
+                    s: s as f32,
+                }
+            },
+            p: sharpness_of_alpha(ab),
+            relative_error_iso: 0.0,
+            relative_error: 0.0,
+            evaluations: 0,
+        };
+    }
     let iso_x = [alpha.ln(), 0.0, theta0];
     let e_iso = eval(&iso_x);
+    let rel = |e: f64| if energy > 0.0 { e / energy } else { 0.0 };
+    if rel(e_iso) < opts.min_error {
+        return AnisoTexelFit {
+            aniso: Aniso::ISOTROPIC,
+            p,
+            relative_error_iso: rel(e_iso),
+            relative_error: rel(e_iso),
+            evaluations,
+        };
+    }
     let cf_x = [
         ab_cf.max(a_min).ln(),
         strength_of(at_cf, ab_cf.max(a_min)),
@@ -287,9 +330,9 @@ pub fn fit_texel_aniso(
     } else {
         (best_x, best_e)
     };
-    let rel = |e: f64| if energy > 0.0 { e / energy } else { 0.0 };
     let s = best_x[1].clamp(0.0, 1.0);
-    if !(best_e < (1.0 - opts.min_gain) * e_iso) || s < 1e-3 {
+    let gain = e_iso - best_e;
+    if !(gain > opts.min_gain * e_iso && gain > opts.min_error * energy) || s < 1e-3 {
         return AnisoTexelFit {
             aniso: Aniso::ISOTROPIC,
             p,

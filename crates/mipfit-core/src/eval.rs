@@ -18,6 +18,7 @@
 //! Levels with many texels are scored on a deterministic, evenly spread subset
 //! ([`EvalOptions::max_texels`]).
 
+use crate::aniso::{Aniso, AnisoMap};
 use crate::chain::{axis_weights, level_size, LobeMap};
 use crate::error::light_view::eq3_weight;
 use crate::error::quadrature::sample_cosine_power;
@@ -191,9 +192,29 @@ use crate::random::hash01;
 fn score_texel<M: LobeModel>(
     target: &[TLobe],
     lobes: &[Lobe],
+    aniso: &[Option<Aniso>],
     opts: &EvalOptions,
     seed: u64,
 ) -> (Vec<f64>, f64) {
+    // Anisotropic candidates (GGX): `k D(H; n, t, α_t, α_b)` with `α_b` the lobe's own; they
+    // are importance-sampled as their isotropic `α_b` lobe (any density is a valid technique
+    // of the balance heuristic; the target's and the uniform samples cover the long axis).
+    let frames: Vec<Option<([f64; 3], [f64; 3], f64, f64)>> = lobes
+        .iter()
+        .zip(aniso)
+        .map(|(l, a)| {
+            let a = a.filter(|a| a.s > 0.0)?;
+            let n = widen(l.n);
+            let t = crate::aniso::tangent_of_direction(n, [a.d[0] as f64, a.d[1] as f64])?;
+            let b = [
+                n[1] * t[2] - n[2] * t[1],
+                n[2] * t[0] - n[0] * t[2],
+                n[0] * t[1] - n[1] * t[0],
+            ];
+            let ab = crate::model::ggx::alpha_of_sharpness(l.p as f64);
+            Some((t, b, crate::aniso::alpha_t(ab, a.s as f64), ab))
+        })
+        .collect();
     let shift = [hash01(seed), hash01(seed ^ 0xABCD)];
     let energies: Vec<f64> = target.iter().map(|t| M::squared_weight(t.c, t.p)).collect();
     let total: f64 = energies.iter().sum();
@@ -239,10 +260,19 @@ fn score_texel<M: LobeModel>(
         let mut denom = n_t as f64 * q_t + n_u as f64 / std::f64::consts::TAU;
         let fv: Vec<f64> = lobes
             .iter()
-            .map(|l| {
+            .zip(&frames)
+            .map(|(l, fr)| {
                 let ln = widen(l.n);
                 denom += n_l as f64 * M::squared_pdf(ln, l.p as f64, h);
-                M::amplitude(1.0, l.k as f64, l.p as f64) * M::kernel(dot(ln, h), l.p as f64)
+                match fr {
+                    Some((t, b, at, ab)) => {
+                        l.k as f64
+                            * crate::model::ggx::ndf_aniso(dot(*t, h), dot(*b, h), dot(ln, h), *at, *ab)
+                    }
+                    None => {
+                        M::amplitude(1.0, l.k as f64, l.p as f64) * M::kernel(dot(ln, h), l.p as f64)
+                    }
+                }
             })
             .collect();
         let w = match opts.integral {
@@ -267,13 +297,33 @@ pub fn evaluate_chains(
     chains: &[&[LobeMap]],
     opts: &EvalOptions,
 ) -> Vec<LevelScore> {
-    crate::with_model!(opts.brdf, M => evaluate_chains_for::<M>(level0, chains, opts))
+    let none: Vec<Option<&[AnisoMap]>> = vec![None; chains.len()];
+    crate::with_model!(opts.brdf, M => evaluate_chains_for::<M>(level0, chains, &none, opts))
 }
 
-/// [`evaluate_chains`] for the lobe model `M`.
+/// [`evaluate_chains`] of chains that may have anisotropic lobes (`aniso[j]` for chain `j`,
+/// [`crate::ParamChain::aniso`]): those are scored as the anisotropic GGX lobe they hold.
+///
+/// # Panics
+/// If an anisotropic chain is scored under a model other than GGX.
+pub fn evaluate_chains_aniso(
+    level0: &LobeMap,
+    chains: &[&[LobeMap]],
+    aniso: &[Option<&[AnisoMap]>],
+    opts: &EvalOptions,
+) -> Vec<LevelScore> {
+    assert!(
+        opts.brdf == Brdf::Ggx || aniso.iter().all(|a| a.is_none()),
+        "anisotropic lobes are GGX's"
+    );
+    crate::with_model!(opts.brdf, M => evaluate_chains_for::<M>(level0, chains, aniso, opts))
+}
+
+/// [`evaluate_chains_aniso`] for the lobe model `M`.
 pub fn evaluate_chains_for<M: LobeModel>(
     level0: &LobeMap,
     chains: &[&[LobeMap]],
+    aniso: &[Option<&[AnisoMap]>],
     opts: &EvalOptions,
 ) -> Vec<LevelScore> {
     let n_levels = chains.iter().map(|c| c.len()).min().unwrap_or(0);
@@ -297,8 +347,11 @@ pub fn evaluate_chains_for<M: LobeModel>(
                 let (x, y) = ((i % w as usize) as u32, (i / w as usize) as u32);
                 let (target, binning) = exact_target::<M>(level0, level, x, y, opts.max_lobes);
                 let lobes: Vec<Lobe> = chains.iter().map(|c| c[level as usize].lobes[i]).collect();
+                let an: Vec<Option<Aniso>> = (0..chains.len())
+                    .map(|j| aniso.get(j).copied().flatten().map(|a| a[level as usize].texels[i]))
+                    .collect();
                 let (e, tt) =
-                    score_texel::<M>(&target, &lobes, opts, (level as u64) << 32 | i as u64);
+                    score_texel::<M>(&target, &lobes, &an, opts, (level as u64) << 32 | i as u64);
                 (e, tt, binning)
             })
             .collect();
@@ -366,7 +419,7 @@ mod tests {
             lobe_samples: 2048,
             ..Default::default()
         };
-        let (e, tt) = score_texel::<crate::model::BlinnPhong>(&target, &[cand], &opts, 1);
+        let (e, tt) = score_texel::<crate::model::BlinnPhong>(&target, &[cand], &[None], &opts, 1);
         let comps: Vec<Comp> = target
             .iter()
             .map(|t| Comp {
@@ -416,7 +469,7 @@ mod tests {
             lobe_samples: 4096,
             ..Default::default()
         };
-        let (e, tt) = score_texel::<Ggx>(&target, &[cand], &opts, 1);
+        let (e, tt) = score_texel::<Ggx>(&target, &[cand], &[None], &opts, 1);
         let comps: Vec<Comp> = target
             .iter()
             .map(|t| Comp {
@@ -431,5 +484,23 @@ mod tests {
         let a = crate::error::TexelError::target_energy(&prob);
         assert!((tt / a - 1.0).abs() < 0.01, "∫T²: {tt} vs {a}");
         assert!((e[0] - q).abs() < 0.01 * tt, "e: {} vs {q}", e[0]);
+
+        // An anisotropic candidate: the estimator agrees with the fitter's stretched patch.
+        let a = Aniso {
+            d: [0.8, 0.6],
+            s: 0.5,
+        };
+        let (e, tt) = score_texel::<Ggx>(&target, &[cand, cand], &[Some(a), None], &opts, 2);
+        let n = widen(cand.n);
+        let t = crate::aniso::tangent_of_direction(n, [0.8, 0.6]).unwrap();
+        let ab = crate::model::ggx::alpha_of_sharpness(30.0);
+        let q_aniso = prob.aniso_error(n, t, crate::aniso::alpha_t(ab, 0.5), ab, 1.0);
+        assert!(
+            (e[0] - q_aniso).abs() < 0.01 * tt,
+            "anisotropic e: {} vs {q_aniso}",
+            e[0]
+        );
+        assert!((e[1] - q).abs() < 0.01 * tt, "the isotropic one beside it: {}", e[1]);
+        assert!((e[0] - e[1]).abs() > 0.05 * tt, "the strength matters: {} vs {}", e[0], e[1]);
     }
 }

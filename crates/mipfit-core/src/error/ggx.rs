@@ -443,6 +443,7 @@ struct AnisoCand {
 
 impl AnisoCand {
     /// `D(H) = 1 / (π α_t α_b ((H·t/α_t)² + (H·b/α_b)² + (H·N)²)²)` for `N·H > 0`, else 0.
+    /// ([`crate::model::ggx::ndf_aniso`], with `1/(π α_t α_b)` computed once.)
     #[inline]
     fn d(&self, h: [f64; 3]) -> f64 {
         let z = dot(self.n, h);

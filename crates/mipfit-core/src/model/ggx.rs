@@ -351,6 +351,19 @@ impl LobeModel for Ggx {
     }
 }
 
+/// The anisotropic GGX NDF (SPEC §7) at a half vector with frame coordinates
+/// `(H·t, H·b, H·N) = (x, y, z)`: `1 / (π α_t α_b ((x/α_t)² + (y/α_b)² + z²)²)` for `z > 0`,
+/// else 0. For `α_t = α_b = α` it is [`ndf`].
+#[inline]
+pub fn ndf_aniso(x: f64, y: f64, z: f64, alpha_t: f64, alpha_b: f64) -> f64 {
+    if z <= 0.0 {
+        return 0.0;
+    }
+    let (u, v) = (x / alpha_t, y / alpha_b);
+    let q = u * u + v * v + z * z;
+    1.0 / (PI * alpha_t * alpha_b * q * q)
+}
+
 /// The anisotropic GGX lobe's Cook–Torrance term (SPEC §7, the form `KHR_materials_anisotropy`
 /// shades), times `N·L`: [`Ggx::shade_specular_f32`] with
 /// - `D = 1 / (π α_t α_b ((H·t/α_t)² + (H·b/α_b)² + (H·N)²)²)`;
