@@ -152,11 +152,14 @@ fn check_output(a: &FitArgs) -> Result<(), Fail> {
             out.display()
         )));
     }
-    if out.exists() && !a.out.force {
-        return Err(IoError::OutputExists {
-            path: out.to_path_buf(),
+    let mut outputs = vec![out.to_path_buf()];
+    if a.lobe == LobeShape::Aniso {
+        outputs.push(mipfit_io::aniso_companion_path(out));
+    }
+    for p in outputs {
+        if p.exists() && !a.out.force {
+            return Err(IoError::OutputExists { path: p }.into());
         }
-        .into());
     }
     Ok(())
 }

@@ -590,6 +590,22 @@ fn ktx2_outputs_pass_ktx2check() {
     files.extend(s.export(&c, "ktx2-uastc", "u.ktx2", &[]));
     files.extend(s.export(&c, "ktx2-uastc", "r.ktx2", &["--rdo"]));
     files.extend(s.export(&c, "ktx2-uastc", "z.ktx2", &["--zstd", "5"]));
+    // An anisotropic chain: its companion and its anisotropy textures too.
+    let aniso = s.input.join("aniso.ktx2");
+    ok(&[
+        "-q".to_string(),
+        "fit".into(),
+        s.input.join("n.png").display().to_string(),
+        "--brdf".into(),
+        "ggx".into(),
+        "--lobe".into(),
+        "aniso".into(),
+        "-o".into(),
+        aniso.display().to_string(),
+    ]);
+    files.push(s.input.join("aniso.aniso.ktx2"));
+    files.extend(s.export(&aniso, "ktx2", "an.ktx2", &[]));
+    files.extend(s.export(&aniso, "ktx2-uastc", "au.ktx2", &[]));
     for file in &files {
         let mut cmd = Command::new(&tool);
         cmd.arg(file);
@@ -625,4 +641,72 @@ fn ktx2_outputs_pass_ktx2check() {
             );
         }
     }
+}
+
+/// `fit --brdf ggx --lobe aniso` writes the chain and its anisotropy companion; `export`
+/// adds the anisotropy texture (RG = direction·0.5 + 0.5, B = strength) in every format, with
+/// every level, and the 8-bit KTX2 holds exactly the chain's values quantized.
+#[test]
+fn anisotropic_chains_export_their_anisotropy_in_every_format() {
+    let s = Scratch::new();
+    let chain = s.input.join("brushed.ktx2");
+    let fit = |extra: &[&str]| {
+        let mut args = vec![
+            "-q".to_string(),
+            "fit".into(),
+            s.input.join("n.png").display().to_string(),
+            "-o".into(),
+            chain.display().to_string(),
+        ];
+        args.extend(extra.iter().map(|a| a.to_string()));
+        args
+    };
+    // Anisotropic lobes are GGX's.
+    fails(&fit(&["--lobe", "aniso"]), 1, "--lobe aniso");
+    ok(&fit(&["--brdf", "ggx", "--lobe", "aniso"]));
+    let companion = s.input.join("brushed.aniso.ktx2");
+    assert!(companion.is_file());
+    // The companion alone existing is enough to refuse a second run before the fit.
+    std::fs::rename(&chain, s.input.join("moved.ktx2")).unwrap();
+    fails(&fit(&["--brdf", "ggx", "--lobe", "aniso"]), 3, "brushed.aniso.ktx2");
+    std::fs::rename(s.input.join("moved.ktx2"), &chain).unwrap();
+
+    let read = mipfit_io::read_chain(&chain).unwrap();
+    let aniso = read.aniso.as_ref().expect("the chain reads with its anisotropy");
+    assert!(
+        aniso[1..].iter().any(|m| m.texels.iter().any(|a| a.s > 0.1)),
+        "some coarse texel is anisotropic"
+    );
+    assert!(aniso[0].texels.iter().all(|a| a.s == 0.0), "level 0 is the isotropic input");
+
+    let files = s.export(&chain, "ktx2", "b.ktx2", &[]);
+    assert_eq!(names(&files), ["b.ktx2", "b_roughness.ktx2", "b_anisotropy.ktx2"]);
+    let (vk, w, h, levels, _, transfer, _) = ktx2_facts(&files[2]);
+    assert_eq!((vk, w, h, levels, transfer), (37, 64, 48, 7, KHR_DF_TRANSFER_LINEAR));
+    let bytes = std::fs::read(&files[2]).unwrap();
+    let info = mipfit_io::ktx2_info(&bytes).unwrap();
+    for (l, map) in aniso.iter().enumerate() {
+        let lv = &info.levels[l];
+        let data = &bytes[lv.byte_offset as usize..(lv.byte_offset + lv.byte_length) as usize];
+        let q = |v: f32| ((v.clamp(0.0, 1.0) * 255.0).round()) as u8;
+        for (t, a) in data.chunks(4).zip(&map.texels) {
+            let want = [q(a.d[0] * 0.5 + 0.5), q(a.d[1] * 0.5 + 0.5), q(a.s), 255];
+            assert_eq!(t, want, "level {l}");
+        }
+    }
+    let files = s.export(&chain, "ktx2-uastc", "u.ktx2", &[]);
+    assert_eq!(names(&files), ["u.ktx2", "u_roughness.ktx2", "u_anisotropy.ktx2"]);
+    let (_, _, _, levels, _, _, model) = ktx2_facts(&files[2]);
+    assert_eq!((levels, model), (7, KHR_DF_MODEL_UASTC));
+    let files = s.export(&chain, "dds", "d.dds", &[]);
+    assert_eq!(names(&files), ["d.dds", "d_roughness.dds", "d_anisotropy.dds"]);
+    let files = s.export(&chain, "png", "p.png", &[]);
+    let aniso_pngs: Vec<String> = names(&files)
+        .into_iter()
+        .filter(|n| n.starts_with("p_anisotropy_"))
+        .collect();
+    assert_eq!(aniso_pngs.len(), 7, "{aniso_pngs:?}");
+    let img = image::open(s.out.join("p_anisotropy_1.png")).unwrap();
+    assert_eq!((img.width(), img.height()), SIZES[1]);
+    assert_eq!(img.color(), image::ColorType::Rgb8);
 }
