@@ -248,9 +248,37 @@ pub fn eval_options(brdf: Brdf) -> EvalOptions {
 /// written (float storage).
 pub fn image_options(brdf: Brdf) -> ImageOptions {
     ImageOptions {
-        storages: vec![Storage::Float],
+        storages: vec![Storage::Float, Storage::Unorm8],
         ..ImageOptions::for_brdf(brdf)
     }
+}
+
+/// The image RMSE of one chain in detail: per mode (sampled, then tsl) the float storage at
+/// each footprint of [`ImageOptions::default`] (isotropic, 4:1, 16:1), then 8-bit storage
+/// over every footprint.
+pub type DetailCells = [f64; 8];
+
+/// The names of [`DetailCells`], in order.
+pub const DETAIL_COLUMNS: [&str; 8] = [
+    "sampled 1:1",
+    "sampled 4:1",
+    "sampled 16:1",
+    "sampled 8-bit",
+    "tsl 1:1",
+    "tsl 4:1",
+    "tsl 16:1",
+    "tsl 8-bit",
+];
+
+fn detail_cells(c: &mipfit_render::image_measure::ChainImage) -> DetailCells {
+    let mut d = [0.0; 8];
+    for (k, mode) in [ImageMode::Sampled, ImageMode::Tsl].into_iter().enumerate() {
+        for f in 0..3 {
+            d[4 * k + f] = c.by_footprint[f][0][mode as usize].figures().rmse;
+        }
+        d[4 * k + 3] = c.figures(1, mode).rmse;
+    }
+    d
 }
 
 /// The image figures of one chain: relative RMSE and shimmer, sampled then tsl
@@ -269,6 +297,8 @@ pub struct Row {
     pub levels: Vec<Vec<f64>>,
     /// Per method of [`methods`]`(brdf)`: [`ImageCells`].
     pub image: Vec<ImageCells>,
+    /// Per method of [`methods`]`(brdf)`: [`DetailCells`].
+    pub detail: Vec<DetailCells>,
     /// GGX: the anisotropic chains of [`ANISO_COLUMNS`] (the default fit with `--lobe aniso`,
     /// and the closed form of LEAN's moments on the linear normals), per level and in images.
     pub aniso: Option<AnisoRow>,
@@ -332,6 +362,8 @@ pub fn row(e: &Entry, data: &Path, brdf: Brdf) -> Result<Row, String> {
             [s.rmse, s.shimmer, t.rmse, t.shimmer]
         })
         .collect();
+    let mut detail: Vec<DetailCells> = report.chains.iter().map(detail_cells).collect();
+    detail.truncate(image.len() - aniso.len());
     let aniso = (!aniso.is_empty()).then(|| {
         let refs: Vec<&ParamChain> = aniso.iter().collect();
         let scores = score_chains_beside(&l0, &refs, &[], &eval_options(brdf));
@@ -351,6 +383,7 @@ pub fn row(e: &Entry, data: &Path, brdf: Brdf) -> Result<Row, String> {
             .map(|s| s.mean_relative_error.clone())
             .collect(),
         image,
+        detail,
         aniso,
     })
 }
@@ -362,9 +395,10 @@ pub fn to_json(rows: &[Row]) -> serde_json::Value {
         "power": POWER,
         "columns": BRDFS.iter().map(|&b| (b.name().to_string(), columns(b).into())).collect::<serde_json::Map<String, serde_json::Value>>(),
         "image_columns": ["sampled_rmse", "sampled_shimmer", "tsl_rmse", "tsl_shimmer"],
+        "detail_columns": DETAIL_COLUMNS,
         "aniso_columns": ANISO_COLUMNS,
         "rows": rows.iter().map(|r| {
-            let mut v = serde_json::json!({"name": r.name, "brdf": r.brdf.name(), "levels": r.levels, "image": r.image});
+            let mut v = serde_json::json!({"name": r.name, "brdf": r.brdf.name(), "levels": r.levels, "image": r.image, "detail": r.detail});
             if let Some(a) = &r.aniso {
                 v["aniso"] = serde_json::json!({"levels": a.levels, "image": a.image});
             }
@@ -399,6 +433,12 @@ pub fn from_json(v: &serde_json::Value) -> Option<Vec<Row>> {
                 .map(|c| numbers(c)?.try_into().ok())
                 .collect::<Option<Vec<ImageCells>>>()?;
             (image.len() == n).then_some(())?;
+            let detail = r["detail"]
+                .as_array()?
+                .iter()
+                .map(|c| numbers(c)?.try_into().ok())
+                .collect::<Option<Vec<DetailCells>>>()?;
+            (detail.len() == n).then_some(())?;
             let aniso = match r.get("aniso") {
                 None => None,
                 Some(a) => {
@@ -422,6 +462,7 @@ pub fn from_json(v: &serde_json::Value) -> Option<Vec<Row>> {
                 brdf,
                 levels,
                 image,
+                detail,
                 aniso,
             })
         })
@@ -476,7 +517,7 @@ pub fn to_markdown(rows: &[Row]) -> String {
          measured by the independent estimator of `mipfit_core::eval` (24 texels per level, evenly spread) against \
          the level-0 truth.\n\
          - **Image** (SPEC §8, `mipfit eval --image`): relative RMSE of what a viewer sees against shade-then-filter \
-         truth, the chain as written (float), over λ = 1…4.5, three footprints and 128 light/view pairs; \
+         truth, the chain as written (float; 8-bit storage in its own table), over λ = 1…4.5, three footprints and 128 light/view pairs; \
          *sampled* filters the parameters and shades per pixel (every engine), *tsl* shades level ⌊λ⌋ and filters \
          the radiance (the patent). Blinn-Phong at ks = 0.01, GGX Cook–Torrance at ks = 1, F0 = 0.04, kd = 0.1.\n"
     ));
@@ -583,10 +624,49 @@ pub fn to_markdown(rows: &[Row]) -> String {
                 above.join(", ")
             ));
         }
+        s.push_str(&detail_markdown(brdf, &rows));
         if rows.iter().any(|r| r.aniso.is_some()) {
             s.push_str(&aniso_markdown(brdf, &rows));
         }
     }
+    s
+}
+
+/// The image RMSE by footprint and storage: fit ÷ the best closed form of each cell.
+fn detail_markdown(brdf: Brdf, rows: &[&Row]) -> String {
+    let mut s = format!(
+        "\n## {}: image RMSE by footprint and storage, fit ÷ the best closed form\n\n\
+         Float storage at each footprint (isotropic, 4:1 at 30°, 16:1 at 120°), and 8-bit storage (RGB8 \
+         normals, 8-bit perceptual roughness) over all three; below 1 the fit is better.\n\n| map |",
+        title(brdf)
+    );
+    for c in DETAIL_COLUMNS {
+        s.push_str(&format!(" {c} |"));
+    }
+    s.push_str("\n|---|");
+    s.push_str(&"---:|".repeat(DETAIL_COLUMNS.len()));
+    s.push('\n');
+    let mut all: Vec<Vec<(f64, f64)>> = vec![Vec::new(); DETAIL_COLUMNS.len()];
+    for r in rows {
+        s.push_str(&format!("| {} |", r.name));
+        for (c, cells) in all.iter_mut().enumerate() {
+            let v: Vec<f64> = r.detail.iter().map(|d| d[c]).collect();
+            let b = best_closed_form(brdf, &v);
+            s.push_str(&format!(" {:.3} |", v[0] / b));
+            cells.push((v[0], b));
+        }
+        s.push('\n');
+    }
+    s.push_str("| **geometric mean** |");
+    for cells in &all {
+        let (_, geo, _) = ratio_summary(cells.iter().copied());
+        s.push_str(&format!(" {geo:.3} |"));
+    }
+    s.push_str("\n| **maps above 1** |");
+    for cells in &all {
+        s.push_str(&format!(" {} |", cells.iter().filter(|(f, b)| f > b).count()));
+    }
+    s.push('\n');
     s
 }
 

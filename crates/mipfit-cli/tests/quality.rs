@@ -106,6 +106,15 @@ fn check(brdf: Brdf) {
                 }
             }
         }
+        for (j, (g, w)) in got.detail.iter().zip(&want.detail).enumerate() {
+            for (c, (&gv, &wv)) in g.iter().zip(w).enumerate() {
+                if differs(gv, wv) {
+                    failures.push(format!(
+                        "{name} image detail column {j} figure {c} is {gv:.6e}, table says {wv:.6e}"
+                    ));
+                }
+            }
+        }
         for (j, (g, w)) in got.image.iter().zip(&want.image).enumerate() {
             for (c, (&gv, &wv)) in g.iter().zip(w).enumerate() {
                 if differs(gv, wv) {
