@@ -85,7 +85,7 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
         brdf: a.brdf,
         ..FitOptions::default()
     };
-    let (mut chain, reports, secs) = fit_with_progress(level0, &fit_options, LobeShape::Iso, quiet);
+    let (mut chain, reports, _, secs) = fit_with_progress(level0, &fit_options, LobeShape::Iso, quiet);
     chain.info.input_convention = "normal-y=up".into();
     chain.info.power_source = format!("power={} (procedural stripes)", a.power);
     std::fs::create_dir_all(out)

@@ -445,6 +445,7 @@ pub fn run(a: &EvalArgs, ctx: &Context) -> Result<(), Fail> {
             "normal": a.normal.display().to_string(),
             "chain": chain_path.display().to_string(),
             "brdf": chain.info.brdf.name(),
+            "lobe": if chain.aniso.is_some() { "aniso" } else { "iso" },
             "method": method,
             "power": chain.info.power_source,
             "error_integral": opts.integral.name(),

@@ -7,7 +7,7 @@ use crate::output::print;
 use crate::progress::{bar, note};
 use crate::Context;
 use clap::Args;
-use mipfit_core::aniso::{AnisoOptions, LobeShape};
+use mipfit_core::aniso::{AnisoLevelReport, AnisoOptions, LobeShape};
 use mipfit_core::error::ErrorIntegral;
 use mipfit_core::fit::{work_units, InitMode, LevelReport, Method, Objective};
 use mipfit_core::{build_chain_owned, Brdf, FitOptions, LobeMap, Named, ParamChain};
@@ -114,7 +114,7 @@ pub fn fit_with_progress(
     opts: &FitOptions,
     lobe: LobeShape,
     quiet: bool,
-) -> (ParamChain, Vec<LevelReport>, f64) {
+) -> (ParamChain, Vec<LevelReport>, Vec<AnisoLevelReport>, f64) {
     let units = work_units(level0.width, level0.height);
     let pb = bar(
         if lobe == LobeShape::Aniso { 2 * units } else { units },
@@ -123,17 +123,19 @@ pub fn fit_with_progress(
     );
     let t = Instant::now();
     let (mut chain, reports) = build_chain_owned(level0, opts, &|n| pb.inc(n));
-    if lobe == LobeShape::Aniso {
+    let aniso_reports = if lobe == LobeShape::Aniso {
         let aopts = AnisoOptions {
             error: opts.error,
             ..AnisoOptions::default()
         };
-        mipfit_core::aniso::fit_anisotropy(&mut chain, &aopts, &|n| pb.inc(n));
-    }
+        mipfit_core::aniso::fit_anisotropy(&mut chain, &aopts, &|n| pb.inc(n))
+    } else {
+        Vec::new()
+    };
     pb.finish_and_clear();
     let seconds = t.elapsed().as_secs_f64();
     mipfit_core::distant::record(&mut chain, mipfit_core::distant::DEFAULT_TOLERANCE);
-    (chain, reports, seconds)
+    (chain, reports, aniso_reports, seconds)
 }
 
 fn check_output(a: &FitArgs) -> Result<(), Fail> {
@@ -194,6 +196,31 @@ pub fn report_table(reports: &[LevelReport], method: Method) -> String {
     s
 }
 
+/// The per-level report of the anisotropic pass (`--lobe aniso`) as a table.
+pub fn aniso_table(reports: &[AnisoLevelReport]) -> String {
+    let mut s = String::from(
+        "\nanisotropic lobes (--lobe aniso): mean e/∫T² of the isotropic lobes and of the result\n\
+         level  iso e/∫T²   aniso e/∫T²  ratio  anisotropic  evals  seconds\n",
+    );
+    for r in reports {
+        s.push_str(&format!(
+            "{:>5}  {:<10.4}  {:<11.4}  {:<5.3}  {:>10.1}%  {:>5.1}  {:>7.2}\n",
+            r.level,
+            r.mean_relative_error_iso,
+            r.mean_relative_error,
+            if r.mean_relative_error_iso > 0.0 {
+                r.mean_relative_error / r.mean_relative_error_iso
+            } else {
+                1.0
+            },
+            100.0 * r.anisotropic_fraction,
+            r.mean_evaluations,
+            r.seconds
+        ));
+    }
+    s
+}
+
 pub fn reports_json(reports: &[LevelReport]) -> serde_json::Value {
     serde_json::Value::Array(
         reports
@@ -237,7 +264,7 @@ pub fn run(a: &FitArgs, ctx: &Context) -> Result<(), Fail> {
             a.out.force,
         )?;
     }
-    let (mut chain, reports, secs) = fit_with_progress(level0, &opts, a.lobe, quiet);
+    let (mut chain, reports, aniso_reports, secs) = fit_with_progress(level0, &opts, a.lobe, quiet);
     let (width, height) = (chain.levels[0].width, chain.levels[0].height);
     chain.info.input_convention = a.material.convention();
     chain.info.power_source = a.material.power_source().describe();
@@ -283,6 +310,14 @@ pub fn run(a: &FitArgs, ctx: &Context) -> Result<(), Fail> {
             "levels": chain.levels.len(),
             "seconds": secs,
             "per_level": reports_json(&reports),
+            "aniso_per_level": aniso_reports.iter().map(|r| serde_json::json!({
+                "level": r.level,
+                "mean_relative_error_iso": r.mean_relative_error_iso,
+                "mean_relative_error": r.mean_relative_error,
+                "anisotropic_fraction": r.anisotropic_fraction,
+                "mean_evaluations": r.mean_evaluations,
+                "seconds": r.seconds,
+            })).collect::<Vec<_>>(),
         });
         print(&format!(
             "{}\n",
@@ -290,6 +325,9 @@ pub fn run(a: &FitArgs, ctx: &Context) -> Result<(), Fail> {
         ))?;
     } else {
         print(&report_table(&reports, opts.method))?;
+        if !aniso_reports.is_empty() {
+            print(&aniso_table(&aniso_reports))?;
+        }
     }
     note(
         quiet,

@@ -393,7 +393,7 @@ fn fit_key(doc: &mut Doc, key: &FitKey, a: &GltfArgs, ctx: &Context) -> Result<F
         brdf: Brdf::Ggx,
         ..FitOptions::default()
     };
-    let (chain, _, _) = fit_with_progress(level0, &opts, a.lobe, ctx.quiet);
+    let (chain, _, _, _) = fit_with_progress(level0, &opts, a.lobe, ctx.quiet);
     let levels = EngineLevel::from_chain(&chain);
     // R and B of the original image per level (255 / 255 without one: occlusion 1, metallic
     // = metallicFactor).
