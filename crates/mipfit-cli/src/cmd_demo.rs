@@ -6,13 +6,13 @@
 use crate::args::OutputArgs;
 use crate::cmd_eval::{implied_vmf_constant, scores_json, table, vmf_constant_line};
 use crate::cmd_fit::{fit_with_progress, report_table};
-use mipfit_core::aniso::LobeShape;
 use crate::exit::Fail;
 use crate::output::print;
 use crate::progress::note;
 use crate::Context;
 use clap::Args;
 use mipfit_cli::scores::score_with_baselines;
+use mipfit_core::aniso::LobeShape;
 use mipfit_core::eval::EvalOptions;
 use mipfit_core::procedural::{lobe_map, Pattern};
 use mipfit_core::{Brdf, FitOptions, Named};
@@ -85,7 +85,8 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
         brdf: a.brdf,
         ..FitOptions::default()
     };
-    let (mut chain, reports, _, secs) = fit_with_progress(level0, &fit_options, LobeShape::Iso, quiet);
+    let (mut chain, reports, _, secs) =
+        fit_with_progress(level0, &fit_options, LobeShape::Iso, quiet);
     chain.info.input_convention = "normal-y=up".into();
     chain.info.power_source = format!("power={} (procedural stripes)", a.power);
     std::fs::create_dir_all(out)

@@ -22,7 +22,9 @@ use mipfit_core::eval::{EvalOptions, LevelScore};
 use mipfit_core::footprint::{level_stats, FootprintStats, LevelPlan};
 use mipfit_core::{level_count, Brdf, LobeMap, Method, Named, ParamChain};
 use mipfit_io::{NormalReadOptions, NormalY};
-use mipfit_render::image_measure::{measure_chains, ImageMode, ImageOptions, ImageReport, MeasuredChain};
+use mipfit_render::image_measure::{
+    measure_chains, ImageMode, ImageOptions, ImageReport, MeasuredChain,
+};
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]

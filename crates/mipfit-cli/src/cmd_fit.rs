@@ -117,7 +117,11 @@ pub fn fit_with_progress(
 ) -> (ParamChain, Vec<LevelReport>, Vec<AnisoLevelReport>, f64) {
     let units = work_units(level0.width, level0.height);
     let pb = bar(
-        if lobe == LobeShape::Aniso { 2 * units } else { units },
+        if lobe == LobeShape::Aniso {
+            2 * units
+        } else {
+            units
+        },
         opts.method.name(),
         quiet,
     );

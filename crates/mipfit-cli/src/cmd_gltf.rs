@@ -24,7 +24,6 @@
 
 use crate::args::OutputArgs;
 use crate::cmd_fit::fit_with_progress;
-use mipfit_core::aniso::LobeShape;
 use crate::exit::Fail;
 use crate::material::roughness_power;
 use crate::output::print;
@@ -33,6 +32,7 @@ use crate::Context;
 use clap::Args;
 use image::imageops::FilterType;
 use image::RgbaImage;
+use mipfit_core::aniso::LobeShape;
 use mipfit_core::{Brdf, FitOptions, Lobe, LobeMap, Named};
 use mipfit_export::{EngineLevel, ExportOptions, Role};
 use mipfit_io::IoError;
@@ -535,7 +535,8 @@ pub fn run(a: &GltfArgs, ctx: &Context) -> Result<(), Fail> {
             continue;
         };
         let Some(t) = idx(nt, "index") else { continue };
-        if a.lobe == LobeShape::Aniso && mat.pointer(&format!("/extensions/{ANISOTROPY}")).is_some() {
+        if a.lobe == LobeShape::Aniso && mat.pointer(&format!("/extensions/{ANISOTROPY}")).is_some()
+        {
             return Err(invalid(
                 &a.input,
                 format!("material {m} already has {ANISOTROPY}; --lobe aniso fits isotropic materials (run without it to keep the material's own anisotropy)"),
@@ -720,7 +721,9 @@ pub fn run(a: &GltfArgs, ctx: &Context) -> Result<(), Fail> {
                 let mut info = normal_info.as_object().cloned().unwrap_or_default();
                 info.remove("scale");
                 info.insert("index".into(), at.into());
-                let mat = json["materials"][m].as_object_mut().expect("material object");
+                let mat = json["materials"][m]
+                    .as_object_mut()
+                    .expect("material object");
                 let ext = mat.entry("extensions").or_insert_with(|| json!({}));
                 if !ext.is_object() {
                     *ext = json!({});

@@ -10,14 +10,16 @@
 //! `crates/mipfit-cli/tests/quality_table.json`); `tests/quality.rs` recomputes and checks it.
 
 use crate::scores::{baseline_chains, score_beside, score_chains_beside};
-use mipfit_core::aniso::{fit_anisotropy, AnisoOptions};
 use crate::table::{RatioRow, RatioTable};
+use mipfit_core::aniso::{fit_anisotropy, AnisoOptions};
 use mipfit_core::eval::EvalOptions;
 use mipfit_core::fit::{Method, Objective};
 use mipfit_core::procedural::{lobe_map, standard_patterns};
 use mipfit_core::{build_chain, Brdf, FitOptions, Lobe, LobeMap, Named, ParamChain};
 use mipfit_io::{load_lobes, MapChannel, MapSize, NormalReadOptions, NormalY, PowerSource};
-use mipfit_render::image_measure::{measure_chains, ImageMode, ImageOptions, MeasuredChain, Storage};
+use mipfit_render::image_measure::{
+    measure_chains, ImageMode, ImageOptions, MeasuredChain, Storage,
+};
 use std::path::{Path, PathBuf};
 
 pub const CROP_W: u32 = 160;
@@ -664,7 +666,10 @@ fn detail_markdown(brdf: Brdf, rows: &[&Row]) -> String {
     }
     s.push_str("\n| **maps above 1** |");
     for cells in &all {
-        s.push_str(&format!(" {} |", cells.iter().filter(|(f, b)| f > b).count()));
+        s.push_str(&format!(
+            " {} |",
+            cells.iter().filter(|(f, b)| f > b).count()
+        ));
     }
     s.push('\n');
     s

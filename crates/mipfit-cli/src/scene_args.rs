@@ -322,7 +322,12 @@ impl SceneArgs {
                     level0.height
                 ),
             );
-            let (chain, _, _, secs) = crate::cmd_fit::fit_with_progress(level0, &fit_options, mipfit_core::aniso::LobeShape::Iso, quiet);
+            let (chain, _, _, secs) = crate::cmd_fit::fit_with_progress(
+                level0,
+                &fit_options,
+                mipfit_core::aniso::LobeShape::Iso,
+                quiet,
+            );
             note(quiet, &format!("fitted in {secs:.1} s"));
             chain
         };

@@ -668,21 +668,39 @@ fn anisotropic_chains_export_their_anisotropy_in_every_format() {
     assert!(companion.is_file());
     // The companion alone existing is enough to refuse a second run before the fit.
     std::fs::rename(&chain, s.input.join("moved.ktx2")).unwrap();
-    fails(&fit(&["--brdf", "ggx", "--lobe", "aniso"]), 3, "brushed.aniso.ktx2");
+    fails(
+        &fit(&["--brdf", "ggx", "--lobe", "aniso"]),
+        3,
+        "brushed.aniso.ktx2",
+    );
     std::fs::rename(s.input.join("moved.ktx2"), &chain).unwrap();
 
     let read = mipfit_io::read_chain(&chain).unwrap();
-    let aniso = read.aniso.as_ref().expect("the chain reads with its anisotropy");
+    let aniso = read
+        .aniso
+        .as_ref()
+        .expect("the chain reads with its anisotropy");
     assert!(
-        aniso[1..].iter().any(|m| m.texels.iter().any(|a| a.s > 0.1)),
+        aniso[1..]
+            .iter()
+            .any(|m| m.texels.iter().any(|a| a.s > 0.1)),
         "some coarse texel is anisotropic"
     );
-    assert!(aniso[0].texels.iter().all(|a| a.s == 0.0), "level 0 is the isotropic input");
+    assert!(
+        aniso[0].texels.iter().all(|a| a.s == 0.0),
+        "level 0 is the isotropic input"
+    );
 
     let files = s.export(&chain, "ktx2", "b.ktx2", &[]);
-    assert_eq!(names(&files), ["b.ktx2", "b_roughness.ktx2", "b_anisotropy.ktx2"]);
+    assert_eq!(
+        names(&files),
+        ["b.ktx2", "b_roughness.ktx2", "b_anisotropy.ktx2"]
+    );
     let (vk, w, h, levels, _, transfer, _) = ktx2_facts(&files[2]);
-    assert_eq!((vk, w, h, levels, transfer), (37, 64, 48, 7, KHR_DF_TRANSFER_LINEAR));
+    assert_eq!(
+        (vk, w, h, levels, transfer),
+        (37, 64, 48, 7, KHR_DF_TRANSFER_LINEAR)
+    );
     let bytes = std::fs::read(&files[2]).unwrap();
     let info = mipfit_io::ktx2_info(&bytes).unwrap();
     for (l, map) in aniso.iter().enumerate() {
@@ -695,11 +713,17 @@ fn anisotropic_chains_export_their_anisotropy_in_every_format() {
         }
     }
     let files = s.export(&chain, "ktx2-uastc", "u.ktx2", &[]);
-    assert_eq!(names(&files), ["u.ktx2", "u_roughness.ktx2", "u_anisotropy.ktx2"]);
+    assert_eq!(
+        names(&files),
+        ["u.ktx2", "u_roughness.ktx2", "u_anisotropy.ktx2"]
+    );
     let (_, _, _, levels, _, _, model) = ktx2_facts(&files[2]);
     assert_eq!((levels, model), (7, KHR_DF_MODEL_UASTC));
     let files = s.export(&chain, "dds", "d.dds", &[]);
-    assert_eq!(names(&files), ["d.dds", "d_roughness.dds", "d_anisotropy.dds"]);
+    assert_eq!(
+        names(&files),
+        ["d.dds", "d_roughness.dds", "d_anisotropy.dds"]
+    );
     let files = s.export(&chain, "png", "p.png", &[]);
     let aniso_pngs: Vec<String> = names(&files)
         .into_iter()

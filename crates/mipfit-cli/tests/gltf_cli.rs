@@ -535,7 +535,10 @@ fn anisotropic_lobes_are_written_as_khr_materials_anisotropy() {
     assert_eq!(summary["fits"][0]["lobe"], "aniso");
     let (json, bin) = read_out(&out);
     let used = json["extensionsUsed"].as_array().unwrap();
-    assert!(used.iter().any(|e| e == "KHR_materials_anisotropy"), "{used:?}");
+    assert!(
+        used.iter().any(|e| e == "KHR_materials_anisotropy"),
+        "{used:?}"
+    );
     let mut infos = Vec::new();
     for m in [0, 1] {
         let mat = &json["materials"][m];
@@ -552,11 +555,19 @@ fn anisotropic_lobes_are_written_as_khr_materials_anisotropy() {
     }
     // The two materials share one fit, so one texture.
     assert_eq!(infos[0]["index"], infos[1]["index"]);
-    assert!(json["materials"][2].get("extensions").unwrap().get("KHR_materials_anisotropy").is_none());
+    assert!(json["materials"][2]
+        .get("extensions")
+        .unwrap()
+        .get("KHR_materials_anisotropy")
+        .is_none());
     let levels = decoded(&out, &json, &bin, &infos[0]);
     assert_eq!(levels.len(), 5, "16x16: every level");
     let strength = |l: &[u8]| l.chunks(4).map(|t| t[2]).max().unwrap();
-    assert!(strength(&levels[0]) <= 4, "level 0 is isotropic: B up to {}", strength(&levels[0]));
+    assert!(
+        strength(&levels[0]) <= 4,
+        "level 0 is isotropic: B up to {}",
+        strength(&levels[0])
+    );
     assert!(
         levels[1..].iter().any(|l| strength(l) > 20),
         "some coarse texel is anisotropic"
@@ -568,7 +579,11 @@ fn anisotropic_lobes_are_written_as_khr_materials_anisotropy() {
     };
     let mut cmd = Command::new("node");
     cmd.arg(&script).arg(&out).args(["--max-report", "16"]);
-    let r = run_with_timeout(cmd, "node tools/web/three-check.mjs", Duration::from_secs(120));
+    let r = run_with_timeout(
+        cmd,
+        "node tools/web/three-check.mjs",
+        Duration::from_secs(120),
+    );
     assert_eq!(r.code, 0, "three-check: {}{}", r.stdout, r.stderr);
     let got: Value = serde_json::from_str(r.stdout.trim()).expect("three-check prints JSON");
     assert_eq!(got["materials"][0]["type"], "MeshPhysicalMaterial");
@@ -593,7 +608,10 @@ fn anisotropic_lobes_are_written_as_khr_materials_anisotropy() {
             .map(|v| v.as_u64().unwrap() as u8)
             .collect();
         let d = max_diff(&px, &levels[i]);
-        assert!(d <= THREE_TOLERANCE, "anisotropyMap level {i}: differs by {d}");
+        assert!(
+            d <= THREE_TOLERANCE,
+            "anisotropyMap level {i}: differs by {d}"
+        );
     }
 }
 
@@ -609,7 +627,14 @@ fn lobe_aniso_refuses_a_material_with_its_own_anisotropy() {
     std::fs::write(&input, serde_json::to_vec(&json).unwrap()).unwrap();
     let out = dir.path().join("o.glb");
     fails(
-        &["gltf", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--lobe", "aniso"],
+        &[
+            "gltf",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--lobe",
+            "aniso",
+        ],
         3,
         "material 1 already has KHR_materials_anisotropy",
     );

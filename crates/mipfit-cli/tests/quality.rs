@@ -71,7 +71,11 @@ fn check(brdf: Brdf) {
                 ));
             }
         }
-        assert_eq!(got.aniso.is_some(), want.aniso.is_some(), "{name}: anisotropic columns");
+        assert_eq!(
+            got.aniso.is_some(),
+            want.aniso.is_some(),
+            "{name}: anisotropic columns"
+        );
         if let (Some(ga), Some(wa)) = (&got.aniso, &want.aniso) {
             for (lvl, (g, w)) in ga.levels.iter().zip(&wa.levels).enumerate() {
                 for (j, (&gv, &wv)) in g.iter().zip(w).enumerate() {

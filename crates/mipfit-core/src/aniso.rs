@@ -92,7 +92,10 @@ pub struct Aniso {
 
 impl Aniso {
     /// Strength 0 along `+u`.
-    pub const ISOTROPIC: Aniso = Aniso { d: [1.0, 0.0], s: 0.0 };
+    pub const ISOTROPIC: Aniso = Aniso {
+        d: [1.0, 0.0],
+        s: 0.0,
+    };
 }
 
 /// The anisotropy of one level, row-major like [`crate::LobeMap`].
@@ -127,7 +130,9 @@ pub fn strength_of(alpha_t: f64, alpha_b: f64) -> f64 {
     if alpha_b >= 1.0 {
         return 0.0;
     }
-    ((alpha_t - alpha_b) / (1.0 - alpha_b)).clamp(0.0, 1.0).sqrt()
+    ((alpha_t - alpha_b) / (1.0 - alpha_b))
+        .clamp(0.0, 1.0)
+        .sqrt()
 }
 
 /// The unit tangent `t` of direction `d` at unit normal `n` (SPEC §7: `(d, 0)` made orthogonal
@@ -503,10 +508,7 @@ pub fn fit_anisotropy(
         maps.push(map);
         prev_targets = Some(targets);
     }
-    chain
-        .info
-        .extra
-        .retain(|(k, _)| k != "lobe");
+    chain.info.extra.retain(|(k, _)| k != "lobe");
     chain
         .info
         .extra
@@ -589,7 +591,10 @@ mod tests {
             let t = tangent_of_direction(n, d).unwrap();
             assert!(dot(t, n).abs() < 1e-12);
             let back = direction_of_tangent(n, t);
-            assert!((back[0] - d[0]).abs() < 1e-9 && (back[1] - d[1]).abs() < 1e-9, "{d:?} → {back:?}");
+            assert!(
+                (back[0] - d[0]).abs() < 1e-9 && (back[1] - d[1]).abs() < 1e-9,
+                "{d:?} → {back:?}"
+            );
         }
     }
 
@@ -615,10 +620,7 @@ mod tests {
         let fit = fit_texel_aniso(&prob, n, p_iso, 1.0, &AnisoOptions::default());
         assert!(fit.aniso.s > 0.3, "{fit:?}");
         assert!(fit.aniso.d[0].abs() > 0.95, "direction along u: {fit:?}");
-        assert!(
-            fit.relative_error < 0.4 * fit.relative_error_iso,
-            "{fit:?}"
-        );
+        assert!(fit.relative_error < 0.4 * fit.relative_error_iso, "{fit:?}");
         let single = vec![comp([0.0, 0.0, 1.0], 100.0)];
         let prob = GgxProblem::new(&single, ErrorIntegral::Eq4, QuadratureOptions::default());
         let fit = fit_texel_aniso(&prob, n, 100.0, 1.0, &AnisoOptions::default());

@@ -187,6 +187,9 @@ fn r2(i: usize, shift: [f64; 2]) -> [f64; 2] {
 
 use crate::random::hash01;
 
+/// An anisotropic candidate's tangent `t`, bitangent `b`, `α_t` and `α_b`.
+type AnisoFrame = ([f64; 3], [f64; 3], f64, f64);
+
 /// Errors of `lobes[j]` (one candidate per chain) against `target`, by MIS.
 /// Returns `(e_j, ∫T²)`.
 fn score_texel<M: LobeModel>(
@@ -199,7 +202,7 @@ fn score_texel<M: LobeModel>(
     // Anisotropic candidates (GGX): `k D(H; n, t, α_t, α_b)` with `α_b` the lobe's own; they
     // are importance-sampled as their isotropic `α_b` lobe (any density is a valid technique
     // of the balance heuristic; the target's and the uniform samples cover the long axis).
-    let frames: Vec<Option<([f64; 3], [f64; 3], f64, f64)>> = lobes
+    let frames: Vec<Option<AnisoFrame>> = lobes
         .iter()
         .zip(aniso)
         .map(|(l, a)| {
@@ -267,10 +270,17 @@ fn score_texel<M: LobeModel>(
                 match fr {
                     Some((t, b, at, ab)) => {
                         l.k as f64
-                            * crate::model::ggx::ndf_aniso(dot(*t, h), dot(*b, h), dot(ln, h), *at, *ab)
+                            * crate::model::ggx::ndf_aniso(
+                                dot(*t, h),
+                                dot(*b, h),
+                                dot(ln, h),
+                                *at,
+                                *ab,
+                            )
                     }
                     None => {
-                        M::amplitude(1.0, l.k as f64, l.p as f64) * M::kernel(dot(ln, h), l.p as f64)
+                        M::amplitude(1.0, l.k as f64, l.p as f64)
+                            * M::kernel(dot(ln, h), l.p as f64)
                     }
                 }
             })
@@ -348,7 +358,13 @@ pub fn evaluate_chains_for<M: LobeModel>(
                 let (target, binning) = exact_target::<M>(level0, level, x, y, opts.max_lobes);
                 let lobes: Vec<Lobe> = chains.iter().map(|c| c[level as usize].lobes[i]).collect();
                 let an: Vec<Option<Aniso>> = (0..chains.len())
-                    .map(|j| aniso.get(j).copied().flatten().map(|a| a[level as usize].texels[i]))
+                    .map(|j| {
+                        aniso
+                            .get(j)
+                            .copied()
+                            .flatten()
+                            .map(|a| a[level as usize].texels[i])
+                    })
                     .collect();
                 let (e, tt) =
                     score_texel::<M>(&target, &lobes, &an, opts, (level as u64) << 32 | i as u64);
@@ -500,7 +516,16 @@ mod tests {
             "anisotropic e: {} vs {q_aniso}",
             e[0]
         );
-        assert!((e[1] - q).abs() < 0.01 * tt, "the isotropic one beside it: {}", e[1]);
-        assert!((e[0] - e[1]).abs() > 0.05 * tt, "the strength matters: {} vs {}", e[0], e[1]);
+        assert!(
+            (e[1] - q).abs() < 0.01 * tt,
+            "the isotropic one beside it: {}",
+            e[1]
+        );
+        assert!(
+            (e[0] - e[1]).abs() > 0.05 * tt,
+            "the strength matters: {} vs {}",
+            e[0],
+            e[1]
+        );
     }
 }

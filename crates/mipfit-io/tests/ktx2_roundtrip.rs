@@ -5,9 +5,9 @@ mod common;
 
 use common::{assert_chains_bit_equal, random_chain, u32_at, u64_at, Rng};
 use mipfit_io::{
-    aniso_companion_path, decode_aniso_ktx2, encode_aniso_ktx2, decode_chain_ktx2, decode_chain_ktx2_with_k, encode_chain_ktx2, encode_k_ktx2,
-    k_companion_path, ktx2_info, read_chain, validate_ktx2, write_chain, ErrorKind, IoError,
-    Ktx2ErrorKind, Problem, ProblemId,
+    aniso_companion_path, decode_aniso_ktx2, decode_chain_ktx2, decode_chain_ktx2_with_k,
+    encode_aniso_ktx2, encode_chain_ktx2, encode_k_ktx2, k_companion_path, ktx2_info, read_chain,
+    validate_ktx2, write_chain, ErrorKind, IoError, Ktx2ErrorKind, Problem, ProblemId,
 };
 
 fn keys(bytes: &[u8]) -> Vec<(String, String)> {
@@ -238,7 +238,10 @@ fn anisotropy_round_trips_through_its_companion_file() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("brushed.ktx2");
     let written = write_chain(&path, &chain, false).unwrap();
-    assert_eq!(written, vec![path.clone(), dir.path().join("brushed.aniso.ktx2")]);
+    assert_eq!(
+        written,
+        vec![path.clone(), dir.path().join("brushed.aniso.ktx2")]
+    );
     assert_eq!(std::fs::read(&written[1]).unwrap(), aniso);
     let back = read_chain(&path).unwrap();
     assert_chains_bit_equal(&chain, &back);
@@ -246,11 +249,17 @@ fn anisotropy_round_trips_through_its_companion_file() {
 
     // A companion of another size, or with a strength outside [0, 1], names the companion.
     let a_path = aniso_companion_path(&path);
-    std::fs::write(&a_path, encode_aniso_ktx2(&with_aniso(random_chain(3, 3, 5, |_, _| 1.0), 1)))
-        .unwrap();
+    std::fs::write(
+        &a_path,
+        encode_aniso_ktx2(&with_aniso(random_chain(3, 3, 5, |_, _| 1.0), 1)),
+    )
+    .unwrap();
     let e = read_chain(&path).unwrap_err();
     assert_eq!(e.kind(), ErrorKind::InvalidInput, "{e}");
-    assert!(e.to_string().starts_with(&a_path.display().to_string()), "{e}");
+    assert!(
+        e.to_string().starts_with(&a_path.display().to_string()),
+        "{e}"
+    );
     assert!(e.to_string().contains("anisotropy is 3x3"), "{e}");
     let mut bad = chain.clone();
     bad.aniso.as_mut().unwrap()[1].texels[0].s = 1.5;

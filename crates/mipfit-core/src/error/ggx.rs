@@ -701,7 +701,10 @@ mod tests {
                 for j in 0..np {
                     let phi = (j as f64 + 0.5) * TAU / np as f64;
                     let h = [r * phi.cos(), r * phi.sin(), z];
-                    let tv: f64 = comps.iter().map(|c| c.c * Ggx::kernel(dot(c.n, h), c.p)).sum();
+                    let tv: f64 = comps
+                        .iter()
+                        .map(|c| c.c * Ggx::kernel(dot(c.n, h), c.p))
+                        .sum();
                     let (x, y) = (dot(t, h) / at, dot(b, h) / ab);
                     let q = x * x + y * y + z * z;
                     let f = k / (PI * at * ab * q * q);
@@ -718,7 +721,10 @@ mod tests {
         ] {
             let q = prob.aniso_error(n, t, at, ab, k);
             let bf = brute(t, at, ab, k);
-            assert!((q - bf).abs() < 2e-3 * a_t, "t {t:?} α {at}/{ab}: {q} vs {bf} (∫T² {a_t})");
+            assert!(
+                (q - bf).abs() < 2e-3 * a_t,
+                "t {t:?} α {at}/{ab}: {q} vs {bf} (∫T² {a_t})"
+            );
         }
         // The lobe stretched along the two components' axis beats the one across it.
         let along = prob.aniso_error(n, [1.0, 0.0, 0.0], 0.45, 0.12, 1.0);

@@ -32,7 +32,9 @@ pub mod write;
 use ::ktx2::dfd::{Basic, Block};
 use ::ktx2::{ColorPrimaries, Format, TransferFunction};
 
-pub use decode::{decode_aniso_ktx2, decode_chain_ktx2, decode_chain_ktx2_with_k, has_aniso, read_chain};
+pub use decode::{
+    decode_aniso_ktx2, decode_chain_ktx2, decode_chain_ktx2_with_k, has_aniso, read_chain,
+};
 pub use error::{Ktx2Error, Ktx2ErrorKind};
 pub use info::{ktx2_info, DfdBasicInfo, DfdSampleInfo, Ktx2Info, Ktx2LevelInfo};
 pub use problem::{Area, Problem, ProblemId, Severity};

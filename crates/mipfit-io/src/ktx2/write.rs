@@ -239,7 +239,10 @@ pub fn encode_aniso_ktx2(chain: &ParamChain) -> Vec<u8> {
     if let Err(e) = check_chain(chain) {
         panic!("encode_aniso_ktx2: malformed chain: {e}");
     }
-    let maps = chain.aniso.as_ref().expect("encode_aniso_ktx2: no anisotropy");
+    let maps = chain
+        .aniso
+        .as_ref()
+        .expect("encode_aniso_ktx2: no anisotropy");
     let levels: Vec<Vec<u8>> = maps
         .iter()
         .map(|m| {
@@ -286,7 +289,10 @@ pub fn write_chain(path: &Path, chain: &ParamChain, force: bool) -> Result<Vec<P
     if chain.aniso.is_some() {
         files.push((aniso_companion_path(path), encode_aniso_ktx2(chain)));
     }
-    let refs: Vec<(&Path, &[u8])> = files.iter().map(|(p, b)| (p.as_path(), b.as_slice())).collect();
+    let refs: Vec<(&Path, &[u8])> = files
+        .iter()
+        .map(|(p, b)| (p.as_path(), b.as_slice()))
+        .collect();
     write_files_atomic(&refs, force)?;
     Ok(files.into_iter().map(|(p, _)| p).collect())
 }
