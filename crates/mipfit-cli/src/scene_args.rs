@@ -322,7 +322,12 @@ impl SceneArgs {
                     level0.height
                 ),
             );
-            let (chain, _, secs) = crate::cmd_fit::fit_with_progress(level0, &fit_options, mipfit_core::aniso::LobeShape::Iso, quiet);
+            let (chain, _, secs) = crate::cmd_fit::fit_with_progress(
+                level0,
+                &fit_options,
+                mipfit_core::aniso::LobeShape::Iso,
+                quiet,
+            );
             note(quiet, &format!("fitted in {secs:.1} s"));
             chain
         };
@@ -389,9 +394,10 @@ pub fn check_brdf_against_chain(
 }
 
 /// Bytes the renderers need per texel of a material's level 0, beside decoding it: the fitted
-/// and linear lobe chains (20 B per texel over all levels each) and the lit texture with its
-/// chain and coverage (about 12 B).
-const RENDER_BYTES_PER_TEXEL: u64 = 2 * 27 + 12;
+/// and linear lobe chains (`[nx, ny, nz, k, v, d_x, d_y, s]`, 32 B per texel over all levels
+/// each, `mipfit_render::texture::LobeChain`) and the lit texture with its chain and coverage
+/// (about 12 B).
+const RENDER_BYTES_PER_TEXEL: u64 = 2 * 43 + 12;
 
 /// Refuses a scene whose material would need more than the budget, from the headers alone.
 pub fn check_scene_memory(setup: &SceneSetup, ctx: &Context) -> Result<(), Fail> {

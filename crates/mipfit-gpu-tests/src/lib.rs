@@ -12,7 +12,7 @@
 
 use mipfit_core::distant::DEFAULT_TOLERANCE;
 use mipfit_core::procedural::{lobe_map, Pattern};
-use mipfit_core::{build_chain, Brdf, FitOptions};
+use mipfit_core::{build_chain, Brdf, FitOptions, ParamChain};
 use mipfit_gpu::{GpuError, GpuRenderer};
 use mipfit_mesh::builtin_mesh;
 use mipfit_render::appearance::Appearance;
@@ -26,6 +26,11 @@ use std::sync::{Mutex, MutexGuard, OnceLock};
 /// Stripes (period 8, 30°), p = 64, k = 1, `width × height`, fitted with the default options
 /// for lobe model `brdf`.
 fn stripes(width: u32, height: u32, brdf: Brdf) -> Material {
+    Material::new(&stripes_chain(width, height, brdf), DEFAULT_TOLERANCE)
+}
+
+/// The parameter chain of [`stripes`].
+fn stripes_chain(width: u32, height: u32, brdf: Brdf) -> ParamChain {
     let map = lobe_map(
         &Pattern::Stripes {
             period: 8.0,
@@ -40,8 +45,7 @@ fn stripes(width: u32, height: u32, brdf: Brdf) -> Material {
         brdf,
         ..FitOptions::default()
     };
-    let (chain, _) = build_chain(&map, &opts, &|_| {});
-    Material::new(&chain, DEFAULT_TOLERANCE)
+    build_chain(&map, &opts, &|_| {}).0
 }
 
 /// The small procedural material of the tests: 128² stripes.
@@ -74,6 +78,39 @@ pub fn material_ggx_appearance() -> &'static Material {
             })
             .collect();
         m.appearance = Some(Appearance::new(w, h, texels, true));
+        m
+    })
+}
+
+/// The GGX stripes with anisotropic lobes (SPEC §7, `mipfit fit --lobe aniso`): the chain of
+/// [`material_ggx`] through [`mipfit_core::aniso::fit_anisotropy`] (default options), so that
+/// levels 1 and coarser, where a texel covers several stripes, hold stretched lobes; level 0
+/// stays isotropic, as the fit leaves it.
+pub fn material_ggx_aniso() -> &'static Material {
+    static M: OnceLock<Material> = OnceLock::new();
+    M.get_or_init(|| {
+        let mut chain = stripes_chain(128, 128, Brdf::Ggx);
+        let opts = mipfit_core::aniso::AnisoOptions::default();
+        mipfit_core::aniso::fit_anisotropy(&mut chain, &opts, &|_| {});
+        Material::new(&chain, DEFAULT_TOLERANCE)
+    })
+}
+
+/// The GGX stripes with a synthetic anisotropy on every level, level 0 included (what the
+/// reference shades): the direction turning with the texel index and strength 0.4–0.8, so that
+/// bilinear taps blend different directions and strengths.
+pub fn material_ggx_aniso_level0() -> &'static Material {
+    static M: OnceLock<Material> = OnceLock::new();
+    M.get_or_init(|| {
+        let mut m = material_ggx().clone();
+        for level in &mut m.fitted.levels {
+            for (k, t) in level.texels.iter_mut().enumerate() {
+                let a = 0.3 + 0.05 * (k % 17) as f32;
+                t[5] = a.cos();
+                t[6] = a.sin();
+                t[7] = 0.4 + 0.4 * ((k % 5) as f32 / 4.0);
+            }
+        }
         m
     })
 }

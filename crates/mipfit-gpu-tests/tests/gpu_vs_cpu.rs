@@ -8,10 +8,12 @@
 //! MIPFIT_REQUIRE_GPU=1 to fail)` and passes, unless `MIPFIT_REQUIRE_GPU=1`.
 
 use mipfit_gpu_tests::{
-    camera, compare, material_npot, renderer, scene, scene_ggx, scene_ggx_appearance, scene_with,
+    camera, compare, material_ggx, material_ggx_aniso, material_ggx_aniso_level0, material_npot,
+    renderer, scene, scene_ggx, scene_ggx_appearance, scene_with, scene_with_ks, GGX_KS,
 };
 use mipfit_render::level::LevelRule;
 use mipfit_render::render::{render, Mode, RenderOptions};
+use mipfit_render::texture::has_anisotropy;
 use mipfit_render::texture::Filter;
 
 /// One comparison.
@@ -30,6 +32,11 @@ struct Case {
     /// The GGX stripes with per-texel base colour and metallic
     /// (`mipfit_gpu_tests::scene_ggx_appearance`).
     appearance: bool,
+    /// Anisotropic GGX lobes (SPEC §7): the fitted ones (`mipfit_gpu_tests::material_ggx_aniso`,
+    /// levels ≥ 1), or synthetic ones on every level (`material_ggx_aniso_level0`, for the
+    /// reference, which shades level 0). The CPU frame must differ from the isotropic chain's
+    /// by a mean FLIP of at least [`ANISO_EFFECT`], so that the case exercises the anisotropy.
+    aniso: Aniso,
     rule: LevelRule,
     /// Mean FLIP allowed.
     threshold: f64,
@@ -37,6 +44,18 @@ struct Case {
     shaded_as: Mode,
     lit_level: Option<u32>,
 }
+
+/// Which anisotropic chain a case renders ([`Case::aniso`]).
+#[derive(Clone, Copy, PartialEq)]
+enum Aniso {
+    None,
+    Fitted,
+    Level0,
+}
+
+/// Least mean FLIP between an anisotropic case's CPU frame and the same frame of the isotropic
+/// GGX stripes: the anisotropy shows (measured values beside each case).
+const ANISO_EFFECT: f64 = 0.002;
 
 const BASE: Case = Case {
     name: "",
@@ -49,6 +68,7 @@ const BASE: Case = Case {
     npot: false,
     ggx: false,
     appearance: false,
+    aniso: Aniso::None,
     rule: LevelRule::Bound,
     threshold: 0.05,
     shaded_as: Mode::ScreenFitted,
@@ -61,6 +81,10 @@ fn check(case: Case) {
     };
     let scene = if case.npot {
         scene_with(case.mesh, material_npot())
+    } else if case.aniso == Aniso::Fitted {
+        scene_with_ks(case.mesh, material_ggx_aniso(), GGX_KS)
+    } else if case.aniso == Aniso::Level0 {
+        scene_with_ks(case.mesh, material_ggx_aniso_level0(), GGX_KS)
     } else if case.appearance {
         scene_ggx_appearance(case.mesh)
     } else if case.ggx {
@@ -80,6 +104,21 @@ fn check(case: Case) {
     let cpu = render(&scene, &cam, &opts).expect("CPU render");
     let g = gpu.render(&scene, &cam, &opts).expect("GPU render");
     drop(gpu);
+    if case.aniso != Aniso::None {
+        assert!(has_anisotropy(&scene.material.fitted));
+        let iso = scene_with_ks(case.mesh, material_ggx(), GGX_KS);
+        let plain = render(&iso, &cam, &opts).expect("CPU render");
+        let (effect, _) = mipfit_report::metrics::flip_map(&plain.image, &cpu.image);
+        println!(
+            "{}: mean FLIP against the isotropic chain {effect:.4}",
+            case.name
+        );
+        assert!(
+            effect >= ANISO_EFFECT,
+            "{}: the anisotropy barely shows (mean FLIP {effect:.4} against the isotropic chain)",
+            case.name
+        );
+    }
     let (c, s) = (&cpu.stats, &g.stats);
     let name = case.name;
     println!(
@@ -130,6 +169,74 @@ fn check(case: Case) {
     let flip =
         compare(name, &cpu.image, &g.image, case.threshold).unwrap_or_else(|e| panic!("{e}"));
     println!("{name}: mean FLIP {flip:.4} (threshold {})", case.threshold);
+}
+
+// ---- Anisotropic GGX (SPEC §7): the GGX cases' views and FLIP bounds ----
+
+#[test]
+fn aniso_sphere_reference() {
+    // Measured 0.0004; against the isotropic chain 0.026 (lavapipe).
+    check(Case {
+        name: "aniso-sphere-reference",
+        mode: Mode::Reference,
+        aniso: Aniso::Level0,
+        threshold: 0.002,
+        shaded_as: Mode::Reference,
+        ..SPHERE
+    });
+}
+
+#[test]
+fn aniso_plane_screen_fitted() {
+    // Measured 0.0019; against the isotropic chain 0.018 (lavapipe).
+    check(Case {
+        name: "aniso-plane-screen-fitted",
+        aniso: Aniso::Fitted,
+        threshold: 0.02,
+        ..BASE
+    });
+}
+
+#[test]
+fn aniso_plane_screen_fitted_aniso16() {
+    // Measured 0.0057; against the isotropic chain 0.0056 (lavapipe).
+    check(Case {
+        name: "aniso-plane-screen-fitted-aniso16",
+        aniso: Aniso::Fitted,
+        filter: Filter::from_aniso(16),
+        threshold: 0.02,
+        ..BASE
+    });
+}
+
+#[test]
+fn aniso_plane_tsl() {
+    // Measured 0.0011; against the isotropic chain 0.0033 (lavapipe).
+    check(Case {
+        name: "aniso-plane-tsl",
+        distance: 5.0,
+        elevation: 0.0,
+        mode: Mode::Tsl,
+        aniso: Aniso::Fitted,
+        threshold: 0.005,
+        shaded_as: Mode::Tsl,
+        lit_level: Some(1),
+        ..BASE
+    });
+}
+
+#[test]
+fn aniso_sphere_tsl_full() {
+    // Measured 0.0012; against the isotropic chain 0.026 (lavapipe).
+    check(Case {
+        name: "aniso-sphere-tsl-full",
+        mode: Mode::TslFull,
+        aniso: Aniso::Level0,
+        threshold: 0.005,
+        shaded_as: Mode::TslFull,
+        lit_level: Some(0),
+        ..SPHERE
+    });
 }
 
 // ---- GGX (Cook–Torrance, SPEC §7): the Blinn-Phong cases' views and FLIP bounds ----

@@ -18,7 +18,7 @@
 use crate::context::Gpu;
 use crate::resources::{
     bind_group, pipeline_layout, shader_module, shading_module, texture, texture_entry,
-    ChainTextures, APPEARANCE_BINDING,
+    ChainTextures, ANISO_BINDING, APPEARANCE_BINDING,
 };
 use crate::screen::{mesh_pipeline, SCREEN_FORMAT};
 use crate::shaders::Shader;
@@ -83,6 +83,7 @@ impl ReferencePass {
                 texture_entry(0, true, S::FRAGMENT),
                 texture_entry(1, true, S::FRAGMENT),
                 texture_entry(APPEARANCE_BINDING, true, S::FRAGMENT),
+                texture_entry(ANISO_BINDING, true, S::FRAGMENT),
             ],
         });
         let module = shading_module(gpu, Shader::Reference, brdf);

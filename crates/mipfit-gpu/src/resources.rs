@@ -9,7 +9,12 @@
 //! appearance (`mipfit_render::appearance::Appearance`, `[Y, metallic]` of a glTF material) is
 //! a third texture of the same levels, `Rg32Float`, uploaded with each chain and bound beside
 //! it ([`APPEARANCE_BINDING`]); a material without one binds a 1×1 texture the shaders do not
-//! read (their `appearance` uniform is 0).
+//! read (their `appearance` uniform is 0). The anisotropy of a GGX chain (channels
+//! `[d_x, d_y, s]` of `mipfit_render::texture::LobeChain`, SPEC §7) is one more,
+//! `Rgba32Float` `(d_x, d_y, s, 0)` with every level, bound at [`ANISO_BINDING`]; an isotropic
+//! chain (no texel with `s > 0`, [`mipfit_render::texture::has_anisotropy`]) binds a 1×1 zero
+//! texture, which sampling reads as `s = 0` and the passes that load texels skip (it has fewer
+//! levels than the lobes, or is the only texel of a 1×1 chain).
 
 use crate::context::Gpu;
 use crate::error::GpuError;
@@ -17,7 +22,7 @@ use crate::shaders::Shader;
 use mipfit_core::Brdf;
 use mipfit_mesh::Mesh;
 use mipfit_render::appearance::Appearance;
-use mipfit_render::texture::LobeChain;
+use mipfit_render::texture::{has_anisotropy, LobeChain};
 use wgpu::util::DeviceExt;
 
 /// Bytes per vertex: position (3), normal (3), uv (2), tangent (4) floats.
@@ -88,6 +93,10 @@ pub fn chain_fingerprint(chain: &LobeChain, appearance: Option<&Appearance>) -> 
 /// The binding (group 1) of the appearance texture in every pass that reads lobes
 /// (`appearance_tex` of the WGSL).
 pub const APPEARANCE_BINDING: u32 = 4;
+
+/// The binding (group 1) of the anisotropy texture in every pass that reads lobes
+/// (`aniso_tex` of the WGSL).
+pub const ANISO_BINDING: u32 = 5;
 
 /// The mesh on the GPU.
 pub struct MeshBuffers {
@@ -182,16 +191,20 @@ pub struct ChainTextures {
     pub p: wgpu::TextureView,
     /// `[Y, metallic]`, all levels; 1×1 without an appearance.
     pub appearance: wgpu::TextureView,
+    /// `(d_x, d_y, s, 0)`, all levels; 1×1 zero for an isotropic chain.
+    pub aniso: wgpu::TextureView,
 }
 
 impl ChainTextures {
-    /// The textures at bindings 0 (n, k), 1 (p) and [`APPEARANCE_BINDING`], as every pass
-    /// that reads lobes binds them (`lobe_a`, `lobe_p`, `appearance_tex` of the WGSL).
-    pub fn bindings(&self) -> [(u32, wgpu::BindingResource<'_>); 3] {
+    /// The textures at bindings 0 (n, k), 1 (p), [`APPEARANCE_BINDING`] and
+    /// [`ANISO_BINDING`], as every pass that reads lobes binds them (`lobe_a`, `lobe_p`,
+    /// `appearance_tex`, `aniso_tex` of the WGSL).
+    pub fn bindings(&self) -> [(u32, wgpu::BindingResource<'_>); 4] {
         [
             (0, texture(&self.a)),
             (1, texture(&self.p)),
             (APPEARANCE_BINDING, texture(&self.appearance)),
+            (ANISO_BINDING, texture(&self.aniso)),
         ]
     }
 
@@ -254,11 +267,30 @@ impl ChainTextures {
                 t
             }
         };
+        let rgba = wgpu::TextureFormat::Rgba32Float;
+        let tn = if has_anisotropy(chain) {
+            let t = texture_with_levels(gpu, "lobes anisotropy", (w0, h0), levels, rgba);
+            for (i, level) in chain.levels.iter().enumerate() {
+                let d: Vec<[f32; 4]> = level
+                    .texels
+                    .iter()
+                    .map(|t| [t[5], t[6], t[7], 0.0])
+                    .collect();
+                let bytes = bytemuck::cast_slice(&d);
+                write_level(gpu, &t, i as u32, (level.width, level.height), bytes, 16);
+            }
+            t
+        } else {
+            let t = texture_with_levels(gpu, "no anisotropy", (1, 1), 1, rgba);
+            write_level(gpu, &t, 0, (1, 1), bytemuck::cast_slice(&[0.0f32; 4]), 16);
+            t
+        };
         Ok(ChainTextures {
             fingerprint,
             a: ta.create_view(&Default::default()),
             p: tp.create_view(&Default::default()),
             appearance: tm.create_view(&Default::default()),
+            aniso: tn.create_view(&Default::default()),
         })
     }
 }

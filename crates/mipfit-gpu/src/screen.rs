@@ -17,7 +17,7 @@
 use crate::context::Gpu;
 use crate::resources::{
     bind_group, buffer_entry, pipeline_layout, shading_module, texture, texture_entry,
-    vertex_layout, ChainTextures, APPEARANCE_BINDING,
+    vertex_layout, ChainTextures, ANISO_BINDING, APPEARANCE_BINDING,
 };
 use crate::shaders::Shader;
 use crate::timing::Slot;
@@ -140,6 +140,7 @@ impl ScreenPass {
                 texture_entry(0, true, S::FRAGMENT),
                 texture_entry(1, true, S::FRAGMENT),
                 texture_entry(APPEARANCE_BINDING, true, S::FRAGMENT),
+                texture_entry(ANISO_BINDING, true, S::FRAGMENT),
                 sampler_entry,
             ],
         });
@@ -188,8 +189,13 @@ impl ScreenPass {
         let samp = (3, wgpu::BindingResource::Sampler(sampler));
         let (pipeline, group) = match input {
             ScreenInput::Lobes(chain) => {
-                let [a, p, appearance] = chain.bindings();
-                let group = bind_group(gpu, "screen lobes", &self.lobes, &[a, p, appearance, samp]);
+                let [a, p, appearance, aniso] = chain.bindings();
+                let group = bind_group(
+                    gpu,
+                    "screen lobes",
+                    &self.lobes,
+                    &[a, p, appearance, aniso, samp],
+                );
                 (&self.direct, group)
             }
             ScreenInput::Lit(lit) => {

@@ -2,7 +2,8 @@
 //! concatenation (WGSL has no `#include`). Every pass that shades (the texture-space lighting
 //! pass, the screen passes, the reference) starts with the lobe file of the scene's model
 //! ([`lobe_file`]), then `brdf.wgsl` (whose `shade` calls the lobe file's
-//! `specular_shade`), then `mesh_vertex.wgsl` (the vertex buffer's layout) and, on screen,
+//! `specular_shade`) and the model's texel file ([`texel_file`]: `shade_texel`, which
+//! `shade_point` calls, with GGX's anisotropic lobes), then `mesh_vertex.wgsl` (the vertex buffer's layout) and, on screen,
 //! `view.wgsl` (camera uniforms, the screen vertex shader and the LOD); `fullscreen.wgsl` is the
 //! vertex stage of the full-screen passes. [`Shader::parts`] lists each module's files.
 //!
@@ -16,10 +17,14 @@
 //! mirrors of the model's [`mipfit_core::model::LobeModel::specular_f32`] and
 //! [`mipfit_core::model::LobeModel::shade_specular_f32`] (same operations in the same order;
 //! Blinn-Phong's shading term is its lobe, GGX's is Cook–Torrance), and
-//! [`lobe_file`] holds the one `match` from [`mipfit_core::Brdf`] to that file. The renderer
+//! [`lobe_file`] holds the one `match` from [`mipfit_core::Brdf`] to that file. A model with
+//! anisotropic lobes (GGX, SPEC §7) also defines `specular_shade_aniso` there (the mirror of
+//! `mipfit_core::model::ggx::shade_specular_aniso_f32`) and takes `brdf_aniso.wgsl` as its
+//! texel file (`shade_aniso`, `shade_texel` of `mipfit_render::shading`); the others take
+//! `brdf_iso.wgsl` ([`texel_file`]). The renderer
 //! compiles its shading pipelines for the scene's model (Blinn-Phong at start-up; rebuilt when a
 //! scene of another model arrives). **Adding a lobe model to the GPU is one new
-//! `lobe_<model>.wgsl` and one arm in [`lobe_file`]**; the naga tests (`tests/shaders.rs`)
+//! `lobe_<model>.wgsl` and one arm in [`lobe_file`] and in [`texel_file`]**; the naga tests (`tests/shaders.rs`)
 //! validate every module for every model of `Brdf::ALL`.
 
 use mipfit_core::Brdf;
@@ -53,6 +58,8 @@ const LOBE_BLINN_PHONG: WgslFile = (
 );
 const LOBE_GGX: WgslFile = ("lobe_ggx.wgsl", include_str!("shaders/lobe_ggx.wgsl"));
 const BRDF: WgslFile = ("brdf.wgsl", include_str!("shaders/brdf.wgsl"));
+const BRDF_ANISO: WgslFile = ("brdf_aniso.wgsl", include_str!("shaders/brdf_aniso.wgsl"));
+const BRDF_ISO: WgslFile = ("brdf_iso.wgsl", include_str!("shaders/brdf_iso.wgsl"));
 const VIEW: WgslFile = ("view.wgsl", include_str!("shaders/view.wgsl"));
 const MESH_VERTEX: WgslFile = ("mesh_vertex.wgsl", include_str!("shaders/mesh_vertex.wgsl"));
 /// `fullscreen.wgsl`: the vertex stage `vs_main` of a full-screen pass (one triangle covering
@@ -77,6 +84,18 @@ pub fn lobe_file(brdf: Brdf) -> WgslFile {
     match brdf {
         Brdf::BlinnPhong => LOBE_BLINN_PHONG,
         Brdf::Ggx => LOBE_GGX,
+    }
+}
+
+/// The texel file of `brdf`, which follows `brdf.wgsl`: its `shade_texel` is
+/// `mipfit_render::shading::shade_texel` for the model. `brdf_aniso.wgsl` for GGX, whose lobes
+/// can be anisotropic (SPEC §7: `shade_aniso` where a texel's strength is positive, calling
+/// the lobe file's `specular_shade_aniso`); `brdf_iso.wgsl` (`shade` for every texel) for
+/// Blinn-Phong, whose chains never carry anisotropy.
+pub fn texel_file(brdf: Brdf) -> WgslFile {
+    match brdf {
+        Brdf::BlinnPhong => BRDF_ISO,
+        Brdf::Ggx => BRDF_ANISO,
     }
 }
 
@@ -119,13 +138,17 @@ impl Shader {
         }
     }
 
-    /// The files the module is made of for lobe model `brdf`, in concatenation order: the lobe
-    /// file first when the module [`Shader::shades`] (`brdf` is not used otherwise).
+    /// The files the module is made of for lobe model `brdf`, in concatenation order: when the
+    /// module [`Shader::shades`], the lobe file first and the texel file ([`texel_file`])
+    /// right after `brdf.wgsl` (`brdf` is not used otherwise).
     pub fn parts(self, brdf: Brdf) -> Vec<WgslFile> {
-        let lobe = self.shades().then(|| lobe_file(brdf));
-        lobe.into_iter()
-            .chain(self.files().iter().copied())
-            .collect()
+        let files = self.files();
+        if !self.shades() {
+            return files.to_vec();
+        }
+        let mut parts = vec![lobe_file(brdf), files[0], texel_file(brdf)];
+        parts.extend_from_slice(&files[1..]);
+        parts
     }
 
     /// The assembled WGSL source for lobe model `brdf`.

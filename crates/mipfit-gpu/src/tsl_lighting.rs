@@ -14,7 +14,7 @@ use crate::error::GpuError;
 use crate::projection::view_z_row;
 use crate::resources::{
     bind_group, buffer_entry, index_buffer, pipeline_layout, shading_module, texture_entry,
-    vertex_layout, ChainTextures, MeshBuffers, APPEARANCE_BINDING,
+    vertex_layout, ChainTextures, MeshBuffers, ANISO_BINDING, APPEARANCE_BINDING,
 };
 use crate::shaders::Shader;
 use crate::timing::Slot;
@@ -185,6 +185,7 @@ impl TslLightingPass {
                 texture_entry(0, true, S::FRAGMENT),
                 texture_entry(1, true, S::FRAGMENT),
                 texture_entry(APPEARANCE_BINDING, true, S::FRAGMENT),
+                texture_entry(ANISO_BINDING, true, S::FRAGMENT),
             ],
         });
         let module = shading_module(gpu, Shader::TslLighting, brdf);

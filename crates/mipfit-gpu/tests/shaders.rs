@@ -2,7 +2,7 @@
 //! for every lobe model, on any machine: no GPU needed.
 
 use mipfit_core::{Brdf, Named};
-use mipfit_gpu::shaders::{lobe_file, Shader};
+use mipfit_gpu::shaders::{lobe_file, texel_file, Shader};
 
 fn validate(name: &str, src: &str) -> naga::Module {
     let module = naga::front::wgsl::parse_str(src)
@@ -35,12 +35,16 @@ fn every_shading_pass_starts_with_the_lobe_file_then_brdf() {
         for shader in Shader::ALL {
             let names: Vec<&str> = shader.parts(brdf).iter().map(|p| p.0).collect();
             if shader.shades() {
-                assert_eq!(names[..2], [lobe_file(brdf).0, "brdf.wgsl"], "{names:?}");
+                assert_eq!(
+                    names[..3],
+                    [lobe_file(brdf).0, "brdf.wgsl", texel_file(brdf).0],
+                    "{names:?}"
+                );
             } else {
                 assert!(
                     !names
                         .iter()
-                        .any(|n| n.starts_with("lobe_") || *n == "brdf.wgsl"),
+                        .any(|n| n.starts_with("lobe_") || n.starts_with("brdf")),
                     "{}: {names:?}",
                     shader.name()
                 );
@@ -96,6 +100,131 @@ fn every_lobe_file_defines_specular_lobe() {
             assert!(
                 f.result.as_ref().is_some_and(|r| f32_ty(r.ty)),
                 "{name}: {fname}: f32 result"
+            );
+        }
+    }
+}
+
+/// The function `name` of `module`, with its arguments' names.
+fn function<'m>(
+    module: &'m naga::Module,
+    name: &str,
+) -> Option<(&'m naga::Function, Vec<&'m str>)> {
+    module
+        .functions
+        .iter()
+        .find(|(_, f)| f.name.as_deref() == Some(name))
+        .map(|(_, f)| {
+            let args = f
+                .arguments
+                .iter()
+                .map(|a| a.name.as_deref().unwrap_or(""))
+                .collect();
+            (f, args)
+        })
+}
+
+/// Whether `f` calls the function `callee` of `module`.
+fn calls(module: &naga::Module, f: &naga::Function, callee: &str) -> bool {
+    fn walk(module: &naga::Module, block: &naga::Block, callee: &str) -> bool {
+        block.iter().any(|st| match st {
+            naga::Statement::Call { function, .. } => {
+                module.functions[*function].name.as_deref() == Some(callee)
+            }
+            naga::Statement::Block(b) => walk(module, b, callee),
+            naga::Statement::If { accept, reject, .. } => {
+                walk(module, accept, callee) || walk(module, reject, callee)
+            }
+            naga::Statement::Loop {
+                body, continuing, ..
+            } => walk(module, body, callee) || walk(module, continuing, callee),
+            _ => false,
+        })
+    }
+    walk(module, &f.body, callee)
+}
+
+/// GGX's lobe file defines `specular_shade_aniso(scale, h, l, v, v_dot_h, rho, strength, f0)`
+/// (h, l, v in the texel's frame, `vec3<f32>`; the rest `f32`), the twin of
+/// `mipfit_core::model::ggx::shade_specular_aniso_f32`; every shading module's `shade_point`
+/// shades through `shade_texel`, which for GGX dispatches to `shade_aniso` (and so to
+/// `specular_shade_aniso`) or `shade`, and for Blinn-Phong is `shade` alone: no anisotropic
+/// code in its modules.
+#[test]
+fn ggx_modules_shade_anisotropic_texels_and_blinn_phong_modules_do_not() {
+    let (name, text) = lobe_file(Brdf::Ggx);
+    let module = validate(name, text);
+    let (f, args) = function(&module, "specular_shade_aniso").expect("GGX: specular_shade_aniso");
+    assert_eq!(
+        args,
+        ["scale", "h", "l", "v", "v_dot_h", "rho", "strength", "f0"]
+    );
+    let kinds: Vec<&naga::TypeInner> = f
+        .arguments
+        .iter()
+        .map(|a| &module.types[a.ty].inner)
+        .collect();
+    let vec3 = naga::TypeInner::Vector {
+        size: naga::VectorSize::Tri,
+        scalar: naga::Scalar::F32,
+    };
+    let scalar = naga::TypeInner::Scalar(naga::Scalar::F32);
+    for (i, k) in kinds.iter().enumerate() {
+        let want = if (1..=3).contains(&i) { &vec3 } else { &scalar };
+        assert_eq!(*k, want, "specular_shade_aniso argument {}", args[i]);
+    }
+    for &brdf in Brdf::ALL {
+        for shader in Shader::ALL.into_iter().filter(|s| s.shades()) {
+            let label = format!("{} ({})", shader.name(), brdf.name());
+            let module = validate(&label, &shader.source(brdf));
+            let (point, _) = function(&module, "shade_point").expect("shade_point");
+            assert!(calls(&module, point, "shade_texel"), "{label}");
+            let (texel, args) = function(&module, "shade_texel").expect("shade_texel");
+            assert_eq!(
+                args,
+                ["texel", "l", "v", "intensity", "kd", "ks", "f0"],
+                "{label}"
+            );
+            assert!(calls(&module, texel, "shade"), "{label}");
+            match brdf {
+                Brdf::Ggx => {
+                    assert!(calls(&module, texel, "shade_aniso"), "{label}");
+                    let (aniso, _) = function(&module, "shade_aniso").expect("shade_aniso");
+                    assert!(calls(&module, aniso, "specular_shade_aniso"), "{label}");
+                    assert!(calls(&module, aniso, "shade"), "{label}: s = 0 falls back");
+                }
+                Brdf::BlinnPhong => {
+                    assert!(function(&module, "shade_aniso").is_none(), "{label}");
+                    assert!(
+                        function(&module, "specular_shade_aniso").is_none(),
+                        "{label}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Every pass that reads lobes declares the anisotropy texture `aniso_tex` at group 1,
+/// binding 5 (the crate's `resources::ANISO_BINDING`), beside the lobes (as the host binds it, `ChainTextures::bindings`).
+#[test]
+fn every_lobe_pass_binds_the_anisotropy_texture() {
+    for &brdf in Brdf::ALL {
+        for shader in [Shader::TslLighting, Shader::Screen, Shader::Reference] {
+            let label = format!("{} ({})", shader.name(), brdf.name());
+            let module = validate(&label, &shader.source(brdf));
+            let (_, var) = module
+                .global_variables
+                .iter()
+                .find(|(_, v)| v.name.as_deref() == Some("aniso_tex"))
+                .unwrap_or_else(|| panic!("{label}: no aniso_tex"));
+            assert_eq!(
+                var.binding,
+                Some(naga::ResourceBinding {
+                    group: 1,
+                    binding: 5
+                }),
+                "{label}"
             );
         }
     }

@@ -57,10 +57,10 @@
 //! perspective); `k` is not quantized by [`Storage::Unorm8`].
 
 use crate::shading::{shade, shade_aniso, Surface, ANISO_TEXEL, DEFAULT_KD, DEFAULT_KS};
-use crate::texture::{lod, sample_filtered, Filter, Level, LobeChain, MipChain, UvDerivatives};
+use crate::texture::{lod, sample_filtered, Filter, Level, MipChain, UvDerivatives};
 use glam::Vec3;
-use mipfit_core::lobe::{MAX_POWER, MIN_POWER};
 use mipfit_core::aniso::{Aniso, AnisoMap};
+use mipfit_core::lobe::{MAX_POWER, MIN_POWER};
 use mipfit_core::{level_count, Brdf, Lobe, LobeMap, Named, ParamChain};
 use rayon::prelude::*;
 
@@ -164,10 +164,7 @@ impl Storage {
         let t = self.texel(lobe, brdf);
         let (d, s) = match self {
             Storage::Float => (a.d, a.s),
-            Storage::Unorm8 => (
-                a.d.map(|c| 2.0 * unorm8(0.5 * c + 0.5) - 1.0),
-                unorm8(a.s),
-            ),
+            Storage::Unorm8 => (a.d.map(|c| 2.0 * unorm8(0.5 * c + 0.5) - 1.0), unorm8(a.s)),
         };
         [t[0], t[1], t[2], t[3], t[4], d[0], d[1], s]
     }
@@ -202,7 +199,7 @@ impl<'a> From<&'a [LobeMap]> for MeasuredChain<'a> {
 
 /// A chain's sampled textures: isotropic texels, or anisotropic ones.
 enum Stored {
-    Iso(LobeChain),
+    Iso(MipChain<5>),
     Aniso(MipChain<ANISO_TEXEL>),
 }
 
@@ -276,7 +273,7 @@ impl Stored {
 }
 
 /// The sampled textures of a chain (every level) in `storage`.
-pub fn stored_chain(levels: &[LobeMap], brdf: Brdf, storage: Storage) -> LobeChain {
+pub fn stored_chain(levels: &[LobeMap], brdf: Brdf, storage: Storage) -> MipChain<5> {
     MipChain {
         width0: levels[0].width,
         height0: levels[0].height,
@@ -581,7 +578,10 @@ pub fn measure_chains(
         if let Some(a) = c.aniso {
             assert!(opts.brdf == Brdf::Ggx, "anisotropic lobes are GGX's");
             assert!(
-                a.len() == l.len() && a.iter().zip(l).all(|(a, m)| a.texels.len() == m.lobes.len()),
+                a.len() == l.len()
+                    && a.iter()
+                        .zip(l)
+                        .all(|(a, m)| a.texels.len() == m.lobes.len()),
                 "the anisotropy does not match the chain"
             );
         }

@@ -91,7 +91,9 @@ impl serde::Serialize for Mode {
 pub struct Material {
     /// The lobe model of both chains (from the chain's metadata).
     pub brdf: Brdf,
+    /// The fitted chain, with its anisotropy where it has one ([`lobe_chain`]).
     pub fitted: LobeChain,
+    /// The linear chain (isotropic).
     pub linear: LobeChain,
     pub distant: DistantLevel,
     /// Per-texel `kd` and `F0` ([`Appearance`], the chains' sizes); `None`: the scene's
@@ -113,10 +115,14 @@ impl Material {
         };
         let (linear, _) = build_chain(&chain.levels[0], &linear_opts, &|_| {});
         let fitted = lobe_chain(chain);
-        // The distant level `mipfit fit` stored, when it used this tolerance; else computed.
+        // The distant level `mipfit fit` stored, when it used this tolerance; else computed
+        // on the isotropic lobes (the distant-level measure compares `N, k` and the shape).
         let distant =
             mipfit_core::distant::from_metadata(&chain.info.extra, fitted.levels.len(), tolerance)
-                .unwrap_or_else(|| distant_level(chain.info.brdf, &fitted, tolerance));
+                .unwrap_or_else(|| {
+                    let iso = mipfit_core::mip::lobe_chain(chain);
+                    distant_level(chain.info.brdf, &iso, tolerance)
+                });
         Material {
             brdf: chain.info.brdf,
             fitted,

@@ -1,6 +1,7 @@
 //! The BRDF of the renderers and the surface frame it is evaluated in. One place: the
 //! texture-space pass, the screen passes, the reference and the image measure all call
-//! [`shade`]; the GPU renderer's WGSL mirrors it line for line.
+//! [`shade`] (an anisotropic GGX texel: [`shade_aniso`], which [`shade_texel`] dispatches to);
+//! the GPU renderer's WGSL mirrors it line for line.
 //!
 //! Based on: US 7,973,799 B2 eq. 5, `l = kd (N·L) + ks p (N·H)^p`, with the lobe of one texel
 //! `f(H) = k p max(0, N·H)^p` (SPEC §3). Here the radiance of one directional light of
@@ -181,12 +182,34 @@ pub fn shade_aniso(
     light_intensity * (diffuse + specular)
 }
 
+/// Radiance of one texel of the renderers' lobe chain `[nx, ny, nz, k, v, d_x, d_y, s]`
+/// ([`crate::texture::LobeChain`]): [`shade_aniso`] where the model is GGX and the strength is
+/// positive, else [`shade`] of the first five channels (every isotropic texel, and every texel
+/// of another model: only GGX has anisotropic lobes). WGSL twin: `shade_texel` in
+/// `brdf_aniso.wgsl` (GGX) and `brdf_iso.wgsl` (other models).
+#[inline]
+pub fn shade_texel(
+    brdf: Brdf,
+    texel: &[f32; ANISO_TEXEL],
+    l: Vec3,
+    v: Vec3,
+    light_intensity: f32,
+    s: &Surface,
+) -> f32 {
+    if brdf == Brdf::Ggx && texel[7] > 0.0 {
+        shade_aniso(texel, l, v, light_intensity, s)
+    } else {
+        let iso = [texel[0], texel[1], texel[2], texel[3], texel[4]];
+        shade(brdf, &iso, l, v, light_intensity, s)
+    }
+}
+
 /// Radiance of all `lights` at a point with frame `frame`, world position `pos`, seen from
-/// `eye`, shading the lobe texel `texel`.
+/// `eye`, shading the lobe texel `texel` ([`shade_texel`]).
 #[inline]
 pub fn shade_point(
     brdf: Brdf,
-    texel: &[f32; 5],
+    texel: &[f32; ANISO_TEXEL],
     frame: &Frame,
     pos: Vec3,
     eye: Vec3,
@@ -196,7 +219,7 @@ pub fn shade_point(
     let v = frame.to_tangent((eye - pos).normalize_or(frame.n));
     let mut out = 0.0;
     for light in lights {
-        out += shade(
+        out += shade_texel(
             brdf,
             texel,
             frame.to_tangent(light.direction),

@@ -10,8 +10,70 @@
 //! (LOD from derivatives, level rounding, anisotropic footprints) on arbitrary float texels, and
 //! the GPU renderer is tested against exactly these rules.
 
+use crate::shading::ANISO_TEXEL;
+use mipfit_core::aniso::Aniso;
 use mipfit_core::mip::add_scaled;
-pub use mipfit_core::mip::{lobe_chain, Level, LobeChain, MipChain};
+pub use mipfit_core::mip::{Level, MipChain};
+use mipfit_core::{Brdf, ParamChain};
+
+/// Lobe texels as the renderers sample and shade them: `[nx, ny, nz, k, v, d_x, d_y, s]`, the
+/// five channels of [`mipfit_core::mip::lobe_chain`] and the anisotropy (SPEC §7: the
+/// tangent-space direction `d`, filtered as a vector, and the strength `s`, filtered as a
+/// scalar; [`crate::shading::shade_texel`]). Isotropic texels hold `d = (1, 0)`, `s = 0`.
+pub type LobeChain = MipChain<ANISO_TEXEL>;
+
+/// The renderers' lobe chain of a parameter chain ([`LobeChain`]): each level's
+/// `[nx, ny, nz, k, v]` ([`mipfit_core::mip::lobe_chain`]) and that level's anisotropy
+/// ([`ParamChain::aniso`], fitted per level, so every level's own, not a box filter of level
+/// 0's). Only GGX has anisotropic lobes: a chain of another model, or without anisotropy, gets
+/// [`Aniso::ISOTROPIC`] everywhere.
+pub fn lobe_chain(chain: &ParamChain) -> LobeChain {
+    let iso = mipfit_core::mip::lobe_chain(chain);
+    let aniso = match (&chain.aniso, chain.info.brdf) {
+        (Some(maps), Brdf::Ggx) => Some(maps),
+        _ => None,
+    };
+    let levels = iso
+        .levels
+        .into_iter()
+        .enumerate()
+        .map(|(i, level)| {
+            let map = aniso.and_then(|m| m.get(i));
+            let texels = level
+                .texels
+                .iter()
+                .enumerate()
+                .map(|(k, t)| {
+                    let a = map
+                        .and_then(|m| m.texels.get(k))
+                        .copied()
+                        .unwrap_or(Aniso::ISOTROPIC);
+                    [t[0], t[1], t[2], t[3], t[4], a.d[0], a.d[1], a.s]
+                })
+                .collect();
+            Level {
+                width: level.width,
+                height: level.height,
+                texels,
+            }
+        })
+        .collect();
+    MipChain {
+        width0: iso.width0,
+        height0: iso.height0,
+        base: iso.base,
+        levels,
+    }
+}
+
+/// Whether any texel of `chain` is anisotropic (strength `s > 0`): what the GPU renderer
+/// uploads the anisotropy texture for.
+pub fn has_anisotropy(chain: &LobeChain) -> bool {
+    chain
+        .levels
+        .iter()
+        .any(|l| l.texels.iter().any(|t| t[7] > 0.0))
+}
 
 /// Screen-space derivatives of the texture coordinate at one sample: `∂uv/∂x`, `∂uv/∂y`.
 #[derive(Clone, Copy, Debug, PartialEq)]

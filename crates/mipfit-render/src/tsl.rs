@@ -10,7 +10,8 @@
 //!    point nearer the camera wins, ties to the lower triangle index: texture-space lighting
 //!    needs a unique UV layout, and this keeps the visible side right where it has none.
 //! 2. **Shade.** Each covered texel evaluates eq. 5 with its own point-sampled lobe of level
-//!    `m` (`N, k, p` of texel `(x, y)` of level `m`; and its `kd`, `F0` from the same texel of
+//!    `m` (`N, k, p` of texel `(x, y)` of level `m`, and its anisotropy where the chain has
+//!    one, [`crate::shading::shade_texel`]; and its `kd`, `F0` from the same texel of
 //!    the material's appearance, [`crate::appearance`]), the surface frame and position
 //!    interpolated affinely in UV space, the view vector from that position to the eye.
 //!    Triangles that face away from the camera everywhere, or whose screen bounding box misses
@@ -25,7 +26,7 @@ use crate::camera::Camera;
 use crate::plan::{LitPlan, ReadSet};
 use crate::raster::{SnappedTriangle, SUBPIXEL};
 use crate::render::Material;
-use crate::shading::{shade_point, Frame, Light, Surface};
+use crate::shading::{shade_point, Frame, Light, Surface, ANISO_TEXEL};
 use crate::texture::{Level, MipChain};
 use glam::Vec3;
 use mipfit_core::chain::axis_weights;
@@ -64,7 +65,7 @@ struct CoverShader<'a> {
     brdf: Brdf,
     material: &'a Material,
     level: u32,
-    lobes: &'a Level<5>,
+    lobes: &'a Level<ANISO_TEXEL>,
     eye: Vec3,
     lights: &'a [Light],
     surface: &'a Surface,

@@ -356,11 +356,7 @@ fn camera_inside_the_object_is_an_error() {
 fn distant_level_round_trips_through_chain_metadata() {
     use mipfit_core::distant::{distant_level, from_metadata, to_metadata};
     let mut chain = stripes_chain().clone();
-    let computed = distant_level(
-        chain.info.brdf,
-        &mipfit_render::texture::lobe_chain(&chain),
-        0.05,
-    );
+    let computed = distant_level(chain.info.brdf, &mipfit_core::mip::lobe_chain(&chain), 0.05);
     chain.info.extra = to_metadata(&computed);
     let bytes = mipfit_io::encode_chain_ktx2(&chain);
     let back = mipfit_io::decode_chain_ktx2(&bytes).unwrap();

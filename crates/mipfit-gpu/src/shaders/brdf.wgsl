@@ -6,7 +6,9 @@
 // the lobe file of the scene's model (`lobe_<model>.wgsl`, chosen in shaders.rs), which defines
 // `specular_lobe(scale, c, v)` (the model's `Brdf::specular_f32`) and
 // `specular_shade(scale, n_dot_h, n_dot_l, n_dot_v, v_dot_h, v, f0)` (its
-// `Brdf::shade_specular_f32`: eq. 5 for Blinn-Phong, Cook–Torrance for GGX).
+// `Brdf::shade_specular_f32`: eq. 5 for Blinn-Phong, Cook–Torrance for GGX). The model's texel
+// file follows it (brdf_aniso.wgsl for GGX, brdf_iso.wgsl otherwise): its `shade_texel`, which
+// `shade_point` calls, is shading.rs `shade_texel` (anisotropic GGX texels: `shade_aniso`).
 //
 // Every pass that includes this file binds the scene's lights at @group(0) @binding(1): one
 // vec4 per directional light, xyz = unit world direction towards the light, w = intensity.
@@ -58,12 +60,14 @@ fn to_tangent(f: SurfaceFrame, d: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(dot(d, f.t), dot(d, f.b), dot(d, f.n));
 }
 
-// One lobe texel `[nx, ny, nz, k, p]` (n not necessarily unit; p = the model's texture value of
-// the shape, `Brdf::texture_value`: for Blinn-Phong the power).
+// One lobe texel `[nx, ny, nz, k, p, d_x, d_y, s]` (n not necessarily unit; p = the model's
+// texture value of the shape, `Brdf::texture_value`: for Blinn-Phong the power; aniso = the
+// direction and strength of an anisotropic GGX lobe, (0, 0, 0) or (1, 0, 0) when isotropic).
 struct Lobe {
     n: vec3<f32>,
     k: f32,
     p: f32,
+    aniso: vec3<f32>,
 }
 
 // `shade`, for tangent-space unit light `l` and view `v`:
@@ -100,13 +104,14 @@ fn surface_kd_f0(texel: vec2<f32>, kd: f32, f0: f32, appearance: u32, kd_from_ba
     return vec2<f32>(d, (1.0 - m) * f0 + m * y);
 }
 
-// `shade_point`: all lights at a point with frame `frame`, world position `pos`, seen from `eye`.
+// `shade_point`: all lights at a point with frame `frame`, world position `pos`, seen from `eye`
+// (each light: the texel file's `shade_texel`).
 fn shade_point(texel: Lobe, frame: SurfaceFrame, pos: vec3<f32>, eye: vec3<f32>, light_count: u32, kd: f32, ks: f32, f0: f32) -> f32 {
     let v = to_tangent(frame, normalize_or(eye - pos, frame.n));
     var out = 0.0;
     for (var i = 0u; i < light_count; i++) {
         let light = lights[i];
-        out += shade(texel, to_tangent(frame, light.xyz), v, light.w, kd, ks, f0);
+        out += shade_texel(texel, to_tangent(frame, light.xyz), v, light.w, kd, ks, f0);
     }
     return out;
 }

@@ -15,6 +15,9 @@
 @group(1) @binding(1) var lobe_p: texture_2d<f32>;
 // The material's appearance [Y, metallic] at level 0 (1×1 and unread without one).
 @group(1) @binding(4) var appearance_tex: texture_2d<f32>;
+// The chain's anisotropy (d_x, d_y, s, 0) at level 0; 1×1 zero and unread for an isotropic
+// chain (as in tsl_lighting.wgsl: read where it has the lobes' level count).
+@group(1) @binding(5) var aniso_tex: texture_2d<f32>;
 
 // n·⌊x/n⌋ subtracted in float (exact for |x| < 2^24), then one correction either way: integer
 // `%` is scalar in software rasterizers such as llvmpipe.
@@ -26,7 +29,11 @@ fn wrap(x: i32, n: i32) -> i32 {
 fn fetch(x: i32, y: i32, size: vec2<i32>) -> Lobe {
     let q = vec2<i32>(wrap(x, size.x), wrap(y, size.y));
     let a = textureLoad(lobe_a, q, 0);
-    return Lobe(a.xyz, a.w, textureLoad(lobe_p, q, 0).x);
+    var an = vec3<f32>(0.0);
+    if textureNumLevels(aniso_tex) == textureNumLevels(lobe_a) {
+        an = textureLoad(aniso_tex, q, 0).xyz;
+    }
+    return Lobe(a.xyz, a.w, textureLoad(lobe_p, q, 0).x, an);
 }
 
 // The surface (kd, f0) of level-0 texel (x, y) (render.rs `Material::surface_of_texel`).

@@ -47,6 +47,10 @@ struct Counters {
 @group(1) @binding(1) var lobe_p: texture_2d<f32>;
 // The material's appearance [Y, metallic], the lobes' levels (1×1 and unread without one).
 @group(1) @binding(4) var appearance_tex: texture_2d<f32>;
+// The chain's anisotropy (d_x, d_y, s, 0), the lobes' levels; 1×1 zero and unread for an
+// isotropic chain (read only where it has as many levels as the lobes: an isotropic chain of
+// one 1×1 level reads the zero texel, s = 0, which is isotropic too).
+@group(1) @binding(5) var aniso_tex: texture_2d<f32>;
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
@@ -75,6 +79,10 @@ fn fs_main(in: VsOut) -> @location(0) f32 {
     let texel = vec2<i32>(floor(in.clip.xy));
     let a = textureLoad(lobe_a, texel, i32(tsl.level));
     let p = textureLoad(lobe_p, texel, i32(tsl.level)).x;
+    var an = vec3<f32>(0.0);
+    if textureNumLevels(aniso_tex) == textureNumLevels(lobe_a) {
+        an = textureLoad(aniso_tex, texel, i32(tsl.level)).xyz;
+    }
     // The surface of the same texel (tsl.rs `CoverShader::shade`).
     var look = vec2<f32>(0.0);
     if tsl.appearance != 0u {
@@ -82,5 +90,5 @@ fn fs_main(in: VsOut) -> @location(0) f32 {
     }
     let s = surface_kd_f0(look, tsl.kd, tsl.f0, tsl.appearance, tsl.kd_from_base);
     let frame = make_frame(in.normal, in.tangent.xyz, in.tangent.w);
-    return shade_point(Lobe(a.xyz, a.w, p), frame, in.world, tsl.eye, tsl.light_count, s.x, tsl.ks, s.y);
+    return shade_point(Lobe(a.xyz, a.w, p, an), frame, in.world, tsl.eye, tsl.light_count, s.x, tsl.ks, s.y);
 }
