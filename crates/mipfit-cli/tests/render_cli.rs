@@ -950,3 +950,125 @@ fn gltf_base_colour_and_metallic_set_kd_and_an_explicit_kd_wins() {
     );
     eq(&exr_frame(&o), &w, "a missing base colour = its factor");
 }
+
+/// A 32×32 8-bit normal map of ridges along v: normals tilted about the v axis by up to ±0.6
+/// rad with period 6 texels, so that coarser texels (level 1 included) spread their normals
+/// along u alone (anisotropic lobes, `fit --lobe aniso`).
+fn write_ridges_normal_map(path: &std::path::Path) {
+    let img = image::RgbImage::from_fn(32, 32, |x, _| {
+        let a = 0.6 * (std::f32::consts::TAU * (x as f32 + 0.5) / 6.0).sin();
+        let code = |c: f32| ((0.5 * c + 0.5) * 255.0).round() as u8;
+        image::Rgb([code(a.sin()), code(0.0), code(a.cos())])
+    });
+    img.save(path).unwrap();
+}
+
+/// `mipfit render` shades an anisotropic chain (`fit --brdf ggx --lobe aniso`) with the
+/// anisotropy of its `NAME.aniso.ktx2` companion: the frame differs from the same chain written
+/// without anisotropy, and equals it to the byte when the companion's strengths are all 0
+/// (strength 0 is the isotropic lobe); without its companion the chain is refused rather than
+/// shaded isotropically.
+#[test]
+fn aniso_chain_renders_with_its_companions_anisotropy() {
+    let tmp = tempfile::tempdir().unwrap();
+    let normal = tmp.path().join("ridges.png");
+    write_ridges_normal_map(&normal);
+    let aniso = tmp.path().join("a.ktx2");
+    let (code, _, err) = run(&[
+        "--quiet",
+        "fit",
+        normal.to_str().unwrap(),
+        "-o",
+        aniso.to_str().unwrap(),
+        "--brdf",
+        "ggx",
+        "--lobe",
+        "aniso",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let companion = tmp.path().join("a.aniso.ktx2");
+    assert!(
+        companion.exists(),
+        "fit --lobe aniso writes {}",
+        companion.display()
+    );
+    let chain = mipfit_io::read_chain(&aniso).unwrap();
+    let maps = chain.aniso.clone().expect("the chain's anisotropy");
+    assert!(
+        maps.iter()
+            .skip(1)
+            .any(|m| m.texels.iter().any(|t| t.s > 0.0)),
+        "the ridges fit anisotropic lobes"
+    );
+    // The same chain with strength 0 everywhere, and with no anisotropy at all.
+    let mut zero = chain.clone();
+    for m in zero.aniso.as_mut().unwrap() {
+        for t in &mut m.texels {
+            t.s = 0.0;
+        }
+    }
+    let zero_path = tmp.path().join("z.ktx2");
+    mipfit_io::write_chain(&zero_path, &zero, false).unwrap();
+    let mut iso = chain.clone();
+    iso.aniso = None;
+    iso.info.extra.retain(|(k, _)| k != "lobe");
+    let iso_path = tmp.path().join("i.ktx2");
+    mipfit_io::write_chain(&iso_path, &iso, false).unwrap();
+    assert!(!tmp.path().join("i.aniso.ktx2").exists());
+    let render_of = |chain: &std::path::Path, mode: &str| -> (Vec<f32>, serde_json::Value) {
+        let out = chain.with_extension(format!("{mode}.exr"));
+        let (code, stdout, err) = run(&[
+            "--quiet",
+            "render",
+            "--mesh",
+            "plane",
+            "--chain",
+            chain.to_str().unwrap(),
+            "--mode",
+            mode,
+            "--distance",
+            "10",
+            "--size",
+            "64x64",
+            "-o",
+            out.to_str().unwrap(),
+            "--json",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        (exr_frame(&out), serde_json::from_str(&stdout).unwrap())
+    };
+    for mode in ["screen-fitted", "tsl"] {
+        let (a, stats) = render_of(&aniso, mode);
+        let (z, _) = render_of(&zero_path, mode);
+        let (i, _) = render_of(&iso_path, mode);
+        assert!(stats["pixels_covered"].as_u64().unwrap() > 100, "{stats}");
+        // Minified: the anisotropic levels (level 0 is isotropic, as the fit leaves it).
+        assert!(stats["finest_level_read"].as_u64().unwrap() >= 1, "{stats}");
+        let differ = a
+            .iter()
+            .zip(&i)
+            .filter(|(x, y)| (*x - *y).abs() > 1e-4)
+            .count();
+        assert!(
+            differ > 100,
+            "{mode}: only {differ} channels differ from the isotropic chain ({stats}; max {})",
+            max_abs_diff(&a, &i)
+        );
+        assert_eq!(z, i, "{mode}: strength 0 renders as the isotropic chain");
+    }
+    std::fs::remove_file(&companion).unwrap();
+    let out = tmp.path().join("none.png");
+    let (code, _, err) = run(&[
+        "--quiet",
+        "render",
+        "--mesh",
+        "plane",
+        "--chain",
+        aniso.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_ne!(code, 0, "rendered without its companion");
+    assert!(err.contains("a.aniso.ktx2"), "{err}");
+    assert!(!out.exists());
+}
