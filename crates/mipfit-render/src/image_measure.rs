@@ -57,7 +57,7 @@
 //! perspective); `k` is not quantized by [`Storage::Unorm8`].
 
 use crate::shading::{shade, shade_aniso, Surface, ANISO_TEXEL, DEFAULT_KD, DEFAULT_KS};
-use crate::texture::{lod, sample_filtered, Filter, Level, LobeChain, MipChain, UvDerivatives};
+use crate::texture::{lod, sample_filtered, Filter, Level, MipChain, UvDerivatives};
 use glam::Vec3;
 use mipfit_core::aniso::{Aniso, AnisoMap};
 use mipfit_core::lobe::{MAX_POWER, MIN_POWER};
@@ -199,7 +199,7 @@ impl<'a> From<&'a [LobeMap]> for MeasuredChain<'a> {
 
 /// A chain's sampled textures: isotropic texels, or anisotropic ones.
 enum Stored {
-    Iso(LobeChain),
+    Iso(MipChain<5>),
     Aniso(MipChain<ANISO_TEXEL>),
 }
 
@@ -273,7 +273,7 @@ impl Stored {
 }
 
 /// The sampled textures of a chain (every level) in `storage`.
-pub fn stored_chain(levels: &[LobeMap], brdf: Brdf, storage: Storage) -> LobeChain {
+pub fn stored_chain(levels: &[LobeMap], brdf: Brdf, storage: Storage) -> MipChain<5> {
     MipChain {
         width0: levels[0].width,
         height0: levels[0].height,
