@@ -9,7 +9,7 @@
 //! `cargo run --release -p mipfit-cli --example quality_table` (writes `docs/quality.md` and
 //! `crates/mipfit-cli/tests/quality_table.json`); `tests/quality.rs` recomputes and checks it.
 
-use crate::scores::{baseline_chains, score_beside, score_chains_beside};
+use crate::scores::{baseline_chains, score_chains};
 use crate::table::{RatioRow, RatioTable};
 use mipfit_core::aniso::{fit_anisotropy, AnisoOptions};
 use mipfit_core::eval::EvalOptions;
@@ -330,7 +330,6 @@ pub fn row(e: &Entry, data: &Path, brdf: Brdf) -> Result<Row, String> {
     // The per-texel fit is scored as the first column beside the default fit.
     let mut baselines = vec![(Method::Fit, build_chain(&l0, &texel, &|_| {}).0)];
     baselines.extend(baseline_chains(&l0, brdf));
-    let scores = score_beside(&l0, &fit.levels, &baselines, &eval_options(brdf));
     // GGX: the default fit with anisotropic lobes, and the anisotropic closed form on the
     // linear chain's normals (the box-filtered normal, which the fit holds too).
     let aniso: Vec<ParamChain> = if brdf == Brdf::Ggx {
@@ -351,6 +350,13 @@ pub fn row(e: &Entry, data: &Path, brdf: Brdf) -> Result<Row, String> {
     } else {
         Vec::new()
     };
+    // Every chain scored in one call, on the same directions (the estimator samples each
+    // scored lobe, so a chain scored in another set would see other directions).
+    let mut scored: Vec<&ParamChain> = vec![&fit];
+    scored.extend(baselines.iter().map(|(_, c)| c));
+    scored.extend(aniso.iter());
+    let scores = score_chains(&l0, &scored, &eval_options(brdf));
+    let n_main = scored.len() - aniso.len();
     let mut chains = vec![MeasuredChain::of(&fit)];
     chains.extend(baselines.iter().map(|(_, c)| MeasuredChain::of(c)));
     chains.extend(aniso.iter().map(MeasuredChain::of));
@@ -366,23 +372,19 @@ pub fn row(e: &Entry, data: &Path, brdf: Brdf) -> Result<Row, String> {
         .collect();
     let mut detail: Vec<DetailCells> = report.chains.iter().map(detail_cells).collect();
     detail.truncate(image.len() - aniso.len());
-    let aniso = (!aniso.is_empty()).then(|| {
-        let refs: Vec<&ParamChain> = aniso.iter().collect();
-        let scores = score_chains_beside(&l0, &refs, &[], &eval_options(brdf));
-        AnisoRow {
-            levels: scores
-                .iter()
-                .map(|s| s.mean_relative_error.clone())
-                .collect(),
-            image: image.split_off(image.len() - ANISO_COLUMNS.len()),
-        }
+    let aniso = (!aniso.is_empty()).then(|| AnisoRow {
+        levels: scores
+            .iter()
+            .map(|s| s.mean_relative_error[n_main..].to_vec())
+            .collect(),
+        image: image.split_off(image.len() - ANISO_COLUMNS.len()),
     });
     Ok(Row {
         name: e.name.clone(),
         brdf,
         levels: scores
             .iter()
-            .map(|s| s.mean_relative_error.clone())
+            .map(|s| s.mean_relative_error[..n_main].to_vec())
             .collect(),
         image,
         detail,
@@ -706,21 +708,33 @@ fn aniso_markdown(brdf: Brdf, rows: &[&Row]) -> String {
         let (_, geo_moments, _) =
             ratio_summary(a.levels.iter().zip(&r.levels).map(|(x, l)| (x[1], l[0])));
         let mut line = format!("| {} | {geo_texel:.3} | {geo_moments:.3} |", r.name);
+        // A black truth (mirror-test in tsl) has no ratio.
+        let ratio = |f: f64, b: f64| {
+            if b > 0.0 {
+                format!("{:.3}", f / b)
+            } else {
+                "—".to_string()
+            }
+        };
         for (k, c) in [0usize, 2].into_iter().enumerate() {
             let (f, b, iso) = best(r, c);
             line.push_str(&format!(
-                " {:.4} | {:.4} | {:.4} | {iso:.4} | {:.3} |",
+                " {:.4} | {:.4} | {:.4} | {iso:.4} | {} |",
                 f,
                 a.image[1][c],
                 r.image[0][c],
-                f / b
+                ratio(f, b)
             ));
-            ratios[k].push((f, b));
+            if b > 0.0 {
+                ratios[k].push((f, b));
+            }
         }
         for (k, c) in [1usize, 3].into_iter().enumerate() {
             let (f, b, _) = best(r, c);
-            line.push_str(&format!(" {:.3} |", f / b));
-            ratios[2 + k].push((f, b));
+            line.push_str(&format!(" {} |", ratio(f, b)));
+            if b > 0.0 {
+                ratios[2 + k].push((f, b));
+            }
         }
         line.push('\n');
         s.push_str(&line);

@@ -45,8 +45,21 @@ pub fn score_beside(
     evaluate_chains(level0, &all, opts)
 }
 
-/// [`score_beside`] for chains that may hold anisotropic lobes (`--lobe aniso`): each is
-/// scored as the lobe it holds ([`mipfit_core::eval::evaluate_chains_aniso`]).
+/// [`score_beside`] for chains that may hold anisotropic lobes (`--lobe aniso`), all scored in
+/// one call (so on the same directions: ratios between them are meaningful), each as the lobe
+/// it holds ([`mipfit_core::eval::evaluate_chains_aniso`]).
+pub fn score_chains(
+    level0: &LobeMap,
+    chains: &[&ParamChain],
+    opts: &EvalOptions,
+) -> Vec<LevelScore> {
+    let levels: Vec<&[LobeMap]> = chains.iter().map(|c| c.levels.as_slice()).collect();
+    let aniso: Vec<Option<&[mipfit_core::aniso::AnisoMap]>> =
+        chains.iter().map(|c| c.aniso.as_deref()).collect();
+    mipfit_core::eval::evaluate_chains_aniso(level0, &levels, &aniso, opts)
+}
+
+/// [`score_chains`] of `chain` and, after it, `baselines`.
 pub fn score_chains_beside(
     level0: &LobeMap,
     chains: &[&ParamChain],
@@ -58,10 +71,7 @@ pub fn score_chains_beside(
         .copied()
         .chain(baselines.iter().map(|(_, c)| c))
         .collect();
-    let levels: Vec<&[LobeMap]> = all.iter().map(|c| c.levels.as_slice()).collect();
-    let aniso: Vec<Option<&[mipfit_core::aniso::AnisoMap]>> =
-        all.iter().map(|c| c.aniso.as_deref()).collect();
-    mipfit_core::eval::evaluate_chains_aniso(level0, &levels, &aniso, opts)
+    score_chains(level0, &all, opts)
 }
 
 /// The column names of [`score_with_baselines`]'s scores: `name`, then the baselines'.

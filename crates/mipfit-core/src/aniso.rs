@@ -172,10 +172,9 @@ pub struct AnisoOptions {
     /// crop of the quality table, 60 lowered the per-level error by at most 2 % more and the
     /// image RMSE by 0.2 %, at 1.7× the time).
     pub max_evaluations: usize,
-    /// Texels whose isotropic lobe's `e/∫T²` is below this stay isotropic without a search
-    /// (default 10⁻³: the quadrature resolves errors to about that fraction of `∫T²`,
-    /// [`crate::error::ggx`], so smaller gains cannot be told from its noise; such footprints
-    /// are nearly uniform). The gain [`AnisoOptions::min_gain`] must also exceed it.
+    /// Texels whose isotropic lobe's `e/∫T²` is below this are not searched (default 10⁻³:
+    /// such footprints are nearly uniform, and most of a 160×120 crop of a flat map is): they
+    /// take the closed form where it does better, else stay isotropic.
     pub min_error: f64,
     /// No fit: every texel takes the closed form from its footprint's slope moments (module
     /// doc: LEAN's moments, Olano & Baker 2010, carried as the glTF lobe by vMF's rule axis by
@@ -312,32 +311,27 @@ pub fn fit_texel_aniso(
     let iso_x = [alpha.ln(), 0.0, theta0];
     let e_iso = eval(&iso_x);
     let rel = |e: f64| if energy > 0.0 { e / energy } else { 0.0 };
-    if rel(e_iso) < opts.min_error {
-        return AnisoTexelFit {
-            aniso: Aniso::ISOTROPIC,
-            p,
-            relative_error_iso: rel(e_iso),
-            relative_error: rel(e_iso),
-            evaluations,
-        };
-    }
     let cf_x = [
         ab_cf.max(a_min).ln(),
         strength_of(at_cf, ab_cf.max(a_min)),
         theta0,
     ];
     let e_cf = eval(&cf_x);
-    let start = if e_cf < e_iso { cf_x } else { iso_x };
-    let step = [0.15, 0.15, 0.25];
-    let (best_x, best_e) = nelder_mead(&mut eval, start, step, opts.max_evaluations);
-    let (best_x, best_e) = if e_cf < best_e && e_cf < e_iso {
+    let (best_x, best_e) = if rel(e_iso) < opts.min_error {
+        // A nearly exact texel: no search, the closed form only if it does better.
         (cf_x, e_cf)
     } else {
-        (best_x, best_e)
+        let start = if e_cf < e_iso { cf_x } else { iso_x };
+        let step = [0.15, 0.15, 0.25];
+        let (x, e) = nelder_mead(&mut eval, start, step, opts.max_evaluations);
+        if e_cf < e {
+            (cf_x, e_cf)
+        } else {
+            (x, e)
+        }
     };
     let s = best_x[1].clamp(0.0, 1.0);
-    let gain = e_iso - best_e;
-    if !(gain > opts.min_gain * e_iso && gain > opts.min_error * energy) || s < 1e-3 {
+    if !(e_iso - best_e > opts.min_gain * e_iso) || s < 1e-3 {
         return AnisoTexelFit {
             aniso: Aniso::ISOTROPIC,
             p,
