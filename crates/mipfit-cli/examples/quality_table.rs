@@ -16,7 +16,10 @@ fn main() {
     if let Some(i) = only.iter().position(|a| a == "--brdf") {
         let name = only.get(i + 1).cloned().unwrap_or_default();
         let brdf = mipfit_core::Brdf::from_name(&name).unwrap_or_else(|| {
-            eprintln!("quality_table: --brdf {name}: not one of {}", mipfit_core::Brdf::names());
+            eprintln!(
+                "quality_table: --brdf {name}: not one of {}",
+                mipfit_core::Brdf::names()
+            );
             std::process::exit(1)
         });
         only.drain(i..(i + 2).min(only.len()));
