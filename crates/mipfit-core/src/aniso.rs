@@ -24,8 +24,7 @@
 //! - Nelder–Mead from the better start over `(ln α_b, s, θ)` (`θ` the angle of `t` in the
 //!   tangent plane of the normal), at most [`AnisoOptions::max_evaluations`] evaluations;
 //! - the texel stays isotropic (strength 0, the chain's `α` unchanged) unless the anisotropic
-//!   lobe lowers the error by at least [`AnisoOptions::min_gain`] (more where the target is
-//!   compressed: [`AnisoOptions::min_gain_compressed`]). Where it is kept, the
+//!   lobe lowers the error by at least [`AnisoOptions::min_gain`]. Where it is kept, the
 //!   chain's sharpness becomes that of `α_b` (glTF's roughness is `α_b`'s).
 //!
 //! So the fitted error is never above the isotropic chain's, texel by texel.
@@ -169,12 +168,6 @@ pub struct AnisoOptions {
     /// A texel becomes anisotropic only if its error falls by at least this fraction
     /// (default 0.02: below that the isotropic lobe is as good, and strength 0 filters best).
     pub min_gain: f64,
-    /// [`AnisoOptions::min_gain`] where the texel's target is compressed (its footprint holds
-    /// more distinct lobes than [`crate::target::components_for_level`] keeps; default 0.05).
-    /// There the fitter's error is not the exact one: on the quality table's rock+roughness
-    /// crop, gains of 2–5 % under the compressed target were losses of 1–2 % under the exact
-    /// one (levels 6 and 7, the independent estimator).
-    pub min_gain_compressed: f64,
     /// Error evaluations per texel of the Nelder–Mead search (default 30: on the aluminium
     /// crop of the quality table, 60 lowered the per-level error by at most 2 % more and the
     /// image RMSE by 0.2 %, at 1.7× the time).
@@ -194,7 +187,6 @@ impl Default for AnisoOptions {
         AnisoOptions {
             error: ErrorIntegral::Eq4,
             min_gain: 0.02,
-            min_gain_compressed: 0.05,
             max_evaluations: 30,
             min_error: 1e-3,
             closed_form: false,
@@ -476,8 +468,6 @@ pub fn fit_anisotropy(
             TargetLevel::build::<Ggx>(&plan, source)
         };
         let lobes = &chain.levels[level as usize].lobes;
-        // A target with as many components as the level keeps may have been compressed.
-        let cap = crate::target::components_for_level(plan.len());
         let fits: Vec<AnisoTexelFit> = (0..lobes.len())
             .into_par_iter()
             .map(|i| {
@@ -485,15 +475,7 @@ pub fn fit_anisotropy(
                 let l = lobes[i];
                 let problem = GgxProblem::new(&comps, opts.error, QuadratureOptions::default());
                 let n = [l.n[0] as f64, l.n[1] as f64, l.n[2] as f64];
-                let texel_opts = if comps.len() >= cap {
-                    AnisoOptions {
-                        min_gain: opts.min_gain.max(opts.min_gain_compressed),
-                        ..*opts
-                    }
-                } else {
-                    *opts
-                };
-                let fit = fit_texel_aniso(&problem, n, l.p as f64, l.k as f64, &texel_opts);
+                let fit = fit_texel_aniso(&problem, n, l.p as f64, l.k as f64, opts);
                 progress(1);
                 fit
             })
