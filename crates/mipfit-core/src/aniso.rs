@@ -331,7 +331,9 @@ pub fn fit_texel_aniso(
         }
     };
     let s = best_x[1].clamp(0.0, 1.0);
-    if !(e_iso - best_e > opts.min_gain * e_iso) || s < 1e-3 {
+    // (Written so that a NaN error keeps the texel isotropic.)
+    let gained = e_iso - best_e > opts.min_gain * e_iso;
+    if !gained || s < 1e-3 {
         return AnisoTexelFit {
             aniso: Aniso::ISOTROPIC,
             p,

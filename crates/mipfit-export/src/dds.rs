@@ -71,12 +71,7 @@ pub fn encode(levels: &[EngineLevel], role: Role, bc7: bool) -> Result<Vec<u8>, 
             }
             (Role::Normal, true) | (Role::Anisotropy, _) => {
                 let rgba: Vec<u8> = match role {
-                    Role::Anisotropy => level
-                        .anisotropy_rgb()
-                        .expect("the anisotropy role needs an anisotropic chain")
-                        .iter()
-                        .flat_map(|t| [unorm8(t[0]), unorm8(t[1]), unorm8(t[2]), 255])
-                        .collect(),
+                    Role::Anisotropy => level.anisotropy_rgba8(),
                     _ => level
                         .normals
                         .iter()

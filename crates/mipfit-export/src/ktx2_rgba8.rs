@@ -62,12 +62,7 @@ pub fn raw_levels(
                     .flat_map(|(&r, &[o, m])| [o, unorm8(r), m, 255])
                     .collect()
             }
-            Role::Anisotropy => level
-                .anisotropy_rgb()
-                .expect("the anisotropy role needs an anisotropic chain")
-                .iter()
-                .flat_map(|t| [unorm8(t[0]), unorm8(t[1]), unorm8(t[2]), 255])
-                .collect(),
+            Role::Anisotropy => level.anisotropy_rgba8(),
         })
         .collect()
 }

@@ -101,6 +101,19 @@ impl EngineLevel {
             .collect()
     }
 
+    /// [`EngineLevel::anisotropy_rgb`] as RGBA8 texels (A = 255), the bytes of the 8-bit
+    /// and BC7 anisotropy files.
+    ///
+    /// # Panics
+    /// For an isotropic level (the anisotropy role is only asked of anisotropic chains).
+    pub fn anisotropy_rgba8(&self) -> Vec<u8> {
+        self.anisotropy_rgb()
+            .expect("the anisotropy role needs an anisotropic chain")
+            .iter()
+            .flat_map(|t| [unorm8(t[0]), unorm8(t[1]), unorm8(t[2]), 255])
+            .collect()
+    }
+
     /// The anisotropy texture's RGB in `[0, 1]` (glTF `anisotropyTexture`: RG = `d·0.5 + 0.5`,
     /// B = `s`), or `None` for an isotropic level.
     pub fn anisotropy_rgb(&self) -> Option<Vec<[f32; 3]>> {
