@@ -3,7 +3,8 @@
 //
 // Based on: SPEC §5 and the layout documented in crates/mipfit-io/src/ktx2_write.rs.
 // For each file: ktx-parse must read it; the header, DFD, level sizes and mipfit keys must be
-// what mipfit writes (vkFormat 109 chains; vkFormat 100 for `.k.ktx2` companions); and
+// what mipfit writes (vkFormat 109 chains; vkFormat 100 for `.k.ktx2` companions; vkFormat
+// 109 with the companion keys for `.aniso.ktx2`); and
 // ktx-parse's own writer, given what it read, must reproduce the file byte for byte (an
 // independent implementation of the same KTX2 layout rules: level index, DFD, sorted KVD,
 // alignment, smallest level first).
@@ -42,7 +43,11 @@ function check(path) {
 	} catch (e) {
 		return [`ktx-parse cannot read it: ${e.message}`];
 	}
-	const isK = text(c.keyValue['mipfit.content'] ?? '') === 'k';
+	// Companions: `.k.ktx2` (content k, vkFormat 100) and `.aniso.ktx2` (content anisotropy,
+	// vkFormat 109, rgba = (d_x, d_y, s, 0)); both carry only the companion keys.
+	const content = text(c.keyValue['mipfit.content'] ?? '');
+	const isK = content === 'k';
+	const isCompanion = isK || content === 'anisotropy';
 	const format = isK ? 100 : 109;
 	const channels = isK ? 1 : 4;
 	const texel = 4 * channels;
@@ -85,7 +90,7 @@ function check(path) {
 		expect(`sample ${i} sampleUpper`, s.sampleUpper, POS_ONE);
 	});
 
-	const need = isK
+	const need = isCompanion
 		? ['KTXorientation', 'KTXwriter', 'mipfit.content', 'mipfit.version']
 		: ['KTXorientation', 'KTXwriter', 'mipfit.error', 'mipfit.input', 'mipfit.ks', 'mipfit.method', 'mipfit.power', 'mipfit.version'];
 	for (const key of need) {
@@ -95,7 +100,7 @@ function check(path) {
 	if (!text(c.keyValue.KTXwriter ?? '').startsWith('mipfit ')) {
 		problems.push(`KTXwriter is '${text(c.keyValue.KTXwriter ?? '')}', expected 'mipfit <version>'`);
 	}
-	if (!isK) {
+	if (!isCompanion) {
 		const ks = text(c.keyValue['mipfit.ks'] ?? '');
 		if (ks !== 'per-texel' && !Number.isFinite(Number(ks))) problems.push(`mipfit.ks is '${ks}'`);
 	}
