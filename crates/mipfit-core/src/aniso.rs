@@ -270,7 +270,6 @@ pub fn fit_texel_aniso(
     let n = normalize(n);
     let alpha = alpha_of_sharpness(p);
     let a_min = alpha_of_sharpness(MAX_POWER);
-    let energy = problem.target_energy();
     let (e1, e2) = plane_axes(n);
     let tangent = |theta: f64| {
         let (s, c) = theta.sin_cos();
@@ -308,6 +307,8 @@ pub fn fit_texel_aniso(
             evaluations: 0,
         };
     }
+    // ∫T² builds the accurate nodes: only past the closed form, which evaluates nothing.
+    let energy = problem.target_energy();
     let iso_x = [alpha.ln(), 0.0, theta0];
     let e_iso = eval(&iso_x);
     let rel = |e: f64| if energy > 0.0 { e / energy } else { 0.0 };
