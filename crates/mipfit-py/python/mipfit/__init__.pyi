@@ -1,0 +1,87 @@
+"""Type stubs of the mipfit package (the extension module mipfit._mipfit)."""
+
+import os
+from typing import Callable, Dict, List, Literal, Optional, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+class MipfitError(Exception):
+    """Base class of mipfit's errors."""
+
+class InvalidInputError(MipfitError):
+    """Corrupt, unsupported or inconsistent input, a bad argument, or an output that exists."""
+
+class MipfitIOError(MipfitError):
+    """A file that cannot be read or written (missing, a directory, permission, disk full)."""
+
+class ResourceLimitError(MipfitError):
+    """The work would need more memory than the limit; refused before it starts."""
+
+class Chain:
+    """A fitted MIP chain of lobe parameters (level 0 is the input)."""
+
+    @property
+    def levels(self) -> List[npt.NDArray[np.float32]]:
+        """Per level, H×W×4: unit normal (x, y, z; tangent space, +Y up) and the stored
+        sharpness (GGX: α = ρ²; Blinn-Phong: the power), as the chain's KTX2 stores them."""
+    @property
+    def ks(self) -> List[npt.NDArray[np.float32]]:
+        """Per level, H×W: the specular scale k."""
+    @property
+    def roughness(self) -> List[npt.NDArray[np.float32]]:
+        """Per level, H×W: perceptual roughness ρ (glTF's metallicRoughness G)."""
+    @property
+    def aniso(self) -> Optional[List[npt.NDArray[np.float32]]]:
+        """None for isotropic lobes, else per level H×W×3: direction (d_x, d_y) and strength s
+        (KHR_materials_anisotropy)."""
+    @property
+    def info(self) -> Dict[str, str]:
+        """Metadata: brdf, lobe, method, error_integral, input_convention, power_source and the
+        chain's further mipfit.* keys (e.g. distantLevel)."""
+    @property
+    def size(self) -> Tuple[int, int]:
+        """Width and height of level 0."""
+    def __len__(self) -> int: ...
+    def save(self, path: PathLike, *, force: bool = False) -> List[str]:
+        """Writes the chain as KTX2 with its companions, each atomically; refuses an existing
+        output unless force. Returns the paths written."""
+
+def fit(
+    normal: Union[PathLike, npt.NDArray[np.generic]],
+    *,
+    roughness: Optional[float] = None,
+    power: Optional[float] = None,
+    roughness_map: Union[PathLike, npt.NDArray[np.floating], None] = None,
+    gloss_map: Optional[PathLike] = None,
+    map_channel: Literal["auto", "r", "g", "b", "a"] = "auto",
+    brdf: Literal["ggx", "blinn-phong"] = "ggx",
+    lobe: Literal["iso", "aniso"] = "iso",
+    normal_y: Literal["up", "down"] = "up",
+    objective: Literal["sampled", "texel"] = "sampled",
+    fix_invalid: bool = False,
+    ks: float = 1.0,
+    threads: Optional[int] = None,
+    max_memory: Optional[int] = None,
+    progress: Optional[Callable[[int, int], object]] = None,
+) -> Chain:
+    """Fits a MIP chain, as ``mipfit fit`` does with the same options.
+
+    normal: a path, or an array H×W×C (C = 2, 3 or 4; uint8 or uint16 encoded as v/max·2−1,
+        or float vectors). With C = 2, z is reconstructed.
+    roughness / power / roughness_map / gloss_map: where level 0's sharpness comes from (at
+        most one; default the CLI's power 64). roughness_map is a path or, with an array
+        normal, an H×W array of perceptual roughness in [0, 1].
+    threads: size of the fit's thread pool (default all cores); the output does not depend on it.
+    max_memory: bytes the fit may need (default 75 % of physical memory); larger inputs raise
+        ResourceLimitError before any work.
+    progress: called as progress(done, total) about every 100 ms and once at the end, from the
+        calling thread. The GIL is released while the fit runs.
+    """
+
+def read_chain(path: PathLike) -> Chain:
+    """Reads a chain written by ``mipfit fit`` or Chain.save (with its companions)."""

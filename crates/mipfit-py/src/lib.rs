@@ -1,0 +1,657 @@
+//! `mipfit._mipfit`: the Python extension (PyO3) behind the `mipfit` package
+//! (`python/mipfit/__init__.py` re-exports it; `__init__.pyi` types it).
+//!
+//! The fit runs the same code as `mipfit fit` (`mipfit_core::build_chain_owned`, the
+//! anisotropic pass, the distant level), reads files through `mipfit_io::load_lobes` with the
+//! CLI's defaults and writes chains with `mipfit_io::write_chain`, so a chain saved from Python
+//! is byte-identical to the CLI's with the same options (tests/test_mipfit.py).
+//!
+//! - **The GIL** is released while the work runs: the fit runs on a worker thread and the
+//!   calling thread, without the GIL, waits on it; it takes the GIL back only to call the
+//!   progress callback (every 100 ms, from the calling thread, never from the fitter's threads).
+//! - **Threads**: `threads=N` runs the fit in its own rayon pool of N threads. Output bytes do
+//!   not depend on N (the fitter's determinism, ARCHITECTURE.md).
+//! - **Errors** are exceptions with the CLI's one-line messages, subclasses of `MipfitError`:
+//!   `InvalidInputError` (corrupt or inconsistent input, a bad argument, an output that
+//!   exists), `MipfitIOError` (a file that cannot be read or written), `ResourceLimitError` (an
+//!   input that would need more memory than the limit, refused before the work starts).
+// PyO3 0.22's `#[pyfunction]` expansion converts PyErr to itself; newer clippy flags it.
+#![allow(clippy::useless_conversion)]
+
+use mipfit_core::aniso::{fit_anisotropy, AnisoOptions, LobeShape};
+use mipfit_core::{
+    build_chain_owned, Brdf, FitOptions, Lobe, LobeMap, Named, Objective, ParamChain,
+};
+use mipfit_io::{ErrorKind, IoError, MapChannel, MapSize, NormalReadOptions, NormalY, PowerSource};
+use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyException, PyOSError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+create_exception!(
+    _mipfit,
+    MipfitError,
+    PyException,
+    "Base class of mipfit's errors."
+);
+create_exception!(
+    _mipfit,
+    InvalidInputError,
+    MipfitError,
+    "Corrupt, unsupported or inconsistent input, or an output that must not be overwritten."
+);
+create_exception!(
+    _mipfit,
+    MipfitIOError,
+    MipfitError,
+    "A file that cannot be read or written (missing, a directory, permission, disk full)."
+);
+create_exception!(
+    _mipfit,
+    ResourceLimitError,
+    MipfitError,
+    "The work would need more memory than the limit; refused before it starts."
+);
+
+/// The CLI's default constant power when no power option is given (`mipfit fit`).
+const DEFAULT_POWER: f32 = 64.0;
+/// Bytes the fitter needs per level-0 texel at its peak: the CLI's `FIT_BYTES_PER_TEXEL`
+/// (crates/mipfit-cli/src/material.rs, where the measurement behind it is stated).
+const FIT_BYTES_PER_TEXEL: u64 = 160;
+/// The default memory limit, a fraction of physical memory (the CLI's default).
+const DEFAULT_MEMORY_FRACTION: f64 = 0.75;
+
+fn io_err(e: IoError) -> PyErr {
+    let msg = e.to_string();
+    if matches!(e, IoError::TooLarge { .. }) {
+        return ResourceLimitError::new_err(msg);
+    }
+    match e.kind() {
+        ErrorKind::Io => MipfitIOError::new_err(msg),
+        ErrorKind::InvalidInput => InvalidInputError::new_err(msg),
+    }
+}
+
+fn invalid(msg: impl Into<String>) -> PyErr {
+    InvalidInputError::new_err(msg.into())
+}
+
+fn named<T: Named>(what: &str, v: &str) -> PyResult<T> {
+    T::from_name(v).ok_or_else(|| invalid(format!("{what}={v:?}: not one of {}", T::names())))
+}
+
+/// Physical memory in bytes from /proc/meminfo, if this is Linux.
+fn physical_memory() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = s.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+fn memory_limit(max_memory: Option<u64>) -> u64 {
+    max_memory.unwrap_or_else(|| {
+        physical_memory()
+            .map(|m| (m as f64 * DEFAULT_MEMORY_FRACTION) as u64)
+            .unwrap_or(u64::MAX)
+    })
+}
+
+/// A fitted chain: every level's parameters as numpy arrays, and the chain's metadata.
+#[pyclass(module = "mipfit")]
+pub struct Chain {
+    inner: ParamChain,
+}
+
+#[pymethods]
+impl Chain {
+    /// Per level, a float32 array `H×W×4`: the unit normal (x, y, z; tangent space, +Y up) and
+    /// the stored sharpness (GGX: α = ρ²; Blinn-Phong: the power), as the chain's KTX2 stores
+    /// them.
+    #[getter]
+    fn levels<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyAny>>> {
+        let brdf = self.inner.info.brdf;
+        self.inner
+            .levels
+            .iter()
+            .map(|m| {
+                let mut v = Vec::with_capacity(m.lobes.len() * 4);
+                for l in &m.lobes {
+                    v.extend_from_slice(&[l.n[0], l.n[1], l.n[2], brdf.stored_value(l.p)]);
+                }
+                reshape(py, v, m.height, m.width, 4)
+            })
+            .collect()
+    }
+
+    /// Per level, a float32 array `H×W` of the specular scale k.
+    #[getter]
+    fn ks<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyAny>>> {
+        self.inner
+            .levels
+            .iter()
+            .map(|m| {
+                reshape(
+                    py,
+                    m.lobes.iter().map(|l| l.k).collect(),
+                    m.height,
+                    m.width,
+                    1,
+                )
+            })
+            .collect()
+    }
+
+    /// Per level, a float32 array `H×W` of perceptual roughness ρ (what glTF's
+    /// metallicRoughness texture stores in G), for either lobe model (Blinn-Phong through
+    /// α = sqrt(2/(p + 2))).
+    #[getter]
+    fn roughness<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyAny>>> {
+        self.inner
+            .levels
+            .iter()
+            .map(|m| {
+                let v = m
+                    .lobes
+                    .iter()
+                    .map(|l| Brdf::Ggx.texture_value(l.p))
+                    .collect();
+                reshape(py, v, m.height, m.width, 1)
+            })
+            .collect()
+    }
+
+    /// `None` for isotropic lobes, else per level a float32 array `H×W×3`: the anisotropy
+    /// direction (d_x, d_y; tangent space, axial) and strength s (KHR_materials_anisotropy).
+    #[getter]
+    fn aniso<'py>(&self, py: Python<'py>) -> PyResult<Option<Vec<Bound<'py, PyAny>>>> {
+        let Some(maps) = &self.inner.aniso else {
+            return Ok(None);
+        };
+        maps.iter()
+            .map(|m| {
+                let mut v = Vec::with_capacity(m.texels.len() * 3);
+                for a in &m.texels {
+                    v.extend_from_slice(&[a.d[0], a.d[1], a.s]);
+                }
+                reshape(py, v, m.height, m.width, 3)
+            })
+            .collect::<PyResult<Vec<_>>>()
+            .map(Some)
+    }
+
+    /// The chain's metadata: brdf, lobe, method, error_integral, input_convention,
+    /// power_source, and the further `mipfit.*` keys (e.g. distantLevel) under their names.
+    #[getter]
+    fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let i = &self.inner.info;
+        let d = PyDict::new_bound(py);
+        d.set_item("brdf", i.brdf.name())?;
+        d.set_item(
+            "lobe",
+            if self.inner.aniso.is_some() {
+                LobeShape::Aniso.name()
+            } else {
+                LobeShape::Iso.name()
+            },
+        )?;
+        d.set_item("method", &i.method)?;
+        d.set_item("error_integral", &i.error_integral)?;
+        d.set_item("input_convention", &i.input_convention)?;
+        d.set_item("power_source", &i.power_source)?;
+        for (k, v) in &i.extra {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
+    /// Width and height of level 0.
+    #[getter]
+    fn size(&self) -> (u32, u32) {
+        (self.inner.levels[0].width, self.inner.levels[0].height)
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.levels.len()
+    }
+
+    fn __repr__(&self) -> String {
+        let (w, h) = self.size();
+        format!(
+            "<mipfit.Chain {w}x{h}, {} levels, brdf={}, method={}>",
+            self.inner.levels.len(),
+            self.inner.info.brdf.name(),
+            self.inner.info.method
+        )
+    }
+
+    /// Writes the chain as KTX2 (`path`, with its companions `NAME.k.ktx2` and
+    /// `NAME.aniso.ktx2` where the chain has them), each atomically. Refuses an existing output
+    /// unless `force`. Returns the paths written.
+    #[pyo3(signature = (path, *, force = false))]
+    fn save(&self, py: Python<'_>, path: PathBuf, force: bool) -> PyResult<Vec<String>> {
+        let chain = &self.inner;
+        let written = py
+            .allow_threads(|| mipfit_io::write_chain(&path, chain, force))
+            .map_err(io_err)?;
+        Ok(written.iter().map(|p| p.display().to_string()).collect())
+    }
+}
+
+fn reshape(py: Python<'_>, v: Vec<f32>, h: u32, w: u32, c: usize) -> PyResult<Bound<'_, PyAny>> {
+    let a = v.into_pyarray_bound(py);
+    let shape: Vec<usize> = if c == 1 {
+        vec![h as usize, w as usize]
+    } else {
+        vec![h as usize, w as usize, c]
+    };
+    Ok(a.reshape(shape)?.into_any())
+}
+
+/// Reads a chain written by `mipfit fit` or `Chain.save` (with its companions).
+#[pyfunction]
+fn read_chain(py: Python<'_>, path: PathBuf) -> PyResult<Chain> {
+    let inner = py
+        .allow_threads(|| mipfit_io::read_chain(&path))
+        .map_err(io_err)?;
+    Ok(Chain { inner })
+}
+
+/// Where the level-0 sharpness comes from.
+enum Sharpness {
+    Constant(f32),
+    Source(PowerSource),
+    /// Perceptual roughness per texel (a numpy array `H×W`).
+    RoughnessArray(Vec<f32>, u32, u32),
+}
+
+/// A normal map given as an array: `H×W×C`, C = 2, 3 or 4 (the first three used; with 2, z is
+/// reconstructed), uint8 or uint16 (encoded `v / max · 2 − 1`) or float (the vector itself).
+fn normals_from_array(
+    a: &Bound<'_, PyUntypedArray>,
+    y: NormalY,
+    fix_invalid: bool,
+) -> PyResult<(Vec<[f32; 3]>, u32, u32)> {
+    let shape = a.shape().to_vec();
+    if shape.len() != 3 || !(2..=4).contains(&shape[2]) || shape[0] == 0 || shape[1] == 0 {
+        return Err(invalid(format!(
+            "normal: an array of shape HxWxC with C = 2, 3 or 4 was expected (got {shape:?})"
+        )));
+    }
+    let (h, w, c) = (shape[0], shape[1], shape[2]);
+    let dtype = a.dtype().to_string();
+    // Every supported dtype is read through float64 (numpy's own conversion).
+    let values: Vec<f64> = {
+        let f = a.call_method1("astype", ("float64",))?;
+        let flat = f.call_method0("ravel")?;
+        let arr = flat.downcast::<PyArray1<f64>>()?;
+        arr.to_vec()?
+    };
+    let scale = match dtype.as_str() {
+        "uint8" => Some(255.0),
+        "uint16" => Some(65535.0),
+        "float16" | "float32" | "float64" => None,
+        other => {
+            return Err(invalid(format!(
+                "normal: dtype {other} is not read (uint8, uint16 or float)"
+            )))
+        }
+    };
+    let mut out = Vec::with_capacity(h * w);
+    for t in 0..h * w {
+        let get = |i: usize| {
+            let v = values[t * c + i];
+            match scale {
+                Some(s) => v / s * 2.0 - 1.0,
+                None => v,
+            }
+        };
+        let (x, mut yv) = (get(0), get(1));
+        let z = if c == 2 {
+            (1.0 - x * x - yv * yv).max(0.0).sqrt()
+        } else {
+            get(2)
+        };
+        if y == NormalY::Down {
+            yv = -yv;
+        }
+        let len = (x * x + yv * yv + z * z).sqrt();
+        if !(len.is_finite() && len > 1e-6) {
+            if fix_invalid {
+                out.push([0.0, 0.0, 1.0]);
+                continue;
+            }
+            return Err(invalid(format!(
+                "normal: texel ({}, {}) is not a valid normal ({x}, {yv}, {z}); fix_invalid=True replaces such texels with +Z",
+                t % w,
+                t / w
+            )));
+        }
+        out.push([(x / len) as f32, (yv / len) as f32, (z / len) as f32]);
+    }
+    Ok((out, w as u32, h as u32))
+}
+
+fn sharpness_of(
+    roughness: Option<f32>,
+    power: Option<f32>,
+    roughness_map: Option<&Bound<'_, PyAny>>,
+    gloss_map: Option<PathBuf>,
+    channel: MapChannel,
+) -> PyResult<Sharpness> {
+    let given = [
+        roughness.is_some(),
+        power.is_some(),
+        roughness_map.is_some(),
+        gloss_map.is_some(),
+    ];
+    if given.iter().filter(|&&g| g).count() > 1 {
+        return Err(invalid(
+            "give at most one of roughness, power, roughness_map and gloss_map",
+        ));
+    }
+    if let Some(r) = roughness {
+        if !(r.is_finite() && (0.0..=1.0).contains(&r)) {
+            return Err(invalid(format!("roughness={r}: must be in [0, 1]")));
+        }
+        let alpha = (r as f64 * r as f64).max(1e-6);
+        let p = mipfit_core::model::ggx::sharpness_of_alpha(alpha)
+            .clamp(mipfit_core::lobe::MIN_POWER, mipfit_core::lobe::MAX_POWER);
+        return Ok(Sharpness::Constant(p as f32));
+    }
+    if let Some(p) = power {
+        if !(p.is_finite() && p > 0.0) {
+            return Err(invalid(format!("power={p}: must be finite and > 0")));
+        }
+        return Ok(Sharpness::Constant(p));
+    }
+    if let Some(g) = gloss_map {
+        return Ok(Sharpness::Source(PowerSource::GlossMap {
+            path: g,
+            channel,
+        }));
+    }
+    if let Some(m) = roughness_map {
+        if let Ok(a) = m.downcast::<PyUntypedArray>() {
+            let shape = a.shape().to_vec();
+            if shape.len() != 2 {
+                return Err(invalid(format!(
+                    "roughness_map: an array of shape HxW was expected (got {shape:?})"
+                )));
+            }
+            let f = a.call_method1("astype", ("float32",))?;
+            let flat = f.call_method0("ravel")?;
+            let v = flat.downcast::<PyArray1<f32>>()?.to_vec()?;
+            if let Some(bad) = v
+                .iter()
+                .find(|r| !(r.is_finite() && (0.0..=1.0).contains(*r)))
+            {
+                return Err(invalid(format!(
+                    "roughness_map: values must be in [0, 1] (found {bad})"
+                )));
+            }
+            return Ok(Sharpness::RoughnessArray(
+                v,
+                shape[1] as u32,
+                shape[0] as u32,
+            ));
+        }
+        let path: PathBuf = m.extract()?;
+        return Ok(Sharpness::Source(PowerSource::RoughnessMap {
+            path,
+            channel,
+            factor: 1.0,
+        }));
+    }
+    Ok(Sharpness::Constant(DEFAULT_POWER))
+}
+
+/// Runs `work` on a worker thread (in a pool of `threads` if given) while the calling thread,
+/// without the GIL, waits; `progress(done, total)` is called from the calling thread with the
+/// GIL every 100 ms and once at the end.
+fn run_released<T: Send + 'static>(
+    py: Python<'_>,
+    threads: Option<usize>,
+    total: u64,
+    progress: Option<&Bound<'_, PyAny>>,
+    work: impl FnOnce(&(dyn Fn(u64) + Sync)) -> T + Send + 'static,
+) -> PyResult<T> {
+    let pool = match threads {
+        Some(0) => return Err(invalid("threads=0: give at least 1")),
+        Some(n) => Some(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| PyOSError::new_err(format!("cannot start {n} threads: {e}")))?,
+        ),
+        None => None,
+    };
+    let done = Arc::new(AtomicU64::new(0));
+    let counter = done.clone();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let tick = move |n: u64| {
+            counter.fetch_add(n, Ordering::Relaxed);
+        };
+        let r = match pool {
+            Some(p) => p.install(|| work(&tick)),
+            None => work(&tick),
+        };
+        let _ = tx.send(r);
+    });
+    let mut rx = rx;
+    loop {
+        let (back, r) = py.allow_threads(move || {
+            let r = rx.recv_timeout(Duration::from_millis(100));
+            (rx, r)
+        });
+        rx = back;
+        let finished = match r {
+            Ok(v) => Some(v),
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => None,
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                return Err(MipfitError::new_err("the fit's worker thread panicked"))
+            }
+        };
+        if let Some(cb) = progress {
+            let d = if finished.is_some() {
+                total
+            } else {
+                done.load(Ordering::Relaxed).min(total)
+            };
+            cb.call1((d, total))?;
+        }
+        if let Some(v) = finished {
+            return Ok(v);
+        }
+    }
+}
+
+/// Fits a chain (mipfit_core's fit; module doc). See `__init__.pyi` for the arguments.
+#[pyfunction]
+#[pyo3(signature = (
+    normal, *, roughness = None, power = None, roughness_map = None, gloss_map = None,
+    map_channel = "auto", brdf = "ggx", lobe = "iso", normal_y = "up", objective = "sampled",
+    fix_invalid = false, ks = 1.0, threads = None, max_memory = None, progress = None
+))]
+#[allow(clippy::too_many_arguments)]
+fn fit(
+    py: Python<'_>,
+    normal: &Bound<'_, PyAny>,
+    roughness: Option<f32>,
+    power: Option<f32>,
+    roughness_map: Option<&Bound<'_, PyAny>>,
+    gloss_map: Option<PathBuf>,
+    map_channel: &str,
+    brdf: &str,
+    lobe: &str,
+    normal_y: &str,
+    objective: &str,
+    fix_invalid: bool,
+    ks: f32,
+    threads: Option<usize>,
+    max_memory: Option<u64>,
+    progress: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Chain> {
+    let brdf: Brdf = named("brdf", brdf)?;
+    let lobe: LobeShape = named("lobe", lobe)?;
+    let y: NormalY = named("normal_y", normal_y)?;
+    let objective: Objective = named("objective", objective)?;
+    let channel: MapChannel = named("map_channel", map_channel)?;
+    if lobe == LobeShape::Aniso && brdf != Brdf::Ggx {
+        return Err(invalid(
+            "lobe=\"aniso\" is a fitted GGX lobe: use brdf=\"ggx\"",
+        ));
+    }
+    if !(ks.is_finite() && ks > 0.0) {
+        return Err(invalid(format!("ks={ks}: must be finite and > 0")));
+    }
+    let sharp = sharpness_of(roughness, power, roughness_map, gloss_map, channel)?;
+    let limit = memory_limit(max_memory);
+    let nopts = NormalReadOptions {
+        y,
+        fix_invalid,
+        ..NormalReadOptions::DEFAULT
+    };
+    // Level 0 and the metadata the CLI records for the same input.
+    let (level0, power_source) = if let Ok(a) = normal.downcast::<PyUntypedArray>() {
+        let (normals, w, h) = normals_from_array(a, y, fix_invalid)?;
+        check_fit_memory(Path::new("<array>"), w, h, limit)?;
+        let (ps, described) = match &sharp {
+            Sharpness::Constant(p) => (vec![*p; normals.len()], format!("power={p}")),
+            Sharpness::RoughnessArray(v, rw, rh) => {
+                if (*rw, *rh) != (w, h) {
+                    return Err(invalid(format!(
+                        "roughness_map: {rw}x{rh} does not match the normal map's {w}x{h}"
+                    )));
+                }
+                let ps = v
+                    .iter()
+                    .map(|&r| {
+                        mipfit_core::model::ggx::sharpness_of_alpha((r as f64 * r as f64).max(1e-6))
+                            .clamp(mipfit_core::lobe::MIN_POWER, mipfit_core::lobe::MAX_POWER)
+                            as f32
+                    })
+                    .collect();
+                (ps, "roughness-map=<array>".to_string())
+            }
+            Sharpness::Source(_) => {
+                return Err(invalid(
+                    "a normal map given as an array takes roughness, power or roughness_map as an array",
+                ))
+            }
+        };
+        let lobes = normals
+            .iter()
+            .zip(ps)
+            .map(|(&n, p)| Lobe { n, k: ks, p })
+            .collect();
+        (
+            LobeMap {
+                width: w,
+                height: h,
+                lobes,
+            },
+            described,
+        )
+    } else {
+        let path: PathBuf = normal.extract().map_err(|_| {
+            invalid("normal: a path (str or os.PathLike) or a numpy array was expected")
+        })?;
+        let source = match sharp {
+            Sharpness::Constant(p) => PowerSource::Constant(p),
+            Sharpness::Source(s) => s,
+            Sharpness::RoughnessArray(..) => {
+                return Err(invalid(
+                    "a normal map given as a path takes roughness_map as a path",
+                ))
+            }
+        };
+        let header = mipfit_io::probe_image(&path).map_err(io_err)?;
+        let mut needed = header.normal_map_bytes()
+            + header.width as u64 * header.height as u64 * FIT_BYTES_PER_TEXEL
+            + (64 << 20);
+        for map in source_paths(&source) {
+            needed += mipfit_io::probe_image(map)
+                .map_err(io_err)?
+                .scalar_map_bytes();
+        }
+        mipfit_io::check_memory(
+            &path,
+            format!("fitting the {}", header.describe()),
+            needed,
+            limit,
+        )
+        .map_err(io_err)?;
+        let (m, _warnings, _) = py
+            .allow_threads(|| mipfit_io::load_lobes(&path, &nopts, &source, ks, MapSize::Exact))
+            .map_err(io_err)?;
+        (m, source.describe())
+    };
+    let opts = FitOptions {
+        brdf,
+        objective,
+        ..FitOptions::default()
+    };
+    let units = mipfit_core::fit::work_units(level0.width, level0.height);
+    let total = if lobe == LobeShape::Aniso {
+        2 * units
+    } else {
+        units
+    };
+    let convention = y.as_convention().to_string();
+    let mut chain = run_released(py, threads, total, progress, move |tick| {
+        let (mut chain, _) = build_chain_owned(level0, &opts, tick);
+        if lobe == LobeShape::Aniso {
+            let aopts = AnisoOptions {
+                error: opts.error,
+                ..AnisoOptions::default()
+            };
+            fit_anisotropy(&mut chain, &aopts, tick);
+        }
+        mipfit_core::distant::record(&mut chain, mipfit_core::distant::DEFAULT_TOLERANCE);
+        chain
+    })?;
+    chain.info.input_convention = convention;
+    chain.info.power_source = power_source;
+    Ok(Chain { inner: chain })
+}
+
+fn source_paths(s: &PowerSource) -> Vec<&Path> {
+    match s {
+        PowerSource::Constant(_) => Vec::new(),
+        PowerSource::PowerMap { path, .. }
+        | PowerSource::RoughnessMap { path, .. }
+        | PowerSource::GlossMap { path, .. } => vec![path.as_path()],
+    }
+}
+
+fn check_fit_memory(what: &Path, w: u32, h: u32, limit: u64) -> PyResult<()> {
+    let needed = w as u64 * h as u64 * FIT_BYTES_PER_TEXEL + (64 << 20);
+    mipfit_io::check_memory(what, format!("fitting a {w}x{h} normal map"), needed, limit)
+        .map_err(io_err)
+}
+
+#[pymodule]
+fn _mipfit(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add_class::<Chain>()?;
+    m.add_function(wrap_pyfunction!(fit, m)?)?;
+    m.add_function(wrap_pyfunction!(read_chain, m)?)?;
+    m.add("MipfitError", py.get_type_bound::<MipfitError>())?;
+    m.add(
+        "InvalidInputError",
+        py.get_type_bound::<InvalidInputError>(),
+    )?;
+    m.add("MipfitIOError", py.get_type_bound::<MipfitIOError>())?;
+    m.add(
+        "ResourceLimitError",
+        py.get_type_bound::<ResourceLimitError>(),
+    )?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,176 @@
+"""The Python package against the CLI: same bytes, same errors, nothing left behind.
+
+Run by crates/mipfit-cli/tests/python_package.rs (which builds the wheel into a fresh venv
+and passes MIPFIT_BIN, the `mipfit` binary, and MIPFIT_DATA, the shared data folder), or by
+hand: MIPFIT_BIN=target/debug/mipfit pytest crates/mipfit-py/tests.
+"""
+
+import os
+import subprocess
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mipfit
+
+DATA = Path(os.environ.get("MIPFIT_DATA", Path(__file__).parents[3] / "shared" / "data"))
+PLANE = DATA / "gltf-sample-models" / "TwoSidedPlane" / "glTF"
+NORMAL = PLANE / "TwoSidedPlane_Normal.png"
+ROUGHNESS = PLANE / "TwoSidedPlane_MetallicRoughness.png"
+
+
+def cli(*args):
+    exe = os.environ.get("MIPFIT_BIN")
+    if not exe:
+        pytest.skip("MIPFIT_BIN is not set (the mipfit binary to compare with)")
+    return subprocess.run([exe, "--quiet", *map(str, args)], capture_output=True, text=True)
+
+
+def files(tmp, names):
+    return {n: (tmp / n).read_bytes() for n in names}
+
+
+def bumps(size=32, kind=np.uint8):
+    """A normal map of bumps, encoded as `kind` (uint8/uint16) or float vectors."""
+    y, x = np.mgrid[0:size, 0:size] / size * 2 * np.pi * 3
+    n = np.dstack([0.4 * np.sin(x), 0.4 * np.cos(y), np.ones_like(x)])
+    n /= np.linalg.norm(n, axis=2, keepdims=True)
+    if kind is np.float32:
+        return n.astype(np.float32)
+    top = np.iinfo(kind).max
+    return np.round((n * 0.5 + 0.5) * top).astype(kind)
+
+
+def test_saved_chain_is_byte_identical_to_the_cli(tmp_path):
+    r = cli("fit", NORMAL, "--brdf", "ggx", "--roughness-map", ROUGHNESS, "--map-channel", "g",
+            "-o", tmp_path / "cli.ktx2")
+    assert r.returncode == 0, r.stderr
+    chain = mipfit.fit(str(NORMAL), brdf="ggx", roughness_map=str(ROUGHNESS), map_channel="g")
+    written = chain.save(tmp_path / "py.ktx2")
+    assert written == [str(tmp_path / "py.ktx2")]
+    assert (tmp_path / "py.ktx2").read_bytes() == (tmp_path / "cli.ktx2").read_bytes()
+    assert chain.info["brdf"] == "ggx" and chain.info["method"] == "fit"
+    assert len(chain) == 9 and chain.size == (256, 256)
+
+
+def test_anisotropic_chain_is_byte_identical_to_the_cli_and_reads_back(tmp_path):
+    r = cli("fit", NORMAL, "--brdf", "ggx", "--lobe", "aniso", "--roughness", "0.3",
+            "-o", tmp_path / "cli.ktx2")
+    assert r.returncode == 0, r.stderr
+    chain = mipfit.fit(NORMAL, lobe="aniso", roughness=0.3)
+    chain.save(tmp_path / "py.ktx2")
+    for suffix in ["ktx2", "aniso.ktx2"]:
+        assert (tmp_path / f"py.{suffix}").read_bytes() == (tmp_path / f"cli.{suffix}").read_bytes()
+    back = mipfit.read_chain(tmp_path / "cli.ktx2")
+    assert back.info["lobe"] == "aniso"
+    for a, b in zip(chain.aniso, back.aniso):
+        assert a.shape[2] == 3
+        np.testing.assert_array_equal(a, b)
+    for a, b in zip(chain.levels, back.levels):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_arrays_in_arrays_out():
+    n8 = bumps(32, np.uint8)
+    chain = mipfit.fit(n8, roughness=0.4)
+    assert [lv.shape for lv in chain.levels] == [(32 >> i, 32 >> i, 4) for i in range(6)]
+    assert all(lv.dtype == np.float32 for lv in chain.levels)
+    # Unit normals; GGX stores α = ρ², and level 0 is the input's roughness.
+    for lv in chain.levels:
+        np.testing.assert_allclose(np.linalg.norm(lv[..., :3], axis=2), 1.0, atol=1e-5)
+    np.testing.assert_allclose(chain.roughness[0], 0.4, atol=1e-6)
+    np.testing.assert_allclose(chain.levels[0][..., 3], 0.16, atol=1e-6)
+    # The bumps average out: coarse levels are rougher than the input, the last one much.
+    assert chain.roughness[-1].item() > 0.5
+    assert chain.aniso is None
+    # uint16 and float encodings of the same normals give nearly the same chain.
+    for kind in (np.uint16, np.float32):
+        other = mipfit.fit(bumps(32, kind), roughness=0.4)
+        np.testing.assert_allclose(other.roughness[-1], chain.roughness[-1], atol=0.01)
+    # Two channels: z is reconstructed.
+    two = mipfit.fit(bumps(32, np.float32)[..., :2], roughness=0.4)
+    np.testing.assert_allclose(two.roughness[-1], chain.roughness[-1], atol=0.01)
+
+
+def test_roughness_array_matches_constant_roughness():
+    n = bumps(16, np.float32)
+    a = mipfit.fit(n, roughness_map=np.full((16, 16), 0.5, np.float32))
+    b = mipfit.fit(n, roughness=0.5)
+    for x, y in zip(a.levels, b.levels):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_threads_do_not_change_the_bytes(tmp_path):
+    n = bumps(64, np.uint8)
+    mipfit.fit(n, roughness=0.3, threads=1).save(tmp_path / "one.ktx2")
+    mipfit.fit(n, roughness=0.3, threads=3).save(tmp_path / "three.ktx2")
+    assert (tmp_path / "one.ktx2").read_bytes() == (tmp_path / "three.ktx2").read_bytes()
+
+
+def test_progress_reaches_the_total_and_the_gil_is_released():
+    calls = []
+    ticks = []
+    stop = threading.Event()
+
+    def other_thread():
+        while not stop.is_set():
+            ticks.append(1)
+            stop.wait(0.001)
+
+    t = threading.Thread(target=other_thread)
+    t.start()
+    try:
+        before = len(ticks)
+        mipfit.fit(bumps(256, np.uint8), roughness=0.2, progress=lambda d, n: calls.append((d, n)))
+        during = len(ticks) - before
+    finally:
+        stop.set()
+        t.join()
+    assert calls, "progress was never called"
+    done, total = calls[-1]
+    assert done == total > 0
+    assert all(d <= n for d, n in calls)
+    # Another Python thread ran while the fit did (it would not, were the GIL held).
+    assert during > 5
+
+
+def test_bad_input_raises_the_right_error_and_leaves_nothing(tmp_path):
+    with pytest.raises(mipfit.MipfitIOError, match="missing.png"):
+        mipfit.fit(tmp_path / "missing.png")
+    bad = tmp_path / "corrupt.png"
+    bad.write_bytes(b"\x89PNG\r\n\x1a\nnot a png at all")
+    with pytest.raises(mipfit.InvalidInputError, match="corrupt.png"):
+        mipfit.fit(bad)
+    with pytest.raises(mipfit.InvalidInputError, match="roughness"):
+        mipfit.fit(bumps(), roughness=2.0)
+    with pytest.raises(mipfit.InvalidInputError, match="brdf"):
+        mipfit.fit(bumps(), brdf="phong")
+    with pytest.raises(mipfit.InvalidInputError, match="shape"):
+        mipfit.fit(np.zeros((4, 4), np.uint8))
+    nan = bumps(8, np.float32)
+    nan[2, 3] = np.nan
+    with pytest.raises(mipfit.InvalidInputError, match=r"\(3, 2\)"):
+        mipfit.fit(nan)
+    assert mipfit.fit(nan, fix_invalid=True).levels[0][2, 3, 2] == 1.0
+    # Refused before the work starts, from the header alone.
+    with pytest.raises(mipfit.ResourceLimitError, match="memory"):
+        mipfit.fit(NORMAL, max_memory=1 << 20)
+    assert issubclass(mipfit.ResourceLimitError, mipfit.MipfitError)
+    assert sorted(os.listdir(tmp_path)) == ["corrupt.png"]
+
+
+def test_save_never_overwrites_and_never_leaves_a_partial_file(tmp_path):
+    chain = mipfit.fit(bumps(), roughness=0.5)
+    out = tmp_path / "chain.ktx2"
+    out.write_bytes(b"precious")
+    with pytest.raises(mipfit.InvalidInputError, match="exists"):
+        chain.save(out)
+    assert out.read_bytes() == b"precious"
+    chain.save(out, force=True)
+    assert mipfit.read_chain(out).size == (32, 32)
+    # An unwritable directory: an I/O error, and no temporary file behind.
+    with pytest.raises(mipfit.MipfitIOError):
+        chain.save(tmp_path / "no" / "such" / "dir" / "c.ktx2")
+    assert sorted(os.listdir(tmp_path)) == ["chain.ktx2"]
