@@ -4,7 +4,6 @@
 //! UV layout; and the GGX floor, [`crate::demo_floor`]) and saying where.
 
 use crate::args::OutputArgs;
-use crate::cmd_eval::{implied_vmf_constant, scores_json, table, vmf_constant_line};
 use crate::cmd_fit::{fit_with_progress, report_table};
 use crate::exit::Fail;
 use crate::output::print;
@@ -16,6 +15,7 @@ use mipfit_core::aniso::LobeShape;
 use mipfit_core::eval::EvalOptions;
 use mipfit_core::procedural::{lobe_map, Pattern};
 use mipfit_core::{Brdf, FitOptions, Named};
+use mipfit_jobs::eval::{implied_vmf_constant, scores_json, table, vmf_constant_line};
 use mipfit_mesh::MeshLimits;
 use mipfit_render::render::{Mode, RenderOptions};
 use mipfit_render::setup::{MaterialSource, MeshSource, SceneSetup, View};

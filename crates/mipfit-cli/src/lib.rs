@@ -4,5 +4,5 @@
 //! `quality_table` example, and the test that checks it).
 pub mod exit;
 pub mod quality;
-pub mod scores;
-pub mod table;
+// Moved to mipfit-jobs (shared with the Python package); re-exported under their old paths.
+pub use mipfit_jobs::{scores, table};

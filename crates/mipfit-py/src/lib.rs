@@ -636,12 +636,110 @@ fn check_fit_memory(what: &Path, w: u32, h: u32, limit: u64) -> PyResult<()> {
         .map_err(io_err)
 }
 
+/// Scores a chain against the map it was made from: `mipfit eval --json`'s figures as a dict.
+/// See `__init__.pyi`.
+#[pyfunction]
+#[pyo3(signature = (normal, chain, *, image = false, texels = 48, error = "eq4", normal_y = None, fix_invalid = false, max_memory = None))]
+#[allow(clippy::too_many_arguments)]
+fn eval(
+    py: Python<'_>,
+    normal: &Bound<'_, PyAny>,
+    chain: &Bound<'_, PyAny>,
+    image: bool,
+    texels: usize,
+    error: &str,
+    normal_y: Option<&str>,
+    fix_invalid: bool,
+    max_memory: Option<u64>,
+) -> PyResult<PyObject> {
+    if texels == 0 {
+        return Err(invalid("texels must be at least 1"));
+    }
+    let integral: mipfit_core::error::ErrorIntegral = named("error", error)?;
+    let limit = memory_limit(max_memory);
+    let read;
+    let (chain, chain_name): (&ParamChain, String) = if let Ok(c) = chain.downcast::<Chain>() {
+        read = c.borrow().inner.clone();
+        (&read, "<chain>".to_string())
+    } else {
+        let path: PathBuf = chain
+            .extract()
+            .map_err(|_| invalid("chain: a mipfit.Chain or a path was expected"))?;
+        let header = mipfit_io::probe_ktx2(&path).map_err(io_err)?;
+        let factor = if image { 8 } else { 4 };
+        mipfit_io::check_memory(
+            &path,
+            format!("scoring the {}", header.describe()),
+            factor * header.read_chain_bytes(),
+            limit,
+        )
+        .map_err(io_err)?;
+        read = py
+            .allow_threads(|| mipfit_io::read_chain(&path))
+            .map_err(io_err)?;
+        (&read, path.display().to_string())
+    };
+    // The chain's own convention unless restated.
+    let y: NormalY = match normal_y {
+        Some(v) => named("normal_y", v)?,
+        None if chain.info.input_convention == "normal-y=down" => NormalY::Down,
+        None => NormalY::Up,
+    };
+    let (normals, size, normal_name) = if let Ok(a) = normal.downcast::<PyUntypedArray>() {
+        let (n, w, h) = normals_from_array(a, y, fix_invalid)?;
+        (n, (w, h), "<array>".to_string())
+    } else {
+        let path: PathBuf = normal.extract().map_err(|_| {
+            invalid("normal: a path (str or os.PathLike) or a numpy array was expected")
+        })?;
+        let header = mipfit_io::probe_image(&path).map_err(io_err)?;
+        mipfit_io::check_memory(
+            &path,
+            format!("reading the {}", header.describe()),
+            header.normal_map_bytes(),
+            limit,
+        )
+        .map_err(io_err)?;
+        let opts = NormalReadOptions {
+            y,
+            fix_invalid,
+            ..NormalReadOptions::DEFAULT
+        };
+        let d = py
+            .allow_threads(|| mipfit_io::read_normal_map(&path, &opts))
+            .map_err(io_err)?;
+        (d.normals, (d.width, d.height), path.display().to_string())
+    };
+    mipfit_jobs::eval::check_same_input(
+        &chain_name,
+        &chain.levels[0],
+        &normal_name,
+        y.as_convention(),
+        size,
+        &normals,
+    )
+    .map_err(invalid)?;
+    let opts = mipfit_core::eval::EvalOptions {
+        brdf: chain.info.brdf,
+        integral,
+        max_texels: texels,
+        ..mipfit_core::eval::EvalOptions::default()
+    };
+    let report = py
+        .allow_threads(|| mipfit_jobs::eval::evaluate(chain, &opts, image))
+        .map_err(|e| invalid(format!("{chain_name}: {e}")))?;
+    let text = report.to_json(&normal_name, &chain_name, chain).to_string();
+    let json = py.import_bound("json")?;
+    Ok(json.call_method1("loads", (text,))?.unbind())
+}
+
 #[pymodule]
 fn _mipfit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_class::<Chain>()?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(read_chain, m)?)?;
+    m.add_function(wrap_pyfunction!(eval, m)?)?;
     m.add("MipfitError", py.get_type_bound::<MipfitError>())?;
     m.add(
         "InvalidInputError",

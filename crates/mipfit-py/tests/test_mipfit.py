@@ -72,6 +72,34 @@ def test_anisotropic_chain_is_byte_identical_to_the_cli_and_reads_back(tmp_path)
         np.testing.assert_array_equal(a, b)
 
 
+def test_eval_gives_the_cli_json(tmp_path):
+    import json
+
+    r = cli("fit", NORMAL, "--brdf", "ggx", "--roughness", "0.3", "-o", tmp_path / "c.ktx2")
+    assert r.returncode == 0, r.stderr
+    r = cli("eval", NORMAL, tmp_path / "c.ktx2", "--texels", "8", "--json")
+    assert r.returncode == 0, r.stderr
+    want = json.loads(r.stdout)
+    got = mipfit.eval(str(NORMAL), str(tmp_path / "c.ktx2"), texels=8)
+    assert got == want
+    # A Chain object gives the same figures.
+    chain = mipfit.read_chain(tmp_path / "c.ktx2")
+    got = mipfit.eval(NORMAL, chain, texels=8)
+    assert got["levels"] == want["levels"] and got["chain"] == "<chain>"
+    assert got["levels"][1]["fit"]["mean_relative_error"] < got["levels"][1]["vmf"]["mean_relative_error"]
+
+
+def test_eval_measures_images_and_refuses_another_map():
+    n = bumps(32, np.uint8)
+    chain = mipfit.fit(n, roughness=0.3)
+    r = mipfit.eval(n, chain, image=True, texels=4)
+    sampled = r["image"]["modes"]["sampled"]["float"]
+    assert sampled["chain"]["rmse"] > 0
+    assert set(sampled["baselines"]) == {"linear", "vmf", "toksvig", "vmf-half", "godot", "ea"}
+    with pytest.raises(mipfit.InvalidInputError, match="not made from this map"):
+        mipfit.eval(np.flip(n, axis=0).copy(), chain)
+
+
 def test_arrays_in_arrays_out():
     n8 = bumps(32, np.uint8)
     chain = mipfit.fit(n8, roughness=0.4)

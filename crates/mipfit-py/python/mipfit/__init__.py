@@ -19,6 +19,7 @@ from ._mipfit import (
     MipfitIOError,
     ResourceLimitError,
     __version__,
+    eval,
     fit,
     read_chain,
 )
@@ -30,6 +31,7 @@ __all__ = [
     "MipfitIOError",
     "ResourceLimitError",
     "__version__",
+    "eval",
     "fit",
     "read_chain",
 ]

@@ -1,7 +1,7 @@
 """Type stubs of the mipfit package (the extension module mipfit._mipfit)."""
 
 import os
-from typing import Callable, Dict, List, Literal, Optional, Tuple, Union
+from typing import Any, Callable, Dict, List, Literal, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -81,6 +81,25 @@ def fit(
         ResourceLimitError before any work.
     progress: called as progress(done, total) about every 100 ms and once at the end, from the
         calling thread. The GIL is released while the fit runs.
+    """
+
+def eval(
+    normal: Union[PathLike, npt.NDArray[np.generic]],
+    chain: Union[Chain, PathLike],
+    *,
+    image: bool = False,
+    texels: int = 48,
+    error: Literal["eq4", "eq3"] = "eq4",
+    normal_y: Optional[Literal["up", "down"]] = None,
+    fix_invalid: bool = False,
+    max_memory: Optional[int] = None,
+) -> Dict[str, Any]:
+    """Scores a chain against the normal map it was made from, beside the closed-form
+    baselines of its lobe model: the dict of ``mipfit eval --json`` (per level the independent
+    estimator's errors; with image=True the image measure of SPEC §8 under "image").
+
+    normal is read with the chain's own convention unless normal_y restates it; a map the chain
+    was not made from raises InvalidInputError. texels: most texels scored per level.
     """
 
 def read_chain(path: PathLike) -> Chain:
