@@ -7,10 +7,10 @@ use crate::output::print;
 use crate::progress::{bar, note};
 use crate::Context;
 use clap::Args;
-use mipfit_core::aniso::{AnisoLevelReport, AnisoOptions, LobeShape};
+use mipfit_core::aniso::{AnisoLevelReport, LobeShape};
 use mipfit_core::error::ErrorIntegral;
-use mipfit_core::fit::{work_units, InitMode, LevelReport, Method, Objective};
-use mipfit_core::{build_chain_owned, Brdf, FitOptions, LobeMap, Named, ParamChain};
+use mipfit_core::fit::{InitMode, LevelReport, Method, Objective};
+use mipfit_core::{Brdf, FitOptions, LobeMap, Named, ParamChain};
 use mipfit_io::IoError;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -115,30 +115,16 @@ pub fn fit_with_progress(
     lobe: LobeShape,
     quiet: bool,
 ) -> (ParamChain, Vec<LevelReport>, Vec<AnisoLevelReport>, f64) {
-    let units = work_units(level0.width, level0.height);
     let pb = bar(
-        if lobe == LobeShape::Aniso {
-            2 * units
-        } else {
-            units
-        },
+        mipfit_jobs::fit::fit_units(level0.width, level0.height, lobe),
         opts.method.name(),
         quiet,
     );
     let t = Instant::now();
-    let (mut chain, reports) = build_chain_owned(level0, opts, &|n| pb.inc(n));
-    let aniso_reports = if lobe == LobeShape::Aniso {
-        let aopts = AnisoOptions {
-            error: opts.error,
-            ..AnisoOptions::default()
-        };
-        mipfit_core::aniso::fit_anisotropy(&mut chain, &aopts, &|n| pb.inc(n))
-    } else {
-        Vec::new()
-    };
+    let (chain, reports, aniso_reports) =
+        mipfit_jobs::fit::fit_level0(level0, opts, lobe, &|n| pb.inc(n));
     pb.finish_and_clear();
     let seconds = t.elapsed().as_secs_f64();
-    mipfit_core::distant::record(&mut chain, mipfit_core::distant::DEFAULT_TOLERANCE);
     (chain, reports, aniso_reports, seconds)
 }
 

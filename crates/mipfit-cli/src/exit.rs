@@ -10,6 +10,7 @@ pub const USAGE: i32 = 1;
 pub const IO: i32 = 2;
 pub const INVALID: i32 = 3;
 pub const INTERNAL: i32 = 4;
+pub const JOBS_FAILED: i32 = 5;
 
 /// Every exit code and what it means, as the README's table lists them.
 pub const CODES: &[(i32, &str)] = &[
@@ -27,6 +28,11 @@ pub const CODES: &[(i32, &str)] = &[
          equals an input",
     ),
     (INTERNAL, "internal error (a bug)"),
+    (
+        JOBS_FAILED,
+        "`mipfit batch`: one or more jobs failed (each error is in the report; the other jobs \
+         completed)",
+    ),
 ];
 
 /// Why a command failed; `Display` is the one line printed after `mipfit: `.
@@ -36,6 +42,8 @@ pub enum Fail {
     Io(String),
     Invalid(String),
     Internal(String),
+    /// `mipfit batch`: some jobs failed, the others completed.
+    JobsFailed(String),
     /// stdout was closed (e.g. `mipfit info x | head`): exit quietly with 0.
     BrokenPipe,
 }
@@ -47,6 +55,7 @@ impl Fail {
             Fail::Io(_) => IO,
             Fail::Invalid(_) => INVALID,
             Fail::Internal(_) => INTERNAL,
+            Fail::JobsFailed(_) => JOBS_FAILED,
             Fail::BrokenPipe => OK,
         }
     }
@@ -55,7 +64,11 @@ impl Fail {
 impl std::fmt::Display for Fail {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Fail::Usage(m) | Fail::Io(m) | Fail::Invalid(m) | Fail::Internal(m) => f.write_str(m),
+            Fail::Usage(m)
+            | Fail::Io(m)
+            | Fail::Invalid(m)
+            | Fail::Internal(m)
+            | Fail::JobsFailed(m) => f.write_str(m),
             Fail::BrokenPipe => f.write_str("broken pipe"),
         }
     }

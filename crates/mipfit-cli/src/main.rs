@@ -5,6 +5,7 @@
 //! exit codes and the error type are `mipfit_cli::exit`.
 
 mod args;
+mod cmd_batch;
 mod cmd_compare;
 mod cmd_demo;
 mod cmd_eval;
@@ -108,6 +109,8 @@ enum Command {
     Compare(cmd_compare::CompareArgs),
     /// Open a window on a scene rendered on the GPU (orbit, zoom, switch modes).
     View(cmd_view::ViewArgs),
+    /// Fit many normal maps (a JSON manifest or a folder), each cached by the hash of its inputs and options.
+    Batch(cmd_batch::BatchArgs),
     /// Run the whole job on a built-in procedural map (vertical stripes, the patent's FIG. 1B).
     Demo(cmd_demo::DemoArgs),
 }
@@ -138,6 +141,7 @@ fn run(cli: Cli) -> Result<(), Fail> {
         Command::Compare(a) => cmd_compare::run(&a, &ctx),
         Command::View(a) => cmd_view::run(&a, &ctx),
         Command::Demo(a) => cmd_demo::run(&a, &ctx),
+        Command::Batch(a) => cmd_batch::run(&a, &ctx),
     }
 }
 

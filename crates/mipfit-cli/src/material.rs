@@ -66,17 +66,7 @@ pub fn roughness_power(rho: f32) -> f32 {
 /// Default constant power when no power option is given.
 pub const DEFAULT_POWER: f32 = 64.0;
 
-/// Bytes the fitter needs per level-0 texel at its peak, beside the decoded input: the chain
-/// (20 B per texel over all levels, 27 B), the level-1 footprint moments and targets kept
-/// while level 2 is built (about 60 B), and the rest of the working set. Measured peak RSS of
-/// `mipfit fit` on the rock map: 126 MB at 1024², 544 MB at 2048², 1.71 GiB at 4096²
-/// (107–130 B per texel, benches/README.md); 160 leaves a margin.
-pub const FIT_BYTES_PER_TEXEL: u64 = 160;
-
-/// What `mipfit fit` needs for a `w × h` map, beside decoding it.
-pub fn fit_bytes(w: u32, h: u32) -> u64 {
-    w as u64 * h as u64 * FIT_BYTES_PER_TEXEL + (64 << 20)
-}
+pub use mipfit_jobs::fit::fit_bytes;
 
 impl MaterialArgs {
     pub fn power_source(&self) -> PowerSource {

@@ -28,6 +28,16 @@ pub fn bar(total: u64, message: &str, quiet: bool) -> ProgressBar {
     )
 }
 
+/// A bar of `total` batch jobs, hidden when `quiet`.
+pub fn job_bar(total: u64, quiet: bool) -> ProgressBar {
+    styled(
+        total,
+        "batch",
+        "{msg:>10} [{bar:32}] {pos}/{len} jobs, {elapsed} (eta {eta})",
+        quiet,
+    )
+}
+
 /// A bar of `total` rendered frames, hidden when `quiet`.
 pub fn frame_bar(total: u64, message: &str, quiet: bool) -> ProgressBar {
     styled(

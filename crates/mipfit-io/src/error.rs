@@ -116,7 +116,7 @@ impl IoError {
         }
     }
 
-    pub(crate) fn io(path: &Path, op: &'static str, error: std::io::Error) -> Self {
+    pub fn io(path: &Path, op: &'static str, error: std::io::Error) -> Self {
         IoError::Io {
             path: path.to_path_buf(),
             op,
@@ -124,7 +124,7 @@ impl IoError {
         }
     }
 
-    pub(crate) fn decode(path: &Path, message: impl Into<String>) -> Self {
+    pub fn decode(path: &Path, message: impl Into<String>) -> Self {
         IoError::Decode {
             path: path.to_path_buf(),
             message: one_line(message.into()),
@@ -138,7 +138,7 @@ impl IoError {
         }
     }
 
-    pub(crate) fn invalid(path: &Path, message: impl Into<String>) -> Self {
+    pub fn invalid(path: &Path, message: impl Into<String>) -> Self {
         IoError::InvalidInput {
             path: path.to_path_buf(),
             message: one_line(message.into()),

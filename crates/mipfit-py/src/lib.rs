@@ -1,9 +1,9 @@
 //! `mipfit._mipfit`: the Python extension (PyO3) behind the `mipfit` package
 //! (`python/mipfit/__init__.py` re-exports it; `__init__.pyi` types it).
 //!
-//! The fit runs the same code as `mipfit fit` (`mipfit_core::build_chain_owned`, the
-//! anisotropic pass, the distant level), reads files through `mipfit_io::load_lobes` with the
-//! CLI's defaults and writes chains with `mipfit_io::write_chain`, so a chain saved from Python
+//! The fit runs the same code as `mipfit fit` (`mipfit_jobs::fit`: `fit_level0`, and `FitJob`
+//! for files, with the CLI's defaults), writes chains with `mipfit_io::write_chain`, and
+//! `batch` is `mipfit batch` (`mipfit_jobs::batch`), so a chain saved from Python
 //! is byte-identical to the CLI's with the same options (tests/test_mipfit.py).
 //!
 //! - **The GIL** is released while the work runs: the fit runs on a worker thread and the
@@ -18,11 +18,9 @@
 // PyO3 0.22's `#[pyfunction]` expansion converts PyErr to itself; newer clippy flags it.
 #![allow(clippy::useless_conversion)]
 
-use mipfit_core::aniso::{fit_anisotropy, AnisoOptions, LobeShape};
-use mipfit_core::{
-    build_chain_owned, Brdf, FitOptions, Lobe, LobeMap, Named, Objective, ParamChain,
-};
-use mipfit_io::{ErrorKind, IoError, MapChannel, MapSize, NormalReadOptions, NormalY, PowerSource};
+use mipfit_core::aniso::LobeShape;
+use mipfit_core::{Brdf, FitOptions, Lobe, LobeMap, Named, Objective, ParamChain};
+use mipfit_io::{ErrorKind, IoError, MapChannel, NormalReadOptions, NormalY, PowerSource};
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyOSError};
@@ -60,9 +58,6 @@ create_exception!(
 
 /// The CLI's default constant power when no power option is given (`mipfit fit`).
 const DEFAULT_POWER: f32 = 64.0;
-/// Bytes the fitter needs per level-0 texel at its peak: the CLI's `FIT_BYTES_PER_TEXEL`
-/// (crates/mipfit-cli/src/material.rs, where the measurement behind it is stated).
-const FIT_BYTES_PER_TEXEL: u64 = 160;
 /// The default memory limit, a fraction of physical memory (the CLI's default).
 const DEFAULT_MEMORY_FRACTION: f64 = 0.75;
 
@@ -571,67 +566,35 @@ fn fit(
                 ))
             }
         };
-        let header = mipfit_io::probe_image(&path).map_err(io_err)?;
-        let mut needed = header.normal_map_bytes()
-            + header.width as u64 * header.height as u64 * FIT_BYTES_PER_TEXEL
-            + (64 << 20);
-        for map in source_paths(&source) {
-            needed += mipfit_io::probe_image(map)
-                .map_err(io_err)?
-                .scalar_map_bytes();
-        }
-        mipfit_io::check_memory(
-            &path,
-            format!("fitting the {}", header.describe()),
-            needed,
-            limit,
-        )
-        .map_err(io_err)?;
-        let (m, _warnings, _) = py
-            .allow_threads(|| mipfit_io::load_lobes(&path, &nopts, &source, ks, MapSize::Exact))
-            .map_err(io_err)?;
-        (m, source.describe())
+        let job = mipfit_jobs::fit::FitJob {
+            normal: path,
+            read: nopts,
+            power: source,
+            ks,
+            fit: FitOptions::default(),
+            lobe,
+        };
+        job.check_memory(limit).map_err(io_err)?;
+        let (m, _warnings) = py.allow_threads(|| job.load()).map_err(io_err)?;
+        (m, job.power.describe())
     };
     let opts = FitOptions {
         brdf,
         objective,
         ..FitOptions::default()
     };
-    let units = mipfit_core::fit::work_units(level0.width, level0.height);
-    let total = if lobe == LobeShape::Aniso {
-        2 * units
-    } else {
-        units
-    };
+    let total = mipfit_jobs::fit::fit_units(level0.width, level0.height, lobe);
     let convention = y.as_convention().to_string();
     let mut chain = run_released(py, threads, total, progress, move |tick| {
-        let (mut chain, _) = build_chain_owned(level0, &opts, tick);
-        if lobe == LobeShape::Aniso {
-            let aopts = AnisoOptions {
-                error: opts.error,
-                ..AnisoOptions::default()
-            };
-            fit_anisotropy(&mut chain, &aopts, tick);
-        }
-        mipfit_core::distant::record(&mut chain, mipfit_core::distant::DEFAULT_TOLERANCE);
-        chain
+        mipfit_jobs::fit::fit_level0(level0, &opts, lobe, tick).0
     })?;
     chain.info.input_convention = convention;
     chain.info.power_source = power_source;
     Ok(Chain { inner: chain })
 }
 
-fn source_paths(s: &PowerSource) -> Vec<&Path> {
-    match s {
-        PowerSource::Constant(_) => Vec::new(),
-        PowerSource::PowerMap { path, .. }
-        | PowerSource::RoughnessMap { path, .. }
-        | PowerSource::GlossMap { path, .. } => vec![path.as_path()],
-    }
-}
-
 fn check_fit_memory(what: &Path, w: u32, h: u32, limit: u64) -> PyResult<()> {
-    let needed = w as u64 * h as u64 * FIT_BYTES_PER_TEXEL + (64 << 20);
+    let needed = mipfit_jobs::fit::fit_bytes(w, h);
     mipfit_io::check_memory(what, format!("fitting a {w}x{h} normal map"), needed, limit)
         .map_err(io_err)
 }
@@ -733,6 +696,67 @@ fn eval(
     Ok(json.call_method1("loads", (text,))?.unbind())
 }
 
+/// Batch cooking, as `mipfit batch` (`mipfit_jobs::batch`): a JSON manifest or a folder of
+/// normal maps fitted into `out`, each cached under the hash of what it reads. Returns the
+/// report (the dict of `batch-report.json`, also written to `out`). See `__init__.pyi`.
+#[pyfunction]
+#[pyo3(signature = (source, out, *, jobs = 1, cache = None, options = None, max_memory = None, progress = None))]
+#[allow(clippy::too_many_arguments)]
+fn batch(
+    py: Python<'_>,
+    source: PathBuf,
+    out: PathBuf,
+    jobs: usize,
+    cache: Option<PathBuf>,
+    options: Option<&Bound<'_, PyDict>>,
+    max_memory: Option<u64>,
+    progress: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PyObject> {
+    use mipfit_jobs::batch as b;
+    if jobs == 0 {
+        return Err(invalid("jobs=0: give at least 1"));
+    }
+    let json = py.import_bound("json")?;
+    let list = if source.is_dir() {
+        let o = match options {
+            None => serde_json::Map::new(),
+            Some(d) => {
+                let text: String = json.call_method1("dumps", (d,))?.extract()?;
+                match serde_json::from_str(&text) {
+                    Ok(serde_json::Value::Object(o)) => o,
+                    _ => return Err(invalid("options: a dict of manifest keys was expected")),
+                }
+            }
+        };
+        b::scan_folder(&source, &o).map_err(io_err)?
+    } else {
+        if options.is_some() {
+            return Err(invalid(
+                "options applies to a folder; a manifest sets its own \"defaults\"",
+            ));
+        }
+        b::parse_manifest(&source).map_err(io_err)?
+    };
+    let opts = b::BatchOptions {
+        cache: cache.unwrap_or_else(|| out.join(".mipfit-cache")),
+        out,
+        jobs,
+        max_memory: memory_limit(max_memory),
+    };
+    let total = list.len() as u64;
+    let report_path = opts.out.join("batch-report.json");
+    let text = run_released(py, None, total, progress, move |tick| {
+        let t = std::time::Instant::now();
+        let outcomes = b::run(&list, &opts, &|_| {}, &|_| tick(1))?;
+        let report = b::report_json(&outcomes, t.elapsed().as_secs_f64());
+        let text = serde_json::to_string_pretty(&report).unwrap_or_default();
+        mipfit_io::write_atomic(&report_path, text.as_bytes(), true)?;
+        Ok::<String, IoError>(text)
+    })?
+    .map_err(io_err)?;
+    Ok(json.call_method1("loads", (text,))?.unbind())
+}
+
 #[pymodule]
 fn _mipfit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -740,6 +764,7 @@ fn _mipfit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(read_chain, m)?)?;
     m.add_function(wrap_pyfunction!(eval, m)?)?;
+    m.add_function(wrap_pyfunction!(batch, m)?)?;
     m.add("MipfitError", py.get_type_bound::<MipfitError>())?;
     m.add(
         "InvalidInputError",

@@ -100,6 +100,38 @@ def test_eval_measures_images_and_refuses_another_map():
         mipfit.eval(np.flip(n, axis=0).copy(), chain)
 
 
+def test_batch_matches_the_cli_and_reruns_from_the_cache(tmp_path):
+    import json
+
+    manifest = tmp_path / "jobs.json"
+    manifest.write_text(json.dumps({
+        "defaults": {"brdf": "ggx"},
+        "jobs": [
+            {"normal": str(NORMAL), "name": "plane", "roughness_map": str(ROUGHNESS),
+             "map_channel": "g"},
+            {"normal": str(NORMAL), "name": "plane-aniso", "roughness": 0.3, "lobe": "aniso"},
+            {"normal": str(tmp_path / "missing.png"), "name": "gone"},
+        ],
+    }))
+    r = cli("batch", manifest, "-o", tmp_path / "cli")
+    assert r.returncode == 5, r.stderr
+    calls = []
+    report = mipfit.batch(manifest, tmp_path / "py", jobs=2, progress=lambda d, n: calls.append((d, n)))
+    assert calls[-1] == (3, 3)
+    assert report["summary"] == {**report["summary"], "jobs": 3, "succeeded": 2, "failed": 1,
+                                 "cache_hits": 0}
+    assert "missing.png" in report["jobs"][2]["error"]
+    for name in ["plane.ktx2", "plane-aniso.ktx2", "plane-aniso.aniso.ktx2"]:
+        assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes()
+    again = mipfit.batch(manifest, tmp_path / "py")
+    assert again["summary"]["cache_hits"] == 2
+    assert json.loads((tmp_path / "py" / "batch-report.json").read_text()) == again
+    with pytest.raises(mipfit.InvalidInputError, match="not a JSON manifest"):
+        bad = tmp_path / "bad.json"
+        bad.write_text("{")
+        mipfit.batch(bad, tmp_path / "bad")
+
+
 def test_arrays_in_arrays_out():
     n8 = bumps(32, np.uint8)
     chain = mipfit.fit(n8, roughness=0.4)

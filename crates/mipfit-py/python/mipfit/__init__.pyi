@@ -102,5 +102,23 @@ def eval(
     was not made from raises InvalidInputError. texels: most texels scored per level.
     """
 
+def batch(
+    source: PathLike,
+    out: PathLike,
+    *,
+    jobs: int = 1,
+    cache: Optional[PathLike] = None,
+    options: Optional[Dict[str, Any]] = None,
+    max_memory: Optional[int] = None,
+    progress: Optional[Callable[[int, int], object]] = None,
+) -> Dict[str, Any]:
+    """Batch cooking, as ``mipfit batch``: source is a JSON manifest
+    ({"defaults": {...}, "jobs": [{"normal": ..., "name": ..., ...}]}) or a folder of normal
+    maps (with options, a dict of the manifest's keys, for all of them). Writes NAME.ktx2 per
+    job into out, each cached under the SHA-256 of its inputs' bytes, options and the algorithm
+    version (cache: default out/.mipfit-cache), and batch-report.json. A failed job is
+    reported and the others run; returns the report. progress(done, total) counts jobs.
+    """
+
 def read_chain(path: PathLike) -> Chain:
     """Reads a chain written by ``mipfit fit`` or Chain.save (with its companions)."""

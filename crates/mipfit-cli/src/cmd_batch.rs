@@ -1,0 +1,104 @@
+//! `mipfit batch MANIFEST|DIR -o OUT`: many fits, each cached under the hash of what it reads
+//! (`mipfit_jobs::batch`, where the cache and its guarantees are described).
+
+use crate::exit::Fail;
+use crate::output::print;
+use crate::progress::{job_bar, note};
+use crate::Context;
+use clap::Args;
+use mipfit_jobs::batch::{self, BatchOptions};
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct BatchArgs {
+    /// A JSON manifest, `{"defaults": {OPTIONS}, "jobs": [{"normal": "rock_n.png", "name":
+    /// "rock", OPTIONS}, …]}` (paths relative to it; OPTIONS are `mipfit fit`'s flags with `_`:
+    /// brdf, lobe, objective, error, roughness, power, roughness_map, gloss_map, power_map,
+    /// power_scale, map_channel, normal_y, fix_invalid, ks), or a folder: every image named
+    /// like a normal map (`normal`, `_nor`, `_n`), with a roughness map beside it if one is named
+    /// alike.
+    pub input: PathBuf,
+    /// Output folder: `NAME.ktx2` per job (with its companions) and `batch-report.json`.
+    #[arg(short, long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Jobs run at once (each fit is parallel itself).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub jobs: usize,
+    /// Cache folder (default `OUT/.mipfit-cache`); may be shared by runs and machines.
+    #[arg(long, value_name = "DIR")]
+    pub cache: Option<PathBuf>,
+    /// With a folder: every job's options as a JSON object of the manifest's keys, e.g.
+    /// '{"brdf": "ggx", "roughness": 0.4}'.
+    #[arg(long, value_name = "JSON")]
+    pub options: Option<String>,
+}
+
+/// The report's file name in the output folder.
+pub const REPORT: &str = "batch-report.json";
+
+pub fn run(a: &BatchArgs, ctx: &Context) -> Result<(), Fail> {
+    if a.jobs == 0 {
+        return Err(Fail::Usage("--jobs must be at least 1".into()));
+    }
+    let t = Instant::now();
+    let jobs = if a.input.is_dir() {
+        let options = match &a.options {
+            None => serde_json::Map::new(),
+            Some(s) => match serde_json::from_str::<serde_json::Value>(s) {
+                Ok(serde_json::Value::Object(o)) => o,
+                _ => {
+                    return Err(Fail::Usage(format!(
+                        "--options: a JSON object was expected, got {s:?}"
+                    )))
+                }
+            },
+        };
+        batch::scan_folder(&a.input, &options)?
+    } else {
+        if a.options.is_some() {
+            return Err(Fail::Usage(
+                "--options applies to a folder; a manifest sets its own \"defaults\"".into(),
+            ));
+        }
+        batch::parse_manifest(&a.input)?
+    };
+    let opts = BatchOptions {
+        out: a.out.clone(),
+        cache: a
+            .cache
+            .clone()
+            .unwrap_or_else(|| a.out.join(".mipfit-cache")),
+        jobs: a.jobs,
+        max_memory: ctx.max_memory,
+    };
+    let pb = job_bar(jobs.len() as u64, ctx.quiet);
+    let quiet = ctx.quiet;
+    let outcomes = batch::run(&jobs, &opts, &|_| {}, &|o| {
+        pb.inc(1);
+        if let Some(e) = &o.error {
+            pb.suspend(|| eprintln!("mipfit: {e}"));
+        } else if !quiet {
+            let how = if o.cache_hit { "cached" } else { "fitted" };
+            pb.suspend(|| eprintln!("mipfit: {} ({how})", o.name));
+        }
+    })?;
+    pb.finish_and_clear();
+    let seconds = t.elapsed().as_secs_f64();
+    let report = batch::report_json(&outcomes, seconds);
+    let text = serde_json::to_string_pretty(&report).unwrap_or_default();
+    let report_path = a.out.join(REPORT);
+    mipfit_io::write_atomic(&report_path, text.as_bytes(), true)?;
+    let line = batch::summary_line(&outcomes, seconds);
+    print(&format!("{line}\n"))?;
+    note(quiet, &format!("wrote {}", report_path.display()));
+    let failed = outcomes.iter().filter(|o| o.error.is_some()).count();
+    if failed > 0 {
+        return Err(Fail::JobsFailed(format!(
+            "batch: {failed} of {} jobs failed (errors in {})",
+            outcomes.len(),
+            report_path.display()
+        )));
+    }
+    Ok(())
+}

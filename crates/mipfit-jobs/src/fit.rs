@@ -1,0 +1,163 @@
+//! The fit job: a normal map (and where its sharpness comes from) fitted into a chain, with
+//! the metadata `mipfit fit` records. `mipfit fit`, `mipfit batch` and the Python package's
+//! `mipfit.fit` all run [`fit_level0`], and the file-based ones [`FitJob`], so that their
+//! chains are byte-identical.
+
+use mipfit_core::aniso::{fit_anisotropy, AnisoLevelReport, AnisoOptions, LobeShape};
+use mipfit_core::fit::LevelReport;
+use mipfit_core::{build_chain_owned, FitOptions, LobeMap, Named, ParamChain};
+use mipfit_io::{IoError, MapSize, NormalReadOptions, PowerSource};
+use std::path::{Path, PathBuf};
+
+/// Bytes the fitter needs per level-0 texel at its peak, beside the decoded input: the chain
+/// (20 B per texel over all levels, 27 B), the level-1 footprint moments and targets kept
+/// while level 2 is built (about 60 B), and the rest of the working set. Measured peak RSS of
+/// `mipfit fit` on the rock map: 126 MB at 1024², 544 MB at 2048², 1.71 GiB at 4096²
+/// (107–130 B per texel, benches/README.md); 160 leaves a margin.
+pub const FIT_BYTES_PER_TEXEL: u64 = 160;
+
+/// What fitting a `w × h` map needs, beside decoding it.
+pub fn fit_bytes(w: u32, h: u32) -> u64 {
+    w as u64 * h as u64 * FIT_BYTES_PER_TEXEL + (64 << 20)
+}
+
+/// Fits `level0` (moved into the chain as its level 0): the isotropic chain, then with
+/// [`LobeShape::Aniso`] the anisotropic pass, then the chain's distant level in its metadata.
+/// `tick(n)` reports work units done ([`work_units`] per pass).
+///
+/// [`work_units`]: mipfit_core::fit::work_units
+pub fn fit_level0(
+    level0: LobeMap,
+    opts: &FitOptions,
+    lobe: LobeShape,
+    tick: &(dyn Fn(u64) + Sync),
+) -> (ParamChain, Vec<LevelReport>, Vec<AnisoLevelReport>) {
+    let (mut chain, reports) = build_chain_owned(level0, opts, tick);
+    let aniso_reports = if lobe == LobeShape::Aniso {
+        let aopts = AnisoOptions {
+            error: opts.error,
+            ..AnisoOptions::default()
+        };
+        fit_anisotropy(&mut chain, &aopts, tick)
+    } else {
+        Vec::new()
+    };
+    mipfit_core::distant::record(&mut chain, mipfit_core::distant::DEFAULT_TOLERANCE);
+    (chain, reports, aniso_reports)
+}
+
+/// Work units [`fit_level0`] reports for a `w × h` map.
+pub fn fit_units(w: u32, h: u32, lobe: LobeShape) -> u64 {
+    let units = mipfit_core::fit::work_units(w, h);
+    if lobe == LobeShape::Aniso {
+        2 * units
+    } else {
+        units
+    }
+}
+
+/// A normal map file and how to fit it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FitJob {
+    pub normal: PathBuf,
+    pub read: NormalReadOptions,
+    pub power: PowerSource,
+    /// The specular scale of every texel.
+    pub ks: f32,
+    pub fit: FitOptions,
+    pub lobe: LobeShape,
+}
+
+/// A fitted job: the chain, the fitter's reports and the decoder's warnings.
+pub struct Fitted {
+    pub chain: ParamChain,
+    pub reports: Vec<LevelReport>,
+    pub aniso_reports: Vec<AnisoLevelReport>,
+    pub warnings: Vec<String>,
+}
+
+impl FitJob {
+    /// The files the job reads: the normal map, then its sharpness map if any.
+    pub fn inputs(&self) -> Vec<&Path> {
+        let mut v = vec![self.normal.as_path()];
+        match &self.power {
+            PowerSource::Constant(_) => {}
+            PowerSource::PowerMap { path, .. }
+            | PowerSource::RoughnessMap { path, .. }
+            | PowerSource::GlossMap { path, .. } => v.push(path),
+        }
+        v
+    }
+
+    /// Refuses, from the files' headers alone, a job whose decoding and fit would need more
+    /// than `limit` bytes.
+    pub fn check_memory(&self, limit: u64) -> Result<(), IoError> {
+        let h = mipfit_io::probe_image(&self.normal)?;
+        let mut needed = h.normal_map_bytes() + fit_bytes(h.width, h.height);
+        for map in &self.inputs()[1..] {
+            needed += mipfit_io::probe_image(map)?.scalar_map_bytes();
+        }
+        mipfit_io::check_memory(
+            &self.normal,
+            format!("fitting the {}", h.describe()),
+            needed,
+            limit,
+        )
+    }
+
+    /// Decodes level 0 (with the decoder's warnings).
+    pub fn load(&self) -> Result<(LobeMap, Vec<String>), IoError> {
+        let (m, warnings, _) = mipfit_io::load_lobes(
+            &self.normal,
+            &self.read,
+            &self.power,
+            self.ks,
+            MapSize::Exact,
+        )?;
+        Ok((m, warnings))
+    }
+
+    /// Decodes and fits, recording what `mipfit fit` records (the normal convention and the
+    /// power source).
+    pub fn run(&self, tick: &(dyn Fn(u64) + Sync)) -> Result<Fitted, IoError> {
+        let (level0, warnings) = self.load()?;
+        let (mut chain, reports, aniso_reports) = fit_level0(level0, &self.fit, self.lobe, tick);
+        chain.info.input_convention = self.read.y.as_convention().to_string();
+        chain.info.power_source = self.power.describe();
+        Ok(Fitted {
+            chain,
+            reports,
+            aniso_reports,
+            warnings,
+        })
+    }
+
+    /// The options as one canonical line: every field that changes the output, with the
+    /// power source as the chain records it. Part of the batch cache's key.
+    pub fn options_key(&self) -> String {
+        let f = &self.fit;
+        // As recorded in the chain's metadata (sharpness maps by the path given), so that the
+        // key determines every output byte.
+        let power = self.power.describe();
+        format!(
+            "brdf={};method={};objective={};error={};init={};fit_k={};reference={};lobe={};\
+             normal_y={};fix_invalid={};scale={};ks={};power={power};table_fraction={};\
+             quadrature={:?};bfgs={:?}",
+            f.brdf.name(),
+            f.method.name(),
+            f.objective.name(),
+            f.error.name(),
+            f.init.name(),
+            f.fit_k,
+            f.reference,
+            self.lobe.name(),
+            self.read.y.name(),
+            self.read.fix_invalid,
+            self.read.scale,
+            self.ks,
+            f.table_fraction,
+            f.quadrature,
+            f.bfgs,
+        )
+    }
+}

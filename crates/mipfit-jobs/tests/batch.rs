@@ -1,0 +1,98 @@
+//! The batch cache's contract: a key changes with every byte and option that changes a chain,
+//! and `ALGORITHM_VERSION` names the fitter's outputs.
+use mipfit_core::aniso::LobeShape;
+use mipfit_core::procedural::{lobe_map, standard_patterns};
+use mipfit_core::{Brdf, FitOptions};
+use mipfit_jobs::batch::{cache_key, resolve_job, ALGORITHM_VERSION};
+use sha2::{Digest, Sha256};
+
+fn hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// The SHA-256 of a small GGX chain and a small Blinn-Phong chain, as fitted today. When a change
+/// to the fitter moves these bytes, cached entries made before it are stale: bump
+/// `ALGORITHM_VERSION` and record the new hashes here (both together, in one commit).
+#[test]
+fn algorithm_version_pins_a_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut hashes = Vec::new();
+    for (brdf, lobe) in [
+        (Brdf::Ggx, LobeShape::Aniso),
+        (Brdf::BlinnPhong, LobeShape::Iso),
+    ] {
+        let pattern = &standard_patterns()[0];
+        let level0 = lobe_map(pattern, 32, 24, 128.0, 1.0);
+        let opts = FitOptions {
+            brdf,
+            ..FitOptions::default()
+        };
+        let (chain, _, _) = mipfit_jobs::fit::fit_level0(level0, &opts, lobe, &|_| {});
+        let path = dir.path().join(format!("{}.ktx2", hashes.len()));
+        let files = mipfit_io::write_chain(&path, &chain, false).unwrap();
+        let mut all = Vec::new();
+        for f in files {
+            all.extend(std::fs::read(f).unwrap());
+        }
+        hashes.push(hex(&all));
+    }
+    let pinned = (
+        "mipfit-fit-1",
+        [
+            "8cae0103ed975fd65756c480ca3bba7270eeb034b4bbce87ff6bec7d4e142163",
+            "73462ee8c62a3e0d5bcf304391ae0f560f0fb4df116b3f0d5f2ccc0a4dba504a",
+        ],
+    );
+    assert_eq!(
+        (ALGORITHM_VERSION, [hashes[0].as_str(), hashes[1].as_str()]),
+        pinned,
+        "the fitter's output changed: bump ALGORITHM_VERSION (crates/mipfit-jobs/src/batch.rs) \
+         and record the new hashes"
+    );
+}
+
+#[test]
+fn the_key_follows_bytes_and_options_not_the_normal_maps_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("n.png"), b"some bytes").unwrap();
+    std::fs::write(d.join("copy.png"), b"some bytes").unwrap();
+    std::fs::write(d.join("other.png"), b"some bytez").unwrap();
+    let job = |json: &str| {
+        let v: serde_json::Value = serde_json::from_str(json).unwrap();
+        resolve_job(v.as_object().unwrap(), d).unwrap().fit
+    };
+    let k = |json: &str| cache_key(&job(json)).unwrap();
+    let base = k(r#"{"normal": "n.png", "brdf": "ggx", "roughness": 0.4}"#);
+    assert_eq!(base.len(), 64);
+    assert_eq!(
+        base,
+        k(r#"{"normal": "copy.png", "brdf": "ggx", "roughness": 0.4}"#)
+    );
+    assert_eq!(
+        base,
+        k(r#"{"normal": "n.png", "brdf": "ggx", "roughness": 0.4, "name": "x"}"#)
+    );
+    for other in [
+        r#"{"normal": "other.png", "brdf": "ggx", "roughness": 0.4}"#,
+        r#"{"normal": "n.png", "brdf": "ggx", "roughness": 0.41}"#,
+        r#"{"normal": "n.png", "brdf": "ggx", "roughness": 0.4, "lobe": "aniso"}"#,
+        r#"{"normal": "n.png", "brdf": "ggx", "roughness": 0.4, "objective": "texel"}"#,
+        r#"{"normal": "n.png", "brdf": "ggx", "roughness": 0.4, "normal_y": "down"}"#,
+        r#"{"normal": "n.png", "brdf": "ggx", "roughness": 0.4, "error": "eq3"}"#,
+        r#"{"normal": "n.png", "roughness": 0.4}"#,
+    ] {
+        assert_ne!(base, k(other), "{other}");
+    }
+    // A sharpness map's bytes count too.
+    std::fs::write(d.join("r.png"), b"rough").unwrap();
+    let a = k(r#"{"normal": "n.png", "brdf": "ggx", "roughness_map": "r.png"}"#);
+    std::fs::write(d.join("r.png"), b"rougher").unwrap();
+    assert_ne!(
+        a,
+        k(r#"{"normal": "n.png", "brdf": "ggx", "roughness_map": "r.png"}"#)
+    );
+}
