@@ -32,7 +32,28 @@ pub struct BatchArgs {
     /// '{"brdf": "ggx", "roughness": 0.4}'.
     #[arg(long, value_name = "JSON")]
     pub options: Option<String>,
+    /// Run the jobs on a Dask scheduler (`tcp://HOST:PORT`), one task per job, through the
+    /// Python package (`mipfit.batch(..., client=...)`) in `$MIPFIT_PYTHON` (default
+    /// `python3`), which needs `mipfit` and `dask.distributed`. The cache must be a folder every
+    /// worker sees.
+    #[arg(long, value_name = "ADDRESS", conflicts_with = "jobs")]
+    pub scheduler: Option<String>,
 }
+
+/// The farm's driver, run by `$MIPFIT_PYTHON`: the jobs on the scheduler, the report written
+/// by the package as for a local run.
+const FARM_DRIVER: &str = r#"
+import json, sys
+try:
+    import mipfit, distributed
+except ImportError as e:
+    sys.stderr.write(f"--scheduler needs the mipfit Python package and dask.distributed: {e}\n")
+    sys.exit(2)
+source, out, cache, options, address = sys.argv[1:6]
+with distributed.Client(address) as client:
+    mipfit.batch(source, out, cache=cache, options=json.loads(options) if options else None,
+                 client=client)
+"#;
 
 /// The report's file name in the output folder.
 pub const REPORT: &str = "batch-report.json";
@@ -72,6 +93,9 @@ pub fn run(a: &BatchArgs, ctx: &Context) -> Result<(), Fail> {
         jobs: a.jobs,
         max_memory: ctx.max_memory,
     };
+    if let Some(address) = &a.scheduler {
+        return run_on_scheduler(a, address, &opts, jobs.len(), t);
+    }
     let pb = job_bar(jobs.len() as u64, ctx.quiet);
     let quiet = ctx.quiet;
     let outcomes = batch::run(&jobs, &opts, &|_| {}, &|o| {
@@ -97,6 +121,64 @@ pub fn run(a: &BatchArgs, ctx: &Context) -> Result<(), Fail> {
         return Err(Fail::JobsFailed(format!(
             "batch: {failed} of {} jobs failed (errors in {})",
             outcomes.len(),
+            report_path.display()
+        )));
+    }
+    Ok(())
+}
+
+/// `--scheduler`: the farm's driver in Python, then the summary from its report.
+fn run_on_scheduler(
+    a: &BatchArgs,
+    address: &str,
+    opts: &BatchOptions,
+    n: usize,
+    t: Instant,
+) -> Result<(), Fail> {
+    if !(address.starts_with("tcp://") || address.starts_with("tls://")) {
+        return Err(Fail::Usage(format!(
+            "--scheduler {address:?}: a Dask address such as tcp://HOST:8786 was expected"
+        )));
+    }
+    let python = std::env::var("MIPFIT_PYTHON").unwrap_or_else(|_| "python3".into());
+    let status = std::process::Command::new(&python)
+        .arg("-c")
+        .arg(FARM_DRIVER)
+        .arg(&a.input)
+        .arg(&opts.out)
+        .arg(&opts.cache)
+        .arg(a.options.as_deref().unwrap_or(""))
+        .arg(address)
+        .status()
+        .map_err(|e| Fail::Io(format!("--scheduler: cannot run {python}: {e}")))?;
+    if !status.success() {
+        return Err(Fail::Io(format!(
+            "--scheduler: the farm's driver ({python}) failed ({status})"
+        )));
+    }
+    let report_path = a.out.join(REPORT);
+    let report: serde_json::Value = std::fs::read(&report_path)
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .ok_or_else(|| {
+            Fail::Io(format!(
+                "{}: no report from the farm",
+                report_path.display()
+            ))
+        })?;
+    let s = &report["summary"];
+    let num = |k: &str| s[k].as_u64().unwrap_or(0);
+    print(&format!(
+        "{n} jobs: {} succeeded ({} from the cache), {} failed, in {:.2} s\n",
+        num("succeeded"),
+        num("cache_hits"),
+        num("failed"),
+        t.elapsed().as_secs_f64()
+    ))?;
+    if num("failed") > 0 {
+        return Err(Fail::JobsFailed(format!(
+            "batch: {} of {n} jobs failed (errors in {})",
+            num("failed"),
             report_path.display()
         )));
     }

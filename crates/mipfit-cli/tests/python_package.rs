@@ -1,8 +1,10 @@
 //! The Python package (crates/mipfit-py): built with maturin into a fresh virtual environment,
 //! as `pip install ./crates/mipfit-py` does, and its pytest suite run against this `mipfit`
-//! binary (byte-identical chains, errors, atomic writes, threads, the GIL).
+//! binary (byte-identical chains, errors, atomic writes, threads, the GIL), and the batch farm
+//! on a Dask LocalCluster (tests/test_farm.py).
 //!
-//! Needs `python3` with `venv` and a package index for maturin, numpy and pytest. Without them
+//! Needs `python3` with `venv` and a package index for maturin, numpy, pytest and
+//! dask[distributed]. Without them
 //! it prints a SKIP line, unless `MIPFIT_REQUIRE_PYTHON=1` (set in CI) makes it fail.
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -54,8 +56,14 @@ fn the_python_package_builds_installs_and_passes_its_tests() {
         c
     };
     if let Err(e) = run(
-        pip().args(["install", "maturin>=1.5,<2", "numpy", "pytest"]),
-        "pip install maturin numpy pytest",
+        pip().args([
+            "install",
+            "maturin>=1.5,<2",
+            "numpy",
+            "pytest",
+            "dask[distributed]",
+        ]),
+        "pip install maturin numpy pytest dask[distributed]",
     ) {
         return skip_or_fail(&e);
     }

@@ -678,17 +678,28 @@ fn link_atomically(src: &Path, dst: &Path) -> Result<(), IoError> {
 
 /// The run's report: every outcome, and a summary.
 pub fn report_json(outcomes: &[Outcome], seconds: f64) -> Value {
-    let failed = outcomes.iter().filter(|o| o.error.is_some()).count();
+    report_of(outcomes.iter().map(Outcome::to_json).collect(), seconds)
+}
+
+/// The report from outcomes already as JSON ([`Outcome::to_json`]; what a farm's workers send
+/// back).
+pub fn report_of(jobs: Vec<Value>, seconds: f64) -> Value {
+    let ok = |j: &Value| j.get("error").map_or(true, Value::is_null);
+    let failed = jobs.iter().filter(|j| !ok(j)).count();
+    let hits = jobs
+        .iter()
+        .filter(|j| ok(j) && j.get("cache_hit") == Some(&Value::Bool(true)))
+        .count();
     json!({
         "algorithm_version": ALGORITHM_VERSION,
-        "jobs": outcomes.iter().map(Outcome::to_json).collect::<Vec<_>>(),
         "summary": {
-            "jobs": outcomes.len(),
-            "succeeded": outcomes.len() - failed,
+            "jobs": jobs.len(),
+            "succeeded": jobs.len() - failed,
             "failed": failed,
-            "cache_hits": outcomes.iter().filter(|o| o.cache_hit && o.error.is_none()).count(),
+            "cache_hits": hits,
             "seconds": seconds,
         },
+        "jobs": jobs,
     })
 }
 

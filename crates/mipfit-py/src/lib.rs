@@ -696,6 +696,103 @@ fn eval(
     Ok(json.call_method1("loads", (text,))?.unbind())
 }
 
+/// The jobs of a manifest or folder (`options`: a folder's options, a dict).
+fn batch_list(
+    py: Python<'_>,
+    source: &Path,
+    options: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Vec<Result<mipfit_jobs::batch::BatchJob, String>>> {
+    use mipfit_jobs::batch as b;
+    if source.is_dir() {
+        let o = match options {
+            None => serde_json::Map::new(),
+            Some(d) => {
+                let json = py.import_bound("json")?;
+                let text: String = json.call_method1("dumps", (d,))?.extract()?;
+                match serde_json::from_str(&text) {
+                    Ok(serde_json::Value::Object(o)) => o,
+                    _ => return Err(invalid("options: a dict of manifest keys was expected")),
+                }
+            }
+        };
+        b::scan_folder(source, &o).map_err(io_err)
+    } else {
+        if options.is_some() {
+            return Err(invalid(
+                "options applies to a folder; a manifest sets its own \"defaults\"",
+            ));
+        }
+        b::parse_manifest(source).map_err(io_err)
+    }
+}
+
+/// How many jobs `source` holds (for `mipfit.batch(..., client=...)`, which sends one task per
+/// job).
+#[pyfunction]
+#[pyo3(signature = (source, options = None))]
+fn _batch_count(
+    py: Python<'_>,
+    source: PathBuf,
+    options: Option<&Bound<'_, PyDict>>,
+) -> PyResult<usize> {
+    Ok(batch_list(py, &source, options)?.len())
+}
+
+/// Runs job `index` of `source` (one Dask task): its outcome as a dict (the report's entry).
+#[pyfunction]
+#[pyo3(signature = (source, index, out, *, cache = None, options = None, max_memory = None))]
+fn _batch_one(
+    py: Python<'_>,
+    source: PathBuf,
+    index: usize,
+    out: PathBuf,
+    cache: Option<PathBuf>,
+    options: Option<&Bound<'_, PyDict>>,
+    max_memory: Option<u64>,
+) -> PyResult<PyObject> {
+    use mipfit_jobs::batch as b;
+    let mut list = batch_list(py, &source, options)?;
+    if index >= list.len() {
+        return Err(invalid(format!(
+            "{}: job {index} does not exist ({} jobs)",
+            source.display(),
+            list.len()
+        )));
+    }
+    let job = list.swap_remove(index);
+    let opts = b::BatchOptions {
+        cache: cache.unwrap_or_else(|| out.join(".mipfit-cache")),
+        out,
+        jobs: 1,
+        max_memory: memory_limit(max_memory),
+    };
+    let outcome = py
+        .allow_threads(|| b::run(&[job], &opts, &|_| {}, &|_| {}))
+        .map_err(io_err)?;
+    let text = outcome[0].to_json().to_string();
+    let json = py.import_bound("json")?;
+    Ok(json.call_method1("loads", (text,))?.unbind())
+}
+
+/// Writes `out/batch-report.json` from the outcomes' dicts (in the jobs' order) and returns it.
+#[pyfunction]
+fn _batch_report(
+    py: Python<'_>,
+    out: PathBuf,
+    jobs: &Bound<'_, PyAny>,
+    seconds: f64,
+) -> PyResult<PyObject> {
+    let json = py.import_bound("json")?;
+    let text: String = json.call_method1("dumps", (jobs,))?.extract()?;
+    let jobs: Vec<serde_json::Value> = serde_json::from_str(&text)
+        .map_err(|e| invalid(format!("jobs: a list of outcome dicts was expected ({e})")))?;
+    let report = mipfit_jobs::batch::report_of(jobs, seconds);
+    let text = serde_json::to_string_pretty(&report).unwrap_or_default();
+    mipfit_io::write_atomic(&out.join("batch-report.json"), text.as_bytes(), true)
+        .map_err(io_err)?;
+    Ok(json.call_method1("loads", (text,))?.unbind())
+}
+
 /// Batch cooking, as `mipfit batch` (`mipfit_jobs::batch`): a JSON manifest or a folder of
 /// normal maps fitted into `out`, each cached under the hash of what it reads. Returns the
 /// report (the dict of `batch-report.json`, also written to `out`). See `__init__.pyi`.
@@ -717,26 +814,7 @@ fn batch(
         return Err(invalid("jobs=0: give at least 1"));
     }
     let json = py.import_bound("json")?;
-    let list = if source.is_dir() {
-        let o = match options {
-            None => serde_json::Map::new(),
-            Some(d) => {
-                let text: String = json.call_method1("dumps", (d,))?.extract()?;
-                match serde_json::from_str(&text) {
-                    Ok(serde_json::Value::Object(o)) => o,
-                    _ => return Err(invalid("options: a dict of manifest keys was expected")),
-                }
-            }
-        };
-        b::scan_folder(&source, &o).map_err(io_err)?
-    } else {
-        if options.is_some() {
-            return Err(invalid(
-                "options applies to a folder; a manifest sets its own \"defaults\"",
-            ));
-        }
-        b::parse_manifest(&source).map_err(io_err)?
-    };
+    let list = batch_list(py, &source, options)?;
     let opts = b::BatchOptions {
         cache: cache.unwrap_or_else(|| out.join(".mipfit-cache")),
         out,
@@ -765,6 +843,9 @@ fn _mipfit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_chain, m)?)?;
     m.add_function(wrap_pyfunction!(eval, m)?)?;
     m.add_function(wrap_pyfunction!(batch, m)?)?;
+    m.add_function(wrap_pyfunction!(_batch_count, m)?)?;
+    m.add_function(wrap_pyfunction!(_batch_one, m)?)?;
+    m.add_function(wrap_pyfunction!(_batch_report, m)?)?;
     m.add("MipfitError", py.get_type_bound::<MipfitError>())?;
     m.add(
         "InvalidInputError",

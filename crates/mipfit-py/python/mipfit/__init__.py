@@ -19,11 +19,28 @@ from ._mipfit import (
     MipfitIOError,
     ResourceLimitError,
     __version__,
-    batch,
     eval,
     fit,
     read_chain,
 )
+
+from . import _mipfit
+
+
+def batch(source, out, *, jobs=1, cache=None, options=None, max_memory=None, progress=None,
+          client=None):
+    """Batch cooking, as ``mipfit batch`` (see the type stub for the arguments). With
+    ``client`` (a ``distributed.Client``: a LocalCluster, a farm's scheduler, dask-jobqueue or
+    dask-kubernetes) every job is one Dask task; the cache folder must then be one every
+    worker sees."""
+    if client is None:
+        return _mipfit.batch(source, out, jobs=jobs, cache=cache, options=options,
+                             max_memory=max_memory, progress=progress)
+    from ._farm import batch_on
+
+    return batch_on(client, source, out, cache=cache, options=options,
+                    max_memory=max_memory, progress=progress)
+
 
 __all__ = [
     "Chain",

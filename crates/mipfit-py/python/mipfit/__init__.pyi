@@ -111,6 +111,7 @@ def batch(
     options: Optional[Dict[str, Any]] = None,
     max_memory: Optional[int] = None,
     progress: Optional[Callable[[int, int], object]] = None,
+    client: Optional[Any] = None,
 ) -> Dict[str, Any]:
     """Batch cooking, as ``mipfit batch``: source is a JSON manifest
     ({"defaults": {...}, "jobs": [{"normal": ..., "name": ..., ...}]}) or a folder of normal
@@ -118,6 +119,8 @@ def batch(
     job into out, each cached under the SHA-256 of its inputs' bytes, options and the algorithm
     version (cache: default out/.mipfit-cache), and batch-report.json. A failed job is
     reported and the others run; returns the report. progress(done, total) counts jobs.
+    With client (a distributed.Client), every job is one Dask task run by a worker; the cache
+    folder must be one every worker sees. Outputs are byte-identical to a serial run.
     """
 
 def read_chain(path: PathLike) -> Chain:
