@@ -27,6 +27,19 @@ fn write_grey_map(path: &Path, w: u32, h: u32) {
     img.save(path).unwrap();
 }
 
+/// `mipfit --quiet batch INPUT -o OUT EXTRA…`.
+fn batch(input: &Path, out: &Path, extra: &[&str]) -> common::Run {
+    let mut a: Vec<std::ffi::OsString> = vec![
+        "--quiet".into(),
+        "batch".into(),
+        input.into(),
+        "-o".into(),
+        out.into(),
+    ];
+    a.extend(extra.iter().map(|s| s.into()));
+    mipfit(&a)
+}
+
 fn report(out: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(out.join("batch-report.json")).unwrap()).unwrap()
 }
@@ -170,13 +183,7 @@ fn batch_outputs_equal_fit_and_a_rerun_is_all_cache_hits() {
         .iter()
         .map(|n| std::fs::read(out.join(n)).unwrap())
         .collect();
-    let r = mipfit(&[
-        "--quiet".as_ref(),
-        "batch".as_ref(),
-        d.join("jobs.json").as_os_str(),
-        "-o".as_ref(),
-        out.as_os_str(),
-    ]);
+    let r = batch(&d.join("jobs.json"), &out, &[]);
     assert_eq!(r.code, 5, "{}", r.stderr);
     assert!(
         r.stdout.contains("3 succeeded (3 from the cache)"),
@@ -204,13 +211,7 @@ fn batch_outputs_equal_fit_and_a_rerun_is_all_cache_hits() {
         image::Luma([(70 + 3 * x + 2 * y).min(200) as u8])
     });
     img.save(d.join("a_rough.png")).unwrap();
-    let r = mipfit(&[
-        "--quiet".as_ref(),
-        "batch".as_ref(),
-        d.join("jobs.json").as_os_str(),
-        "-o".as_ref(),
-        out.as_os_str(),
-    ]);
+    let r = batch(&d.join("jobs.json"), &out, &[]);
     assert!(
         r.stdout.contains("3 succeeded (2 from the cache)"),
         "{}",
@@ -228,15 +229,7 @@ fn a_folder_is_one_job_per_normal_map_with_its_roughness_map() {
     write_normal_map(&d.join("tile_nor.png"), 8, 8, 2.0);
     write_grey_map(&d.join("notes.png"), 8, 8);
     let out = d.join("out");
-    let r = mipfit(&[
-        "--quiet".as_ref(),
-        "batch".as_ref(),
-        d.as_os_str(),
-        "-o".as_ref(),
-        out.as_os_str(),
-        "--options".as_ref(),
-        r#"{"brdf": "ggx"}"#.as_ref(),
-    ]);
+    let r = batch(d, &out, &["--options", r#"{"brdf": "ggx"}"#]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert_eq!(
         outputs(&out),
@@ -304,13 +297,7 @@ fn a_killed_run_leaves_nothing_partial_and_a_rerun_finishes() {
         .into_iter()
         .filter(|n| !n.ends_with(".tmp"))
         .collect();
-    let r = mipfit(&[
-        "--quiet".as_ref(),
-        "batch".as_ref(),
-        d.join("jobs.json").as_os_str(),
-        "-o".as_ref(),
-        out.as_os_str(),
-    ]);
+    let r = batch(&d.join("jobs.json"), &out, &[]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     let hits = report(&out)["summary"]["cache_hits"].as_u64().unwrap() as usize;
     assert!(
@@ -339,15 +326,7 @@ fn a_killed_run_leaves_nothing_partial_and_a_rerun_finishes() {
         .all(|p| !p.file_name().unwrap().to_string_lossy().starts_with("tmp-")));
     assert_eq!(cache.len(), n);
     let fresh = d.join("fresh");
-    let r = mipfit(&[
-        "--quiet".as_ref(),
-        "batch".as_ref(),
-        d.join("jobs.json").as_os_str(),
-        "-o".as_ref(),
-        fresh.as_os_str(),
-        "--jobs".as_ref(),
-        "3".as_ref(),
-    ]);
+    let r = batch(&d.join("jobs.json"), &fresh, &["--jobs", "3"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
     for i in 0..n {
         let name = format!("m{i}_normal.ktx2");

@@ -413,6 +413,21 @@ pub struct Outcome {
 }
 
 impl Outcome {
+    /// A job not run yet.
+    pub fn new(name: String, input: String) -> Outcome {
+        Outcome {
+            name,
+            input,
+            key: None,
+            cache_hit: false,
+            seconds: 0.0,
+            fit_seconds: None,
+            outputs: Vec::new(),
+            figures: Value::Null,
+            error: None,
+        }
+    }
+
     pub fn to_json(&self) -> Value {
         json!({
             "name": self.name,
@@ -494,15 +509,8 @@ pub fn run(
                 let mut o = match j {
                     Ok(job) => run_one(job, opts, tick),
                     Err(e) => Outcome {
-                        name: String::new(),
-                        input: String::new(),
-                        key: None,
-                        cache_hit: false,
-                        seconds: 0.0,
-                        fit_seconds: None,
-                        outputs: Vec::new(),
-                        figures: Value::Null,
                         error: Some(e.clone()),
+                        ..Outcome::new(String::new(), String::new())
                     },
                 };
                 o.seconds = t.elapsed().as_secs_f64();
@@ -523,17 +531,7 @@ pub fn run(
 }
 
 fn run_one(job: &BatchJob, opts: &BatchOptions, tick: &(dyn Fn(u64) + Sync)) -> Outcome {
-    let mut o = Outcome {
-        name: job.name.clone(),
-        input: job.fit.normal.display().to_string(),
-        key: None,
-        cache_hit: false,
-        seconds: 0.0,
-        fit_seconds: None,
-        outputs: Vec::new(),
-        figures: Value::Null,
-        error: None,
-    };
+    let mut o = Outcome::new(job.name.clone(), job.fit.normal.display().to_string());
     if let Err(e) = run_one_inner(job, opts, tick, &mut o) {
         o.error = Some(e);
     }
