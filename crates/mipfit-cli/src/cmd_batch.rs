@@ -32,7 +32,8 @@ pub struct BatchArgs {
     /// '{"brdf": "ggx", "roughness": 0.4}'.
     #[arg(long, value_name = "JSON")]
     pub options: Option<String>,
-    /// Run the jobs on a Dask scheduler (`tcp://HOST:PORT`), one task per job, through the
+    /// Run the jobs on a Dask scheduler (`tcp://HOST:PORT`, or `local` for a LocalCluster of
+    /// worker processes on 127.0.0.1), one task per job, through the
     /// Python package (`mipfit.batch(..., client=...)`) in `$MIPFIT_PYTHON` (default
     /// `python3`), which needs `mipfit` and `dask.distributed`. The cache must be a folder every
     /// worker sees.
@@ -50,9 +51,12 @@ except ImportError as e:
     sys.stderr.write(f"--scheduler needs the mipfit Python package and dask.distributed: {e}\n")
     sys.exit(2)
 source, out, cache, options, address = sys.argv[1:6]
-with distributed.Client(address) as client:
-    mipfit.batch(source, out, cache=cache, options=json.loads(options) if options else None,
-                 client=client)
+options = json.loads(options) if options else None
+if address == "local":
+    mipfit.batch(source, out, cache=cache, options=options, client="local")
+else:
+    with distributed.Client(address) as client:
+        mipfit.batch(source, out, cache=cache, options=options, client=client)
 "#;
 
 /// The report's file name in the output folder.
@@ -135,9 +139,9 @@ fn run_on_scheduler(
     n: usize,
     t: Instant,
 ) -> Result<(), Fail> {
-    if !(address.starts_with("tcp://") || address.starts_with("tls://")) {
+    if !(address == "local" || address.starts_with("tcp://") || address.starts_with("tls://")) {
         return Err(Fail::Usage(format!(
-            "--scheduler {address:?}: a Dask address such as tcp://HOST:8786 was expected"
+            "--scheduler {address:?}: a Dask address such as tcp://HOST:8786, or local, was expected"
         )));
     }
     let python = std::env::var("MIPFIT_PYTHON").unwrap_or_else(|_| "python3".into());

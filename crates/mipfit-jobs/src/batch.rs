@@ -1,7 +1,8 @@
 //! Batch cooking (`mipfit batch`): many fit jobs, each stored in a content-addressed cache and
 //! linked to its names, so that a re-run does only what changed.
 //!
-//! - **Jobs** come from a JSON manifest ([`parse_manifest`]) or a folder ([`scan_folder`]).
+//! - **Jobs** come from a JSON or TOML manifest ([`parse_manifest`]) or a folder
+//!   ([`scan_folder`]).
 //! - **The key** of a job is the SHA-256 of [`ALGORITHM_VERSION`], the job's normalized options
 //!   ([`FitJob::options_key`]: every option that changes the output, with the sharpness map's
 //!   path as the chain's metadata records it) and every byte of every file it reads, each with
@@ -231,14 +232,27 @@ pub fn resolve_job(o: &Map<String, Value>, base: &Path) -> Result<BatchJob, Stri
     })
 }
 
-/// The jobs of a JSON manifest: `{"defaults": {OPTIONS}, "jobs": [{"normal": PATH, "name":
-/// NAME, OPTIONS}, …]}`, paths relative to the manifest's folder, a job's options over the
+/// The jobs of a manifest: JSON, `{"defaults": {OPTIONS}, "jobs": [{"normal": PATH, "name":
+/// NAME, OPTIONS}, …]}`, or the same in TOML (a `.toml` file: a `[defaults]` table and
+/// `[[jobs]]` tables); paths relative to the manifest's folder, a job's options over the
 /// defaults. A job that cannot be resolved is an `Err` in its place (the others still run);
 /// the outer error is a manifest that cannot be read at all.
 pub fn parse_manifest(path: &Path) -> Result<Vec<Result<BatchJob, String>>, IoError> {
     let bytes = std::fs::read(path).map_err(|e| IoError::io(path, "read", e))?;
-    let v: Value = serde_json::from_slice(&bytes)
-        .map_err(|e| IoError::decode(path, format!("not a JSON manifest: {e}")))?;
+    let is_toml = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    let v: Value = if is_toml {
+        let text = std::str::from_utf8(&bytes)
+            .map_err(|_| IoError::decode(path, "not a TOML manifest: not UTF-8"))?;
+        let t: toml::Value = toml::from_str(text)
+            .map_err(|e| IoError::decode(path, format!("not a TOML manifest: {e}")))?;
+        serde_json::to_value(t)
+            .map_err(|e| IoError::decode(path, format!("not a TOML manifest: {e}")))?
+    } else {
+        serde_json::from_slice(&bytes)
+            .map_err(|e| IoError::decode(path, format!("not a JSON manifest: {e}")))?
+    };
     let base = path.parent().unwrap_or(Path::new("."));
     let top = v
         .as_object()

@@ -96,3 +96,46 @@ fn the_key_follows_bytes_and_options_not_the_normal_maps_name() {
         k(r#"{"normal": "n.png", "brdf": "ggx", "roughness_map": "r.png"}"#)
     );
 }
+
+#[test]
+fn a_toml_manifest_is_the_same_jobs_as_its_json() {
+    use mipfit_jobs::batch::parse_manifest;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("jobs.json"),
+        r#"{"defaults": {"brdf": "ggx", "roughness": 0.4},
+            "jobs": [{"normal": "rock_n.png", "name": "rock"},
+                     {"normal": "metal_n.png", "lobe": "aniso", "roughness": 0.2}]}"#,
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("jobs.toml"),
+        r#"
+[defaults]
+brdf = "ggx"
+roughness = 0.4
+
+[[jobs]]
+normal = "rock_n.png"
+name = "rock"
+
+[[jobs]]
+normal = "metal_n.png"
+lobe = "aniso"
+roughness = 0.2
+"#,
+    )
+    .unwrap();
+    let json = parse_manifest(&d.join("jobs.json")).unwrap();
+    let toml = parse_manifest(&d.join("jobs.toml")).unwrap();
+    assert_eq!(json.len(), 2);
+    assert!(json.iter().all(Result::is_ok), "{json:?}");
+    assert_eq!(json, toml);
+    std::fs::write(d.join("bad.toml"), "[[jobs]\nnormal = 1").unwrap();
+    let e = parse_manifest(&d.join("bad.toml")).unwrap_err().to_string();
+    assert!(
+        e.contains("bad.toml") && e.contains("not a TOML manifest"),
+        "{e}"
+    );
+}

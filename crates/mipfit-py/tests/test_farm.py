@@ -86,3 +86,14 @@ def test_a_farm_equals_a_serial_run_survives_a_killed_worker_and_reruns_from_the
             for name in want:
                 if name.endswith(".ktx2"):
                     assert (cli_out / name).read_bytes() == (farm / name).read_bytes(), name
+
+
+def test_the_embedded_local_cluster_gives_the_serial_bytes(tmp_path):
+    m = manifest(tmp_path)
+    mipfit.batch(m, tmp_path / "serial")
+    report = mipfit.batch(m, tmp_path / "local", client="local")
+    assert report["summary"]["succeeded"] == len(ROUGHNESS)
+    for name in files(tmp_path / "serial"):
+        if name.endswith(".ktx2"):
+            assert (tmp_path / "local" / name).read_bytes() == \
+                (tmp_path / "serial" / name).read_bytes(), name

@@ -32,12 +32,17 @@ def batch(source, out, *, jobs=1, cache=None, options=None, max_memory=None, pro
     """Batch cooking, as ``mipfit batch`` (see the type stub for the arguments). With
     ``client`` (a ``distributed.Client``: a LocalCluster, a farm's scheduler, dask-jobqueue or
     dask-kubernetes) every job is one Dask task; the cache folder must then be one every
-    worker sees."""
+    worker sees. ``client="local"`` starts the embedded default, a ``distributed.LocalCluster``
+    of worker processes on 127.0.0.1, for the run."""
     if client is None:
         return _mipfit.batch(source, out, jobs=jobs, cache=cache, options=options,
                              max_memory=max_memory, progress=progress)
-    from ._farm import batch_on
+    from ._farm import batch_on, local_client
 
+    if isinstance(client, str) and client == "local":
+        with local_client() as c:
+            return batch_on(c, source, out, cache=cache, options=options,
+                            max_memory=max_memory, progress=progress)
     return batch_on(client, source, out, cache=cache, options=options,
                     max_memory=max_memory, progress=progress)
 

@@ -111,7 +111,7 @@ def batch(
     options: Optional[Dict[str, Any]] = None,
     max_memory: Optional[int] = None,
     progress: Optional[Callable[[int, int], object]] = None,
-    client: Optional[Any] = None,
+    client: Union[Any, Literal["local"], None] = None,
 ) -> Dict[str, Any]:
     """Batch cooking, as ``mipfit batch``: source is a JSON manifest
     ({"defaults": {...}, "jobs": [{"normal": ..., "name": ..., ...}]}) or a folder of normal
@@ -120,7 +120,9 @@ def batch(
     version (cache: default out/.mipfit-cache), and batch-report.json. A failed job is
     reported and the others run; returns the report. progress(done, total) counts jobs.
     With client (a distributed.Client), every job is one Dask task run by a worker; the cache
-    folder must be one every worker sees. Outputs are byte-identical to a serial run.
+    folder must be one every worker sees. client="local" starts the embedded default, a
+    distributed.LocalCluster of worker processes on 127.0.0.1. Outputs are byte-identical to a
+    serial run.
     """
 
 def read_chain(path: PathLike) -> Chain:

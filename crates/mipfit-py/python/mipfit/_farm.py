@@ -7,10 +7,22 @@ output complete and written once. The cache must be a folder every worker sees (
 for a LocalCluster, a shared file system on a farm).
 """
 
+import contextlib
 import os
 import time
 
 from . import _mipfit
+
+
+@contextlib.contextmanager
+def local_client():
+    """The embedded default farm: a LocalCluster of worker processes (one per core, one
+    thread each) on 127.0.0.1."""
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(processes=True, threads_per_worker=1, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        yield client
 
 
 def _run_one(source, index, out, cache, options, max_memory):
