@@ -76,8 +76,8 @@ fn the_python_package_builds_installs_and_passes_its_tests() {
             .args([
                 "install",
                 "--no-build-isolation",
-                "-C",
-                "build-args=--profile dev",
+                // The long form: `-C` is pip ≥ 23.1, and Debian's venvs may bundle 23.0.
+                "--config-settings=build-args=--profile dev",
             ])
             .arg(ws.join("crates/mipfit-py"))
             .env("CARGO_TARGET_DIR", ws.join("target")),
