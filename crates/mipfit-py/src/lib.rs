@@ -471,7 +471,8 @@ fn run_released<T: Send + 'static>(
 #[pyo3(signature = (
     normal, *, roughness = None, power = None, roughness_map = None, gloss_map = None,
     map_channel = "auto", brdf = "ggx", lobe = "iso", normal_y = "up", objective = "sampled",
-    fix_invalid = false, ks = 1.0, threads = None, max_memory = None, progress = None
+    method = "fit", error = "eq4", fix_invalid = false, ks = 1.0, threads = None,
+    max_memory = None, progress = None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn fit(
@@ -486,6 +487,8 @@ fn fit(
     lobe: &str,
     normal_y: &str,
     objective: &str,
+    method: &str,
+    error: &str,
     fix_invalid: bool,
     ks: f32,
     threads: Option<usize>,
@@ -496,6 +499,20 @@ fn fit(
     let lobe: LobeShape = named("lobe", lobe)?;
     let y: NormalY = named("normal_y", normal_y)?;
     let objective: Objective = named("objective", objective)?;
+    let method: mipfit_core::Method = named("method", method)?;
+    let error: mipfit_core::error::ErrorIntegral = named("error", error)?;
+    if !brdf.supports(method) {
+        return Err(invalid(format!(
+            "method={:?} is not defined for brdf={:?}",
+            method.name(),
+            brdf.name()
+        )));
+    }
+    if lobe == LobeShape::Aniso && method != mipfit_core::Method::Fit {
+        return Err(invalid(
+            "lobe=\"aniso\" is a fitted GGX lobe: use method=\"fit\"",
+        ));
+    }
     let channel: MapChannel = named("map_channel", map_channel)?;
     if lobe == LobeShape::Aniso && brdf != Brdf::Ggx {
         return Err(invalid(
@@ -580,7 +597,9 @@ fn fit(
     };
     let opts = FitOptions {
         brdf,
+        method,
         objective,
+        error,
         ..FitOptions::default()
     };
     let total = mipfit_jobs::fit::fit_units(level0.width, level0.height, lobe);

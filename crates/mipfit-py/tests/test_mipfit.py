@@ -55,6 +55,21 @@ def test_saved_chain_is_byte_identical_to_the_cli(tmp_path):
     assert len(chain) == 9 and chain.size == (256, 256)
 
 
+def test_baselines_and_eq3_are_byte_identical_to_the_cli(tmp_path):
+    for args, kwargs in [
+        (["--method", "vmf"], {"method": "vmf"}),
+        (["--error", "eq3"], {"error": "eq3"}),
+    ]:
+        out = tmp_path / "cli.ktx2"
+        r = cli("fit", NORMAL, "--brdf", "ggx", "--roughness", "0.3", *args, "-o", out, "--force")
+        assert r.returncode == 0, r.stderr
+        chain = mipfit.fit(NORMAL, roughness=0.3, **kwargs)
+        chain.save(tmp_path / "py.ktx2", force=True)
+        assert (tmp_path / "py.ktx2").read_bytes() == out.read_bytes(), kwargs
+    with pytest.raises(mipfit.InvalidInputError, match="clean"):
+        mipfit.fit(NORMAL, method="clean")  # a Blinn-Phong baseline only
+
+
 def test_anisotropic_chain_is_byte_identical_to_the_cli_and_reads_back(tmp_path):
     r = cli("fit", NORMAL, "--brdf", "ggx", "--lobe", "aniso", "--roughness", "0.3",
             "-o", tmp_path / "cli.ktx2")

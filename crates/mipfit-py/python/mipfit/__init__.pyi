@@ -63,6 +63,8 @@ def fit(
     lobe: Literal["iso", "aniso"] = "iso",
     normal_y: Literal["up", "down"] = "up",
     objective: Literal["sampled", "texel"] = "sampled",
+    method: Literal["fit", "linear", "toksvig", "vmf", "vmf-half", "godot", "ea", "clean"] = "fit",
+    error: Literal["eq4", "eq3"] = "eq4",
     fix_invalid: bool = False,
     ks: float = 1.0,
     threads: Optional[int] = None,
@@ -76,6 +78,9 @@ def fit(
     roughness / power / roughness_map / gloss_map: where level 0's sharpness comes from (at
         most one; default the CLI's power 64). roughness_map is a path or, with an array
         normal, an H×W array of perceptual roughness in [0, 1].
+    method: "fit" (mipfit's fit), or a closed-form baseline of the lobe model (GGX: linear,
+        vmf, toksvig, vmf-half, godot, ea; Blinn-Phong: linear, toksvig, vmf, clean).
+    error: the error integral fitted, eq4 (over half vectors) or eq3 (over light and view).
     threads: size of the fit's thread pool (default all cores); the output does not depend on it.
     max_memory: bytes the fit may need (default 75 % of physical memory); larger inputs raise
         ResourceLimitError before any work.
