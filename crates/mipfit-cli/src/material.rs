@@ -54,17 +54,7 @@ pub struct MaterialArgs {
     pub ks: Option<f32>,
 }
 
-/// The sharpness of constant perceptual roughness `ρ` (`--roughness`): `α = ρ²`,
-/// `p = 2/α² − 2` ([`mipfit_core::model::ggx::sharpness_of_alpha`]), clamped to the powers the
-/// fitter accepts.
-pub fn roughness_power(rho: f32) -> f32 {
-    let alpha = (rho as f64 * rho as f64).max(1e-6);
-    mipfit_core::model::ggx::sharpness_of_alpha(alpha)
-        .clamp(mipfit_core::lobe::MIN_POWER, mipfit_core::lobe::MAX_POWER) as f32
-}
-
-/// Default constant power when no power option is given.
-pub const DEFAULT_POWER: f32 = 64.0;
+pub use mipfit_jobs::fit::{roughness_power, DEFAULT_POWER};
 
 pub use mipfit_jobs::fit::fit_bytes;
 

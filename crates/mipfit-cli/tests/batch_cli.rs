@@ -55,6 +55,16 @@ fn outputs(dir: &Path) -> Vec<String> {
     v
 }
 
+/// What the manifest of `batch_outputs_equal_fit_and_a_rerun_is_all_cache_hits` leaves in its
+/// output folder: the three good jobs' chains and the report.
+const GOOD_OUTPUTS: [&str; 5] = [
+    "a.ktx2",
+    "b-phong.ktx2",
+    "b_normal.aniso.ktx2",
+    "b_normal.ktx2",
+    "batch-report.json",
+];
+
 #[test]
 fn batch_outputs_equal_fit_and_a_rerun_is_all_cache_hits() {
     let dir = tempfile::tempdir().unwrap();
@@ -102,16 +112,7 @@ fn batch_outputs_equal_fit_and_a_rerun_is_all_cache_hits() {
     ] {
         assert!(r.stderr.contains(needle), "{needle}: {}", r.stderr);
     }
-    assert_eq!(
-        outputs(&out),
-        [
-            "a.ktx2",
-            "b-phong.ktx2",
-            "b_normal.aniso.ktx2",
-            "b_normal.ktx2",
-            "batch-report.json"
-        ]
-    );
+    assert_eq!(outputs(&out), GOOD_OUTPUTS);
     // Nothing was written outside the output folder.
     assert!(!d.join("escape.ktx2").exists() && !d.join("escape").exists());
     // Each output is what `mipfit fit` writes with the same options.
@@ -196,16 +197,7 @@ fn batch_outputs_equal_fit_and_a_rerun_is_all_cache_hits() {
         .collect();
     assert_eq!(before, after);
     // Re-linking unchanged entries leaves no temporary name behind.
-    assert_eq!(
-        outputs(&out),
-        [
-            "a.ktx2",
-            "b-phong.ktx2",
-            "b_normal.aniso.ktx2",
-            "b_normal.ktx2",
-            "batch-report.json"
-        ]
-    );
+    assert_eq!(outputs(&out), GOOD_OUTPUTS);
     // One changed byte of an input: that job alone is fitted again.
     let img = image::GrayImage::from_fn(24, 20, |x, y| {
         image::Luma([(70 + 3 * x + 2 * y).min(200) as u8])

@@ -66,9 +66,6 @@ pub const OPTION_KEYS: &[&str] = &[
     "ks",
 ];
 
-/// `mipfit fit`'s default constant power.
-const DEFAULT_POWER: f32 = 64.0;
-
 /// A name outputs can take: letters, digits, `.`, `_`, `-`, not starting with `.`; so a name
 /// from input data can never make a write land outside the output folder.
 pub fn check_name(name: &str) -> Result<(), String> {
@@ -181,12 +178,7 @@ pub fn resolve_job(o: &Map<String, Value>, base: &Path) -> Result<BatchJob, Stri
         if !(r.is_finite() && (0.0..=1.0).contains(&r)) {
             return Err(format!("roughness {r}: must be in [0, 1]"));
         }
-        let alpha = (r as f64 * r as f64).max(1e-6);
-        PowerSource::Constant(
-            mipfit_core::model::ggx::sharpness_of_alpha(alpha)
-                .clamp(mipfit_core::lobe::MIN_POWER, mipfit_core::lobe::MAX_POWER)
-                as f32,
-        )
+        PowerSource::Constant(crate::fit::roughness_power(r))
     } else if let Some(p) = get_f32(o, "power")? {
         if !(p.is_finite() && p > 0.0) {
             return Err(format!("power {p}: must be finite and > 0"));
@@ -207,7 +199,7 @@ pub fn resolve_job(o: &Map<String, Value>, base: &Path) -> Result<BatchJob, Stri
             channel,
         }
     } else {
-        PowerSource::Constant(DEFAULT_POWER)
+        PowerSource::Constant(crate::fit::DEFAULT_POWER)
     };
     Ok(BatchJob {
         name,

@@ -16,6 +16,18 @@ use std::path::{Path, PathBuf};
 /// (107–130 B per texel, benches/README.md); 160 leaves a margin.
 pub const FIT_BYTES_PER_TEXEL: u64 = 160;
 
+/// `mipfit fit`'s constant power when no sharpness is given.
+pub const DEFAULT_POWER: f32 = 64.0;
+
+/// The sharpness of constant perceptual roughness `ρ` (`--roughness`): `α = ρ²`,
+/// `p = 2/α² − 2` ([`mipfit_core::model::ggx::sharpness_of_alpha`]), clamped to the powers the
+/// fitter accepts.
+pub fn roughness_power(rho: f32) -> f32 {
+    let alpha = (rho as f64 * rho as f64).max(1e-6);
+    mipfit_core::model::ggx::sharpness_of_alpha(alpha)
+        .clamp(mipfit_core::lobe::MIN_POWER, mipfit_core::lobe::MAX_POWER) as f32
+}
+
 /// What fitting a `w × h` map needs, beside decoding it.
 pub fn fit_bytes(w: u32, h: u32) -> u64 {
     w as u64 * h as u64 * FIT_BYTES_PER_TEXEL + (64 << 20)

@@ -56,8 +56,6 @@ create_exception!(
     "The work would need more memory than the limit; refused before it starts."
 );
 
-/// The CLI's default constant power when no power option is given (`mipfit fit`).
-const DEFAULT_POWER: f32 = 64.0;
 /// The default memory limit, a fraction of physical memory (the CLI's default).
 const DEFAULT_MEMORY_FRACTION: f64 = 0.75;
 
@@ -353,10 +351,7 @@ fn sharpness_of(
         if !(r.is_finite() && (0.0..=1.0).contains(&r)) {
             return Err(invalid(format!("roughness={r}: must be in [0, 1]")));
         }
-        let alpha = (r as f64 * r as f64).max(1e-6);
-        let p = mipfit_core::model::ggx::sharpness_of_alpha(alpha)
-            .clamp(mipfit_core::lobe::MIN_POWER, mipfit_core::lobe::MAX_POWER);
-        return Ok(Sharpness::Constant(p as f32));
+        return Ok(Sharpness::Constant(mipfit_jobs::fit::roughness_power(r)));
     }
     if let Some(p) = power {
         if !(p.is_finite() && p > 0.0) {
@@ -402,7 +397,7 @@ fn sharpness_of(
             factor: 1.0,
         }));
     }
-    Ok(Sharpness::Constant(DEFAULT_POWER))
+    Ok(Sharpness::Constant(mipfit_jobs::fit::DEFAULT_POWER))
 }
 
 /// Runs `work` on a worker thread (in a pool of `threads` if given) while the calling thread,
@@ -543,11 +538,7 @@ fn fit(
                 }
                 let ps = v
                     .iter()
-                    .map(|&r| {
-                        mipfit_core::model::ggx::sharpness_of_alpha((r as f64 * r as f64).max(1e-6))
-                            .clamp(mipfit_core::lobe::MIN_POWER, mipfit_core::lobe::MAX_POWER)
-                            as f32
-                    })
+                    .map(|&r| mipfit_jobs::fit::roughness_power(r))
                     .collect();
                 (ps, "roughness-map=<array>".to_string())
             }
