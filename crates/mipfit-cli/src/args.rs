@@ -90,26 +90,7 @@ impl ExportFormatArgs {
         &self,
         format: mipfit_export::Format,
     ) -> Result<mipfit_export::ExportOptions, crate::exit::Fail> {
-        use mipfit_export::Format as F;
-        let misuse = |flag: &str, formats: &str| {
-            Err(crate::exit::Fail::Usage(format!(
-                "{flag} is for --format {formats}, not {}",
-                format.name()
-            )))
-        };
-        if self.bits != 8 && format != F::Png {
-            return misuse("--bits", "png");
-        }
-        if self.bc7 && format != F::Dds {
-            return misuse("--bc7", "dds");
-        }
-        if (self.rdo || self.zstd.is_some()) && format != F::Ktx2Uastc {
-            return misuse(if self.rdo { "--rdo" } else { "--zstd" }, "ktx2-uastc");
-        }
-        if self.pack_mr.is_some() && !matches!(format, F::Ktx2 | F::Ktx2Uastc) {
-            return misuse("--pack-mr", "ktx2 or ktx2-uastc");
-        }
-        Ok(mipfit_export::ExportOptions {
+        let opts = mipfit_export::ExportOptions {
             bits: self.bits,
             bc7: self.bc7,
             rdo: self.rdo,
@@ -117,6 +98,14 @@ impl ExportFormatArgs {
             pack_mr: self.pack_mr.clone(),
             // Set from the chain by the export itself.
             anisotropy: false,
-        })
+        };
+        if let Some((option, formats)) = opts.misapplied(format) {
+            return Err(crate::exit::Fail::Usage(format!(
+                "--{} is for --format {formats}, not {}",
+                option.replace('_', "-"),
+                format.name()
+            )));
+        }
+        Ok(opts)
     }
 }

@@ -15,7 +15,8 @@ pub struct BatchArgs {
     /// A JSON manifest, `{"defaults": {OPTIONS}, "jobs": [{"normal": "rock_n.png", "name":
     /// "rock", OPTIONS}, …]}` (paths relative to it; OPTIONS are `mipfit fit`'s flags with `_`:
     /// brdf, lobe, objective, error, roughness, power, roughness_map, gloss_map, power_map,
-    /// power_scale, map_channel, normal_y, fix_invalid, ks), or a folder: every image named
+    /// power_scale, map_channel, normal_y, fix_invalid, ks; and image, default false: the image
+    /// measure's figures in the report, at about 20 times a fit's cost), or a folder: every image named
     /// like a normal map (`normal`, `_nor`, `_n`), with a roughness map beside it if one is named
     /// alike.
     pub input: PathBuf,

@@ -25,17 +25,12 @@ pub struct ExportArgs {
 
 /// Checks that `out` has the extension of `format`.
 pub fn check_extension(out: &Path, format: mipfit_export::Format) -> Result<(), Fail> {
-    let ext = format.extension();
-    if out
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.eq_ignore_ascii_case(ext))
-        != Some(true)
-    {
+    if !format.is_named_by(out) {
         return Err(Fail::Usage(format!(
-            "{}: --format {} writes .{ext} files",
+            "{}: --format {} writes .{} files",
             out.display(),
-            format.name()
+            format.name(),
+            format.extension()
         )));
     }
     Ok(())

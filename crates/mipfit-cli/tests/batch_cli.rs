@@ -76,7 +76,7 @@ fn batch_outputs_equal_fit_and_a_rerun_is_all_cache_hits() {
         d.join("jobs.json"),
         r#"{"defaults": {"brdf": "ggx"},
             "jobs": [
-              {"normal": "a_normal.png", "name": "a", "roughness_map": "a_rough.png"},
+              {"normal": "a_normal.png", "name": "a", "roughness_map": "a_rough.png", "image": true},
               {"normal": "b_normal.png", "roughness": 0.3, "lobe": "aniso"},
               {"normal": "b_normal.png", "name": "b-phong", "brdf": "blinn-phong", "power": 32},
               {"normal": "missing.png", "name": "gone"},
@@ -177,6 +177,31 @@ fn batch_outputs_equal_fit_and_a_rerun_is_all_cache_hits() {
             > 0.0
     );
     assert!(jobs[1]["figures"]["aniso_levels"].as_array().unwrap().len() > 1);
+    // The image figures (`"image": true`) are `mipfit eval --image`'s for the same chain;
+    // without the key there are none.
+    let eval = mipfit(&[
+        "eval".as_ref(),
+        d.join("a_normal.png").as_os_str(),
+        d.join("ref-a.ktx2").as_os_str(),
+        "--image".as_ref(),
+        "--json".as_ref(),
+    ]);
+    assert_eq!(eval.code, 0, "{}", eval.stderr);
+    let eval: serde_json::Value = serde_json::from_str(&eval.stdout).unwrap();
+    for mode in ["sampled", "tsl"] {
+        for storage in ["float", "8bit"] {
+            let e = &eval["image"]["modes"][mode][storage];
+            let b = &jobs[0]["figures"]["image"][mode][storage];
+            assert!(e["chain"]["rmse"].as_f64().unwrap() > 0.0, "{e}");
+            assert_eq!(b["rmse"], e["chain"]["rmse"], "{mode} {storage}");
+            assert_eq!(b["shimmer"], e["chain"]["shimmer"], "{mode} {storage}");
+            assert_eq!(
+                b["rmse_to_best_baseline"],
+                e["best_baseline"]["rmse"]["ratio"]
+            );
+        }
+    }
+    assert!(jobs[2]["figures"].get("image").is_none(), "{}", jobs[2]);
     assert!(jobs[3]["error"].as_str().unwrap().contains("missing.png"));
 
     // A re-run: every job that succeeded is a cache hit and its bytes are unchanged.
@@ -196,6 +221,8 @@ fn batch_outputs_equal_fit_and_a_rerun_is_all_cache_hits() {
         .map(|n| std::fs::read(out.join(n)).unwrap())
         .collect();
     assert_eq!(before, after);
+    // The hits report the image figures the entry stored.
+    assert_eq!(report(&out)["jobs"][0]["figures"], jobs[0]["figures"]);
     // Re-linking unchanged entries leaves no temporary name behind.
     assert_eq!(outputs(&out), GOOD_OUTPUTS);
     // One changed byte of an input: that job alone is fitted again.

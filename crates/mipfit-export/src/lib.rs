@@ -197,6 +197,13 @@ impl Format {
             Format::Png => "png",
         }
     }
+
+    /// Whether `out` ends in this format's extension (any case).
+    pub fn is_named_by(self, out: &Path) -> bool {
+        out.extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case(self.extension()))
+    }
 }
 
 /// Options of [`export`]. `Default`: 8 bit, BC5, no RDO, no zstd, no packing.
@@ -217,6 +224,27 @@ pub struct ExportOptions {
     /// from the chain; set it to check the outputs of a chain not yet fitted
     /// ([`check_export`]).
     pub anisotropy: bool,
+}
+
+impl ExportOptions {
+    /// The first option set that `format` does not take, as `(option, the formats that take
+    /// it)` (`("bits", "png")`); front ends name it in their own spelling (`--bits`, `bits=`).
+    pub fn misapplied(&self, format: Format) -> Option<(&'static str, &'static str)> {
+        use Format as F;
+        if self.bits != 8 && self.bits != 0 && format != F::Png {
+            Some(("bits", "png"))
+        } else if self.bc7 && format != F::Dds {
+            Some(("bc7", "dds"))
+        } else if self.rdo && format != F::Ktx2Uastc {
+            Some(("rdo", "ktx2-uastc"))
+        } else if self.zstd.is_some() && format != F::Ktx2Uastc {
+            Some(("zstd", "ktx2-uastc"))
+        } else if self.pack_mr.is_some() && !matches!(format, F::Ktx2 | F::Ktx2Uastc) {
+            Some(("pack_mr", "ktx2 or ktx2-uastc"))
+        } else {
+            None
+        }
+    }
 }
 
 /// The role of one exported file.

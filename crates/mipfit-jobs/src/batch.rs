@@ -40,11 +40,15 @@ const ENTRY_FILES: [(&str, &str); 3] = [
     ("chain.aniso.ktx2", ".aniso.ktx2"),
 ];
 
-/// One job: the name its outputs take, and the fit.
+/// One job: the name its outputs take, the fit, and whether its report entry measures images.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BatchJob {
     pub name: String,
     pub fit: FitJob,
+    /// Report the image measure (SPEC §8) of the chain beside its baselines too (the key
+    /// `image`, default `false`: it costs about 20 times a 256² fit). Not part of the cache
+    /// key: the figures are stored in the entry (`image.json`) the first time a run asks.
+    pub image: bool,
 }
 
 /// The options a manifest job (or a folder's jobs) may set; the names are `mipfit fit`'s flags
@@ -64,6 +68,7 @@ pub const OPTION_KEYS: &[&str] = &[
     "normal_y",
     "fix_invalid",
     "ks",
+    "image",
 ];
 
 /// A name outputs can take: letters, digits, `.`, `_`, `-`, not starting with `.`; so a name
@@ -162,6 +167,11 @@ pub fn resolve_job(o: &Map<String, Value>, base: &Path) -> Result<BatchJob, Stri
         Some(v) => return Err(format!("fix_invalid: true or false was expected, got {v}")),
     };
     let ks = get_f32(o, "ks")?.unwrap_or(1.0);
+    let image = match o.get("image") {
+        None => false,
+        Some(Value::Bool(b)) => *b,
+        Some(v) => return Err(format!("image: true or false was expected, got {v}")),
+    };
     let sources = [
         o.contains_key("roughness"),
         o.contains_key("power"),
@@ -203,6 +213,7 @@ pub fn resolve_job(o: &Map<String, Value>, base: &Path) -> Result<BatchJob, Stri
     };
     Ok(BatchJob {
         name,
+        image,
         fit: FitJob {
             normal,
             read: NormalReadOptions {
@@ -641,6 +652,9 @@ fn run_one_inner(
         "levels": meta.get("levels").cloned().unwrap_or(Value::Null),
         "aniso_levels": meta.get("aniso_levels").cloned().unwrap_or(Value::Null),
     });
+    if job.image {
+        o.figures["image"] = image_summary(&entry_image(&entry)?);
+    }
     // Companions first, the chain last: a reader that finds the chain finds its companions.
     for ((file, _), out) in ENTRY_FILES.iter().zip(&outputs).rev() {
         let src = entry.join(file);
@@ -654,6 +668,55 @@ fn run_one_inner(
     }
     o.outputs.reverse();
     Ok(())
+}
+
+/// The entry's image measure (`mipfit eval --image --json`'s `image`), measured and stored
+/// (`image.json`, atomically) the first time it is asked for.
+fn entry_image(entry: &Path) -> Result<Value, String> {
+    let path = entry.join("image.json");
+    let stored = || -> Option<Value> { serde_json::from_slice(&std::fs::read(&path).ok()?).ok() };
+    if let Some(v) = stored() {
+        return Ok(v);
+    }
+    let chain = mipfit_io::read_chain(&entry.join("chain.ktx2")).map_err(|e| e.to_string())?;
+    let baselines = crate::scores::baseline_chains(&chain.levels[0], chain.info.brdf);
+    let (r, io) = crate::eval::measure_images(&chain, &baselines)?;
+    let names: Vec<Method> = baselines.iter().map(|(m, _)| *m).collect();
+    let v = crate::eval::image_json(&r, &io, &names);
+    let text = serde_json::to_string_pretty(&v).unwrap_or_default();
+    // A run racing this one may have stored it first: theirs has the same figures.
+    if let Err(e) = mipfit_io::write_atomic(&path, text.as_bytes(), false) {
+        if stored().is_none() {
+            return Err(e.to_string());
+        }
+    }
+    Ok(v)
+}
+
+/// The report's image figures: per mode and storage, the chain's relative RMSE and shimmer, and
+/// each as a ratio to the best baseline's (below 1: the chain beats every closed form).
+fn image_summary(image: &Value) -> Value {
+    let mut modes = Map::new();
+    if let Some(m) = image.get("modes").and_then(Value::as_object) {
+        for (mode, storages) in m {
+            let mut out = Map::new();
+            for (storage, v) in storages.as_object().into_iter().flatten() {
+                out.insert(
+                    storage.clone(),
+                    json!({
+                        "rmse": v["chain"]["rmse"],
+                        "shimmer": v["chain"]["shimmer"],
+                        "rmse_to_best_baseline": v["best_baseline"]["rmse"]["ratio"],
+                        "rmse_best_baseline": v["best_baseline"]["rmse"]["baseline"],
+                        "shimmer_to_best_baseline": v["best_baseline"]["shimmer"]["ratio"],
+                        "shimmer_best_baseline": v["best_baseline"]["shimmer"]["baseline"],
+                    }),
+                );
+            }
+            modes.insert(mode.clone(), Value::Object(out));
+        }
+    }
+    Value::Object(modes)
 }
 
 /// `dst` becomes a hard link to `src` (a copy where links are refused), made under a

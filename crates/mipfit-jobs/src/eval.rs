@@ -72,17 +72,7 @@ pub fn evaluate(chain: &ParamChain, opts: &EvalOptions, image: bool) -> Result<E
     let baselines = baseline_chains(level0, chain.info.brdf);
     let scores = score_chains_beside(level0, &[chain], &baselines, opts);
     let image = if image {
-        let full = level_count(level0.width, level0.height) as usize;
-        if chain.levels.len() != full {
-            return Err(format!(
-                "image measure needs a full chain ({full} levels), it has {}",
-                chain.levels.len()
-            ));
-        }
-        let io = ImageOptions::for_brdf(chain.info.brdf);
-        let mut all = vec![MeasuredChain::of(chain)];
-        all.extend(baselines.iter().map(|(_, c)| MeasuredChain::of(c)));
-        Some((measure_chains(level0, &all, &io), io))
+        Some(measure_images(chain, &baselines)?)
     } else {
         None
     };
@@ -96,6 +86,29 @@ pub fn evaluate(chain: &ParamChain, opts: &EvalOptions, image: bool) -> Result<E
             .flatten(),
         image,
     })
+}
+
+/// The image measure (SPEC §8) of `chain` and then each of `baselines` (its lobe model's
+/// closed forms, [`baseline_chains`]), with the options it ran under.
+///
+/// # Errors
+/// A chain that is not full (one level per halving down to 1×1).
+pub fn measure_images(
+    chain: &ParamChain,
+    baselines: &[(Method, ParamChain)],
+) -> Result<(ImageReport, ImageOptions), String> {
+    let level0 = &chain.levels[0];
+    let full = level_count(level0.width, level0.height) as usize;
+    if chain.levels.len() != full {
+        return Err(format!(
+            "image measure needs a full chain ({full} levels), it has {}",
+            chain.levels.len()
+        ));
+    }
+    let io = ImageOptions::for_brdf(chain.info.brdf);
+    let mut all = vec![MeasuredChain::of(chain)];
+    all.extend(baselines.iter().map(|(_, c)| MeasuredChain::of(c)));
+    Ok((measure_chains(level0, &all, &io), io))
 }
 
 impl EvalReport {

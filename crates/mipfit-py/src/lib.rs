@@ -233,6 +233,68 @@ impl Chain {
             .map_err(io_err)?;
         Ok(written.iter().map(|p| p.display().to_string()).collect())
     }
+
+    /// Writes engine files from the chain's own levels, as `mipfit export` does: `format` is
+    /// `"ktx2"` (RGBA8 normals + R8 roughness), `"ktx2-uastc"` (the same levels UASTC, libktx),
+    /// `"dds"` (BC5 or BC7 normals + BC4 roughness) or `"png"` (one file per level); `path`
+    /// has the format's extension and the other files are named after it. `bits` is for png
+    /// (8 or 16), `bc7` for dds, `rdo` and `zstd` (1-22) for ktx2-uastc, `pack_mr` (a
+    /// metallic-roughness image whose G takes the roughness) for the KTX2 formats. Every file
+    /// is written atomically; existing outputs are refused unless `force`. Returns the paths
+    /// written.
+    #[pyo3(signature = (path, format, *, bits = 8, bc7 = false, rdo = false, zstd = None, pack_mr = None, force = false))]
+    #[allow(clippy::too_many_arguments)]
+    fn export(
+        &self,
+        py: Python<'_>,
+        path: PathBuf,
+        format: &str,
+        bits: u8,
+        bc7: bool,
+        rdo: bool,
+        zstd: Option<u32>,
+        pack_mr: Option<PathBuf>,
+        force: bool,
+    ) -> PyResult<Vec<String>> {
+        let format: mipfit_export::Format = named("format", format)?;
+        if !matches!(bits, 8 | 16) {
+            return Err(invalid(format!("bits={bits}: 8 or 16")));
+        }
+        if let Some(z) = zstd {
+            if !(1..=22).contains(&z) {
+                return Err(invalid(format!("zstd={z}: a level in 1-22")));
+            }
+        }
+        let opts = mipfit_export::ExportOptions {
+            bits,
+            bc7,
+            rdo,
+            zstd,
+            pack_mr,
+            anisotropy: false,
+        };
+        if let Some((option, formats)) = opts.misapplied(format) {
+            return Err(invalid(format!(
+                "{option}= is for format {formats}, not {}",
+                format.name()
+            )));
+        }
+        if !format.is_named_by(&path) {
+            return Err(invalid(format!(
+                "{}: format {:?} writes .{} files",
+                path.display(),
+                format.name(),
+                format.extension()
+            )));
+        }
+        let chain = &self.inner;
+        let written = py
+            .allow_threads(|| {
+                mipfit_export::export(format, chain, Path::new("<chain>"), &path, &opts, force)
+            })
+            .map_err(io_err)?;
+        Ok(written.iter().map(|p| p.display().to_string()).collect())
+    }
 }
 
 fn reshape(py: Python<'_>, v: Vec<f32>, h: u32, w: u32, c: usize) -> PyResult<Bound<'_, PyAny>> {

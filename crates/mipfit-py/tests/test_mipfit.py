@@ -55,6 +55,42 @@ def test_saved_chain_is_byte_identical_to_the_cli(tmp_path):
     assert len(chain) == 9 and chain.size == (256, 256)
 
 
+def test_export_writes_the_cli_engine_files(tmp_path):
+    chain = mipfit.fit(bumps(32), brdf="ggx", roughness=0.4, lobe="aniso")
+    chain.save(tmp_path / "c.ktx2")
+    for fmt, ext, extra, kwargs in [
+        ("ktx2", "ktx2", [], {}),
+        ("ktx2-uastc", "ktx2", ["--zstd", "5"], {"zstd": 5}),
+        ("dds", "dds", ["--bc7"], {"bc7": True}),
+        ("png", "png", ["--bits", "16"], {"bits": 16}),
+    ]:
+        cli_dir, py_dir = tmp_path / f"cli-{fmt}", tmp_path / f"py-{fmt}"
+        cli_dir.mkdir()
+        py_dir.mkdir()
+        r = cli("export", tmp_path / "c.ktx2", "--format", fmt, *extra,
+                "-o", cli_dir / f"e.{ext}")
+        assert r.returncode == 0, r.stderr
+        written = chain.export(py_dir / f"e.{ext}", fmt, **kwargs)
+        names = sorted(os.listdir(cli_dir))
+        assert sorted(Path(w).name for w in written) == names, fmt
+        assert any("aniso" in n for n in names) or fmt == "png", names
+        assert files(py_dir, names) == files(cli_dir, names), fmt
+    # Existing outputs are refused (and kept) unless force; misapplied options and a wrong
+    # extension are invalid input, and write nothing.
+    before = files(tmp_path / "py-dds", os.listdir(tmp_path / "py-dds"))
+    with pytest.raises(mipfit.InvalidInputError, match="exists"):
+        chain.export(tmp_path / "py-dds" / "e.dds", "dds")
+    assert files(tmp_path / "py-dds", os.listdir(tmp_path / "py-dds")) == before
+    chain.export(tmp_path / "py-dds" / "e.dds", "dds", force=True)
+    with pytest.raises(mipfit.InvalidInputError, match="bc7= is for format dds"):
+        chain.export(tmp_path / "x.ktx2", "ktx2", bc7=True)
+    with pytest.raises(mipfit.InvalidInputError, match="writes .dds files"):
+        chain.export(tmp_path / "x.png", "dds")
+    with pytest.raises(mipfit.InvalidInputError, match="format"):
+        chain.export(tmp_path / "x.ktx2", "astc")
+    assert not list(tmp_path.glob("x*"))
+
+
 def test_baselines_and_eq3_are_byte_identical_to_the_cli(tmp_path):
     for args, kwargs in [
         (["--method", "vmf"], {"method": "vmf"}),

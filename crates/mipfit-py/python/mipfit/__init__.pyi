@@ -50,6 +50,25 @@ class Chain:
     def save(self, path: PathLike, *, force: bool = False) -> List[str]:
         """Writes the chain as KTX2 with its companions, each atomically; refuses an existing
         output unless force. Returns the paths written."""
+    def export(
+        self,
+        path: PathLike,
+        format: Literal["ktx2", "ktx2-uastc", "dds", "png"],
+        *,
+        bits: Literal[8, 16] = 8,
+        bc7: bool = False,
+        rdo: bool = False,
+        zstd: Optional[int] = None,
+        pack_mr: Optional[PathLike] = None,
+        force: bool = False,
+    ) -> List[str]:
+        """Engine files from the chain's own levels, as ``mipfit export``: normals and
+        perceptual roughness (and the anisotropy texture of an anisotropic chain) as KTX2
+        RGBA8/R8, KTX2 UASTC (libktx; ``rdo``, ``zstd`` 1-22), DDS BC5 or BC7 (``bc7``) + BC4,
+        or PNG per level (``bits`` 8 or 16). ``path`` has the format's extension; the other
+        files are named after it. ``pack_mr``: a metallic-roughness image whose G takes the
+        roughness (KTX2 formats). Atomic; refuses existing outputs unless force. Returns the
+        paths written."""
 
 def fit(
     normal: Union[PathLike, npt.NDArray[np.generic]],
@@ -123,7 +142,9 @@ def batch(
     maps (with options, a dict of the manifest's keys, for all of them). Writes NAME.ktx2 per
     job into out, each cached under the SHA-256 of its inputs' bytes, options and the algorithm
     version (cache: default out/.mipfit-cache), and batch-report.json. A failed job is
-    reported and the others run; returns the report. progress(done, total) counts jobs.
+    reported and the others run; returns the report (per job also the image measure of SPEC
+    §8 under figures["image"] where the options set "image": True). progress(done, total)
+    counts jobs.
     With client (a distributed.Client), every job is one Dask task run by a worker; the cache
     folder must be one every worker sees. client="local" starts the embedded default, a
     distributed.LocalCluster of worker processes on 127.0.0.1. Outputs are byte-identical to a
