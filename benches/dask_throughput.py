@@ -109,7 +109,7 @@ def main():
     print()
     texels = a.size * a.size
     print(f"median fit per job: {per_job:.3f} s for {a.size}² "
-          f"({texels / per_job / 1e6:.2f} Mtexel/s on {os.cpu_count()} cores)")
+          f"({texels / per_job / 1e3:.1f} ktexel/s on {os.cpu_count()} cores)")
     print()
     print("A 10 000-map library, from that rate (the fit is linear in texels; a 2K map is "
           f"{2048 * 2048 // texels}× this one):")

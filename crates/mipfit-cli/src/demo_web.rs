@@ -23,12 +23,12 @@
 //! Limitations: UASTC needs level 0 a multiple of 4, so other `--size`s write no page (a
 //! note says so); three.js samples with anisotropy 1 (its default), as the page states.
 
-use crate::cmd_gltf::{glb_container, pad4, push, BASISU};
 use crate::exit::Fail;
 use crate::progress::note;
 use crate::Context;
 use mipfit_core::{build_chain, Brdf, FitOptions, Method, ParamChain};
 use mipfit_export::{EngineLevel, ExportOptions, Role};
+use mipfit_jobs::gltf::{glb_container, pad4, push, BASISU};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
@@ -221,7 +221,7 @@ fn floor_glb(chain: &ParamChain, label: &str) -> Result<Vec<u8>, Fail> {
         }],
     }]);
     json["buffers"] = json!([{ "byteLength": bin.len() }]);
-    glb_container(&json, &bin)
+    Ok(glb_container(&json, &bin)?)
 }
 
 /// JSON for a `<script>` element: `<` escaped, so that no `</script>` can end it.

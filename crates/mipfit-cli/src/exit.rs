@@ -100,6 +100,19 @@ impl From<IoError> for Fail {
     }
 }
 
+/// The shared jobs' errors (`mipfit_jobs`), with the flags' hints of [`IoError`]'s.
+impl From<mipfit_jobs::JobError> for Fail {
+    fn from(e: mipfit_jobs::JobError) -> Self {
+        use mipfit_jobs::JobError as J;
+        match e {
+            J::Usage(m) => Fail::Usage(m),
+            J::Invalid(m) => Fail::Invalid(m),
+            J::Internal(m) => Fail::Internal(m),
+            J::File(e) => Fail::from(e),
+        }
+    }
+}
+
 /// GPU failures: the environment (no adapter, device lost, out of memory, timeout) is exit 2,
 /// the request (too large for the device, camera inside the object) exit 3, a validation or
 /// internal error of the GPU stack exit 4.

@@ -472,6 +472,18 @@ fn run_released<T: Send + 'static>(
     progress: Option<&Bound<'_, PyAny>>,
     work: impl FnOnce(&(dyn Fn(u64) + Sync)) -> T + Send + 'static,
 ) -> PyResult<T> {
+    run_released_growing(py, threads, Arc::new(AtomicU64::new(total)), progress, work)
+}
+
+/// [`run_released`] with a total that the work may raise as it learns it (the glTF job, one
+/// fit per normal map).
+fn run_released_growing<T: Send + 'static>(
+    py: Python<'_>,
+    threads: Option<usize>,
+    total: Arc<AtomicU64>,
+    progress: Option<&Bound<'_, PyAny>>,
+    work: impl FnOnce(&(dyn Fn(u64) + Sync)) -> T + Send + 'static,
+) -> PyResult<T> {
     let pool = match threads {
         Some(0) => return Err(invalid("threads=0: give at least 1")),
         Some(n) => Some(
@@ -510,6 +522,7 @@ fn run_released<T: Send + 'static>(
             }
         };
         if let Some(cb) = progress {
+            let total = total.load(Ordering::Relaxed);
             let d = if finished.is_some() {
                 total
             } else {
@@ -798,6 +811,71 @@ fn batch_list(
     }
 }
 
+/// The glTF job, as `mipfit gltf` (`mipfit_jobs::gltf`): every material with a normal texture
+/// gets its GGX chain as UASTC KTX2. Returns the dict of `mipfit gltf --json`. See
+/// `__init__.pyi`.
+#[pyfunction]
+#[pyo3(signature = (src, dst, *, lobe = "iso", no_fallback = false, max_size = None, force = false, threads = None, max_memory = None, progress = None))]
+#[allow(clippy::too_many_arguments)]
+fn gltf(
+    py: Python<'_>,
+    src: PathBuf,
+    dst: PathBuf,
+    lobe: &str,
+    no_fallback: bool,
+    max_size: Option<u32>,
+    force: bool,
+    threads: Option<usize>,
+    max_memory: Option<u64>,
+    progress: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PyObject> {
+    use mipfit_jobs::gltf::{convert, GltfOptions};
+    if max_size == Some(0) {
+        return Err(invalid("max_size=0: give at least 1"));
+    }
+    let o = GltfOptions {
+        input: src,
+        output: dst,
+        force,
+        no_fallback,
+        max_size,
+        lobe: named("lobe", lobe)?,
+        max_memory: memory_limit(max_memory),
+    };
+    let total = Arc::new(AtomicU64::new(0));
+    let grow = total.clone();
+    let opts = o.clone();
+    let report = run_released_growing(py, threads, total, progress, move |tick| {
+        convert(
+            &opts,
+            &|level0, fit_opts, shape| {
+                let units = mipfit_jobs::fit::fit_units(level0.width, level0.height, shape);
+                grow.fetch_add(units, Ordering::Relaxed);
+                mipfit_jobs::fit::fit_level0(level0, fit_opts, shape, tick).0
+            },
+            // Which fit is running: the progress callback says as much.
+            &|_| {},
+        )
+    })?
+    .map_err(job_err)?;
+    let warn = py.import_bound("warnings")?;
+    for w in &report.warnings {
+        warn.call_method1("warn", (format!("mipfit.gltf: {w}"),))?;
+    }
+    let text = report.to_json(&o).to_string();
+    let json = py.import_bound("json")?;
+    Ok(json.call_method1("loads", (text,))?.unbind())
+}
+
+fn job_err(e: mipfit_jobs::JobError) -> PyErr {
+    use mipfit_jobs::JobError as J;
+    match e {
+        J::Usage(m) | J::Invalid(m) => invalid(m),
+        J::Internal(m) => MipfitError::new_err(m),
+        J::File(e) => io_err(e),
+    }
+}
+
 /// How many jobs `source` holds (for `mipfit.batch(..., client=...)`, which sends one task per
 /// job).
 #[pyfunction]
@@ -915,6 +993,7 @@ fn _mipfit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_chain, m)?)?;
     m.add_function(wrap_pyfunction!(eval, m)?)?;
     m.add_function(wrap_pyfunction!(batch, m)?)?;
+    m.add_function(wrap_pyfunction!(gltf, m)?)?;
     m.add_function(wrap_pyfunction!(_batch_count, m)?)?;
     m.add_function(wrap_pyfunction!(_batch_one, m)?)?;
     m.add_function(wrap_pyfunction!(_batch_report, m)?)?;

@@ -91,6 +91,34 @@ def test_export_writes_the_cli_engine_files(tmp_path):
     assert not list(tmp_path.glob("x*"))
 
 
+def test_gltf_writes_the_cli_bytes_and_refuses_network_uris(tmp_path):
+    src = PLANE / "TwoSidedPlane.gltf"
+    r = cli("gltf", src, "--max-size", "64", "-o", tmp_path / "cli.glb")
+    assert r.returncode == 0, r.stderr
+    seen = []
+    report = mipfit.gltf(src, tmp_path / "py.glb", max_size=64,
+                         progress=lambda done, total: seen.append((done, total)))
+    assert (tmp_path / "py.glb").read_bytes() == (tmp_path / "cli.glb").read_bytes()
+    assert report["materials_handled"] == 1 and report["textures_fitted"] == 1
+    assert report["files_written"] == [str(tmp_path / "py.glb")]
+    assert seen and seen[-1][0] == seen[-1][1] > 0
+    # A .gltf output writes its files beside it, each named from indices, never from the input.
+    report = mipfit.gltf(src, tmp_path / "sub.gltf", max_size=64, lobe="aniso")
+    assert all(Path(f).parent == tmp_path for f in report["files_written"])
+    with pytest.raises(mipfit.InvalidInputError, match="exists"):
+        mipfit.gltf(src, tmp_path / "py.glb", max_size=64)
+    # A network URI is refused before any work, and nothing is written.
+    doc = tmp_path / "net" / "net.gltf"
+    doc.parent.mkdir()
+    doc.write_text('{"asset": {"version": "2.0"}, "images": [{"uri": "https://example.com/n.png"}],'
+                   ' "textures": [{"source": 0}], "materials": [{"normalTexture": {"index": 0}}]}')
+    with pytest.raises(mipfit.InvalidInputError, match="network URI"):
+        mipfit.gltf(doc, tmp_path / "net" / "out.glb")
+    assert sorted(os.listdir(doc.parent)) == ["net.gltf"]
+    with pytest.raises(mipfit.InvalidInputError, match="glb or .gltf"):
+        mipfit.gltf(src, tmp_path / "out.obj")
+
+
 def test_baselines_and_eq3_are_byte_identical_to_the_cli(tmp_path):
     for args, kwargs in [
         (["--method", "vmf"], {"method": "vmf"}),

@@ -21,6 +21,7 @@ from ._mipfit import (
     __version__,
     eval,
     fit,
+    gltf,
     read_chain,
 )
 
@@ -57,5 +58,6 @@ __all__ = [
     "batch",
     "eval",
     "fit",
+    "gltf",
     "read_chain",
 ]

@@ -151,5 +151,27 @@ def batch(
     serial run.
     """
 
+def gltf(
+    src: PathLike,
+    dst: PathLike,
+    *,
+    lobe: Literal["iso", "aniso"] = "iso",
+    no_fallback: bool = False,
+    max_size: Optional[int] = None,
+    force: bool = False,
+    threads: Optional[int] = None,
+    max_memory: Optional[int] = None,
+    progress: Optional[Callable[[int, int], object]] = None,
+) -> Dict[str, Any]:
+    """As ``mipfit gltf``: every material of src (.gltf with its files, or .glb) with a
+    normalTexture gets the GGX chain fitted from its normal map and roughness, written as UASTC
+    KTX2 (KHR_texture_basisu) with every level, into dst (.glb embeds everything, .gltf writes
+    files beside it); everything else is kept as it was. lobe="aniso" also writes
+    KHR_materials_anisotropy. no_fallback drops the PNG fallback source; max_size downsizes
+    each normal map before fitting. URIs outside src's folder and network URIs are refused;
+    every file is written atomically, existing outputs are refused unless force. Returns the
+    dict of ``mipfit gltf --json``. progress(done, total) counts fit work units; the total
+    grows as each normal map's fit starts."""
+
 def read_chain(path: PathLike) -> Chain:
     """Reads a chain written by ``mipfit fit`` or Chain.save (with its companions)."""
