@@ -13,7 +13,8 @@ use std::time::Instant;
 #[derive(Args, Debug)]
 pub struct BatchArgs {
     /// A JSON manifest, `{"defaults": {OPTIONS}, "jobs": [{"normal": "rock_n.png", "name":
-    /// "rock", OPTIONS}, …]}` (paths relative to it; OPTIONS are `mipfit fit`'s flags with `_`:
+    /// "rock", OPTIONS}, {"gltf": "scene.gltf", "lobe": "aniso", "max_size": 1024,
+    /// "no_fallback": false}, …]}` (a glTF job writes NAME.glb as `mipfit gltf` does; paths relative to it; OPTIONS are `mipfit fit`'s flags with `_`:
     /// brdf, lobe, objective, error, roughness, power, roughness_map, gloss_map, power_map,
     /// power_scale, map_channel, normal_y, fix_invalid, ks; and image, default false: the image
     /// measure's figures in the report, at about 20 times a fit's cost), or a folder: every image named

@@ -356,3 +356,94 @@ fn a_killed_run_leaves_nothing_partial_and_a_rerun_finishes() {
         );
     }
 }
+
+/// A glTF job writes `NAME.glb`, byte-identical to `mipfit gltf`; a changed image it reads
+/// (not the glTF itself) makes it fit again; fit-only defaults do not apply to it; a URI
+/// outside its folder fails that job alone.
+#[test]
+fn a_gltf_job_is_mipfit_gltf_and_its_key_covers_the_files_it_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_normal_map(&d.join("n.png"), 16, 16, 0.3);
+    write_grey_map(&d.join("mr.png"), 16, 16);
+    let doc = |images: serde_json::Value| {
+        serde_json::json!({
+            "asset": { "version": "2.0" },
+            "images": images,
+            "textures": [ { "source": 0 }, { "source": 1 } ],
+            "materials": [ { "name": "m", "normalTexture": { "index": 0 },
+                "pbrMetallicRoughness": { "roughnessFactor": 0.8,
+                    "metallicRoughnessTexture": { "index": 1 } } } ]
+        })
+        .to_string()
+    };
+    std::fs::write(
+        d.join("scene.gltf"),
+        doc(serde_json::json!([{ "uri": "n.png" }, { "uri": "mr.png" }])),
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("outside.gltf"),
+        doc(serde_json::json!([{ "uri": "../n.png" }, { "uri": "mr.png" }])),
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("jobs.json"),
+        r#"{"defaults": {"brdf": "ggx", "roughness": 0.5, "lobe": "aniso"},
+            "jobs": [{"gltf": "scene.gltf"}, {"gltf": "outside.gltf"},
+                     {"gltf": "scene.gltf", "name": "bad", "roughness": 0.5}]}"#,
+    )
+    .unwrap();
+    let out = d.join("out");
+    let r = batch(&d.join("jobs.json"), &out, &[]);
+    assert_eq!(r.code, 5, "{}", r.stderr);
+    assert!(r.stdout.contains("3 jobs: 1 succeeded"), "{}", r.stdout);
+    assert!(
+        r.stderr.contains("outside the input's directory"),
+        "{}",
+        r.stderr
+    );
+    assert!(
+        r.stderr
+            .contains("unknown key \"roughness\" for a glTF job"),
+        "{}",
+        r.stderr
+    );
+    let reference = mipfit(&[
+        "--quiet".as_ref(),
+        "gltf".as_ref(),
+        d.join("scene.gltf").as_os_str(),
+        "--lobe".as_ref(),
+        "aniso".as_ref(),
+        "-o".as_ref(),
+        d.join("ref.glb").as_os_str(),
+    ]);
+    assert_eq!(reference.code, 0, "{}", reference.stderr);
+    assert_eq!(
+        std::fs::read(out.join("scene.glb")).unwrap(),
+        std::fs::read(d.join("ref.glb")).unwrap()
+    );
+    let rep = report(&out);
+    assert_eq!(rep["jobs"][0]["figures"]["materials_handled"], 1);
+    let key = rep["jobs"][0]["key"].clone();
+    // Unchanged: a hit. A changed byte of an image the glTF names: fitted again.
+    let r = batch(&d.join("jobs.json"), &out, &[]);
+    assert!(
+        r.stdout.contains("1 succeeded (1 from the cache)"),
+        "{}",
+        r.stdout
+    );
+    write_grey_map(&d.join("mr.png"), 16, 8);
+    let r = batch(&d.join("jobs.json"), &out, &[]);
+    assert!(
+        r.stdout.contains("1 succeeded (0 from the cache)"),
+        "{}",
+        r.stdout
+    );
+    assert_ne!(report(&out)["jobs"][0]["key"], key);
+    assert_eq!(
+        outputs(&out),
+        ["batch-report.json", "scene.glb"],
+        "nothing but the job's output"
+    );
+}

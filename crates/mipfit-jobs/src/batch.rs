@@ -1,8 +1,10 @@
-//! Batch cooking (`mipfit batch`): many fit jobs, each stored in a content-addressed cache and
+//! Batch cooking (`mipfit batch`): many jobs, each stored in a content-addressed cache and
 //! linked to its names, so that a re-run does only what changed.
 //!
 //! - **Jobs** come from a JSON or TOML manifest ([`parse_manifest`]) or a folder
-//!   ([`scan_folder`]).
+//!   ([`scan_folder`]). A job is a fit (a normal map with its roughness: `NAME.ktx2`) or a glTF
+//!   ([`GltfJob`], `mipfit gltf`: `NAME.glb`, keyed over the glTF and every file its URIs
+//!   name, [`gltf_cache_key`]).
 //! - **The key** of a job is the SHA-256 of [`ALGORITHM_VERSION`], the job's normalized options
 //!   ([`FitJob::options_key`]: every option that changes the output, with the sharpness map's
 //!   path as the chain's metadata records it) and every byte of every file it reads, each with
@@ -40,16 +42,51 @@ const ENTRY_FILES: [(&str, &str); 3] = [
     ("chain.aniso.ktx2", ".aniso.ktx2"),
 ];
 
-/// One job: the name its outputs take, the fit, and whether its report entry measures images.
+/// One job: the name its outputs take, its work, and whether its report entry measures images.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BatchJob {
     pub name: String,
-    pub fit: FitJob,
+    pub work: Work,
     /// Report the image measure (SPEC §8) of the chain beside its baselines too (the key
     /// `image`, default `false`: it costs about 20 times a 256² fit). Not part of the cache
     /// key: the figures are stored in the entry (`image.json`) the first time a run asks.
     pub image: bool,
 }
+
+/// What a job does.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Work {
+    /// A normal map (with its roughness) fitted into `NAME.ktx2` and its companions.
+    Fit(FitJob),
+    /// A glTF converted as `mipfit gltf` does into `NAME.glb`.
+    Gltf(GltfJob),
+}
+
+/// A glTF job (`{"gltf": "scene.gltf", …}` in a manifest): `mipfit gltf`'s options. The output
+/// is one self-contained `NAME.glb`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GltfJob {
+    pub input: PathBuf,
+    pub lobe: LobeShape,
+    pub max_size: Option<u32>,
+    pub no_fallback: bool,
+}
+
+impl GltfJob {
+    /// Every option that changes the output, as one line (part of the cache key).
+    pub fn options_key(&self) -> String {
+        format!(
+            "gltf lobe={} max_size={} no_fallback={}",
+            self.lobe.name(),
+            self.max_size.map_or("none".to_string(), |m| m.to_string()),
+            self.no_fallback
+        )
+    }
+}
+
+/// The keys a glTF job takes (`mipfit gltf`'s flags with `_`), besides `gltf` and `name`. Keys
+/// of the defaults that only fit jobs take are ignored by glTF jobs.
+pub const GLTF_KEYS: &[&str] = &["lobe", "max_size", "no_fallback"];
 
 /// The options a manifest job (or a folder's jobs) may set; the names are `mipfit fit`'s flags
 /// with `_` for `-`. Absent fields take `mipfit fit`'s defaults.
@@ -214,7 +251,7 @@ pub fn resolve_job(o: &Map<String, Value>, base: &Path) -> Result<BatchJob, Stri
     Ok(BatchJob {
         name,
         image,
-        fit: FitJob {
+        work: Work::Fit(FitJob {
             normal,
             read: NormalReadOptions {
                 y,
@@ -231,12 +268,62 @@ pub fn resolve_job(o: &Map<String, Value>, base: &Path) -> Result<BatchJob, Stri
                 ..FitOptions::default()
             },
             lobe,
+        }),
+    })
+}
+
+/// Resolves a glTF job (`gltf`, `name` and [`GLTF_KEYS`]) against `base`.
+pub fn resolve_gltf_job(o: &Map<String, Value>, base: &Path) -> Result<BatchJob, String> {
+    for k in o.keys() {
+        if k != "gltf" && k != "name" && !GLTF_KEYS.contains(&k.as_str()) {
+            return Err(format!(
+                "unknown key {k:?} for a glTF job (known: gltf, name, {})",
+                GLTF_KEYS.join(", ")
+            ));
+        }
+    }
+    let src = get_str(o, "gltf")?.ok_or("a glTF job needs \"gltf\"")?;
+    refuse_network(src)?;
+    let input = base.join(src);
+    let name = match get_str(o, "name")? {
+        Some(n) => n.to_string(),
+        None => input
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+    };
+    check_name(&name)?;
+    let lobe: LobeShape = get_named(o, "lobe", LobeShape::Iso)?;
+    let max_size = match o.get("max_size") {
+        None => None,
+        Some(v) => match v.as_u64() {
+            Some(m) if (1..=u32::MAX as u64).contains(&m) => Some(m as u32),
+            _ => {
+                return Err(format!(
+                    "max_size: a whole number >= 1 was expected, got {v}"
+                ))
+            }
         },
+    };
+    let no_fallback = match o.get("no_fallback") {
+        None => false,
+        Some(Value::Bool(b)) => *b,
+        Some(v) => return Err(format!("no_fallback: true or false was expected, got {v}")),
+    };
+    Ok(BatchJob {
+        name,
+        image: false,
+        work: Work::Gltf(GltfJob {
+            input,
+            lobe,
+            max_size,
+            no_fallback,
+        }),
     })
 }
 
 /// The jobs of a manifest: JSON, `{"defaults": {OPTIONS}, "jobs": [{"normal": PATH, "name":
-/// NAME, OPTIONS}, …]}`, or the same in TOML (a `.toml` file: a `[defaults]` table and
+/// NAME, OPTIONS}, {"gltf": PATH, "name": NAME, GLTF OPTIONS}, …]}`, or the same in TOML (a `.toml` file: a `[defaults]` table and
 /// `[[jobs]]` tables); paths relative to the manifest's folder, a job's options over the
 /// defaults. A job that cannot be resolved is an `Err` in its place (the others still run);
 /// the outer error is a manifest that cannot be read at all.
@@ -281,6 +368,15 @@ pub fn parse_manifest(path: &Path) -> Result<Vec<Result<BatchJob, String>>, IoEr
     for (i, j) in jobs.iter().enumerate() {
         let r = match j.as_object() {
             None => Err("a job is an object".to_string()),
+            Some(o) if o.contains_key("gltf") => {
+                let mut merged: Map<String, Value> = defaults
+                    .iter()
+                    .filter(|(k, _)| GLTF_KEYS.contains(&k.as_str()))
+                    .map(|(k, v)| (k.clone(), v.clone()))
+                    .collect();
+                merged.extend(o.clone());
+                resolve_gltf_job(&merged, base)
+            }
             Some(o) => {
                 let mut merged = defaults.clone();
                 merged.extend(o.clone());
@@ -548,28 +644,22 @@ pub fn run(
 }
 
 fn run_one(job: &BatchJob, opts: &BatchOptions, tick: &(dyn Fn(u64) + Sync)) -> Outcome {
-    let mut o = Outcome::new(job.name.clone(), job.fit.normal.display().to_string());
+    let input = match &job.work {
+        Work::Fit(f) => &f.normal,
+        Work::Gltf(g) => &g.input,
+    };
+    let mut o = Outcome::new(job.name.clone(), input.display().to_string());
     if let Err(e) = run_one_inner(job, opts, tick, &mut o) {
         o.error = Some(e);
     }
     o
 }
 
-fn run_one_inner(
-    job: &BatchJob,
-    opts: &BatchOptions,
-    tick: &(dyn Fn(u64) + Sync),
-    o: &mut Outcome,
-) -> Result<(), String> {
-    check_name(&job.name)?;
-    // Never write over an input.
-    let outputs: Vec<PathBuf> = ENTRY_FILES
-        .iter()
-        .map(|(_, suffix)| opts.out.join(format!("{}{suffix}", job.name)))
-        .collect();
-    for input in job.fit.inputs() {
+/// `Err` if an output is one of the inputs (never write over an input).
+fn check_outputs_are_not_inputs(inputs: &[PathBuf], outputs: &[PathBuf]) -> Result<(), String> {
+    for input in inputs {
         let a = std::fs::canonicalize(input).ok();
-        for out in &outputs {
+        for out in outputs {
             if a.is_some() && std::fs::canonicalize(out).ok() == a {
                 return Err(format!(
                     "{}: output is the same file as the input {}",
@@ -579,74 +669,142 @@ fn run_one_inner(
             }
         }
     }
-    let key = cache_key(&job.fit).map_err(|e| e.to_string())?;
-    o.key = Some(key.clone());
-    let entry = opts.cache.join(&key);
+    Ok(())
+}
+
+/// The entry of `key`, made by `make` (which writes the entry's files into the folder it is
+/// given and returns the entry's metadata) unless it exists; `true` when it did (a hit).
+fn ensure_entry(
+    cache: &Path,
+    key: &str,
+    make: impl FnOnce(&Path) -> Result<Value, String>,
+) -> Result<(PathBuf, bool), String> {
+    let entry = cache.join(key);
     let entry_json = entry.join("entry.json");
     if entry_json.is_file() {
-        o.cache_hit = true;
-    } else {
-        job.fit
-            .check_memory(opts.max_memory)
-            .map_err(|e| e.to_string())?;
-        let t = Instant::now();
-        let fitted = job.fit.run(tick).map_err(|e| e.to_string())?;
-        let fit_seconds = t.elapsed().as_secs_f64();
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.subsec_nanos())
-            .unwrap_or(0);
-        let tmp = opts
-            .cache
-            .join(format!("tmp-{}-{nanos}-{key}", std::process::id()));
-        let write = || -> Result<(), IoError> {
-            std::fs::create_dir_all(&tmp).map_err(|e| IoError::io(&tmp, "create", e))?;
-            mipfit_io::write_chain(&tmp.join("chain.ktx2"), &fitted.chain, false)?;
-            let levels: Vec<Value> = fitted
-                .reports
-                .iter()
-                .map(|r| {
-                    json!({"level": r.level, "mean_relative_error": r.mean_relative_error,
-                                "max_relative_error": r.max_relative_error})
-                })
-                .collect();
-            let aniso: Vec<Value> = fitted
-                .aniso_reports
-                .iter()
-                .map(|r| {
-                    json!({"level": r.level, "mean_relative_error": r.mean_relative_error,
-                                "anisotropic_fraction": r.anisotropic_fraction})
-                })
-                .collect();
-            let meta = json!({
-                "algorithm_version": ALGORITHM_VERSION,
-                "options": job.fit.options_key(),
-                "fit_seconds": fit_seconds,
-                "width": fitted.chain.levels[0].width,
-                "height": fitted.chain.levels[0].height,
-                "levels": levels,
-                "aniso_levels": aniso,
-                "warnings": fitted.warnings,
-            });
-            let text = serde_json::to_string_pretty(&meta).unwrap_or_default();
-            mipfit_io::write_atomic(&tmp.join("entry.json"), text.as_bytes(), false)
-        };
-        if let Err(e) = write() {
-            let _ = std::fs::remove_dir_all(&tmp);
-            return Err(e.to_string());
-        }
-        if std::fs::rename(&tmp, &entry).is_err() {
-            // Another run made the entry first (or a stale one is in the way): keep theirs.
-            let _ = std::fs::remove_dir_all(&tmp);
-            if !entry_json.is_file() {
-                return Err(format!("{}: cannot store the cache entry", entry.display()));
-            }
+        return Ok((entry, true));
+    }
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    let tmp = cache.join(format!("tmp-{}-{nanos}-{key}", std::process::id()));
+    let write = || -> Result<(), String> {
+        std::fs::create_dir_all(&tmp).map_err(|e| IoError::io(&tmp, "create", e).to_string())?;
+        let meta = make(&tmp)?;
+        let text = serde_json::to_string_pretty(&meta).unwrap_or_default();
+        mipfit_io::write_atomic(&tmp.join("entry.json"), text.as_bytes(), false)
+            .map_err(|e| e.to_string())
+    };
+    if let Err(e) = write() {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    if std::fs::rename(&tmp, &entry).is_err() {
+        // Another run made the entry first (or a stale one is in the way): keep theirs.
+        let _ = std::fs::remove_dir_all(&tmp);
+        if !entry_json.is_file() {
+            return Err(format!("{}: cannot store the cache entry", entry.display()));
         }
     }
-    let meta: Value = std::fs::read(&entry_json)
+    Ok((entry, false))
+}
+
+/// Links the entry's `files` to `outputs` (in reverse: companions first, the main file last,
+/// so that a reader that finds it finds its companions); an output whose file the entry lacks
+/// is removed (a companion left from an earlier run of this name).
+fn link_outputs(
+    entry: &Path,
+    files: &[&str],
+    outputs: &[PathBuf],
+    o: &mut Outcome,
+) -> Result<(), String> {
+    for (file, out) in files.iter().zip(outputs).rev() {
+        let src = entry.join(file);
+        if src.is_file() {
+            link_atomically(&src, out).map_err(|e| e.to_string())?;
+            o.outputs.push(out.clone());
+        } else if out.exists() {
+            std::fs::remove_file(out).map_err(|e| IoError::io(out, "remove", e).to_string())?;
+        }
+    }
+    o.outputs.reverse();
+    Ok(())
+}
+
+fn read_meta(entry: &Path) -> Result<Value, String> {
+    let entry_json = entry.join("entry.json");
+    std::fs::read(&entry_json)
         .ok()
         .and_then(|b| serde_json::from_slice(&b).ok())
-        .ok_or_else(|| format!("{}: unreadable cache entry", entry_json.display()))?;
+        .ok_or_else(|| format!("{}: unreadable cache entry", entry_json.display()))
+}
+
+fn run_one_inner(
+    job: &BatchJob,
+    opts: &BatchOptions,
+    tick: &(dyn Fn(u64) + Sync),
+    o: &mut Outcome,
+) -> Result<(), String> {
+    check_name(&job.name)?;
+    match &job.work {
+        Work::Fit(fit) => run_fit(job, fit, opts, tick, o),
+        Work::Gltf(g) => run_gltf(job, g, opts, tick, o),
+    }
+}
+
+fn run_fit(
+    job: &BatchJob,
+    fit: &FitJob,
+    opts: &BatchOptions,
+    tick: &(dyn Fn(u64) + Sync),
+    o: &mut Outcome,
+) -> Result<(), String> {
+    let outputs: Vec<PathBuf> = ENTRY_FILES
+        .iter()
+        .map(|(_, suffix)| opts.out.join(format!("{}{suffix}", job.name)))
+        .collect();
+    let inputs: Vec<PathBuf> = fit.inputs().into_iter().map(Path::to_path_buf).collect();
+    check_outputs_are_not_inputs(&inputs, &outputs)?;
+    let key = cache_key(fit).map_err(|e| e.to_string())?;
+    o.key = Some(key.clone());
+    let (entry, hit) = ensure_entry(&opts.cache, &key, |tmp| {
+        fit.check_memory(opts.max_memory)
+            .map_err(|e| e.to_string())?;
+        let t = Instant::now();
+        let fitted = fit.run(tick).map_err(|e| e.to_string())?;
+        let fit_seconds = t.elapsed().as_secs_f64();
+        mipfit_io::write_chain(&tmp.join("chain.ktx2"), &fitted.chain, false)
+            .map_err(|e| e.to_string())?;
+        let levels: Vec<Value> = fitted
+            .reports
+            .iter()
+            .map(|r| {
+                json!({"level": r.level, "mean_relative_error": r.mean_relative_error,
+                            "max_relative_error": r.max_relative_error})
+            })
+            .collect();
+        let aniso: Vec<Value> = fitted
+            .aniso_reports
+            .iter()
+            .map(|r| {
+                json!({"level": r.level, "mean_relative_error": r.mean_relative_error,
+                            "anisotropic_fraction": r.anisotropic_fraction})
+            })
+            .collect();
+        Ok(json!({
+            "algorithm_version": ALGORITHM_VERSION,
+            "options": fit.options_key(),
+            "fit_seconds": fit_seconds,
+            "width": fitted.chain.levels[0].width,
+            "height": fitted.chain.levels[0].height,
+            "levels": levels,
+            "aniso_levels": aniso,
+            "warnings": fitted.warnings,
+        }))
+    })?;
+    o.cache_hit = hit;
+    let meta = read_meta(&entry)?;
     o.fit_seconds = meta.get("fit_seconds").and_then(Value::as_f64);
     o.figures = json!({
         "levels": meta.get("levels").cloned().unwrap_or(Value::Null),
@@ -655,19 +813,88 @@ fn run_one_inner(
     if job.image {
         o.figures["image"] = image_summary(&entry_image(&entry)?);
     }
-    // Companions first, the chain last: a reader that finds the chain finds its companions.
-    for ((file, _), out) in ENTRY_FILES.iter().zip(&outputs).rev() {
-        let src = entry.join(file);
-        if src.is_file() {
-            link_atomically(&src, out).map_err(|e| e.to_string())?;
-            o.outputs.push(out.clone());
-        } else if out.exists() {
-            // A companion left from an earlier run of this name that the new chain lacks.
-            std::fs::remove_file(out).map_err(|e| IoError::io(out, "remove", e).to_string())?;
+    let files: Vec<&str> = ENTRY_FILES.iter().map(|(f, _)| *f).collect();
+    link_outputs(&entry, &files, &outputs, o)
+}
+
+fn run_gltf(
+    job: &BatchJob,
+    g: &GltfJob,
+    opts: &BatchOptions,
+    tick: &(dyn Fn(u64) + Sync),
+    o: &mut Outcome,
+) -> Result<(), String> {
+    let outputs = vec![opts.out.join(format!("{}.glb", job.name))];
+    let inputs = crate::gltf::referenced_files(&g.input).map_err(|e| e.to_string())?;
+    check_outputs_are_not_inputs(&inputs, &outputs)?;
+    let key = gltf_cache_key(g, &inputs)?;
+    o.key = Some(key.clone());
+    let (entry, hit) = ensure_entry(&opts.cache, &key, |tmp| {
+        let t = Instant::now();
+        let report = crate::gltf::convert(
+            &crate::gltf::GltfOptions {
+                input: g.input.clone(),
+                output: tmp.join("scene.glb"),
+                force: false,
+                no_fallback: g.no_fallback,
+                max_size: g.max_size,
+                lobe: g.lobe,
+                max_memory: opts.max_memory,
+            },
+            &|level0, fit_opts, shape| crate::fit::fit_level0(level0, fit_opts, shape, tick).0,
+            &|_| {},
+        )
+        .map_err(|e| e.to_string())?;
+        Ok(json!({
+            "algorithm_version": ALGORITHM_VERSION,
+            "options": g.options_key(),
+            "fit_seconds": t.elapsed().as_secs_f64(),
+            "materials_handled": report.materials_handled,
+            "textures_fitted": report.textures_fitted,
+            "fits": report.fits,
+            "warnings": report.warnings,
+        }))
+    })?;
+    o.cache_hit = hit;
+    let meta = read_meta(&entry)?;
+    o.fit_seconds = meta.get("fit_seconds").and_then(Value::as_f64);
+    o.figures = json!({
+        "materials_handled": meta.get("materials_handled").cloned().unwrap_or(Value::Null),
+        "textures_fitted": meta.get("textures_fitted").cloned().unwrap_or(Value::Null),
+        "fits": meta.get("fits").cloned().unwrap_or(Value::Null),
+    });
+    link_outputs(&entry, &["scene.glb"], &outputs, o)
+}
+
+/// The cache key of a glTF job: as [`cache_key`]'s, over its options and every file its URIs
+/// name (`files`, from [`crate::gltf::referenced_files`]); a file that is absent is hashed as
+/// absent, since the output then keeps its URI.
+pub fn gltf_cache_key(job: &GltfJob, files: &[PathBuf]) -> Result<String, String> {
+    let mut h = Sha256::new();
+    h.update(ALGORITHM_VERSION.as_bytes());
+    h.update([0]);
+    h.update(job.options_key().as_bytes());
+    for (i, p) in files.iter().enumerate() {
+        let i = (i as u32).to_le_bytes();
+        match std::fs::File::open(p) {
+            Ok(mut f) => {
+                let len = f
+                    .metadata()
+                    .map_err(|e| IoError::io(p, "read", e).to_string())?
+                    .len();
+                h.update([0]);
+                h.update(i);
+                h.update(len.to_le_bytes());
+                std::io::copy(&mut f, &mut h).map_err(|e| IoError::io(p, "read", e).to_string())?;
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                h.update([1]);
+                h.update(i);
+            }
+            Err(e) => return Err(IoError::io(p, "read", e).to_string()),
         }
     }
-    o.outputs.reverse();
-    Ok(())
+    Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
 }
 
 /// The entry's image measure (`mipfit eval --image --json`'s `image`), measured and stored

@@ -166,6 +166,37 @@ pub fn resolve_uri(input: &Path, dir: &Path, uri: &str) -> Result<PathBuf, Fail>
     Ok(dir.join(rel))
 }
 
+/// The files the job at `input` reads: `input`, then every buffer's and image's URI resolved
+/// (network URIs and URIs outside its folder refused, `data:` URIs skipped), in document
+/// order. They may not all exist (an image the job does not need may be missing). The batch
+/// cache hashes them.
+///
+/// # Errors
+/// As [`convert`] for an unreadable input, a bad document or a refused URI.
+pub fn referenced_files(input: &Path) -> Result<Vec<PathBuf>, Fail> {
+    let bytes = read_file(input)?;
+    let json: Value = if bytes.starts_with(b"glTF") {
+        let glb = gltf::binary::Glb::from_slice(&bytes)
+            .map_err(|e| invalid(input, format!("not a valid GLB: {e}")))?;
+        serde_json::from_slice(&glb.json)
+            .map_err(|e| invalid(input, format!("bad JSON chunk: {e}")))?
+    } else {
+        serde_json::from_slice(&bytes).map_err(|e| invalid(input, format!("not glTF JSON: {e}")))?
+    };
+    let dir = input.parent().unwrap_or(Path::new(""));
+    let mut files = vec![input.to_path_buf()];
+    for key in ["buffers", "images"] {
+        for item in arr(&json, key) {
+            if let Some(uri) = item.get("uri").and_then(|u| u.as_str()) {
+                if !uri.starts_with("data:") {
+                    files.push(resolve_uri(input, dir, uri)?);
+                }
+            }
+        }
+    }
+    Ok(files)
+}
+
 /// Decodes a `data:` URI's base64 payload.
 fn data_uri(input: &Path, uri: &str) -> Result<Option<Vec<u8>>, Fail> {
     let Some(rest) = uri.strip_prefix("data:") else {

@@ -63,7 +63,10 @@ fn the_key_follows_bytes_and_options_not_the_normal_maps_name() {
     std::fs::write(d.join("other.png"), b"some bytez").unwrap();
     let job = |json: &str| {
         let v: serde_json::Value = serde_json::from_str(json).unwrap();
-        resolve_job(v.as_object().unwrap(), d).unwrap().fit
+        match resolve_job(v.as_object().unwrap(), d).unwrap().work {
+            mipfit_jobs::batch::Work::Fit(f) => f,
+            w => panic!("a fit job was expected, got {w:?}"),
+        }
     };
     let k = |json: &str| cache_key(&job(json)).unwrap();
     let base = k(r#"{"normal": "n.png", "brdf": "ggx", "roughness": 0.4}"#);
