@@ -30,6 +30,7 @@ use mipfit_core::aniso::LobeShape;
 use mipfit_core::{Brdf, FitOptions, Lobe, LobeMap, Named, ParamChain};
 use mipfit_export::{EngineLevel, ExportOptions, Role};
 use mipfit_io::{ErrorKind, IoError};
+use mipfit_mesh::gltf::percent_decode;
 use serde_json::{json, Value};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Component, Path, PathBuf};
@@ -107,26 +108,6 @@ pub const BASISU: &str = "KHR_texture_basisu";
 
 fn invalid(path: &Path, message: impl std::fmt::Display) -> Fail {
     Fail::Invalid(format!("{}: {message}", path.display()))
-}
-
-/// Percent-decodes a URI path (`%20` → space).
-fn percent_decode(s: &str) -> String {
-    let b = s.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        if b[i] == b'%' && i + 2 < b.len() {
-            let hex = std::str::from_utf8(&b[i + 1..i + 3]).unwrap_or("");
-            if let Ok(v) = u8::from_str_radix(hex, 16) {
-                out.push(v);
-                i += 3;
-                continue;
-            }
-        }
-        out.push(b[i]);
-        i += 1;
-    }
-    String::from_utf8_lossy(&out).into_owned()
 }
 
 /// The file a relative URI names inside `dir`, or a refusal: network and other schemes,

@@ -752,20 +752,23 @@ pub fn normal_texture(path: &Path) -> Result<Option<PathBuf>, IoError> {
     Ok(material(path)?.map(|m| m.normal))
 }
 
-/// Decodes `%XX` escapes of a URI path (glTF image URIs are URI-encoded).
-fn percent_decode(uri: &str) -> String {
-    let bytes = uri.as_bytes();
-    let mut out = Vec::with_capacity(bytes.len());
+/// Decodes `%XX` escapes of a URI path (glTF URIs are URI-encoded; `%20` → space). A `%` not
+/// followed by two hex digits is kept as it is.
+pub fn percent_decode(uri: &str) -> String {
+    let b = uri.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
     let mut i = 0;
-    while i < bytes.len() {
-        if bytes[i] == b'%' && i + 2 < bytes.len() {
-            if let Ok(v) = u8::from_str_radix(&uri[i + 1..i + 3], 16) {
+    while i < b.len() {
+        if b[i] == b'%' && i + 2 < b.len() {
+            // On bytes: `uri[i + 1..i + 3]` would panic inside a multibyte character.
+            let hex = std::str::from_utf8(&b[i + 1..i + 3]).unwrap_or("");
+            if let Ok(v) = u8::from_str_radix(hex, 16) {
                 out.push(v);
                 i += 3;
                 continue;
             }
         }
-        out.push(bytes[i]);
+        out.push(b[i]);
         i += 1;
     }
     String::from_utf8_lossy(&out).into_owned()
