@@ -3,21 +3,19 @@
 //! output folder, and a run killed with SIGKILL that leaves nothing partial.
 mod common;
 
-use common::{mipfit, BIN};
+use common::{mipfit, save_normal_map, BIN};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
 /// An RGB8 normal map of bumps whose phase is `seed` (so that maps differ).
 fn write_normal_map(path: &Path, w: u32, h: u32, seed: f32) {
-    let img = image::RgbImage::from_fn(w, h, |x, y| {
-        let a = 0.4 * (x as f32 * 0.7 + seed).sin();
-        let b = 0.3 * (y as f32 * 0.5 + x as f32 * 0.1 + seed).cos();
-        let z = (1.0 - a * a - b * b).max(0.0).sqrt();
-        let q = |v: f32| ((v * 0.5 + 0.5) * 255.0).round().clamp(0.0, 255.0) as u8;
-        image::Rgb([q(a), q(b), q(z)])
+    save_normal_map(path, w, h, |x, y| {
+        (
+            0.4 * (x as f32 * 0.7 + seed).sin(),
+            0.3 * (y as f32 * 0.5 + x as f32 * 0.1 + seed).cos(),
+        )
     });
-    img.save(path).unwrap();
 }
 
 fn write_grey_map(path: &Path, w: u32, h: u32) {

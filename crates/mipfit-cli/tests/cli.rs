@@ -8,7 +8,9 @@
 
 mod common;
 
-use common::{assert_no_panic, mipfit, ok, one_line_error, BIN, PANIC_TEXT};
+use common::{
+    assert_no_panic, mipfit, ok, one_line_error, write_grey_map, write_normal_map, BIN, PANIC_TEXT,
+};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -19,27 +21,6 @@ use std::process::{Command, Stdio};
 
 fn corpus() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../mipfit-io/tests/bad")
-}
-
-/// An RGB8 tangent-space normal map with a mild, non-separable pattern (so that every level
-/// has something to fit).
-fn write_normal_map(path: &Path, w: u32, h: u32) {
-    let img = image::RgbImage::from_fn(w, h, |x, y| {
-        let a = 0.4 * (x as f32 * 1.3).sin() + 0.1 * y as f32 / h as f32;
-        let b = 0.3 * (y as f32 * 0.9 + x as f32 * 0.2).cos();
-        let z = (1.0 - a * a - b * b).max(0.0).sqrt();
-        let q = |v: f32| ((v * 0.5 + 0.5) * 255.0).round().clamp(0.0, 255.0) as u8;
-        image::Rgb([q(a), q(b), q(z)])
-    });
-    img.save(path).unwrap();
-}
-
-/// A grey 8-bit map (roughness, gloss or power), values in about [0.2, 0.75].
-fn write_grey_map(path: &Path, w: u32, h: u32) {
-    let img = image::GrayImage::from_fn(w, h, |x, y| {
-        image::Luma([(50 + 7 * x + 5 * y).min(190) as u8])
-    });
-    img.save(path).unwrap();
 }
 
 /// Every file and directory under `dir` (relative path → bytes, `None` for a directory).

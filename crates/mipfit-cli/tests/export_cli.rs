@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-use common::{entries, fails, ok, run_with_timeout};
+use common::{entries, fails, ok, run_with_timeout, write_grey_map, write_normal_map};
 
 /// Bounds on what each format adds (`eval --exported`), measured on the inputs here and set
 /// with a margin (see the comment at each).
@@ -25,24 +25,6 @@ struct Bounds {
     max_angle: f64,
     mean_rho: f64,
     max_rho: f64,
-}
-
-fn write_normal_map(path: &Path, w: u32, h: u32) {
-    let img = image::RgbImage::from_fn(w, h, |x, y| {
-        let a = 0.4 * (x as f32 * 1.3).sin() + 0.1 * y as f32 / h as f32;
-        let b = 0.3 * (y as f32 * 0.9 + x as f32 * 0.2).cos();
-        let z = (1.0 - a * a - b * b).max(0.0).sqrt();
-        let q = |v: f32| ((v * 0.5 + 0.5) * 255.0).round().clamp(0.0, 255.0) as u8;
-        image::Rgb([q(a), q(b), q(z)])
-    });
-    img.save(path).unwrap();
-}
-
-fn write_grey_map(path: &Path, w: u32, h: u32) {
-    let img = image::GrayImage::from_fn(w, h, |x, y| {
-        image::Luma([(50 + 7 * x + 5 * y).min(190) as u8])
-    });
-    img.save(path).unwrap();
 }
 
 /// A scratch directory: `in/` with the maps and chains, `out/` for the exports.

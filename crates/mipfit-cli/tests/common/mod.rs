@@ -5,6 +5,9 @@
 //! Every child gets `Stdio::null()` as its standard input: a tool that waits for input (or a
 //! terminal) must fail, not hang the test run. [`run_with_timeout`] kills a child that runs
 //! past its limit and fails with the command line.
+//!
+//! Also the small test maps several files write ([`save_normal_map`], [`write_normal_map`],
+//! [`write_grey_map`]).
 
 #![allow(dead_code)]
 
@@ -185,4 +188,35 @@ pub fn browser_script(script: &str, what: &str) -> Option<std::path::PathBuf> {
     assert!(!required, "{missing} (MIPFIT_REQUIRE_VALIDATORS=1)");
     eprintln!("SKIP: {what}: {missing}");
     None
+}
+
+/// Saves an RGB8 tangent-space normal map (PNG, ...) whose texel `(x, y)` has the slopes
+/// `xy(x, y)` = (n_x, n_y); n_z makes it unit (0 where the slopes are too steep).
+pub fn save_normal_map(path: &Path, w: u32, h: u32, xy: impl Fn(u32, u32) -> (f32, f32)) {
+    let img = image::RgbImage::from_fn(w, h, |x, y| {
+        let (a, b) = xy(x, y);
+        let z = (1.0 - a * a - b * b).max(0.0).sqrt();
+        let q = |v: f32| ((v * 0.5 + 0.5) * 255.0).round().clamp(0.0, 255.0) as u8;
+        image::Rgb([q(a), q(b), q(z)])
+    });
+    img.save(path).unwrap();
+}
+
+/// An RGB8 tangent-space normal map with a mild, non-separable pattern (so that every level
+/// has something to fit).
+pub fn write_normal_map(path: &Path, w: u32, h: u32) {
+    save_normal_map(path, w, h, |x, y| {
+        (
+            0.4 * (x as f32 * 1.3).sin() + 0.1 * y as f32 / h as f32,
+            0.3 * (y as f32 * 0.9 + x as f32 * 0.2).cos(),
+        )
+    });
+}
+
+/// A grey 8-bit map (roughness, gloss or power), values in about [0.2, 0.75].
+pub fn write_grey_map(path: &Path, w: u32, h: u32) {
+    let img = image::GrayImage::from_fn(w, h, |x, y| {
+        image::Luma([(50 + 7 * x + 5 * y).min(190) as u8])
+    });
+    img.save(path).unwrap();
 }
