@@ -61,9 +61,6 @@ else:
         mipfit.batch(source, out, cache=cache, options=options, client=client)
 "#;
 
-/// The report's file name in the output folder.
-pub const REPORT: &str = "batch-report.json";
-
 pub fn run(a: &BatchArgs, ctx: &Context) -> Result<(), Fail> {
     if a.jobs == 0 {
         return Err(Fail::Usage("--jobs must be at least 1".into()));
@@ -95,7 +92,7 @@ pub fn run(a: &BatchArgs, ctx: &Context) -> Result<(), Fail> {
         cache: a
             .cache
             .clone()
-            .unwrap_or_else(|| a.out.join(".mipfit-cache")),
+            .unwrap_or_else(|| batch::default_cache(&a.out)),
         jobs: a.jobs,
         max_memory: ctx.max_memory,
     };
@@ -115,10 +112,7 @@ pub fn run(a: &BatchArgs, ctx: &Context) -> Result<(), Fail> {
     })?;
     pb.finish_and_clear();
     let seconds = t.elapsed().as_secs_f64();
-    let report = batch::report_json(&outcomes, seconds);
-    let text = serde_json::to_string_pretty(&report).unwrap_or_default();
-    let report_path = a.out.join(REPORT);
-    mipfit_io::write_atomic(&report_path, text.as_bytes(), true)?;
+    let (report_path, _) = batch::write_report(&a.out, &batch::report_json(&outcomes, seconds))?;
     let line = batch::summary_line(&outcomes, seconds);
     print(&format!("{line}\n"))?;
     note(quiet, &format!("wrote {}", report_path.display()));
@@ -162,7 +156,7 @@ fn run_on_scheduler(
             "--scheduler: the farm's driver ({python}) failed ({status})"
         )));
     }
-    let report_path = a.out.join(REPORT);
+    let report_path = a.out.join(batch::REPORT);
     let report: serde_json::Value = std::fs::read(&report_path)
         .ok()
         .and_then(|b| serde_json::from_slice(&b).ok())

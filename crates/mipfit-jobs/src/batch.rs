@@ -672,18 +672,38 @@ fn check_outputs_are_not_inputs(inputs: &[PathBuf], outputs: &[PathBuf]) -> Resu
     Ok(())
 }
 
-/// The entry of `key`, made by `make` (which writes the entry's files into the folder it is
-/// given and returns the entry's metadata) unless it exists; `true` when it did (a hit).
+/// The entry of `key` and its metadata (`entry.json`), made by `make` (which writes the
+/// entry's files into the folder it is given and returns the metadata) unless it exists.
+/// Records in `o` whether it did (a hit) and the entry's `fit_seconds`.
 fn ensure_entry(
     cache: &Path,
     key: &str,
+    o: &mut Outcome,
     make: impl FnOnce(&Path) -> Result<Value, String>,
-) -> Result<(PathBuf, bool), String> {
+) -> Result<(PathBuf, Value), String> {
     let entry = cache.join(key);
     let entry_json = entry.join("entry.json");
-    if entry_json.is_file() {
-        return Ok((entry, true));
+    o.cache_hit = entry_json.is_file();
+    if !o.cache_hit {
+        make_entry(cache, key, &entry, make)?;
     }
+    let meta: Value = std::fs::read(&entry_json)
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .ok_or_else(|| format!("{}: unreadable cache entry", entry_json.display()))?;
+    o.fit_seconds = meta.get("fit_seconds").and_then(Value::as_f64);
+    Ok((entry, meta))
+}
+
+/// Writes a new entry into a temporary folder and renames it to `entry` (a racing run's entry,
+/// if it got there first, is kept).
+fn make_entry(
+    cache: &Path,
+    key: &str,
+    entry: &Path,
+    make: impl FnOnce(&Path) -> Result<Value, String>,
+) -> Result<(), String> {
+    let entry_json = entry.join("entry.json");
     let nanos = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.subsec_nanos())
@@ -700,14 +720,14 @@ fn ensure_entry(
         let _ = std::fs::remove_dir_all(&tmp);
         return Err(e);
     }
-    if std::fs::rename(&tmp, &entry).is_err() {
+    if std::fs::rename(&tmp, entry).is_err() {
         // Another run made the entry first (or a stale one is in the way): keep theirs.
         let _ = std::fs::remove_dir_all(&tmp);
         if !entry_json.is_file() {
             return Err(format!("{}: cannot store the cache entry", entry.display()));
         }
     }
-    Ok((entry, false))
+    Ok(())
 }
 
 /// Links the entry's `files` to `outputs` (in reverse: companions first, the main file last,
@@ -730,14 +750,6 @@ fn link_outputs(
     }
     o.outputs.reverse();
     Ok(())
-}
-
-fn read_meta(entry: &Path) -> Result<Value, String> {
-    let entry_json = entry.join("entry.json");
-    std::fs::read(&entry_json)
-        .ok()
-        .and_then(|b| serde_json::from_slice(&b).ok())
-        .ok_or_else(|| format!("{}: unreadable cache entry", entry_json.display()))
 }
 
 fn run_one_inner(
@@ -768,7 +780,7 @@ fn run_fit(
     check_outputs_are_not_inputs(&inputs, &outputs)?;
     let key = cache_key(fit).map_err(|e| e.to_string())?;
     o.key = Some(key.clone());
-    let (entry, hit) = ensure_entry(&opts.cache, &key, |tmp| {
+    let (entry, meta) = ensure_entry(&opts.cache, &key, o, |tmp| {
         fit.check_memory(opts.max_memory)
             .map_err(|e| e.to_string())?;
         let t = Instant::now();
@@ -803,9 +815,6 @@ fn run_fit(
             "warnings": fitted.warnings,
         }))
     })?;
-    o.cache_hit = hit;
-    let meta = read_meta(&entry)?;
-    o.fit_seconds = meta.get("fit_seconds").and_then(Value::as_f64);
     o.figures = json!({
         "levels": meta.get("levels").cloned().unwrap_or(Value::Null),
         "aniso_levels": meta.get("aniso_levels").cloned().unwrap_or(Value::Null),
@@ -829,7 +838,7 @@ fn run_gltf(
     check_outputs_are_not_inputs(&inputs, &outputs)?;
     let key = gltf_cache_key(g, &inputs)?;
     o.key = Some(key.clone());
-    let (entry, hit) = ensure_entry(&opts.cache, &key, |tmp| {
+    let (entry, meta) = ensure_entry(&opts.cache, &key, o, |tmp| {
         let t = Instant::now();
         let report = crate::gltf::convert(
             &crate::gltf::GltfOptions {
@@ -855,9 +864,6 @@ fn run_gltf(
             "warnings": report.warnings,
         }))
     })?;
-    o.cache_hit = hit;
-    let meta = read_meta(&entry)?;
-    o.fit_seconds = meta.get("fit_seconds").and_then(Value::as_f64);
     o.figures = json!({
         "materials_handled": meta.get("materials_handled").cloned().unwrap_or(Value::Null),
         "textures_fitted": meta.get("textures_fitted").cloned().unwrap_or(Value::Null),
@@ -968,6 +974,23 @@ fn link_atomically(src: &Path, dst: &Path) -> Result<(), IoError> {
         std::fs::remove_file(&tmp).map_err(|e| IoError::io(&tmp, "remove", e))?;
     }
     Ok(())
+}
+
+/// The report's file name in the output folder.
+pub const REPORT: &str = "batch-report.json";
+
+/// The cache folder when none is given: `OUT/.mipfit-cache`.
+pub fn default_cache(out: &Path) -> PathBuf {
+    out.join(".mipfit-cache")
+}
+
+/// Writes `report` as `out/`[`REPORT`] (atomically, over the last run's); returns its path and
+/// text.
+pub fn write_report(out: &Path, report: &Value) -> Result<(PathBuf, String), IoError> {
+    let path = out.join(REPORT);
+    let text = serde_json::to_string_pretty(report).unwrap_or_default();
+    mipfit_io::write_atomic(&path, text.as_bytes(), true)?;
+    Ok((path, text))
 }
 
 /// The run's report: every outcome, and a summary.

@@ -776,9 +776,25 @@ fn eval(
     let report = py
         .allow_threads(|| mipfit_jobs::eval::evaluate(chain, &opts, image))
         .map_err(|e| invalid(format!("{chain_name}: {e}")))?;
-    let text = report.to_json(&normal_name, &chain_name, chain).to_string();
+    to_py(
+        py,
+        &report.to_json(&normal_name, &chain_name, chain).to_string(),
+    )
+}
+
+/// A JSON text as the Python value `json.loads` makes of it (the dicts the functions return,
+/// as the CLI's `--json` prints them).
+fn to_py(py: Python<'_>, json_text: &str) -> PyResult<PyObject> {
     let json = py.import_bound("json")?;
-    Ok(json.call_method1("loads", (text,))?.unbind())
+    Ok(json.call_method1("loads", (json_text,))?.unbind())
+}
+
+/// A Python value (dicts, lists, numbers, strings) as JSON, through `json.dumps`; `what` names
+/// it in the error.
+fn from_py(py: Python<'_>, v: &Bound<'_, PyAny>, what: &str) -> PyResult<serde_json::Value> {
+    let json = py.import_bound("json")?;
+    let text: String = json.call_method1("dumps", (v,))?.extract()?;
+    serde_json::from_str(&text).map_err(|e| invalid(format!("{what} ({e})")))
 }
 
 /// The jobs of a manifest or folder (`options`: a folder's options, a dict).
@@ -792,11 +808,10 @@ fn batch_list(
         let o = match options {
             None => serde_json::Map::new(),
             Some(d) => {
-                let json = py.import_bound("json")?;
-                let text: String = json.call_method1("dumps", (d,))?.extract()?;
-                match serde_json::from_str(&text) {
-                    Ok(serde_json::Value::Object(o)) => o,
-                    _ => return Err(invalid("options: a dict of manifest keys was expected")),
+                const WHAT: &str = "options: a dict of manifest keys was expected";
+                match from_py(py, d, WHAT)? {
+                    serde_json::Value::Object(o) => o,
+                    _ => return Err(invalid(WHAT)),
                 }
             }
         };
@@ -862,9 +877,7 @@ fn gltf(
     for w in &report.warnings {
         warn.call_method1("warn", (format!("mipfit.gltf: {w}"),))?;
     }
-    let text = report.to_json(&o).to_string();
-    let json = py.import_bound("json")?;
-    Ok(json.call_method1("loads", (text,))?.unbind())
+    to_py(py, &report.to_json(&o).to_string())
 }
 
 fn job_err(e: mipfit_jobs::JobError) -> PyErr {
@@ -911,7 +924,7 @@ fn _batch_one(
     }
     let job = list.swap_remove(index);
     let opts = b::BatchOptions {
-        cache: cache.unwrap_or_else(|| out.join(".mipfit-cache")),
+        cache: cache.unwrap_or_else(|| b::default_cache(&out)),
         out,
         jobs: 1,
         max_memory: memory_limit(max_memory),
@@ -919,9 +932,7 @@ fn _batch_one(
     let outcome = py
         .allow_threads(|| b::run(&[job], &opts, &|_| {}, &|_| {}))
         .map_err(io_err)?;
-    let text = outcome[0].to_json().to_string();
-    let json = py.import_bound("json")?;
-    Ok(json.call_method1("loads", (text,))?.unbind())
+    to_py(py, &outcome[0].to_json().to_string())
 }
 
 /// Writes `out/batch-report.json` from the outcomes' dicts (in the jobs' order) and returns it.
@@ -932,15 +943,14 @@ fn _batch_report(
     jobs: &Bound<'_, PyAny>,
     seconds: f64,
 ) -> PyResult<PyObject> {
-    let json = py.import_bound("json")?;
-    let text: String = json.call_method1("dumps", (jobs,))?.extract()?;
-    let jobs: Vec<serde_json::Value> = serde_json::from_str(&text)
-        .map_err(|e| invalid(format!("jobs: a list of outcome dicts was expected ({e})")))?;
-    let report = mipfit_jobs::batch::report_of(jobs, seconds);
-    let text = serde_json::to_string_pretty(&report).unwrap_or_default();
-    mipfit_io::write_atomic(&out.join("batch-report.json"), text.as_bytes(), true)
-        .map_err(io_err)?;
-    Ok(json.call_method1("loads", (text,))?.unbind())
+    use mipfit_jobs::batch as b;
+    const WHAT: &str = "jobs: a list of outcome dicts was expected";
+    let jobs = match from_py(py, jobs, WHAT)? {
+        serde_json::Value::Array(jobs) => jobs,
+        _ => return Err(invalid(WHAT)),
+    };
+    let (_, text) = b::write_report(&out, &b::report_of(jobs, seconds)).map_err(io_err)?;
+    to_py(py, &text)
 }
 
 /// Batch cooking, as `mipfit batch` (`mipfit_jobs::batch`): a JSON manifest or a folder of
@@ -963,26 +973,24 @@ fn batch(
     if jobs == 0 {
         return Err(invalid("jobs=0: give at least 1"));
     }
-    let json = py.import_bound("json")?;
     let list = batch_list(py, &source, options)?;
     let opts = b::BatchOptions {
-        cache: cache.unwrap_or_else(|| out.join(".mipfit-cache")),
+        cache: cache.unwrap_or_else(|| b::default_cache(&out)),
         out,
         jobs,
         max_memory: memory_limit(max_memory),
     };
     let total = list.len() as u64;
-    let report_path = opts.out.join("batch-report.json");
-    let text = run_released(py, None, total, progress, move |tick| {
+    let (_, text) = run_released(py, None, total, progress, move |tick| {
         let t = std::time::Instant::now();
         let outcomes = b::run(&list, &opts, &|_| {}, &|_| tick(1))?;
-        let report = b::report_json(&outcomes, t.elapsed().as_secs_f64());
-        let text = serde_json::to_string_pretty(&report).unwrap_or_default();
-        mipfit_io::write_atomic(&report_path, text.as_bytes(), true)?;
-        Ok::<String, IoError>(text)
+        b::write_report(
+            &opts.out,
+            &b::report_json(&outcomes, t.elapsed().as_secs_f64()),
+        )
     })?
     .map_err(io_err)?;
-    Ok(json.call_method1("loads", (text,))?.unbind())
+    to_py(py, &text)
 }
 
 #[pymodule]

@@ -40,7 +40,8 @@ def batch_on(client, source, out, *, cache=None, options=None, max_memory=None,
     from distributed import as_completed
 
     source, out = os.fspath(source), os.fspath(out)
-    cache = os.fspath(cache) if cache is not None else os.path.join(out, ".mipfit-cache")
+    # None: each worker takes the default, out/.mipfit-cache, the same folder for all.
+    cache = os.fspath(cache) if cache is not None else None
     os.makedirs(out, exist_ok=True)
     n = _mipfit._batch_count(source, options)
     t = time.monotonic()
