@@ -54,6 +54,7 @@ use crate::lobe::dot;
 use crate::model::ggx::{denom, kernel_a2};
 use crate::model::LobeModel;
 use crate::target::Comp;
+use multiversion::multiversion;
 use std::f64::consts::{PI, TAU};
 use std::sync::OnceLock;
 
@@ -85,24 +86,99 @@ const HEMI_FLOOR: f64 = 1e-6;
 /// lowers a share, so they can never carry more than this fraction of the integrand there.
 const MIN_SHARE: f64 = 1e-9;
 
-/// One stored node: direction, `w · q_own² · w3(H_z)` (the quadrature weight times the square
-/// of its own patch's density, the eq. 3 weight folded in), `Σ q²` of the target's patches and
-/// the grid, and `T` there.
-#[derive(Clone, Copy, Debug)]
-struct SNode {
-    h: [f64; 3],
-    wq: f64,
-    qsum: f64,
-    t: f64,
-    taper: f64,
-    /// `wq / qsum`: the node's weight with the target's patches alone.
-    w_alone: f64,
+/// Width of the node loops. Each node's arithmetic is the scalar expression, evaluated for
+/// `LANES` nodes side by side, which the compiler turns into SIMD (SSE2 everywhere, AVX2 where
+/// [`multiversion`] finds it at run time). Sums over nodes stay sequential, in node order, and
+/// nothing is fused (no FMA): the results are bit for bit those of a plain scalar loop, whatever
+/// the CPU. The sums are cheap next to the per-node divisions and the target's `K` kernels.
+const LANES: usize = 4;
+type Lane = [f64; LANES];
+
+/// Quadrature nodes in structure-of-arrays form, padded to a multiple of [`LANES`] with
+/// zero-weight nodes at `+Z` (which the sums never visit: they stop at `len`).
+#[derive(Clone, Debug, Default)]
+struct Nodes {
+    /// Number of real nodes.
+    len: usize,
+    hx: Vec<f64>,
+    hy: Vec<f64>,
+    hz: Vec<f64>,
+    /// [`horizon_taper`] at `H_z`.
+    taper: Vec<f64>,
+    /// The quadrature weight (per solid angle).
+    w: Vec<f64>,
+    /// The eq. 3 weight `w(H_z)` (1 for eq. 4).
+    w3: Vec<f64>,
+}
+
+impl Nodes {
+    fn with_capacity(n: usize) -> Self {
+        let v = || Vec::with_capacity(n + LANES);
+        Nodes {
+            len: 0,
+            hx: v(),
+            hy: v(),
+            hz: v(),
+            taper: v(),
+            w: v(),
+            w3: v(),
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, h: [f64; 3], w: f64, w3: f64) {
+        self.hx.push(h[0]);
+        self.hy.push(h[1]);
+        self.hz.push(h[2]);
+        self.taper.push(horizon_taper(h[2]));
+        self.w.push(w);
+        self.w3.push(w3);
+        self.len += 1;
+    }
+
+    /// Pads to a multiple of [`LANES`].
+    fn pad(&mut self) {
+        while self.hx.len() % LANES != 0 {
+            self.hx.push(0.0);
+            self.hy.push(0.0);
+            self.hz.push(1.0);
+            self.taper.push(1.0);
+            self.w.push(0.0);
+            self.w3.push(1.0);
+        }
+    }
+
+    /// The lanes from node `i` (a multiple of [`LANES`]).
+    #[inline(always)]
+    fn h(&self, i: usize) -> [&Lane; 3] {
+        [lane(&self.hx, i), lane(&self.hy, i), lane(&self.hz, i)]
+    }
+}
+
+#[inline(always)]
+fn lane(v: &[f64], i: usize) -> &Lane {
+    v[i..i + LANES].try_into().expect("padded to LANES")
+}
+
+/// `a·h` in every lane, as [`dot`] computes it.
+#[inline(always)]
+fn dot_lanes(a: [f64; 3], h: [&Lane; 3]) -> Lane {
+    std::array::from_fn(|l| a[0] * h[0][l] + a[1] * h[1][l] + a[2] * h[2][l])
 }
 
 /// The target's nodes at one resolution, with `A = ∫ T² w` on them alone.
 #[derive(Clone, Debug)]
 struct NodeSet {
-    nodes: Vec<SNode>,
+    nodes: Nodes,
+    /// `w · q_own² · w3(H_z)`: the quadrature weight times the square of the node's own patch's
+    /// density, the eq. 3 weight folded in.
+    wq: Vec<f64>,
+    /// `Σ q²` of the target's patches and the grid.
+    qsum: Vec<f64>,
+    /// `T` at the node.
+    t: Vec<f64>,
+    /// `wq / qsum`: the node's weight with the target's patches alone.
+    w_alone: Vec<f64>,
     a: f64,
     patch: (usize, usize),
 }
@@ -189,20 +265,28 @@ impl Cand {
 }
 
 impl Cand {
-    #[inline]
-    fn at(&self, h: [f64; 3], taper: f64) -> (f64, f64, f64, f64) {
-        let x = dot(self.n, h);
-        if x <= 0.0 {
-            return (0.0, 0.0, 0.0, 0.0);
+    /// `[D, D τ, ∂D/∂x, ∂D/∂ln p]` in every lane, zero where `N·H ≤ 0`.
+    #[inline(always)]
+    fn at(&self, h: [&Lane; 3], taper: &Lane) -> [Lane; 4] {
+        let x = dot_lanes(self.n, h);
+        let mut out = [[0.0; LANES]; 4];
+        for l in 0..LANES {
+            let x = x[l];
+            let a2 = self.a2;
+            let q = denom(x, a2);
+            let iq = 1.0 / q;
+            let d = self.a2_pi * iq * iq;
+            // ∂D/∂x = 4 α² β x / (π Q³); ∂D/∂α = 2α (Q − 2α² x²)/(π Q³), dα/d ln p = −α p/(2(p+2)).
+            let dx = self.dx_k * x * d * iq;
+            let dlnp = self.dlnp_k * (q - 2.0 * a2 * x * x) * d * iq;
+            // Q > 0 for every |x| ≤ 1, so the values are finite before the select.
+            let keep = |v: f64| if x <= 0.0 { 0.0 } else { v };
+            out[0][l] = keep(d);
+            out[1][l] = keep(d * taper[l]);
+            out[2][l] = keep(dx);
+            out[3][l] = keep(dlnp);
         }
-        let a2 = self.a2;
-        let q = denom(x, a2);
-        let iq = 1.0 / q;
-        let d = self.a2_pi * iq * iq;
-        // ∂D/∂x = 4 α² β x / (π Q³); ∂D/∂α = 2α (Q − 2α² x²)/(π Q³), dα/d ln p = −α p/(2(p+2)).
-        let dx = self.dx_k * x * d * iq;
-        let dlnp = self.dlnp_k * (q - 2.0 * a2 * x * x) * d * iq;
-        (d, d * taper, dx, dlnp)
+        out
     }
 }
 
@@ -301,131 +385,286 @@ impl GgxProblem {
         }
     }
 
-    /// `(T(h), Σ_j (q_j(h) τ)² + q_grid(h)²)` at a direction above the horizon.
-    #[inline]
-    fn target_and_density(&self, h: [f64; 3], taper: f64) -> (f64, f64) {
-        let mut t = 0.0;
-        let mut q = 0.0;
+    /// `(T, Σ_j (q_j τ)² + q_grid²)` in every lane (directions above the horizon).
+    #[inline(always)]
+    fn target_and_density(&self, h: [&Lane; 3], taper: &Lane) -> (Lane, Lane) {
+        let mut t = [0.0; LANES];
+        let mut q = [0.0; LANES];
         for (c, &(a2, _)) in self.comps.iter().zip(&self.a2) {
-            t += c.c * kernel_a2(dot(c.n, h), a2);
+            let x = dot_lanes(c.n, h);
+            for l in 0..LANES {
+                t[l] += c.c * kernel_lanes(x[l], a2);
+            }
         }
         for &(n, a2, inv) in &self.axes {
-            let qj = kernel_a2(dot(n, h), a2) * inv * taper;
-            q += qj * qj;
+            let x = dot_lanes(n, h);
+            for l in 0..LANES {
+                let qj = kernel_lanes(x[l], a2) * inv * taper[l];
+                q[l] += qj * qj;
+            }
         }
-        let qh = (1.0 - taper + HEMI_FLOOR) / TAU;
-        (t, q + qh * qh)
+        for l in 0..LANES {
+            let qh = (1.0 - taper[l] + HEMI_FLOOR) / TAU;
+            q[l] += qh * qh;
+        }
+        (t, q)
     }
 
-    fn node_set(&self, patch: (usize, usize), hemi: (usize, usize)) -> NodeSet {
-        let mut nodes = Vec::with_capacity(self.comps.len() * patch.0 * patch.1 + hemi.0 * hemi.1);
-        let mut push = |h: [f64; 3], w: f64, own: Option<usize>| {
-            if h[2] <= 0.0 {
-                return;
-            }
-            let taper = horizon_taper(h[2]);
-            let (t, qsum) = self.target_and_density(h, taper);
-            let q_own = match own {
-                Some(j) => {
-                    let (n, a2, inv) = self.axes[j];
-                    let q = kernel_a2(dot(n, h), a2) * inv * taper;
-                    q * q
-                }
-                None => {
-                    let q = (1.0 - taper + HEMI_FLOOR) / TAU;
-                    q * q
-                }
-            };
-            if q_own <= MIN_SHARE * qsum {
-                return;
-            }
-            nodes.push(SNode {
-                h,
-                wq: w * q_own * self.weight(h[2]),
-                qsum,
-                t,
-                taper,
-                w_alone: w * q_own * self.weight(h[2]) / qsum,
-            });
-        };
-        for (j, &(n, a2, _)) in self.axes.iter().enumerate() {
-            for_patch_nodes(n, a2, patch, |h, w| push(h, w, Some(j)));
+    /// `nodes` padded, with `T` and `Σ q²` at each: a candidate's own patch.
+    #[inline(always)]
+    fn patch(&self, mut nodes: Nodes) -> Patch {
+        nodes.pad();
+        let n = nodes.hx.len();
+        let (mut t, mut qsum) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        for i in (0..n).step_by(LANES) {
+            let (tl, ql) = self.target_and_density(nodes.h(i), lane(&nodes.taper, i));
+            t.extend_from_slice(&tl);
+            qsum.extend_from_slice(&ql);
         }
-        // The grid: Gauss–Legendre on the horizon band `[0, HORIZON_BAND]` (where it takes
-        // over from the tapered patches) with twice the azimuths, and on the rest of `H_z`.
-        for (lo, hi, n_z, n_phi) in [
-            (0.0, HORIZON_BAND, hemi.0, 2 * hemi.1),
-            (HORIZON_BAND, 1.0, hemi.0 / 2, hemi.1),
-        ] {
-            let dphi = TAU / n_phi as f64;
-            for &(u, wu) in gauss_legendre_01(n_z) {
-                let hz = lo + (hi - lo) * u;
-                let r = (1.0 - hz * hz).max(0.0).sqrt();
-                for &(sp, cp) in azimuths(n_phi) {
-                    push([r * cp, r * sp, hz], (hi - lo) * wu * dphi, None);
-                }
-            }
-        }
-        let a = nodes.iter().map(|nd| nd.wq / nd.qsum * nd.t * nd.t).sum();
-        NodeSet { nodes, a, patch }
+        Patch { nodes, t, qsum }
     }
 
     fn fine(&self) -> &NodeSet {
         self.fine
-            .get_or_init(|| self.node_set(self.patch, self.hemi))
+            .get_or_init(|| node_set(self, self.patch, self.hemi))
     }
 
     fn coarse(&self) -> &NodeSet {
         self.coarse
-            .get_or_init(|| self.node_set(PATCH_COARSE, HEMI_COARSE))
+            .get_or_init(|| node_set(self, PATCH_COARSE, HEMI_COARSE))
     }
 
-    /// Visits every node of `set` joined with the candidate's patch: `(weight, T, candidate
-    /// values)` with the balance-heuristic share folded into the weight.
-    #[inline]
-    fn for_joined_nodes(
-        &self,
-        set: &NodeSet,
-        cand: &Cand,
-        mut visit: impl FnMut(f64, [f64; 3], f64, (f64, f64, f64, f64)),
-    ) {
-        for nd in &set.nodes {
-            let cv = cand.at(nd.h, nd.taper);
-            visit(nd.wq / (nd.qsum + cv.1 * cv.1), nd.h, nd.t, cv);
-        }
+    /// The isotropic candidate's own patch at `set`'s resolution.
+    #[inline(always)]
+    fn candidate_patch(&self, set: &NodeSet, cand: &Cand) -> Patch {
+        let mut nodes = Nodes::with_capacity(set.patch.0 * set.patch.1);
         for_patch_nodes(cand.n, cand.a2, set.patch, |h, w| {
-            if h[2] <= 0.0 {
-                return;
+            if h[2] > 0.0 {
+                nodes.push(h, w, self.weight(h[2]));
             }
-            let taper = horizon_taper(h[2]);
-            let cv = cand.at(h, taper);
-            if cv.1 <= 0.0 {
-                return;
+        });
+        self.patch(nodes)
+    }
+}
+
+/// `g(x) = (α²/(1 − β x²))²` for `x > 0`, else 0, as [`kernel_a2`] computes it, without a
+/// branch (`Q > 0` for every `|x| ≤ 1`).
+#[inline(always)]
+fn kernel_lanes(x: f64, a2: f64) -> f64 {
+    let q = a2 / denom(x, a2);
+    let g = q * q;
+    if x <= 0.0 {
+        0.0
+    } else {
+        g
+    }
+}
+
+/// A candidate's own patch: its nodes (weights with the eq. 3 weight apart), `T` and the
+/// target's `Σ q²` there.
+struct Patch {
+    nodes: Nodes,
+    t: Vec<f64>,
+    qsum: Vec<f64>,
+}
+
+/// The target's nodes of one resolution: every target patch and the grid, each node weighted
+/// by its own density's share (power heuristic), nodes with a share below [`MIN_SHARE`]
+/// dropped.
+#[multiversion(targets("x86_64+avx2"))]
+fn node_set(prob: &GgxProblem, patch: (usize, usize), hemi: (usize, usize)) -> NodeSet {
+    let capacity = prob.axes.len() * patch.0 * patch.1 + 3 * hemi.0 * hemi.1;
+    let mut raw = Nodes::with_capacity(capacity);
+    // Whose node: `Some(j)` for target patch `j`, `None` for the grid.
+    let mut own: Vec<Option<usize>> = Vec::with_capacity(capacity);
+    for (j, &(n, a2, _)) in prob.axes.iter().enumerate() {
+        for_patch_nodes(n, a2, patch, |h, w| {
+            if h[2] > 0.0 {
+                raw.push(h, w, prob.weight(h[2]));
+                own.push(Some(j));
             }
-            let (t, qsum) = self.target_and_density(h, taper);
-            let q2 = cv.1 * cv.1;
-            visit(w * q2 / (qsum + q2) * self.weight(h[2]), h, t, cv);
         });
     }
-
-    fn moments_on(&self, set: &NodeSet, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
-        let cand = Cand::new(n, p);
-        let mut m = Moments::default();
-        self.for_joined_nodes(set, &cand, |w, h, t, (d, _, dx, dlnp)| {
-            m.a += w * t * t;
-            if d <= 0.0 {
-                return;
+    // The grid: Gauss–Legendre on the horizon band `[0, HORIZON_BAND]` (where it takes
+    // over from the tapered patches) with twice the azimuths, and on the rest of `H_z`.
+    for (lo, hi, n_z, n_phi) in [
+        (0.0, HORIZON_BAND, hemi.0, 2 * hemi.1),
+        (HORIZON_BAND, 1.0, hemi.0 / 2, hemi.1),
+    ] {
+        let dphi = TAU / n_phi as f64;
+        for &(u, wu) in gauss_legendre_01(n_z) {
+            let hz = lo + (hi - lo) * u;
+            let r = (1.0 - hz * hz).max(0.0).sqrt();
+            for &(sp, cp) in azimuths(n_phi) {
+                let h = [r * cp, r * sp, hz];
+                if h[2] > 0.0 {
+                    raw.push(h, (hi - lo) * wu * dphi, prob.weight(hz));
+                    own.push(None);
+                }
             }
+        }
+    }
+    let Patch {
+        nodes: raw,
+        t,
+        qsum,
+    } = prob.patch(raw);
+    let mut set = NodeSet {
+        nodes: Nodes::with_capacity(raw.len),
+        wq: Vec::with_capacity(raw.len + LANES),
+        qsum: Vec::with_capacity(raw.len + LANES),
+        t: Vec::with_capacity(raw.len + LANES),
+        w_alone: Vec::with_capacity(raw.len + LANES),
+        a: 0.0,
+        patch,
+    };
+    for (i, &own) in own.iter().enumerate() {
+        let h = [raw.hx[i], raw.hy[i], raw.hz[i]];
+        let taper = raw.taper[i];
+        let q_own = match own {
+            Some(j) => {
+                let (n, a2, inv) = prob.axes[j];
+                let q = kernel_a2(dot(n, h), a2) * inv * taper;
+                q * q
+            }
+            None => {
+                let q = (1.0 - taper + HEMI_FLOOR) / TAU;
+                q * q
+            }
+        };
+        if q_own <= MIN_SHARE * qsum[i] {
+            continue;
+        }
+        let (w, w3) = (raw.w[i], raw.w3[i]);
+        set.nodes.push(h, w, w3);
+        set.wq.push(w * q_own * w3);
+        set.qsum.push(qsum[i]);
+        set.t.push(t[i]);
+        set.w_alone.push(w * q_own * w3 / qsum[i]);
+    }
+    set.nodes.pad();
+    while set.wq.len() < set.nodes.hx.len() {
+        set.wq.push(0.0);
+        set.qsum.push(1.0);
+        set.t.push(0.0);
+        set.w_alone.push(0.0);
+    }
+    let n = set.nodes.len;
+    set.a = (0..n)
+        .map(|i| set.wq[i] / set.qsum[i] * set.t[i] * set.t[i])
+        .sum();
+    set
+}
+
+/// Visits the nodes of `set` joined with the candidate's own patch `own`, [`LANES`] at a time:
+/// `(valid lanes, weight, H, T, candidate values [D, D τ, …])`, the power-heuristic share
+/// folded into the weight; the stored nodes first, each part in node order.
+#[inline(always)]
+fn for_joined_lanes(
+    set: &NodeSet,
+    own: &Patch,
+    cand: impl Fn([&Lane; 3], &Lane) -> [Lane; 4],
+    mut visit: impl FnMut(usize, &Lane, [&Lane; 3], &Lane, &[Lane; 4]),
+) {
+    let stored = &set.nodes;
+    for i in (0..stored.len).step_by(LANES) {
+        let h = stored.h(i);
+        let cv = cand(h, lane(&stored.taper, i));
+        let (wq, qs) = (lane(&set.wq, i), lane(&set.qsum, i));
+        let w: Lane = std::array::from_fn(|l| wq[l] / (qs[l] + cv[1][l] * cv[1][l]));
+        visit((stored.len - i).min(LANES), &w, h, lane(&set.t, i), &cv);
+    }
+    let nodes = &own.nodes;
+    for i in (0..nodes.len).step_by(LANES) {
+        let h = nodes.h(i);
+        let cv = cand(h, lane(&nodes.taper, i));
+        let (wp, w3, qs) = (lane(&nodes.w, i), lane(&nodes.w3, i), lane(&own.qsum, i));
+        let w: Lane = std::array::from_fn(|l| {
+            let q2 = cv[1][l] * cv[1][l];
+            wp[l] * q2 / (qs[l] + q2) * w3[l]
+        });
+        visit((nodes.len - i).min(LANES), &w, h, lane(&own.t, i), &cv);
+    }
+}
+
+/// [`TexelError::moments`] on `set` joined with the candidate's patch.
+#[multiversion(targets("x86_64+avx2"))]
+fn moments_on(
+    prob: &GgxProblem,
+    set: &NodeSet,
+    n: [f64; 3],
+    p: f64,
+    dn: [[f64; 3]; 2],
+) -> Moments {
+    let cand = Cand::new(n, p);
+    let own = prob.candidate_patch(set, &cand);
+    let mut m = Moments::default();
+    for_joined_lanes(set, &own, |h, taper| cand.at(h, taper), |valid, w, h, t, cv| {
+        let [d, _, dx, dlnp] = cv;
+        let (h0, h1) = (dot_lanes(dn[0], h), dot_lanes(dn[1], h));
+        for l in 0..valid {
+            // Terms where D = 0 are ±0 and leave the sums as they are.
+            let (w, t, d) = (w[l], t[l], d[l]);
+            m.a += w * t * t;
             m.b += w * t * d;
             m.c += w * d * d;
-            let g = [dx * dot(h, dn[0]), dx * dot(h, dn[1]), dlnp];
+            let g = [dx[l] * h0[l], dx[l] * h1[l], dlnp[l]];
             for i in 0..3 {
                 m.db[i] += w * t * g[i];
                 m.dc[i] += w * 2.0 * d * g[i];
             }
-        });
-        m
+        }
+    });
+    m
+}
+
+/// `A`, `B` and `∂B` of the travel phase on the coarse target nodes alone
+/// ([`TexelError::approx_moments`]).
+#[multiversion(targets("x86_64+avx2"))]
+fn approx_b(prob: &GgxProblem, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
+    let set = prob.coarse();
+    let cand = Cand::new(n, p);
+    let mut m = Moments {
+        a: set.a,
+        ..Moments::default()
+    };
+    let nodes = &set.nodes;
+    for i in (0..nodes.len).step_by(LANES) {
+        let h = nodes.h(i);
+        let [d, _, dx, dlnp] = cand.at(h, &[1.0; LANES]);
+        let (h0, h1) = (dot_lanes(dn[0], h), dot_lanes(dn[1], h));
+        let (wa, t) = (lane(&set.w_alone, i), lane(&set.t, i));
+        for l in 0..(nodes.len - i).min(LANES) {
+            // Terms where D = 0 are ±0 and leave the sums as they are.
+            let w = wa[l] * t[l];
+            m.b += w * d[l];
+            m.db[0] += w * dx[l] * h0[l];
+            m.db[1] += w * dx[l] * h1[l];
+            m.db[2] += w * dlnp[l];
+        }
     }
+    m
+}
+
+/// [`TexelError::direct_errors`]: `Σ w (T − k D)²` on the accurate nodes joined with each
+/// candidate's patch.
+#[multiversion(targets("x86_64+avx2"))]
+fn direct_errors(prob: &GgxProblem, candidates: &[([f64; 3], f64, f64)]) -> Vec<f64> {
+    let set = prob.fine();
+    let mut out = Vec::with_capacity(candidates.len());
+    for &(n, p, k) in candidates {
+        let cand = Cand::new(n, p);
+        let own = prob.candidate_patch(set, &cand);
+        let mut e = 0.0;
+        for_joined_lanes(set, &own, |h, taper| cand.at(h, taper), |valid, w, _, t, cv| {
+            for l in 0..valid {
+                let r = t[l] - k * cv[0][l];
+                e += w[l] * r * r;
+            }
+        });
+        out.push(e);
+    }
+    out
 }
 
 /// An anisotropic GGX candidate (SPEC §7, the lobe `KHR_materials_anisotropy` carries): unit
@@ -442,18 +681,25 @@ struct AnisoCand {
 }
 
 impl AnisoCand {
-    /// `D(H) = 1 / (π α_t α_b ((H·t/α_t)² + (H·b/α_b)² + (H·N)²)²)` for `N·H > 0`, else 0.
-    /// ([`crate::model::ggx::ndf_aniso`], with `1/(π α_t α_b)` computed once.)
-    #[inline]
-    fn d(&self, h: [f64; 3]) -> f64 {
-        let z = dot(self.n, h);
-        if z <= 0.0 {
-            return 0.0;
-        }
-        let x = dot(self.t, h) / self.at;
-        let y = dot(self.b, h) / self.ab;
-        let q = x * x + y * y + z * z;
-        self.inv / (q * q)
+    /// `D(H) = 1 / (π α_t α_b ((H·t/α_t)² + (H·b/α_b)² + (H·N)²)²)` for `N·H > 0`, else 0, in
+    /// every lane ([`crate::model::ggx::ndf_aniso`], with `1/(π α_t α_b)` computed once).
+    #[inline(always)]
+    fn d(&self, h: [&Lane; 3]) -> Lane {
+        let (z, x, y) = (
+            dot_lanes(self.n, h),
+            dot_lanes(self.t, h),
+            dot_lanes(self.b, h),
+        );
+        std::array::from_fn(|l| {
+            let (x, y, z) = (x[l] / self.at, y[l] / self.ab, z[l]);
+            let q = x * x + y * y + z * z;
+            let d = self.inv / (q * q);
+            if z <= 0.0 {
+                0.0
+            } else {
+                d
+            }
+        })
     }
 }
 
@@ -471,60 +717,75 @@ impl GgxProblem {
     /// `dω = cos³θ d²m` its weight is multiplied by `α_t α_b (cos θ' / cos θ₁)³`. The share
     /// density is `D τ`, as an isotropic candidate's.
     pub fn aniso_error(&self, n: [f64; 3], t: [f64; 3], alpha_t: f64, alpha_b: f64, k: f64) -> f64 {
-        let b = cross(n, t);
-        let cand = AnisoCand {
-            n,
-            t,
-            b,
-            at: alpha_t,
-            ab: alpha_b,
-            inv: 1.0 / (PI * alpha_t * alpha_b),
-        };
-        let set = self.fine();
-        let mut e = 0.0;
-        for nd in &set.nodes {
-            let d = cand.d(nd.h);
-            let q = d * nd.taper;
-            let r = nd.t - k * d;
-            e += nd.wq / (nd.qsum + q * q) * r * r;
+        aniso_error_of(self, n, t, alpha_t, alpha_b, k)
+    }
+}
+
+/// [`GgxProblem::aniso_error`].
+#[multiversion(targets("x86_64+avx2"))]
+fn aniso_error_of(
+    prob: &GgxProblem,
+    n: [f64; 3],
+    t: [f64; 3],
+    alpha_t: f64,
+    alpha_b: f64,
+    k: f64,
+) -> f64 {
+    let b = cross(n, t);
+    let cand = AnisoCand {
+        n,
+        t,
+        b,
+        at: alpha_t,
+        ab: alpha_b,
+        inv: 1.0 / (PI * alpha_t * alpha_b),
+    };
+    let set = prob.fine();
+    let (n_v, n_phi) = set.patch;
+    let mut nodes = Nodes::with_capacity(n_v * n_phi);
+    let trig = azimuths(n_phi);
+    let wphi = TAU / n_phi as f64;
+    for &(v, wv) in gauss_legendre_01(n_v) {
+        let c1 = 1.0 - v;
+        if c1 <= 0.0 {
+            continue;
         }
-        let (n_v, n_phi) = set.patch;
-        let trig = azimuths(n_phi);
-        let wphi = TAU / n_phi as f64;
-        for &(v, wv) in gauss_legendre_01(n_v) {
-            let c1 = 1.0 - v;
-            if c1 <= 0.0 {
+        let tan1 = (1.0 - c1 * c1).max(0.0).sqrt() / c1;
+        let w1 = wphi * wv;
+        for &(sp, cp) in trig {
+            let (x, y) = (alpha_t * tan1 * cp, alpha_b * tan1 * sp);
+            let c = 1.0 / (x * x + y * y + 1.0).sqrt();
+            let h = [
+                c * (x * t[0] + y * b[0] + n[0]),
+                c * (x * t[1] + y * b[1] + n[1]),
+                c * (x * t[2] + y * b[2] + n[2]),
+            ];
+            if h[2] <= 0.0 {
                 continue;
             }
-            let tan1 = (1.0 - c1 * c1).max(0.0).sqrt() / c1;
-            let w1 = wphi * wv;
-            for &(sp, cp) in trig {
-                let (x, y) = (alpha_t * tan1 * cp, alpha_b * tan1 * sp);
-                let c = 1.0 / (x * x + y * y + 1.0).sqrt();
-                let h = [
-                    c * (x * t[0] + y * b[0] + n[0]),
-                    c * (x * t[1] + y * b[1] + n[1]),
-                    c * (x * t[2] + y * b[2] + n[2]),
-                ];
-                if h[2] <= 0.0 {
-                    continue;
-                }
-                let taper = horizon_taper(h[2]);
-                let d = cand.d(h);
-                let q = d * taper;
-                if q <= 0.0 {
-                    continue;
-                }
-                let ratio = c / c1;
-                let w = w1 * alpha_t * alpha_b * ratio * ratio * ratio;
-                let (tv, qsum) = self.target_and_density(h, taper);
-                let q2 = q * q;
-                let r = tv - k * d;
-                e += w * q2 / (qsum + q2) * self.weight(h[2]) * r * r;
-            }
+            let ratio = c / c1;
+            let w = w1 * alpha_t * alpha_b * ratio * ratio * ratio;
+            nodes.push(h, w, prob.weight(h[2]));
         }
-        e
     }
+    let own = prob.patch(nodes);
+    let mut e = 0.0;
+    let at = |h: [&Lane; 3], taper: &Lane| {
+        let d = cand.d(h);
+        [
+            d,
+            std::array::from_fn(|l| d[l] * taper[l]),
+            [0.0; LANES],
+            [0.0; LANES],
+        ]
+    };
+    for_joined_lanes(set, &own, at, |valid, w, _, tv, cv| {
+        for l in 0..valid {
+            let r = tv[l] - k * cv[0][l];
+            e += w[l] * r * r;
+        }
+    });
+    e
 }
 
 #[inline]
@@ -564,7 +825,7 @@ impl TexelError for GgxProblem {
     /// `A` here is the quadrature of `∫T²` on the nodes joined with the candidate's patch, so
     /// that `A − 2kB + k²C` is the quadrature of `(T − f)²` (module doc).
     fn moments(&self, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
-        self.moments_on(self.fine(), n, p, dn)
+        moments_on(self, self.fine(), n, p, dn)
     }
 
     /// The travel phase's error: `A` and `B` on the coarse target nodes alone (no candidate
@@ -572,23 +833,7 @@ impl TexelError for GgxProblem {
     /// ([`crate::model::ggx::d_squared_integral`], times `w(N_z)` for eq. 3): cheap, and
     /// exact for `C` while the lobe clears the horizon.
     fn approx_moments(&self, _a: f64, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
-        let set = self.coarse();
-        let cand = Cand::new(n, p);
-        let mut m = Moments {
-            a: set.a,
-            ..Moments::default()
-        };
-        for nd in &set.nodes {
-            let (d, _, dx, dlnp) = cand.at(nd.h, 1.0);
-            if d <= 0.0 {
-                continue;
-            }
-            let w = nd.w_alone * nd.t;
-            m.b += w * d;
-            m.db[0] += w * dx * dot(nd.h, dn[0]);
-            m.db[1] += w * dx * dot(nd.h, dn[1]);
-            m.db[2] += w * dlnp;
-        }
+        let mut m = approx_b(self, n, p, dn);
         let c_of = |p: f64| crate::model::ggx::d_squared_integral((2.0 / (p + 2.0)).sqrt());
         let (c, h) = (c_of(p), 1e-4f64);
         let dc_dlnp = (c_of(p * h.exp()) - c_of(p * (-h).exp())) / (2.0 * h);
@@ -608,18 +853,7 @@ impl TexelError for GgxProblem {
     }
 
     fn direct_errors(&self, candidates: &[([f64; 3], f64, f64)]) -> Vec<f64> {
-        candidates
-            .iter()
-            .map(|&(n, p, k)| {
-                let cand = Cand::new(n, p);
-                let mut e = 0.0;
-                self.for_joined_nodes(self.fine(), &cand, |w, _, t, (d, _, _, _)| {
-                    let r = t - k * d;
-                    e += w * r * r;
-                });
-                e
-            })
-            .collect()
+        direct_errors(self, candidates)
     }
 }
 
