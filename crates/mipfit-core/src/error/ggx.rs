@@ -163,7 +163,11 @@ fn lane(v: &[f64], i: usize) -> &Lane {
 /// `a·h` in every lane, as [`dot`] computes it.
 #[inline(always)]
 fn dot_lanes(a: [f64; 3], h: [&Lane; 3]) -> Lane {
-    std::array::from_fn(|l| a[0] * h[0][l] + a[1] * h[1][l] + a[2] * h[2][l])
+    let mut out = [0.0; LANES];
+    for l in 0..LANES {
+        out[l] = a[0] * h[0][l] + a[1] * h[1][l] + a[2] * h[2][l];
+    }
+    out
 }
 
 /// The target's nodes at one resolution, with `A = ∫ T² w` on them alone.
@@ -556,34 +560,96 @@ fn node_set(prob: &GgxProblem, patch: (usize, usize), hemi: (usize, usize)) -> N
     set
 }
 
-/// Visits the nodes of `set` joined with the candidate's own patch `own`, [`LANES`] at a time:
-/// `(valid lanes, weight, H, T, candidate values [D, D τ, …])`, the power-heuristic share
-/// folded into the weight; the stored nodes first, each part in node order.
+/// A candidate lobe in [`for_joined_lanes`]: `[D, D τ, …]` in every lane (the rest is the
+/// model's own). A trait, not a closure: closures do not inherit the AVX2 of the function
+/// [`multiversion`] compiles them in, and these must be inlined there.
+trait LaneLobe {
+    fn at(&self, h: [&Lane; 3], taper: &Lane) -> [Lane; 4];
+}
+
+impl LaneLobe for Cand {
+    #[inline(always)]
+    fn at(&self, h: [&Lane; 3], taper: &Lane) -> [Lane; 4] {
+        Cand::at(self, h, taper)
+    }
+}
+
+/// What [`for_joined_lanes`] sums (a trait for the reason [`LaneLobe`] is one).
+trait LaneSum {
+    /// `(valid lanes, weight, H, T, candidate values)`.
+    fn add(&mut self, valid: usize, w: &Lane, h: [&Lane; 3], t: &Lane, cv: &[Lane; 4]);
+}
+
+/// `Σ w (T − k D)²`: the error itself.
+struct SquaredError {
+    k: f64,
+    e: f64,
+}
+
+impl LaneSum for SquaredError {
+    #[inline(always)]
+    fn add(&mut self, valid: usize, w: &Lane, _: [&Lane; 3], t: &Lane, cv: &[Lane; 4]) {
+        for l in 0..valid {
+            let r = t[l] - self.k * cv[0][l];
+            self.e += w[l] * r * r;
+        }
+    }
+}
+
+/// The moments of an isotropic candidate, `dn` its normal's derivatives.
+struct MomentSum {
+    m: Moments,
+    dn: [[f64; 3]; 2],
+}
+
+impl LaneSum for MomentSum {
+    #[inline(always)]
+    fn add(&mut self, valid: usize, w: &Lane, h: [&Lane; 3], t: &Lane, cv: &[Lane; 4]) {
+        let [d, _, dx, dlnp] = cv;
+        let (h0, h1) = (dot_lanes(self.dn[0], h), dot_lanes(self.dn[1], h));
+        let m = &mut self.m;
+        for l in 0..valid {
+            // Terms where D = 0 are ±0 and leave the sums as they are.
+            let (w, t, d) = (w[l], t[l], d[l]);
+            m.a += w * t * t;
+            m.b += w * t * d;
+            m.c += w * d * d;
+            let g = [dx[l] * h0[l], dx[l] * h1[l], dlnp[l]];
+            for i in 0..3 {
+                m.db[i] += w * t * g[i];
+                m.dc[i] += w * 2.0 * d * g[i];
+            }
+        }
+    }
+}
+
+/// Sums over the nodes of `set` joined with the candidate's own patch `own`, [`LANES`] at a
+/// time, the power-heuristic share folded into the weight; the stored nodes first, each part
+/// in node order.
 #[inline(always)]
-fn for_joined_lanes(
-    set: &NodeSet,
-    own: &Patch,
-    cand: impl Fn([&Lane; 3], &Lane) -> [Lane; 4],
-    mut visit: impl FnMut(usize, &Lane, [&Lane; 3], &Lane, &[Lane; 4]),
-) {
+fn for_joined_lanes(set: &NodeSet, own: &Patch, cand: &impl LaneLobe, sum: &mut impl LaneSum) {
     let stored = &set.nodes;
     for i in (0..stored.len).step_by(LANES) {
         let h = stored.h(i);
-        let cv = cand(h, lane(&stored.taper, i));
+        let cv = cand.at(h, lane(&stored.taper, i));
         let (wq, qs) = (lane(&set.wq, i), lane(&set.qsum, i));
-        let w: Lane = std::array::from_fn(|l| wq[l] / (qs[l] + cv[1][l] * cv[1][l]));
-        visit((stored.len - i).min(LANES), &w, h, lane(&set.t, i), &cv);
+        let mut w = [0.0; LANES];
+        for l in 0..LANES {
+            w[l] = wq[l] / (qs[l] + cv[1][l] * cv[1][l]);
+        }
+        sum.add((stored.len - i).min(LANES), &w, h, lane(&set.t, i), &cv);
     }
     let nodes = &own.nodes;
     for i in (0..nodes.len).step_by(LANES) {
         let h = nodes.h(i);
-        let cv = cand(h, lane(&nodes.taper, i));
+        let cv = cand.at(h, lane(&nodes.taper, i));
         let (wp, w3, qs) = (lane(&nodes.w, i), lane(&nodes.w3, i), lane(&own.qsum, i));
-        let w: Lane = std::array::from_fn(|l| {
+        let mut w = [0.0; LANES];
+        for l in 0..LANES {
             let q2 = cv[1][l] * cv[1][l];
-            wp[l] * q2 / (qs[l] + q2) * w3[l]
-        });
-        visit((nodes.len - i).min(LANES), &w, h, lane(&own.t, i), &cv);
+            w[l] = wp[l] * q2 / (qs[l] + q2) * w3[l];
+        }
+        sum.add((nodes.len - i).min(LANES), &w, h, lane(&own.t, i), &cv);
     }
 }
 
@@ -598,24 +664,12 @@ fn moments_on(
 ) -> Moments {
     let cand = Cand::new(n, p);
     let own = prob.candidate_patch(set, &cand);
-    let mut m = Moments::default();
-    for_joined_lanes(set, &own, |h, taper| cand.at(h, taper), |valid, w, h, t, cv| {
-        let [d, _, dx, dlnp] = cv;
-        let (h0, h1) = (dot_lanes(dn[0], h), dot_lanes(dn[1], h));
-        for l in 0..valid {
-            // Terms where D = 0 are ±0 and leave the sums as they are.
-            let (w, t, d) = (w[l], t[l], d[l]);
-            m.a += w * t * t;
-            m.b += w * t * d;
-            m.c += w * d * d;
-            let g = [dx[l] * h0[l], dx[l] * h1[l], dlnp[l]];
-            for i in 0..3 {
-                m.db[i] += w * t * g[i];
-                m.dc[i] += w * 2.0 * d * g[i];
-            }
-        }
-    });
-    m
+    let mut sum = MomentSum {
+        m: Moments::default(),
+        dn,
+    };
+    for_joined_lanes(set, &own, &cand, &mut sum);
+    sum.m
 }
 
 /// `A`, `B` and `∂B` of the travel phase on the coarse target nodes alone
@@ -655,14 +709,9 @@ fn direct_errors(prob: &GgxProblem, candidates: &[([f64; 3], f64, f64)]) -> Vec<
     for &(n, p, k) in candidates {
         let cand = Cand::new(n, p);
         let own = prob.candidate_patch(set, &cand);
-        let mut e = 0.0;
-        for_joined_lanes(set, &own, |h, taper| cand.at(h, taper), |valid, w, _, t, cv| {
-            for l in 0..valid {
-                let r = t[l] - k * cv[0][l];
-                e += w[l] * r * r;
-            }
-        });
-        out.push(e);
+        let mut sum = SquaredError { k, e: 0.0 };
+        for_joined_lanes(set, &own, &cand, &mut sum);
+        out.push(sum.e);
     }
     out
 }
@@ -690,16 +739,27 @@ impl AnisoCand {
             dot_lanes(self.t, h),
             dot_lanes(self.b, h),
         );
-        std::array::from_fn(|l| {
+        let mut d = [0.0; LANES];
+        for l in 0..LANES {
             let (x, y, z) = (x[l] / self.at, y[l] / self.ab, z[l]);
             let q = x * x + y * y + z * z;
-            let d = self.inv / (q * q);
-            if z <= 0.0 {
-                0.0
-            } else {
-                d
-            }
-        })
+            let v = self.inv / (q * q);
+            d[l] = if z <= 0.0 { 0.0 } else { v };
+        }
+        d
+    }
+}
+
+impl LaneLobe for AnisoCand {
+    /// `[D, D τ, 0, 0]`.
+    #[inline(always)]
+    fn at(&self, h: [&Lane; 3], taper: &Lane) -> [Lane; 4] {
+        let d = self.d(h);
+        let mut dt = [0.0; LANES];
+        for l in 0..LANES {
+            dt[l] = d[l] * taper[l];
+        }
+        [d, dt, [0.0; LANES], [0.0; LANES]]
     }
 }
 
@@ -769,23 +829,9 @@ fn aniso_error_of(
         }
     }
     let own = prob.patch(nodes);
-    let mut e = 0.0;
-    let at = |h: [&Lane; 3], taper: &Lane| {
-        let d = cand.d(h);
-        [
-            d,
-            std::array::from_fn(|l| d[l] * taper[l]),
-            [0.0; LANES],
-            [0.0; LANES],
-        ]
-    };
-    for_joined_lanes(set, &own, at, |valid, w, _, tv, cv| {
-        for l in 0..valid {
-            let r = tv[l] - k * cv[0][l];
-            e += w[l] * r * r;
-        }
-    });
-    e
+    let mut sum = SquaredError { k, e: 0.0 };
+    for_joined_lanes(set, &own, &cand, &mut sum);
+    sum.e
 }
 
 #[inline]
