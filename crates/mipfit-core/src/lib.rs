@@ -54,6 +54,7 @@ pub mod distant;
 pub mod error;
 pub mod eval;
 pub mod fit;
+mod lanes;
 pub mod footprint;
 pub mod lobe;
 pub mod mip;

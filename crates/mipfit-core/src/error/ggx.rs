@@ -50,6 +50,7 @@
 use super::light_view::eq3_weight;
 use super::quadrature::{frame, gauss_legendre_01, horizon_taper, HORIZON_BAND};
 use super::{ErrorIntegral, Moments, QuadratureOptions, TexelError};
+use crate::lanes::{dot_lanes, lane, Lane, LANES};
 use crate::lobe::dot;
 use crate::model::ggx::{denom, kernel_a2};
 use crate::model::LobeModel;
@@ -85,14 +86,6 @@ const HEMI_FLOOR: f64 = 1e-6;
 /// Stored nodes whose share is below this are dropped: adding the candidate's patch only
 /// lowers a share, so they can never carry more than this fraction of the integrand there.
 const MIN_SHARE: f64 = 1e-9;
-
-/// Width of the node loops. Each node's arithmetic is the scalar expression, evaluated for
-/// `LANES` nodes side by side, which the compiler turns into SIMD (SSE2 everywhere, AVX2 where
-/// [`multiversion`] finds it at run time). Sums over nodes stay sequential, in node order, and
-/// nothing is fused (no FMA): the results are bit for bit those of a plain scalar loop, whatever
-/// the CPU. The sums are cheap next to the per-node divisions and the target's `K` kernels.
-const LANES: usize = 4;
-type Lane = [f64; LANES];
 
 /// Quadrature nodes in structure-of-arrays form, padded to a multiple of [`LANES`] with
 /// zero-weight nodes at `+Z` (which the sums never visit: they stop at `len`).
@@ -153,21 +146,6 @@ impl Nodes {
     fn h(&self, i: usize) -> [&Lane; 3] {
         [lane(&self.hx, i), lane(&self.hy, i), lane(&self.hz, i)]
     }
-}
-
-#[inline(always)]
-fn lane(v: &[f64], i: usize) -> &Lane {
-    v[i..i + LANES].try_into().expect("padded to LANES")
-}
-
-/// `a·h` in every lane, as [`dot`] computes it.
-#[inline(always)]
-fn dot_lanes(a: [f64; 3], h: [&Lane; 3]) -> Lane {
-    let mut out = [0.0; LANES];
-    for l in 0..LANES {
-        out[l] = a[0] * h[0][l] + a[1] * h[1][l] + a[2] * h[2][l];
-    }
-    out
 }
 
 /// The target's nodes at one resolution, with `A = ∫ T² w` on them alone.

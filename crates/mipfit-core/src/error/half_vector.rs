@@ -44,7 +44,9 @@ use super::light_view::eq3_weight;
 use super::quadrature::{
     for_radial_nodes, frame, gauss_laguerre, hemisphere_patch, horizon_taper, Node,
 };
+use crate::lanes::{self, dot_lanes, lane, Lane, LANES};
 use crate::lobe::dot;
+use multiversion::multiversion;
 use crate::target::Comp;
 use std::sync::OnceLock;
 
@@ -289,6 +291,57 @@ fn hemisphere_nodes(res: (usize, usize)) -> &'static [Node] {
     nodes
 }
 
+/// The nodes of one pair integral ([`for_pair_nodes`]) in lanes ([`crate::lanes`]): direction
+/// and weight, the eq. 3 weight folded in, padded with zero-weight nodes at `+Z`.
+#[derive(Default)]
+struct PairNodes {
+    len: usize,
+    hx: Vec<f64>,
+    hy: Vec<f64>,
+    hz: Vec<f64>,
+    w: Vec<f64>,
+}
+
+impl PairNodes {
+    /// The nodes of `(A·H)^a (B·H)^b` (those [`for_pair_nodes`] visits, in its order).
+    fn fill(
+        &mut self,
+        (a_dir, a): ([f64; 3], f64),
+        (b_dir, b): ([f64; 3], f64),
+        integral: ErrorIntegral,
+        quad: QuadratureOptions,
+    ) {
+        self.hx.clear();
+        self.hy.clear();
+        self.hz.clear();
+        self.w.clear();
+        for_pair_nodes(a_dir, a, b_dir, b, quad, |h, w| {
+            self.hx.push(h[0]);
+            self.hy.push(h[1]);
+            self.hz.push(h[2]);
+            self.w.push(w * integral.weight(h[2]));
+        });
+        self.len = self.w.len();
+        while self.w.len() % LANES != 0 {
+            self.hx.push(0.0);
+            self.hy.push(0.0);
+            self.hz.push(1.0);
+            self.w.push(0.0);
+        }
+    }
+
+    #[inline(always)]
+    fn h(&self, i: usize) -> [&Lane; 3] {
+        [lane(&self.hx, i), lane(&self.hy, i), lane(&self.hz, i)]
+    }
+
+    /// Lanes from `i` that hold real nodes.
+    #[inline(always)]
+    fn valid(&self, i: usize) -> usize {
+        (self.len - i).min(LANES)
+    }
+}
+
 /// `∫_{H_z>0} (A·H)_+^a (B·H)_+^b w(H_z) dω` by the quadrature of `for_pair_nodes`.
 pub fn pair_integral(
     a_dir: [f64; 3],
@@ -298,14 +351,105 @@ pub fn pair_integral(
     integral: ErrorIntegral,
     quad: QuadratureOptions,
 ) -> f64 {
+    pair_integral_on(&mut PairNodes::default(), (a_dir, a), (b_dir, b), integral, quad)
+}
+
+/// [`pair_integral`] on a reused node buffer.
+#[multiversion(targets("x86_64+avx2"))]
+fn pair_integral_on(
+    nodes: &mut PairNodes,
+    (a_dir, a): ([f64; 3], f64),
+    (b_dir, b): ([f64; 3], f64),
+    integral: ErrorIntegral,
+    quad: QuadratureOptions,
+) -> f64 {
+    nodes.fill((a_dir, a), (b_dir, b), integral, quad);
     let mut s = 0.0;
-    for_pair_nodes(a_dir, a, b_dir, b, quad, |h, w| {
-        s += w
-            * integral.weight(h[2])
-            * clamped_pow(dot(a_dir, h), a)
-            * clamped_pow(dot(b_dir, h), b);
-    });
+    for i in (0..nodes.len).step_by(LANES) {
+        let h = nodes.h(i);
+        let (ca, cb, w) = (dot_lanes(a_dir, h), dot_lanes(b_dir, h), lane(&nodes.w, i));
+        let mut v = [0.0; LANES];
+        for l in 0..LANES {
+            let ok = (ca[l] > 0.0) & (cb[l] > 0.0);
+            let (x, y) = if ok { (ca[l], cb[l]) } else { (1.0, 1.0) };
+            let f = w[l] * lanes::exp(a * lanes::ln(x) + b * lanes::ln(y));
+            v[l] = if ok { f } else { 0.0 };
+        }
+        for &v in &v[..nodes.valid(i)] {
+            s += v;
+        }
+    }
     s
+}
+
+/// [`TexelProblem::moments`].
+#[multiversion(targets("x86_64+avx2"))]
+fn moments_of(prob: &TexelProblem, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
+    let mut m = Moments {
+        a: prob.target_energy(),
+        ..Moments::default()
+    };
+    let mut nodes = PairNodes::default();
+    for cj in &prob.comps {
+        nodes.fill((cj.n, cj.p), (n, p), prob.integral, prob.quad);
+        for i in (0..nodes.len).step_by(LANES) {
+            let h = nodes.h(i);
+            let (c, cj_h, w) = (dot_lanes(n, h), dot_lanes(cj.n, h), lane(&nodes.w, i));
+            let (h0, h1) = (dot_lanes(dn[0], h), dot_lanes(dn[1], h));
+            let mut t = [[0.0; LANES]; 4];
+            for l in 0..LANES {
+                let ok = (c[l] > 0.0) & (cj_h[l] > 0.0);
+                let (c, cj_h) = if ok { (c[l], cj_h[l]) } else { (1.0, 1.0) };
+                let ln_c = lanes::ln(c);
+                // T·f̂ in one exp: c_j p exp(p_j ln(N_j·H) + p ln(N·H)).
+                let tf = cj.c * p * lanes::exp(cj.p * lanes::ln(cj_h) + p * ln_c);
+                let wtf = if ok { w[l] * tf } else { 0.0 };
+                let k = p / c;
+                t[0][l] = wtf;
+                t[1][l] = wtf * k * h0[l];
+                t[2][l] = wtf * k * h1[l];
+                t[3][l] = wtf * (1.0 + p * ln_c);
+            }
+            for l in 0..nodes.valid(i) {
+                m.b += t[0][l];
+                m.db[0] += t[1][l];
+                m.db[1] += t[2][l];
+                m.db[2] += t[3][l];
+            }
+        }
+    }
+    if let Some((c, dc_dlnp)) = prob.closed_form_self_term(n, p) {
+        m.c = c;
+        m.dc = [0.0, 0.0, dc_dlnp];
+        return m;
+    }
+    nodes.fill((n, p), (n, p), prob.integral, prob.quad);
+    for i in (0..nodes.len).step_by(LANES) {
+        let h = nodes.h(i);
+        let (c, w) = (dot_lanes(n, h), lane(&nodes.w, i));
+        let (h0, h1) = (dot_lanes(dn[0], h), dot_lanes(dn[1], h));
+        let mut t = [[0.0; LANES]; 4];
+        for l in 0..LANES {
+            let ok = c[l] > 0.0;
+            let c = if ok { c[l] } else { 1.0 };
+            let ln_c = lanes::ln(c);
+            let fh = if ok { p * lanes::exp(p * ln_c) } else { 0.0 };
+            // ∂f̂/∂θ: f̂ p/c (H·∂N/∂θ_i) for the direction, f̂ (1 + p ln c) for ln p.
+            let k = fh * p / c;
+            let ww = w[l] * 2.0 * fh;
+            t[0][l] = w[l] * fh * fh;
+            t[1][l] = ww * k * h0[l];
+            t[2][l] = ww * k * h1[l];
+            t[3][l] = ww * fh * (1.0 + p * ln_c);
+        }
+        for l in 0..nodes.valid(i) {
+            m.c += t[0][l];
+            for d in 0..3 {
+                m.dc[d] += t[d + 1][l];
+            }
+        }
+    }
+    m
 }
 
 impl TexelProblem {
@@ -359,9 +503,16 @@ impl TexelProblem {
     pub fn target_energy(&self) -> f64 {
         *self.target_energy.get_or_init(|| {
             let mut a = 0.0;
+            let mut nodes = PairNodes::default();
             for (i, ci) in self.comps.iter().enumerate() {
                 for (j, cj) in self.comps.iter().enumerate().skip(i) {
-                    let s = pair_integral(ci.n, ci.p, cj.n, cj.p, self.integral, self.quad);
+                    let s = pair_integral_on(
+                        &mut nodes,
+                        (ci.n, ci.p),
+                        (cj.n, cj.p),
+                        self.integral,
+                        self.quad,
+                    );
                     a += if i == j { 1.0 } else { 2.0 } * ci.c * cj.c * s;
                 }
             }
@@ -496,57 +647,7 @@ impl TexelProblem {
     /// normal `n` and power `p`; `dn[i]` is `∂N/∂θ_i` for the two direction parameters
     /// (θ_2 = ln p).
     pub fn moments(&self, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
-        let mut m = Moments {
-            a: self.target_energy(),
-            ..Moments::default()
-        };
-        let integral = self.integral;
-        // ∂f̂/∂θ at a node, given c = N·H > 0 and f̂.
-        let df = |h: [f64; 3], c: f64, fh: f64| -> [f64; 3] {
-            let k = fh * p / c;
-            [
-                k * dot(h, dn[0]),
-                k * dot(h, dn[1]),
-                fh * (1.0 + p * c.ln()),
-            ]
-        };
-        for cj in &self.comps {
-            for_pair_nodes(cj.n, cj.p, n, p, self.quad, |h, w| {
-                let c = dot(n, h);
-                let cj_h = dot(cj.n, h);
-                if c <= 0.0 || cj_h <= 0.0 {
-                    return;
-                }
-                let w = w * integral.weight(h[2]);
-                let ln_c = c.ln();
-                // T·f̂ in one exp: c_j p exp(p_j ln(N_j·H) + p ln(N·H)).
-                let tf = cj.c * p * (cj.p * cj_h.ln() + p * ln_c).exp();
-                m.b += w * tf;
-                let k = p / c;
-                m.db[0] += w * tf * k * dot(h, dn[0]);
-                m.db[1] += w * tf * k * dot(h, dn[1]);
-                m.db[2] += w * tf * (1.0 + p * ln_c);
-            });
-        }
-        if let Some((c, dc_dlnp)) = self.closed_form_self_term(n, p) {
-            m.c = c;
-            m.dc = [0.0, 0.0, dc_dlnp];
-            return m;
-        }
-        for_pair_nodes(n, p, n, p, self.quad, |h, w| {
-            let c = dot(n, h);
-            if c <= 0.0 {
-                return;
-            }
-            let w = w * integral.weight(h[2]);
-            let fh = p * clamped_pow(c, p);
-            m.c += w * fh * fh;
-            let d = df(h, c, fh);
-            for i in 0..3 {
-                m.dc[i] += w * 2.0 * fh * d[i];
-            }
-        });
-        m
+        moments_of(self, n, p, dn)
     }
 }
 
