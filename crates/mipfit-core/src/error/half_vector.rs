@@ -180,19 +180,36 @@ const SHARP_MARGIN: f64 = 18.0;
 /// value.
 const SEPARATION_CUTOFF: f64 = 40.0;
 
-/// Visits quadrature nodes `(H, weight)` for the integral over `H_z > 0` of the product of two
-/// lobes `(A·H)^a (B·H)^b`. Sharp products get a patch around the spherical-Gaussian product
-/// axis `aA + bB` (see [`super::quadrature`]); broad ones, and ones that reach the horizon, get
-/// the hemisphere grid.
-#[inline]
-pub(crate) fn for_pair_nodes(
+/// Where the nodes of a pair integral go ([`pair_patch`]).
+enum PairPatch {
+    /// The lobes are too far apart for their product to count.
+    Skip,
+    /// A patch about the product's axis `z` (frame `e1`, `e2`), sharpness `lambda`: `n` radial
+    /// (Gauss–Laguerre) × `n_phi` azimuthal nodes.
+    Sharp {
+        z: [f64; 3],
+        e1: [f64; 3],
+        e2: [f64; 3],
+        lambda: f64,
+        n: usize,
+        n_phi: usize,
+    },
+    /// The hemisphere grid.
+    Hemisphere,
+}
+
+/// The quadrature of the integral over `H_z > 0` of the product of two lobes
+/// `(A·H)^a (B·H)^b`. Sharp products get a patch around the spherical-Gaussian product axis
+/// `aA + bB` (see [`super::quadrature`]); broad ones, and ones that reach the horizon, get the
+/// hemisphere grid. [`PairNodes::fill`] lays its nodes out.
+#[inline(always)]
+fn pair_patch(
     a_dir: [f64; 3],
     a: f64,
     b_dir: [f64; 3],
     b: f64,
     quad: QuadratureOptions,
-    mut visit: impl FnMut([f64; 3], f64),
-) {
+) -> PairPatch {
     let r = [
         a * a_dir[0] + b * b_dir[0],
         a * a_dir[1] + b * b_dir[1],
@@ -209,7 +226,7 @@ pub(crate) fn for_pair_nodes(
     let cos_ab = dot(a_dir, b_dir).clamp(-1.0, 1.0);
     let sep = 2.0 * a * b / (a + b).max(1e-300) * (1.0 - cos_ab);
     if sep > SEPARATION_CUTOFF {
-        return;
+        return PairPatch::Skip;
     }
     // Products of moderately sharp or well-separated lobes are anisotropic and less Gaussian:
     // give them more nodes (thresholds from `default_quadrature_agrees_with_a_dense_one`).
@@ -226,25 +243,16 @@ pub(crate) fn for_pair_nodes(
     let sharp = z[2] > 0.0 && lambda * to_horizon > SHARP_MARGIN && 2.0 * lambda > 1.5 * t_last;
     if sharp {
         let (e1, e2) = frame(z);
-        let dphi = std::f64::consts::TAU / n_phi as f64;
-        let trig = azimuths(n_phi);
-        for_radial_nodes(lambda, n, |u, wr| {
-            let rr = (1.0 - u * u).max(0.0).sqrt();
-            for &(sp, cp) in trig {
-                let h = [
-                    rr * (cp * e1[0] + sp * e2[0]) + u * z[0],
-                    rr * (cp * e1[1] + sp * e2[1]) + u * z[1],
-                    rr * (cp * e1[2] + sp * e2[2]) + u * z[2],
-                ];
-                if h[2] > 0.0 {
-                    visit(h, wr * dphi);
-                }
-            }
-        });
-    } else {
-        for node in hemisphere_nodes(quad.hemisphere) {
-            visit(node.h, node.w);
+        PairPatch::Sharp {
+            z,
+            e1,
+            e2,
+            lambda,
+            n,
+            n_phi,
         }
+    } else {
+        PairPatch::Hemisphere
     }
 }
 
@@ -291,9 +299,9 @@ fn hemisphere_nodes(res: (usize, usize)) -> &'static [Node] {
     nodes
 }
 
-/// The nodes of one pair integral ([`for_pair_nodes`]) in lanes ([`crate::lanes`]): direction
-/// and weight, the eq. 3 weight folded in, padded with zero-weight nodes at `+Z`.
-#[derive(Default)]
+/// The nodes of one pair integral ([`pair_patch`]) in lanes ([`crate::lanes`]): direction
+/// and weight, the eq. 3 weight folded in; nodes `len..` up to the next multiple of [`LANES`]
+/// have zero weight at `+Z`. The vectors keep the length of the largest node set.
 struct PairNodes {
     len: usize,
     hx: Vec<f64>,
@@ -303,7 +311,20 @@ struct PairNodes {
 }
 
 impl PairNodes {
-    /// The nodes of `(A·H)^a (B·H)^b` (those [`for_pair_nodes`] visits, in its order).
+    /// A buffer for every node set of `quad`.
+    fn new(quad: QuadratureOptions) -> Self {
+        let n = ((quad.lobe.0 + 4) * (quad.lobe.1 + 4)).max(quad.hemisphere.0 * quad.hemisphere.1)
+            + LANES;
+        PairNodes {
+            len: 0,
+            hx: vec![0.0; n],
+            hy: vec![0.0; n],
+            hz: vec![1.0; n],
+            w: vec![0.0; n],
+        }
+    }
+
+    /// The nodes of `(A·H)^a (B·H)^b`: those of [`pair_patch`] above the horizon.
     fn fill(
         &mut self,
         (a_dir, a): ([f64; 3], f64),
@@ -311,22 +332,58 @@ impl PairNodes {
         integral: ErrorIntegral,
         quad: QuadratureOptions,
     ) {
-        self.hx.clear();
-        self.hy.clear();
-        self.hz.clear();
-        self.w.clear();
-        for_pair_nodes(a_dir, a, b_dir, b, quad, |h, w| {
-            self.hx.push(h[0]);
-            self.hy.push(h[1]);
-            self.hz.push(h[2]);
-            self.w.push(w * integral.weight(h[2]));
-        });
-        self.len = self.w.len();
-        while self.w.len() % LANES != 0 {
-            self.hx.push(0.0);
-            self.hy.push(0.0);
-            self.hz.push(1.0);
-            self.w.push(0.0);
+        let mut k = 0;
+        match pair_patch(a_dir, a, b_dir, b, quad) {
+            PairPatch::Skip => {}
+            PairPatch::Sharp {
+                z,
+                e1,
+                e2,
+                lambda,
+                n,
+                n_phi,
+            } => {
+                let dphi = std::f64::consts::TAU / n_phi as f64;
+                let trig = azimuths(n_phi);
+                let (hx, hy, hz, w) = (&mut self.hx, &mut self.hy, &mut self.hz, &mut self.w);
+                for_radial_nodes(lambda, n, |u, wr| {
+                    let rr = (1.0 - u * u).max(0.0).sqrt();
+                    for &(sp, cp) in trig {
+                        let h = [
+                            rr * (cp * e1[0] + sp * e2[0]) + u * z[0],
+                            rr * (cp * e1[1] + sp * e2[1]) + u * z[1],
+                            rr * (cp * e1[2] + sp * e2[2]) + u * z[2],
+                        ];
+                        // Written always, kept (k advanced) above the horizon.
+                        hx[k] = h[0];
+                        hy[k] = h[1];
+                        hz[k] = h[2];
+                        w[k] = wr * dphi;
+                        k += usize::from(h[2] > 0.0);
+                    }
+                });
+            }
+            PairPatch::Hemisphere => {
+                for node in hemisphere_nodes(quad.hemisphere) {
+                    self.hx[k] = node.h[0];
+                    self.hy[k] = node.h[1];
+                    self.hz[k] = node.h[2];
+                    self.w[k] = node.w;
+                    k += 1;
+                }
+            }
+        }
+        self.len = k;
+        if integral == ErrorIntegral::Eq3 {
+            for i in 0..k {
+                self.w[i] *= eq3_weight(self.hz[i]);
+            }
+        }
+        for i in k..k.next_multiple_of(LANES) {
+            self.hx[i] = 0.0;
+            self.hy[i] = 0.0;
+            self.hz[i] = 1.0;
+            self.w[i] = 0.0;
         }
     }
 
@@ -351,7 +408,7 @@ pub fn pair_integral(
     integral: ErrorIntegral,
     quad: QuadratureOptions,
 ) -> f64 {
-    pair_integral_on(&mut PairNodes::default(), (a_dir, a), (b_dir, b), integral, quad)
+    pair_integral_on(&mut PairNodes::new(quad), (a_dir, a), (b_dir, b), integral, quad)
 }
 
 /// [`pair_integral`] on a reused node buffer.
@@ -389,7 +446,7 @@ fn moments_of(prob: &TexelProblem, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Mo
         a: prob.target_energy(),
         ..Moments::default()
     };
-    let mut nodes = PairNodes::default();
+    let mut nodes = PairNodes::new(prob.quad);
     for cj in &prob.comps {
         nodes.fill((cj.n, cj.p), (n, p), prob.integral, prob.quad);
         for i in (0..nodes.len).step_by(LANES) {
@@ -503,7 +560,7 @@ impl TexelProblem {
     pub fn target_energy(&self) -> f64 {
         *self.target_energy.get_or_init(|| {
             let mut a = 0.0;
-            let mut nodes = PairNodes::default();
+            let mut nodes = PairNodes::new(self.quad);
             for (i, ci) in self.comps.iter().enumerate() {
                 for (j, cj) in self.comps.iter().enumerate().skip(i) {
                     let s = pair_integral_on(

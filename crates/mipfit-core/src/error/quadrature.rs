@@ -184,7 +184,7 @@ pub fn lobe_patch(z: [f64; 3], lambda: f64, n_s: usize, n_phi: usize, out: &mut 
 /// Gauss–Laguerre node) integrate in `t = λ(1 − u)` with Gauss–Laguerre, so that integrands of
 /// slightly different sharpness (`e^{δ t}`) stay polynomial-smooth; broad patches map the whole
 /// sphere with the inverse CDF of the truncated weight and Gauss–Legendre.
-#[inline]
+#[inline(always)]
 pub fn for_radial_nodes(lambda: f64, n: usize, mut visit: impl FnMut(f64, f64)) {
     let lambda = lambda.max(1e-6);
     let lag = gauss_laguerre(n);
