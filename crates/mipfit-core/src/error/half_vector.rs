@@ -271,32 +271,53 @@ fn azimuths(n: usize) -> &'static [(f64, f64)] {
     &t[n.min(64)]
 }
 
-/// Hemisphere grids built so far, by resolution.
-type HemisphereCache = std::sync::Mutex<Vec<((usize, usize), &'static [Node])>>;
+/// A hemisphere grid, as nodes and as lanes for the pair integrals.
+struct Hemisphere {
+    nodes: Vec<Node>,
+    lanes: PairNodes,
+}
 
-fn hemisphere_nodes(res: (usize, usize)) -> &'static [Node] {
+impl Hemisphere {
+    fn new(res: (usize, usize)) -> Self {
+        let mut nodes = Vec::new();
+        hemisphere_patch(res.0, res.1, &mut nodes);
+        let n = nodes.len().next_multiple_of(LANES);
+        let mut lanes = PairNodes {
+            len: nodes.len(),
+            hx: vec![0.0; n],
+            hy: vec![0.0; n],
+            hz: vec![1.0; n],
+            w: vec![0.0; n],
+        };
+        for (i, nd) in nodes.iter().enumerate() {
+            lanes.hx[i] = nd.h[0];
+            lanes.hy[i] = nd.h[1];
+            lanes.hz[i] = nd.h[2];
+            lanes.w[i] = nd.w;
+        }
+        Hemisphere { nodes, lanes }
+    }
+}
+
+/// Hemisphere grids built so far, by resolution.
+type HemisphereCache = std::sync::Mutex<Vec<((usize, usize), &'static Hemisphere)>>;
+
+fn hemisphere_nodes(res: (usize, usize)) -> &'static Hemisphere {
     // The default resolution is on the fitter's hot path: no lock for it.
-    static DEFAULT: OnceLock<Vec<Node>> = OnceLock::new();
-    let default_res = QuadratureOptions::default().hemisphere;
-    if res == default_res {
-        return DEFAULT.get_or_init(|| {
-            let mut v = Vec::new();
-            hemisphere_patch(default_res.0, default_res.1, &mut v);
-            v
-        });
+    static DEFAULT: OnceLock<Hemisphere> = OnceLock::new();
+    if res == QuadratureOptions::default().hemisphere {
+        return DEFAULT.get_or_init(|| Hemisphere::new(res));
     }
     static T: OnceLock<HemisphereCache> = OnceLock::new();
     let m = T.get_or_init(Default::default);
     let mut g = m.lock().unwrap_or_else(|e| e.into_inner());
-    if let Some(&(_, nodes)) = g.iter().find(|(r, _)| *r == res) {
-        return nodes;
+    if let Some(&(_, h)) = g.iter().find(|(r, _)| *r == res) {
+        return h;
     }
-    let mut v = Vec::new();
-    hemisphere_patch(res.0, res.1, &mut v);
     // Leaked once per distinct resolution (a handful per process).
-    let nodes: &'static [Node] = Box::leak(v.into_boxed_slice());
-    g.push((res, nodes));
-    nodes
+    let h: &'static Hemisphere = Box::leak(Box::new(Hemisphere::new(res)));
+    g.push((res, h));
+    h
 }
 
 /// The nodes of one pair integral ([`pair_patch`]) in lanes ([`crate::lanes`]): direction
@@ -324,14 +345,16 @@ impl PairNodes {
         }
     }
 
-    /// The nodes of `(A·H)^a (B·H)^b`: those of [`pair_patch`] above the horizon.
-    fn fill(
-        &mut self,
+    /// The nodes of `(A·H)^a (B·H)^b`: those of [`pair_patch`], with zero weight below the
+    /// horizon (so that the lanes need no compaction). The hemisphere grid of eq. 4 is the
+    /// shared one, not a copy.
+    fn fill<'a>(
+        &'a mut self,
         (a_dir, a): ([f64; 3], f64),
         (b_dir, b): ([f64; 3], f64),
         integral: ErrorIntegral,
         quad: QuadratureOptions,
-    ) {
+    ) -> &'a PairNodes {
         let mut k = 0;
         match pair_patch(a_dir, a, b_dir, b, quad) {
             PairPatch::Skip => {}
@@ -348,35 +371,38 @@ impl PairNodes {
                 let (hx, hy, hz, w) = (&mut self.hx, &mut self.hy, &mut self.hz, &mut self.w);
                 for_radial_nodes(lambda, n, |u, wr| {
                     let rr = (1.0 - u * u).max(0.0).sqrt();
-                    for &(sp, cp) in trig {
+                    for (j, &(sp, cp)) in trig.iter().enumerate() {
                         let h = [
                             rr * (cp * e1[0] + sp * e2[0]) + u * z[0],
                             rr * (cp * e1[1] + sp * e2[1]) + u * z[1],
                             rr * (cp * e1[2] + sp * e2[2]) + u * z[2],
                         ];
-                        // Written always, kept (k advanced) above the horizon.
-                        hx[k] = h[0];
-                        hy[k] = h[1];
-                        hz[k] = h[2];
-                        w[k] = wr * dphi;
-                        k += usize::from(h[2] > 0.0);
+                        hx[k + j] = h[0];
+                        hy[k + j] = h[1];
+                        hz[k + j] = h[2];
+                        w[k + j] = if h[2] > 0.0 { wr * dphi } else { 0.0 };
                     }
+                    k += trig.len();
                 });
             }
             PairPatch::Hemisphere => {
-                for node in hemisphere_nodes(quad.hemisphere) {
-                    self.hx[k] = node.h[0];
-                    self.hy[k] = node.h[1];
-                    self.hz[k] = node.h[2];
-                    self.w[k] = node.w;
-                    k += 1;
+                let hemi = &hemisphere_nodes(quad.hemisphere).lanes;
+                if integral == ErrorIntegral::Eq4 {
+                    return hemi;
                 }
+                k = hemi.len;
+                self.hx[..k].copy_from_slice(&hemi.hx[..k]);
+                self.hy[..k].copy_from_slice(&hemi.hy[..k]);
+                self.hz[..k].copy_from_slice(&hemi.hz[..k]);
+                self.w[..k].copy_from_slice(&hemi.w[..k]);
             }
         }
         self.len = k;
         if integral == ErrorIntegral::Eq3 {
             for i in 0..k {
-                self.w[i] *= eq3_weight(self.hz[i]);
+                if self.w[i] != 0.0 {
+                    self.w[i] *= eq3_weight(self.hz[i]);
+                }
             }
         }
         for i in k..k.next_multiple_of(LANES) {
@@ -385,6 +411,7 @@ impl PairNodes {
             self.hz[i] = 1.0;
             self.w[i] = 0.0;
         }
+        self
     }
 
     #[inline(always)]
@@ -420,7 +447,7 @@ fn pair_integral_on(
     integral: ErrorIntegral,
     quad: QuadratureOptions,
 ) -> f64 {
-    nodes.fill((a_dir, a), (b_dir, b), integral, quad);
+    let nodes = nodes.fill((a_dir, a), (b_dir, b), integral, quad);
     let mut s = 0.0;
     for i in (0..nodes.len).step_by(LANES) {
         let h = nodes.h(i);
@@ -446,9 +473,9 @@ fn moments_of(prob: &TexelProblem, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Mo
         a: prob.target_energy(),
         ..Moments::default()
     };
-    let mut nodes = PairNodes::new(prob.quad);
+    let mut buffer = PairNodes::new(prob.quad);
     for cj in &prob.comps {
-        nodes.fill((cj.n, cj.p), (n, p), prob.integral, prob.quad);
+        let nodes = buffer.fill((cj.n, cj.p), (n, p), prob.integral, prob.quad);
         for i in (0..nodes.len).step_by(LANES) {
             let h = nodes.h(i);
             let (c, cj_h, w) = (dot_lanes(n, h), dot_lanes(cj.n, h), lane(&nodes.w, i));
@@ -480,7 +507,7 @@ fn moments_of(prob: &TexelProblem, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Mo
         m.dc = [0.0, 0.0, dc_dlnp];
         return m;
     }
-    nodes.fill((n, p), (n, p), prob.integral, prob.quad);
+    let nodes = buffer.fill((n, p), (n, p), prob.integral, prob.quad);
     for i in (0..nodes.len).step_by(LANES) {
         let h = nodes.h(i);
         let (c, w) = (dot_lanes(n, h), lane(&nodes.w, i));
@@ -648,7 +675,7 @@ impl TexelProblem {
                 return out;
             }
         }
-        let hemi = hemisphere_nodes(QuadratureOptions::default().hemisphere);
+        let hemi = &hemisphere_nodes(QuadratureOptions::default().hemisphere).nodes;
         let mut out = vec![0.0; candidates.len()];
         let mut lobe_vals = vec![0.0; axes.len()];
         let mut cand_vals = vec![0.0; candidates.len()];
