@@ -39,8 +39,10 @@ fn algorithm_version_pins_a_fit() {
         }
         hashes.push(hex(&all));
     }
+    // fit-2: the Blinn-Phong pair integrals' exp/ln in lanes (chains of real maps move in their
+    // last bits; these two small fits happen not to).
     let pinned = (
-        "mipfit-fit-1",
+        "mipfit-fit-2",
         [
             "8cae0103ed975fd65756c480ca3bba7270eeb034b4bbce87ff6bec7d4e142163",
             "73462ee8c62a3e0d5bcf304391ae0f560f0fb4df116b3f0d5f2ccc0a4dba504a",
