@@ -737,7 +737,7 @@ fn path_checks_tell_paths_from_other_spans_and_fail_on_stale_ones() {
     let ok = |s: &str| check(&c(s).unwrap());
     for good in [
         "crates/mipfit-core/src/error/half_vector.rs",
-        "crates/mipfit-core/src/error/half_vector.rs::for_pair_nodes",
+        "crates/mipfit-core/src/error/half_vector.rs::pair_patch",
         "crates/mipfit-core/src/lib.rs:1",
         "benches/results/render-vm-*.md",
         "tests/render.rs",

@@ -151,7 +151,15 @@ mod tests {
             let x = -708.0 * (i as f64 / 200_000.0).powi(3) + 1e-3 * (i % 7) as f64;
             worst = worst.max(ulps(exp(x), x.exp()));
         }
-        for x in [0.0, 1.0, -1.0, 0.5 * std::f64::consts::LN_2, 1e-300, -1e-17, 700.0] {
+        for x in [
+            0.0,
+            1.0,
+            -1.0,
+            0.5 * std::f64::consts::LN_2,
+            1e-300,
+            -1e-17,
+            700.0,
+        ] {
             worst = worst.max(ulps(exp(x), x.exp()));
         }
         assert!(worst <= 2.0, "exp: {worst} ulp");

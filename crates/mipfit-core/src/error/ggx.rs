@@ -633,13 +633,7 @@ fn for_joined_lanes(set: &NodeSet, own: &Patch, cand: &impl LaneLobe, sum: &mut 
 
 /// [`TexelError::moments`] on `set` joined with the candidate's patch.
 #[multiversion(targets("x86_64+avx2"))]
-fn moments_on(
-    prob: &GgxProblem,
-    set: &NodeSet,
-    n: [f64; 3],
-    p: f64,
-    dn: [[f64; 3]; 2],
-) -> Moments {
+fn moments_on(prob: &GgxProblem, set: &NodeSet, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
     let cand = Cand::new(n, p);
     let own = prob.candidate_patch(set, &cand);
     let mut sum = MomentSum {

@@ -12,7 +12,7 @@
 //! to leading order, a spherical Gaussian of axis `aA + bB` and sharpness `λ = |aA + bB|`, and
 //! Gauss–Laguerre nodes in `t = λ(1 − cos θ)` about that axis, with the midpoint rule in
 //! azimuth, integrate the exact product (about 10⁻⁶ relative for coincident lobes of any power
-//! from about 10 to 10⁶). The node counts (`for_pair_nodes`, from [`QuadratureOptions::default`]'s
+//! from about 10 to 10⁶). The node counts (`pair_patch`, from [`QuadratureOptions::default`]'s
 //! `lobe = (3, 4)`), radial × azimuthal, depend on `λ` and on the pair's separation
 //! `s = 2ab/(a + b) · (1 − A·B)`:
 //!
@@ -46,8 +46,8 @@ use super::quadrature::{
 };
 use crate::lanes::{self, dot_lanes, lane, Lane, LANES};
 use crate::lobe::dot;
-use multiversion::multiversion;
 use crate::target::Comp;
+use multiversion::multiversion;
 use std::sync::OnceLock;
 
 /// Which error integral to minimize or report.
@@ -426,7 +426,7 @@ impl PairNodes {
     }
 }
 
-/// `∫_{H_z>0} (A·H)_+^a (B·H)_+^b w(H_z) dω` by the quadrature of `for_pair_nodes`.
+/// `∫_{H_z>0} (A·H)_+^a (B·H)_+^b w(H_z) dω` by the quadrature of [`pair_patch`].
 pub fn pair_integral(
     a_dir: [f64; 3],
     a: f64,
@@ -435,7 +435,13 @@ pub fn pair_integral(
     integral: ErrorIntegral,
     quad: QuadratureOptions,
 ) -> f64 {
-    pair_integral_on(&mut PairNodes::new(quad), (a_dir, a), (b_dir, b), integral, quad)
+    pair_integral_on(
+        &mut PairNodes::new(quad),
+        (a_dir, a),
+        (b_dir, b),
+        integral,
+        quad,
+    )
 }
 
 /// [`pair_integral`] on a reused node buffer.
