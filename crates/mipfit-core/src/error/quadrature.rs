@@ -79,6 +79,25 @@ pub fn gauss_laguerre(n: usize) -> &'static [(f64, f64)] {
     &TABLE.get_or_init(|| (0..=32).map(compute_gauss_laguerre).collect())[n]
 }
 
+/// [`gauss_laguerre`]'s nodes as `(t, w e^t)`: the lobe patches integrate their integrand
+/// itself, not its quotient by the `e^{−t}` that Gauss–Laguerre weights assume (computed once
+/// per table, not per node: the same product, so the same bits).
+///
+/// # Panics
+/// If `n == 0` or `n > 32`.
+fn gauss_laguerre_times_exp(n: usize) -> &'static [(f64, f64)] {
+    static TABLE: OnceLock<Vec<Vec<(f64, f64)>>> = OnceLock::new();
+    assert!((1..=32).contains(&n), "gauss_laguerre: n = {n} not in 1..=32");
+    &TABLE.get_or_init(|| {
+        (0..=32)
+            .map(|n| {
+                let nodes = if n == 0 { &[][..] } else { gauss_laguerre(n) };
+                nodes.iter().map(|&(t, w)| (t, w * t.exp())).collect()
+            })
+            .collect()
+    })[n]
+}
+
 fn compute_gauss_laguerre(n: usize) -> Vec<(f64, f64)> {
     let mut out: Vec<(f64, f64)> = Vec::with_capacity(n);
     let nf = n as f64;
@@ -187,12 +206,12 @@ pub fn lobe_patch(z: [f64; 3], lambda: f64, n_s: usize, n_phi: usize, out: &mut 
 #[inline(always)]
 pub fn for_radial_nodes(lambda: f64, n: usize, mut visit: impl FnMut(f64, f64)) {
     let lambda = lambda.max(1e-6);
-    let lag = gauss_laguerre(n);
+    let lag = gauss_laguerre_times_exp(n);
     let t_last = lag[lag.len() - 1].0;
     if 2.0 * lambda > 1.5 * t_last {
-        for &(t, wt) in lag {
+        for &(t, wt_exp) in lag {
             let u = 1.0 - t / lambda;
-            visit(u, wt * t.exp() / lambda);
+            visit(u, wt_exp / lambda);
         }
     } else {
         let big_e = -(-2.0 * lambda).exp_m1();
