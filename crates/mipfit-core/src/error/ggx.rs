@@ -567,9 +567,13 @@ struct SquaredError {
 impl LaneSum for SquaredError {
     #[inline(always)]
     fn add(&mut self, valid: usize, w: &Lane, _: [&Lane; 3], t: &Lane, cv: &[Lane; 4]) {
-        for l in 0..valid {
+        let mut term = [0.0; LANES];
+        for l in 0..LANES {
             let r = t[l] - self.k * cv[0][l];
-            self.e += w[l] * r * r;
+            term[l] = w[l] * r * r;
+        }
+        for &v in &term[..valid] {
+            self.e += v;
         }
     }
 }
@@ -585,17 +589,28 @@ impl LaneSum for MomentSum {
     fn add(&mut self, valid: usize, w: &Lane, h: [&Lane; 3], t: &Lane, cv: &[Lane; 4]) {
         let [d, _, dx, dlnp] = cv;
         let (h0, h1) = (dot_lanes(self.dn[0], h), dot_lanes(self.dn[1], h));
+        // The terms in lanes, then summed in node order. Terms where D = 0 are ±0 and leave
+        // the sums as they are.
+        let mut term = [[0.0; LANES]; 9];
+        for l in 0..LANES {
+            let (w, t, d) = (w[l], t[l], d[l]);
+            let g = [dx[l] * h0[l], dx[l] * h1[l], dlnp[l]];
+            term[0][l] = w * t * t;
+            term[1][l] = w * t * d;
+            term[2][l] = w * d * d;
+            for i in 0..3 {
+                term[3 + i][l] = w * t * g[i];
+                term[6 + i][l] = w * 2.0 * d * g[i];
+            }
+        }
         let m = &mut self.m;
         for l in 0..valid {
-            // Terms where D = 0 are ±0 and leave the sums as they are.
-            let (w, t, d) = (w[l], t[l], d[l]);
-            m.a += w * t * t;
-            m.b += w * t * d;
-            m.c += w * d * d;
-            let g = [dx[l] * h0[l], dx[l] * h1[l], dlnp[l]];
+            m.a += term[0][l];
+            m.b += term[1][l];
+            m.c += term[2][l];
             for i in 0..3 {
-                m.db[i] += w * t * g[i];
-                m.dc[i] += w * 2.0 * d * g[i];
+                m.db[i] += term[3 + i][l];
+                m.dc[i] += term[6 + i][l];
             }
         }
     }
@@ -660,13 +675,20 @@ fn approx_b(prob: &GgxProblem, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moment
         let [d, _, dx, dlnp] = cand.at(h, &[1.0; LANES]);
         let (h0, h1) = (dot_lanes(dn[0], h), dot_lanes(dn[1], h));
         let (wa, t) = (lane(&set.w_alone, i), lane(&set.t, i));
-        for l in 0..(nodes.len - i).min(LANES) {
-            // Terms where D = 0 are ±0 and leave the sums as they are.
+        // Terms where D = 0 are ±0 and leave the sums as they are.
+        let mut term = [[0.0; LANES]; 4];
+        for l in 0..LANES {
             let w = wa[l] * t[l];
-            m.b += w * d[l];
-            m.db[0] += w * dx[l] * h0[l];
-            m.db[1] += w * dx[l] * h1[l];
-            m.db[2] += w * dlnp[l];
+            term[0][l] = w * d[l];
+            term[1][l] = w * dx[l] * h0[l];
+            term[2][l] = w * dx[l] * h1[l];
+            term[3][l] = w * dlnp[l];
+        }
+        for l in 0..(nodes.len - i).min(LANES) {
+            m.b += term[0][l];
+            for j in 0..3 {
+                m.db[j] += term[1 + j][l];
+            }
         }
     }
     m
