@@ -6,6 +6,7 @@
 # chains are byte-identical.
 #
 #   benches/compare_builds.sh OLD_MIPFIT [SIZE ...]        # default size 1024
+#   benches/compare_builds.sh none 4096                     # the new build and Filament only
 #
 # OLD_MIPFIT is a release binary of the revision to compare against, e.g.
 #   git worktree add /tmp/old REV && cargo build --release -p mipfit-cli \
@@ -21,8 +22,11 @@ set -euo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 ROOT="$(cd "$HERE/.." && pwd)"
 [ $# -ge 1 ] || { echo "usage: benches/compare_builds.sh OLD_MIPFIT [SIZE ...]" >&2; exit 2; }
-OLD="$(realpath "$1")"; shift
-[ -x "$OLD" ] || { echo "compare_builds.sh: $OLD is not an executable" >&2; exit 2; }
+OLD="$1"; shift
+if [ "$OLD" != none ]; then
+  OLD="$(realpath "$OLD")"
+  [ -x "$OLD" ] || { echo "compare_builds.sh: $OLD is not an executable" >&2; exit 2; }
+fi
 SIZES=("$@"); [ "${#SIZES[@]}" -gt 0 ] || SIZES=(1024)
 ROUNDS="${MIPFIT_BENCH_ROUNDS:-1}"
 read -r -a CONFIGS <<< "${MIPFIT_BENCH_CONFIGS:-blinn-phong ggx ggx-aniso}"
@@ -81,15 +85,17 @@ for n in "${SIZES[@]}"; do
     esac
     : > "$S/old.txt"; : > "$S/new.txt"
     for r in $(seq 1 "$ROUNDS"); do
-      run old "$OLD" --quiet fit "$map" "${opts[@]}" -o "$S/old.ktx2" --force >> "$S/old.txt"
+      [ "$OLD" = none ] || run old "$OLD" --quiet fit "$map" "${opts[@]}" -o "$S/old.ktx2" --force >> "$S/old.txt"
       run new "$NEW" --quiet fit "$map" "${opts[@]}" -o "$S/new.ktx2" --force >> "$S/new.txt"
     done
-    o="$(cut -d' ' -f1 "$S/old.txt" | median)"; w="$(cut -d' ' -f1 "$S/new.txt" | median)"
+    o="n/a"; [ "$OLD" = none ] || o="$(cut -d' ' -f1 "$S/old.txt" | median)"
+    w="$(cut -d' ' -f1 "$S/new.txt" | median)"
     rss="$(cut -d' ' -f2 "$S/new.txt" | sort -g | tail -n1)"
-    same=no; cmp -s "$S/old.ktx2" "$S/new.ktx2" && same=yes
+    same=no; [ "$OLD" = none ] && same=n/a; cmp -s "$S/old.ktx2" "$S/new.ktx2" 2>/dev/null && same=yes
     awk -v n="$n" -v c="$c" -v o="$o" -v w="$w" -v f="$fil" -v r="$rss" -v s="$same" 'BEGIN {
       fr = (f == "n/a") ? "n/a" : sprintf("%.0f×", w / f)
-      printf "| %s² | %s | %.2f | %.2f | %.2f | %s | %s | %.0f | %s |\n", n, c, o, w, w / o, f, fr, r / 1024, s }'
+      os = (o == "n/a") ? "n/a" : sprintf("%.2f", o); q = (o == "n/a") ? "n/a" : sprintf("%.2f", w / o)
+      printf "| %s² | %s | %s | %.2f | %s | %s | %s | %.0f | %s |\n", n, c, os, w, q, f, fr, r / 1024, s }'
   done
 done
 echo
