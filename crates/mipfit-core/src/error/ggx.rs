@@ -46,6 +46,8 @@
 //! The gradient returned is the quadrature of the exact gradient of the integrand at the
 //! current nodes (the shares held fixed); it agrees with the derivative of the evaluated error
 //! to the accuracy of the quadrature.
+//!
+//! The node loops run four nodes at a time, sums in node order (`crate::lanes`).
 
 use super::light_view::eq3_weight;
 use super::quadrature::{frame, gauss_legendre_01, horizon_taper, HORIZON_BAND};

@@ -39,6 +39,8 @@
 //! The gradient returned is the quadrature of the exact gradient of the integral
 //! (`−2 ∫ (T − f) ∂f/∂θ`) at the current nodes; it agrees with the derivative of the
 //! evaluated error to the accuracy of the quadrature.
+//!
+//! The node loops run four nodes at a time, sums in node order (`crate::lanes`).
 
 use super::light_view::eq3_weight;
 use super::quadrature::{
