@@ -39,8 +39,8 @@ pub(crate) fn dot_lanes(a: [f64; 3], h: [&Lane; 3]) -> Lane {
 }
 
 /// `ln 2` split so that `k · LN2_HI` is exact for `|k| < 2²⁰` (fdlibm's constants).
-const LN2_HI: f64 = 6.931_471_803_691_238_164_9e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+const LN2_HI: f64 = 0.6931471803691238;
+const LN2_LO: f64 = 1.9082149292705877e-10;
 /// `1.5 · 2⁵²`: adding it to `|y| < 2⁵¹` rounds `y` to an integer, which then sits in the low
 /// bits of the sum.
 const SHIFT: f64 = 6_755_399_441_055_744.0;
@@ -69,13 +69,7 @@ const EXP_TAYLOR: [f64; 14] = [
 /// polynomial by Horner's rule and `2ⁿ` built in the exponent bits.
 #[inline(always)]
 pub(crate) fn exp(x: f64) -> f64 {
-    let xc = if x < -708.0 {
-        -708.0
-    } else if x > 709.0 {
-        709.0
-    } else {
-        x
-    };
+    let xc = x.clamp(-708.0, 709.0);
     let t = xc * std::f64::consts::LOG2_E + SHIFT;
     let n = t - SHIFT;
     let r = (xc - n * LN2_HI) - n * LN2_LO;
@@ -96,13 +90,13 @@ pub(crate) fn exp(x: f64) -> f64 {
 
 /// fdlibm's `log` polynomial: `ln(1 + f) = f − f²/2 + s (f²/2 + R(s²))`, `s = f/(2 + f)`.
 const LG: [f64; 7] = [
-    6.666_666_666_666_735_130e-1,
-    3.999_999_999_940_941_908e-1,
-    2.857_142_874_366_239_149e-1,
-    2.222_219_843_214_978_396e-1,
-    1.818_357_216_161_805_012e-1,
-    1.531_383_769_920_937_332e-1,
-    1.479_819_860_511_658_591e-1,
+    0.6666666666666735,
+    0.3999999999940942,
+    0.2857142874366239,
+    0.22222198432149784,
+    0.1818357216161805,
+    0.15313837699209373,
+    0.14798198605116586,
 ];
 
 /// `ln x` within 1 ulp for positive normal `x` (the error integrals pass cosines in `(0, 1]`;

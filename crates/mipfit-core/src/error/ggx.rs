@@ -133,7 +133,7 @@ impl Nodes {
 
     /// Pads to a multiple of [`LANES`].
     fn pad(&mut self) {
-        while self.hx.len() % LANES != 0 {
+        while !self.hx.len().is_multiple_of(LANES) {
             self.hx.push(0.0);
             self.hy.push(0.0);
             self.hz.push(1.0);

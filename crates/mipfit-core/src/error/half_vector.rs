@@ -350,13 +350,13 @@ impl PairNodes {
     /// The nodes of `(A·H)^a (B·H)^b`: those of [`pair_patch`], with zero weight below the
     /// horizon (so that the lanes need no compaction). The hemisphere grid of eq. 4 is the
     /// shared one, not a copy.
-    fn fill<'a>(
-        &'a mut self,
+    fn fill(
+        &mut self,
         (a_dir, a): ([f64; 3], f64),
         (b_dir, b): ([f64; 3], f64),
         integral: ErrorIntegral,
         quad: QuadratureOptions,
-    ) -> &'a PairNodes {
+    ) -> &PairNodes {
         let mut k = 0;
         match pair_patch(a_dir, a, b_dir, b, quad) {
             PairPatch::Skip => {}

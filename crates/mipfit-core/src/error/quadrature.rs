@@ -87,7 +87,10 @@ pub fn gauss_laguerre(n: usize) -> &'static [(f64, f64)] {
 /// If `n == 0` or `n > 32`.
 fn gauss_laguerre_times_exp(n: usize) -> &'static [(f64, f64)] {
     static TABLE: OnceLock<Vec<Vec<(f64, f64)>>> = OnceLock::new();
-    assert!((1..=32).contains(&n), "gauss_laguerre: n = {n} not in 1..=32");
+    assert!(
+        (1..=32).contains(&n),
+        "gauss_laguerre: n = {n} not in 1..=32"
+    );
     &TABLE.get_or_init(|| {
         (0..=32)
             .map(|n| {
