@@ -122,10 +122,16 @@ impl Nodes {
 
     #[inline(always)]
     fn push(&mut self, h: [f64; 3], w: f64, w3: f64) {
+        self.push_tapered(h, horizon_taper(h[2]), w, w3);
+    }
+
+    /// [`Nodes::push`] with the taper already known.
+    #[inline(always)]
+    fn push_tapered(&mut self, h: [f64; 3], taper: f64, w: f64, w3: f64) {
         self.hx.push(h[0]);
         self.hy.push(h[1]);
         self.hz.push(h[2]);
-        self.taper.push(horizon_taper(h[2]));
+        self.taper.push(taper);
         self.w.push(w);
         self.w3.push(w3);
         self.len += 1;
@@ -147,6 +153,12 @@ impl Nodes {
     #[inline(always)]
     fn h(&self, i: usize) -> [&Lane; 3] {
         [lane(&self.hx, i), lane(&self.hy, i), lane(&self.hz, i)]
+    }
+
+    /// Lanes from `i` that hold real nodes.
+    #[inline(always)]
+    fn valid(&self, i: usize) -> usize {
+        (self.len - i).min(LANES)
     }
 }
 
@@ -245,32 +257,6 @@ impl Cand {
             dx_k: 4.0 * (1.0 - a2),
             dlnp_k: -p / (p + 2.0),
         }
-    }
-}
-
-impl Cand {
-    /// `[D, D τ, ∂D/∂x, ∂D/∂ln p]` in every lane, zero where `N·H ≤ 0`.
-    #[inline(always)]
-    fn at(&self, h: [&Lane; 3], taper: &Lane) -> [Lane; 4] {
-        let x = dot_lanes(self.n, h);
-        let mut out = [[0.0; LANES]; 4];
-        for l in 0..LANES {
-            let x = x[l];
-            let a2 = self.a2;
-            let q = denom(x, a2);
-            let iq = 1.0 / q;
-            let d = self.a2_pi * iq * iq;
-            // ∂D/∂x = 4 α² β x / (π Q³); ∂D/∂α = 2α (Q − 2α² x²)/(π Q³), dα/d ln p = −α p/(2(p+2)).
-            let dx = self.dx_k * x * d * iq;
-            let dlnp = self.dlnp_k * (q - 2.0 * a2 * x * x) * d * iq;
-            // Q > 0 for every |x| ≤ 1, so the values are finite before the select.
-            let keep = |v: f64| if x <= 0.0 { 0.0 } else { v };
-            out[0][l] = keep(d);
-            out[1][l] = keep(d * taper[l]);
-            out[2][l] = keep(dx);
-            out[3][l] = keep(dlnp);
-        }
-        out
     }
 }
 
@@ -377,13 +363,13 @@ impl GgxProblem {
         for (c, &(a2, _)) in self.comps.iter().zip(&self.a2) {
             let x = dot_lanes(c.n, h);
             for l in 0..LANES {
-                t[l] += c.c * kernel_lanes(x[l], a2);
+                t[l] += c.c * kernel_a2(x[l], a2);
             }
         }
         for &(n, a2, inv) in &self.axes {
             let x = dot_lanes(n, h);
             for l in 0..LANES {
-                let qj = kernel_lanes(x[l], a2) * inv * taper[l];
+                let qj = kernel_a2(x[l], a2) * inv * taper[l];
                 q[l] += qj * qj;
             }
         }
@@ -428,19 +414,6 @@ impl GgxProblem {
             }
         });
         self.patch(nodes)
-    }
-}
-
-/// `g(x) = (α²/(1 − β x²))²` for `x > 0`, else 0, as [`kernel_a2`] computes it, without a
-/// branch (`Q > 0` for every `|x| ≤ 1`).
-#[inline(always)]
-fn kernel_lanes(x: f64, a2: f64) -> f64 {
-    let q = a2 / denom(x, a2);
-    let g = q * q;
-    if x <= 0.0 {
-        0.0
-    } else {
-        g
     }
 }
 
@@ -520,7 +493,7 @@ fn node_set(prob: &GgxProblem, patch: (usize, usize), hemi: (usize, usize)) -> N
             continue;
         }
         let (w, w3) = (raw.w[i], raw.w3[i]);
-        set.nodes.push(h, w, w3);
+        set.nodes.push_tapered(h, taper, w, w3);
         set.wq.push(w * q_own * w3);
         set.qsum.push(qsum[i]);
         set.t.push(t[i]);
@@ -548,9 +521,28 @@ trait LaneLobe {
 }
 
 impl LaneLobe for Cand {
+    /// `[D, D τ, ∂D/∂x, ∂D/∂ln p]` in every lane, zero where `N·H ≤ 0`.
     #[inline(always)]
     fn at(&self, h: [&Lane; 3], taper: &Lane) -> [Lane; 4] {
-        Cand::at(self, h, taper)
+        let x = dot_lanes(self.n, h);
+        let mut out = [[0.0; LANES]; 4];
+        for l in 0..LANES {
+            let x = x[l];
+            let a2 = self.a2;
+            let q = denom(x, a2);
+            let iq = 1.0 / q;
+            let d = self.a2_pi * iq * iq;
+            // ∂D/∂x = 4 α² β x / (π Q³); ∂D/∂α = 2α (Q − 2α² x²)/(π Q³), dα/d ln p = −α p/(2(p+2)).
+            let dx = self.dx_k * x * d * iq;
+            let dlnp = self.dlnp_k * (q - 2.0 * a2 * x * x) * d * iq;
+            // Q > 0 for every |x| ≤ 1, so the values are finite before the select.
+            let keep = |v: f64| if x <= 0.0 { 0.0 } else { v };
+            out[0][l] = keep(d);
+            out[1][l] = keep(d * taper[l]);
+            out[2][l] = keep(dx);
+            out[3][l] = keep(dlnp);
+        }
+        out
     }
 }
 
@@ -632,7 +624,7 @@ fn for_joined_lanes(set: &NodeSet, own: &Patch, cand: &impl LaneLobe, sum: &mut 
         for l in 0..LANES {
             w[l] = wq[l] / (qs[l] + cv[1][l] * cv[1][l]);
         }
-        sum.add((stored.len - i).min(LANES), &w, h, lane(&set.t, i), &cv);
+        sum.add(stored.valid(i), &w, h, lane(&set.t, i), &cv);
     }
     let nodes = &own.nodes;
     for i in (0..nodes.len).step_by(LANES) {
@@ -644,7 +636,7 @@ fn for_joined_lanes(set: &NodeSet, own: &Patch, cand: &impl LaneLobe, sum: &mut 
             let q2 = cv[1][l] * cv[1][l];
             w[l] = wp[l] * q2 / (qs[l] + q2) * w3[l];
         }
-        sum.add((nodes.len - i).min(LANES), &w, h, lane(&own.t, i), &cv);
+        sum.add(nodes.valid(i), &w, h, lane(&own.t, i), &cv);
     }
 }
 
@@ -686,7 +678,7 @@ fn approx_b(prob: &GgxProblem, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moment
             term[2][l] = w * dx[l] * h1[l];
             term[3][l] = w * dlnp[l];
         }
-        for l in 0..(nodes.len - i).min(LANES) {
+        for l in 0..nodes.valid(i) {
             m.b += term[0][l];
             for j in 0..3 {
                 m.db[j] += term[1 + j][l];

@@ -324,7 +324,8 @@ fn hemisphere_nodes(res: (usize, usize)) -> &'static Hemisphere {
 
 /// The nodes of one pair integral ([`pair_patch`]) in lanes ([`crate::lanes`]): direction
 /// and weight, the eq. 3 weight folded in; nodes `len..` up to the next multiple of [`LANES`]
-/// have zero weight at `+Z`. The vectors keep the length of the largest node set.
+/// have zero weight at `+Z`. The vectors hold the largest product patch, and grow once for an
+/// eq. 3 hemisphere grid (eq. 4 uses the shared one).
 struct PairNodes {
     len: usize,
     hx: Vec<f64>,
@@ -334,16 +335,26 @@ struct PairNodes {
 }
 
 impl PairNodes {
-    /// A buffer for every node set of `quad`.
+    /// A buffer for every product patch of `quad` (the largest has `lobe + (4, 4)` nodes).
     fn new(quad: QuadratureOptions) -> Self {
-        let n = ((quad.lobe.0 + 4) * (quad.lobe.1 + 4)).max(quad.hemisphere.0 * quad.hemisphere.1)
-            + LANES;
-        PairNodes {
+        let mut nodes = PairNodes {
             len: 0,
-            hx: vec![0.0; n],
-            hy: vec![0.0; n],
-            hz: vec![1.0; n],
-            w: vec![0.0; n],
+            hx: Vec::new(),
+            hy: Vec::new(),
+            hz: Vec::new(),
+            w: Vec::new(),
+        };
+        nodes.hold((quad.lobe.0 + 4) * (quad.lobe.1 + 4));
+        nodes
+    }
+
+    /// Grows the vectors to hold `n` nodes and their padding.
+    fn hold(&mut self, n: usize) {
+        let n = n.next_multiple_of(LANES);
+        if self.w.len() < n {
+            for v in [&mut self.hx, &mut self.hy, &mut self.hz, &mut self.w] {
+                v.resize(n, 0.0);
+            }
         }
     }
 
@@ -393,6 +404,7 @@ impl PairNodes {
                     return hemi;
                 }
                 k = hemi.len;
+                self.hold(k);
                 self.hx[..k].copy_from_slice(&hemi.hx[..k]);
                 self.hy[..k].copy_from_slice(&hemi.hy[..k]);
                 self.hz[..k].copy_from_slice(&hemi.hz[..k]);

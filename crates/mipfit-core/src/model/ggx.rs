@@ -55,20 +55,22 @@ pub fn sharpness_of_alpha(alpha: f64) -> f64 {
 
 /// `1 − β x²` with `β = 1 − α²`, written `(1 − x)(1 + x) + α² x²` so that it keeps its
 /// relative precision where `x → 1` and `α → 0`.
-#[inline]
+#[inline(always)]
 pub(crate) fn denom(x: f64, a2: f64) -> f64 {
     (1.0 - x) * (1.0 + x) + a2 * x * x
 }
 
 /// The kernel `g(x) = α⁴/(1 − β x²)²` for `x > 0`, else 0 (Walter et al. 2007 eq. 33 over its
-/// peak).
-#[inline]
+/// peak). Computed before the select, without a branch, so that the error integrals' node loops
+/// vectorize (`crate::lanes`); whatever the discarded value is for `x ≤ 0`, the result is 0.
+#[inline(always)]
 pub(crate) fn kernel_a2(x: f64, a2: f64) -> f64 {
+    let q = a2 / denom(x, a2);
+    let g = q * q;
     if x <= 0.0 {
         0.0
     } else {
-        let q = a2 / denom(x, a2);
-        q * q
+        g
     }
 }
 
