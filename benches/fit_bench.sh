@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Benchmark of `mipfit fit`: wall time, peak RSS and texels/s at several map sizes, always
-# side by side (same script run, interleaved) with mipfit's closed-form Toksvig chain, Filament's
+# Benchmark of `mipfit fit`: wall time, peak RSS and texels/s at several map sizes, for each lobe
+# model (Blinn-Phong, isotropic GGX, anisotropic GGX), always side by side (same script run, interleaved) with mipfit's closed-form Toksvig chain, Filament's
 # closed-form `roughness-prefilter`, and the patent-literal `--reference` fit on a 64x64 crop
 # (extrapolated per texel). Every headline number is a ratio of two runs made minutes apart on
 # the same machine: absolute seconds on a shared 2-core box are noise, ratios much less so.
@@ -12,10 +12,13 @@
 #   MIPFIT_BENCH_SRC         real normal map (default ../shared/data/ambientcg-simonwadsack/rock/normal.jpg)
 #   MIPFIT_BENCH_MAP_SOURCE  auto | pil | magick | procedural   (default auto: first that works)
 #   MIPFIT_BENCH_ROUNDS      interleaved rounds per size (default 1); medians are reported
+#   MIPFIT_BENCH_BRDFS       the fits timed, in order (default "blinn-phong ggx ggx-aniso":
+#                            `fit`, `fit --brdf ggx`, `fit --brdf ggx --lobe aniso`)
 #   MIPFIT_BENCH_QUICK_REPS  runs of each closed-form tool per round (default 5; they take ms)
 #   MIPFIT_BENCH_REF_CROP    side of the --reference crop (default 64: ~12 min here; 0 = skip)
-#   MIPFIT_BENCH_MAX_FIT_S   skip a size whose fit, extrapolated as texels from the previous
-#                            size, would exceed this many seconds (default 240; 0 = never skip)
+#   MIPFIT_BENCH_MAX_FIT_S   skip a size whose fits (all of MIPFIT_BENCH_BRDFS, one round),
+#                            extrapolated as texels from the previous size, would exceed this
+#                            many seconds (default 240; 0 = never skip)
 #   MIPFIT_BENCH_KEEP        keep the scratch folder (maps, outputs) when set to 1
 #   MIPFIT_BENCH_NO_RESULTS  when 1, print only; do not write benches/results/
 set -euo pipefail
@@ -36,6 +39,18 @@ ROUNDS="${MIPFIT_BENCH_ROUNDS:-1}"
 QUICK_REPS="${MIPFIT_BENCH_QUICK_REPS:-5}"
 REF_CROP="${MIPFIT_BENCH_REF_CROP:-64}"
 MAX_FIT_S="${MIPFIT_BENCH_MAX_FIT_S:-240}"
+read -r -a BRDFS <<< "${MIPFIT_BENCH_BRDFS:-blinn-phong ggx ggx-aniso}"
+# fit_opts CONFIG: the `mipfit fit` options of one timed configuration, one per line.
+fit_opts() {
+  case "$1" in
+    blinn-phong) ;;
+    ggx) printf '%s\n' --brdf ggx ;;
+    ggx-aniso) printf '%s\n' --brdf ggx --lobe aniso ;;
+    *) echo "fit_bench.sh: unknown MIPFIT_BENCH_BRDFS entry '$1' (blinn-phong, ggx, ggx-aniso)" >&2; exit 2 ;;
+  esac
+}
+for c in "${BRDFS[@]}"; do fit_opts "$c" > /dev/null; done
+[ "${#BRDFS[@]}" -gt 0 ] || { echo "fit_bench.sh: MIPFIT_BENCH_BRDFS is empty" >&2; exit 2; }
 POWER=64   # mipfit's default constant power when no power/roughness map is given
 # Filament's constant roughness matching p: alpha^2 = 2/(p+2), rho = sqrt(alpha).
 RHO="$(awk -v p="$POWER" 'BEGIN { printf "%.4f", sqrt(sqrt(2.0 / (p + 2.0))) }')"
@@ -162,9 +177,12 @@ for n in "${SIZES[@]}"; do
   log "map ${n}x${n}"
   msrc="$(make_map "$n" "$map")"
   for r in $(seq 1 "$ROUNDS"); do
-    log "size $n round $r: mipfit fit"
-    timed "fit$n#$r" "$MIPFIT" --quiet fit "$map" -o "$SCRATCH/fit$n.ktx2" --force --json
-    cp "$SCRATCH/fit$n#$r.out" "$SCRATCH/fit$n.$r.json"
+    for c in "${BRDFS[@]}"; do
+      mapfile -t opts < <(fit_opts "$c")
+      log "size $n round $r: mipfit fit ($c)"
+      timed "fit-$c-$n#$r" "$MIPFIT" --quiet fit "$map" "${opts[@]}" -o "$SCRATCH/fit-$c-$n.ktx2" --force --json
+      cp "$SCRATCH/fit-$c-$n#$r.out" "$SCRATCH/fit-$c-$n.$r.json"
+    done
     for q in $(seq 1 "$QUICK_REPS"); do
       timed "toksvig$n#$r.$q" "$MIPFIT" --quiet fit "$map" -o "$SCRATCH/toksvig$n.ktx2" --force --method toksvig
       if [ -n "$FILAMENT" ]; then
@@ -173,9 +191,12 @@ for n in "${SIZES[@]}"; do
       fi
     done
   done
-  printf '%s\t%s\t%s\tran\n' "$n" "$msrc" "$SCRATCH/fit$n.1.json" >> "$SIZE_ROWS"
-  prev_n="$n"; prev_fit="$(median_of "fit$n")"
-  [ -n "$prev_fit" ] || prev_fit=""
+  printf '%s\t%s\t%s\tran\n' "$n" "$msrc" "-" >> "$SIZE_ROWS"
+  prev_n="$n"; prev_fit=0
+  for c in "${BRDFS[@]}"; do
+    m="$(median_of "fit-$c-$n")"
+    prev_fit="$(awk -v a="$prev_fit" -v b="${m:-0}" 'BEGIN { print a + b }')"
+  done
 done
 
 # --- report ------------------------------------------------------------------------------
@@ -189,7 +210,7 @@ export BENCH_HOST="$HOST" BENCH_STAMP="$STAMP" BENCH_COMMIT="$COMMIT" BENCH_DIRT
   BENCH_NICE="$(nice)" BENCH_ROUNDS="$ROUNDS" BENCH_QUICK_REPS="$QUICK_REPS" BENCH_REF_CROP="$REF_CROP" \
   BENCH_CROP_SOURCE="$CROP_SOURCE" BENCH_FILAMENT="$FILAMENT" BENCH_FILAMENT_NOTE="$FILAMENT_NOTE" BENCH_RHO="$RHO" \
   BENCH_MIPFIT_VERSION="$("$MIPFIT" --version 2>/dev/null || echo '?')" BENCH_RUSTC="$(rustc --version 2>/dev/null || echo '?')" \
-  BENCH_ARGS="${SIZES[*]}" BENCH_MEAS="$MEAS" BENCH_SIZES="$SIZE_ROWS" BENCH_SCRATCH="$SCRATCH"
+  BENCH_ARGS="${SIZES[*]}" BENCH_BRDFS="${BRDFS[*]}" BENCH_MEAS="$MEAS" BENCH_SIZES="$SIZE_ROWS" BENCH_SCRATCH="$SCRATCH"
 OUT_BASE=""
 if [ "${MIPFIT_BENCH_NO_RESULTS:-0}" != 1 ]; then
   mkdir -p "$HERE/results"

@@ -448,6 +448,9 @@ pub struct AnisoLevelReport {
 /// level (level 0 isotropic) in `chain.aniso`, records `mipfit.lobe = aniso` in the chain's
 /// info, and returns what happened at each level.
 ///
+/// Any isotropic GGX chain will do (a closed form's too). For a chain the fit is making,
+/// [`build_chain_aniso`] gives the same result in less time.
+///
 /// # Panics
 /// If the chain is not GGX.
 pub fn fit_anisotropy(
@@ -457,9 +460,8 @@ pub fn fit_anisotropy(
 ) -> Vec<AnisoLevelReport> {
     assert_eq!(chain.info.brdf, Brdf::Ggx, "anisotropic lobes are GGX's");
     let (w0, h0) = (chain.levels[0].width, chain.levels[0].height);
-    let mut maps = vec![AnisoMap::isotropic(w0, h0)];
+    let mut fitted = Vec::new();
     let mut prev_targets: Option<TargetLevel> = None;
-    let mut reports = Vec::new();
     for level in 1..level_count(w0, h0) {
         let started = std::time::Instant::now();
         let plan = LevelPlan::new(w0, h0, level);
@@ -474,15 +476,86 @@ pub fn fit_anisotropy(
         let fits: Vec<AnisoTexelFit> = (0..lobes.len())
             .into_par_iter()
             .map(|i| {
-                let comps = targets.get(i);
-                let l = lobes[i];
-                let problem = GgxProblem::new(&comps, opts.error, QuadratureOptions::default());
-                let n = [l.n[0] as f64, l.n[1] as f64, l.n[2] as f64];
-                let fit = fit_texel_aniso(&problem, n, l.p as f64, l.k as f64, opts);
+                let problem =
+                    GgxProblem::new(&targets.get(i), opts.error, QuadratureOptions::default());
+                let fit = fit_lobe(&problem, &lobes[i], opts);
                 progress(1);
                 fit
             })
             .collect();
+        fitted.push((fits, started.elapsed().as_secs_f64()));
+        prev_targets = Some(targets);
+    }
+    apply_fits(chain, fitted)
+}
+
+/// The isotropic GGX fit ([`crate::fit::build_chain_for`]) and [`fit_anisotropy`] in one
+/// pass: each texel's anisotropic fit runs as soon as its isotropic fit is done, on the same
+/// error function, so that the texel's targets and quadrature nodes (a third of the time of
+/// the two passes) are built once. The chain and both reports' figures are the two passes'
+/// (the same bytes); the seconds of a level are shared between its two reports in
+/// proportion to the thread time of each fit.
+///
+/// Where the two passes would not share their error function (a closed-form `opts.method`,
+/// `opts.reference`, or `aopts.error` other than `opts.error`), it runs them one after the
+/// other.
+///
+/// # Panics
+/// If `opts.brdf` is not GGX.
+pub fn build_chain_aniso(
+    level0: crate::LobeMap,
+    opts: &crate::FitOptions,
+    aopts: &AnisoOptions,
+    progress: ProgressFn<'_>,
+) -> (ParamChain, Vec<crate::LevelReport>, Vec<AnisoLevelReport>) {
+    assert_eq!(opts.brdf, Brdf::Ggx, "anisotropic lobes are GGX's");
+    if opts.method != crate::Method::Fit || opts.reference || aopts.error != opts.error {
+        let (mut chain, reports) = crate::fit::build_chain_for::<Ggx>(level0, opts, progress);
+        let aniso = fit_anisotropy(&mut chain, aopts, progress);
+        return (chain, reports, aniso);
+    }
+    let step = |problem: &GgxProblem, lobe: &crate::Lobe| {
+        let started = std::time::Instant::now();
+        let fit = fit_lobe(problem, lobe, aopts);
+        progress(1);
+        (fit, started.elapsed().as_secs_f64())
+    };
+    let threads = rayon::current_num_threads().max(1);
+    let (mut chain, mut reports, steps) =
+        crate::fit::build_chain_then::<Ggx, _>(level0, opts, progress, &step);
+    let mut fitted = Vec::with_capacity(steps.len());
+    for (report, step) in reports.iter_mut().zip(steps) {
+        let (fits, seconds): (Vec<AnisoTexelFit>, Vec<f64>) = step.into_iter().unzip();
+        // The level's share of the anisotropic fits, in wall time: their thread time over
+        // the threads that had a texel, at most the level's time.
+        let busy = threads.min(fits.len()).max(1) as f64;
+        let aniso_s = (seconds.iter().sum::<f64>() / busy).min(report.seconds);
+        report.seconds -= aniso_s;
+        fitted.push((fits, aniso_s));
+    }
+    let aniso = apply_fits(&mut chain, fitted);
+    (chain, reports, aniso)
+}
+
+/// [`fit_texel_aniso`] for a texel whose isotropic lobe is `lobe`, as the chain stores it.
+fn fit_lobe(problem: &GgxProblem, lobe: &crate::Lobe, opts: &AnisoOptions) -> AnisoTexelFit {
+    let n = [lobe.n[0] as f64, lobe.n[1] as f64, lobe.n[2] as f64];
+    fit_texel_aniso(problem, n, lobe.p as f64, lobe.k as f64, opts)
+}
+
+/// Writes the anisotropic fits of every level ≥ 1 (`fitted[level − 1]`: the texels' fits and
+/// the level's seconds) into `chain`, level by level: each anisotropic texel's sharpness
+/// becomes its `α_b`'s, the directions are made consistent, the maps are stored and
+/// `mipfit.lobe = aniso` recorded. Returns the levels' reports.
+fn apply_fits(
+    chain: &mut ParamChain,
+    fitted: Vec<(Vec<AnisoTexelFit>, f64)>,
+) -> Vec<AnisoLevelReport> {
+    let (w0, h0) = (chain.levels[0].width, chain.levels[0].height);
+    let mut maps = vec![AnisoMap::isotropic(w0, h0)];
+    let mut reports = Vec::with_capacity(fitted.len());
+    for (i, (fits, seconds)) in fitted.into_iter().enumerate() {
+        let level = i as u32 + 1;
         let n = fits.len().max(1) as f64;
         reports.push(AnisoLevelReport {
             level,
@@ -490,20 +563,19 @@ pub fn fit_anisotropy(
             mean_relative_error: fits.iter().map(|f| f.relative_error).sum::<f64>() / n,
             anisotropic_fraction: fits.iter().filter(|f| f.aniso.s > 0.0).count() as f64 / n,
             mean_evaluations: fits.iter().map(|f| f.evaluations as f64).sum::<f64>() / n,
-            seconds: started.elapsed().as_secs_f64(),
+            seconds,
         });
-        let lobes = &mut chain.levels[level as usize].lobes;
-        for (l, f) in lobes.iter_mut().zip(&fits) {
+        let lobes = &mut chain.levels[level as usize];
+        for (l, f) in lobes.lobes.iter_mut().zip(&fits) {
             l.p = f.p as f32;
         }
         let mut map = AnisoMap {
-            width: plan.dst_w,
-            height: plan.dst_h,
+            width: lobes.width,
+            height: lobes.height,
             texels: fits.iter().map(|f| f.aniso).collect(),
         };
         make_directions_consistent(&mut map, maps.last().filter(|_| level > 1));
         maps.push(map);
-        prev_targets = Some(targets);
     }
     chain.info.extra.retain(|(k, _)| k != "lobe");
     chain
@@ -592,6 +664,63 @@ mod tests {
                 (back[0] - d[0]).abs() < 1e-9 && (back[1] - d[1]).abs() < 1e-9,
                 "{d:?} → {back:?}"
             );
+        }
+    }
+
+    /// The fused pass ([`build_chain_aniso`]) makes the chain the two passes make, bit for bit,
+    /// with the same report figures, for both error integrals and both objectives (on a
+    /// grooved map, where most texels become anisotropic).
+    #[test]
+    fn the_fused_pass_makes_the_two_passes_chain() {
+        use crate::fit::{build_chain_for, FitOptions, Objective};
+        let pattern = crate::procedural::Pattern::Grooves {
+            period: 8.0,
+            tilt_deg: 25.0,
+        };
+        let level0 = crate::procedural::lobe_map(&pattern, 24, 16, 200.0, 1.0);
+        for (error, objective) in [
+            (ErrorIntegral::Eq4, Objective::Sampled),
+            (ErrorIntegral::Eq3, Objective::Texel),
+        ] {
+            let opts = FitOptions {
+                brdf: Brdf::Ggx,
+                error,
+                objective,
+                ..FitOptions::default()
+            };
+            let aopts = AnisoOptions {
+                error,
+                ..AnisoOptions::default()
+            };
+            let (mut two, two_reports) = build_chain_for::<Ggx>(level0.clone(), &opts, &|_| {});
+            let two_aniso = fit_anisotropy(&mut two, &aopts, &|_| {});
+            let units = std::sync::atomic::AtomicU64::new(0);
+            let (one, one_reports, one_aniso) =
+                build_chain_aniso(level0.clone(), &opts, &aopts, &|n| {
+                    units.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+                });
+            assert_eq!(one.levels, two.levels, "{error:?}");
+            assert_eq!(one.aniso, two.aniso, "{error:?}");
+            assert_eq!(one.info, two.info);
+            assert!(
+                one_aniso.iter().any(|r| r.anisotropic_fraction > 0.5),
+                "{one_aniso:?}"
+            );
+            let without_time = |r: &AnisoLevelReport| AnisoLevelReport { seconds: 0.0, ..*r };
+            assert_eq!(
+                one_aniso.iter().map(without_time).collect::<Vec<_>>(),
+                two_aniso.iter().map(without_time).collect::<Vec<_>>()
+            );
+            let iso = |r: &crate::LevelReport| crate::LevelReport {
+                seconds: 0.0,
+                ..r.clone()
+            };
+            assert_eq!(
+                one_reports.iter().map(iso).collect::<Vec<_>>(),
+                two_reports.iter().map(iso).collect::<Vec<_>>()
+            );
+            // Progress counts both fits of every texel of levels ≥ 1.
+            assert_eq!(units.into_inner(), 2 * crate::fit::work_units(24, 16));
         }
     }
 

@@ -3,7 +3,7 @@
 //! `mipfit.fit` all run [`fit_level0`], and the file-based ones [`FitJob`], so that their
 //! chains are byte-identical.
 
-use mipfit_core::aniso::{fit_anisotropy, AnisoLevelReport, AnisoOptions, LobeShape};
+use mipfit_core::aniso::{build_chain_aniso, AnisoLevelReport, AnisoOptions, LobeShape};
 use mipfit_core::fit::LevelReport;
 use mipfit_core::{build_chain_owned, FitOptions, LobeMap, Named, ParamChain};
 use mipfit_io::{IoError, MapSize, NormalReadOptions, PowerSource};
@@ -33,8 +33,10 @@ pub fn fit_bytes(w: u32, h: u32) -> u64 {
     w as u64 * h as u64 * FIT_BYTES_PER_TEXEL + (64 << 20)
 }
 
-/// Fits `level0` (moved into the chain as its level 0): the isotropic chain, then with
-/// [`LobeShape::Aniso`] the anisotropic pass, then the chain's distant level in its metadata.
+/// Fits `level0` (moved into the chain as its level 0): the isotropic chain, with
+/// [`LobeShape::Aniso`] each texel's anisotropic lobe too ([`build_chain_aniso`]: right after
+/// its isotropic fit, the same chain as the two passes one after the other), then the chain's
+/// distant level in its metadata.
 /// `tick(n)` reports work units done ([`work_units`] per pass).
 ///
 /// [`work_units`]: mipfit_core::fit::work_units
@@ -44,15 +46,15 @@ pub fn fit_level0(
     lobe: LobeShape,
     tick: &(dyn Fn(u64) + Sync),
 ) -> (ParamChain, Vec<LevelReport>, Vec<AnisoLevelReport>) {
-    let (mut chain, reports) = build_chain_owned(level0, opts, tick);
-    let aniso_reports = if lobe == LobeShape::Aniso {
+    let (mut chain, reports, aniso_reports) = if lobe == LobeShape::Aniso {
         let aopts = AnisoOptions {
             error: opts.error,
             ..AnisoOptions::default()
         };
-        fit_anisotropy(&mut chain, &aopts, tick)
+        build_chain_aniso(level0, opts, &aopts, tick)
     } else {
-        Vec::new()
+        let (chain, reports) = build_chain_owned(level0, opts, tick);
+        (chain, reports, Vec::new())
     };
     mipfit_core::distant::record(&mut chain, mipfit_core::distant::DEFAULT_TOLERANCE);
     (chain, reports, aniso_reports)

@@ -58,6 +58,7 @@ use crate::model::ggx::{denom, kernel_a2};
 use crate::model::LobeModel;
 use crate::target::Comp;
 use multiversion::multiversion;
+use std::cell::Cell;
 use std::f64::consts::{PI, TAU};
 use std::sync::OnceLock;
 
@@ -137,6 +138,21 @@ impl Nodes {
         self.len += 1;
     }
 
+    /// Empties the nodes, keeping their buffers.
+    fn clear(&mut self) {
+        self.len = 0;
+        for v in [
+            &mut self.hx,
+            &mut self.hy,
+            &mut self.hz,
+            &mut self.taper,
+            &mut self.w,
+            &mut self.w3,
+        ] {
+            v.clear();
+        }
+    }
+
     /// Pads to a multiple of [`LANES`].
     fn pad(&mut self) {
         while !self.hx.len().is_multiple_of(LANES) {
@@ -198,7 +214,7 @@ pub struct GgxProblem {
 /// Visits the nodes `(H, weight per solid angle, H·z)` of the GGX patch about the unit axis
 /// `z` for `α² = a2`, with `n = (n_v, n_φ)` (module doc). Weights integrate `∫ F dω` over the
 /// hemisphere `z·H > 0`: `w = 2π α² w_v / (n_φ (1 − β s)^{3/2})`.
-#[inline]
+#[inline(always)]
 fn for_patch_nodes(z: [f64; 3], a2: f64, n: (usize, usize), mut visit: impl FnMut([f64; 3], f64)) {
     let (e1, e2) = frame(z);
     let beta = 1.0 - a2;
@@ -380,18 +396,30 @@ impl GgxProblem {
         (t, q)
     }
 
-    /// `nodes` padded, with `T` and `Σ q²` at each: a candidate's own patch.
+    /// `nodes` padded, with `T` and `Σ q²` at each: a candidate's own patch. Inlined, as
+    /// everything the lane loops call, so that [`node_set`]'s AVX2 clone holds it.
     #[inline(always)]
-    fn patch(&self, mut nodes: Nodes) -> Patch {
+    fn patch(&self, nodes: Nodes) -> Patch {
+        let mut own = Patch {
+            nodes,
+            ..Patch::default()
+        };
+        self.finish_patch(&mut own);
+        own
+    }
+
+    /// Pads `own.nodes` and sets `T` and `Σ q²` at each node.
+    #[inline(always)]
+    fn finish_patch(&self, own: &mut Patch) {
+        let Patch { nodes, t, qsum } = own;
         nodes.pad();
-        let n = nodes.hx.len();
-        let (mut t, mut qsum) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        for i in (0..n).step_by(LANES) {
+        t.clear();
+        qsum.clear();
+        for i in (0..nodes.hx.len()).step_by(LANES) {
             let (tl, ql) = self.target_and_density(nodes.h(i), lane(&nodes.taper, i));
             t.extend_from_slice(&tl);
             qsum.extend_from_slice(&ql);
         }
-        Patch { nodes, t, qsum }
     }
 
     fn fine(&self) -> &NodeSet {
@@ -404,21 +432,30 @@ impl GgxProblem {
             .get_or_init(|| node_set(self, PATCH_COARSE, HEMI_COARSE))
     }
 
-    /// The isotropic candidate's own patch at `set`'s resolution.
+    /// The isotropic candidate's own patch at `set`'s resolution, written into `own`.
     #[inline(always)]
-    fn candidate_patch(&self, set: &NodeSet, cand: &Cand) -> Patch {
-        let mut nodes = Nodes::with_capacity(set.patch.0 * set.patch.1);
+    fn candidate_patch(&self, set: &NodeSet, cand: &Cand, own: &mut Patch) {
+        let nodes = &mut own.nodes;
+        nodes.clear();
         for_patch_nodes(cand.n, cand.a2, set.patch, |h, w| {
             if h[2] > 0.0 {
                 nodes.push(h, w, self.weight(h[2]));
             }
         });
-        self.patch(nodes)
+        self.finish_patch(own);
     }
+}
+
+thread_local! {
+    /// The buffers of a candidate's own patch, reused by every moments and error call of this
+    /// thread (a fit makes thousands per texel). Taken out and put back rather than borrowed
+    /// in a closure, which would not be compiled with the caller's AVX2 ([`LaneLobe`]).
+    static OWN_PATCH: Cell<Patch> = Cell::new(Patch::default());
 }
 
 /// A candidate's own patch: its nodes (weights with the eq. 3 weight apart), `T` and the
 /// target's `Σ q²` there.
+#[derive(Default)]
 struct Patch {
     nodes: Nodes,
     t: Vec<f64>,
@@ -644,12 +681,14 @@ fn for_joined_lanes(set: &NodeSet, own: &Patch, cand: &impl LaneLobe, sum: &mut 
 #[multiversion(targets("x86_64+avx2"))]
 fn moments_on(prob: &GgxProblem, set: &NodeSet, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
     let cand = Cand::new(n, p);
-    let own = prob.candidate_patch(set, &cand);
+    let mut own = OWN_PATCH.take();
+    prob.candidate_patch(set, &cand, &mut own);
     let mut sum = MomentSum {
         m: Moments::default(),
         dn,
     };
     for_joined_lanes(set, &own, &cand, &mut sum);
+    OWN_PATCH.set(own);
     sum.m
 }
 
@@ -694,13 +733,15 @@ fn approx_b(prob: &GgxProblem, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moment
 fn direct_errors(prob: &GgxProblem, candidates: &[([f64; 3], f64, f64)]) -> Vec<f64> {
     let set = prob.fine();
     let mut out = Vec::with_capacity(candidates.len());
+    let mut own = OWN_PATCH.take();
     for &(n, p, k) in candidates {
         let cand = Cand::new(n, p);
-        let own = prob.candidate_patch(set, &cand);
+        prob.candidate_patch(set, &cand, &mut own);
         let mut sum = SquaredError { k, e: 0.0 };
         for_joined_lanes(set, &own, &cand, &mut sum);
         out.push(sum.e);
     }
+    OWN_PATCH.set(own);
     out
 }
 
@@ -790,7 +831,9 @@ fn aniso_error_of(
     };
     let set = prob.fine();
     let (n_v, n_phi) = set.patch;
-    let mut nodes = Nodes::with_capacity(n_v * n_phi);
+    let mut own = OWN_PATCH.take();
+    let nodes = &mut own.nodes;
+    nodes.clear();
     let trig = azimuths(n_phi);
     let wphi = TAU / n_phi as f64;
     for &(v, wv) in gauss_legendre_01(n_v) {
@@ -816,9 +859,10 @@ fn aniso_error_of(
             nodes.push(h, w, prob.weight(h[2]));
         }
     }
-    let own = prob.patch(nodes);
+    prob.finish_patch(&mut own);
     let mut sum = SquaredError { k, e: 0.0 };
     for_joined_lanes(set, &own, &cand, &mut sum);
+    OWN_PATCH.set(own);
     sum.e
 }
 

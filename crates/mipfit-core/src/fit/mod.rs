@@ -270,6 +270,26 @@ pub fn build_chain_for<M: LobeModel>(
     opts: &FitOptions,
     progress: ProgressFn<'_>,
 ) -> (ParamChain, Vec<LevelReport>) {
+    let (chain, reports, _) = build_chain_then::<M, ()>(level0, opts, progress, &|_, _| ());
+    (chain, reports)
+}
+
+/// A step run on each fitted texel of levels ≥ 1 right after its fit, with the texel's error
+/// function (its quadrature nodes already built) and its lobe as the chain stores it.
+pub type TexelStep<'a, P, X> = &'a (dyn Fn(&P, &Lobe) -> X + Sync);
+
+/// [`build_chain_for`], running `then` on every texel of levels ≥ 1 as soon as it is fitted;
+/// returns what it gave, per level ≥ 1 in texel order (empty for a closed-form
+/// `opts.method` and for `opts.reference`, where no error function is built). The chain is
+/// [`build_chain_for`]'s whatever `then` does. The anisotropic fit runs this way
+/// ([`crate::aniso::build_chain_aniso`]), so that each texel's quadrature nodes are built once
+/// for both fits.
+pub fn build_chain_then<M: LobeModel, X: Send>(
+    level0: LobeMap,
+    opts: &FitOptions,
+    progress: ProgressFn<'_>,
+    then: TexelStep<'_, M::Problem, X>,
+) -> (ParamChain, Vec<LevelReport>, Vec<Vec<X>>) {
     assert!(
         opts.method == Method::Fit || M::closed_form(opts.method).is_some(),
         "{} is not defined for {}",
@@ -285,6 +305,7 @@ pub fn build_chain_for<M: LobeModel>(
     // Levels ≥ 1; level 0 joins them at the end (it is borrowed throughout).
     let mut levels: Vec<LobeMap> = Vec::with_capacity(n_levels as usize);
     let mut reports = Vec::new();
+    let mut steps = Vec::new();
     let mut prev_stats: Vec<FootprintStats> = Vec::new();
     let mut prev_targets: Option<TargetLevel> = None;
     for level in 1..n_levels {
@@ -313,7 +334,7 @@ pub fn build_chain_for<M: LobeModel>(
                 _ => Source::Level0(&level0),
             };
             let targets = TargetLevel::build::<M>(&plan, source);
-            let out = fit_level::<M>(
+            let (lobes, report, step) = fit_level::<M, X>(
                 level,
                 &plan,
                 &stats,
@@ -325,9 +346,13 @@ pub fn build_chain_for<M: LobeModel>(
                 },
                 opts,
                 progress,
+                then,
             );
+            if let Some(step) = step {
+                steps.push(step);
+            }
             prev_targets = Some(targets);
-            out
+            (lobes, report)
         };
         levels.push(LobeMap {
             width: plan.dst_w,
@@ -364,6 +389,7 @@ pub fn build_chain_for<M: LobeModel>(
             aniso: None,
         },
         reports,
+        steps,
     )
 }
 
@@ -410,7 +436,10 @@ fn params(l: &Lobe) -> LobeParams {
     }
 }
 
-fn fit_level<M: LobeModel>(
+/// One level's fit: its lobes, its report, and what `then` gave for each texel (`None` for
+/// the reference fit, which calls no step).
+#[allow(clippy::too_many_arguments)]
+fn fit_level<M: LobeModel, X: Send>(
     level: u32,
     plan: &LevelPlan,
     stats: &[FootprintStats],
@@ -418,7 +447,8 @@ fn fit_level<M: LobeModel>(
     finer: &LobeMap,
     opts: &FitOptions,
     progress: ProgressFn<'_>,
-) -> (Vec<Lobe>, LevelReport) {
+    then: TexelStep<'_, M::Problem, X>,
+) -> (Vec<Lobe>, LevelReport, Option<Vec<X>>) {
     let problem = |i: usize| M::problem(&targets.get(i), opts.error, opts.quadrature);
     let k_mode = |s: &FootprintStats| {
         if opts.fit_k {
@@ -445,7 +475,8 @@ fn fit_level<M: LobeModel>(
                 f
             })
             .collect();
-        return summarize(level, plan, &fits, 0);
+        let (lobes, report) = summarize(level, plan, &fits, 0);
+        return (lobes, report, None);
     }
 
     // (2) Precise fits from the standard start on ≈5% of the texels, and the table.
@@ -478,7 +509,7 @@ fn fit_level<M: LobeModel>(
     }
 
     // (3) Every texel from its best candidate start.
-    let fits: Vec<TexelFit> = (0..plan.len())
+    let (fits, step): (Vec<TexelFit>, Vec<X>) = (0..plan.len())
         .into_par_iter()
         .map(|i| {
             let s = &stats[i];
@@ -545,11 +576,22 @@ fn fit_level<M: LobeModel>(
                 }
             }
             progress(1);
-            f
+            let x = then(&prob, &stored_lobe(&f));
+            (f, x)
         })
-        .collect();
+        .unzip();
 
-    summarize(level, plan, &fits, table.len())
+    let (lobes, report) = summarize(level, plan, &fits, table.len());
+    (lobes, report, Some(step))
+}
+
+/// A texel's fit as the chain stores it.
+fn stored_lobe(f: &TexelFit) -> Lobe {
+    Lobe {
+        n: narrow(normalize(f.n)),
+        k: f.k as f32,
+        p: f.p as f32,
+    }
 }
 
 fn summarize(
@@ -558,14 +600,7 @@ fn summarize(
     fits: &[TexelFit],
     table_entries: usize,
 ) -> (Vec<Lobe>, LevelReport) {
-    let lobes: Vec<Lobe> = fits
-        .iter()
-        .map(|f| Lobe {
-            n: narrow(normalize(f.n)),
-            k: f.k as f32,
-            p: f.p as f32,
-        })
-        .collect();
+    let lobes: Vec<Lobe> = fits.iter().map(stored_lobe).collect();
     let n = fits.len().max(1) as f64;
     let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
     let report = LevelReport {
