@@ -29,7 +29,10 @@ if [ "$OLD" != none ]; then
 fi
 SIZES=("$@"); [ "${#SIZES[@]}" -gt 0 ] || SIZES=(1024)
 ROUNDS="${MIPFIT_BENCH_ROUNDS:-1}"
-read -r -a CONFIGS <<< "${MIPFIT_BENCH_CONFIGS:-blinn-phong ggx ggx-aniso}"
+# shellcheck source=fit_configs.sh
+. "$HERE/fit_configs.sh"
+read -r -a CONFIGS <<< "${MIPFIT_BENCH_CONFIGS:-$FIT_CONFIGS}"
+for c in "${CONFIGS[@]}"; do fit_opts "$c" > /dev/null; done
 SRC="$(realpath -m "${MIPFIT_BENCH_SRC:-$ROOT/../shared/data/ambientcg-simonwadsack/rock/normal.jpg}")"
 # Filament's constant roughness for mipfit's default power 64 (as fit_bench.sh).
 RHO=0.4172
@@ -77,12 +80,7 @@ for n in "${SIZES[@]}"; do
     fil="$(median < "$S/fil.txt")"
   fi
   for c in "${CONFIGS[@]}"; do
-    case "$c" in
-      blinn-phong) opts=() ;;
-      ggx) opts=(--brdf ggx) ;;
-      ggx-aniso) opts=(--brdf ggx --lobe aniso) ;;
-      *) echo "compare_builds.sh: unknown config '$c'" >&2; exit 2 ;;
-    esac
+    mapfile -t opts < <(fit_opts "$c")
     : > "$S/old.txt"; : > "$S/new.txt"
     for r in $(seq 1 "$ROUNDS"); do
       [ "$OLD" = none ] || run old "$OLD" --quiet fit "$map" "${opts[@]}" -o "$S/old.ktx2" --force >> "$S/old.txt"

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Benchmark of `mipfit fit`: wall time, peak RSS and texels/s at several map sizes, for each lobe
-# model (Blinn-Phong, isotropic GGX, anisotropic GGX), always side by side (same script run, interleaved) with mipfit's closed-form Toksvig chain, Filament's
-# closed-form `roughness-prefilter`, and the patent-literal `--reference` fit on a 64x64 crop
+# model (Blinn-Phong, isotropic GGX, anisotropic GGX), always side by side (same script run,
+# interleaved) with mipfit's closed-form Toksvig chain, Filament's closed-form `roughness-prefilter`, and the patent-literal `--reference` fit on a 64x64 crop
 # (extrapolated per texel). Every headline number is a ratio of two runs made minutes apart on
 # the same machine: absolute seconds on a shared 2-core box are noise, ratios much less so.
 #
@@ -39,16 +39,9 @@ ROUNDS="${MIPFIT_BENCH_ROUNDS:-1}"
 QUICK_REPS="${MIPFIT_BENCH_QUICK_REPS:-5}"
 REF_CROP="${MIPFIT_BENCH_REF_CROP:-64}"
 MAX_FIT_S="${MIPFIT_BENCH_MAX_FIT_S:-240}"
-read -r -a BRDFS <<< "${MIPFIT_BENCH_BRDFS:-blinn-phong ggx ggx-aniso}"
-# fit_opts CONFIG: the `mipfit fit` options of one timed configuration, one per line.
-fit_opts() {
-  case "$1" in
-    blinn-phong) ;;
-    ggx) printf '%s\n' --brdf ggx ;;
-    ggx-aniso) printf '%s\n' --brdf ggx --lobe aniso ;;
-    *) echo "fit_bench.sh: unknown MIPFIT_BENCH_BRDFS entry '$1' (blinn-phong, ggx, ggx-aniso)" >&2; exit 2 ;;
-  esac
-}
+# shellcheck source=fit_configs.sh
+. "$HERE/fit_configs.sh"
+read -r -a BRDFS <<< "${MIPFIT_BENCH_BRDFS:-$FIT_CONFIGS}"
 for c in "${BRDFS[@]}"; do fit_opts "$c" > /dev/null; done
 [ "${#BRDFS[@]}" -gt 0 ] || { echo "fit_bench.sh: MIPFIT_BENCH_BRDFS is empty" >&2; exit 2; }
 POWER=64   # mipfit's default constant power when no power/roughness map is given
@@ -161,7 +154,7 @@ if [ "$REF_CROP" != 0 ]; then
 fi
 
 # --- sizes -------------------------------------------------------------------------------
-SIZE_ROWS="$SCRATCH/sizes.tsv"   # size  map_source  fit_json  status
+SIZE_ROWS="$SCRATCH/sizes.tsv"   # size  map_source  status
 : > "$SIZE_ROWS"
 prev_n=""; prev_fit=""
 for n in "${SIZES[@]}"; do
@@ -169,7 +162,7 @@ for n in "${SIZES[@]}"; do
     pred="$(awk -v t="$prev_fit" -v a="$prev_n" -v b="$n" 'BEGIN { printf "%.0f", t * (b / a) * (b / a) }')"
     if [ "$pred" -gt "$MAX_FIT_S" ]; then
       log "skip ${n}: fit predicted ${pred} s from ${prev_n} (> MIPFIT_BENCH_MAX_FIT_S=$MAX_FIT_S)"
-      printf '%s\t%s\t%s\tskipped: predicted %s s from %s^2 (limit %s s)\n' "$n" "-" "-" "$pred" "$prev_n" "$MAX_FIT_S" >> "$SIZE_ROWS"
+      printf '%s\t%s\tskipped: predicted %s s from %s^2 (limit %s s)\n' "$n" "-" "$pred" "$prev_n" "$MAX_FIT_S" >> "$SIZE_ROWS"
       continue
     fi
   fi
@@ -191,7 +184,7 @@ for n in "${SIZES[@]}"; do
       fi
     done
   done
-  printf '%s\t%s\t%s\tran\n' "$n" "$msrc" "-" >> "$SIZE_ROWS"
+  printf '%s\t%s\tran\n' "$n" "$msrc" >> "$SIZE_ROWS"
   prev_n="$n"; prev_fit=0
   for c in "${BRDFS[@]}"; do
     m="$(median_of "fit-$c-$n")"

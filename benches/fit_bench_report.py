@@ -66,7 +66,7 @@ def main():
     rows = []  # one per (size, lobe model); a skipped size is one row without "brdf"
     with open(E["BENCH_SIZES"]) as f:
         for line in f:
-            n, msrc, _, status = line.rstrip("\n").split("\t")
+            n, msrc, status = line.rstrip("\n").split("\t")
             n = int(n)
             if status != "ran":
                 rows.append({"size": n, "status": status, "map": msrc})
