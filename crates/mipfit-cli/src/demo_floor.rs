@@ -3,8 +3,10 @@
 //! frame recedes to the horizon and reads every MIP level. Side by side, as engines sample a
 //! chain (`screen-*` modes, trilinear): the GGX linear chain (box-filtered normals and
 //! perceptual roughness, what engines do by default), the GGX vMF chain (`α'² = α² + 2/κ`,
-//! Karis 2018, current Filament) and mipfit's fitted chain, against the supersampled
-//! Cook–Torrance reference, over a sub-pixel pan (shimmer). `close-ups.png` magnifies the far
+//! Karis 2018, current Filament), mipfit's fitted chain and the same chain with anisotropic
+//! lobes (`--lobe aniso`: KHR_materials_anisotropy's direction and strength per texel, fitted
+//! by [`mipfit_core::aniso::fit_anisotropy`]), against the supersampled Cook–Torrance
+//! reference, over a sub-pixel pan (shimmer). `close-ups.png` magnifies the far
 //! band below the horizon, where linear mips stay "too shiny and wet".
 //!
 //! Texture-space lighting is not part of it: every tile maps to the same texels, so the
@@ -13,6 +15,7 @@
 use crate::cmd_compare::{compare_with_progress, summary_table};
 use crate::exit::Fail;
 use crate::progress::note;
+use mipfit_core::aniso::{fit_anisotropy, AnisoOptions};
 use mipfit_core::{build_chain, Brdf, FitOptions, Method, Named, ParamChain};
 use mipfit_mesh::{builtin_mesh, FLOOR_TILES};
 use mipfit_render::image::Image;
@@ -46,10 +49,11 @@ pub const FRAMES: u32 = 6;
 pub const ZOOM: u32 = 4;
 
 /// Labels of the variants, in order: the reference, then what a viewer would compare.
-pub const LABELS: [&str; 4] = ["reference", "linear", "vmf", "mipfit"];
+pub const LABELS: [&str; 5] = ["reference", "linear", "vmf", "mipfit", "mipfit-aniso"];
 
-/// Renders the floor comparison of `fitted` (the demo's GGX chain) beside the GGX vMF chain
-/// of its level 0 into `dir`, and returns the comparison.
+/// Renders the floor comparison of `fitted` (the demo's GGX chain, isotropic) beside the GGX
+/// vMF chain of its level 0 and `fitted` with anisotropic lobes into `dir`, and returns the
+/// comparison.
 pub fn render_floor(
     dir: &Path,
     fitted: &ParamChain,
@@ -63,6 +67,10 @@ pub fn render_floor(
         ..FitOptions::default()
     };
     let vmf: ParamChain = build_chain(&fitted.levels[0], &vmf_options, &|_| {}).0;
+    assert!(fitted.aniso.is_none(), "the floor's mipfit chain is isotropic");
+    note(quiet, "demo: fitting the anisotropic lobes of the GGX chain…");
+    let mut aniso = fitted.clone();
+    fit_anisotropy(&mut aniso, &AnisoOptions::default(), &|_| {});
     let tolerance = mipfit_core::distant::DEFAULT_TOLERANCE;
     let mesh = builtin_mesh("floor").expect("built-in floor");
     let lights = vec![Light {
@@ -80,7 +88,13 @@ pub fn render_floor(
         lights.clone(),
         surface,
     );
-    let vmf_scene = Scene::new(mesh, Material::new(&vmf, tolerance), lights, surface);
+    let vmf_scene = Scene::new(
+        mesh.clone(),
+        Material::new(&vmf, tolerance),
+        lights.clone(),
+        surface,
+    );
+    let aniso_scene = Scene::new(mesh, Material::new(&aniso, tolerance), lights, surface);
     let base = RenderOptions {
         spp: REFERENCE_SPP,
         filter: mipfit_render::texture::Filter::from_aniso(ANISO),
@@ -96,6 +110,7 @@ pub fn render_floor(
         variant(LABELS[1], Mode::ScreenLinear, 0),
         variant(LABELS[2], Mode::ScreenFitted, 1),
         variant(LABELS[3], Mode::ScreenFitted, 0),
+        variant(LABELS[4], Mode::ScreenFitted, 2),
     ];
     let path = CameraPath {
         distances: vec![DISTANCE],
@@ -107,9 +122,16 @@ pub fn render_floor(
     };
     note(
         quiet,
-        "demo: rendering the floor: GGX linear, vMF and mipfit beside the reference…",
+        "demo: rendering the floor: GGX linear, vMF, mipfit and mipfit-aniso beside the reference…",
     );
-    let c = compare_with_progress(&[&scene, &vmf_scene], &variants, &path, size, false, quiet)?;
+    let c = compare_with_progress(
+        &[&scene, &vmf_scene, &aniso_scene],
+        &variants,
+        &path,
+        size,
+        false,
+        quiet,
+    )?;
     let (w0, h0) = scene.material.size();
     let description = serde_json::json!({
         "mesh": "floor",
@@ -122,6 +144,7 @@ pub fn render_floor(
             "linear": "screen-linear: the GGX linear chain (box-filtered normals and perceptual roughness)",
             "vmf": "screen-fitted with the GGX vMF chain (α'² = α² + 2/κ, Karis 2018, current Filament)",
             "mipfit": "screen-fitted with mipfit's GGX chain",
+            "mipfit-aniso": "screen-fitted with mipfit's GGX chain with anisotropic lobes (KHR_materials_anisotropy: direction and strength per texel)",
         },
         "size": [size.0, size.1],
         "fov_deg": FOV_DEG,
@@ -137,7 +160,7 @@ pub fn render_floor(
     });
     let intro = vec![
         "mipfit demo: the floor. The demo's stripes as GGX lobes on a 16 × 48 unit floor (one texture repeat per unit), seen at a grazing angle so that one frame reads every MIP level; a light just above the horizon puts the highlight in the far half.".to_string(),
-        "Side by side as an engine samples each chain (anisotropic filtering ×16, shaded per pixel): linear mips (box-filtered normals and perceptual roughness), vMF (α'² = α² + 2/κ) and mipfit's fitted chain, scored against the supersampled Cook–Torrance reference over a sub-pixel pan (shimmer). close-ups.png magnifies the band below the horizon.".to_string(),
+        "Side by side as an engine samples each chain (anisotropic filtering ×16, shaded per pixel): linear mips (box-filtered normals and perceptual roughness), vMF (α'² = α² + 2/κ), mipfit's fitted chain and the same chain with anisotropic lobes (KHR_materials_anisotropy), scored against the supersampled Cook–Torrance reference over a sub-pixel pan (shimmer). close-ups.png magnifies the band below the horizon.".to_string(),
     ];
     let files = write_comparison(
         dir,

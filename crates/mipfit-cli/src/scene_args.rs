@@ -16,6 +16,7 @@ use crate::material::MaterialArgs;
 use crate::progress::note;
 use crate::Context;
 use clap::Args;
+use mipfit_core::aniso::LobeShape;
 use mipfit_core::distant::DEFAULT_TOLERANCE;
 use mipfit_core::{Brdf, FitOptions, LobeMap, Named, ParamChain};
 use mipfit_io::{MapSize, NormalReadOptions};
@@ -53,6 +54,11 @@ pub struct SceneArgs {
     /// which is what both renderers shade: GGX chains with Cook–Torrance (SPEC §7).
     #[arg(long, value_parser = named::<Brdf>())]
     pub brdf: Option<Brdf>,
+    /// Lobe shape of a map fitted on the fly, as `fit --lobe`: `aniso` also fits the
+    /// anisotropic GGX lobe of KHR_materials_anisotropy per texel (needs --brdf ggx). A chain
+    /// brings its own: its `NAME.aniso.ktx2` companion, read when present.
+    #[arg(long, value_parser = named::<LobeShape>(), default_value = "iso")]
+    pub lobe: LobeShape,
     /// Camera distance from the mesh centre, in bounding-sphere radii (> 1).
     #[arg(
         long,
@@ -205,6 +211,18 @@ impl SceneArgs {
             )));
         }
         require_positive("--distant-tolerance", self.distant_tolerance)?;
+        if self.lobe == LobeShape::Aniso {
+            if self.chain.is_some() {
+                return Err(Fail::Usage(
+                    "--lobe aniso applies to maps fitted on the fly: a --chain brings its own anisotropy (its NAME.aniso.ktx2 companion)".into(),
+                ));
+            }
+            if self.brdf != Some(Brdf::Ggx) {
+                return Err(Fail::Usage(
+                    "--lobe aniso is a fitted GGX lobe: use --brdf ggx".into(),
+                ));
+            }
+        }
         let n = (self.spp as f64).sqrt().round() as u32;
         if self.spp == 0 || n * n != self.spp {
             return Err(Fail::Usage(format!(
@@ -312,6 +330,7 @@ impl SceneArgs {
         check_scene_memory(&setup, ctx)?;
         let quiet = ctx.quiet;
         let fit_options = self.fit_options();
+        let lobe = self.lobe;
         let mut fit = |level0: LobeMap, normal: &Path| -> ParamChain {
             note(
                 quiet,
@@ -322,12 +341,8 @@ impl SceneArgs {
                     level0.height
                 ),
             );
-            let (chain, _, _, secs) = crate::cmd_fit::fit_with_progress(
-                level0,
-                &fit_options,
-                mipfit_core::aniso::LobeShape::Iso,
-                quiet,
-            );
+            let (chain, _, _, secs) =
+                crate::cmd_fit::fit_with_progress(level0, &fit_options, lobe, quiet);
             note(quiet, &format!("fitted in {secs:.1} s"));
             chain
         };

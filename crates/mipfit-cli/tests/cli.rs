@@ -1683,7 +1683,8 @@ fn demo_writes_chain_tables_and_previews() {
 }
 
 /// The demo's GGX floor: mipfit's chain, sampled as engines sample (`screen-fitted`, ×16
-/// anisotropic), is closer to the supersampled reference than linear mips and shimmers less.
+/// anisotropic), is closer to the supersampled reference than linear mips and shimmers less;
+/// with anisotropic lobes it is closer still.
 /// Measured fit ÷ linear (demo `--size` 32 / 64 / 128): RMSE 0.943 / 0.943 / 0.880, shimmer
 /// 0.690 / 0.695 / 0.768 (and fit ÷ vMF 0.98–1.01 on both). The bounds leave a margin of
 /// about half the measured gain.
@@ -1702,6 +1703,19 @@ fn floor_beats_linear_mips(metrics: &Path) {
     );
     assert!(rmse < 0.97, "floor RMSE mipfit / linear = {rmse}");
     assert!(shimmer < 0.85, "floor shimmer mipfit / linear = {shimmer}");
+    // The same chain with anisotropic lobes holds the stripes' spread along the view: closer
+    // to the reference than the isotropic chain, and no more shimmer. Measured mipfit-aniso ÷
+    // mipfit (demo --size 32, --image 64x64 / --size 128, --image 128x128): RMSE 0.602 / 0.511,
+    // shimmer 0.856 / 0.976.
+    let (rmse, shimmer) = (
+        get("mipfit-aniso", "rmse") / get("mipfit", "rmse"),
+        get("mipfit-aniso", "shimmer") / get("mipfit", "shimmer"),
+    );
+    assert!(rmse < 0.8, "floor RMSE mipfit-aniso / mipfit = {rmse}");
+    assert!(
+        shimmer < 1.0,
+        "floor shimmer mipfit-aniso / mipfit = {shimmer}"
+    );
 }
 
 /// The independent-estimator table of a demo report, from its title line on.

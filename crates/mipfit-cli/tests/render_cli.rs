@@ -555,6 +555,64 @@ fn brdf_ggx_fits_on_the_fly_and_must_agree_with_a_chain() {
     assert_eq!(m["scene"]["specular"], 1.0, "GGX's default ks: {metrics}");
 }
 
+/// `--lobe aniso` on `render`: a map fitted on the fly gets the anisotropic chain `mipfit fit
+/// --brdf ggx --lobe aniso` writes with its companion (the same frame, byte for byte), which
+/// is not the isotropic frame on the stripes; it is refused with a chain or without GGX.
+#[test]
+fn lobe_aniso_fits_on_the_fly() {
+    let tmp = tempfile::tempdir().unwrap();
+    chain(tmp.path());
+    let normal = tmp.path().join("previews/level-00-normal.png");
+    let normal = normal.to_str().unwrap();
+    let p = |name: &str| tmp.path().join(name).display().to_string();
+    let ggx = ["--brdf", "ggx", "--roughness", "0.4"];
+    let mut fit = vec!["-q", "fit", normal, "--lobe", "aniso", "-o"];
+    let out = p("aniso.ktx2");
+    fit.push(&out);
+    fit.extend_from_slice(&ggx);
+    let (code, _, err) = run(&fit);
+    assert_eq!(code, 0, "{err}");
+    assert!(tmp.path().join("aniso.aniso.ktx2").is_file());
+    let frame = |extra: &[&str], out: &str| -> Vec<u8> {
+        let mut args = vec!["-q", "render", "--mesh", "plane", "--size", "32x32"];
+        args.extend_from_slice(&["--distance", "1.5", "--orbit", "0,60"]);
+        args.extend_from_slice(extra);
+        let o = p(out);
+        args.extend_from_slice(&["-o", &o]);
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 0, "render {extra:?}: {err}");
+        std::fs::read(&o).unwrap()
+    };
+    let from_chain = frame(&["--chain", &p("aniso.ktx2")], "chain.png");
+    let mut fly = vec!["--normal", normal, "--lobe", "aniso"];
+    fly.extend_from_slice(&ggx);
+    assert_eq!(
+        from_chain,
+        frame(&fly, "fly.png"),
+        "render --lobe aniso is not the fit --lobe aniso chain's frame"
+    );
+    let mut iso = vec!["--normal", normal];
+    iso.extend_from_slice(&ggx);
+    assert_ne!(
+        from_chain,
+        frame(&iso, "iso.png"),
+        "anisotropic and isotropic frames of the stripes are identical"
+    );
+    for (extra, says) in [
+        (vec!["--chain", out.as_str()], "--chain brings its own"),
+        (vec!["--normal", normal], "use --brdf ggx"),
+    ] {
+        let mut args = vec!["-q", "render", "--mesh", "plane", "--lobe", "aniso"];
+        args.extend_from_slice(&extra);
+        let no = p("no.png");
+        args.extend_from_slice(&["-o", &no]);
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 1, "{extra:?}: {err}");
+        common::one_line_error(&err, says).unwrap();
+        assert!(!tmp.path().join("no.png").exists());
+    }
+}
+
 /// A one-quad glTF (`NAME.gltf` + `NAME.bin`, the quad in z = 0 facing +Z, UVs over [0, 1]²)
 /// whose one material is `material`, with `images` as the image URIs (textures 0, 1, … are
 /// images 0, 1, …).

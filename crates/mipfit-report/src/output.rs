@@ -162,17 +162,22 @@ pub fn side_by_side(panels: &[(&str, &Image)], columns: usize) -> Image {
         rows * cell_h + (rows + 1) * GAP,
         BACKGROUND,
     );
+    // 2× when every caption fits, else 1× (twice the characters), centred in the band: one
+    // size for all, so that captions read alike side by side.
+    let longest = panels
+        .iter()
+        .map(|(label, _)| label.chars().count() as u32)
+        .max()
+        .unwrap_or(0);
+    let scale = if longest * 8 * GLYPH_SCALE <= w.saturating_sub(2 * CAPTION_PAD) {
+        GLYPH_SCALE
+    } else {
+        1
+    };
     for (i, (label, img)) in panels.iter().enumerate() {
         let (col, row) = (i as u32 % cols, i as u32 / cols);
         let x0 = GAP + col * (w + GAP);
         let y0 = GAP + row * (cell_h + GAP);
-        // 2× when the caption fits, else 1× (twice the characters), centred in the band.
-        let chars = label.chars().count() as u32;
-        let scale = if chars * 8 * GLYPH_SCALE <= w.saturating_sub(2 * CAPTION_PAD) {
-            GLYPH_SCALE
-        } else {
-            1
-        };
         let ty = y0 + (CAPTION_HEIGHT - 8 * scale) / 2;
         draw_text(&mut out, label, x0 + CAPTION_PAD, ty, x0 + w, scale);
         for y in 0..h {

@@ -208,6 +208,26 @@ fn side_by_side_layout_and_captions() {
     assert_eq!(row.width, 2 * 50 + 3 * GAP);
 }
 
+/// Captions are drawn at one size: a short caption beside one too long for 2× is drawn at
+/// 1× too (8 pixel rows), so that captions read alike side by side.
+#[test]
+fn side_by_side_captions_share_one_size() {
+    let a = Image::filled(200, 20, [0.2, 0.4, 0.6]);
+    let lit_rows = |grid: &Image| {
+        (GAP..GAP + CAPTION_HEIGHT)
+            .filter(|&y| (GAP..GAP + 200).any(|x| grid.get(x, y) != BACKGROUND))
+            .count()
+    };
+    let alone = side_by_side(&[("ref", &a), ("vmf", &a)], 2);
+    assert!(lit_rows(&alone) > 8, "short captions alone are drawn at 2×");
+    let mixed = side_by_side(&[("ref", &a), ("a caption far too long for 2x", &a)], 2);
+    let rows = lit_rows(&mixed);
+    assert!(
+        (1..=8).contains(&rows),
+        "the short caption spans {rows} rows beside a long one"
+    );
+}
+
 #[test]
 #[should_panic(expected = "the first is")]
 fn side_by_side_needs_equal_sizes() {
