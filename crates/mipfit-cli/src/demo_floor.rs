@@ -67,8 +67,14 @@ pub fn render_floor(
         ..FitOptions::default()
     };
     let vmf: ParamChain = build_chain(&fitted.levels[0], &vmf_options, &|_| {}).0;
-    assert!(fitted.aniso.is_none(), "the floor's mipfit chain is isotropic");
-    note(quiet, "demo: fitting the anisotropic lobes of the GGX chain…");
+    assert!(
+        fitted.aniso.is_none(),
+        "the floor's mipfit chain is isotropic"
+    );
+    note(
+        quiet,
+        "demo: fitting the anisotropic lobes of the GGX chain…",
+    );
     let mut aniso = fitted.clone();
     fit_anisotropy(&mut aniso, &AnisoOptions::default(), &|_| {});
     let tolerance = mipfit_core::distant::DEFAULT_TOLERANCE;
