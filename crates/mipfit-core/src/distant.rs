@@ -137,7 +137,13 @@ pub fn distant_level(brdf: Brdf, chain: &LobeChain, tolerance: f64) -> DistantLe
         };
         let lit = MipChain::box_filtered(chain.width0, chain.height0, 0, lit0);
         for level in 0..levels {
-            let (n, d) = varying_error(brdf, &chain.levels[level], &lit.levels[level], h);
+            let (n, d) = varying_error(
+                brdf,
+                &chain.levels[level],
+                &lit.levels[level],
+                h,
+                level == 0,
+            );
             num[level] += n;
             den[level] += d;
         }
@@ -167,7 +173,16 @@ pub fn distant_level(brdf: Brdf, chain: &LobeChain, tolerance: f64) -> DistantLe
 }
 
 /// `(Σ (e − ē)², Σ G²)` over the texel centres and corners of one level, `e = F − G`.
-fn varying_error(brdf: Brdf, lobes: &Level<5>, lit: &Level<1>, h: V3) -> (f64, f64) {
+/// `lit_is_shaded_lobes`: `lit` is `lobes` shaded texel by texel (level 0), so that where a
+/// read lands on one texel with weight 1 (the texel centres of power-of-two sizes), `F = G`
+/// exactly and `F` need not be shaded again.
+fn varying_error(
+    brdf: Brdf,
+    lobes: &Level<5>,
+    lit: &Level<1>,
+    h: V3,
+    lit_is_shaded_lobes: bool,
+) -> (f64, f64) {
     let (w, hgt) = (lobes.width, lobes.height);
     // Per row: Σe, Σe², ΣG², in row order for a thread-count-independent sum.
     let rows: Vec<(f64, f64, f64)> = (0..hgt)
@@ -177,8 +192,16 @@ fn varying_error(brdf: Brdf, lobes: &Level<5>, lit: &Level<1>, h: V3) -> (f64, f
             for x in 0..w {
                 for (ox, oy) in [(0.5f32, 0.5f32), (1.0, 1.0)] {
                     let uv = [(x as f32 + ox) / w as f32, (y as f32 + oy) / hgt as f32];
-                    let f = specular(brdf, &lobes.sample_bilinear(uv), h) as f64;
                     let g = lit.sample_bilinear(uv)[0] as f64;
+                    let taps = lobes.bilinear_taps(uv);
+                    let one_texel = taps[0].1 == 1.0 && taps[1..].iter().all(|t| t.1 == 0.0);
+                    // One texel read with weight 1: the lobe read is that texel and `G` its
+                    // shading, the very value `F` would be (same function, same inputs).
+                    let f = if lit_is_shaded_lobes && one_texel {
+                        g
+                    } else {
+                        specular(brdf, &lobes.sample_bilinear(uv), h) as f64
+                    };
                     se += f - g;
                     se2 += (f - g) * (f - g);
                     sg2 += g * g;

@@ -32,8 +32,15 @@ impl<const C: usize> Level<C> {
     /// The texel at integer coordinates, wrapped (`REPEAT`).
     #[inline]
     pub fn fetch(&self, x: i64, y: i64) -> [f32; C] {
-        let xi = x.rem_euclid(self.width as i64) as usize;
-        let yi = y.rem_euclid(self.height as i64) as usize;
+        // In range, the wrap is the identity: skip the two divisions of `rem_euclid`.
+        let wrap = |v: i64, n: u32| {
+            if (0..n as i64).contains(&v) {
+                v as usize
+            } else {
+                v.rem_euclid(n as i64) as usize
+            }
+        };
+        let (xi, yi) = (wrap(x, self.width), wrap(y, self.height));
         self.texels[yi * self.width as usize + xi]
     }
 
@@ -42,7 +49,7 @@ impl<const C: usize> Level<C> {
     pub fn bilinear_taps(&self, uv: [f32; 2]) -> [((i64, i64), f32); 4] {
         let x = uv[0] as f64 * self.width as f64 - 0.5;
         let y = uv[1] as f64 * self.height as f64 - 0.5;
-        let (x0, y0) = (x.floor(), y.floor());
+        let (x0, y0) = (floor(x), floor(y));
         let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
         let (x0, y0) = (x0 as i64, y0 as i64);
         [
@@ -71,6 +78,26 @@ impl<const C: usize> Level<C> {
             }
         }
         out
+    }
+}
+
+/// `v.floor()`, exactly, without the library call that `f64::floor` is on the baseline x86-64
+/// target (no SSE4.1 `roundsd`): the truncation, less one below a negative non-integer. The
+/// renderers' and the distant level's bilinear reads take two per sample.
+#[inline]
+pub fn floor(v: f64) -> f64 {
+    if v.abs() < 4_503_599_627_370_496.0 {
+        // |v| < 2⁵²: the truncation is exact and fits an i64.
+        let t = v as i64 as f64;
+        if t > v {
+            t - 1.0
+        } else {
+            // `floor(−0) = −0`.
+            t.copysign(v)
+        }
+    } else {
+        // Integers already, or not finite.
+        v.floor()
     }
 }
 
@@ -186,5 +213,58 @@ pub fn lobe_chain(chain: &ParamChain) -> LobeChain {
         height0: chain.levels[0].height,
         base: 0,
         levels,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// [`floor`] is `f64::floor` bit for bit, at integers, halves, tiny and huge values and
+    /// non-finite ones.
+    #[test]
+    fn floor_is_the_library_floor() {
+        let mut cases = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            1.0 - f64::EPSILON,
+            -1.0 + f64::EPSILON,
+            1e-300,
+            -1e-300,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        // Texel coordinates as the bilinear reads make them.
+        for i in -2000..2000 {
+            cases.push(i as f64 * 0.37 - 0.5);
+            cases.push((i as f32 / 1024.0) as f64 * 1024.0 - 0.5);
+        }
+        for v in cases {
+            assert_eq!(floor(v).to_bits(), v.floor().to_bits(), "floor({v:e})");
+        }
+        assert!(floor(f64::NAN).is_nan());
+    }
+
+    /// `fetch` wraps (`REPEAT`) outside the level and reads in place inside it.
+    #[test]
+    fn fetch_wraps_outside_and_reads_inside() {
+        let level = Level::<1> {
+            width: 3,
+            height: 2,
+            texels: (0..6).map(|i| [i as f32]).collect(),
+        };
+        assert_eq!(level.fetch(1, 1), [4.0]);
+        assert_eq!(level.fetch(-1, 0), [2.0]);
+        assert_eq!(level.fetch(3, -1), [3.0]);
+        assert_eq!(level.fetch(7, 5), [4.0]);
     }
 }
