@@ -1,7 +1,7 @@
 #!/usr/bin/env node
 // Opens `mipfit demo`'s web page (OUT/web/index.html) in headless Chromium, saves a screenshot
 // and prints, as one JSON object on stdout, what the page reports (window.__demo) and what the
-// screenshot shows in each half.
+// screenshot shows in each panel.
 //
 // Usage: node tools/web/demo-check.mjs WEB_DIR --screenshot OUT.png [--size WxH]
 //   (after `npm ci` in tools/web; needs the system `chromium`, or CHROMIUM=/path/to/it)
@@ -10,15 +10,16 @@
 // three.js from https://unpkg.com/three@VERSION/ (its importmap); every request to unpkg.com
 // is intercepted (page.setRequestInterception) and answered from node_modules/three, whose
 // version must be VERSION; any other request off 127.0.0.1 is aborted: nothing outside the
-// machine is reached. The page is opened with `?size=WxH` (default 1024x512: two 512x512
-// halves), so the canvas has that size in CSS and device pixels.
+// machine is reached. The page is opened with `?size=WxH` (default 1536x512: three 512x512
+// panels), so the canvas has that size in CSS and device pixels.
 //
 // The screenshot (the whole page, PNG, written to OUT.png) is decoded again in the page and
-// its canvas rectangle measured per half. A pixel is "floor" when it differs from the page's
-// background colour by more than 3 in a channel; in each half, `floor_top` is the first row
+// its canvas rectangle measured per panel (the page's panels: equal widths, the last taking
+// the remainder). A pixel is "floor" when it differs from the page's
+// background colour by more than 3 in a channel; in each panel, `floor_top` is the first row
 // with floor pixels in at least half of the columns, `far` the band of rows from there down a
 // quarter of the way to the bottom (the coarse levels and the glancing highlight), `near` the
-// bottom quarter of the half (level 0). Per band: pixels, floor pixels, mean and variance of
+// bottom quarter of the panel (level 0). Per band: pixels, floor pixels, mean and variance of
 // luminance (Rec. 709 weights on the sRGB bytes / 255), its maximum and 99th percentile, and
 // `lit` (floor pixels with luminance above 0.5), and `column_spread` (the variance of the
 // column means: how much the band changes across the screen).
@@ -34,7 +35,7 @@ import { fileUnder, launch, requireTools, threeDir, types } from './browser.mjs'
 const args = process.argv.slice(2);
 let dir = null;
 let shot = null;
-let size = '1024x512';
+let size = '1536x512';
 for (let i = 0; i < args.length; i++) {
 	if (args[i] === '--screenshot') shot = args[++i];
 	else if (args[i] === '--size') size = args[++i];
@@ -80,8 +81,8 @@ await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
 const port = server.address().port;
 const origin = `http://127.0.0.1:${port}`;
 
-// Measures the screenshot (a PNG as base64) in the page: per half of the canvas rectangle.
-async function measure(png, canvas, background) {
+// Measures the screenshot (a PNG as base64) in the page: per panel of the canvas rectangle.
+async function measure(png, canvas, background, count) {
 	const blob = await (await fetch(`data:image/png;base64,${png}`)).blob();
 	const bitmap = await createImageBitmap(blob);
 	const c = new OffscreenCanvas(bitmap.width, bitmap.height);
@@ -95,10 +96,10 @@ async function measure(png, canvas, background) {
 		Math.abs(px[i] - background[0]) > 3 ||
 		Math.abs(px[i + 1] - background[1]) > 3 ||
 		Math.abs(px[i + 2] - background[2]) > 3;
-	const halfW = Math.floor(w / 2);
-	const halves = [];
-	for (let k = 0; k < 2; k++) {
-		const xa = k * halfW, xb = k ? w : halfW;
+	const panelW = Math.floor(w / count);
+	const panels = [];
+	for (let k = 0; k < count; k++) {
+		const xa = k * panelW, xb = k === count - 1 ? w : xa + panelW;
 		let floorTop = h, floorPixels = 0;
 		for (let y = 0; y < h; y++) {
 			let n = 0;
@@ -136,13 +137,13 @@ async function measure(png, canvas, background) {
 			};
 		};
 		const farEnd = floorTop + Math.floor((h - floorTop) / 4);
-		halves.push({
+		panels.push({
 			x: [xa, xb], floor_pixels: floorPixels, floor_top: floorTop,
 			far: band(floorTop, farEnd),
 			near: band(h - Math.floor(h / 4), h),
 		});
 	}
-	return { screenshot: { width: bitmap.width, height: bitmap.height }, halves };
+	return { screenshot: { width: bitmap.width, height: bitmap.height }, panels };
 }
 
 let browser;
@@ -201,7 +202,13 @@ try {
 		result.screenshot_file = shot;
 		Object.assign(
 			result,
-			await tab.evaluate(measure, Buffer.from(png).toString('base64'), demo.canvas, demo.background),
+			await tab.evaluate(
+				measure,
+				Buffer.from(png).toString('base64'),
+				demo.canvas,
+				demo.background,
+				demo.panels.length,
+			),
 		);
 	}
 	result.console = log;

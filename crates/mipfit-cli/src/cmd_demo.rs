@@ -11,7 +11,7 @@ use crate::progress::note;
 use crate::Context;
 use clap::Args;
 use mipfit_cli::scores::score_with_baselines;
-use mipfit_core::aniso::LobeShape;
+use mipfit_core::aniso::{fit_anisotropy, AnisoOptions, LobeShape};
 use mipfit_core::eval::EvalOptions;
 use mipfit_core::procedural::{lobe_map, Pattern};
 use mipfit_core::{Brdf, FitOptions, Named};
@@ -152,11 +152,22 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
         Some(fit_with_progress(chain.levels[0].clone(), &opts, LobeShape::Iso, quiet).0)
     };
     let ggx = ggx.as_ref().unwrap_or(&chain);
+    // The same chain with anisotropic lobes (KHR_materials_anisotropy), for both as well.
+    let aniso = (!(a.no_render && a.no_web)).then(|| {
+        note(
+            quiet,
+            "demo: fitting the anisotropic lobes of the GGX chain (floor, web page)…",
+        );
+        let mut an = ggx.clone();
+        fit_anisotropy(&mut an, &AnisoOptions::default(), &|_| {});
+        an
+    });
     if !a.no_render {
         render_report(a, &chain_path, ctx)?;
         let floor = crate::demo_floor::render_floor(
             &out.join("report-floor"),
             ggx,
+            aniso.as_ref().expect("fitted for the floor"),
             (a.image.0 * 3 / 2, (a.image.0 * 3 / 4).max(1)),
             quiet,
         )?;
@@ -169,7 +180,7 @@ pub fn run(a: &DemoArgs, ctx: &Context) -> Result<(), Fail> {
         );
     }
     if !a.no_web {
-        crate::demo_web::write(out, ggx, ctx)?;
+        crate::demo_web::write(out, ggx, aniso.as_ref().expect("fitted for the page"), ctx)?;
     }
     note(
         quiet,

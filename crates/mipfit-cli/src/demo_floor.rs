@@ -5,7 +5,7 @@
 //! perceptual roughness, what engines do by default), the GGX vMF chain (`α'² = α² + 2/κ`,
 //! Karis 2018, current Filament), mipfit's fitted chain and the same chain with anisotropic
 //! lobes (`--lobe aniso`: KHR_materials_anisotropy's direction and strength per texel, fitted
-//! by [`mipfit_core::aniso::fit_anisotropy`]), against the supersampled Cook–Torrance
+//! by [`mipfit_core::aniso::fit_anisotropy`] in `cmd_demo`), against the supersampled Cook–Torrance
 //! reference, over a sub-pixel pan (shimmer). `close-ups.png` magnifies the far
 //! band below the horizon, where linear mips stay "too shiny and wet".
 //!
@@ -15,7 +15,6 @@
 use crate::cmd_compare::{compare_with_progress, summary_table};
 use crate::exit::Fail;
 use crate::progress::note;
-use mipfit_core::aniso::{fit_anisotropy, AnisoOptions};
 use mipfit_core::{build_chain, Brdf, FitOptions, Method, Named, ParamChain};
 use mipfit_mesh::{builtin_mesh, FLOOR_TILES};
 use mipfit_render::image::Image;
@@ -52,11 +51,12 @@ pub const ZOOM: u32 = 4;
 pub const LABELS: [&str; 5] = ["reference", "linear", "vmf", "mipfit", "mipfit-aniso"];
 
 /// Renders the floor comparison of `fitted` (the demo's GGX chain, isotropic) beside the GGX
-/// vMF chain of its level 0 and `fitted` with anisotropic lobes into `dir`, and returns the
-/// comparison.
+/// vMF chain of its level 0 and `aniso` (`fitted` with anisotropic lobes) into `dir`, and
+/// returns the comparison.
 pub fn render_floor(
     dir: &Path,
     fitted: &ParamChain,
+    aniso: &ParamChain,
     size: (u32, u32),
     quiet: bool,
 ) -> Result<Comparison, Fail> {
@@ -68,15 +68,9 @@ pub fn render_floor(
     };
     let vmf: ParamChain = build_chain(&fitted.levels[0], &vmf_options, &|_| {}).0;
     assert!(
-        fitted.aniso.is_none(),
-        "the floor's mipfit chain is isotropic"
+        fitted.aniso.is_none() && aniso.aniso.is_some(),
+        "the floor's mipfit chain is isotropic, its mipfit-aniso chain anisotropic"
     );
-    note(
-        quiet,
-        "demo: fitting the anisotropic lobes of the GGX chain…",
-    );
-    let mut aniso = fitted.clone();
-    fit_anisotropy(&mut aniso, &AnisoOptions::default(), &|_| {});
     let tolerance = mipfit_core::distant::DEFAULT_TOLERANCE;
     let mesh = builtin_mesh("floor").expect("built-in floor");
     let lights = vec![Light {
@@ -100,7 +94,7 @@ pub fn render_floor(
         lights.clone(),
         surface,
     );
-    let aniso_scene = Scene::new(mesh, Material::new(&aniso, tolerance), lights, surface);
+    let aniso_scene = Scene::new(mesh, Material::new(aniso, tolerance), lights, surface);
     let base = RenderOptions {
         spp: REFERENCE_SPP,
         filter: mipfit_render::texture::Filter::from_aniso(ANISO),

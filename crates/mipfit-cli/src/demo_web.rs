@@ -1,18 +1,24 @@
 //! `mipfit demo`'s web page, `OUT/web/`: the demo's stripes as a GGX floor receding to the
-//! horizon, drawn twice side by side by three.js with one camera — left with the linear MIP
-//! levels engines make by default, right with mipfit's fitted levels — so that the one
-//! difference a viewer sees is the levels.
+//! horizon, drawn three times side by side by three.js with one camera — left with the linear
+//! MIP levels engines make by default, in the middle with mipfit's fitted levels, right with
+//! mipfit's levels and anisotropic lobes (`KHR_materials_anisotropy`, which three.js shades) —
+//! so that what a viewer sees differ by is the levels.
 //!
-//! Both halves are the same glTF floor (`linear.glb`, `mipfit.glb`): a large quad, its UVs
+//! The panels are the same glTF floor (`linear.glb`, `mipfit.glb`, `mipfit-aniso.glb`): a large quad, its UVs
 //! tiled ([`TILES`] per [`FLOOR_HALF`]·2 world units) with a `REPEAT` sampler, the same
 //! normal-map and metallic-roughness textures encoded the same way (UASTC KTX2 through
 //! `mipfit_export::uastc`, every level stored, under `KHR_texture_basisu`, as `mipfit gltf`
-//! writes them). Only the chain differs: the GGX fit (`FitOptions { brdf: Ggx }`) on the right,
-//! the GGX `linear` baseline (box-filtered normals and perceptual roughness) on the left. A
+//! writes them). Only the chain differs: the GGX fit (`FitOptions { brdf: Ggx }`) in the
+//! middle, the GGX `linear` baseline (box-filtered normals and perceptual roughness) on the
+//! left, and on the right the fit with its anisotropic lobes, whose floor adds the anisotropy
+//! texture (UASTC KTX2, every level) under `KHR_materials_anisotropy`, as `mipfit gltf --lobe
+//! aniso` writes it. A
 //! low directional light ahead of the camera puts a glancing highlight on the far floor, where
 //! the coarse levels are read: linear levels keep the level-0 roughness on nearly flat normals
 //! there (a sharp, bright, "wet" streak), the fitted levels widen the lobe by the normals'
-//! spread.
+//! spread, and the anisotropic lobes widen it across the stripes only, where the normals
+//! spread, which spreads the highlight sideways as the supersampled reference of the demo's
+//! CPU floor does.
 //!
 //! `index.html` ([`PAGE`], `demo_web.html`) loads three.js 0.187.0 from unpkg through an
 //! importmap (browsers do not load modules from `file://`: the page says to serve the folder
@@ -28,7 +34,7 @@ use crate::progress::note;
 use crate::Context;
 use mipfit_core::{build_chain, Brdf, FitOptions, Method, ParamChain};
 use mipfit_export::{EngineLevel, ExportOptions, Role};
-use mipfit_jobs::gltf::{glb_container, pad4, push, BASISU};
+use mipfit_jobs::gltf::{glb_container, pad4, push, ANISOTROPY, BASISU};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
@@ -45,20 +51,29 @@ const FLOOR_HALF: f32 = 60.0;
 /// Texture repeats across the floor's side: one repeat per world unit.
 const TILES: f32 = 2.0 * FLOOR_HALF;
 
-/// The two halves: file name, what the page calls it.
-const HALVES: [(&str, &str); 2] = [
+/// The panels, left to right: file name, what the page calls it.
+pub const PANELS: [(&str, &str); 3] = [
     ("linear.glb", "linear mips (engine default)"),
     ("mipfit.glb", "mipfit fitted levels"),
+    (
+        "mipfit-aniso.glb",
+        "mipfit + anisotropic lobes (KHR_materials_anisotropy)",
+    ),
 ];
 
-/// Writes `out/web/`: `linear.glb`, `mipfit.glb` (the floor with each chain) and `index.html`.
-/// `fitted` is the demo's GGX chain; the GGX linear baseline is built from its level 0, and
-/// both are encoded alike. Returns the files written, or none when the chain's size is not a
-/// multiple of 4.
+/// Writes `out/web/`: `linear.glb`, `mipfit.glb`, `mipfit-aniso.glb` (the floor with each
+/// chain) and `index.html`. `fitted` is the demo's GGX chain and `aniso` the same with its
+/// anisotropic lobes; the GGX linear baseline is built from its level 0, and all are encoded
+/// alike. Returns the files written, or none when the chain's size is not a multiple of 4.
 ///
 /// # Errors
 /// I/O errors writing the files; UASTC encoding failures (internal).
-pub fn write(out: &Path, fitted: &ParamChain, ctx: &Context) -> Result<Vec<PathBuf>, Fail> {
+pub fn write(
+    out: &Path,
+    fitted: &ParamChain,
+    aniso: &ParamChain,
+    ctx: &Context,
+) -> Result<Vec<PathBuf>, Fail> {
     let quiet = ctx.quiet;
     let size = fitted.levels[0].width;
     if !size.is_multiple_of(4) {
@@ -82,7 +97,7 @@ pub fn write(out: &Path, fitted: &ParamChain, ctx: &Context) -> Result<Vec<PathB
     std::fs::create_dir_all(&dir)
         .map_err(|e| Fail::Io(format!("{}: cannot create directory: {e}", dir.display())))?;
     let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
-    for ((name, label), chain) in HALVES.iter().zip([&linear, fitted]) {
+    for ((name, label), chain) in PANELS.iter().zip([&linear, fitted, aniso]) {
         files.push((dir.join(name), floor_glb(chain, label)?));
     }
     files.push((dir.join("index.html"), page(size, linear.levels.len())?));
@@ -94,7 +109,7 @@ pub fn write(out: &Path, fitted: &ParamChain, ctx: &Context) -> Result<Vec<PathB
     note(
         quiet,
         &format!(
-            "demo: wrote {} (three.js, linear mips beside mipfit's; serve it: python3 -m http.server -d {})",
+            "demo: wrote {} (three.js, linear mips beside mipfit's, isotropic and anisotropic; serve it: python3 -m http.server -d {})",
             dir.join("index.html").display(),
             dir.display()
         ),
@@ -102,9 +117,17 @@ pub fn write(out: &Path, fitted: &ParamChain, ctx: &Context) -> Result<Vec<PathB
     Ok(files.into_iter().map(|(p, _)| p).collect())
 }
 
+/// A floor's UASTC KTX2 files.
+struct FloorTextures {
+    normal: Vec<u8>,
+    orm: Vec<u8>,
+    /// `None` for an isotropic chain.
+    aniso: Option<Vec<u8>>,
+}
+
 /// The normal and metallic-roughness UASTC KTX2 files of `chain` (every level; occlusion 1,
-/// metallic 0), as `mipfit gltf` encodes them.
-fn textures(chain: &ParamChain) -> Result<(Vec<u8>, Vec<u8>), Fail> {
+/// metallic 0), and its anisotropy's where it has one, as `mipfit gltf` encodes them.
+fn textures(chain: &ParamChain) -> Result<FloorTextures, Fail> {
     let levels = EngineLevel::from_chain(chain);
     let orm: Vec<Vec<[u8; 2]>> = levels
         .iter()
@@ -116,7 +139,15 @@ fn textures(chain: &ParamChain) -> Result<(Vec<u8>, Vec<u8>), Fail> {
         mipfit_export::uastc::encode(&levels, role, &raw, &opts)
             .map_err(|m| Fail::Internal(format!("demo web page: UASTC encoding failed: {m}")))
     };
-    Ok((enc(Role::Normal, None)?, enc(Role::Orm, Some(&orm))?))
+    let aniso = match chain.aniso {
+        Some(_) => Some(enc(Role::Anisotropy, None)?),
+        None => None,
+    };
+    Ok(FloorTextures {
+        normal: enc(Role::Normal, None)?,
+        orm: enc(Role::Orm, Some(&orm))?,
+        aniso,
+    })
 }
 
 /// Appends `bytes` (4-aligned) to `bin` as a buffer view of `json`; returns the view's index.
@@ -138,12 +169,18 @@ fn f32_bytes(v: &[f32]) -> Vec<u8> {
 /// The floor as a GLB: one quad `[-FLOOR_HALF, FLOOR_HALF]²` at y = 0 facing +Y, UVs
 /// `0..TILES` (u along +X, v along +Z; tangent +X, w = 1), a GGX material (grey, metallic 0)
 /// with `chain`'s normal and metallic-roughness textures under `KHR_texture_basisu` (no
-/// fallback: the extension is required), trilinear `REPEAT` sampling.
+/// fallback: the extension is required), trilinear `REPEAT` sampling; a chain with
+/// anisotropy adds its texture (index 2) under `KHR_materials_anisotropy` (strength 1,
+/// rotation 0: the texture holds both).
 fn floor_glb(chain: &ParamChain, label: &str) -> Result<Vec<u8>, Fail> {
     const FLOAT: u32 = 5126;
     const ARRAY_BUFFER: u32 = 34962;
     const ELEMENT_ARRAY_BUFFER: u32 = 34963;
-    let (normal_ktx2, orm_ktx2) = textures(chain)?;
+    let FloorTextures {
+        normal: normal_ktx2,
+        orm: orm_ktx2,
+        aniso: aniso_ktx2,
+    } = textures(chain)?;
     let h = FLOOR_HALF;
     let t = TILES;
     let positions = [-h, 0.0, h, h, 0.0, h, h, 0.0, -h, -h, 0.0, -h];
@@ -189,7 +226,10 @@ fn floor_glb(chain: &ParamChain, label: &str) -> Result<Vec<u8>, Fail> {
         "accessors",
         json!({ "bufferView": iv, "componentType": 5123, "count": 6, "type": "SCALAR" }),
     );
-    for bytes in [&normal_ktx2, &orm_ktx2] {
+    for bytes in [Some(&normal_ktx2), Some(&orm_ktx2), aniso_ktx2.as_ref()]
+        .into_iter()
+        .flatten()
+    {
         let v = view(&mut json, &mut bin, bytes, None);
         let image = push(
             &mut json,
@@ -212,6 +252,14 @@ fn floor_glb(chain: &ParamChain, label: &str) -> Result<Vec<u8>, Fail> {
         },
         "normalTexture": { "index": 0 },
     }]);
+    if aniso_ktx2.is_some() {
+        json["materials"][0]["extensions"] = json!({ ANISOTROPY: {
+            "anisotropyStrength": 1.0,
+            "anisotropyRotation": 0.0,
+            "anisotropyTexture": { "index": 2 },
+        }});
+        json["extensionsUsed"] = json!([BASISU, ANISOTROPY]);
+    }
     json["meshes"] = json!([{
         "name": "floor",
         "primitives": [{
@@ -231,7 +279,7 @@ fn script_json(v: &Value) -> Result<String, Fail> {
 }
 
 /// `index.html`: [`PAGE`] with its importmap (three from unpkg, pinned) and its configuration
-/// (the halves, the texture's size and level count, the floor, camera and light).
+/// (the panels, the texture's size and level count, the floor, camera and light).
 fn page(size: u32, levels: usize) -> Result<Vec<u8>, Fail> {
     let cdn = format!("https://unpkg.com/three@{THREE_VERSION}/");
     let importmap = json!({ "imports": {
@@ -241,7 +289,7 @@ fn page(size: u32, levels: usize) -> Result<Vec<u8>, Fail> {
     let config = json!({
         "three": THREE_VERSION,
         "transcoder": format!("{cdn}examples/jsm/libs/basis/"),
-        "halves": HALVES.iter().map(|(file, label)| json!({ "file": file, "label": label })).collect::<Vec<_>>(),
+        "panels": PANELS.iter().map(|(file, label)| json!({ "file": file, "label": label })).collect::<Vec<_>>(),
         "texture": { "size": size, "levels": levels },
         "floor": { "half": FLOOR_HALF, "tiles": TILES },
     });

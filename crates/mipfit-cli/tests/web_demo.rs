@@ -1,4 +1,4 @@
-//! `mipfit demo`'s web page (`OUT/web/`): the two floors' files, and the page itself opened in
+//! `mipfit demo`'s web page (`OUT/web/`): the three floors' files, and the page itself opened in
 //! headless Chromium by `tools/web/demo-check.mjs` (three.js from node_modules in place of the
 //! CDN), judged by its screenshot.
 
@@ -39,11 +39,14 @@ fn demo(dir: &Path, args: &[&str]) -> PathBuf {
     dir.join("web")
 }
 
-/// The files: both floors carry the same JSON (but the material's name) and UASTC KTX2
-/// textures with the full chain, whose level 0 (the demo's map) decodes identically and
-/// whose coarser levels differ: only the levels differ. Returns the level count.
+/// The files: the linear and mipfit floors carry the same JSON (but the material's name) and
+/// UASTC KTX2 textures with the full chain, whose level 0 (the demo's map) decodes identically
+/// and whose coarser levels differ: only the levels differ. The mipfit-aniso floor is the
+/// mipfit floor (the same normal texture, byte for byte) with its own roughness levels and an
+/// anisotropy texture of every level under KHR_materials_anisotropy, isotropic at level 0
+/// and anisotropic above it. Returns the level count.
 fn check_files(web: &Path, size: u32) -> u32 {
-    for f in ["index.html", "linear.glb", "mipfit.glb"] {
+    for f in ["index.html", "linear.glb", "mipfit.glb", "mipfit-aniso.glb"] {
         assert!(web.join(f).is_file(), "demo wrote no web/{f}");
     }
     let (mut lj, lb) = read_glb(&web.join("linear.glb"));
@@ -80,6 +83,33 @@ fn check_files(web: &Path, size: u32) -> u32 {
         j["buffers"] = Value::Null;
     }
     assert_eq!(lj, fj, "the halves differ in more than their textures");
+    let (aj, ab) = read_glb(&web.join("mipfit-aniso.glb"));
+    let (fj, fb) = read_glb(&web.join("mipfit.glb"));
+    assert_eq!(
+        ktx2_of(&aj, &ab, 0),
+        ktx2_of(&fj, &fb, 0),
+        "the anisotropic fit holds the normals: the normal textures differ"
+    );
+    assert_ne!(ktx2_of(&aj, &ab, 1), ktx2_of(&fj, &fb, 1));
+    let ext = &aj["materials"][0]["extensions"]["KHR_materials_anisotropy"];
+    assert_eq!(ext["anisotropyTexture"]["index"], 2, "{aj:#}");
+    assert_eq!(ext["anisotropyStrength"], 1.0);
+    assert!(aj["extensionsUsed"]
+        .as_array()
+        .unwrap()
+        .contains(&Value::from("KHR_materials_anisotropy")));
+    let (w, h, levels) = mipfit_export::uastc::decode_rgba8(&ktx2_of(&aj, &ab, 2)).unwrap();
+    assert_eq!((w, h, levels.len() as u32), (size, size, full));
+    // B is the strength: 0 at level 0 (UASTC may move it by a step or two), well above it
+    // on the stripes' coarse texels.
+    assert!(
+        levels[0].chunks(4).all(|t| t[2] <= 4),
+        "level 0 is not isotropic"
+    );
+    assert!(
+        levels[1..].iter().any(|l| l.chunks(4).any(|t| t[2] > 128)),
+        "no strongly anisotropic coarse texel"
+    );
     assert_eq!(lj["samplers"][0]["wrapS"], 10497, "REPEAT");
     assert_eq!(lj["samplers"][0]["minFilter"], 9987, "trilinear");
     let html = std::fs::read_to_string(web.join("index.html")).unwrap();
@@ -98,7 +128,7 @@ fn web_demo_files_are_deterministic() {
     let one = demo(&dir.path().join("t1"), &["--size", "32", "--threads", "1"]);
     let two = demo(&dir.path().join("t2"), &["--size", "32", "--threads", "2"]);
     check_files(&one, 32);
-    for f in ["index.html", "linear.glb", "mipfit.glb"] {
+    for f in ["index.html", "linear.glb", "mipfit.glb", "mipfit-aniso.glb"] {
         assert_eq!(
             std::fs::read(one.join(f)).unwrap(),
             std::fs::read(two.join(f)).unwrap(),
@@ -119,10 +149,12 @@ fn num(v: &Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
 }
 
-/// The page in headless Chromium: both halves draw the floor, three has every stored level
-/// of each half's textures, the near floor (level 0 in both) looks the same in both halves,
-/// and the far floor, where the coarse levels and the glancing highlight are, is brighter
-/// and more contrasted with linear mips than with mipfit's wider fitted lobes.
+/// The page in headless Chromium: every panel draws the floor, three has every stored level
+/// of each panel's textures, the near floor (level 0 in both) looks the same with linear and
+/// mipfit levels, and the far floor, where the coarse levels and the glancing highlight are,
+/// is brighter and more contrasted with linear mips than with mipfit's wider fitted lobes;
+/// with anisotropic lobes (three shades KHR_materials_anisotropy) the far highlight spreads
+/// sideways: many more lit pixels, a brighter band.
 #[test]
 fn web_demo_page_shows_linear_brighter_than_mipfit_far_away() {
     let dir = tempfile::tempdir().unwrap();
@@ -137,7 +169,7 @@ fn web_demo_page_shows_linear_brighter_than_mipfit_far_away() {
         .arg(&web)
         .arg("--screenshot")
         .arg(&shot)
-        .args(["--size", "1024x512"]);
+        .args(["--size", "1536x512"]);
     let r = run_with_timeout(
         cmd,
         "node tools/web/demo-check.mjs",
@@ -153,22 +185,30 @@ fn web_demo_page_shows_linear_brighter_than_mipfit_far_away() {
         std::fs::metadata(&shot).is_ok_and(|m| m.len() > 0),
         "no screenshot"
     );
-    for half in d["halves"].as_array().unwrap() {
-        for slot in ["normalMap", "roughnessMap"] {
-            let t = &half["textures"][slot];
-            assert_eq!(t["class"], "CompressedTexture", "{}: {slot}", half["file"]);
-            assert_eq!(t["mipmaps"], levels, "{}: {slot} mip count", half["file"]);
-            assert_eq!(t["generate_mipmaps"], false, "{}: {slot}", half["file"]);
+    let page_panels = d["panels"].as_array().unwrap();
+    assert_eq!(page_panels.len(), 3, "{got}");
+    for (i, panel) in page_panels.iter().enumerate() {
+        let mut slots = vec!["normalMap", "roughnessMap"];
+        if i == 2 {
+            slots.push("anisotropyMap");
         }
+        for slot in slots {
+            let t = &panel["textures"][slot];
+            assert_eq!(t["class"], "CompressedTexture", "{}: {slot}", panel["file"]);
+            assert_eq!(t["mipmaps"], levels, "{}: {slot} mip count", panel["file"]);
+            assert_eq!(t["generate_mipmaps"], false, "{}: {slot}", panel["file"]);
+        }
+        let anisotropy = if i == 2 { 1.0 } else { 0.0 };
+        assert_eq!(num(&panel["anisotropy"]), anisotropy, "{}", panel["file"]);
     }
-    let halves = got["halves"].as_array().expect("per-half statistics");
-    assert_eq!(halves.len(), 2);
-    let (lin, fit) = (&halves[0], &halves[1]);
-    // Each half is 512x512 pixels; the floor covers everything below the horizon.
-    for h in halves {
+    let panels = got["panels"].as_array().expect("per-panel statistics");
+    assert_eq!(panels.len(), 3);
+    let (lin, fit, aniso) = (&panels[0], &panels[1], &panels[2]);
+    // Each panel is 512x512 pixels; the floor covers everything below the horizon.
+    for h in panels {
         assert!(
             num(&h["floor_pixels"]) > 0.5 * 512.0 * 512.0,
-            "a half did not draw the floor: {h}"
+            "a panel did not draw the floor: {h}"
         );
     }
     eprintln!(
@@ -183,12 +223,20 @@ fn web_demo_page_shows_linear_brighter_than_mipfit_far_away() {
         fit["far"]["lit"],
     );
     eprintln!(
-        "near band: linear mean {:.4}; mipfit mean {:.4}",
+        "far band: mipfit-aniso mean {:.4} var {:.5} p99 {:.3} lit {}",
+        num(&aniso["far"]["mean"]),
+        num(&aniso["far"]["variance"]),
+        num(&aniso["far"]["p99"]),
+        aniso["far"]["lit"],
+    );
+    eprintln!(
+        "near band: linear mean {:.4}; mipfit mean {:.4}; mipfit-aniso mean {:.4}",
         num(&lin["near"]["mean"]),
-        num(&fit["near"]["mean"])
+        num(&fit["near"]["mean"]),
+        num(&aniso["near"]["mean"])
     );
     // Bounds from the measurement of this test (three r187 in Chromium's swiftshader,
-    // `--size 128`, 1024x512): far band, linear / mipfit: variance 0.0784 / 0.0266 (ratio
+    // `--size 128`, 512x512 panels): far band, linear / mipfit: variance 0.0784 / 0.0266 (ratio
     // 2.95), 99th percentile 0.982 / 0.700, lit pixels 5996 / 3206 (1.87×); near band means
     // 0.1007 / 0.1014 (0.7 % apart). Each bound keeps about half of the measured gap (near:
     // 4× the measured difference) as margin; do not loosen them to make a change pass.
@@ -209,5 +257,16 @@ fn web_demo_page_shows_linear_brighter_than_mipfit_far_away() {
     assert!(
         (ln - fnear).abs() <= 0.03 * ln.max(fnear),
         "near band (level 0 in both halves) should match: {ln} vs {fnear}"
+    );
+    // mipfit-aniso / mipfit, far band (same measurement): lit pixels 22791 / 3206 (7.1×),
+    // mean 0.541 / 0.169 (3.2×). The bounds keep about half of each gap.
+    let af = &aniso["far"];
+    assert!(
+        num(&af["lit"]) > 4.0 * num(&ff["lit"]),
+        "far band: the anisotropic lobes should spread the highlight sideways: {af} vs {ff}"
+    );
+    assert!(
+        num(&af["mean"]) > 2.0 * num(&ff["mean"]),
+        "far band: the anisotropic lobes' highlight should be brighter on the whole: {af} vs {ff}"
     );
 }
