@@ -678,6 +678,81 @@ fn write_quad_gltf(
     path
 }
 
+/// A glTF mesh's own normal texture is read where its KHR_texture_transform puts it: an offset
+/// of half the texture renders another frame, an offset of a whole texture (REPEAT) the same
+/// one within float rounding; a base colour read with other UVs than the normal texture's
+/// gets a warning (the renderers read every texture at the normal texture's UVs).
+#[test]
+fn gltf_texture_transform_moves_where_the_normal_texture_is_read() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_tilted_normal_map(&dir.join("n.png"));
+    image::RgbImage::from_pixel(4, 4, image::Rgb([200, 180, 160]))
+        .save(dir.join("base.png"))
+        .unwrap();
+    let material = |offset: [f64; 2]| {
+        serde_json::json!({
+            "normalTexture": { "index": 0, "extensions": {
+                "KHR_texture_transform": { "offset": offset } } },
+            "pbrMetallicRoughness": { "roughnessFactor": 0.5 }
+        })
+    };
+    let frame = |mesh: &std::path::Path, name: &str| -> (Vec<f32>, String) {
+        let o = dir.join(name);
+        let args = [
+            "render",
+            "--mesh",
+            mesh.to_str().unwrap(),
+            "--brdf",
+            "ggx",
+            "--mode",
+            "screen-fitted",
+            "--distance",
+            "1.6",
+            "--size",
+            "32x32",
+            "-o",
+            o.to_str().unwrap(),
+        ];
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 0, "{name}: {err}");
+        (exr_frame(&o), err)
+    };
+    let (plain, _) = frame(
+        &write_quad_gltf(dir, "plain", &["n.png"], material([0.0, 0.0])),
+        "plain.exr",
+    );
+    let (half, _) = frame(
+        &write_quad_gltf(dir, "half", &["n.png"], material([0.5, 0.0])),
+        "half.exr",
+    );
+    let (whole, err) = frame(
+        &write_quad_gltf(dir, "whole", &["n.png"], material([1.0, 0.0])),
+        "whole.exr",
+    );
+    let peak = plain.iter().fold(0.0f32, |m, &v| m.max(v));
+    assert!(
+        max_abs_diff(&plain, &half) > 0.05 * peak,
+        "an offset of half the texture changed nothing"
+    );
+    assert!(
+        max_abs_diff(&plain, &whole) < 1e-4 * peak,
+        "a whole-texture offset should read the same texels: {}",
+        max_abs_diff(&plain, &whole)
+    );
+    assert!(!err.contains("other UVs"), "{err}");
+    let mut with_base = material([0.5, 0.0]);
+    with_base["pbrMetallicRoughness"]["baseColorTexture"] = serde_json::json!({ "index": 1 });
+    let (_, err) = frame(
+        &write_quad_gltf(dir, "base", &["n.png", "base.png"], with_base),
+        "base.exr",
+    );
+    assert!(
+        err.contains("baseColorTexture uses other UVs than its normal texture"),
+        "{err}"
+    );
+}
+
 /// A 16×16 8-bit normal map with normals tilted both ways on both axes (codes 98…157).
 fn write_tilted_normal_map(path: &std::path::Path) -> image::RgbImage {
     let img = image::RgbImage::from_fn(16, 16, |x, y| {

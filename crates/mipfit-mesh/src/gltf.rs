@@ -20,7 +20,9 @@
 //!
 //! Limitations: other primitive modes, `KHR_mesh_quantization`, Draco/meshopt compression,
 //! skinning and morph targets are not read; UVs come from the one set the material's normal
-//! texture uses (default `TEXCOORD_0`).
+//! texture uses (default `TEXCOORD_0`, or its `KHR_texture_transform`'s `texCoord`), moved by
+//! its `KHR_texture_transform` ([`UvTransform`]), so that the chain is read where the normal
+//! texture is; the material's other textures are read at the same UVs.
 
 use std::path::{Path, PathBuf};
 
@@ -108,8 +110,105 @@ fn geometry_neutral(extension: &str) -> bool {
     extension.starts_with("KHR_materials_")
         || matches!(
             extension,
-            "KHR_lights_punctual" | "KHR_texture_basisu" | "EXT_texture_webp" | "EXT_texture_avif"
+            "KHR_lights_punctual"
+                | "KHR_texture_basisu"
+                | "EXT_texture_webp"
+                | "EXT_texture_avif"
+                | TEXTURE_TRANSFORM
         )
+}
+
+/// The extension that moves, turns and scales a texture's UVs.
+const TEXTURE_TRANSFORM: &str = "KHR_texture_transform";
+
+/// `KHR_texture_transform` on a texture reference: `uv' = T R S uv` (offset, rotation,
+/// scale; the glTF extension's order) and the `texCoord` that overrides the reference's own.
+///
+/// The rotation turns UVs counter-clockwise as the image is seen (v down):
+/// `u' = cos r · u + sin r · v`, `v' = −sin r · u + cos r · v`, the sense of the glTF Sample
+/// Viewer and three.js (`Matrix3.setUvTransform`) that the Khronos TextureTransformTest model
+/// checks. (The extension's GLSL listing, read column-major, turns the other way; its text
+/// and those implementations agree on this one.)
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UvTransform {
+    pub offset: [f32; 2],
+    pub rotation: f32,
+    pub scale: [f32; 2],
+    pub tex_coord: Option<u32>,
+}
+
+impl UvTransform {
+    pub const IDENTITY: UvTransform = UvTransform {
+        offset: [0.0, 0.0],
+        rotation: 0.0,
+        scale: [1.0, 1.0],
+        tex_coord: None,
+    };
+
+    /// The transform an extension object gives (`None`: the identity).
+    ///
+    /// # Errors
+    /// A message when a member has the wrong type or is not finite.
+    pub fn of(ext: Option<&::gltf::json::Value>) -> Result<UvTransform, String> {
+        let Some(ext) = ext else {
+            return Ok(UvTransform::IDENTITY);
+        };
+        let pair = |key: &str, default: [f32; 2]| -> Result<[f32; 2], String> {
+            match ext.get(key) {
+                None => Ok(default),
+                Some(v) => match v.as_array().map(|a| a.as_slice()) {
+                    Some([x, y]) => match (x.as_f64(), y.as_f64()) {
+                        (Some(x), Some(y)) if x.is_finite() && y.is_finite() => {
+                            Ok([x as f32, y as f32])
+                        }
+                        _ => Err(format!(
+                            "{TEXTURE_TRANSFORM}.{key} is not two finite numbers"
+                        )),
+                    },
+                    _ => Err(format!(
+                        "{TEXTURE_TRANSFORM}.{key} is not two finite numbers"
+                    )),
+                },
+            }
+        };
+        let rotation = match ext.get("rotation") {
+            None => 0.0,
+            Some(v) => match v.as_f64() {
+                Some(r) if r.is_finite() => r as f32,
+                _ => {
+                    return Err(format!(
+                        "{TEXTURE_TRANSFORM}.rotation is not a finite number"
+                    ))
+                }
+            },
+        };
+        let tex_coord = match ext.get("texCoord") {
+            None => None,
+            Some(v) => match v.as_u64().and_then(|t| u32::try_from(t).ok()) {
+                Some(t) => Some(t),
+                None => return Err(format!("{TEXTURE_TRANSFORM}.texCoord is not a set index")),
+            },
+        };
+        Ok(UvTransform {
+            offset: pair("offset", [0.0, 0.0])?,
+            rotation,
+            scale: pair("scale", [1.0, 1.0])?,
+            tex_coord,
+        })
+    }
+
+    /// `T R S uv`.
+    pub fn apply(&self, uv: [f32; 2]) -> [f32; 2] {
+        if self.offset == [0.0, 0.0] && self.rotation == 0.0 && self.scale == [1.0, 1.0] {
+            return uv;
+        }
+        let (s, c) = self.rotation.sin_cos();
+        let (u, v) = (uv[0] * self.scale[0], uv[1] * self.scale[1]);
+        [
+            c * u + s * v + self.offset[0],
+            -s * u + c * v + self.offset[1],
+        ]
+    }
 }
 
 /// Maps a document-level `gltf` error: unsupported required extensions are
@@ -449,10 +548,18 @@ impl VertexData {
                 Some(read_all(reader.read_tangents(), n, "TANGENT", path, at)?)
             }
         };
-        let set = primitive
-            .material()
-            .normal_texture()
-            .map_or(0, |t| t.tex_coord());
+        let material = primitive.material();
+        let normal_texture = material.normal_texture();
+        let transform = match &normal_texture {
+            Some(t) => UvTransform::of(t.extension_value(TEXTURE_TRANSFORM))
+                .map_err(|m| decode_error(path, format!("{at}: normalTexture: {m}")))?,
+            None => UvTransform::IDENTITY,
+        };
+        // KHR_texture_transform's texCoord overrides the texture's own.
+        let set = transform
+            .tex_coord
+            .or(normal_texture.map(|t| t.tex_coord()))
+            .unwrap_or(0);
         let uvs = match primitive.get(&Semantic::TexCoords(set)) {
             None => None,
             Some(a) => {
@@ -464,7 +571,8 @@ impl VertexData {
                 ];
                 check_attribute(&a, n, &types, &name, path, at)?;
                 let read = reader.read_tex_coords(set).map(|t| t.into_f32());
-                Some(read_all(read, n, &name, path, at)?)
+                let uvs = read_all(read, n, &name, path, at)?;
+                Some(uvs.into_iter().map(|uv| transform.apply(uv)).collect())
             }
         };
         Ok(VertexData {
@@ -679,6 +787,10 @@ pub struct MeshMaterial {
     /// `data:` URI), by their glTF names (`baseColorTexture`, `metallicRoughnessTexture`): they
     /// are not read, and their factors stand alone.
     pub embedded: Vec<&'static str>,
+    /// The material's textures whose UVs differ from the normal texture's (another `texCoord`
+    /// or `KHR_texture_transform`), by their glTF names: the renderers read every texture at
+    /// the normal texture's UVs, so these are read there too.
+    pub other_uvs: Vec<&'static str>,
 }
 
 /// The first material of the glTF file that has a normal texture given by URI (embedded or
@@ -709,27 +821,54 @@ pub fn material(path: &Path) -> Result<Option<MeshMaterial>, IoError> {
             continue;
         };
         let normal_scale = normal.scale();
+        // Where each texture is read: its set and its transform (malformed: the identity here;
+        // the mesh loader reports it).
+        let uvs_of = |set: u32, ext: Option<&::gltf::json::Value>| {
+            let t = UvTransform::of(ext).unwrap_or(UvTransform::IDENTITY);
+            (
+                t.tex_coord.unwrap_or(set),
+                UvTransform {
+                    tex_coord: None,
+                    ..t
+                },
+            )
+        };
+        let normal_uvs = uvs_of(
+            normal.tex_coord(),
+            normal.extension_value(TEXTURE_TRANSFORM),
+        );
         let Some(normal) = file(normal.texture()) else {
             return Ok(None);
         };
         let pbr = m.pbr_metallic_roughness();
         let mut embedded = Vec::new();
-        let mut read = |texture: Option<::gltf::Texture>, name: &'static str| {
-            let texture = texture?;
-            let path = file(texture);
+        let mut other_uvs = Vec::new();
+        let mut read = |info: Option<::gltf::texture::Info>, name: &'static str| {
+            let info = info?;
+            // Typed by `gltf` on a texture info (the normal texture's is left as JSON).
+            let uvs = match info.texture_transform() {
+                Some(t) => (
+                    t.tex_coord().unwrap_or(info.tex_coord()),
+                    UvTransform {
+                        offset: t.offset(),
+                        rotation: t.rotation(),
+                        scale: t.scale(),
+                        tex_coord: None,
+                    },
+                ),
+                None => (info.tex_coord(), UvTransform::IDENTITY),
+            };
+            if uvs != normal_uvs {
+                other_uvs.push(name);
+            }
+            let path = file(info.texture());
             if path.is_none() {
                 embedded.push(name);
             }
             path
         };
-        let metallic_roughness = read(
-            pbr.metallic_roughness_texture().map(|t| t.texture()),
-            "metallicRoughnessTexture",
-        );
-        let base_color = read(
-            pbr.base_color_texture().map(|t| t.texture()),
-            "baseColorTexture",
-        );
+        let metallic_roughness = read(pbr.metallic_roughness_texture(), "metallicRoughnessTexture");
+        let base_color = read(pbr.base_color_texture(), "baseColorTexture");
         return Ok(Some(MeshMaterial {
             normal,
             normal_scale,
@@ -739,6 +878,7 @@ pub fn material(path: &Path) -> Result<Option<MeshMaterial>, IoError> {
             base_color_factor: pbr.base_color_factor(),
             metallic_factor: pbr.metallic_factor(),
             embedded,
+            other_uvs,
         }));
     }
     Ok(None)

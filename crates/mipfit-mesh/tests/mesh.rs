@@ -379,6 +379,63 @@ fn gltf_node_transforms_mirror_and_translate() {
     assert_eq!(tangent_agreement(&mesh), 1.0);
 }
 
+/// `mirrored_instances.gltf` with a material whose normal texture carries `transform` (the JSON
+/// of a `KHR_texture_transform` object), written beside the test's temporary files.
+fn with_texture_transform(name: &str, transform: &str) -> PathBuf {
+    let base = std::fs::read_to_string(here("good_meshes/mirrored_instances.gltf")).unwrap();
+    let body = base.trim_end().strip_suffix('}').unwrap();
+    let text = format!(
+        r#"{body},
+ "materials": [{{ "normalTexture": {{ "index": 0, "extensions": {{ "KHR_texture_transform": {transform} }} }} }}],
+ "textures": [{{ "source": 0 }}],
+ "images": [{{ "uri": "normal.png" }}],
+ "extensionsUsed": ["KHR_texture_transform"],
+ "extensionsRequired": ["KHR_texture_transform"]
+}}"#
+    )
+    .replacen(r#""mode": 4"#, r#""mode": 4, "material": 0"#, 1);
+    let dir = std::env::temp_dir().join(format!("mipfit-mesh-tt-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}.gltf"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// KHR_texture_transform on the normal texture moves the mesh's UVs (where the chain is read):
+/// `uv' = T R S uv`, the rotation counter-clockwise as the image is seen (the Sample Viewer's
+/// and three.js's sense); it is accepted as a required extension; a malformed one is a
+/// one-line decode error naming it.
+#[test]
+fn gltf_texture_transform_moves_the_uvs() {
+    let (plain, _) = load_mesh_report(&here("good_meshes/mirrored_instances.gltf"), None).unwrap();
+    let path = with_texture_transform(
+        "moved",
+        r#"{ "offset": [0.5, -0.25], "rotation": 1.5707963267948966, "scale": [2, 3] }"#,
+    );
+    let (moved, _) = load_mesh_report(&path, None).unwrap();
+    assert_valid(&moved);
+    assert_eq!(plain.positions, moved.positions);
+    for (a, b) in plain.uvs.iter().zip(&moved.uvs) {
+        // Scale (2u, 3v), a quarter turn (u, v) → (v, −u), then the offset.
+        let want = [3.0 * a[1] + 0.5, -2.0 * a[0] - 0.25];
+        assert!(
+            (b[0] - want[0]).abs() < 1e-5 && (b[1] - want[1]).abs() < 1e-5,
+            "{a:?} → {b:?}, want {want:?}"
+        );
+    }
+    assert!(plain.uvs.iter().zip(&moved.uvs).any(|(a, b)| a != b));
+    // The identity leaves them as they were.
+    let path = with_texture_transform("identity", "{}");
+    assert_eq!(load_mesh_report(&path, None).unwrap().0.uvs, plain.uvs);
+    let path = with_texture_transform("bad", r#"{ "scale": [1, "two"] }"#);
+    let err = load_mesh_report(&path, None).unwrap_err().to_string();
+    assert!(
+        err.contains("KHR_texture_transform.scale") && !err.contains('\n'),
+        "{err}"
+    );
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+}
+
 #[test]
 fn obj_from_text_merges_objects_and_fans_quads() {
     let dir = std::env::temp_dir().join(format!("mipfit-mesh-test-{}", std::process::id()));

@@ -348,6 +348,12 @@ fn gltf_appearance(
         }
         None => vec![m.metallic_factor; n],
     };
+    for name in &m.other_uvs {
+        warnings.push(format!(
+            "{}: the material's {name} uses other UVs than its normal texture (texCoord or KHR_texture_transform); it is read at the normal texture's",
+            mesh.display()
+        ));
+    }
     for name in &m.embedded {
         warnings.push(format!(
             "{}: the material's {name} is not a file (embedded); it is not read, its factor stands alone",
