@@ -262,6 +262,57 @@ fn a_folder_is_one_job_per_normal_map_with_its_roughness_map() {
     assert_eq!(rep["summary"]["succeeded"], 2);
 }
 
+/// A folder with a glTF: the glTF is one job (`NAME.glb`, as `mipfit gltf` writes it, with the
+/// folder options that glTF jobs take), the normal map it uses is not fitted on its own, and a
+/// normal map no glTF uses still is.
+#[test]
+fn a_folder_cooks_its_gltf_and_the_normal_maps_no_gltf_uses() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_normal_map(&d.join("crate_normal.png"), 16, 16, 0.3);
+    write_grey_map(&d.join("crate_roughness.png"), 16, 16);
+    write_normal_map(&d.join("loose_normal.png"), 8, 8, 1.0);
+    let doc = serde_json::json!({
+        "asset": { "version": "2.0" },
+        "images": [{ "uri": "crate_normal.png" }, { "uri": "crate_roughness.png" }],
+        "textures": [ { "source": 0 }, { "source": 1 } ],
+        "materials": [ { "name": "m", "normalTexture": { "index": 0 },
+            "pbrMetallicRoughness": { "metallicRoughnessTexture": { "index": 1 } } } ]
+    });
+    std::fs::write(d.join("crate.gltf"), doc.to_string()).unwrap();
+    let out = d.join("out");
+    let r = batch(
+        d,
+        &out,
+        &["--options", r#"{"brdf": "ggx", "lobe": "aniso"}"#],
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(
+        outputs(&out),
+        [
+            "batch-report.json",
+            "crate.glb",
+            "loose_normal.aniso.ktx2",
+            "loose_normal.ktx2"
+        ]
+    );
+    let reference = mipfit(&[
+        "--quiet".as_ref(),
+        "gltf".as_ref(),
+        d.join("crate.gltf").as_os_str(),
+        "--lobe".as_ref(),
+        "aniso".as_ref(),
+        "-o".as_ref(),
+        d.join("ref.glb").as_os_str(),
+    ]);
+    assert_eq!(reference.code, 0, "{}", reference.stderr);
+    assert_eq!(
+        std::fs::read(out.join("crate.glb")).unwrap(),
+        std::fs::read(d.join("ref.glb")).unwrap()
+    );
+    assert_eq!(report(&out)["summary"]["succeeded"], 2);
+}
+
 /// A run killed with SIGKILL mid-way leaves only complete outputs; the re-run finishes the
 /// rest, and every output equals a run that was never interrupted.
 #[test]

@@ -403,11 +403,14 @@ fn check_unique_names(jobs: &mut [Result<BatchJob, String>]) {
 
 const IMAGE_EXTENSIONS: [&str; 7] = ["png", "jpg", "jpeg", "tga", "tif", "tiff", "exr"];
 
-/// The jobs of a folder: every image whose file name names a normal map (`normal`, `_nor`,
-/// `_n.`), with `options` (an object of [`OPTION_KEYS`]). Where no sharpness is given, a
-/// roughness map beside it (the same name with `roughness` for `normal`, or `rough` for `nor`)
-/// is used. Names are the files' stems with other characters replaced by `_`. Sorted by file
-/// name.
+/// The jobs of a folder: every glTF (`.gltf`, `.glb`: a glTF job, `mipfit gltf`, with the
+/// options' [`GLTF_KEYS`]) and every image whose file name names a normal map (`normal`,
+/// `_nor`, `_n.`) that no glTF of the folder uses, with `options` (an object of
+/// [`OPTION_KEYS`]): an asset's folder cooks as its glTF, not its textures one by one. Where no
+/// sharpness is given, a roughness map beside a normal map (the same name with `roughness`
+/// for `normal`, or `rough` for `nor`) is used. Names are the files' stems with other
+/// characters replaced by `_`. Sorted by file name. A glTF that cannot be read is a failed
+/// job (its images are then fitted on their own).
 pub fn scan_folder(
     dir: &Path,
     options: &Map<String, Value>,
@@ -432,7 +435,35 @@ pub fn scan_folder(
     ]
     .iter()
     .any(|k| options.contains_key(*k));
-    let mut out = Vec::new();
+    let is_gltf = |p: &Path| {
+        p.extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "gltf" | "glb"))
+    };
+    // The files a path names, as the same path whichever way it is spelled.
+    let same = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let mut used_by_gltf: Vec<PathBuf> = Vec::new();
+    let mut gltf_jobs: Vec<(PathBuf, Result<BatchJob, String>)> = Vec::new();
+    let gltf_options: Map<String, Value> = options
+        .iter()
+        .filter(|(k, _)| GLTF_KEYS.contains(&k.as_str()))
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    for p in files.iter().filter(|p| is_gltf(p)) {
+        let job = match crate::gltf::referenced_files(p) {
+            Ok(inputs) => {
+                used_by_gltf.extend(inputs.iter().map(|f| same(f)));
+                let mut o = gltf_options.clone();
+                let file = p.file_name().unwrap_or_default().to_string_lossy();
+                o.insert("gltf".into(), Value::String(file.to_string()));
+                o.insert("name".into(), Value::String(job_name(&file)));
+                resolve_gltf_job(&o, dir)
+            }
+            Err(e) => Err(e.to_string()),
+        };
+        gltf_jobs.push((p.clone(), job.map_err(|e| format!("{}: {e}", p.display()))));
+    }
+    let mut out: Vec<(PathBuf, Result<BatchJob, String>)> = gltf_jobs;
     for p in files.iter().filter(|p| ext_ok(p)) {
         let file = p
             .file_name()
@@ -443,25 +474,12 @@ pub fn scan_folder(
         let stem_end = lower.rfind('.').unwrap_or(lower.len());
         let stem = &lower[..stem_end];
         let is_normal = stem.contains("normal") || stem.contains("_nor") || stem.ends_with("_n");
-        if !is_normal {
+        if !is_normal || used_by_gltf.contains(&same(p)) {
             continue;
         }
         let mut o = options.clone();
         o.insert("normal".into(), Value::String(file.clone()));
-        let name: String = file[..stem_end]
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
-        o.insert(
-            "name".into(),
-            Value::String(name.trim_start_matches('.').to_string()),
-        );
+        o.insert("name".into(), Value::String(job_name(&file)));
         if !gives_sharpness {
             let orig_stem = &file[..stem_end];
             let candidates = [
@@ -485,10 +503,35 @@ pub fn scan_folder(
                 }
             }
         }
-        out.push(resolve_job(&o, dir).map_err(|e| format!("{}: {e}", p.display())));
+        out.push((
+            p.clone(),
+            resolve_job(&o, dir).map_err(|e| format!("{}: {e}", p.display())),
+        ));
     }
+    out.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut out: Vec<Result<BatchJob, String>> = out.into_iter().map(|(_, j)| j).collect();
     check_unique_names(&mut out);
     Ok(out)
+}
+
+/// A folder job's name: the file's stem with characters other than ASCII letters, digits,
+/// `.`, `_` and `-` replaced by `_`, and no leading `.`.
+fn job_name(file: &str) -> String {
+    let stem = match file.rfind('.') {
+        Some(i) => &file[..i],
+        None => file,
+    };
+    let name: String = stem
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    name.trim_start_matches('.').to_string()
 }
 
 /// The cache key of `job` ([module doc](self)): lowercase hex SHA-256.
