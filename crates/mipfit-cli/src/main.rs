@@ -52,20 +52,6 @@ pub struct Context {
     pub max_memory: u64,
 }
 
-/// The default memory budget: this fraction of physical memory.
-const DEFAULT_MEMORY_FRACTION: f64 = 0.75;
-
-/// Physical memory as the operating system reports it (`sysinfo`), or 8 GiB where it cannot
-/// be read.
-fn physical_memory() -> u64 {
-    let mut system = sysinfo::System::new();
-    system.refresh_memory();
-    match system.total_memory() {
-        0 => 8 << 30,
-        n => n,
-    }
-}
-
 /// `SIZE` of `--max-memory`: bytes, or a number with `K`, `M`, `G` or `T` (powers of 1024;
 /// an optional `iB`/`B` after the unit).
 fn parse_bytes(s: &str) -> Result<u64, String> {
@@ -127,9 +113,7 @@ fn run(cli: Cli) -> Result<(), Fail> {
     }
     let ctx = Context {
         quiet: cli.quiet,
-        max_memory: cli
-            .max_memory
-            .unwrap_or_else(|| (physical_memory() as f64 * DEFAULT_MEMORY_FRACTION) as u64),
+        max_memory: mipfit_jobs::memory::budget(cli.max_memory),
     };
     match cli.command {
         Command::Fit(a) => cmd_fit::run(&a, &ctx),

@@ -8,6 +8,7 @@ pub mod batch;
 pub mod eval;
 pub mod fit;
 pub mod gltf;
+pub mod memory;
 pub mod scores;
 pub mod table;
 

@@ -56,9 +56,6 @@ create_exception!(
     "The work would need more memory than the limit; refused before it starts."
 );
 
-/// The default memory limit, a fraction of physical memory (the CLI's default).
-const DEFAULT_MEMORY_FRACTION: f64 = 0.75;
-
 fn io_err(e: IoError) -> PyErr {
     let msg = e.to_string();
     if matches!(e, IoError::TooLarge { .. }) {
@@ -76,22 +73,6 @@ fn invalid(msg: impl Into<String>) -> PyErr {
 
 fn named<T: Named>(what: &str, v: &str) -> PyResult<T> {
     T::from_name(v).ok_or_else(|| invalid(format!("{what}={v:?}: not one of {}", T::names())))
-}
-
-/// Physical memory in bytes from /proc/meminfo, if this is Linux.
-fn physical_memory() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = s.lines().find(|l| l.starts_with("MemTotal:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
-}
-
-fn memory_limit(max_memory: Option<u64>) -> u64 {
-    max_memory.unwrap_or_else(|| {
-        physical_memory()
-            .map(|m| (m as f64 * DEFAULT_MEMORY_FRACTION) as u64)
-            .unwrap_or(u64::MAX)
-    })
 }
 
 /// A fitted chain: every level's parameters as numpy arrays, and the chain's metadata.
@@ -593,7 +574,7 @@ fn fit(
         return Err(invalid(format!("ks={ks}: must be finite and > 0")));
     }
     let sharp = sharpness_of(roughness, power, roughness_map, gloss_map, channel)?;
-    let limit = memory_limit(max_memory);
+    let limit = mipfit_jobs::memory::budget(max_memory);
     let nopts = NormalReadOptions {
         y,
         fix_invalid,
@@ -704,7 +685,7 @@ fn eval(
         return Err(invalid("texels must be at least 1"));
     }
     let integral: mipfit_core::error::ErrorIntegral = named("error", error)?;
-    let limit = memory_limit(max_memory);
+    let limit = mipfit_jobs::memory::budget(max_memory);
     let read;
     let (chain, chain_name): (&ParamChain, String) = if let Ok(c) = chain.downcast::<Chain>() {
         read = c.borrow().inner.clone();
@@ -855,7 +836,7 @@ fn gltf(
         no_fallback,
         max_size,
         lobe: named("lobe", lobe)?,
-        max_memory: memory_limit(max_memory),
+        max_memory: mipfit_jobs::memory::budget(max_memory),
     };
     let total = Arc::new(AtomicU64::new(0));
     let grow = total.clone();
@@ -927,7 +908,7 @@ fn _batch_one(
         cache: cache.unwrap_or_else(|| b::default_cache(&out)),
         out,
         jobs: 1,
-        max_memory: memory_limit(max_memory),
+        max_memory: mipfit_jobs::memory::budget(max_memory),
     };
     let outcome = py
         .allow_threads(|| b::run(&[job], &opts, &|_| {}, &|_| {}))
@@ -978,7 +959,7 @@ fn batch(
         cache: cache.unwrap_or_else(|| b::default_cache(&out)),
         out,
         jobs,
-        max_memory: memory_limit(max_memory),
+        max_memory: mipfit_jobs::memory::budget(max_memory),
     };
     let total = list.len() as u64;
     let (_, text) = run_released(py, None, total, progress, move |tick| {
