@@ -161,6 +161,7 @@ pub fn render_floor(
     let intro = vec![
         "mipfit demo: the floor. The demo's stripes as GGX lobes on a 16 × 48 unit floor (one texture repeat per unit), seen at a grazing angle so that one frame reads every MIP level; a light just above the horizon puts the highlight in the far half.".to_string(),
         "Side by side as an engine samples each chain (anisotropic filtering ×16, shaded per pixel): linear mips (box-filtered normals and perceptual roughness), vMF (α'² = α² + 2/κ), mipfit's fitted chain and the same chain with anisotropic lobes (KHR_materials_anisotropy), scored against the supersampled Cook–Torrance reference over a sub-pixel pan (shimmer). close-ups.png magnifies the band below the horizon.".to_string(),
+        "The reference is the measure here. The figures against the shade-then-filter truth (RMSE/truth in the summary, truth_rmse and truth_shimmer in metrics.json) are not: that truth is texture-space lighting at level 0, and every tile of the floor shares the same texels, so each texel is lit for one tile's view and light only.".to_string(),
     ];
     let files = write_comparison(
         dir,
