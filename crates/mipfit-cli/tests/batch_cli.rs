@@ -237,6 +237,21 @@ fn batch_outputs_equal_fit_and_a_rerun_is_all_cache_hits() {
     assert_ne!(std::fs::read(out.join("a.ktx2")).unwrap(), before[0]);
 }
 
+/// What `mipfit gltf INPUT --lobe aniso -o OUT` writes.
+fn gltf_aniso_reference(input: &Path, out: &Path) -> Vec<u8> {
+    let r = mipfit(&[
+        "--quiet".as_ref(),
+        "gltf".as_ref(),
+        input.as_os_str(),
+        "--lobe".as_ref(),
+        "aniso".as_ref(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    std::fs::read(out).unwrap()
+}
+
 #[test]
 fn a_folder_is_one_job_per_normal_map_with_its_roughness_map() {
     let dir = tempfile::tempdir().unwrap();
@@ -296,19 +311,9 @@ fn a_folder_cooks_its_gltf_and_the_normal_maps_no_gltf_uses() {
             "loose_normal.ktx2"
         ]
     );
-    let reference = mipfit(&[
-        "--quiet".as_ref(),
-        "gltf".as_ref(),
-        d.join("crate.gltf").as_os_str(),
-        "--lobe".as_ref(),
-        "aniso".as_ref(),
-        "-o".as_ref(),
-        d.join("ref.glb").as_os_str(),
-    ]);
-    assert_eq!(reference.code, 0, "{}", reference.stderr);
     assert_eq!(
         std::fs::read(out.join("crate.glb")).unwrap(),
-        std::fs::read(d.join("ref.glb")).unwrap()
+        gltf_aniso_reference(&d.join("crate.gltf"), &d.join("ref.glb"))
     );
     assert_eq!(report(&out)["summary"]["succeeded"], 2);
 }
@@ -458,19 +463,9 @@ fn a_gltf_job_is_mipfit_gltf_and_its_key_covers_the_files_it_names() {
         "{}",
         r.stderr
     );
-    let reference = mipfit(&[
-        "--quiet".as_ref(),
-        "gltf".as_ref(),
-        d.join("scene.gltf").as_os_str(),
-        "--lobe".as_ref(),
-        "aniso".as_ref(),
-        "-o".as_ref(),
-        d.join("ref.glb").as_os_str(),
-    ]);
-    assert_eq!(reference.code, 0, "{}", reference.stderr);
     assert_eq!(
         std::fs::read(out.join("scene.glb")).unwrap(),
-        std::fs::read(d.join("ref.glb")).unwrap()
+        gltf_aniso_reference(&d.join("scene.gltf"), &d.join("ref.glb"))
     );
     let rep = report(&out);
     assert_eq!(rep["jobs"][0]["figures"]["materials_handled"], 1);

@@ -697,27 +697,7 @@ fn gltf_texture_transform_moves_where_the_normal_texture_is_read() {
             "pbrMetallicRoughness": { "roughnessFactor": 0.5 }
         })
     };
-    let frame = |mesh: &std::path::Path, name: &str| -> (Vec<f32>, String) {
-        let o = dir.join(name);
-        let args = [
-            "render",
-            "--mesh",
-            mesh.to_str().unwrap(),
-            "--brdf",
-            "ggx",
-            "--mode",
-            "screen-fitted",
-            "--distance",
-            "1.6",
-            "--size",
-            "32x32",
-            "-o",
-            o.to_str().unwrap(),
-        ];
-        let (code, _, err) = run(&args);
-        assert_eq!(code, 0, "{name}: {err}");
-        (exr_frame(&o), err)
-    };
+    let frame = |mesh: &std::path::Path, name: &str| quad_frame(dir, mesh, &[], name);
     let (plain, _) = frame(
         &write_quad_gltf(dir, "plain", &["n.png"], material([0.0, 0.0])),
         "plain.exr",
@@ -762,6 +742,36 @@ fn write_tilted_normal_map(path: &std::path::Path) -> image::RgbImage {
     img
 }
 
+/// A GGX `screen-fitted` frame of `mesh` (a one-quad glTF of [`write_quad_gltf`], its own
+/// material) seen from 1.6 radii, 32×32, with `extra` flags, written to `dir/name` (EXR): the
+/// frame and what `render` said on stderr.
+fn quad_frame(
+    dir: &std::path::Path,
+    mesh: &std::path::Path,
+    extra: &[&str],
+    name: &str,
+) -> (Vec<f32>, String) {
+    let o = dir.join(name);
+    let mut args = vec![
+        "render",
+        "--mesh",
+        mesh.to_str().unwrap(),
+        "--brdf",
+        "ggx",
+        "--mode",
+        "screen-fitted",
+        "--distance",
+        "1.6",
+        "--size",
+        "32x32",
+    ];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["-o", o.to_str().unwrap()]);
+    let (code, _, err) = run(&args);
+    assert_eq!(code, 0, "{name}: {err}");
+    (exr_frame(&o), err)
+}
+
 /// A linear float frame written by `render -o F.exr`.
 fn exr_frame(path: &std::path::Path) -> Vec<f32> {
     image::open(path).unwrap().to_rgb32f().into_raw()
@@ -804,26 +814,7 @@ fn gltf_normal_scale_is_folded_into_the_rendered_normals() {
     .save(&pre)
     .unwrap();
     let frame = |mesh: &std::path::Path, extra: &[&str], name: &str| -> Vec<f32> {
-        let o = dir.join(name);
-        let mut args = vec![
-            "--quiet",
-            "render",
-            "--mesh",
-            mesh.to_str().unwrap(),
-            "--brdf",
-            "ggx",
-            "--mode",
-            "screen-fitted",
-            "--distance",
-            "1.6",
-            "--size",
-            "32x32",
-        ];
-        args.extend_from_slice(extra);
-        args.extend_from_slice(&["-o", o.to_str().unwrap()]);
-        let (code, _, err) = run(&args);
-        assert_eq!(code, 0, "{name}: {err}");
-        exr_frame(&o)
+        quad_frame(dir, mesh, extra, name).0
     };
     let scaled = frame(&half, &[], "half.exr");
     let unscaled = frame(&one, &[], "one.exr");
