@@ -742,15 +742,15 @@ fn write_tilted_normal_map(path: &std::path::Path) -> image::RgbImage {
     img
 }
 
-/// A GGX `screen-fitted` frame of `mesh` (a one-quad glTF of [`write_quad_gltf`], its own
-/// material) seen from 1.6 radii, 32×32, with `extra` flags, written to `dir/name` (EXR): the
-/// frame and what `render` said on stderr.
-fn quad_frame(
+/// `render` of `mesh` (a one-quad glTF of [`write_quad_gltf`], its own material unless `extra`
+/// says otherwise), GGX `screen-fitted` from 1.6 radii, 32×32, with `extra` flags, into
+/// `dir/name` (EXR): the exit code, what it said on stderr, and the output's path.
+fn quad_render(
     dir: &std::path::Path,
     mesh: &std::path::Path,
     extra: &[&str],
     name: &str,
-) -> (Vec<f32>, String) {
+) -> (i32, String, std::path::PathBuf) {
     let o = dir.join(name);
     let mut args = vec![
         "render",
@@ -768,6 +768,17 @@ fn quad_frame(
     args.extend_from_slice(extra);
     args.extend_from_slice(&["-o", o.to_str().unwrap()]);
     let (code, _, err) = run(&args);
+    (code, err, o)
+}
+
+/// [`quad_render`]'s frame, which must have rendered, and its stderr.
+fn quad_frame(
+    dir: &std::path::Path,
+    mesh: &std::path::Path,
+    extra: &[&str],
+    name: &str,
+) -> (Vec<f32>, String) {
+    let (code, err, o) = quad_render(dir, mesh, extra, name);
     assert_eq!(code, 0, "{name}: {err}");
     (exr_frame(&o), err)
 }
@@ -870,27 +881,7 @@ fn gltf_roughness_texture_of_another_size_is_resampled() {
     })
     .save(&rough)
     .unwrap();
-    let render = |extra: &[&str], name: &str| {
-        let o = dir.join(name);
-        let mut args = vec![
-            "--quiet",
-            "render",
-            "--mesh",
-            gltf.to_str().unwrap(),
-            "--brdf",
-            "ggx",
-            "--mode",
-            "screen-fitted",
-            "--distance",
-            "1.6",
-            "--size",
-            "32x32",
-        ];
-        args.extend_from_slice(extra);
-        args.extend_from_slice(&["-o", o.to_str().unwrap()]);
-        let (code, _, err) = run(&args);
-        (code, err, o)
-    };
+    let render = |extra: &[&str], name: &str| quad_render(dir, &gltf, extra, name);
     let (code, err, own) = render(&[], "own.exr");
     assert_eq!(code, 0, "the glTF's own 8x8 roughness was refused: {err}");
     let n = dir.join("n.png");
