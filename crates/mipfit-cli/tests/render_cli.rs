@@ -459,6 +459,16 @@ fn scene_file_keys_become_flags_and_bad_keys_name_the_file() {
     }
 }
 
+/// The bytes of `render --mesh plane --size 32x32 EXTRA -o OUT`, which must succeed.
+fn plane_frame(extra: &[&str], out: &str) -> Vec<u8> {
+    let mut args = vec!["-q", "render", "--mesh", "plane", "--size", "32x32"];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["-o", out]);
+    let (code, _, err) = run(&args);
+    assert_eq!(code, 0, "render {extra:?}: {err}");
+    std::fs::read(out).unwrap()
+}
+
 /// `--brdf ggx` on `render`: a map fitted on the fly gets the GGX chain `mipfit fit --brdf ggx`
 /// writes (the same frame, byte for byte), shaded with Cook–Torrance (not the Blinn-Phong
 /// frame); with `--chain` the flag may only restate the chain's model; `compare` reports it.
@@ -482,15 +492,7 @@ fn brdf_ggx_fits_on_the_fly_and_must_agree_with_a_chain() {
         &p("ggx.ktx2"),
     ]);
     assert_eq!(code, 0, "{err}");
-    let frame = |extra: &[&str], out: &str| -> Vec<u8> {
-        let mut args = vec!["-q", "render", "--mesh", "plane", "--size", "32x32"];
-        args.extend_from_slice(extra);
-        let o = p(out);
-        args.extend_from_slice(&["-o", &o]);
-        let (code, _, err) = run(&args);
-        assert_eq!(code, 0, "render {extra:?}: {err}");
-        std::fs::read(&o).unwrap()
-    };
+    let frame = |extra: &[&str], out: &str| plane_frame(extra, &p(out));
     let from_chain = frame(&["--chain", &p("ggx.ktx2")], "chain.png");
     let on_the_fly = frame(
         &["--normal", normal, "--brdf", "ggx", "--roughness", "0.4"],
@@ -573,15 +575,12 @@ fn lobe_aniso_fits_on_the_fly() {
     let (code, _, err) = run(&fit);
     assert_eq!(code, 0, "{err}");
     assert!(tmp.path().join("aniso.aniso.ktx2").is_file());
-    let frame = |extra: &[&str], out: &str| -> Vec<u8> {
-        let mut args = vec!["-q", "render", "--mesh", "plane", "--size", "32x32"];
-        args.extend_from_slice(&["--distance", "1.5", "--orbit", "0,60"]);
-        args.extend_from_slice(extra);
-        let o = p(out);
-        args.extend_from_slice(&["-o", &o]);
-        let (code, _, err) = run(&args);
-        assert_eq!(code, 0, "render {extra:?}: {err}");
-        std::fs::read(&o).unwrap()
+    // Seen at 60°, where the lobes' stretch shows.
+    let frame = |extra: &[&str], out: &str| {
+        plane_frame(
+            &[&["--distance", "1.5", "--orbit", "0,60"], extra].concat(),
+            &p(out),
+        )
     };
     let from_chain = frame(&["--chain", &p("aniso.ktx2")], "chain.png");
     let mut fly = vec!["--normal", normal, "--lobe", "aniso"];
@@ -697,7 +696,7 @@ fn gltf_texture_transform_moves_where_the_normal_texture_is_read() {
             "pbrMetallicRoughness": { "roughnessFactor": 0.5 }
         })
     };
-    let frame = |mesh: &std::path::Path, name: &str| quad_frame(dir, mesh, &[], name);
+    let frame = |mesh: &std::path::Path, name: &str| quad_frame(dir, mesh, &GGX, name);
     let (plain, _) = frame(
         &write_quad_gltf(dir, "plain", &["n.png"], material([0.0, 0.0])),
         "plain.exr",
@@ -743,7 +742,7 @@ fn write_tilted_normal_map(path: &std::path::Path) -> image::RgbImage {
 }
 
 /// `render` of `mesh` (a one-quad glTF of [`write_quad_gltf`], its own material unless `extra`
-/// says otherwise), GGX `screen-fitted` from 1.6 radii, 32×32, with `extra` flags, into
+/// says otherwise), `screen-fitted` from 1.6 radii, 32×32, with `extra` flags, into
 /// `dir/name` (EXR): the exit code, what it said on stderr, and the output's path.
 fn quad_render(
     dir: &std::path::Path,
@@ -756,8 +755,6 @@ fn quad_render(
         "render",
         "--mesh",
         mesh.to_str().unwrap(),
-        "--brdf",
-        "ggx",
         "--mode",
         "screen-fitted",
         "--distance",
@@ -770,6 +767,9 @@ fn quad_render(
     let (code, _, err) = run(&args);
     (code, err, o)
 }
+
+/// The flags of a GGX render.
+const GGX: [&str; 2] = ["--brdf", "ggx"];
 
 /// [`quad_render`]'s frame, which must have rendered, and its stderr.
 fn quad_frame(
@@ -825,7 +825,7 @@ fn gltf_normal_scale_is_folded_into_the_rendered_normals() {
     .save(&pre)
     .unwrap();
     let frame = |mesh: &std::path::Path, extra: &[&str], name: &str| -> Vec<f32> {
-        quad_frame(dir, mesh, extra, name).0
+        quad_frame(dir, mesh, &[&GGX[..], extra].concat(), name).0
     };
     let scaled = frame(&half, &[], "half.exr");
     let unscaled = frame(&one, &[], "one.exr");
@@ -881,7 +881,8 @@ fn gltf_roughness_texture_of_another_size_is_resampled() {
     })
     .save(&rough)
     .unwrap();
-    let render = |extra: &[&str], name: &str| quad_render(dir, &gltf, extra, name);
+    let render =
+        |extra: &[&str], name: &str| quad_render(dir, &gltf, &[&GGX[..], extra].concat(), name);
     let (code, err, own) = render(&[], "own.exr");
     assert_eq!(code, 0, "the glTF's own 8x8 roughness was refused: {err}");
     let n = dir.join("n.png");
@@ -976,24 +977,7 @@ fn gltf_base_colour_and_metallic_set_kd_and_an_explicit_kd_wins() {
             "metallicRoughnessTexture": { "index": 1 } })),
     );
     let frame = |mesh: &std::path::Path, extra: &[&str], name: &str| -> Vec<f32> {
-        let o = dir.join(name);
-        let mut args = vec![
-            "--quiet",
-            "render",
-            "--mesh",
-            mesh.to_str().unwrap(),
-            "--mode",
-            "screen-fitted",
-            "--distance",
-            "1.6",
-            "--size",
-            "32x32",
-        ];
-        args.extend_from_slice(extra);
-        args.extend_from_slice(&["-o", o.to_str().unwrap()]);
-        let (code, _, err) = run(&args);
-        assert_eq!(code, 0, "{name}: {err}");
-        exr_frame(&o)
+        quad_frame(dir, mesh, extra, name).0
     };
     let eq = |a: &[f32], b: &[f32], what: &str| {
         let d = max_abs_diff(a, b);
