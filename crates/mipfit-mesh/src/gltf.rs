@@ -79,7 +79,7 @@ fn parse_document(bytes: &[u8], path: &Path) -> Result<(Document, Option<Vec<u8>
     if let Some(name) = json
         .extensions_required
         .iter()
-        .find(|e| !geometry_neutral(e))
+        .find(|e| !readable_required(e))
     {
         return Err(unsupported_error(
             path,
@@ -105,8 +105,9 @@ fn parse_document(bytes: &[u8], path: &Path) -> Result<(Document, Option<Vec<u8>
     Ok((document, gltf.blob))
 }
 
-/// Required extensions that do not change geometry or UVs (materials, lights, image formats).
-fn geometry_neutral(extension: &str) -> bool {
+/// Required extensions the loader can honour: those that do not change geometry or UVs
+/// (materials, lights, image formats), and `KHR_texture_transform`, which it applies.
+fn readable_required(extension: &str) -> bool {
     extension.starts_with("KHR_materials_")
         || matches!(
             extension,
