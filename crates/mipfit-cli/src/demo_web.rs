@@ -34,7 +34,9 @@ use crate::progress::note;
 use crate::Context;
 use mipfit_core::{build_chain, Brdf, FitOptions, Method, ParamChain};
 use mipfit_export::{EngineLevel, ExportOptions, Role};
-use mipfit_jobs::gltf::{glb_container, pad4, push, ANISOTROPY, BASISU};
+use mipfit_jobs::gltf::{
+    add_extension_name, anisotropy_extension, glb_container, pad4, push, ANISOTROPY, BASISU,
+};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
@@ -253,12 +255,9 @@ fn floor_glb(chain: &ParamChain, label: &str) -> Result<Vec<u8>, Fail> {
         "normalTexture": { "index": 0 },
     }]);
     if aniso_ktx2.is_some() {
-        json["materials"][0]["extensions"] = json!({ ANISOTROPY: {
-            "anisotropyStrength": 1.0,
-            "anisotropyRotation": 0.0,
-            "anisotropyTexture": { "index": 2 },
-        }});
-        json["extensionsUsed"] = json!([BASISU, ANISOTROPY]);
+        json["materials"][0]["extensions"] =
+            json!({ ANISOTROPY: anisotropy_extension(json!({ "index": 2 })) });
+        add_extension_name(&mut json, "extensionsUsed", ANISOTROPY);
     }
     json["meshes"] = json!([{
         "name": "floor",

@@ -502,7 +502,20 @@ pub fn push(v: &mut Value, key: &str, item: Value) -> usize {
     a.len() - 1
 }
 
-fn add_extension_name(v: &mut Value, key: &str, name: &str) {
+/// The `KHR_materials_anisotropy` object of a fitted material: the texture (`texture_info`, a
+/// textureInfo) holds the direction in tangent space and the strength, so the factors are
+/// neutral (strength 1, rotation 0).
+pub fn anisotropy_extension(texture_info: Value) -> Value {
+    json!({
+        "anisotropyStrength": 1.0,
+        "anisotropyRotation": 0.0,
+        "anisotropyTexture": texture_info,
+    })
+}
+
+/// Adds `name` to the array `v[key]` (`extensionsUsed`, `extensionsRequired`) unless it is
+/// there.
+pub fn add_extension_name(v: &mut Value, key: &str, name: &str) {
     let a = v
         .as_object_mut()
         .expect("object")
@@ -783,11 +796,7 @@ pub fn convert(a: &GltfOptions, fit: &FitFn, note: &dyn Fn(&str)) -> Result<Gltf
                 if !ext.is_object() {
                     *ext = json!({});
                 }
-                ext[ANISOTROPY] = json!({
-                    "anisotropyStrength": 1.0,
-                    "anisotropyRotation": 0.0,
-                    "anisotropyTexture": Value::Object(info),
-                });
+                ext[ANISOTROPY] = anisotropy_extension(Value::Object(info));
             }
         }
         fits.push(json!({
