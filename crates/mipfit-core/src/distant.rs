@@ -184,6 +184,11 @@ fn varying_error(
     lit_is_shaded_lobes: bool,
 ) -> (f64, f64) {
     let (w, hgt) = (lobes.width, lobes.height);
+    assert_eq!(
+        (lit.width, lit.height),
+        (w, hgt),
+        "a lit level of the lobes' size"
+    );
     // Per row: Σe, Σe², ΣG², in row order for a thread-count-independent sum.
     let rows: Vec<(f64, f64, f64)> = (0..hgt)
         .into_par_iter()
@@ -192,15 +197,16 @@ fn varying_error(
             for x in 0..w {
                 for (ox, oy) in [(0.5f32, 0.5f32), (1.0, 1.0)] {
                     let uv = [(x as f32 + ox) / w as f32, (y as f32 + oy) / hgt as f32];
-                    let g = lit.sample_bilinear(uv)[0] as f64;
+                    // One set of taps for both reads: the levels have one size.
                     let taps = lobes.bilinear_taps(uv);
+                    let g = lit.sample_taps(&taps)[0] as f64;
                     let one_texel = taps[0].1 == 1.0 && taps[1..].iter().all(|t| t.1 == 0.0);
                     // One texel read with weight 1: the lobe read is that texel and `G` its
                     // shading, the very value `F` would be (same function, same inputs).
                     let f = if lit_is_shaded_lobes && one_texel {
                         g
                     } else {
-                        specular(brdf, &lobes.sample_bilinear(uv), h) as f64
+                        specular(brdf, &lobes.sample_taps(&taps), h) as f64
                     };
                     se += f - g;
                     se2 += (f - g) * (f - g);

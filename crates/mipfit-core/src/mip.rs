@@ -71,8 +71,15 @@ impl<const C: usize> Level<C> {
     /// Bilinear filtering (`LINEAR`) at `uv`.
     #[inline]
     pub fn sample_bilinear(&self, uv: [f32; 2]) -> [f32; C] {
+        self.sample_taps(&self.bilinear_taps(uv))
+    }
+
+    /// The weighted sum of `taps` ([`Level::bilinear_taps`] of this level's size): a bilinear
+    /// read whose taps serve several levels of one size.
+    #[inline]
+    pub fn sample_taps(&self, taps: &[((i64, i64), f32); 4]) -> [f32; C] {
         let mut out = [0.0f32; C];
-        for ((x, y), w) in self.bilinear_taps(uv) {
+        for &((x, y), w) in taps {
             if w != 0.0 {
                 add_scaled(&mut out, &self.fetch(x, y), w);
             }
