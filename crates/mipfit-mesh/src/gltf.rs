@@ -155,22 +155,19 @@ impl UvTransform {
             return Ok(UvTransform::IDENTITY);
         };
         let pair = |key: &str, default: [f32; 2]| -> Result<[f32; 2], String> {
-            match ext.get(key) {
-                None => Ok(default),
-                Some(v) => match v.as_array().map(|a| a.as_slice()) {
-                    Some([x, y]) => match (x.as_f64(), y.as_f64()) {
-                        (Some(x), Some(y)) if x.is_finite() && y.is_finite() => {
-                            Ok([x as f32, y as f32])
-                        }
-                        _ => Err(format!(
-                            "{TEXTURE_TRANSFORM}.{key} is not two finite numbers"
-                        )),
-                    },
-                    _ => Err(format!(
-                        "{TEXTURE_TRANSFORM}.{key} is not two finite numbers"
-                    )),
-                },
+            let Some(v) = ext.get(key) else {
+                return Ok(default);
+            };
+            if let Some([x, y]) = v.as_array().map(|a| a.as_slice()) {
+                if let (Some(x), Some(y)) = (x.as_f64(), y.as_f64()) {
+                    if x.is_finite() && y.is_finite() {
+                        return Ok([x as f32, y as f32]);
+                    }
+                }
             }
+            Err(format!(
+                "{TEXTURE_TRANSFORM}.{key} is not two finite numbers"
+            ))
         };
         let rotation = match ext.get("rotation") {
             None => 0.0,
@@ -196,6 +193,29 @@ impl UvTransform {
             scale: pair("scale", [1.0, 1.0])?,
             tex_coord,
         })
+    }
+
+    /// The typed transform `gltf` gives a texture info (with its feature
+    /// `KHR_texture_transform`; a normal texture's stays JSON, read by [`UvTransform::of`]).
+    pub fn of_info(t: ::gltf::texture::TextureTransform) -> UvTransform {
+        UvTransform {
+            offset: t.offset(),
+            rotation: t.rotation(),
+            scale: t.scale(),
+            tex_coord: t.tex_coord(),
+        }
+    }
+
+    /// Where a texture reference with its own set `set` is read under this transform: the set
+    /// (`texCoord` here overriding it) and the transform without its `texCoord`.
+    pub fn reading(self, set: u32) -> (u32, UvTransform) {
+        (
+            self.tex_coord.unwrap_or(set),
+            UvTransform {
+                tex_coord: None,
+                ..self
+            },
+        )
     }
 
     /// `T R S uv`.
@@ -556,11 +576,7 @@ impl VertexData {
                 .map_err(|m| decode_error(path, format!("{at}: normalTexture: {m}")))?,
             None => UvTransform::IDENTITY,
         };
-        // KHR_texture_transform's texCoord overrides the texture's own.
-        let set = transform
-            .tex_coord
-            .or(normal_texture.map(|t| t.tex_coord()))
-            .unwrap_or(0);
+        let (set, transform) = transform.reading(normal_texture.map_or(0, |t| t.tex_coord()));
         let uvs = match primitive.get(&Semantic::TexCoords(set)) {
             None => None,
             Some(a) => {
@@ -824,20 +840,9 @@ pub fn material(path: &Path) -> Result<Option<MeshMaterial>, IoError> {
         let normal_scale = normal.scale();
         // Where each texture is read: its set and its transform (malformed: the identity here;
         // the mesh loader reports it).
-        let uvs_of = |set: u32, ext: Option<&::gltf::json::Value>| {
-            let t = UvTransform::of(ext).unwrap_or(UvTransform::IDENTITY);
-            (
-                t.tex_coord.unwrap_or(set),
-                UvTransform {
-                    tex_coord: None,
-                    ..t
-                },
-            )
-        };
-        let normal_uvs = uvs_of(
-            normal.tex_coord(),
-            normal.extension_value(TEXTURE_TRANSFORM),
-        );
+        let normal_uvs = UvTransform::of(normal.extension_value(TEXTURE_TRANSFORM))
+            .unwrap_or(UvTransform::IDENTITY)
+            .reading(normal.tex_coord());
         let Some(normal) = file(normal.texture()) else {
             return Ok(None);
         };
@@ -846,19 +851,10 @@ pub fn material(path: &Path) -> Result<Option<MeshMaterial>, IoError> {
         let mut other_uvs = Vec::new();
         let mut read = |info: Option<::gltf::texture::Info>, name: &'static str| {
             let info = info?;
-            // Typed by `gltf` on a texture info (the normal texture's is left as JSON).
-            let uvs = match info.texture_transform() {
-                Some(t) => (
-                    t.tex_coord().unwrap_or(info.tex_coord()),
-                    UvTransform {
-                        offset: t.offset(),
-                        rotation: t.rotation(),
-                        scale: t.scale(),
-                        tex_coord: None,
-                    },
-                ),
-                None => (info.tex_coord(), UvTransform::IDENTITY),
-            };
+            let uvs = info
+                .texture_transform()
+                .map_or(UvTransform::IDENTITY, UvTransform::of_info)
+                .reading(info.tex_coord());
             if uvs != normal_uvs {
                 other_uvs.push(name);
             }
