@@ -443,7 +443,8 @@ pub fn scan_folder(
     // The files a path names, as the same path whichever way it is spelled.
     let same = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
     let mut used_by_gltf: Vec<PathBuf> = Vec::new();
-    let mut gltf_jobs: Vec<(PathBuf, Result<BatchJob, String>)> = Vec::new();
+    // (file, job), sorted by file at the end.
+    let mut out: Vec<(PathBuf, Result<BatchJob, String>)> = Vec::new();
     let gltf_options: Map<String, Value> = options
         .iter()
         .filter(|(k, _)| GLTF_KEYS.contains(&k.as_str()))
@@ -461,9 +462,8 @@ pub fn scan_folder(
             }
             Err(e) => Err(e.to_string()),
         };
-        gltf_jobs.push((p.clone(), job.map_err(|e| format!("{}: {e}", p.display()))));
+        out.push((p.clone(), job.map_err(|e| format!("{}: {e}", p.display()))));
     }
-    let mut out: Vec<(PathBuf, Result<BatchJob, String>)> = gltf_jobs;
     for p in files.iter().filter(|p| ext_ok(p)) {
         let file = p
             .file_name()
