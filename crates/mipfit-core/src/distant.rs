@@ -148,28 +148,7 @@ pub fn distant_level(brdf: Brdf, chain: &LobeChain, tolerance: f64) -> DistantLe
             den[level] += d;
         }
     }
-    let aliasing: Vec<f64> = (0..levels)
-        .map(|l| {
-            if den[l] > 0.0 {
-                (num[l] / den[l]).sqrt()
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let mut d = levels as u32;
-    for l in (0..levels).rev() {
-        if aliasing[l] <= tolerance {
-            d = l as u32;
-        } else {
-            break;
-        }
-    }
-    DistantLevel {
-        level: d,
-        tolerance,
-        aliasing,
-    }
+    of_sums(&num, &den, tolerance)
 }
 
 /// `(Σ (e − ē)², Σ G²)` over the texel centres and corners of one level, `e = F − G`.
@@ -193,34 +172,296 @@ fn varying_error(
     let rows: Vec<(f64, f64, f64)> = (0..hgt)
         .into_par_iter()
         .map(|y| {
-            let (mut se, mut se2, mut sg2) = (0.0f64, 0.0f64, 0.0f64);
-            for x in 0..w {
-                for (ox, oy) in [(0.5f32, 0.5f32), (1.0, 1.0)] {
-                    let uv = [(x as f32 + ox) / w as f32, (y as f32 + oy) / hgt as f32];
-                    // One set of taps for both reads: the levels have one size.
-                    let taps = lobes.bilinear_taps(uv);
-                    let g = lit.sample_taps(&taps)[0] as f64;
-                    let one_texel = taps[0].1 == 1.0 && taps[1..].iter().all(|t| t.1 == 0.0);
-                    // One texel read with weight 1: the lobe read is that texel and `G` its
-                    // shading, the very value `F` would be (same function, same inputs).
-                    let f = if lit_is_shaded_lobes && one_texel {
-                        g
-                    } else {
-                        specular(brdf, &lobes.sample_taps(&taps), h) as f64
-                    };
-                    se += f - g;
-                    se2 += (f - g) * (f - g);
-                    sg2 += g * g;
-                }
-            }
-            (se, se2, sg2)
+            row_error(brdf, lobes, lit, (w, hgt), y, y as usize, h, lit_is_shaded_lobes, |ty| {
+                ty.rem_euclid(hgt as i64) as usize
+            })
         })
         .collect();
     let (se, se2, sg2) = rows
         .into_iter()
         .fold((0.0, 0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
+    error_of_sums(se, se2, sg2, w, hgt)
+}
+
+/// `(Σ (e − ē)², Σ G²)` of a level of `w × hgt` texels from its sums `Σe`, `Σe²`, `ΣG²`.
+fn error_of_sums(se: f64, se2: f64, sg2: f64, w: u32, hgt: u32) -> (f64, f64) {
     let n = 2.0 * w as f64 * hgt as f64;
     ((se2 - se * se / n).max(0.0), sg2)
+}
+
+/// `(Σe, Σe², ΣG²)` of row `y` of a level of `size` texels, read from the rows `window` holds:
+/// `row_of(ty)` is the window row of the level's row `ty` (any integer: reads wrap as
+/// [`Level::fetch`] does), and `at` is row `y`'s own window row. The whole level is a window
+/// ([`varying_error`]); so are a band's rows and the next one ([`DistantStream`]).
+#[allow(clippy::too_many_arguments)]
+fn row_error(
+    brdf: Brdf,
+    window: &Level<5>,
+    lit: &Level<1>,
+    (w, hgt): (u32, u32),
+    y: u32,
+    at: usize,
+    h: V3,
+    lit_is_shaded_lobes: bool,
+    row_of: impl Fn(i64) -> usize,
+) -> (f64, f64, f64) {
+    debug_assert_eq!(row_of(y as i64), at);
+    // Where the taps land, on a level of the whole level's size.
+    let shape = Level::<1> {
+        width: w,
+        height: hgt,
+        texels: Vec::new(),
+    };
+    let (mut se, mut se2, mut sg2) = (0.0f64, 0.0f64, 0.0f64);
+    for x in 0..w {
+        for (ox, oy) in [(0.5f32, 0.5f32), (1.0, 1.0)] {
+            let uv = [(x as f32 + ox) / w as f32, (y as f32 + oy) / hgt as f32];
+            // One set of taps for both reads: the levels have one size.
+            let mut taps = shape.bilinear_taps(uv);
+            for t in &mut taps {
+                t.0 .1 = row_of(t.0 .1) as i64;
+            }
+            let g = lit.sample_taps(&taps)[0] as f64;
+            let one_texel = taps[0].1 == 1.0 && taps[1..].iter().all(|t| t.1 == 0.0);
+            // One texel read with weight 1: the lobe read is that texel and `G` its
+            // shading, the very value `F` would be (same function, same inputs).
+            let f = if lit_is_shaded_lobes && one_texel {
+                g
+            } else {
+                specular(brdf, &window.sample_taps(&taps), h) as f64
+            };
+            se += f - g;
+            se2 += (f - g) * (f - g);
+            sg2 += g * g;
+        }
+    }
+    (se, se2, sg2)
+}
+
+/// The distant level of a chain whose levels arrive as bands of rows, finest level first
+/// within each band ([`crate::fit::streamed`]), computed without the whole chain in memory:
+/// the same sums in the same order as [`distant_level`], so the same bits, for chains whose
+/// sizes are powers of two (where row `y`'s reads touch rows `y` and `y + 1` alone).
+///
+/// Each level keeps its first row (the last row's reads wrap to it) and its latest row, whose
+/// sums wait for the row after it; per light/view pair, the level-0 band is shaded and box
+/// filtered up the band's levels by the caller ([`DistantStream::shade`]).
+pub struct DistantStream {
+    brdf: Brdf,
+    pairs: Vec<([f32; 3], [f32; 3])>,
+    levels: Vec<LevelStream>,
+}
+
+/// One level of a [`DistantStream`].
+struct LevelStream {
+    width: u32,
+    height: u32,
+    /// Rows received so far.
+    rows: u32,
+    /// Per pair: `(Σe, Σe², ΣG²)` of the rows done, in row order.
+    sums: Vec<(f64, f64, f64)>,
+    /// Row 0: its lobes, and its lit values per pair.
+    first: Option<(Vec<[f32; 5]>, Vec<Vec<f32>>)>,
+    /// The latest row, waiting for the next.
+    latest: Option<(Vec<[f32; 5]>, Vec<Vec<f32>>)>,
+}
+
+impl DistantStream {
+    /// A stream for a `width0 × height0` chain of model `brdf`.
+    pub fn new(brdf: Brdf, width0: u32, height0: u32) -> Self {
+        let pairs = direction_pairs();
+        let levels = (0..crate::chain::level_count(width0, height0))
+            .map(|l| LevelStream {
+                width: crate::chain::level_size(width0, l),
+                height: crate::chain::level_size(height0, l),
+                rows: 0,
+                sums: vec![(0.0, 0.0, 0.0); pairs.len()],
+                first: None,
+                latest: None,
+            })
+            .collect();
+        DistantStream {
+            brdf,
+            pairs,
+            levels,
+        }
+    }
+
+    /// Number of light/view pairs (the lit values [`feed`](Self::feed) takes per pair).
+    pub fn pair_count(&self) -> usize {
+        self.pairs.len()
+    }
+
+    /// Level-0 texels (as [`crate::mip::lobe_chain`] stores them) shaded for every pair: the
+    /// lit level 0 that [`distant_level`] box-filters, per pair.
+    pub fn shade(&self, texels: &[[f32; 5]]) -> Vec<Vec<f32>> {
+        self.pairs
+            .iter()
+            .map(|(l, v)| {
+                let h = normalize(add(*l, *v));
+                texels
+                    .par_iter()
+                    .map(|t| specular(self.brdf, t, h))
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// The next rows of `level`: its lobes (as [`crate::mip::lobe_chain`] stores them), and
+    /// per pair its lit values (the level-0 shading box-filtered to this level). Rows come in
+    /// order.
+    ///
+    /// # Panics
+    /// If the rows are not whole rows of the level, or run past its last row.
+    pub fn feed(&mut self, level: u32, lobes: &[[f32; 5]], lit: &[Vec<f32>]) {
+        let brdf = self.brdf;
+        let pairs = &self.pairs;
+        let s = &mut self.levels[level as usize];
+        let w = s.width as usize;
+        assert_eq!(lobes.len() % w, 0, "whole rows");
+        assert_eq!(lit.len(), pairs.len(), "lit values per pair");
+        let new_rows = (lobes.len() / w) as u32;
+        assert!(s.rows + new_rows <= s.height, "rows past the level's last");
+        if new_rows == 0 {
+            return;
+        }
+        if s.rows == 0 {
+            s.first = Some((
+                lobes[..w].to_vec(),
+                lit.iter().map(|l| l[..w].to_vec()).collect(),
+            ));
+        }
+        // The window: the waiting row, then the new rows; every row but the last is done.
+        let (start, window_lobes, window_lit) = match s.latest.take() {
+            Some((row, row_lit)) => {
+                let mut wl = row;
+                wl.extend_from_slice(lobes);
+                let lits = row_lit
+                    .into_iter()
+                    .zip(lit)
+                    .map(|(mut r, l)| {
+                        r.extend_from_slice(l);
+                        r
+                    })
+                    .collect();
+                (s.rows - 1, wl, lits)
+            }
+            None => (s.rows, lobes.to_vec(), lit.to_vec()),
+        };
+        let end = s.rows + new_rows;
+        let height = s.height as i64;
+        Self::rows_done(brdf, pairs, s, level, start, end - 1, &window_lobes, &window_lit, |ty| {
+            (ty.rem_euclid(height) as u32 - start) as usize
+        });
+        let last = (end - 1 - start) as usize;
+        s.latest = Some((
+            window_lobes[last * w..].to_vec(),
+            window_lit.iter().map(|l| l[last * w..].to_vec()).collect(),
+        ));
+        s.rows = end;
+    }
+
+    /// Adds the sums of window rows `from..to` (level rows) of level `level` to `s`.
+    #[allow(clippy::too_many_arguments)]
+    fn rows_done(
+        brdf: Brdf,
+        pairs: &[([f32; 3], [f32; 3])],
+        s: &mut LevelStream,
+        level: u32,
+        from: u32,
+        to: u32,
+        window_lobes: &[[f32; 5]],
+        window_lit: &[Vec<f32>],
+        row_of: impl Fn(i64) -> usize + Sync,
+    ) {
+        let (w, hgt) = (s.width, s.height);
+        let rows = window_lobes.len() / w as usize;
+        let window = Level {
+            width: w,
+            height: rows as u32,
+            texels: window_lobes.to_vec(),
+        };
+        for (p, (l, v)) in pairs.iter().enumerate() {
+            let h = normalize(add(*l, *v));
+            let lit = Level {
+                width: w,
+                height: rows as u32,
+                texels: window_lit[p].iter().map(|&g| [g]).collect(),
+            };
+            let sums: Vec<(f64, f64, f64)> = (from..to)
+                .into_par_iter()
+                .map(|y| {
+                    row_error(brdf, &window, &lit, (w, hgt), y, row_of(y as i64), h, level == 0, &row_of)
+                })
+                .collect();
+            for r in sums {
+                let a = &mut s.sums[p];
+                *a = (a.0 + r.0, a.1 + r.1, a.2 + r.2);
+            }
+        }
+    }
+
+    /// The distant level for `tolerance`, once every row of every level has been fed.
+    ///
+    /// # Panics
+    /// If a level is missing rows.
+    pub fn finish(mut self, tolerance: f64) -> DistantLevel {
+        let brdf = self.brdf;
+        let n_levels = self.levels.len();
+        for (level, s) in self.levels.iter_mut().enumerate() {
+            assert_eq!(s.rows, s.height, "level {level} has every row");
+            // The last row reads the first: the window is the two.
+            let (mut wl, mut wlit) = s.latest.take().expect("a level has rows");
+            let (fl, flit) = s.first.take().expect("a level has rows");
+            wl.extend_from_slice(&fl);
+            for (r, f) in wlit.iter_mut().zip(flit) {
+                r.extend_from_slice(&f);
+            }
+            let last = s.height - 1;
+            let height = s.height;
+            Self::rows_done(brdf, &self.pairs, s, level as u32, last, last + 1, &wl, &wlit, |ty| {
+                if ty.rem_euclid(height as i64) as u32 == last { 0 } else { 1 }
+            });
+        }
+        let mut num = vec![0.0f64; n_levels];
+        let mut den = vec![0.0f64; n_levels];
+        for p in 0..self.pairs.len() {
+            for (level, s) in self.levels.iter().enumerate() {
+                let (se, se2, sg2) = s.sums[p];
+                let (n, d) = error_of_sums(se, se2, sg2, s.width, s.height);
+                num[level] += n;
+                den[level] += d;
+            }
+        }
+        of_sums(&num, &den, tolerance)
+    }
+}
+
+/// `a_L` of every level from its summed numerators and denominators, and `D` (module docs).
+fn of_sums(num: &[f64], den: &[f64], tolerance: f64) -> DistantLevel {
+    let levels = num.len();
+    let aliasing: Vec<f64> = (0..levels)
+        .map(|l| {
+            if den[l] > 0.0 {
+                (num[l] / den[l]).sqrt()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let mut d = levels as u32;
+    for l in (0..levels).rev() {
+        if aliasing[l] <= tolerance {
+            d = l as u32;
+        } else {
+            break;
+        }
+    }
+    DistantLevel {
+        level: d,
+        tolerance,
+        aliasing,
+    }
 }
 
 /// Computes the distant level of `chain` for `tolerance` and records it in the chain's metadata

@@ -24,6 +24,9 @@ pub struct LevelPlan {
     pub dst_h: u32,
     wx: Vec<Vec<(u32, f64)>>,
     wy: Vec<Vec<(u32, f64)>>,
+    /// Texels of the whole level (the plan of a band of rows covers part of it): what the
+    /// target's component budget is sized by ([`crate::target::components_for_level`]).
+    level_texels: usize,
 }
 
 fn nests(fine: u32, coarse: u32) -> bool {
@@ -50,7 +53,25 @@ impl LevelPlan {
             dst_h,
             wx: axis_weights(w0, src_w, dst_w),
             wy: axis_weights(h0, src_h, dst_h),
+            level_texels: dst_w as usize * dst_h as usize,
         }
+    }
+
+    /// The plan for level `level ≥ 1` of a band of `band_h` rows of a `w0 × h0` chain
+    /// ([`crate::fit::streamed`]): the band's own plan (`w0 × band_h`), whose footprints are
+    /// the whole chain's where both nest (power-of-two sizes, `band_h` dividing `h0`), with the
+    /// whole level's texel count for the component budget.
+    pub fn for_band(w0: u32, h0: u32, band_h: u32, level: u32) -> Self {
+        LevelPlan {
+            level_texels: level_size(w0, level) as usize * level_size(h0, level) as usize,
+            ..LevelPlan::new(w0, band_h, level)
+        }
+    }
+
+    /// Texels of the whole level this plan is part of (its own [`len`](Self::len) unless it is
+    /// a band's plan, [`LevelPlan::for_band`]).
+    pub fn level_texels(&self) -> usize {
+        self.level_texels
     }
 
     /// Number of destination texels.

@@ -162,7 +162,7 @@ impl<const C: usize> MipChain<C> {
 }
 
 /// One coarse level from a fine one: exact fractional box filter (rows in parallel).
-fn box_filter<const C: usize>(
+pub(crate) fn box_filter<const C: usize>(
     fine: &Level<C>,
     width0: u32,
     height0: u32,
@@ -200,6 +200,12 @@ fn box_filter<const C: usize>(
 
 /// The lobe chain of a parameter chain, as `[nx, ny, nz, k, v]` texels, `v` the lobe model's
 /// texture value of the shape ([`crate::Brdf::texture_value`]; Blinn-Phong: the power).
+/// A lobe as a [`LobeChain`] texel: `(n, k, texture value of p)` under `brdf`.
+#[inline]
+pub fn lobe_texel(brdf: crate::model::Brdf, l: &crate::lobe::Lobe) -> [f32; 5] {
+    [l.n[0], l.n[1], l.n[2], l.k, brdf.texture_value(l.p)]
+}
+
 pub fn lobe_chain(chain: &ParamChain) -> LobeChain {
     let brdf = chain.info.brdf;
     let levels = chain
@@ -211,7 +217,7 @@ pub fn lobe_chain(chain: &ParamChain) -> LobeChain {
             texels: m
                 .lobes
                 .iter()
-                .map(|l| [l.n[0], l.n[1], l.n[2], l.k, brdf.texture_value(l.p)])
+                .map(|l| lobe_texel(brdf, l))
                 .collect(),
         })
         .collect();

@@ -353,6 +353,27 @@ impl TargetLevel {
         self.len() == 0
     }
 
+    /// The targets of bands of rows, in order, as one level of `width × height` texels.
+    ///
+    /// # Panics
+    /// If the parts do not hold `width × height` texels.
+    pub fn concat(parts: Vec<TargetLevel>, width: u32, height: u32) -> Self {
+        let mut offsets = vec![0u32];
+        let mut comps = Vec::with_capacity(parts.iter().map(|p| p.comps.len()).sum());
+        for part in parts {
+            let base = comps.len() as u32;
+            offsets.extend(part.offsets[1..].iter().map(|o| base + o));
+            comps.extend_from_slice(&part.comps);
+        }
+        assert_eq!(offsets.len() - 1, width as usize * height as usize, "whole rows");
+        TargetLevel {
+            width,
+            height,
+            offsets,
+            comps,
+        }
+    }
+
     /// Builds the level described by `plan` from `source` (the level named by
     /// `plan.source_level`).
     pub fn build<M: LobeModel>(plan: &LevelPlan, source: Source<'_>) -> Self {
@@ -406,7 +427,7 @@ impl TargetLevel {
                 v.extend(tmp.iter().map(|c| Comp { c: c.c * w, ..*c }));
             }
         });
-        compress::<M>(&mut v, components_for_level(plan.len()));
+        compress::<M>(&mut v, components_for_level(plan.level_texels()));
         v
     }
 }

@@ -23,6 +23,7 @@
 pub mod bfgs;
 pub mod init_table;
 pub mod reference;
+pub mod streamed;
 pub mod texel;
 
 use crate::chain::{level_count, level_size, ChainInfo, LobeMap, ParamChain};
@@ -309,64 +310,48 @@ pub fn build_chain_then<M: LobeModel, X: Send>(
     let mut prev_stats: Vec<FootprintStats> = Vec::new();
     let mut prev_targets: Option<TargetLevel> = None;
     for level in 1..n_levels {
-        let started = std::time::Instant::now();
         let plan = LevelPlan::new(w0, h0, level);
-        let stats = level_stats(
-            &level0,
-            &plan,
-            (plan.source_level > 0).then_some(&prev_stats[..]),
-        );
-        let (lobes, report) = if let Some(lobe_of) = M::closed_form(opts.method) {
-            let lobes: Vec<Lobe> = stats.par_iter().map(lobe_of).collect();
-            progress(lobes.len() as u64);
-            (
-                lobes,
-                LevelReport {
-                    level,
-                    width: plan.dst_w,
-                    height: plan.dst_h,
-                    ..Default::default()
-                },
-            )
+        let finer = if level == 1 {
+            &level0
         } else {
-            let source = match (&prev_targets, plan.source_level) {
-                (Some(t), s) if s > 0 => Source::Level(t),
-                _ => Source::Level0(&level0),
-            };
-            let targets = TargetLevel::build::<M>(&plan, source);
-            let (lobes, report, step) = fit_level::<M, X>(
-                level,
-                &plan,
-                &stats,
-                &targets,
-                if level == 1 {
-                    &level0
-                } else {
-                    &levels[level as usize - 2]
-                },
-                opts,
-                progress,
-                then,
-            );
-            if let Some(step) = step {
-                steps.push(step);
-            }
-            prev_targets = Some(targets);
-            (lobes, report)
+            &levels[level as usize - 2]
         };
-        levels.push(LobeMap {
-            width: plan.dst_w,
-            height: plan.dst_h,
-            lobes,
-        });
-        reports.push(LevelReport {
-            seconds: started.elapsed().as_secs_f64(),
-            ..report
-        });
-        prev_stats = stats;
+        let out = build_level::<M, X>(
+            level,
+            &plan,
+            LevelInputs {
+                level0: &level0,
+                finer,
+                stats: &prev_stats,
+                targets: prev_targets.as_ref(),
+            },
+            opts,
+            progress,
+            then,
+        );
+        levels.push(out.lobes);
+        reports.push(out.report);
+        steps.extend(out.step);
+        prev_stats = out.stats;
+        prev_targets = out.targets;
     }
     levels.insert(0, level0);
-    let info = ChainInfo {
+    let info = chain_info::<M>(opts);
+    (
+        ParamChain {
+            levels,
+            info,
+            aniso: None,
+        },
+        reports,
+        steps,
+    )
+}
+
+/// How a chain fitted with `opts` under model `M` was made (its KTX2 metadata, less the input
+/// convention and the power source, which the caller knows).
+pub fn chain_info<M: LobeModel>(opts: &FitOptions) -> ChainInfo {
+    ChainInfo {
         brdf: M::BRDF,
         method: opts.method.name().to_string(),
         error_integral: if opts.method == Method::Fit {
@@ -381,16 +366,86 @@ pub fn build_chain_then<M: LobeModel, X: Send>(
         } else {
             Vec::new()
         },
+    }
+}
+
+/// What one level is built from: level 0, the level below's lobes (`finer`; level 0 at level
+/// 1), and the level below's footprint moments and targets (empty and `None` at level 1).
+pub(crate) struct LevelInputs<'a> {
+    pub level0: &'a LobeMap,
+    pub finer: &'a LobeMap,
+    pub stats: &'a [FootprintStats],
+    pub targets: Option<&'a TargetLevel>,
+}
+
+/// One built level: its lobes and report, what the next level is built from (its moments, and
+/// its targets for a fitted method), and what the texel step gave.
+pub(crate) struct LevelOutput<X> {
+    pub lobes: LobeMap,
+    pub report: LevelReport,
+    pub stats: Vec<FootprintStats>,
+    pub targets: Option<TargetLevel>,
+    pub step: Option<Vec<X>>,
+}
+
+/// Builds level `level` of `plan` (a whole level, or a band of one: [`streamed`]): footprint
+/// moments, then the closed form, or the targets and the fit.
+pub(crate) fn build_level<M: LobeModel, X: Send>(
+    level: u32,
+    plan: &LevelPlan,
+    input: LevelInputs<'_>,
+    opts: &FitOptions,
+    progress: ProgressFn<'_>,
+    then: TexelStep<'_, M::Problem, X>,
+) -> LevelOutput<X> {
+    let started = std::time::Instant::now();
+    let stats = level_stats(
+        input.level0,
+        plan,
+        (plan.source_level > 0).then_some(input.stats),
+    );
+    let (lobes, report, targets, step) = if let Some(lobe_of) = M::closed_form(opts.method) {
+        let lobes: Vec<Lobe> = stats.par_iter().map(lobe_of).collect();
+        progress(lobes.len() as u64);
+        let report = LevelReport {
+            level,
+            width: plan.dst_w,
+            height: plan.dst_h,
+            ..Default::default()
+        };
+        (lobes, report, None, None)
+    } else {
+        let source = match (input.targets, plan.source_level) {
+            (Some(t), s) if s > 0 => Source::Level(t),
+            _ => Source::Level0(input.level0),
+        };
+        let targets = TargetLevel::build::<M>(plan, source);
+        let (lobes, report, step) = fit_level::<M, X>(
+            level,
+            plan,
+            &stats,
+            &targets,
+            input.finer,
+            opts,
+            progress,
+            then,
+        );
+        (lobes, report, Some(targets), step)
     };
-    (
-        ParamChain {
-            levels,
-            info,
-            aniso: None,
+    LevelOutput {
+        lobes: LobeMap {
+            width: plan.dst_w,
+            height: plan.dst_h,
+            lobes,
         },
-        reports,
-        steps,
-    )
+        report: LevelReport {
+            seconds: started.elapsed().as_secs_f64(),
+            ..report
+        },
+        stats,
+        targets,
+        step,
+    }
 }
 
 /// The starts every texel is offered under `InitMode::Table`, besides the table's answer and

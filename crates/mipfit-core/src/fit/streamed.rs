@@ -1,0 +1,292 @@
+//! The chain of a map too large to hold, built band by band in bounded memory.
+//!
+//! Where a chain's sizes are powers of two, every footprint nests: a coarse texel covers
+//! exactly the 2 × 2 texels of the level below, so a band of `T` level-0 rows (`T` a power of
+//! two) holds every level-0 texel under the rows of levels `1..=log2 T` above it. The band is
+//! built as a chain of its own (its moments, targets and fits), with each level's component
+//! budget set by the whole level's size ([`LevelPlan::for_band`]). Under the default
+//! objective ([`Objective::Sampled`]) and for the closed forms every texel then depends on its
+//! footprint alone, so the band's levels are the whole chain's rows, bit for bit. The bands'
+//! coarsest levels (one row each) are assembled into one level, and the levels above it are
+//! built whole: they are `T²` times smaller than level 0.
+//!
+//! The levels leave as rows (`write`), level 0 first in each band, and the distant level is
+//! computed on the way ([`DistantStream`]), with the same sums in the same order as
+//! [`crate::distant::record`]. So the chain, its metadata and the distant level are those of
+//! [`super::build_chain_owned`] followed by `distant::record`, byte for byte (tested), and the
+//! memory is that of one band (about `w0 × T` texels of working set) and the assembled level.
+//!
+//! Not streamed: the patent-literal objective with the init table ([`Objective::Texel`] with
+//! [`InitMode::Table`], whose table is sampled across the whole level), the reference fit, and
+//! sizes that are not powers of two (their footprints do not nest, and some levels are built
+//! from level 0 with fractional weights). [`can_stream`] says which.
+
+use super::{build_level, chain_info, FitOptions, InitMode, LevelInputs, LevelReport, Method, Objective, ProgressFn};
+use crate::chain::{level_count, level_size, ChainInfo, LobeMap};
+use crate::distant::{DistantLevel, DistantStream};
+use crate::footprint::{FootprintStats, LevelPlan};
+use crate::lobe::Lobe;
+use crate::mip::{box_filter, lobe_texel, Level};
+use crate::model::LobeModel;
+use crate::target::TargetLevel;
+use rayon::prelude::*;
+
+/// Whether a `width × height` map fitted with `opts` can be built band by band, with the
+/// same bytes as the whole-map build (module docs).
+pub fn can_stream(width: u32, height: u32, opts: &FitOptions) -> bool {
+    let local = opts.method != Method::Fit
+        || opts.objective == Objective::Sampled
+        || opts.init != InitMode::Table;
+    width.is_power_of_two() && height.is_power_of_two() && !opts.reference && local
+}
+
+/// Rows per band for a `width × height` map so that a band holds at most `texels` level-0
+/// texels: the largest power of two within that, at least 1 and at most `height`.
+pub fn band_rows(width: u32, height: u32, texels: u64) -> u32 {
+    let most = (texels / width.max(1) as u64).clamp(1, height.max(1) as u64);
+    1u32 << (63 - most.leading_zeros())
+}
+
+/// What a streamed build gives beside its levels: the chain's metadata (less the input
+/// convention and power source), the fitter's reports, and the distant level (already in
+/// `info.extra`, as [`crate::distant::record`] puts it).
+pub struct Streamed {
+    pub info: ChainInfo,
+    pub reports: Vec<LevelReport>,
+    pub distant: DistantLevel,
+}
+
+/// Builds the chain of a `width × height` map band by band (module docs).
+///
+/// - `read(y0, rows)` gives level-0 rows `y0..y0 + rows` (`width × rows` lobes, row-major);
+///   it is called once per band, in order.
+/// - `write(level, lobes)` takes the next whole rows of `level`; every level's rows arrive in
+///   order, level 0 first within each band, the levels above the bands last.
+/// - `band_rows` (a power of two, at most `height`) sets the band; see [`band_rows`].
+/// - The distant level is computed for `tolerance`.
+///
+/// # Errors
+/// The first error of `read` or `write`; nothing more is read or written after it.
+///
+/// # Panics
+/// If [`can_stream`] is false, `band_rows` is not a power of two within `height`, or `read`
+/// gives the wrong number of lobes.
+#[allow(clippy::too_many_arguments)]
+pub fn build_chain_streamed<E>(
+    width: u32,
+    height: u32,
+    opts: &FitOptions,
+    band_rows: u32,
+    tolerance: f64,
+    read: &mut dyn FnMut(u32, u32) -> Result<Vec<Lobe>, E>,
+    write: &mut dyn FnMut(u32, &[Lobe]) -> Result<(), E>,
+    progress: ProgressFn<'_>,
+) -> Result<Streamed, E> {
+    crate::with_model!(opts.brdf, M => build_for::<M, E>(width, height, opts, band_rows, tolerance, read, write, progress))
+}
+
+/// Adds a band's report of one level to the level's report (means weighted by texels).
+fn add_report(total: &mut LevelReport, band: &LevelReport, width: u32, height: u32) {
+    let n_total = total.width as f64 * total.height as f64;
+    let n_band = band.width as f64 * band.height as f64;
+    let n = n_total + n_band;
+    let mean = |a: f64, b: f64| (a * n_total + b * n_band) / n;
+    *total = LevelReport {
+        level: band.level,
+        width: total.width,
+        height: total.height + band.height,
+        mean_error: mean(total.mean_error, band.mean_error),
+        max_error: total.max_error.max(band.max_error),
+        mean_relative_error: mean(total.mean_relative_error, band.mean_relative_error),
+        max_relative_error: total.max_relative_error.max(band.max_relative_error),
+        mean_iterations: mean(total.mean_iterations, band.mean_iterations),
+        mean_evaluations: mean(total.mean_evaluations, band.mean_evaluations),
+        not_converged: total.not_converged + band.not_converged,
+        table_entries: total.table_entries + band.table_entries,
+        seconds: total.seconds + band.seconds,
+    };
+    debug_assert!(total.height <= height && total.width == width);
+}
+
+/// The lit values of a level from the level below's, per pair (exact box filter on the
+/// whole level's grid: `size0` is `(w0, h0)`, or the band's `(w0, T)`).
+fn lit_up(fine: &[Level<1>], size0: (u32, u32), w: u32, h: u32) -> Vec<Level<1>> {
+    fine.iter()
+        .map(|l| box_filter(l, size0.0, size0.1, w, h))
+        .collect()
+}
+
+fn lit_values(lit: &[Level<1>]) -> Vec<Vec<f32>> {
+    lit.iter()
+        .map(|l| l.texels.iter().map(|t| t[0]).collect())
+        .collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn build_for<M: LobeModel, E>(
+    w0: u32,
+    h0: u32,
+    opts: &FitOptions,
+    band: u32,
+    tolerance: f64,
+    read: &mut dyn FnMut(u32, u32) -> Result<Vec<Lobe>, E>,
+    write: &mut dyn FnMut(u32, &[Lobe]) -> Result<(), E>,
+    progress: ProgressFn<'_>,
+) -> Result<Streamed, E> {
+    assert!(can_stream(w0, h0, opts), "{w0}x{h0} with these options cannot stream");
+    assert!(
+        band.is_power_of_two() && band <= h0,
+        "a band of {band} rows of {h0}"
+    );
+    let brdf = M::BRDF;
+    let n_levels = level_count(w0, h0);
+    let top = band.trailing_zeros();
+    let texels = |m: &LobeMap| -> Vec<[f32; 5]> {
+        m.lobes.par_iter().map(|l| lobe_texel(brdf, l)).collect()
+    };
+    let no_step = |_: &M::Problem, _: &Lobe| ();
+    let mut distant = DistantStream::new(brdf, w0, h0);
+    let mut reports: Vec<LevelReport> = (1..n_levels)
+        .map(|l| LevelReport {
+            level: l,
+            width: level_size(w0, l),
+            height: 0,
+            ..Default::default()
+        })
+        .collect();
+
+    // The bands' coarsest level (`top`), assembled: lobes, moments, targets, lit values.
+    let mut top_lobes: Vec<Lobe> = Vec::new();
+    let mut top_stats: Vec<FootprintStats> = Vec::new();
+    let mut top_targets: Vec<TargetLevel> = Vec::new();
+    let mut top_lit: Vec<Vec<[f32; 1]>> = vec![Vec::new(); distant.pair_count()];
+
+    for b in 0..h0 / band {
+        let lobes = read(b * band, band)?;
+        assert_eq!(lobes.len(), w0 as usize * band as usize, "a band of whole rows");
+        let level0 = LobeMap {
+            width: w0,
+            height: band,
+            lobes,
+        };
+        write(0, &level0.lobes)?;
+        let tex0 = texels(&level0);
+        let mut lit: Vec<Level<1>> = distant
+            .shade(&tex0)
+            .into_iter()
+            .map(|v| Level {
+                width: w0,
+                height: band,
+                texels: v.into_iter().map(|g| [g]).collect(),
+            })
+            .collect();
+        distant.feed(0, &tex0, &lit_values(&lit));
+        drop(tex0);
+
+        let mut finer: Option<LobeMap> = None;
+        let mut stats: Vec<FootprintStats> = Vec::new();
+        let mut targets: Option<TargetLevel> = None;
+        for level in 1..=top {
+            let plan = LevelPlan::for_band(w0, h0, band, level);
+            let out = build_level::<M, ()>(
+                level,
+                &plan,
+                LevelInputs {
+                    level0: &level0,
+                    finer: finer.as_ref().unwrap_or(&level0),
+                    stats: &stats,
+                    targets: targets.as_ref(),
+                },
+                opts,
+                progress,
+                &no_step,
+            );
+            write(level, &out.lobes.lobes)?;
+            lit = lit_up(&lit, (w0, band), plan.dst_w, plan.dst_h);
+            distant.feed(level, &texels(&out.lobes), &lit_values(&lit));
+            add_report(
+                &mut reports[level as usize - 1],
+                &out.report,
+                plan.dst_w,
+                level_size(h0, level),
+            );
+            finer = Some(out.lobes);
+            stats = out.stats;
+            targets = out.targets;
+        }
+        if top > 0 {
+            top_lobes.extend(finer.expect("a band has levels").lobes);
+            top_stats.extend(stats);
+            if let Some(t) = targets {
+                top_targets.push(t);
+            }
+        } else {
+            top_lobes.extend(level0.lobes);
+        }
+        for (all, l) in top_lit.iter_mut().zip(lit) {
+            all.extend(l.texels);
+        }
+    }
+
+    // The levels above the bands, whole.
+    let (tw, th) = (level_size(w0, top), level_size(h0, top));
+    let mut finer = LobeMap {
+        width: tw,
+        height: th,
+        lobes: top_lobes,
+    };
+    let mut stats = top_stats;
+    let mut targets =
+        (!top_targets.is_empty()).then(|| TargetLevel::concat(top_targets, tw, th));
+    let mut lit: Vec<Level<1>> = top_lit
+        .into_iter()
+        .map(|texels| Level {
+            width: tw,
+            height: th,
+            texels,
+        })
+        .collect();
+    // Never read above the bands: every level there is built from the level below.
+    let no_level0 = LobeMap {
+        width: 0,
+        height: 0,
+        lobes: Vec::new(),
+    };
+    for level in top + 1..n_levels {
+        let plan = LevelPlan::new(w0, h0, level);
+        let level0 = if level == 1 { &finer } else { &no_level0 };
+        assert!(
+            level == 1 || plan.source_level == level - 1,
+            "power-of-two levels nest"
+        );
+        let out = build_level::<M, ()>(
+            level,
+            &plan,
+            LevelInputs {
+                level0,
+                finer: &finer,
+                stats: &stats,
+                targets: targets.as_ref(),
+            },
+            opts,
+            progress,
+            &no_step,
+        );
+        write(level, &out.lobes.lobes)?;
+        lit = lit_up(&lit, (w0, h0), plan.dst_w, plan.dst_h);
+        distant.feed(level, &texels(&out.lobes), &lit_values(&lit));
+        reports[level as usize - 1] = out.report;
+        finer = out.lobes;
+        stats = out.stats;
+        targets = out.targets;
+    }
+
+    let distant = distant.finish(tolerance);
+    let mut info = chain_info::<M>(opts);
+    info.extra.extend(crate::distant::to_metadata(&distant));
+    Ok(Streamed {
+        info,
+        reports,
+        distant,
+    })
+}
