@@ -92,15 +92,17 @@ fn same(a: &ParamChain, b: &ParamChain, what: &str) {
 
 #[test]
 fn bands_give_the_whole_chain_bit_for_bit() {
-    let m = map(64, 32);
+    // Large enough that level 3's footprints (64 lobes) are merged down to the whole level's
+    // component budget (45 at 32 × 16 texels), where a band's own size would allow 128.
+    let m = map(256, 128);
     for brdf in [Brdf::BlinnPhong, Brdf::Ggx] {
         let opts = FitOptions {
             brdf,
             ..FitOptions::default()
         };
-        assert!(can_stream(64, 32, &opts));
+        assert!(can_stream(256, 128, &opts));
         let reference = whole(&m, &opts);
-        for band in [1, 4, 8, 32] {
+        for band in [1, 16, 128] {
             same(&reference, &streamed(&m, &opts, band), &format!("{brdf:?}, bands of {band}"));
         }
     }
