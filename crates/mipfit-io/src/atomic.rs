@@ -51,8 +51,115 @@ pub fn write_files_atomic(files: &[(&Path, &[u8])], force: bool) -> Result<(), I
     Ok(())
 }
 
+/// A file written piece by piece and committed atomically: a temporary file beside the
+/// destination (named as the module docs say) until [`AtomicFile::commit`], removed if dropped
+/// before. For outputs too large to hold in memory (the streamed fit's chain).
+pub struct AtomicFile {
+    temp: TempFile,
+    file: std::io::BufWriter<File>,
+    dest: PathBuf,
+}
+
+impl AtomicFile {
+    /// Starts writing `dest`.
+    ///
+    /// # Errors
+    /// As [`write_atomic`]: `dest` exists without `force`, is a directory, or cannot be
+    /// created.
+    pub fn create(dest: &Path, force: bool) -> Result<Self, IoError> {
+        check_destination(dest, force)?;
+        let (temp, file) = TempFile::create(dest)?;
+        Ok(AtomicFile {
+            temp,
+            file: std::io::BufWriter::with_capacity(1 << 20, file),
+            dest: dest.to_path_buf(),
+        })
+    }
+
+    /// A scratch file beside `near` that is never committed: removed when dropped.
+    ///
+    /// # Errors
+    /// [`IoError::Io`] naming `near` when it cannot be created.
+    pub fn scratch(near: &Path) -> Result<Self, IoError> {
+        let (temp, file) = TempFile::create(near)?;
+        Ok(AtomicFile {
+            temp,
+            file: std::io::BufWriter::with_capacity(1 << 20, file),
+            dest: near.to_path_buf(),
+        })
+    }
+
+    /// Appends `bytes`.
+    ///
+    /// # Errors
+    /// [`IoError::Io`] naming the destination (disk full, ...).
+    pub fn write(&mut self, bytes: &[u8]) -> Result<(), IoError> {
+        self.file
+            .write_all(bytes)
+            .map_err(|e| IoError::io(&self.dest, "write", e))
+    }
+
+    /// Appends zeros up to `len` bytes written in all (`len` at least what is written).
+    ///
+    /// # Errors
+    /// As [`AtomicFile::write`].
+    pub fn pad_to(&mut self, len: u64) -> Result<(), IoError> {
+        let at = self.len()?;
+        assert!(len >= at, "pad_to: {len} is before {at}");
+        let zeros = vec![0u8; (len - at) as usize];
+        self.write(&zeros)
+    }
+
+    /// Bytes written so far.
+    ///
+    /// # Errors
+    /// As [`AtomicFile::write`].
+    pub fn len(&mut self) -> Result<u64, IoError> {
+        use std::io::Seek;
+        self.file
+            .stream_position()
+            .map_err(|e| IoError::io(&self.dest, "write", e))
+    }
+
+    /// Appends everything written to `other` (a scratch file), from its start.
+    ///
+    /// # Errors
+    /// As [`AtomicFile::write`], naming this file's destination.
+    pub fn append(&mut self, other: &mut AtomicFile) -> Result<(), IoError> {
+        use std::io::{Seek, SeekFrom};
+        other
+            .file
+            .flush()
+            .map_err(|e| IoError::io(&other.dest, "write", e))?;
+        let f = other.file.get_mut();
+        f.seek(SeekFrom::Start(0))
+            .map_err(|e| IoError::io(&other.dest, "read back", e))?;
+        std::io::copy(f, &mut self.file).map_err(|e| IoError::io(&self.dest, "write", e))?;
+        f.seek(SeekFrom::End(0))
+            .map_err(|e| IoError::io(&other.dest, "read back", e))?;
+        Ok(())
+    }
+
+    /// Syncs the file and moves it to its destination (refusing an existing one without
+    /// `force`, as [`write_atomic`]).
+    ///
+    /// # Errors
+    /// As [`write_atomic`].
+    pub fn commit(mut self, force: bool) -> Result<(), IoError> {
+        self.file
+            .flush()
+            .map_err(|e| IoError::io(&self.dest, "write", e))?;
+        self.file
+            .get_ref()
+            .sync_all()
+            .map_err(|e| IoError::io(&self.dest, "write (fsync)", e))?;
+        let dest = self.dest.clone();
+        self.temp.commit(&dest, force)
+    }
+}
+
 /// Refuses a directory always, and an existing file without `force`.
-fn check_destination(path: &Path, force: bool) -> Result<(), IoError> {
+pub(crate) fn check_destination(path: &Path, force: bool) -> Result<(), IoError> {
     match std::fs::symlink_metadata(path) {
         Ok(m) if m.is_dir() => Err(IoError::io(
             path,
@@ -77,6 +184,16 @@ struct TempFile {
 impl TempFile {
     /// Creates the temporary file beside `dest`, writes `bytes` and syncs it.
     fn write(dest: &Path, bytes: &[u8]) -> Result<Self, IoError> {
+        let (temp, mut file) = TempFile::create(dest)?;
+        file.write_all(bytes)
+            .map_err(|e| IoError::io(dest, "write", e))?;
+        file.sync_all()
+            .map_err(|e| IoError::io(dest, "write (fsync)", e))?;
+        Ok(temp)
+    }
+
+    /// Creates the empty temporary file beside `dest`.
+    fn create(dest: &Path) -> Result<(Self, File), IoError> {
         let name = dest.file_name().ok_or_else(|| {
             IoError::io(
                 dest,
@@ -95,17 +212,13 @@ impl TempFile {
             std::process::id()
         );
         let path = dir.join(temp_name);
-        let mut file = OpenOptions::new()
+        let file = OpenOptions::new()
+            .read(true)
             .write(true)
             .create_new(true)
             .open(&path)
             .map_err(|e| IoError::io(dest, "write", e))?;
-        let temp = TempFile { path, live: true };
-        file.write_all(bytes)
-            .map_err(|e| IoError::io(dest, "write", e))?;
-        file.sync_all()
-            .map_err(|e| IoError::io(dest, "write (fsync)", e))?;
-        Ok(temp)
+        Ok((TempFile { path, live: true }, file))
     }
 
     /// Moves the temporary file to `dest`.

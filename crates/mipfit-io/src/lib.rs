@@ -76,6 +76,7 @@ pub use colour_map::{read_colour_map, srgb_to_linear, ColourMap};
 pub use decode::MAX_DECODE_BYTES;
 pub use error::{check_memory, check_not_same_file, format_bytes, ErrorKind, IoError};
 pub use ktx2::{
+    ChainWriter,
     aniso_companion_path, chain_uniform_k, check_chain, decode_aniso_ktx2, decode_chain_ktx2,
     decode_chain_ktx2_with_k, encode_aniso_ktx2, encode_chain_ktx2, encode_k_ktx2,
     encode_levels_ktx2, has_aniso, k_companion_path, ktx2_info, read_chain, validate_ktx2,

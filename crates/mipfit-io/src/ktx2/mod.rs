@@ -27,6 +27,7 @@ pub mod error;
 pub mod info;
 pub mod problem;
 pub mod validate;
+pub mod stream;
 pub mod write;
 
 use ::ktx2::dfd::{Basic, Block};
@@ -38,6 +39,7 @@ pub use decode::{
 pub use error::{Ktx2Error, Ktx2ErrorKind};
 pub use info::{ktx2_info, DfdBasicInfo, DfdSampleInfo, Ktx2Info, Ktx2LevelInfo};
 pub use problem::{Area, Problem, ProblemId, Severity};
+pub use stream::ChainWriter;
 pub use validate::validate_ktx2;
 pub use write::{
     aniso_companion_path, chain_uniform_k, check_chain, encode_aniso_ktx2, encode_chain_ktx2,

@@ -149,11 +149,26 @@ pub fn encode_chain_ktx2(chain: &ParamChain) -> Vec<u8> {
             data
         })
         .collect();
-    let ks = match chain_uniform_k(chain) {
+    let first = &chain.levels[0];
+    encode(
+        Format::R32G32B32A32_SFLOAT,
+        first.width,
+        first.height,
+        &levels,
+        chain_kv(&chain.info, chain_uniform_k(chain))
+            .iter()
+            .map(|(k, v)| (k.as_str(), v.clone()))
+            .collect(),
+    )
+}
+
+/// The key/value entries of a chain file (module docs) for `info`, with `mipfit.ks` the
+/// uniform `k`, or `per-texel` for `None`.
+pub(super) fn chain_kv(info: &mipfit_core::ChainInfo, uniform_k: Option<f32>) -> Vec<(String, String)> {
+    let ks = match uniform_k {
         Some(k) => format!("{k}"),
         None => KS_PER_TEXEL.to_string(),
     };
-    let info = &chain.info;
     let extra_keys: Vec<String> = info
         .extra
         .iter()
@@ -177,14 +192,7 @@ pub fn encode_chain_ktx2(chain: &ParamChain) -> Vec<u8> {
             kv.push((key.as_str(), value.clone()));
         }
     }
-    let first = &chain.levels[0];
-    encode(
-        Format::R32G32B32A32_SFLOAT,
-        first.width,
-        first.height,
-        &levels,
-        kv,
-    )
+    kv.into_iter().map(|(k, v)| (k.to_string(), v)).collect()
 }
 
 /// Encodes the per-texel `k` of a chain as a KTX2 file, vkFormat 100 (`R32_SFLOAT`), same
@@ -344,14 +352,33 @@ fn encode(
     width: u32,
     height: u32,
     levels: &[Vec<u8>],
-    mut kv: Vec<(&str, String)>,
+    kv: Vec<(&str, String)>,
 ) -> Vec<u8> {
+    let lengths: Vec<u64> = levels.iter().map(|l| l.len() as u64).collect();
+    let (mut out, index) = layout(format, width, height, &lengths, kv);
+    for l in (0..levels.len()).rev() {
+        out.resize(index[l].byte_offset as usize, 0);
+        out.extend_from_slice(&levels[l]);
+    }
+    out
+}
+
+/// The bytes of a KTX2 file before its level data (header, level index, DFD, key/value data)
+/// and its level index, for levels of `lengths` bytes (`lengths[0]` the largest level). The
+/// levels follow, smallest first, each at its `byte_offset` with zero padding before it.
+pub(super) fn layout(
+    format: Format,
+    width: u32,
+    height: u32,
+    lengths: &[u64],
+    mut kv: Vec<(&str, String)>,
+) -> (Vec<u8>, Vec<LevelIndex>) {
     let (dfd, type_size) = dfd_bytes(format);
     kv.push(("KTXorientation", "rd".to_string()));
     kv.push(("KTXwriter", WRITER.to_string()));
     let kvd = encode_kvd(kv);
 
-    let n = levels.len();
+    let n = lengths.len();
     let dfd_offset = Header::LENGTH + n * LevelIndex::LENGTH;
     let kvd_offset = dfd_offset + dfd.len();
     let align = lcm(
@@ -371,7 +398,7 @@ fn encode(
     let mut offset = (kvd_offset + kvd.len()) as u64;
     for l in (0..n).rev() {
         offset = align_up(offset, align);
-        let len = levels[l].len() as u64;
+        let len = lengths[l];
         index[l] = LevelIndex {
             byte_offset: offset,
             byte_length: len,
@@ -379,8 +406,6 @@ fn encode(
         };
         offset += len;
     }
-    let total = offset as usize;
-
     let header = Header {
         format: Some(format),
         type_size,
@@ -401,19 +426,14 @@ fn encode(
         },
     };
 
-    let mut out = Vec::with_capacity(total);
+    let mut out = Vec::with_capacity(kvd_offset + kvd.len());
     out.extend_from_slice(&header.as_bytes());
     for entry in &index {
         out.extend_from_slice(&entry.as_bytes());
     }
     out.extend_from_slice(&dfd);
     out.extend_from_slice(&kvd);
-    for l in (0..n).rev() {
-        out.resize(index[l].byte_offset as usize, 0);
-        out.extend_from_slice(&levels[l]);
-    }
-    debug_assert_eq!(out.len(), total);
-    out
+    (out, index)
 }
 
 #[cfg(test)]
