@@ -84,10 +84,10 @@ pub use ktx2::{
     Ktx2LevelInfo, Problem, ProblemId, Severity,
 };
 pub use normal_map::{
-    read_normal_map, scaled_normal, DecodedNormals, EncodedLength, NormalReadOptions, NormalY,
+    read_normal_map, scaled_normal, NormalRows, DecodedNormals, EncodedLength, NormalReadOptions, NormalY,
     MEAN_ENCODED_LENGTH_BAND, MIN_ENCODED_LENGTH,
 };
 pub use preview::write_previews;
 pub use probe::{probe_image, probe_ktx2, ImageFileFormat, ImageHeader, Ktx2Header};
 pub use resample::resample;
-pub use scalar_map::{load_lobes, read_scalar_map, MapChannel, MapSize, PowerSource, ScalarMap};
+pub use scalar_map::{load_lobes, LobeRows, read_scalar_map, MapChannel, MapSize, PowerSource, ScalarMap};

@@ -179,36 +179,141 @@ pub struct EncodedLength {
 ///   ("N invalid normals (encoded length below 0.1, e.g. grey, or not finite), first at texel
 ///   (x, y)"; "(zero length or not finite)" where the grey rule does not apply).
 pub fn read_normal_map(path: &Path, opts: &NormalReadOptions) -> Result<DecodedNormals, IoError> {
-    let (img, warnings) = decode_image(path)?;
-    let px = pixels(path, &img)?;
-    let two_channel = match px.channels {
-        2 => true,
-        3 | 4 => false,
-        _ => {
-            return Err(IoError::unsupported(
-                path,
-                "single-channel image cannot be a normal map (need RGB, RGBA or grey+alpha)",
-            ))
-        }
-    };
-    let used = if two_channel { 2 } else { 3 };
-    let n = px.len();
-    // A float file with any negative value stores signed normals directly.
-    let signed = px.float && (0..n).any(|t| (0..used).any(|c| px.value(t, c) < 0.0));
-    let flip = if opts.y == NormalY::Down { -1.0 } else { 1.0 };
-    let scale = opts.scale as f64;
-    // Where the encoded length means something (see the module documentation).
-    let grey_rule = !two_channel && !signed;
-    let min_len = if grey_rule { MIN_ENCODED_LENGTH } else { 0.0 };
+    let rows = NormalRows::open(path, opts)?;
+    let normals = rows.rows(0, rows.height);
+    Ok(DecodedNormals {
+        width: rows.width,
+        height: rows.height,
+        normals,
+        fixed_invalid: rows.fixed_invalid,
+        encoded_length: rows.encoded_length,
+        warnings: rows.warnings,
+    })
+}
 
-    let mut normals = Vec::with_capacity(n);
-    let mut invalid = 0usize;
-    let mut first_invalid = None;
-    let (mut shortest, mut sum, mut finite) = (f64::INFINITY, 0.0f64, 0usize);
-    for t in 0..n {
+/// A normal map decoded and checked, whose unit normals are made row by row on request: a
+/// map too large for its normals to be held (the streamed fit) keeps only its decoded samples.
+/// [`read_normal_map`] is `open` and every row; the two make the same normals.
+pub struct NormalRows {
+    img: image::DynamicImage,
+    path: std::path::PathBuf,
+    pub width: u32,
+    pub height: u32,
+    two_channel: bool,
+    signed: bool,
+    min_len: f64,
+    flip: f64,
+    scale: f64,
+    /// How many invalid normals are replaced by `+Z` (0 unless `fix_invalid`).
+    pub fixed_invalid: usize,
+    /// As [`DecodedNormals::encoded_length`].
+    pub encoded_length: Option<EncodedLength>,
+    /// As [`DecodedNormals::warnings`].
+    pub warnings: Vec<String>,
+}
+
+impl NormalRows {
+    /// Decodes and checks `path` (every texel, as [`read_normal_map`]).
+    ///
+    /// # Errors
+    /// As [`read_normal_map`].
+    pub fn open(path: &Path, opts: &NormalReadOptions) -> Result<Self, IoError> {
+        let (img, warnings) = decode_image(path)?;
+        let px = pixels(path, &img)?;
+        let two_channel = match px.channels {
+            2 => true,
+            3 | 4 => false,
+            _ => {
+                return Err(IoError::unsupported(
+                    path,
+                    "single-channel image cannot be a normal map (need RGB, RGBA or grey+alpha)",
+                ))
+            }
+        };
+        let used = if two_channel { 2 } else { 3 };
+        let n = px.len();
+        // A float file with any negative value stores signed normals directly.
+        let signed = px.float && (0..n).any(|t| (0..used).any(|c| px.value(t, c) < 0.0));
+        let flip = if opts.y == NormalY::Down { -1.0 } else { 1.0 };
+        // Where the encoded length means something (see the module documentation).
+        let grey_rule = !two_channel && !signed;
+        let min_len = if grey_rule { MIN_ENCODED_LENGTH } else { 0.0 };
+        let (width, height) = (px.width, px.height);
+        let mut rows = NormalRows {
+            path: path.to_path_buf(),
+            width,
+            height,
+            two_channel,
+            signed,
+            min_len,
+            flip,
+            scale: opts.scale as f64,
+            fixed_invalid: 0,
+            encoded_length: None,
+            warnings,
+            img: image::DynamicImage::new_luma8(0, 0),
+        };
+
+        let mut invalid = 0usize;
+        let mut first_invalid = None;
+        let (mut shortest, mut sum, mut finite) = (f64::INFINITY, 0.0f64, 0usize);
+        for t in 0..n {
+            let (_, len) = rows.texel(&px, t);
+            if len.is_finite() {
+                shortest = shortest.min(len);
+                sum += len;
+                finite += 1;
+            }
+            if !(len > min_len && len.is_finite()) {
+                invalid += 1;
+                if first_invalid.is_none() {
+                    first_invalid = Some(t);
+                }
+            }
+        }
+        if let Some(t) = first_invalid {
+            if !opts.fix_invalid {
+                let w = px.width as usize;
+                let rule = if grey_rule {
+                    format!("encoded length below {MIN_ENCODED_LENGTH}, e.g. grey, or not finite")
+                } else {
+                    "zero length or not finite".to_string()
+                };
+                return Err(IoError::invalid(
+                    path,
+                    format!(
+                        "{invalid} invalid normals ({rule}), first at texel ({}, {})",
+                        t % w,
+                        t / w
+                    ),
+                ));
+            }
+        }
+        rows.fixed_invalid = invalid;
+        rows.encoded_length = (grey_rule && finite > 0).then(|| EncodedLength {
+            min: shortest,
+            mean: sum / finite as f64,
+        });
+        if let Some(EncodedLength { mean, .. }) = rows.encoded_length {
+            let (lo, hi) = MEAN_ENCODED_LENGTH_BAND;
+            if !(lo..=hi).contains(&mean) {
+                rows.warnings.push(format!(
+                    "{}: mean encoded normal length {mean:.2}; is this a normal map?",
+                    path.display()
+                ));
+            }
+        }
+        drop(px);
+        rows.img = img;
+        Ok(rows)
+    }
+
+    /// The decoded vector of texel `t` (y flipped as the options say) and its length.
+    #[inline]
+    fn texel(&self, px: &crate::decode::Pixels<'_>, t: usize) -> ([f64; 3], f64) {
         let decode = |c: usize| {
             let v = px.value_f64(t, c);
-            if signed {
+            if self.signed {
                 v
             } else {
                 2.0 * v - 1.0
@@ -216,66 +321,33 @@ pub fn read_normal_map(path: &Path, opts: &NormalReadOptions) -> Result<DecodedN
         };
         let x = decode(0);
         let y = decode(1);
-        let z = if two_channel {
+        let z = if self.two_channel {
             (1.0 - x * x - y * y).max(0.0).sqrt()
         } else {
             decode(2)
         };
-        let y = y * flip;
+        let y = y * self.flip;
         let len = (x * x + y * y + z * z).sqrt();
-        if len.is_finite() {
-            shortest = shortest.min(len);
-            sum += len;
-            finite += 1;
-        }
-        if len > min_len && len.is_finite() {
-            normals.push(scaled_normal([x, y, z], scale));
-        } else {
-            invalid += 1;
-            if first_invalid.is_none() {
-                first_invalid = Some(t);
-            }
-            normals.push([0.0, 0.0, 1.0]);
-        }
+        ([x, y, z], len)
     }
-    if let Some(t) = first_invalid {
-        if !opts.fix_invalid {
-            let w = px.width as usize;
-            let rule = if grey_rule {
-                format!("encoded length below {MIN_ENCODED_LENGTH}, e.g. grey, or not finite")
-            } else {
-                "zero length or not finite".to_string()
-            };
-            return Err(IoError::invalid(
-                path,
-                format!(
-                    "{invalid} invalid normals ({rule}), first at texel ({}, {})",
-                    t % w,
-                    t / w
-                ),
-            ));
-        }
+
+    /// The unit normals of rows `y0..y0 + rows`, row-major (`+Z` where a normal is invalid).
+    ///
+    /// # Panics
+    /// If the rows run past the map.
+    pub fn rows(&self, y0: u32, rows: u32) -> Vec<[f32; 3]> {
+        assert!(y0 + rows <= self.height, "rows past the map");
+        let px = pixels(&self.path, &self.img).expect("checked when opened");
+        let w = self.width as usize;
+        (y0 as usize * w..(y0 + rows) as usize * w)
+            .map(|t| {
+                let (v, len) = self.texel(&px, t);
+                if len > self.min_len && len.is_finite() {
+                    scaled_normal(v, self.scale)
+                } else {
+                    [0.0, 0.0, 1.0]
+                }
+            })
+            .collect()
     }
-    let encoded_length = (grey_rule && finite > 0).then(|| EncodedLength {
-        min: shortest,
-        mean: sum / finite as f64,
-    });
-    let mut warnings = warnings;
-    if let Some(EncodedLength { mean, .. }) = encoded_length {
-        let (lo, hi) = MEAN_ENCODED_LENGTH_BAND;
-        if !(lo..=hi).contains(&mean) {
-            warnings.push(format!(
-                "{}: mean encoded normal length {mean:.2}; is this a normal map?",
-                path.display()
-            ));
-        }
-    }
-    Ok(DecodedNormals {
-        width: px.width,
-        height: px.height,
-        normals,
-        fixed_invalid: invalid,
-        encoded_length,
-        warnings,
-    })
 }

@@ -27,7 +27,7 @@ use mipfit_core::{Lobe, LobeMap};
 
 use crate::decode::{decode_image, pixels, Pixels};
 use crate::error::IoError;
-use crate::normal_map::{read_normal_map, NormalReadOptions};
+use crate::normal_map::NormalReadOptions;
 use crate::resample::resample;
 
 /// Which channel of a map file holds the value.
@@ -254,6 +254,136 @@ pub fn load_lobes(
     ks: f32,
     size: MapSize,
 ) -> Result<(LobeMap, Vec<String>, usize), IoError> {
+    let (rows, warnings) = LobeRows::open(normal, nopts, power, ks, size)?;
+    let fixed = rows.normals.fixed_invalid;
+    let map = LobeMap {
+        width: rows.width(),
+        height: rows.height(),
+        lobes: rows.rows(0, rows.height()),
+    };
+    Ok((map, warnings, fixed))
+}
+
+/// The level-0 lobes of a normal map and its sharpness source, made row by row on request
+/// (the streamed fit): the normal map and any sharpness map are decoded and checked once, and
+/// only their samples (and the map's values) are kept. [`load_lobes`] is `open` and every row.
+pub struct LobeRows {
+    normals: crate::normal_map::NormalRows,
+    /// One power per texel, or `None` for a constant `constant`.
+    powers: Option<Vec<f32>>,
+    constant: f32,
+    ks: f32,
+}
+
+impl LobeRows {
+    /// Decodes and checks the files as [`load_lobes`] does; returns the rows and the warnings
+    /// of all files read.
+    ///
+    /// # Errors
+    /// As [`load_lobes`].
+    pub fn open(
+        normal: &Path,
+        nopts: &NormalReadOptions,
+        power: &PowerSource,
+        ks: f32,
+        size: MapSize,
+    ) -> Result<(Self, Vec<String>), IoError> {
+        check_scalars(normal, power, ks)?;
+        let mut normals = crate::normal_map::NormalRows::open(normal, nopts)?;
+        let mut warnings = std::mem::take(&mut normals.warnings);
+        let clamp = |p: f64| p.clamp(MIN_POWER, MAX_POWER) as f32;
+        let dims = (normals.width, normals.height);
+        let (powers, constant) = match power {
+            PowerSource::Constant(p) => (None, clamp(*p as f64)),
+            PowerSource::PowerMap {
+                path,
+                scale,
+                channel,
+            } => {
+                let map = read_matching(path, *channel, normal, dims, size)?;
+                warnings.extend(map.warnings.iter().cloned());
+                let v = map
+                    .values
+                    .iter()
+                    .map(|&v| clamp(v as f64 * *scale as f64))
+                    .collect();
+                (Some(v), 0.0)
+            }
+            PowerSource::RoughnessMap {
+                path,
+                channel,
+                factor,
+            } => {
+                let map = read_matching(path, *channel, normal, dims, size)?;
+                warnings.extend(map.warnings.iter().cloned());
+                let v = map
+                    .values
+                    .iter()
+                    .map(|&v| clamp(power_from_roughness((*factor as f64 * v as f64).min(1.0))))
+                    .collect();
+                (Some(v), 0.0)
+            }
+            PowerSource::GlossMap { path, channel } => {
+                let map = read_matching(path, *channel, normal, dims, size)?;
+                warnings.extend(map.warnings.iter().cloned());
+                let v = map
+                    .values
+                    .iter()
+                    .map(|&v| clamp(power_from_roughness(1.0 - (v as f64).min(1.0))))
+                    .collect();
+                (Some(v), 0.0)
+            }
+        };
+        Ok((
+            LobeRows {
+                normals,
+                powers,
+                constant,
+                ks,
+            },
+            warnings,
+        ))
+    }
+
+    /// Width of level 0.
+    pub fn width(&self) -> u32 {
+        self.normals.width
+    }
+
+    /// Height of level 0.
+    pub fn height(&self) -> u32 {
+        self.normals.height
+    }
+
+    /// How many invalid normals are replaced by `+Z`.
+    pub fn fixed_invalid(&self) -> usize {
+        self.normals.fixed_invalid
+    }
+
+    /// The lobes of rows `y0..y0 + rows`, row-major.
+    ///
+    /// # Panics
+    /// If the rows run past the map.
+    pub fn rows(&self, y0: u32, rows: u32) -> Vec<Lobe> {
+        let normals = self.normals.rows(y0, rows);
+        let first = y0 as usize * self.width() as usize;
+        normals
+            .into_iter()
+            .enumerate()
+            .map(|(i, n)| Lobe {
+                n,
+                k: self.ks,
+                p: match &self.powers {
+                    Some(p) => p[first + i],
+                    None => self.constant,
+                },
+            })
+            .collect()
+    }
+}
+
+/// The scalar options of [`load_lobes`], checked (errors name the normal map).
+fn check_scalars(normal: &Path, power: &PowerSource, ks: f32) -> Result<(), IoError> {
     if !(ks.is_finite() && ks > 0.0) {
         return Err(IoError::invalid(
             normal,
@@ -281,78 +411,7 @@ pub fn load_lobes(
         }
         _ => {}
     }
-
-    let normals = read_normal_map(normal, nopts)?;
-    let mut warnings = normals.warnings;
-    let n = normals.normals.len();
-    let clamp = |p: f64| p.clamp(MIN_POWER, MAX_POWER) as f32;
-
-    let powers: Vec<f32> = match power {
-        PowerSource::Constant(p) => vec![clamp(*p as f64); n],
-        PowerSource::PowerMap {
-            path,
-            scale,
-            channel,
-        } => {
-            let map = read_matching(
-                path,
-                *channel,
-                normal,
-                (normals.width, normals.height),
-                size,
-            )?;
-            warnings.extend(map.warnings.iter().cloned());
-            map.values
-                .iter()
-                .map(|&v| clamp(v as f64 * *scale as f64))
-                .collect()
-        }
-        PowerSource::RoughnessMap {
-            path,
-            channel,
-            factor,
-        } => {
-            let map = read_matching(
-                path,
-                *channel,
-                normal,
-                (normals.width, normals.height),
-                size,
-            )?;
-            warnings.extend(map.warnings.iter().cloned());
-            map.values
-                .iter()
-                .map(|&v| clamp(power_from_roughness((*factor as f64 * v as f64).min(1.0))))
-                .collect()
-        }
-        PowerSource::GlossMap { path, channel } => {
-            let map = read_matching(
-                path,
-                *channel,
-                normal,
-                (normals.width, normals.height),
-                size,
-            )?;
-            warnings.extend(map.warnings.iter().cloned());
-            map.values
-                .iter()
-                .map(|&v| clamp(power_from_roughness(1.0 - (v as f64).min(1.0))))
-                .collect()
-        }
-    };
-
-    let lobes = normals
-        .normals
-        .iter()
-        .zip(&powers)
-        .map(|(&n, &p)| Lobe { n, k: ks, p })
-        .collect();
-    let map = LobeMap {
-        width: normals.width,
-        height: normals.height,
-        lobes,
-    };
-    Ok((map, warnings, normals.fixed_invalid))
+    Ok(())
 }
 
 /// Reads a scalar map, checks its values for sign, and checks its size against the normal
