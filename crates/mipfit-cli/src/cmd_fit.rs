@@ -55,6 +55,15 @@ pub struct FitArgs {
     /// Also write per-level preview PNGs into DIR.
     #[arg(long, value_name = "DIR")]
     pub preview: Option<PathBuf>,
+    /// Fit band by band in bounded memory, writing the chain as it goes: the same bytes as
+    /// the whole-map fit. For maps whose sizes are powers of two, isotropic lobes, without
+    /// --format and --preview (and not --objective texel with --init table, nor
+    /// --reference). Automatic for such maps above 2048x2048 texels.
+    #[arg(long)]
+    pub stream: bool,
+    /// Rows per band of a streamed fit (a power of two; default: bands of about 2^20 texels).
+    #[arg(long, value_name = "ROWS", hide = true)]
+    pub band_rows: Option<u32>,
     #[command(flatten)]
     pub export: ExportFormatArgs,
 }
@@ -238,6 +247,9 @@ pub fn run(a: &FitArgs, ctx: &Context) -> Result<(), Fail> {
         Some(f) => Some((f, a.export.options(f)?)),
         None => None,
     };
+    if let Some(band) = stream_band(a, &opts)? {
+        return run_streamed(a, &opts, band, ctx);
+    }
     let level0 = a.material.load(&a.normal, true, ctx)?;
     // The engine files are checked before the fit, so that a long fit does not end in a refusal.
     if let Some((format, eopts)) = &export {
@@ -288,6 +300,32 @@ pub fn run(a: &FitArgs, ctx: &Context) -> Result<(), Fail> {
             return Err(e.into());
         }
     }
+    print_result(
+        a,
+        &opts,
+        &written,
+        (width, height, chain.levels.len()),
+        &chain.info.error_integral,
+        secs,
+        &reports,
+        &aniso_reports,
+        quiet,
+    )
+}
+
+/// Prints what `mipfit fit` reports: the per-level table (or JSON) and the closing note.
+#[allow(clippy::too_many_arguments)]
+fn print_result(
+    a: &FitArgs,
+    opts: &FitOptions,
+    written: &[PathBuf],
+    (width, height, levels): (u32, u32, usize),
+    error_integral: &str,
+    secs: f64,
+    reports: &[LevelReport],
+    aniso_reports: &[AnisoLevelReport],
+    quiet: bool,
+) -> Result<(), Fail> {
     if a.out.json() {
         let v = serde_json::json!({
             "input": a.normal.display().to_string(),
@@ -295,11 +333,11 @@ pub fn run(a: &FitArgs, ctx: &Context) -> Result<(), Fail> {
             "brdf": opts.brdf.name(),
             "lobe": a.lobe.name(),
             "method": opts.method.name(),
-            "error_integral": chain.info.error_integral,
+            "error_integral": error_integral,
             "width": width, "height": height,
-            "levels": chain.levels.len(),
+            "levels": levels,
             "seconds": secs,
-            "per_level": reports_json(&reports),
+            "per_level": reports_json(reports),
             "aniso_per_level": aniso_reports.iter().map(|r| serde_json::json!({
                 "level": r.level,
                 "mean_relative_error_iso": r.mean_relative_error_iso,
@@ -314,9 +352,9 @@ pub fn run(a: &FitArgs, ctx: &Context) -> Result<(), Fail> {
             serde_json::to_string_pretty(&v).unwrap_or_default()
         ))?;
     } else {
-        print(&report_table(&reports, opts.method))?;
+        print(&report_table(reports, opts.method))?;
         if !aniso_reports.is_empty() {
-            print(&aniso_table(&aniso_reports))?;
+            print(&aniso_table(aniso_reports))?;
         }
     }
     note(
@@ -324,9 +362,121 @@ pub fn run(a: &FitArgs, ctx: &Context) -> Result<(), Fail> {
         &format!(
             "wrote {} ({} levels, {:.2} s)",
             a.out.path().display(),
-            chain.levels.len(),
+            levels,
             secs
         ),
     );
     Ok(())
+}
+
+/// The band of a streamed fit (`--stream`, or automatic: module docs of
+/// `mipfit_core::fit::streamed`), or `None` for the whole-map fit.
+fn stream_band(a: &FitArgs, opts: &FitOptions) -> Result<Option<u32>, Fail> {
+    let h = mipfit_io::probe_image(&a.normal)?;
+    let why_not = if a.lobe != LobeShape::Iso {
+        Some("--lobe aniso")
+    } else if a.export.format.is_some() {
+        Some("--format")
+    } else if a.preview.is_some() {
+        Some("--preview")
+    } else if !mipfit_core::fit::streamed::can_stream(h.width, h.height, opts) {
+        Some(if h.width.is_power_of_two() && h.height.is_power_of_two() {
+            "--reference, or --objective texel with --init table"
+        } else {
+            "a size that is not a power of two"
+        })
+    } else {
+        None
+    };
+    let texels = h.width as u64 * h.height as u64;
+    match why_not {
+        Some(why) if a.stream => Err(Fail::Usage(format!(
+            "--stream: {} ({}x{}) cannot be fitted band by band with {why}",
+            a.normal.display(),
+            h.width,
+            h.height
+        ))),
+        Some(_) => Ok(None),
+        None if !a.stream && texels <= mipfit_jobs::fit::STREAM_ABOVE_TEXELS => Ok(None),
+        None => {
+            let band = match a.band_rows {
+                Some(r) if r.is_power_of_two() && r <= h.height => r,
+                Some(r) => {
+                    return Err(Fail::Usage(format!(
+                        "--band-rows {r}: a power of two of at most the map's {} rows",
+                        h.height
+                    )))
+                }
+                None => mipfit_core::fit::streamed::band_rows(
+                    h.width,
+                    h.height,
+                    mipfit_jobs::fit::STREAM_BAND_TEXELS,
+                ),
+            };
+            Ok(Some(band))
+        }
+    }
+}
+
+/// `mipfit fit` band by band: the map's lobes are made row by row and the chain is written as
+/// it is fitted ([`mipfit_jobs::fit::fit_streamed`]).
+fn run_streamed(a: &FitArgs, opts: &FitOptions, band: u32, ctx: &Context) -> Result<(), Fail> {
+    let quiet = ctx.quiet;
+    a.material.check()?;
+    let header = mipfit_io::probe_image(&a.normal)?;
+    let maps = a
+        .material
+        .map_paths()
+        .into_iter()
+        .map(mipfit_io::probe_image)
+        .collect::<Result<Vec<_>, _>>()?;
+    let needed = mipfit_jobs::fit::streamed_input_bytes(&header, &maps)
+        + mipfit_jobs::fit::streamed_fit_bytes(header.width, header.height, band);
+    mipfit_io::check_memory(
+        &a.normal,
+        format!("fitting the {} band by band", header.describe()),
+        needed,
+        ctx.max_memory,
+    )?;
+    let source = a.material.normal_source(&a.normal);
+    let (rows, warnings) = mipfit_io::LobeRows::open(
+        &source.path,
+        &source.read,
+        &source.power,
+        source.ks,
+        source.map_size,
+    )?;
+    crate::material::print_warnings(warnings, ctx);
+    let (w, h) = (rows.width(), rows.height());
+    let pb = bar(
+        mipfit_jobs::fit::fit_units(w, h, LobeShape::Iso),
+        opts.method.name(),
+        quiet,
+    );
+    let t = Instant::now();
+    let (written, reports) = mipfit_jobs::fit::fit_streamed(
+        &rows,
+        opts,
+        band,
+        a.material.convention(),
+        a.material.power_source().describe(),
+        a.out.path(),
+        a.out.force,
+        &|n| pb.inc(n),
+    )?;
+    pb.finish_and_clear();
+    let secs = t.elapsed().as_secs_f64();
+    let levels = mipfit_core::level_count(w, h) as usize;
+    let error_integral = mipfit_core::fit::chain_info::<mipfit_core::model::BlinnPhong>(opts).error_integral;
+    print_result(
+        a,
+        opts,
+        &written,
+        (w, h, levels),
+        &error_integral,
+        secs,
+        &reports,
+        &[],
+        quiet,
+    )
 }

@@ -229,14 +229,19 @@ impl MaterialArgs {
         self.check()?;
         self.check_memory(normal, fit, ctx)?;
         let (map, warnings) = self.normal_source(normal).load()?;
-        for w in warnings {
-            let hint = if w.contains("name its channel") {
-                " (--map-channel)"
-            } else {
-                ""
-            };
-            note(ctx.quiet, &format!("mipfit: warning: {w}{hint}"));
-        }
+        print_warnings(warnings, ctx);
         Ok(map)
+    }
+}
+
+/// Prints the decoders' warnings (unless `--quiet`), with the flag that answers one.
+pub fn print_warnings(warnings: Vec<String>, ctx: &Context) {
+    for w in warnings {
+        let hint = if w.contains("name its channel") {
+            " (--map-channel)"
+        } else {
+            ""
+        };
+        note(ctx.quiet, &format!("mipfit: warning: {w}{hint}"));
     }
 }

@@ -33,6 +33,81 @@ pub fn fit_bytes(w: u32, h: u32) -> u64 {
     w as u64 * h as u64 * FIT_BYTES_PER_TEXEL + (64 << 20)
 }
 
+/// Level-0 texels in one band of a streamed fit ([`fit_streamed`]).
+pub const STREAM_BAND_TEXELS: u64 = 1 << 20;
+
+/// Maps of more texels than this are fitted band by band when they can be
+/// ([`mipfit_core::fit::streamed::can_stream`]): 2048², where the whole-map fit holds about
+/// 0.5 GB.
+pub const STREAM_ABOVE_TEXELS: u64 = 1 << 22;
+
+/// Bytes a streamed fit needs per level-0 texel of its band at its peak, beside the decoded
+/// input: the band's lobes and texels (40 B), its shading for the distant level's 24
+/// light/view pairs twice over (about 200 B), its level-1 moments and targets (about 70 B),
+/// and the rest of the working set.
+pub const STREAM_BYTES_PER_BAND_TEXEL: u64 = 480;
+
+/// What the streamed fit of a `w × h` map in bands of `band_rows` rows needs beside decoding
+/// it: one band's working set and the assembled level above the bands (at the whole-map
+/// fit's rate per texel).
+pub fn streamed_fit_bytes(w: u32, h: u32, band_rows: u32) -> u64 {
+    let band = w as u64 * band_rows as u64;
+    let top = band_rows.trailing_zeros();
+    let above = mipfit_core::level_size(w, top) as u64 * mipfit_core::level_size(h, top) as u64;
+    band * STREAM_BYTES_PER_BAND_TEXEL + above * FIT_BYTES_PER_TEXEL + (64 << 20)
+}
+
+/// What the streamed fit holds of its inputs: the files read and their decoded samples (the
+/// normals are made row by row) and one `f32` per texel of a sharpness map.
+pub fn streamed_input_bytes(normal: &mipfit_io::ImageHeader, maps: &[mipfit_io::ImageHeader]) -> u64 {
+    let mut needed = normal.file_len + normal.decoded_bytes();
+    for m in maps {
+        needed += m.scalar_map_bytes();
+    }
+    needed
+}
+
+/// Fits the map of `rows` band by band ([`mipfit_core::fit::streamed`]) into the chain file
+/// `out`, with the metadata `mipfit fit` records (`input_convention`, `power_source`); returns
+/// the files written and the fitter's reports. The same bytes as [`fit_level0`] and
+/// [`mipfit_io::write_chain`] (tested). `tick(n)` reports work units as [`fit_level0`].
+///
+/// # Errors
+/// [`IoError`] of the output (exists without `force`, disk full, ...); nothing is left
+/// behind.
+///
+/// # Panics
+/// If the map and options cannot stream.
+#[allow(clippy::too_many_arguments)]
+pub fn fit_streamed(
+    rows: &mipfit_io::LobeRows,
+    opts: &FitOptions,
+    band_rows: u32,
+    input_convention: String,
+    power_source: String,
+    out: &Path,
+    force: bool,
+    tick: &(dyn Fn(u64) + Sync),
+) -> Result<(Vec<PathBuf>, Vec<LevelReport>), IoError> {
+    let (w, h) = (rows.width(), rows.height());
+    let mut writer = mipfit_io::ChainWriter::create(out, w, h, opts.brdf, force)?;
+    let done = mipfit_core::fit::streamed::build_chain_streamed::<IoError>(
+        w,
+        h,
+        opts,
+        band_rows,
+        mipfit_core::distant::DEFAULT_TOLERANCE,
+        &mut |y0, n| Ok(rows.rows(y0, n)),
+        &mut |level, lobes| writer.write_rows(level, lobes),
+        tick,
+    )?;
+    let mut info = done.info;
+    info.input_convention = input_convention;
+    info.power_source = power_source;
+    let written = writer.finish(&info)?;
+    Ok((written, done.reports))
+}
+
 /// Fits `level0` (moved into the chain as its level 0): the isotropic chain, with
 /// [`LobeShape::Aniso`] each texel's anisotropic lobe too ([`build_chain_aniso`]: right after
 /// its isotropic fit, the same chain as the two passes one after the other), then the chain's
