@@ -430,7 +430,8 @@ fn run_streamed(a: &FitArgs, opts: &FitOptions, band: u32, ctx: &Context) -> Res
         .into_iter()
         .map(mipfit_io::probe_image)
         .collect::<Result<Vec<_>, _>>()?;
-    let needed = mipfit_jobs::fit::streamed_input_bytes(&header, &maps)
+    let row_by_row = mipfit_io::png_reads_row_by_row(&a.normal)?;
+    let needed = mipfit_jobs::fit::streamed_input_bytes(&header, row_by_row, &maps)
         + mipfit_jobs::fit::streamed_fit_bytes(header.width, header.height, band);
     mipfit_io::check_memory(
         &a.normal,
@@ -439,7 +440,7 @@ fn run_streamed(a: &FitArgs, opts: &FitOptions, band: u32, ctx: &Context) -> Res
         ctx.max_memory,
     )?;
     let source = a.material.normal_source(&a.normal);
-    let (rows, warnings) = mipfit_io::LobeRows::open(
+    let (mut rows, warnings) = mipfit_io::LobeRows::open_streaming(
         &source.path,
         &source.read,
         &source.power,
@@ -455,7 +456,7 @@ fn run_streamed(a: &FitArgs, opts: &FitOptions, band: u32, ctx: &Context) -> Res
     );
     let t = Instant::now();
     let (written, reports) = mipfit_jobs::fit::fit_streamed(
-        &rows,
+        &mut rows,
         opts,
         band,
         a.material.convention(),

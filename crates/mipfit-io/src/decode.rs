@@ -260,10 +260,168 @@ fn png_declares_nonlinear(bytes: &[u8]) -> bool {
     let Ok(reader) = decoder.read_info() else {
         return false;
     };
-    let info = reader.info();
+    info_declares_nonlinear(reader.info())
+}
+
+/// [`png_declares_nonlinear`] of a PNG's header chunks.
+fn info_declares_nonlinear(info: &png::Info<'_>) -> bool {
     let gamma_nonlinear = info.gama_chunk.is_some_and(|g| g.into_scaled() != 100_000);
     info.srgb.is_some()
         || info.icc_profile.is_some()
         || info.coding_independent_code_points.is_some()
         || gamma_nonlinear
+}
+
+/// Whether `path` is a PNG that [`crate::NormalRows::open_streaming`] decodes row by row
+/// (from its header alone).
+///
+/// # Errors
+/// As [`PngRows::open`].
+pub fn png_reads_row_by_row(path: &Path) -> Result<bool, IoError> {
+    Ok(PngRows::open(path)?.is_some())
+}
+
+/// Samples of some rows of an image, owned (a [`PngRows`] read).
+pub(crate) enum RowSamples {
+    U8(Vec<u8>),
+    U16(Vec<u16>),
+}
+
+/// A PNG decoded row by row, for maps too large to decode whole (the streamed fit): only
+/// non-interlaced 8- and 16-bit grey+alpha, RGB and RGBA files without a `tRNS` chunk, whose
+/// samples are then exactly those [`decode_image`] gives (`image` expands palettes, low bit
+/// depths and `tRNS`, which these files do not have). Others are decoded whole.
+pub(crate) struct PngRows {
+    reader: png::Reader<std::io::BufReader<std::fs::File>>,
+    path: std::path::PathBuf,
+    pub width: u32,
+    pub height: u32,
+    pub channels: usize,
+    sixteen: bool,
+    /// The next row the reader gives.
+    pub next: u32,
+    /// The "declares sRGB/gamma" warning, as [`decode_image`] gives it.
+    pub warnings: Vec<String>,
+}
+
+impl PngRows {
+    /// Opens `path` for reading row by row; `None` when it is not a PNG of that kind.
+    ///
+    /// # Errors
+    /// [`IoError::Io`] when the file cannot be read; [`IoError::Decode`] for a PNG whose header
+    /// is corrupt or too short for its declared size; [`IoError::InvalidInput`] for a zero size.
+    pub fn open(path: &Path) -> Result<Option<Self>, IoError> {
+        let file = std::fs::File::open(path).map_err(|e| IoError::io(path, "read", e))?;
+        let file_len = file
+            .metadata()
+            .map_err(|e| IoError::io(path, "read", e))?
+            .len();
+        let mut head = [0u8; 24];
+        {
+            use std::io::Read;
+            let mut f = &file;
+            if f.read_exact(&mut head).is_err() || head[..8] != *b"\x89PNG\r\n\x1a\n" {
+                return Ok(None);
+            }
+        }
+        // A zero size, as `decode_image` reports it (png refuses it as corrupt data).
+        if let Some((w, h)) = header_size(ImageFormat::Png, &head) {
+            if w == 0 || h == 0 {
+                return Err(IoError::invalid(path, format!("zero-size image ({w}x{h})")));
+            }
+        }
+        let file = std::fs::File::open(path).map_err(|e| IoError::io(path, "read", e))?;
+        let mut decoder = png::Decoder::new(std::io::BufReader::with_capacity(1 << 20, file));
+        decoder.set_ignore_text_chunk(true);
+        decoder.set_transformations(png::Transformations::IDENTITY);
+        let reader = decoder
+            .read_info()
+            .map_err(|e| IoError::decode(path, e.to_string()))?;
+        let info = reader.info();
+        let (w, h) = (info.width, info.height);
+        if w == 0 || h == 0 {
+            return Err(IoError::invalid(path, format!("zero-size image ({w}x{h})")));
+        }
+        check_png_can_hold(path, ImageFormat::Png, file_len, w, h)?;
+        let channels = match info.color_type {
+            png::ColorType::GrayscaleAlpha => 2,
+            png::ColorType::Rgb => 3,
+            png::ColorType::Rgba => 4,
+            _ => return Ok(None),
+        };
+        let sixteen = match info.bit_depth {
+            png::BitDepth::Eight => false,
+            png::BitDepth::Sixteen => true,
+            _ => return Ok(None),
+        };
+        if info.interlaced || info.trns.is_some() {
+            return Ok(None);
+        }
+        let warnings = if info_declares_nonlinear(info) {
+            vec![format!(
+                "{}: file declares sRGB/gamma; decoded as linear data",
+                path.display()
+            )]
+        } else {
+            Vec::new()
+        };
+        Ok(Some(PngRows {
+            reader,
+            path: path.to_path_buf(),
+            width: w,
+            height: h,
+            channels,
+            sixteen,
+            next: 0,
+            warnings,
+        }))
+    }
+
+    /// The next `rows` rows' samples.
+    ///
+    /// # Errors
+    /// [`IoError::Decode`] for corrupt or truncated image data.
+    ///
+    /// # Panics
+    /// If the rows run past the image.
+    pub fn read(&mut self, rows: u32) -> Result<RowSamples, IoError> {
+        assert!(self.next + rows <= self.height, "rows past the image");
+        let n = self.width as usize * self.channels * rows as usize;
+        let mut bytes = Vec::with_capacity(n * if self.sixteen { 2 } else { 1 });
+        for _ in 0..rows {
+            let row = self
+                .reader
+                .next_row()
+                .map_err(|e| IoError::decode(&self.path, e.to_string()))?
+                .ok_or_else(|| IoError::decode(&self.path, "truncated PNG: image data ends early"))?;
+            bytes.extend_from_slice(row.data());
+        }
+        self.next += rows;
+        Ok(if self.sixteen {
+            RowSamples::U16(
+                bytes
+                    .chunks_exact(2)
+                    .map(|b| u16::from_be_bytes([b[0], b[1]]))
+                    .collect(),
+            )
+        } else {
+            RowSamples::U8(bytes)
+        })
+    }
+}
+
+impl RowSamples {
+    /// The rows as [`Pixels`] of `width × rows` texels of `channels` channels.
+    pub fn pixels(&self, width: u32, rows: u32, channels: usize) -> Pixels<'_> {
+        Pixels {
+            width,
+            height: rows,
+            channels,
+            float: false,
+            samples: match self {
+                RowSamples::U8(v) => Samples::U8(v),
+                RowSamples::U16(v) => Samples::U16(v),
+            },
+        }
+    }
 }

@@ -73,7 +73,7 @@ pub mod scalar_map;
 
 pub use atomic::{write_atomic, write_files_atomic};
 pub use colour_map::{read_colour_map, srgb_to_linear, ColourMap};
-pub use decode::MAX_DECODE_BYTES;
+pub use decode::{png_reads_row_by_row, MAX_DECODE_BYTES};
 pub use error::{check_memory, check_not_same_file, format_bytes, ErrorKind, IoError};
 pub use ktx2::{
     ChainWriter,

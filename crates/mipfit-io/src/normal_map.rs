@@ -179,26 +179,27 @@ pub struct EncodedLength {
 ///   ("N invalid normals (encoded length below 0.1, e.g. grey, or not finite), first at texel
 ///   (x, y)"; "(zero length or not finite)" where the grey rule does not apply).
 pub fn read_normal_map(path: &Path, opts: &NormalReadOptions) -> Result<DecodedNormals, IoError> {
-    let rows = NormalRows::open(path, opts)?;
-    let normals = rows.rows(0, rows.height);
+    let mut rows = NormalRows::open(path, opts)?;
+    let normals = rows.rows(0, rows.height)?;
     Ok(DecodedNormals {
         width: rows.width,
         height: rows.height,
         normals,
         fixed_invalid: rows.fixed_invalid,
         encoded_length: rows.encoded_length,
-        warnings: rows.warnings,
+        warnings: std::mem::take(&mut rows.warnings),
     })
 }
 
 /// A normal map decoded and checked, whose unit normals are made row by row on request: a
-/// map too large for its normals to be held (the streamed fit) keeps only its decoded samples.
-/// [`read_normal_map`] is `open` and every row; the two make the same normals.
+/// map too large for its normals to be held (the streamed fit) keeps only its decoded samples,
+/// or none ([`NormalRows::open_streaming`]). [`read_normal_map`] is `open` and every row; all
+/// make the same normals.
 pub struct NormalRows {
-    img: image::DynamicImage,
-    path: std::path::PathBuf,
+    source: RowSource,
     pub width: u32,
     pub height: u32,
+    channels: usize,
     two_channel: bool,
     signed: bool,
     min_len: f64,
@@ -212,15 +213,103 @@ pub struct NormalRows {
     pub warnings: Vec<String>,
 }
 
+/// Where a [`NormalRows`]'s samples come from.
+enum RowSource {
+    /// The image, decoded whole.
+    Whole(image::DynamicImage),
+    /// A PNG decoded row by row, read again from the start when an earlier row is asked for.
+    Png {
+        path: std::path::PathBuf,
+        reader: Option<crate::decode::PngRows>,
+    },
+}
+
+/// Rows per read of a PNG decoded row by row.
+const PNG_CHUNK_ROWS: u32 = 64;
+
+/// Running statistics of a normal map's texels (the checks of [`read_normal_map`]).
+struct Scan {
+    invalid: usize,
+    first_invalid: Option<usize>,
+    shortest: f64,
+    sum: f64,
+    finite: usize,
+}
+
+impl Scan {
+    fn new() -> Self {
+        Scan {
+            invalid: 0,
+            first_invalid: None,
+            shortest: f64::INFINITY,
+            sum: 0.0,
+            finite: 0,
+        }
+    }
+}
+
 impl NormalRows {
-    /// Decodes and checks `path` (every texel, as [`read_normal_map`]).
+    /// Decodes `path` whole and checks every texel, as [`read_normal_map`].
     ///
     /// # Errors
     /// As [`read_normal_map`].
     pub fn open(path: &Path, opts: &NormalReadOptions) -> Result<Self, IoError> {
         let (img, warnings) = decode_image(path)?;
         let px = pixels(path, &img)?;
-        let two_channel = match px.channels {
+        let mut rows = Self::start(path, opts, px.channels, px.width, px.height, warnings)?;
+        let used = if rows.two_channel { 2 } else { 3 };
+        // A float file with any negative value stores signed normals directly.
+        rows.signed = px.float && (0..px.len()).any(|t| (0..used).any(|c| px.value(t, c) < 0.0));
+        rows.min_len = if rows.grey_rule() { MIN_ENCODED_LENGTH } else { 0.0 };
+        let mut scan = Scan::new();
+        rows.scan(&px, 0, &mut scan);
+        drop(px);
+        rows.finish_scan(path, opts, scan)?;
+        rows.source = RowSource::Whole(img);
+        Ok(rows)
+    }
+
+    /// As [`NormalRows::open`], but a PNG that can be is decoded row by row, twice (once to
+    /// check it, once as its rows are asked for), so that its decoded samples are never held:
+    /// non-interlaced 8/16-bit grey+alpha, RGB and RGBA without `tRNS`. Other files are
+    /// decoded whole.
+    ///
+    /// # Errors
+    /// As [`read_normal_map`].
+    pub fn open_streaming(path: &Path, opts: &NormalReadOptions) -> Result<Self, IoError> {
+        let Some(mut png) = crate::decode::PngRows::open(path)? else {
+            return Self::open(path, opts);
+        };
+        let warnings = std::mem::take(&mut png.warnings);
+        let mut rows = Self::start(path, opts, png.channels, png.width, png.height, warnings)?;
+        rows.min_len = if rows.grey_rule() { MIN_ENCODED_LENGTH } else { 0.0 };
+        let mut scan = Scan::new();
+        let mut y = 0;
+        while y < png.height {
+            let n = PNG_CHUNK_ROWS.min(png.height - y);
+            let samples = png.read(n)?;
+            let px = samples.pixels(png.width, n, png.channels);
+            rows.scan(&px, y as usize * png.width as usize, &mut scan);
+            y += n;
+        }
+        rows.finish_scan(path, opts, scan)?;
+        rows.source = RowSource::Png {
+            path: path.to_path_buf(),
+            reader: None,
+        };
+        Ok(rows)
+    }
+
+    /// The rows' settings for a map of `channels` channels (the signed rule is set after).
+    fn start(
+        path: &Path,
+        opts: &NormalReadOptions,
+        channels: usize,
+        width: u32,
+        height: u32,
+        warnings: Vec<String>,
+    ) -> Result<Self, IoError> {
+        let two_channel = match channels {
             2 => true,
             3 | 4 => false,
             _ => {
@@ -230,50 +319,54 @@ impl NormalRows {
                 ))
             }
         };
-        let used = if two_channel { 2 } else { 3 };
-        let n = px.len();
-        // A float file with any negative value stores signed normals directly.
-        let signed = px.float && (0..n).any(|t| (0..used).any(|c| px.value(t, c) < 0.0));
-        let flip = if opts.y == NormalY::Down { -1.0 } else { 1.0 };
-        // Where the encoded length means something (see the module documentation).
-        let grey_rule = !two_channel && !signed;
-        let min_len = if grey_rule { MIN_ENCODED_LENGTH } else { 0.0 };
-        let (width, height) = (px.width, px.height);
-        let mut rows = NormalRows {
-            path: path.to_path_buf(),
+        Ok(NormalRows {
+            source: RowSource::Png {
+                path: path.to_path_buf(),
+                reader: None,
+            },
             width,
             height,
+            channels,
             two_channel,
-            signed,
-            min_len,
-            flip,
+            signed: false,
+            min_len: 0.0,
+            flip: if opts.y == NormalY::Down { -1.0 } else { 1.0 },
             scale: opts.scale as f64,
             fixed_invalid: 0,
             encoded_length: None,
             warnings,
-            img: image::DynamicImage::new_luma8(0, 0),
-        };
+        })
+    }
 
-        let mut invalid = 0usize;
-        let mut first_invalid = None;
-        let (mut shortest, mut sum, mut finite) = (f64::INFINITY, 0.0f64, 0usize);
-        for t in 0..n {
-            let (_, len) = rows.texel(&px, t);
+    /// Where the encoded length means something (see the module documentation).
+    fn grey_rule(&self) -> bool {
+        !self.two_channel && !self.signed
+    }
+
+    /// Adds the texels of `px` (level-0 texels `first..`) to `scan`.
+    fn scan(&self, px: &crate::decode::Pixels<'_>, first: usize, scan: &mut Scan) {
+        for t in 0..px.len() {
+            let (_, len) = self.texel(px, t);
             if len.is_finite() {
-                shortest = shortest.min(len);
-                sum += len;
-                finite += 1;
+                scan.shortest = scan.shortest.min(len);
+                scan.sum += len;
+                scan.finite += 1;
             }
-            if !(len > min_len && len.is_finite()) {
-                invalid += 1;
-                if first_invalid.is_none() {
-                    first_invalid = Some(t);
+            if !(len > self.min_len && len.is_finite()) {
+                scan.invalid += 1;
+                if scan.first_invalid.is_none() {
+                    scan.first_invalid = Some(first + t);
                 }
             }
         }
-        if let Some(t) = first_invalid {
+    }
+
+    /// The verdict of a whole scan: the invalid-normal error, or the counts and the warning.
+    fn finish_scan(&mut self, path: &Path, opts: &NormalReadOptions, scan: Scan) -> Result<(), IoError> {
+        let grey_rule = self.grey_rule();
+        if let Some(t) = scan.first_invalid {
             if !opts.fix_invalid {
-                let w = px.width as usize;
+                let w = self.width as usize;
                 let rule = if grey_rule {
                     format!("encoded length below {MIN_ENCODED_LENGTH}, e.g. grey, or not finite")
                 } else {
@@ -282,30 +375,29 @@ impl NormalRows {
                 return Err(IoError::invalid(
                     path,
                     format!(
-                        "{invalid} invalid normals ({rule}), first at texel ({}, {})",
+                        "{} invalid normals ({rule}), first at texel ({}, {})",
+                        scan.invalid,
                         t % w,
                         t / w
                     ),
                 ));
             }
         }
-        rows.fixed_invalid = invalid;
-        rows.encoded_length = (grey_rule && finite > 0).then(|| EncodedLength {
-            min: shortest,
-            mean: sum / finite as f64,
+        self.fixed_invalid = scan.invalid;
+        self.encoded_length = (grey_rule && scan.finite > 0).then(|| EncodedLength {
+            min: scan.shortest,
+            mean: scan.sum / scan.finite as f64,
         });
-        if let Some(EncodedLength { mean, .. }) = rows.encoded_length {
+        if let Some(EncodedLength { mean, .. }) = self.encoded_length {
             let (lo, hi) = MEAN_ENCODED_LENGTH_BAND;
             if !(lo..=hi).contains(&mean) {
-                rows.warnings.push(format!(
+                self.warnings.push(format!(
                     "{}: mean encoded normal length {mean:.2}; is this a normal map?",
                     path.display()
                 ));
             }
         }
-        drop(px);
-        rows.img = img;
-        Ok(rows)
+        Ok(())
     }
 
     /// The decoded vector of texel `t` (y flipped as the options say) and its length.
@@ -333,21 +425,46 @@ impl NormalRows {
 
     /// The unit normals of rows `y0..y0 + rows`, row-major (`+Z` where a normal is invalid).
     ///
+    /// # Errors
+    /// [`IoError::Decode`] or [`IoError::Io`] when a PNG read row by row fails the second time
+    /// (it changed since it was checked).
+    ///
     /// # Panics
     /// If the rows run past the map.
-    pub fn rows(&self, y0: u32, rows: u32) -> Vec<[f32; 3]> {
+    pub fn rows(&mut self, y0: u32, rows: u32) -> Result<Vec<[f32; 3]>, IoError> {
         assert!(y0 + rows <= self.height, "rows past the map");
-        let px = pixels(&self.path, &self.img).expect("checked when opened");
         let w = self.width as usize;
-        (y0 as usize * w..(y0 + rows) as usize * w)
-            .map(|t| {
-                let (v, len) = self.texel(&px, t);
-                if len > self.min_len && len.is_finite() {
-                    scaled_normal(v, self.scale)
-                } else {
-                    [0.0, 0.0, 1.0]
-                }
-            })
-            .collect()
+        if let RowSource::Whole(img) = &self.source {
+            let px = pixels(Path::new(""), img).expect("checked when opened");
+            return Ok((y0 as usize * w..(y0 + rows) as usize * w)
+                .map(|t| self.unit(&px, t))
+                .collect());
+        }
+        let RowSource::Png { path, reader } = &mut self.source else {
+            unreachable!("a map is decoded whole or row by row")
+        };
+        if reader.as_ref().is_none_or(|r| r.next > y0) {
+            *reader = crate::decode::PngRows::open(path)?;
+        }
+        let r = reader
+            .as_mut()
+            .ok_or_else(|| IoError::decode(path.as_path(), "changed since it was checked"))?;
+        if r.next < y0 {
+            r.read(y0 - r.next)?;
+        }
+        let samples = r.read(rows)?;
+        let px = samples.pixels(self.width, rows, self.channels);
+        Ok((0..px.len()).map(|t| self.unit(&px, t)).collect())
+    }
+
+    /// The unit normal of texel `t` of `px` (`+Z` where it is invalid).
+    #[inline]
+    fn unit(&self, px: &crate::decode::Pixels<'_>, t: usize) -> [f32; 3] {
+        let (v, len) = self.texel(px, t);
+        if len > self.min_len && len.is_finite() {
+            scaled_normal(v, self.scale)
+        } else {
+            [0.0, 0.0, 1.0]
+        }
     }
 }

@@ -254,12 +254,12 @@ pub fn load_lobes(
     ks: f32,
     size: MapSize,
 ) -> Result<(LobeMap, Vec<String>, usize), IoError> {
-    let (rows, warnings) = LobeRows::open(normal, nopts, power, ks, size)?;
+    let (mut rows, warnings) = LobeRows::open(normal, nopts, power, ks, size)?;
     let fixed = rows.normals.fixed_invalid;
     let map = LobeMap {
         width: rows.width(),
         height: rows.height(),
-        lobes: rows.rows(0, rows.height()),
+        lobes: rows.rows(0, rows.height())?,
     };
     Ok((map, warnings, fixed))
 }
@@ -288,8 +288,38 @@ impl LobeRows {
         ks: f32,
         size: MapSize,
     ) -> Result<(Self, Vec<String>), IoError> {
+        Self::open_with(normal, nopts, power, ks, size, false)
+    }
+
+    /// As [`LobeRows::open`], with the normal map read as
+    /// [`crate::NormalRows::open_streaming`] does (a PNG decoded row by row, never whole).
+    ///
+    /// # Errors
+    /// As [`load_lobes`].
+    pub fn open_streaming(
+        normal: &Path,
+        nopts: &NormalReadOptions,
+        power: &PowerSource,
+        ks: f32,
+        size: MapSize,
+    ) -> Result<(Self, Vec<String>), IoError> {
+        Self::open_with(normal, nopts, power, ks, size, true)
+    }
+
+    fn open_with(
+        normal: &Path,
+        nopts: &NormalReadOptions,
+        power: &PowerSource,
+        ks: f32,
+        size: MapSize,
+        streaming: bool,
+    ) -> Result<(Self, Vec<String>), IoError> {
         check_scalars(normal, power, ks)?;
-        let mut normals = crate::normal_map::NormalRows::open(normal, nopts)?;
+        let mut normals = if streaming {
+            crate::normal_map::NormalRows::open_streaming(normal, nopts)?
+        } else {
+            crate::normal_map::NormalRows::open(normal, nopts)?
+        };
         let mut warnings = std::mem::take(&mut normals.warnings);
         let clamp = |p: f64| p.clamp(MIN_POWER, MAX_POWER) as f32;
         let dims = (normals.width, normals.height);
@@ -362,12 +392,15 @@ impl LobeRows {
 
     /// The lobes of rows `y0..y0 + rows`, row-major.
     ///
+    /// # Errors
+    /// As [`crate::NormalRows::rows`].
+    ///
     /// # Panics
     /// If the rows run past the map.
-    pub fn rows(&self, y0: u32, rows: u32) -> Vec<Lobe> {
-        let normals = self.normals.rows(y0, rows);
+    pub fn rows(&mut self, y0: u32, rows: u32) -> Result<Vec<Lobe>, IoError> {
+        let normals = self.normals.rows(y0, rows)?;
         let first = y0 as usize * self.width() as usize;
-        normals
+        Ok(normals
             .into_iter()
             .enumerate()
             .map(|(i, n)| Lobe {
@@ -378,7 +411,7 @@ impl LobeRows {
                     None => self.constant,
                 },
             })
-            .collect()
+            .collect())
     }
 }
 

@@ -108,6 +108,12 @@ fn bad_images_fail_cleanly() {
         let path = bad_dir().join(name);
         assert!(path.is_file(), "missing corpus file {}", path.display());
         check(&path, read_normal_map(&path, &opts).map(drop), want);
+        // Read row by row (the streamed fit), a bad PNG fails the same way when it is opened.
+        check(
+            &path,
+            mipfit_io::NormalRows::open_streaming(&path, &opts).map(drop),
+            want,
+        );
         // Scalar maps read grey images; everything else fails the same way.
         if name != "grey.png" {
             check(

@@ -57,10 +57,19 @@ pub fn streamed_fit_bytes(w: u32, h: u32, band_rows: u32) -> u64 {
     band * STREAM_BYTES_PER_BAND_TEXEL + above * FIT_BYTES_PER_TEXEL + (64 << 20)
 }
 
-/// What the streamed fit holds of its inputs: the files read and their decoded samples (the
-/// normals are made row by row) and one `f32` per texel of a sharpness map.
-pub fn streamed_input_bytes(normal: &mipfit_io::ImageHeader, maps: &[mipfit_io::ImageHeader]) -> u64 {
-    let mut needed = normal.file_len + normal.decoded_bytes();
+/// What the streamed fit holds of its inputs: a normal map decoded whole (its file and
+/// samples; none for a PNG it decodes row by row, `row_by_row`), and for a sharpness map its
+/// file, samples and one `f32` per texel.
+pub fn streamed_input_bytes(
+    normal: &mipfit_io::ImageHeader,
+    row_by_row: bool,
+    maps: &[mipfit_io::ImageHeader],
+) -> u64 {
+    let mut needed = if row_by_row {
+        0
+    } else {
+        normal.file_len + normal.decoded_bytes()
+    };
     for m in maps {
         needed += m.scalar_map_bytes();
     }
@@ -80,7 +89,7 @@ pub fn streamed_input_bytes(normal: &mipfit_io::ImageHeader, maps: &[mipfit_io::
 /// If the map and options cannot stream.
 #[allow(clippy::too_many_arguments)]
 pub fn fit_streamed(
-    rows: &mipfit_io::LobeRows,
+    rows: &mut mipfit_io::LobeRows,
     opts: &FitOptions,
     band_rows: u32,
     input_convention: String,
@@ -97,7 +106,7 @@ pub fn fit_streamed(
         opts,
         band_rows,
         mipfit_core::distant::DEFAULT_TOLERANCE,
-        &mut |y0, n| Ok(rows.rows(y0, n)),
+        &mut |y0, n| rows.rows(y0, n),
         &mut |level, lobes| writer.write_rows(level, lobes),
         tick,
     )?;
