@@ -62,7 +62,7 @@ pub struct FitArgs {
     #[arg(long)]
     pub stream: bool,
     /// Rows per band of a streamed fit (a power of two; default: bands of about 2^20 texels).
-    #[arg(long, value_name = "ROWS", hide = true)]
+    #[arg(long, value_name = "ROWS", hide = true, requires = "stream")]
     pub band_rows: Option<u32>,
     #[command(flatten)]
     pub export: ExportFormatArgs,
@@ -373,48 +373,38 @@ fn print_result(
 /// `mipfit_core::fit::streamed`), or `None` for the whole-map fit.
 fn stream_band(a: &FitArgs, opts: &FitOptions) -> Result<Option<u32>, Fail> {
     let h = mipfit_io::probe_image(&a.normal)?;
-    let why_not = if a.lobe != LobeShape::Iso {
-        Some("--lobe aniso")
-    } else if a.export.format.is_some() {
+    let why_not = if a.export.format.is_some() {
         Some("--format")
     } else if a.preview.is_some() {
         Some("--preview")
-    } else if !mipfit_core::fit::streamed::can_stream(h.width, h.height, opts) {
-        Some(if h.width.is_power_of_two() && h.height.is_power_of_two() {
-            "--reference, or --objective texel with --init table"
-        } else {
-            "a size that is not a power of two"
-        })
     } else {
-        None
+        mipfit_jobs::fit::why_not_streamed(h.width, h.height, opts, a.lobe)
     };
-    let texels = h.width as u64 * h.height as u64;
-    match why_not {
-        Some(why) if a.stream => Err(Fail::Usage(format!(
+    if !a.stream {
+        return Ok(why_not
+            .is_none()
+            .then(|| mipfit_jobs::fit::auto_stream_band(h.width, h.height, opts, a.lobe))
+            .flatten());
+    }
+    if let Some(why) = why_not {
+        return Err(Fail::Usage(format!(
             "--stream: {} ({}x{}) cannot be fitted band by band with {why}",
             a.normal.display(),
             h.width,
             h.height
+        )));
+    }
+    match a.band_rows {
+        Some(r) if r.is_power_of_two() && r <= h.height => Ok(Some(r)),
+        Some(r) => Err(Fail::Usage(format!(
+            "--band-rows {r}: a power of two of at most the map's {} rows",
+            h.height
         ))),
-        Some(_) => Ok(None),
-        None if !a.stream && texels <= mipfit_jobs::fit::STREAM_ABOVE_TEXELS => Ok(None),
-        None => {
-            let band = match a.band_rows {
-                Some(r) if r.is_power_of_two() && r <= h.height => r,
-                Some(r) => {
-                    return Err(Fail::Usage(format!(
-                        "--band-rows {r}: a power of two of at most the map's {} rows",
-                        h.height
-                    )))
-                }
-                None => mipfit_core::fit::streamed::band_rows(
-                    h.width,
-                    h.height,
-                    mipfit_jobs::fit::STREAM_BAND_TEXELS,
-                ),
-            };
-            Ok(Some(band))
-        }
+        None => Ok(Some(mipfit_core::fit::streamed::band_rows(
+            h.width,
+            h.height,
+            mipfit_jobs::fit::STREAM_BAND_TEXELS,
+        ))),
     }
 }
 

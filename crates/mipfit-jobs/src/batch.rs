@@ -827,10 +827,10 @@ fn run_fit(
         fit.check_memory(opts.max_memory)
             .map_err(|e| e.to_string())?;
         let t = Instant::now();
-        let fitted = fit.run(tick).map_err(|e| e.to_string())?;
-        let fit_seconds = t.elapsed().as_secs_f64();
-        mipfit_io::write_chain(&tmp.join("chain.ktx2"), &fitted.chain, false)
+        let fitted = fit
+            .run_into(&tmp.join("chain.ktx2"), tick)
             .map_err(|e| e.to_string())?;
+        let fit_seconds = t.elapsed().as_secs_f64();
         let levels: Vec<Value> = fitted
             .reports
             .iter()
@@ -851,8 +851,8 @@ fn run_fit(
             "algorithm_version": ALGORITHM_VERSION,
             "options": fit.options_key(),
             "fit_seconds": fit_seconds,
-            "width": fitted.chain.levels[0].width,
-            "height": fitted.chain.levels[0].height,
+            "width": fitted.width,
+            "height": fitted.height,
             "levels": levels,
             "aniso_levels": aniso,
             "warnings": fitted.warnings,

@@ -76,6 +76,27 @@ pub fn streamed_input_bytes(
     needed
 }
 
+/// Whether a `w × h` map fitted with `opts` and `lobe` can be fitted band by band, and if not
+/// why (the option that prevents it, as `mipfit fit` names it).
+pub fn why_not_streamed(w: u32, h: u32, opts: &FitOptions, lobe: LobeShape) -> Option<&'static str> {
+    if lobe != LobeShape::Iso {
+        Some("--lobe aniso")
+    } else if !(w.is_power_of_two() && h.is_power_of_two()) {
+        Some("a size that is not a power of two")
+    } else if !mipfit_core::fit::streamed::can_stream(w, h, opts) {
+        Some("--reference, or --objective texel with --init table")
+    } else {
+        None
+    }
+}
+
+/// The band height of a streamed fit of a `w × h` map when the automatic rule streams it
+/// (it can, and it has more than [`STREAM_ABOVE_TEXELS`] texels), else `None`.
+pub fn auto_stream_band(w: u32, h: u32, opts: &FitOptions, lobe: LobeShape) -> Option<u32> {
+    (why_not_streamed(w, h, opts, lobe).is_none() && w as u64 * h as u64 > STREAM_ABOVE_TEXELS)
+        .then(|| mipfit_core::fit::streamed::band_rows(w, h, STREAM_BAND_TEXELS))
+}
+
 /// Fits the map of `rows` band by band ([`mipfit_core::fit::streamed`]) into the chain file
 /// `out`, with the metadata `mipfit fit` records (`input_convention`, `power_source`); returns
 /// the files written and the fitter's reports. The same bytes as [`fit_level0`] and
@@ -174,6 +195,16 @@ pub struct Fitted {
     pub warnings: Vec<String>,
 }
 
+/// A fitted job written to its chain file ([`FitJob::run_into`]).
+pub struct FittedFile {
+    pub written: Vec<PathBuf>,
+    pub reports: Vec<LevelReport>,
+    pub aniso_reports: Vec<AnisoLevelReport>,
+    pub warnings: Vec<String>,
+    pub width: u32,
+    pub height: u32,
+}
+
 impl FitJob {
     /// The files the job reads: the normal map, then its sharpness map if any.
     pub fn inputs(&self) -> Vec<&Path> {
@@ -191,10 +222,21 @@ impl FitJob {
     /// than `limit` bytes.
     pub fn check_memory(&self, limit: u64) -> Result<(), IoError> {
         let h = mipfit_io::probe_image(&self.normal)?;
-        let mut needed = h.normal_map_bytes() + fit_bytes(h.width, h.height);
-        for map in &self.inputs()[1..] {
-            needed += mipfit_io::probe_image(map)?.scalar_map_bytes();
-        }
+        let maps = self.inputs()[1..]
+            .iter()
+            .map(|m| mipfit_io::probe_image(m))
+            .collect::<Result<Vec<_>, _>>()?;
+        let needed = match auto_stream_band(h.width, h.height, &self.fit, self.lobe) {
+            Some(band) => {
+                streamed_input_bytes(&h, mipfit_io::png_reads_row_by_row(&self.normal)?, &maps)
+                    + streamed_fit_bytes(h.width, h.height, band)
+            }
+            None => {
+                h.normal_map_bytes()
+                    + fit_bytes(h.width, h.height)
+                    + maps.iter().map(|m| m.scalar_map_bytes()).sum::<u64>()
+            }
+        };
         mipfit_io::check_memory(
             &self.normal,
             format!("fitting the {}", h.describe()),
@@ -227,6 +269,53 @@ impl FitJob {
             reports,
             aniso_reports,
             warnings,
+        })
+    }
+
+    /// Decodes, fits and writes the chain file `out` (and its companions), band by band where
+    /// [`auto_stream_band`] says (large power-of-two maps), else whole: the same bytes as
+    /// [`FitJob::run`] and [`mipfit_io::write_chain`].
+    ///
+    /// # Errors
+    /// As [`FitJob::run`], and the output's [`IoError`]s (`out` exists, disk full, ...).
+    pub fn run_into(&self, out: &Path, tick: &(dyn Fn(u64) + Sync)) -> Result<FittedFile, IoError> {
+        let h = mipfit_io::probe_image(&self.normal)?;
+        if let Some(band) = auto_stream_band(h.width, h.height, &self.fit, self.lobe) {
+            let (mut rows, warnings) = mipfit_io::LobeRows::open_streaming(
+                &self.normal,
+                &self.read,
+                &self.power,
+                self.ks,
+                MapSize::Exact,
+            )?;
+            let (written, reports) = fit_streamed(
+                &mut rows,
+                &self.fit,
+                band,
+                self.read.y.as_convention().to_string(),
+                self.power.describe(),
+                out,
+                false,
+                tick,
+            )?;
+            return Ok(FittedFile {
+                written,
+                reports,
+                aniso_reports: Vec::new(),
+                warnings,
+                width: h.width,
+                height: h.height,
+            });
+        }
+        let fitted = self.run(tick)?;
+        let written = mipfit_io::write_chain(out, &fitted.chain, false)?;
+        Ok(FittedFile {
+            written,
+            width: fitted.chain.levels[0].width,
+            height: fitted.chain.levels[0].height,
+            reports: fitted.reports,
+            aniso_reports: fitted.aniso_reports,
+            warnings: fitted.warnings,
         })
     }
 
