@@ -21,6 +21,9 @@
 #                            many seconds (default 240; 0 = never skip)
 #   MIPFIT_BENCH_KEEP        keep the scratch folder (maps, outputs) when set to 1
 #   MIPFIT_BENCH_NO_RESULTS  when 1, print only; do not write benches/results/
+#   MIPFIT_BENCH_STREAM_SIZES  sizes for benches/stream_bench.sh, run after the report (e.g.
+#                            "8192 16384": fits band by band, wall time and peak RSS beside
+#                            Toksvig and Filament; default empty = not run, it takes an hour)
 set -euo pipefail
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -210,3 +213,9 @@ if [ "${MIPFIT_BENCH_NO_RESULTS:-0}" != 1 ]; then
   OUT_BASE="$HERE/results/$HOST-$STAMP"
 fi
 "$PY" "$HERE/fit_bench_report.py" "$OUT_BASE"
+
+if [ -n "${MIPFIT_BENCH_STREAM_SIZES:-}" ]; then
+  read -r -a STREAM_SIZES <<< "$MIPFIT_BENCH_STREAM_SIZES"
+  log "bounded memory: benches/stream_bench.sh ${STREAM_SIZES[*]}"
+  "$HERE/stream_bench.sh" "${STREAM_SIZES[@]}"
+fi

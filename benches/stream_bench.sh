@@ -57,11 +57,6 @@ echo "name	size	wall_s	peak_rss_MB	rc"
 for n in "${SIZES[@]}"; do
   map="$SCRATCH/map$n.png"
   "$PIL_PY" "$HERE/make_map.py" "$n" "$map" --src "$SRC" --source pil >&2
-  for c in "${CONFIGS[@]}"; do
-    mapfile -t opts < <(fit_opts "$c")
-    timed "fit-$c" "$n" "$MIPFIT" --quiet fit "$map" "${opts[@]}" -o "$SCRATCH/fit.ktx2" --force --json
-    rm -f "$SCRATCH/fit.ktx2" "$SCRATCH/fit.k.ktx2"
-  done
   timed toksvig "$n" "$MIPFIT" --quiet fit "$map" -o "$SCRATCH/toksvig.ktx2" --force --method toksvig
   rm -f "$SCRATCH/toksvig.ktx2"
   if [ -n "$FILAMENT" ]; then
@@ -69,6 +64,12 @@ for n in "${SIZES[@]}"; do
     timed filament "$n" "$FILAMENT" -r "$RHO" "$map" "$SCRATCH/fil/rough.png"
     rm -rf "$SCRATCH/fil"
   fi
+  # The fits last: the closed forms' rows stand if a long fit is stopped.
+  for c in "${CONFIGS[@]}"; do
+    mapfile -t opts < <(fit_opts "$c")
+    timed "fit-$c" "$n" "$MIPFIT" --quiet fit "$map" "${opts[@]}" -o "$SCRATCH/fit.ktx2" --force --json
+    rm -f "$SCRATCH/fit.ktx2" "$SCRATCH/fit.k.ktx2"
+  done
   rm -f "$map"
 done
 echo
