@@ -458,7 +458,8 @@ fn run_streamed(a: &FitArgs, opts: &FitOptions, band: u32, ctx: &Context) -> Res
     pb.finish_and_clear();
     let secs = t.elapsed().as_secs_f64();
     let levels = mipfit_core::level_count(w, h) as usize;
-    let error_integral = mipfit_core::fit::chain_info::<mipfit_core::model::BlinnPhong>(opts).error_integral;
+    let error_integral =
+        mipfit_core::fit::chain_info::<mipfit_core::model::BlinnPhong>(opts).error_integral;
     print_result(
         a,
         opts,

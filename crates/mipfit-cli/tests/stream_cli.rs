@@ -28,10 +28,23 @@ fn a_streamed_fit_writes_the_whole_fits_bytes() {
         ok(&args);
         for band in ["1", "4", "32"] {
             let streamed = p(&format!("streamed{i}-{band}.ktx2"));
-            let mut args = vec!["-q", "fit", n.to_str().unwrap(), "-o", &streamed, "--stream", "--band-rows", band];
+            let mut args = vec![
+                "-q",
+                "fit",
+                n.to_str().unwrap(),
+                "-o",
+                &streamed,
+                "--stream",
+                "--band-rows",
+                band,
+            ];
             args.extend_from_slice(extra);
             let run = ok(&args);
-            assert!(run.stdout.contains("level"), "the per-level report: {}", run.stdout);
+            assert!(
+                run.stdout.contains("level"),
+                "the per-level report: {}",
+                run.stdout
+            );
             assert_eq!(
                 std::fs::read(&whole).unwrap(),
                 std::fs::read(&streamed).unwrap(),
@@ -39,17 +52,36 @@ fn a_streamed_fit_writes_the_whole_fits_bytes() {
             );
             let k = |f: &str| std::fs::read(f.replace(".ktx2", ".k.ktx2")).ok();
             assert_eq!(k(&whole), k(&streamed), "the k companion, fit {extra:?}");
-            assert_eq!(k(&whole).is_some(), i == 3, "a companion for per-texel k alone");
+            assert_eq!(
+                k(&whole).is_some(),
+                i == 3,
+                "a companion for per-texel k alone"
+            );
         }
     }
     // The default band (one band here) and the JSON report.
-    let run = ok(&["-q", "fit", n.to_str().unwrap(), "-o", &p("j.ktx2"), "--stream", "--json"]);
+    let run = ok(&[
+        "-q",
+        "fit",
+        n.to_str().unwrap(),
+        "-o",
+        &p("j.ktx2"),
+        "--stream",
+        "--json",
+    ]);
     let v: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
     assert_eq!(v["levels"], 7);
     assert_eq!(v["per_level"].as_array().unwrap().len(), 6);
-    assert_eq!(std::fs::read(p("whole0.ktx2")).unwrap(), std::fs::read(p("j.ktx2")).unwrap());
+    assert_eq!(
+        std::fs::read(p("whole0.ktx2")).unwrap(),
+        std::fs::read(p("j.ktx2")).unwrap()
+    );
     // No scratch file is left.
-    assert!(entries(d).iter().all(|e| !e.ends_with(".tmp")), "{:?}", entries(d));
+    assert!(
+        entries(d).iter().all(|e| !e.ends_with(".tmp")),
+        "{:?}",
+        entries(d)
+    );
 }
 
 #[test]
@@ -63,11 +95,33 @@ fn what_cannot_stream_is_refused() {
     let (n, odd) = (n.to_str().unwrap(), odd.to_str().unwrap());
     let out = d.join("o.ktx2");
     let out = out.to_str().unwrap();
-    fails(&["fit", odd, "-o", out, "--stream"], 1, "not a power of two");
-    fails(&["fit", n, "-o", out, "--stream", "--brdf", "ggx", "--lobe", "aniso"], 1, "--lobe aniso");
-    fails(&["fit", n, "-o", out, "--stream", "--objective", "texel"], 1, "--init table");
-    fails(&["fit", n, "-o", out, "--stream", "--band-rows", "3"], 1, "power of two");
-    fails(&["fit", n, "-o", out, "--stream", "--band-rows", "64"], 1, "power of two");
+    fails(
+        &["fit", odd, "-o", out, "--stream"],
+        1,
+        "not a power of two",
+    );
+    fails(
+        &[
+            "fit", n, "-o", out, "--stream", "--brdf", "ggx", "--lobe", "aniso",
+        ],
+        1,
+        "--lobe aniso",
+    );
+    fails(
+        &["fit", n, "-o", out, "--stream", "--objective", "texel"],
+        1,
+        "--init table",
+    );
+    fails(
+        &["fit", n, "-o", out, "--stream", "--band-rows", "3"],
+        1,
+        "power of two",
+    );
+    fails(
+        &["fit", n, "-o", out, "--stream", "--band-rows", "64"],
+        1,
+        "power of two",
+    );
     // Nothing was written; an existing output is kept without --force.
     assert_eq!(entries(d), ["n.png", "odd.png"]);
     std::fs::write(out, b"keep").unwrap();

@@ -172,9 +172,17 @@ fn varying_error(
     let rows: Vec<(f64, f64, f64)> = (0..hgt)
         .into_par_iter()
         .map(|y| {
-            row_error(brdf, lobes, lit, (w, hgt), y, y as usize, h, lit_is_shaded_lobes, |ty| {
-                ty.rem_euclid(hgt as i64) as usize
-            })
+            row_error(
+                brdf,
+                lobes,
+                lit,
+                (w, hgt),
+                y,
+                y as usize,
+                h,
+                lit_is_shaded_lobes,
+                |ty| ty.rem_euclid(hgt as i64) as usize,
+            )
         })
         .collect();
     let (se, se2, sg2) = rows
@@ -350,9 +358,17 @@ impl DistantStream {
         };
         let end = s.rows + new_rows;
         let height = s.height as i64;
-        Self::rows_done(brdf, pairs, s, level, start, end - 1, &window_lobes, &window_lit, |ty| {
-            (ty.rem_euclid(height) as u32 - start) as usize
-        });
+        Self::rows_done(
+            brdf,
+            pairs,
+            s,
+            level,
+            start,
+            end - 1,
+            &window_lobes,
+            &window_lit,
+            |ty| (ty.rem_euclid(height) as u32 - start) as usize,
+        );
         let last = (end - 1 - start) as usize;
         s.latest = Some((
             window_lobes[last * w..].to_vec(),
@@ -391,7 +407,17 @@ impl DistantStream {
             let sums: Vec<(f64, f64, f64)> = (from..to)
                 .into_par_iter()
                 .map(|y| {
-                    row_error(brdf, &window, &lit, (w, hgt), y, row_of(y as i64), h, level == 0, &row_of)
+                    row_error(
+                        brdf,
+                        &window,
+                        &lit,
+                        (w, hgt),
+                        y,
+                        row_of(y as i64),
+                        h,
+                        level == 0,
+                        &row_of,
+                    )
                 })
                 .collect();
             for r in sums {
@@ -419,9 +445,23 @@ impl DistantStream {
             }
             let last = s.height - 1;
             let height = s.height;
-            Self::rows_done(brdf, &self.pairs, s, level as u32, last, last + 1, &wl, &wlit, |ty| {
-                if ty.rem_euclid(height as i64) as u32 == last { 0 } else { 1 }
-            });
+            Self::rows_done(
+                brdf,
+                &self.pairs,
+                s,
+                level as u32,
+                last,
+                last + 1,
+                &wl,
+                &wlit,
+                |ty| {
+                    if ty.rem_euclid(height as i64) as u32 == last {
+                        0
+                    } else {
+                        1
+                    }
+                },
+            );
         }
         let mut num = vec![0.0f64; n_levels];
         let mut den = vec![0.0f64; n_levels];

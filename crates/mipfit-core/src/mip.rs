@@ -214,11 +214,7 @@ pub fn lobe_chain(chain: &ParamChain) -> LobeChain {
         .map(|m| Level {
             width: m.width,
             height: m.height,
-            texels: m
-                .lobes
-                .iter()
-                .map(|l| lobe_texel(brdf, l))
-                .collect(),
+            texels: m.lobes.iter().map(|l| lobe_texel(brdf, l)).collect(),
         })
         .collect();
     MipChain {

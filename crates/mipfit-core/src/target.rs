@@ -365,7 +365,11 @@ impl TargetLevel {
             offsets.extend(part.offsets[1..].iter().map(|o| base + o));
             comps.extend_from_slice(&part.comps);
         }
-        assert_eq!(offsets.len() - 1, width as usize * height as usize, "whole rows");
+        assert_eq!(
+            offsets.len() - 1,
+            width as usize * height as usize,
+            "whole rows"
+        );
         TargetLevel {
             width,
             height,

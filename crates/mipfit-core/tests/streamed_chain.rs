@@ -80,14 +80,29 @@ fn streamed(level0: &LobeMap, opts: &FitOptions, band: u32) -> ParamChain {
 fn same(a: &ParamChain, b: &ParamChain, what: &str) {
     assert_eq!(a.levels.len(), b.levels.len(), "{what}: level count");
     for (l, (x, y)) in a.levels.iter().zip(&b.levels).enumerate() {
-        assert_eq!((x.width, x.height), (y.width, y.height), "{what}: level {l} size");
+        assert_eq!(
+            (x.width, x.height),
+            (y.width, y.height),
+            "{what}: level {l} size"
+        );
         for (i, (p, q)) in x.lobes.iter().zip(&y.lobes).enumerate() {
-            let bits = |l: &Lobe| [l.n[0].to_bits(), l.n[1].to_bits(), l.n[2].to_bits(), l.k.to_bits(), l.p.to_bits()];
+            let bits = |l: &Lobe| {
+                [
+                    l.n[0].to_bits(),
+                    l.n[1].to_bits(),
+                    l.n[2].to_bits(),
+                    l.k.to_bits(),
+                    l.p.to_bits(),
+                ]
+            };
             assert_eq!(bits(p), bits(q), "{what}: level {l} texel {i}");
         }
         assert_eq!(x.lobes.len(), y.lobes.len(), "{what}: level {l} texels");
     }
-    assert_eq!(a.info, b.info, "{what}: metadata, the distant level included");
+    assert_eq!(
+        a.info, b.info,
+        "{what}: metadata, the distant level included"
+    );
 }
 
 #[test]
@@ -103,7 +118,11 @@ fn bands_give_the_whole_chain_bit_for_bit() {
         assert!(can_stream(256, 128, &opts));
         let reference = whole(&m, &opts);
         for band in [1, 16, 128] {
-            same(&reference, &streamed(&m, &opts, band), &format!("{brdf:?}, bands of {band}"));
+            same(
+                &reference,
+                &streamed(&m, &opts, band),
+                &format!("{brdf:?}, bands of {band}"),
+            );
         }
     }
 }
@@ -119,22 +138,36 @@ fn bands_of_closed_forms_and_tall_maps_are_the_whole_chain() {
         };
         let reference = whole(&m, &opts);
         for band in [2, 16, 64] {
-            same(&reference, &streamed(&m, &opts, band), &format!("{method:?}, bands of {band}"));
+            same(
+                &reference,
+                &streamed(&m, &opts, band),
+                &format!("{method:?}, bands of {band}"),
+            );
         }
     }
     let opts = FitOptions::default();
-    same(&whole(&m, &opts), &streamed(&m, &opts, 8), "fit, 8 × 64, bands of 8");
+    same(
+        &whole(&m, &opts),
+        &streamed(&m, &opts, 8),
+        "fit, 8 × 64, bands of 8",
+    );
 }
 
 #[test]
 fn what_cannot_stream_is_said() {
     let opts = FitOptions::default();
-    assert!(!can_stream(96, 64, &opts), "a size that is not a power of two");
+    assert!(
+        !can_stream(96, 64, &opts),
+        "a size that is not a power of two"
+    );
     let texel = FitOptions {
         objective: mipfit_core::fit::Objective::Texel,
         ..opts
     };
-    assert!(!can_stream(64, 64, &texel), "the init table samples the whole level");
+    assert!(
+        !can_stream(64, 64, &texel),
+        "the init table samples the whole level"
+    );
     assert!(can_stream(
         64,
         64,

@@ -393,7 +393,9 @@ impl PngRows {
                 .reader
                 .next_row()
                 .map_err(|e| IoError::decode(&self.path, e.to_string()))?
-                .ok_or_else(|| IoError::decode(&self.path, "truncated PNG: image data ends early"))?;
+                .ok_or_else(|| {
+                    IoError::decode(&self.path, "truncated PNG: image data ends early")
+                })?;
             bytes.extend_from_slice(row.data());
         }
         self.next += rows;

@@ -76,18 +76,19 @@ pub use colour_map::{read_colour_map, srgb_to_linear, ColourMap};
 pub use decode::{png_reads_row_by_row, MAX_DECODE_BYTES};
 pub use error::{check_memory, check_not_same_file, format_bytes, ErrorKind, IoError};
 pub use ktx2::{
-    ChainWriter,
     aniso_companion_path, chain_uniform_k, check_chain, decode_aniso_ktx2, decode_chain_ktx2,
     decode_chain_ktx2_with_k, encode_aniso_ktx2, encode_chain_ktx2, encode_k_ktx2,
     encode_levels_ktx2, has_aniso, k_companion_path, ktx2_info, read_chain, validate_ktx2,
-    write_chain, Area, DfdBasicInfo, DfdSampleInfo, Ktx2Error, Ktx2ErrorKind, Ktx2Info,
-    Ktx2LevelInfo, Problem, ProblemId, Severity,
+    write_chain, Area, ChainWriter, DfdBasicInfo, DfdSampleInfo, Ktx2Error, Ktx2ErrorKind,
+    Ktx2Info, Ktx2LevelInfo, Problem, ProblemId, Severity,
 };
 pub use normal_map::{
-    read_normal_map, scaled_normal, NormalRows, DecodedNormals, EncodedLength, NormalReadOptions, NormalY,
-    MEAN_ENCODED_LENGTH_BAND, MIN_ENCODED_LENGTH,
+    read_normal_map, scaled_normal, DecodedNormals, EncodedLength, NormalReadOptions, NormalRows,
+    NormalY, MEAN_ENCODED_LENGTH_BAND, MIN_ENCODED_LENGTH,
 };
 pub use preview::write_previews;
 pub use probe::{probe_image, probe_ktx2, ImageFileFormat, ImageHeader, Ktx2Header};
 pub use resample::resample;
-pub use scalar_map::{load_lobes, LobeRows, read_scalar_map, MapChannel, MapSize, PowerSource, ScalarMap};
+pub use scalar_map::{
+    load_lobes, read_scalar_map, LobeRows, MapChannel, MapSize, PowerSource, ScalarMap,
+};

@@ -260,7 +260,11 @@ impl NormalRows {
         let used = if rows.two_channel { 2 } else { 3 };
         // A float file with any negative value stores signed normals directly.
         rows.signed = px.float && (0..px.len()).any(|t| (0..used).any(|c| px.value(t, c) < 0.0));
-        rows.min_len = if rows.grey_rule() { MIN_ENCODED_LENGTH } else { 0.0 };
+        rows.min_len = if rows.grey_rule() {
+            MIN_ENCODED_LENGTH
+        } else {
+            0.0
+        };
         let mut scan = Scan::new();
         rows.scan(&px, 0, &mut scan);
         drop(px);
@@ -282,7 +286,11 @@ impl NormalRows {
         };
         let warnings = std::mem::take(&mut png.warnings);
         let mut rows = Self::start(path, opts, png.channels, png.width, png.height, warnings)?;
-        rows.min_len = if rows.grey_rule() { MIN_ENCODED_LENGTH } else { 0.0 };
+        rows.min_len = if rows.grey_rule() {
+            MIN_ENCODED_LENGTH
+        } else {
+            0.0
+        };
         let mut scan = Scan::new();
         let mut y = 0;
         while y < png.height {
@@ -309,16 +317,15 @@ impl NormalRows {
         height: u32,
         warnings: Vec<String>,
     ) -> Result<Self, IoError> {
-        let two_channel = match channels {
-            2 => true,
-            3 | 4 => false,
-            _ => {
-                return Err(IoError::unsupported(
+        let two_channel =
+            match channels {
+                2 => true,
+                3 | 4 => false,
+                _ => return Err(IoError::unsupported(
                     path,
                     "single-channel image cannot be a normal map (need RGB, RGBA or grey+alpha)",
-                ))
-            }
-        };
+                )),
+            };
         Ok(NormalRows {
             source: RowSource::Png {
                 path: path.to_path_buf(),
@@ -362,7 +369,12 @@ impl NormalRows {
     }
 
     /// The verdict of a whole scan: the invalid-normal error, or the counts and the warning.
-    fn finish_scan(&mut self, path: &Path, opts: &NormalReadOptions, scan: Scan) -> Result<(), IoError> {
+    fn finish_scan(
+        &mut self,
+        path: &Path,
+        opts: &NormalReadOptions,
+        scan: Scan,
+    ) -> Result<(), IoError> {
         let grey_rule = self.grey_rule();
         if let Some(t) = scan.first_invalid {
             if !opts.fix_invalid {

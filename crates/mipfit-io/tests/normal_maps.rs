@@ -585,13 +585,46 @@ fn rows_read_row_by_row_are_the_whole_maps() {
     let (w, h) = (37u32, 150u32);
     let v = |x: u32, y: u32, c: u32| ((x * 7 + y * 3 + c * 50) % 200 + 28) as f64 / 255.0;
     let images: Vec<(&str, image::DynamicImage)> = vec![
-        ("rgb8", ImageBuffer::from_fn(w, h, |x, y| Rgb([0, 1, 2].map(|c| (v(x, y, c) * 255.0) as u8))).into()),
-        ("rgba8", ImageBuffer::from_fn(w, h, |x, y| Rgba([0, 1, 2, 3].map(|c| (v(x, y, c) * 255.0) as u8))).into()),
-        ("la8", ImageBuffer::from_fn(w, h, |x, y| LumaA([0, 1].map(|c| (v(x, y, c) * 200.0 + 20.0) as u8))).into()),
-        ("rgb16", ImageBuffer::from_fn(w, h, |x, y| Rgb([0, 1, 2].map(|c| (v(x, y, c) * 65535.0) as u16))).into()),
-        ("rgba16", ImageBuffer::from_fn(w, h, |x, y| Rgba([0, 1, 2, 3].map(|c| (v(x, y, c) * 65535.0) as u16))).into()),
+        (
+            "rgb8",
+            ImageBuffer::from_fn(w, h, |x, y| {
+                Rgb([0, 1, 2].map(|c| (v(x, y, c) * 255.0) as u8))
+            })
+            .into(),
+        ),
+        (
+            "rgba8",
+            ImageBuffer::from_fn(w, h, |x, y| {
+                Rgba([0, 1, 2, 3].map(|c| (v(x, y, c) * 255.0) as u8))
+            })
+            .into(),
+        ),
+        (
+            "la8",
+            ImageBuffer::from_fn(w, h, |x, y| {
+                LumaA([0, 1].map(|c| (v(x, y, c) * 200.0 + 20.0) as u8))
+            })
+            .into(),
+        ),
+        (
+            "rgb16",
+            ImageBuffer::from_fn(w, h, |x, y| {
+                Rgb([0, 1, 2].map(|c| (v(x, y, c) * 65535.0) as u16))
+            })
+            .into(),
+        ),
+        (
+            "rgba16",
+            ImageBuffer::from_fn(w, h, |x, y| {
+                Rgba([0, 1, 2, 3].map(|c| (v(x, y, c) * 65535.0) as u16))
+            })
+            .into(),
+        ),
         // Decoded whole: one channel is refused the same way.
-        ("grey8", ImageBuffer::from_fn(w, h, |x, y| Luma([(v(x, y, 0) * 255.0) as u8])).into()),
+        (
+            "grey8",
+            ImageBuffer::from_fn(w, h, |x, y| Luma([(v(x, y, 0) * 255.0) as u8])).into(),
+        ),
     ];
     for (name, img) in images {
         let path = dir.path().join(format!("{name}.png"));
@@ -612,7 +645,11 @@ fn rows_read_row_by_row_are_the_whole_maps() {
                     assert_eq!(a.to_string(), b.to_string(), "{name}");
                     continue;
                 }
-                (a, b) => panic!("{name}: {:?} vs {:?}", a.err(), b.err().map(|e| e.to_string())),
+                (a, b) => panic!(
+                    "{name}: {:?} vs {:?}",
+                    a.err(),
+                    b.err().map(|e| e.to_string())
+                ),
             };
             assert_eq!((rows.width, rows.height), (w, h));
             assert_eq!(rows.fixed_invalid, whole.fixed_invalid, "{name}");
@@ -624,8 +661,14 @@ fn rows_read_row_by_row_are_the_whole_maps() {
             }
             assert_eq!(got, whole.normals, "{name}: rows in order");
             // Back to an earlier row, and a skip ahead.
-            assert_eq!(rows.rows(10, 5).unwrap(), whole.normals[10 * w as usize..15 * w as usize]);
-            assert_eq!(rows.rows(140, 10).unwrap(), whole.normals[140 * w as usize..]);
+            assert_eq!(
+                rows.rows(10, 5).unwrap(),
+                whole.normals[10 * w as usize..15 * w as usize]
+            );
+            assert_eq!(
+                rows.rows(140, 10).unwrap(),
+                whole.normals[140 * w as usize..]
+            );
         }
         assert_eq!(
             mipfit_io::png_reads_row_by_row(&path).unwrap(),

@@ -78,7 +78,12 @@ pub fn streamed_input_bytes(
 
 /// Whether a `w × h` map fitted with `opts` and `lobe` can be fitted band by band, and if not
 /// why (the option that prevents it, as `mipfit fit` names it).
-pub fn why_not_streamed(w: u32, h: u32, opts: &FitOptions, lobe: LobeShape) -> Option<&'static str> {
+pub fn why_not_streamed(
+    w: u32,
+    h: u32,
+    opts: &FitOptions,
+    lobe: LobeShape,
+) -> Option<&'static str> {
     if lobe != LobeShape::Iso {
         Some("--lobe aniso")
     } else if !(w.is_power_of_two() && h.is_power_of_two()) {

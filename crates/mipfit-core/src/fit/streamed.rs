@@ -21,7 +21,10 @@
 //! sizes that are not powers of two (their footprints do not nest, and some levels are built
 //! from level 0 with fractional weights). [`can_stream`] says which.
 
-use super::{build_level, chain_info, FitOptions, InitMode, LevelInputs, LevelReport, Method, Objective, ProgressFn};
+use super::{
+    build_level, chain_info, FitOptions, InitMode, LevelInputs, LevelReport, Method, Objective,
+    ProgressFn,
+};
 use crate::chain::{level_count, level_size, ChainInfo, LobeMap};
 use crate::distant::{DistantLevel, DistantStream};
 use crate::footprint::{FootprintStats, LevelPlan};
@@ -133,7 +136,10 @@ fn build_for<M: LobeModel, E>(
     write: &mut dyn FnMut(u32, &[Lobe]) -> Result<(), E>,
     progress: ProgressFn<'_>,
 ) -> Result<Streamed, E> {
-    assert!(can_stream(w0, h0, opts), "{w0}x{h0} with these options cannot stream");
+    assert!(
+        can_stream(w0, h0, opts),
+        "{w0}x{h0} with these options cannot stream"
+    );
     assert!(
         band.is_power_of_two() && band <= h0,
         "a band of {band} rows of {h0}"
@@ -163,7 +169,11 @@ fn build_for<M: LobeModel, E>(
 
     for b in 0..h0 / band {
         let lobes = read(b * band, band)?;
-        assert_eq!(lobes.len(), w0 as usize * band as usize, "a band of whole rows");
+        assert_eq!(
+            lobes.len(),
+            w0 as usize * band as usize,
+            "a band of whole rows"
+        );
         let level0 = LobeMap {
             width: w0,
             height: band,
@@ -236,8 +246,7 @@ fn build_for<M: LobeModel, E>(
         lobes: top_lobes,
     };
     let mut stats = top_stats;
-    let mut targets =
-        (!top_targets.is_empty()).then(|| TargetLevel::concat(top_targets, tw, th));
+    let mut targets = (!top_targets.is_empty()).then(|| TargetLevel::concat(top_targets, tw, th));
     let mut lit: Vec<Level<1>> = top_lit
         .into_iter()
         .map(|texels| Level {

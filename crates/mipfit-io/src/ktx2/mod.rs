@@ -26,8 +26,8 @@ pub mod decode;
 pub mod error;
 pub mod info;
 pub mod problem;
-pub mod validate;
 pub mod stream;
+pub mod validate;
 pub mod write;
 
 use ::ktx2::dfd::{Basic, Block};

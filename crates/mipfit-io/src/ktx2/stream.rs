@@ -77,7 +77,10 @@ impl ChainWriter {
         assert_eq!(lobes.len() % w, 0, "whole rows of level {level}");
         let l = level as usize;
         self.rows[l] += (lobes.len() / w) as u32;
-        assert!(self.rows[l] <= level_size(self.height, level), "rows past level {level}'s last");
+        assert!(
+            self.rows[l] <= level_size(self.height, level),
+            "rows past level {level}'s last"
+        );
         let mut data = Vec::with_capacity(lobes.len() * 16);
         let mut k = Vec::with_capacity(lobes.len() * 4);
         for lobe in lobes {
@@ -104,7 +107,11 @@ impl ChainWriter {
     pub fn finish(mut self, info: &ChainInfo) -> Result<Vec<PathBuf>, IoError> {
         assert_eq!(info.brdf, self.brdf, "the chain's model");
         for (l, rows) in self.rows.iter().enumerate() {
-            assert_eq!(*rows, level_size(self.height, l as u32), "level {l} has every row");
+            assert_eq!(
+                *rows,
+                level_size(self.height, l as u32),
+                "level {l} has every row"
+            );
         }
         let uniform = self.uniform_k.then_some(self.first_k).flatten();
         let kv = chain_kv(info, uniform);
@@ -189,10 +196,17 @@ mod tests {
             let written = w.finish(&chain.info).unwrap();
             assert_eq!(written.len(), expected.len());
             for (a, b) in expected.iter().zip(&written) {
-                assert_eq!(std::fs::read(a).unwrap(), std::fs::read(b).unwrap(), "{}", b.display());
+                assert_eq!(
+                    std::fs::read(a).unwrap(),
+                    std::fs::read(b).unwrap(),
+                    "{}",
+                    b.display()
+                );
             }
             // Refuses to overwrite, and leaves nothing behind.
-            let e = ChainWriter::create(&rows, 32, 16, Brdf::Ggx, false).err().unwrap();
+            let e = ChainWriter::create(&rows, 32, 16, Brdf::Ggx, false)
+                .err()
+                .unwrap();
             assert!(matches!(e, IoError::OutputExists { .. }), "{e}");
         }
         let mut names: Vec<String> = std::fs::read_dir(dir.path())
@@ -202,7 +216,14 @@ mod tests {
         names.sort();
         assert_eq!(
             names,
-            ["rowsfalse.ktx2", "rowstrue.k.ktx2", "rowstrue.ktx2", "wholefalse.ktx2", "wholetrue.k.ktx2", "wholetrue.ktx2"]
+            [
+                "rowsfalse.ktx2",
+                "rowstrue.k.ktx2",
+                "rowstrue.ktx2",
+                "wholefalse.ktx2",
+                "wholetrue.k.ktx2",
+                "wholetrue.ktx2"
+            ]
         );
     }
 }

@@ -164,7 +164,10 @@ pub fn encode_chain_ktx2(chain: &ParamChain) -> Vec<u8> {
 
 /// The key/value entries of a chain file (module docs) for `info`, with `mipfit.ks` the
 /// uniform `k`, or `per-texel` for `None`.
-pub(super) fn chain_kv(info: &mipfit_core::ChainInfo, uniform_k: Option<f32>) -> Vec<(String, String)> {
+pub(super) fn chain_kv(
+    info: &mipfit_core::ChainInfo,
+    uniform_k: Option<f32>,
+) -> Vec<(String, String)> {
     let ks = match uniform_k {
         Some(k) => format!("{k}"),
         None => KS_PER_TEXEL.to_string(),
