@@ -268,11 +268,14 @@ struct LevelStream {
     rows: u32,
     /// Per pair: `(Σe, Σe², ΣG²)` of the rows done, in row order.
     sums: Vec<(f64, f64, f64)>,
-    /// Row 0: its lobes, and its lit values per pair.
-    first: Option<(Vec<[f32; 5]>, Vec<Vec<f32>>)>,
+    /// Row 0.
+    first: Option<Row>,
     /// The latest row, waiting for the next.
-    latest: Option<(Vec<[f32; 5]>, Vec<Vec<f32>>)>,
+    latest: Option<Row>,
 }
+
+/// One row of a level in a [`DistantStream`]: its lobes, and its lit values per pair.
+type Row = (Vec<[f32; 5]>, Vec<Vec<f32>>);
 
 impl DistantStream {
     /// A stream for a `width0 × height0` chain of model `brdf`.

@@ -104,7 +104,7 @@ impl AtomicFile {
     /// # Errors
     /// As [`AtomicFile::write`].
     pub fn pad_to(&mut self, len: u64) -> Result<(), IoError> {
-        let at = self.len()?;
+        let at = self.written()?;
         assert!(len >= at, "pad_to: {len} is before {at}");
         let zeros = vec![0u8; (len - at) as usize];
         self.write(&zeros)
@@ -114,7 +114,7 @@ impl AtomicFile {
     ///
     /// # Errors
     /// As [`AtomicFile::write`].
-    pub fn len(&mut self) -> Result<u64, IoError> {
+    pub fn written(&mut self) -> Result<u64, IoError> {
         use std::io::Seek;
         self.file
             .stream_position()

@@ -220,7 +220,7 @@ enum RowSource {
     /// A PNG decoded row by row, read again from the start when an earlier row is asked for.
     Png {
         path: std::path::PathBuf,
-        reader: Option<crate::decode::PngRows>,
+        reader: Option<Box<crate::decode::PngRows>>,
     },
 }
 
@@ -267,7 +267,6 @@ impl NormalRows {
         };
         let mut scan = Scan::new();
         rows.scan(&px, 0, &mut scan);
-        drop(px);
         rows.finish_scan(path, opts, scan)?;
         rows.source = RowSource::Whole(img);
         Ok(rows)
@@ -456,7 +455,7 @@ impl NormalRows {
             unreachable!("a map is decoded whole or row by row")
         };
         if reader.as_ref().is_none_or(|r| r.next > y0) {
-            *reader = crate::decode::PngRows::open(path)?;
+            *reader = crate::decode::PngRows::open(path)?.map(Box::new);
         }
         let r = reader
             .as_mut()

@@ -34,6 +34,11 @@ use crate::model::LobeModel;
 use crate::target::TargetLevel;
 use rayon::prelude::*;
 
+/// `read(y0, rows)` of [`build_chain_streamed`]: level-0 rows `y0..y0 + rows`.
+pub type ReadRows<'a, E> = dyn FnMut(u32, u32) -> Result<Vec<Lobe>, E> + 'a;
+/// `write(level, lobes)` of [`build_chain_streamed`]: the next whole rows of `level`.
+pub type WriteRows<'a, E> = dyn FnMut(u32, &[Lobe]) -> Result<(), E> + 'a;
+
 /// Whether a `width × height` map fitted with `opts` can be built band by band, with the
 /// same bytes as the whole-map build (module docs).
 pub fn can_stream(width: u32, height: u32, opts: &FitOptions) -> bool {
@@ -81,8 +86,8 @@ pub fn build_chain_streamed<E>(
     opts: &FitOptions,
     band_rows: u32,
     tolerance: f64,
-    read: &mut dyn FnMut(u32, u32) -> Result<Vec<Lobe>, E>,
-    write: &mut dyn FnMut(u32, &[Lobe]) -> Result<(), E>,
+    read: &mut ReadRows<'_, E>,
+    write: &mut WriteRows<'_, E>,
     progress: ProgressFn<'_>,
 ) -> Result<Streamed, E> {
     crate::with_model!(opts.brdf, M => build_for::<M, E>(width, height, opts, band_rows, tolerance, read, write, progress))
@@ -132,8 +137,8 @@ fn build_for<M: LobeModel, E>(
     opts: &FitOptions,
     band: u32,
     tolerance: f64,
-    read: &mut dyn FnMut(u32, u32) -> Result<Vec<Lobe>, E>,
-    write: &mut dyn FnMut(u32, &[Lobe]) -> Result<(), E>,
+    read: &mut ReadRows<'_, E>,
+    write: &mut WriteRows<'_, E>,
     progress: ProgressFn<'_>,
 ) -> Result<Streamed, E> {
     assert!(
