@@ -40,7 +40,7 @@
 //! Known limitations: the normal is held at the isotropic chain's (the sampled objective's
 //! box-filtered normal by default); `k` is not refitted.
 
-use crate::chain::{level_count, ParamChain};
+use crate::chain::{level_count, level_size, ParamChain};
 use crate::error::ggx::GgxProblem;
 use crate::error::{ErrorIntegral, QuadratureOptions, TexelError};
 use crate::fit::ProgressFn;
@@ -537,6 +537,143 @@ pub fn build_chain_aniso(
     (chain, reports, aniso)
 }
 
+/// [`build_chain_aniso`] band by band ([`crate::fit::streamed`]), for power-of-two maps: the
+/// same chain, anisotropy maps, metadata and distant level, byte for byte (tested). `write`
+/// takes the chain's rows as stored (sharpness of `α_b` where anisotropic), `write_aniso` the
+/// anisotropy's rows (level 0's isotropic), each level's in order. The isotropic reports'
+/// seconds include the anisotropic fits'.
+///
+/// # Errors
+/// The first error of `read`, `write` or `write_aniso`.
+///
+/// # Panics
+/// If `opts` is not GGX's fit with `aopts.error`, or cannot stream
+/// ([`crate::fit::streamed::can_stream`]).
+#[allow(clippy::too_many_arguments)]
+pub fn build_chain_aniso_streamed<E>(
+    width: u32,
+    height: u32,
+    opts: &crate::FitOptions,
+    aopts: &AnisoOptions,
+    band: u32,
+    tolerance: f64,
+    read: &mut crate::fit::streamed::ReadRows<'_, E>,
+    write: &mut crate::fit::streamed::WriteRows<'_, E>,
+    write_aniso: &mut dyn FnMut(u32, &[Aniso]) -> Result<(), E>,
+    progress: ProgressFn<'_>,
+) -> Result<(crate::fit::streamed::Streamed, Vec<AnisoLevelReport>), E> {
+    assert_eq!(opts.brdf, Brdf::Ggx, "anisotropic lobes are GGX's");
+    assert!(
+        opts.method == crate::Method::Fit && !opts.reference && aopts.error == opts.error,
+        "the fused anisotropic fit"
+    );
+    let step = |problem: &GgxProblem, lobe: &crate::Lobe| {
+        let started = std::time::Instant::now();
+        let fit = fit_lobe(problem, lobe, aopts);
+        progress(1);
+        (fit, started.elapsed().as_secs_f64())
+    };
+    let n_levels = level_count(width, height) as usize;
+    // Per level: the report so far (texels counted in `anisotropic_fraction`'s place until
+    // the end), the last row decided (the next band's row above), and the level's latest rows
+    // (the finer rows of the next level's part).
+    let mut reports: Vec<(AnisoLevelReport, f64)> = (1..n_levels as u32)
+        .map(|level| {
+            (
+                AnisoLevelReport {
+                    level,
+                    ..Default::default()
+                },
+                0.0,
+            )
+        })
+        .collect();
+    let mut last_rows: Vec<Option<Vec<Aniso>>> = vec![None; n_levels];
+    let mut latest: Vec<Option<AnisoMap>> = vec![None; n_levels];
+    let threads = rayon::current_num_threads().max(1);
+    // The bands' coarsest level: its rows come one band at a time, and the first level above
+    // the bands reads them whole.
+    let top = band.trailing_zeros();
+    let mut hook = |level: u32,
+                    fitted: &crate::LobeMap,
+                    steps: Vec<(AnisoTexelFit, f64)>|
+     -> Result<Option<Vec<crate::Lobe>>, E> {
+        let l = level as usize;
+        if level == 0 {
+            let iso = AnisoMap::isotropic(fitted.width, fitted.height);
+            write_aniso(0, &iso.texels)?;
+            latest[0] = Some(iso);
+            return Ok(None);
+        }
+        let (fits, seconds): (Vec<AnisoTexelFit>, Vec<f64>) = steps.into_iter().unzip();
+        let mut lobes = fitted.lobes.clone();
+        for (lobe, f) in lobes.iter_mut().zip(&fits) {
+            lobe.p = f.p as f32;
+        }
+        let mut map = AnisoMap {
+            width: fitted.width,
+            height: fitted.height,
+            texels: fits.iter().map(|f| f.aniso).collect(),
+        };
+        // The finer rows under these: the finer level's latest part (this band's rows; above
+        // the bands, the whole level).
+        let finer = if level > 1 { latest[l - 1].as_ref() } else { None };
+        make_rows_consistent(&mut map, last_rows[l].as_deref(), finer);
+        write_aniso(level, &map.texels)?;
+        let w = map.width as usize;
+        last_rows[l] = Some(map.texels[map.texels.len() - w..].to_vec());
+        // The report: sums now, means at the end.
+        let (r, aniso_s) = &mut reports[l - 1];
+        r.mean_relative_error_iso += fits.iter().map(|f| f.relative_error_iso).sum::<f64>();
+        r.mean_relative_error += fits.iter().map(|f| f.relative_error).sum::<f64>();
+        r.anisotropic_fraction += fits.iter().filter(|f| f.aniso.s > 0.0).count() as f64;
+        r.mean_evaluations += fits.iter().map(|f| f.evaluations as f64).sum::<f64>();
+        let busy = threads.min(fits.len()).max(1) as f64;
+        *aniso_s += seconds.iter().sum::<f64>() / busy;
+        latest[l] = Some(match latest[l].take() {
+            // The bands' coarsest rows, gathered.
+            Some(mut prev) if level == top => {
+                prev.height += map.height;
+                prev.texels.extend_from_slice(&map.texels);
+                prev
+            }
+            _ => map,
+        });
+        Ok(Some(lobes))
+    };
+    let done = crate::fit::streamed::build_then::<Ggx, (AnisoTexelFit, f64), E>(
+        width,
+        height,
+        opts,
+        band,
+        tolerance,
+        read,
+        write,
+        &step,
+        &mut hook,
+        vec![("lobe".to_string(), "aniso".to_string())],
+        progress,
+    )?;
+    let mut done = done;
+    let reports = reports
+        .into_iter()
+        .enumerate()
+        .map(|(i, (mut r, aniso_s))| {
+            let level = i as u32 + 1;
+            let n = (level_size(width, level) as f64 * level_size(height, level) as f64).max(1.0);
+            r.mean_relative_error_iso /= n;
+            r.mean_relative_error /= n;
+            r.anisotropic_fraction /= n;
+            r.mean_evaluations /= n;
+            let iso = &mut done.reports[i];
+            r.seconds = aniso_s.min(iso.seconds);
+            iso.seconds -= r.seconds;
+            r
+        })
+        .collect();
+    Ok((done, reports))
+}
+
 /// [`fit_texel_aniso`] for a texel whose isotropic lobe is `lobe`, as the chain stores it.
 fn fit_lobe(problem: &GgxProblem, lobe: &crate::Lobe, opts: &AnisoOptions) -> AnisoTexelFit {
     let n = [lobe.n[0] as f64, lobe.n[1] as f64, lobe.n[2] as f64];
@@ -590,6 +727,13 @@ fn apply_fits(
 /// directions decided before them (raster order, and the finer level `finer` under them), and
 /// gives isotropic texels that neighbourhood's direction.
 pub fn make_directions_consistent(map: &mut AnisoMap, finer: Option<&AnisoMap>) {
+    make_rows_consistent(map, None, finer)
+}
+
+/// [`make_directions_consistent`] of some rows of a level: `above` is the row above the
+/// map's first, already decided (a band's rows, [`crate::fit::streamed`]; `None` for a
+/// level's first rows), and `finer` the finer level's rows under the map's.
+pub fn make_rows_consistent(map: &mut AnisoMap, above: Option<&[Aniso]>, finer: Option<&AnisoMap>) {
     let (w, h) = (map.width as i64, map.height as i64);
     for y in 0..h {
         for x in 0..w {
@@ -602,6 +746,8 @@ pub fn make_directions_consistent(map: &mut AnisoMap, finer: Option<&AnisoMap>) 
                 let (nx, ny) = (x + dx, y + dy);
                 if (0..w).contains(&nx) && (0..h).contains(&ny) {
                     add(&map.texels[(ny * w + nx) as usize]);
+                } else if let (Some(row), true, -1) = (above, (0..w).contains(&nx), ny) {
+                    add(&row[nx as usize]);
                 }
             }
             if let Some(f) = finer {

@@ -181,3 +181,73 @@ fn what_cannot_stream_is_said() {
     assert_eq!(band_rows(1 << 22, 8, 1 << 20), 1, "at least one row");
     assert_eq!(band_rows(64, 64, 64 * 48), 32, "a power of two");
 }
+
+/// The anisotropic fit band by band: the chain as stored (sharpness of `α_b`), the
+/// anisotropy maps (directions made consistent across the bands' seams) and the metadata.
+#[test]
+fn anisotropic_bands_give_the_whole_chain_bit_for_bit() {
+    use mipfit_core::aniso::{build_chain_aniso, build_chain_aniso_streamed, AnisoOptions};
+    // Grooves under a noise of directions: anisotropic footprints of both signs.
+    let mut m = lobe_map(&Pattern::Grooves { period: 6.0, tilt_deg: 30.0 }, 64, 32, 64.0, 1.0);
+    let noise = map(64, 32);
+    for (l, n) in m.lobes.iter_mut().zip(&noise.lobes) {
+        let v = [l.n[0] + 0.3 * n.n[0], l.n[1] + 0.3 * n.n[1], l.n[2]];
+        let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        l.n = [v[0] / len, v[1] / len, v[2] / len];
+    }
+    let opts = FitOptions {
+        brdf: Brdf::Ggx,
+        ..FitOptions::default()
+    };
+    let aopts = AnisoOptions::default();
+    let (mut reference, _, _) = build_chain_aniso(m.clone(), &opts, &aopts, &|_| {});
+    mipfit_core::distant::record(&mut reference, mipfit_core::distant::DEFAULT_TOLERANCE);
+    let maps = reference.aniso.as_ref().unwrap();
+    assert!(
+        maps[2].texels.iter().any(|a| a.s > 0.0 && a.d[0] < 0.0)
+            && maps[2].texels.iter().any(|a| a.s > 0.0 && a.d[0] > 0.0),
+        "directions of both signs to make consistent"
+    );
+    let n = mipfit_core::level_count(64, 32) as usize;
+    for band in [1, 4, 32] {
+        let mut levels: Vec<Vec<Lobe>> = vec![Vec::new(); n];
+        let mut aniso: Vec<Vec<mipfit_core::aniso::Aniso>> = vec![Vec::new(); n];
+        let (done, reports) = build_chain_aniso_streamed::<Infallible>(
+            64,
+            32,
+            &opts,
+            &aopts,
+            band,
+            mipfit_core::distant::DEFAULT_TOLERANCE,
+            &mut |y0, rows| Ok(m.lobes[(y0 * 64) as usize..((y0 + rows) * 64) as usize].to_vec()),
+            &mut |level, rows| {
+                levels[level as usize].extend_from_slice(rows);
+                Ok(())
+            },
+            &mut |level, rows| {
+                aniso[level as usize].extend_from_slice(rows);
+                Ok(())
+            },
+            &|_| {},
+        )
+        .unwrap();
+        assert_eq!(reports.len(), n - 1);
+        let chain = ParamChain {
+            levels: levels
+                .into_iter()
+                .enumerate()
+                .map(|(l, lobes)| LobeMap {
+                    width: mipfit_core::level_size(64, l as u32),
+                    height: mipfit_core::level_size(32, l as u32),
+                    lobes,
+                })
+                .collect(),
+            info: done.info,
+            aniso: None,
+        };
+        same(&reference, &chain, &format!("aniso, bands of {band}"));
+        for (l, (a, b)) in maps.iter().zip(&aniso).enumerate() {
+            assert_eq!(&a.texels, b, "aniso, bands of {band}: anisotropy of level {l}");
+        }
+    }
+}

@@ -141,6 +141,47 @@ fn build_for<M: LobeModel, E>(
     write: &mut WriteRows<'_, E>,
     progress: ProgressFn<'_>,
 ) -> Result<Streamed, E> {
+    let no_step = |_: &M::Problem, _: &Lobe| ();
+    build_then::<M, (), E>(
+        w0,
+        h0,
+        opts,
+        band,
+        tolerance,
+        read,
+        write,
+        &no_step,
+        &mut |_, _, _| Ok(None),
+        Vec::new(),
+        progress,
+    )
+}
+
+/// What a streamed build does with each built part of a level (its rows of a band, or a whole
+/// level above the bands; level 0's rows too, with no steps): it takes the level, the lobes
+/// built and what the texel step gave for each, and returns the lobes to store instead, if
+/// any. Called in the order the rows are written.
+pub type LevelHook<'a, X, E> = dyn FnMut(u32, &LobeMap, Vec<X>) -> Result<Option<Vec<Lobe>>, E> + 'a;
+
+/// [`build_chain_streamed`] for model `M`, running `then` on every fitted texel (as
+/// [`super::build_chain_then`]) and `hook` on every part of a level as it is built; the lobes
+/// `hook` returns are the ones written and seen by the distant level, while the next level is
+/// built from the fitted ones (as the anisotropic pass does, [`crate::aniso`]). `extra` joins
+/// the metadata before the distant level's entries.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn build_then<M: LobeModel, X: Send, E>(
+    w0: u32,
+    h0: u32,
+    opts: &FitOptions,
+    band: u32,
+    tolerance: f64,
+    read: &mut ReadRows<'_, E>,
+    write: &mut WriteRows<'_, E>,
+    then: super::TexelStep<'_, M::Problem, X>,
+    hook: &mut LevelHook<'_, X, E>,
+    extra: Vec<(String, String)>,
+    progress: ProgressFn<'_>,
+) -> Result<Streamed, E> {
     assert!(
         can_stream(w0, h0, opts),
         "{w0}x{h0} with these options cannot stream"
@@ -155,7 +196,13 @@ fn build_for<M: LobeModel, E>(
     let texels = |m: &LobeMap| -> Vec<[f32; 5]> {
         m.lobes.par_iter().map(|l| lobe_texel(brdf, l)).collect()
     };
-    let no_step = |_: &M::Problem, _: &Lobe| ();
+    // The distant level sees the lobes as stored.
+    let stored_texels = |m: &LobeMap, stored: Option<Vec<Lobe>>| -> Vec<[f32; 5]> {
+        match stored {
+            Some(lobes) => lobes.par_iter().map(|l| lobe_texel(brdf, l)).collect(),
+            None => texels(m),
+        }
+    };
     let mut distant = DistantStream::new(brdf, w0, h0);
     let mut reports: Vec<LevelReport> = (1..n_levels)
         .map(|l| LevelReport {
@@ -184,7 +231,8 @@ fn build_for<M: LobeModel, E>(
             height: band,
             lobes,
         };
-        write(0, &level0.lobes)?;
+        let stored0 = hook(0, &level0, Vec::new())?;
+        write(0, stored0.as_deref().unwrap_or(&level0.lobes))?;
         let tex0 = texels(&level0);
         let mut lit: Vec<Level<1>> = distant
             .shade(&tex0)
@@ -203,7 +251,7 @@ fn build_for<M: LobeModel, E>(
         let mut targets: Option<TargetLevel> = None;
         for level in 1..=top {
             let plan = LevelPlan::for_band(w0, h0, band, level);
-            let out = build_level::<M, ()>(
+            let out = build_level::<M, X>(
                 level,
                 &plan,
                 LevelInputs {
@@ -214,11 +262,12 @@ fn build_for<M: LobeModel, E>(
                 },
                 opts,
                 progress,
-                &no_step,
+                then,
             );
-            write(level, &out.lobes.lobes)?;
+            let stored = hook(level, &out.lobes, out.step.unwrap_or_default())?;
+            write(level, stored.as_deref().unwrap_or(&out.lobes.lobes))?;
             lit = lit_up(&lit, (w0, band), plan.dst_w, plan.dst_h);
-            distant.feed(level, &texels(&out.lobes), &lit_values(&lit));
+            distant.feed(level, &stored_texels(&out.lobes, stored), &lit_values(&lit));
             add_report(
                 &mut reports[level as usize - 1],
                 &out.report,
@@ -273,7 +322,7 @@ fn build_for<M: LobeModel, E>(
             level == 1 || plan.source_level == level - 1,
             "power-of-two levels nest"
         );
-        let out = build_level::<M, ()>(
+        let out = build_level::<M, X>(
             level,
             &plan,
             LevelInputs {
@@ -284,11 +333,12 @@ fn build_for<M: LobeModel, E>(
             },
             opts,
             progress,
-            &no_step,
+            then,
         );
-        write(level, &out.lobes.lobes)?;
+        let stored = hook(level, &out.lobes, out.step.unwrap_or_default())?;
+        write(level, stored.as_deref().unwrap_or(&out.lobes.lobes))?;
         lit = lit_up(&lit, (w0, h0), plan.dst_w, plan.dst_h);
-        distant.feed(level, &texels(&out.lobes), &lit_values(&lit));
+        distant.feed(level, &stored_texels(&out.lobes, stored), &lit_values(&lit));
         reports[level as usize - 1] = out.report;
         finer = out.lobes;
         stats = out.stats;
@@ -297,6 +347,7 @@ fn build_for<M: LobeModel, E>(
 
     let distant = distant.finish(tolerance);
     let mut info = chain_info::<M>(opts);
+    info.extra.extend(extra);
     info.extra.extend(crate::distant::to_metadata(&distant));
     Ok(Streamed {
         info,
