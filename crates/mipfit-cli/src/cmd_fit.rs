@@ -56,9 +56,9 @@ pub struct FitArgs {
     #[arg(long, value_name = "DIR")]
     pub preview: Option<PathBuf>,
     /// Fit band by band in bounded memory, writing the chain as it goes: the same bytes as
-    /// the whole-map fit. For maps whose sizes are powers of two, isotropic lobes, without
-    /// --format and --preview (and not --objective texel with --init table, nor
-    /// --reference). Automatic for such maps above 2048x2048 texels.
+    /// the whole-map fit. For maps whose sizes are powers of two, without --format and
+    /// --preview (and not --objective texel with --init table, nor --reference). Automatic
+    /// for such maps above 2048x2048 texels.
     #[arg(long)]
     pub stream: bool,
     /// Rows per band of a streamed fit (a power of two; default: bands of about 2^20 texels).
@@ -440,14 +440,15 @@ fn run_streamed(a: &FitArgs, opts: &FitOptions, band: u32, ctx: &Context) -> Res
     crate::material::print_warnings(warnings, ctx);
     let (w, h) = (rows.width(), rows.height());
     let pb = bar(
-        mipfit_jobs::fit::fit_units(w, h, LobeShape::Iso),
+        mipfit_jobs::fit::fit_units(w, h, a.lobe),
         opts.method.name(),
         quiet,
     );
     let t = Instant::now();
-    let (written, reports) = mipfit_jobs::fit::fit_streamed(
+    let (written, reports, aniso_reports) = mipfit_jobs::fit::fit_streamed(
         &mut rows,
         opts,
+        a.lobe,
         band,
         a.material.convention(),
         a.material.power_source().describe(),
@@ -468,7 +469,7 @@ fn run_streamed(a: &FitArgs, opts: &FitOptions, band: u32, ctx: &Context) -> Res
         &error_integral,
         secs,
         &reports,
-        &[],
+        &aniso_reports,
         quiet,
     )
 }

@@ -14,12 +14,14 @@ fn a_streamed_fit_writes_the_whole_fits_bytes() {
     write_normal_map(&n, 64, 32);
     write_grey_map(&r, 64, 32);
     let p = |s: &str| d.join(s).display().to_string();
-    let cases: [&[&str]; 4] = [
+    let cases: [&[&str]; 5] = [
         &[],
         &["--brdf", "ggx", "--roughness-map", &p("r.png")],
         &["--method", "toksvig", "--ks", "0.5"],
         // Per-texel k: the chain has a `.k.ktx2` companion.
         &["--fit-ks"],
+        // Anisotropic lobes: the `.aniso.ktx2` companion.
+        &["--brdf", "ggx", "--roughness", "0.3", "--lobe", "aniso"],
     ];
     for (i, extra) in cases.iter().enumerate() {
         let whole = p(&format!("whole{i}.ktx2"));
@@ -101,11 +103,9 @@ fn what_cannot_stream_is_refused() {
         "not a power of two",
     );
     fails(
-        &[
-            "fit", n, "-o", out, "--stream", "--brdf", "ggx", "--lobe", "aniso",
-        ],
+        &["fit", n, "-o", out, "--stream", "--format", "ktx2"],
         1,
-        "--lobe aniso",
+        "--format",
     );
     fails(
         &["fit", n, "-o", out, "--stream", "--objective", "texel"],

@@ -617,7 +617,11 @@ pub fn build_chain_aniso_streamed<E>(
         };
         // The finer rows under these: the finer level's latest part (this band's rows; above
         // the bands, the whole level).
-        let finer = if level > 1 { latest[l - 1].as_ref() } else { None };
+        let finer = if level > 1 {
+            latest[l - 1].as_ref()
+        } else {
+            None
+        };
         make_rows_consistent(&mut map, last_rows[l].as_deref(), finer);
         write_aniso(level, &map.texels)?;
         let w = map.width as usize;

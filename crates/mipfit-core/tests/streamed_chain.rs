@@ -188,7 +188,16 @@ fn what_cannot_stream_is_said() {
 fn anisotropic_bands_give_the_whole_chain_bit_for_bit() {
     use mipfit_core::aniso::{build_chain_aniso, build_chain_aniso_streamed, AnisoOptions};
     // Grooves under a noise of directions: anisotropic footprints of both signs.
-    let mut m = lobe_map(&Pattern::Grooves { period: 6.0, tilt_deg: 30.0 }, 64, 32, 64.0, 1.0);
+    let mut m = lobe_map(
+        &Pattern::Grooves {
+            period: 6.0,
+            tilt_deg: 30.0,
+        },
+        64,
+        32,
+        64.0,
+        1.0,
+    );
     let noise = map(64, 32);
     for (l, n) in m.lobes.iter_mut().zip(&noise.lobes) {
         let v = [l.n[0] + 0.3 * n.n[0], l.n[1] + 0.3 * n.n[1], l.n[2]];
@@ -247,7 +256,10 @@ fn anisotropic_bands_give_the_whole_chain_bit_for_bit() {
         };
         same(&reference, &chain, &format!("aniso, bands of {band}"));
         for (l, (a, b)) in maps.iter().zip(&aniso).enumerate() {
-            assert_eq!(&a.texels, b, "aniso, bands of {band}: anisotropy of level {l}");
+            assert_eq!(
+                &a.texels, b,
+                "aniso, bands of {band}: anisotropy of level {l}"
+            );
         }
     }
 }

@@ -84,8 +84,9 @@ pub fn why_not_streamed(
     opts: &FitOptions,
     lobe: LobeShape,
 ) -> Option<&'static str> {
-    if lobe != LobeShape::Iso {
-        Some("--lobe aniso")
+    let fused = opts.brdf == mipfit_core::Brdf::Ggx && opts.method == mipfit_core::Method::Fit;
+    if lobe == LobeShape::Aniso && !fused {
+        Some("--lobe aniso other than GGX's fit")
     } else if !(w.is_power_of_two() && h.is_power_of_two()) {
         Some("a size that is not a power of two")
     } else if !mipfit_core::fit::streamed::can_stream(w, h, opts) {
@@ -117,30 +118,51 @@ pub fn auto_stream_band(w: u32, h: u32, opts: &FitOptions, lobe: LobeShape) -> O
 pub fn fit_streamed(
     rows: &mut mipfit_io::LobeRows,
     opts: &FitOptions,
+    lobe: LobeShape,
     band_rows: u32,
     input_convention: String,
     power_source: String,
     out: &Path,
     force: bool,
     tick: &(dyn Fn(u64) + Sync),
-) -> Result<(Vec<PathBuf>, Vec<LevelReport>), IoError> {
+) -> Result<(Vec<PathBuf>, Vec<LevelReport>, Vec<AnisoLevelReport>), IoError> {
     let (w, h) = (rows.width(), rows.height());
-    let mut writer = mipfit_io::ChainWriter::create(out, w, h, opts.brdf, force)?;
-    let done = mipfit_core::fit::streamed::build_chain_streamed::<IoError>(
-        w,
-        h,
-        opts,
-        band_rows,
-        mipfit_core::distant::DEFAULT_TOLERANCE,
-        &mut |y0, n| rows.rows(y0, n),
-        &mut |level, lobes| writer.write_rows(level, lobes),
-        tick,
-    )?;
+    let aniso = lobe == LobeShape::Aniso;
+    let writer = std::cell::RefCell::new(mipfit_io::ChainWriter::create_with(
+        out, w, h, opts.brdf, aniso, force,
+    )?);
+    let tolerance = mipfit_core::distant::DEFAULT_TOLERANCE;
+    let mut read = |y0, n| rows.rows(y0, n);
+    let mut write =
+        |level, lobes: &[mipfit_core::Lobe]| writer.borrow_mut().write_rows(level, lobes);
+    let (done, aniso_reports) = if aniso {
+        let aopts = AnisoOptions {
+            error: opts.error,
+            ..AnisoOptions::default()
+        };
+        mipfit_core::aniso::build_chain_aniso_streamed::<IoError>(
+            w,
+            h,
+            opts,
+            &aopts,
+            band_rows,
+            tolerance,
+            &mut read,
+            &mut write,
+            &mut |level, texels| writer.borrow_mut().write_aniso_rows(level, texels),
+            tick,
+        )?
+    } else {
+        let done = mipfit_core::fit::streamed::build_chain_streamed::<IoError>(
+            w, h, opts, band_rows, tolerance, &mut read, &mut write, tick,
+        )?;
+        (done, Vec::new())
+    };
     let mut info = done.info;
     info.input_convention = input_convention;
     info.power_source = power_source;
-    let written = writer.finish(&info)?;
-    Ok((written, done.reports))
+    let written = writer.into_inner().finish(&info)?;
+    Ok((written, done.reports, aniso_reports))
 }
 
 /// Fits `level0` (moved into the chain as its level 0): the isotropic chain, with
@@ -293,9 +315,10 @@ impl FitJob {
                 self.ks,
                 MapSize::Exact,
             )?;
-            let (written, reports) = fit_streamed(
+            let (written, reports, aniso_reports) = fit_streamed(
                 &mut rows,
                 &self.fit,
+                self.lobe,
                 band,
                 self.read.y.as_convention().to_string(),
                 self.power.describe(),
@@ -306,7 +329,7 @@ impl FitJob {
             return Ok(FittedFile {
                 written,
                 reports,
-                aniso_reports: Vec::new(),
+                aniso_reports,
                 warnings,
                 width: h.width,
                 height: h.height,

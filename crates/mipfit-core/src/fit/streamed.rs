@@ -161,7 +161,8 @@ fn build_for<M: LobeModel, E>(
 /// level above the bands; level 0's rows too, with no steps): it takes the level, the lobes
 /// built and what the texel step gave for each, and returns the lobes to store instead, if
 /// any. Called in the order the rows are written.
-pub type LevelHook<'a, X, E> = dyn FnMut(u32, &LobeMap, Vec<X>) -> Result<Option<Vec<Lobe>>, E> + 'a;
+pub type LevelHook<'a, X, E> =
+    dyn FnMut(u32, &LobeMap, Vec<X>) -> Result<Option<Vec<Lobe>>, E> + 'a;
 
 /// [`build_chain_streamed`] for model `M`, running `then` on every fitted texel (as
 /// [`super::build_chain_then`]) and `hook` on every part of a level as it is built; the lobes

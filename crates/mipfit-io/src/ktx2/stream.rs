@@ -11,10 +11,11 @@
 use std::path::{Path, PathBuf};
 
 use ::ktx2::Format;
+use mipfit_core::aniso::Aniso;
 use mipfit_core::chain::{level_count, level_size};
 use mipfit_core::{Brdf, ChainInfo, Lobe};
 
-use super::write::{chain_kv, k_companion_path, layout};
+use super::write::{aniso_companion_path, chain_kv, k_companion_path, layout};
 use crate::atomic::{check_destination, AtomicFile};
 use crate::error::IoError;
 
@@ -27,6 +28,8 @@ pub struct ChainWriter {
     brdf: Brdf,
     /// Per level: the stored values (RGBA32F) and the `k` (R32F) of the rows so far.
     levels: Vec<(AtomicFile, AtomicFile)>,
+    /// Per level, for a chain with anisotropic lobes: `(d_x, d_y, s, 0)` (RGBA32F).
+    aniso: Option<Vec<AtomicFile>>,
     rows: Vec<u32>,
     /// The first `k`, and whether every `k` so far equals it.
     first_k: Option<f32>,
@@ -47,12 +50,41 @@ impl ChainWriter {
         brdf: Brdf,
         force: bool,
     ) -> Result<Self, IoError> {
+        Self::create_with(path, width, height, brdf, false, force)
+    }
+
+    /// [`ChainWriter::create`] for a chain with anisotropic lobes (`aniso`): its rows go to
+    /// [`ChainWriter::write_aniso_rows`] and its companion `<stem>.aniso.ktx2`.
+    ///
+    /// # Errors
+    /// As [`ChainWriter::create`], also when the anisotropy companion exists without `force`.
+    pub fn create_with(
+        path: &Path,
+        width: u32,
+        height: u32,
+        brdf: Brdf,
+        aniso: bool,
+        force: bool,
+    ) -> Result<Self, IoError> {
         check_destination(path, force)?;
+        if aniso {
+            check_destination(&aniso_companion_path(path), force)?;
+        }
         let n = level_count(width, height) as usize;
         let levels = (0..n)
             .map(|_| Ok((AtomicFile::scratch(path)?, AtomicFile::scratch(path)?)))
             .collect::<Result<Vec<_>, IoError>>()?;
+        let aniso = if aniso {
+            Some(
+                (0..n)
+                    .map(|_| AtomicFile::scratch(path))
+                    .collect::<Result<Vec<_>, IoError>>()?,
+            )
+        } else {
+            None
+        };
         Ok(ChainWriter {
+            aniso,
             path: path.to_path_buf(),
             force,
             width,
@@ -96,7 +128,29 @@ impl ChainWriter {
         self.levels[l].1.write(&k)
     }
 
-    /// Writes the chain file (and the `k` companion when `k` is not uniform), with `info` as
+    /// Appends whole rows of `level`'s anisotropy (a chain made with
+    /// [`ChainWriter::create_with`] `aniso`).
+    ///
+    /// # Errors
+    /// As [`ChainWriter::write_rows`].
+    ///
+    /// # Panics
+    /// Without anisotropy, or for rows that are not whole.
+    pub fn write_aniso_rows(&mut self, level: u32, texels: &[Aniso]) -> Result<(), IoError> {
+        let w = level_size(self.width, level) as usize;
+        assert_eq!(texels.len() % w, 0, "whole rows of level {level}");
+        let files = self.aniso.as_mut().expect("a chain with anisotropy");
+        let mut data = Vec::with_capacity(texels.len() * 16);
+        for a in texels {
+            for v in [a.d[0], a.d[1], a.s, 0.0] {
+                data.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        files[level as usize].write(&data)
+    }
+
+    /// Writes the chain file (and the `k` companion when `k` is not uniform, the anisotropy
+    /// companion for anisotropic lobes), with `info` as
     /// its metadata, and commits it; returns the paths written.
     ///
     /// # Errors
@@ -115,20 +169,32 @@ impl ChainWriter {
         }
         let uniform = self.uniform_k.then_some(self.first_k).flatten();
         let kv = chain_kv(info, uniform);
-        let mut files = vec![(self.path.clone(), Format::R32G32B32A32_SFLOAT, 16u64)];
+        // (file, format, bytes per texel, which scratch files: 0 chain, 1 k, 2 anisotropy)
+        let mut files = vec![(self.path.clone(), Format::R32G32B32A32_SFLOAT, 16u64, 0)];
         if uniform.is_none() {
-            files.push((k_companion_path(&self.path), Format::R32_SFLOAT, 4));
+            files.push((k_companion_path(&self.path), Format::R32_SFLOAT, 4, 1));
+        }
+        if self.aniso.is_some() {
+            files.push((
+                aniso_companion_path(&self.path),
+                Format::R32G32B32A32_SFLOAT,
+                16,
+                2,
+            ));
         }
         let mut outputs = Vec::new();
-        for (i, (path, format, texel)) in files.iter().enumerate() {
-            let kv: Vec<(&str, String)> = if i == 0 {
-                kv.iter().map(|(k, v)| (k.as_str(), v.clone())).collect()
-            } else {
-                // As `encode_k_ktx2` writes it.
+        for (path, format, texel, which) in files.iter() {
+            // As `encode_k_ktx2` and `encode_aniso_ktx2` write them.
+            let content = |c: &str| {
                 vec![
-                    ("mipfit.content", "k".to_string()),
+                    ("mipfit.content", c.to_string()),
                     ("mipfit.version", env!("CARGO_PKG_VERSION").to_string()),
                 ]
+            };
+            let kv: Vec<(&str, String)> = match which {
+                0 => kv.iter().map(|(k, v)| (k.as_str(), v.clone())).collect(),
+                1 => content("k"),
+                _ => content("anisotropy"),
             };
             let lengths: Vec<u64> = (0..self.levels.len() as u32)
                 .map(|l| {
@@ -140,10 +206,10 @@ impl ChainWriter {
             out.write(&prefix)?;
             for l in (0..self.levels.len()).rev() {
                 out.pad_to(index[l].byte_offset)?;
-                let scratch = if i == 0 {
-                    &mut self.levels[l].0
-                } else {
-                    &mut self.levels[l].1
+                let scratch = match which {
+                    0 => &mut self.levels[l].0,
+                    1 => &mut self.levels[l].1,
+                    _ => &mut self.aniso.as_mut().expect("anisotropy")[l],
                 };
                 out.append(scratch)?;
             }
