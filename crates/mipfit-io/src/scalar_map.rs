@@ -323,45 +323,33 @@ impl LobeRows {
         let mut warnings = std::mem::take(&mut normals.warnings);
         let clamp = |p: f64| p.clamp(MIN_POWER, MAX_POWER) as f32;
         let dims = (normals.width, normals.height);
+        // A sharpness map's values as powers, through `power_of` (the module docs' mappings).
+        let mut read = |path: &Path, channel: MapChannel, power_of: &dyn Fn(f64) -> f64| {
+            let map = read_matching(path, channel, normal, dims, size)?;
+            warnings.extend(map.warnings.iter().cloned());
+            let v: Vec<f32> = map
+                .values
+                .iter()
+                .map(|&v| clamp(power_of(v as f64)))
+                .collect();
+            Ok::<_, IoError>((Some(v), 0.0))
+        };
         let (powers, constant) = match power {
             PowerSource::Constant(p) => (None, clamp(*p as f64)),
             PowerSource::PowerMap {
                 path,
                 scale,
                 channel,
-            } => {
-                let map = read_matching(path, *channel, normal, dims, size)?;
-                warnings.extend(map.warnings.iter().cloned());
-                let v = map
-                    .values
-                    .iter()
-                    .map(|&v| clamp(v as f64 * *scale as f64))
-                    .collect();
-                (Some(v), 0.0)
-            }
+            } => read(path, *channel, &|v| v * *scale as f64)?,
             PowerSource::RoughnessMap {
                 path,
                 channel,
                 factor,
-            } => {
-                let map = read_matching(path, *channel, normal, dims, size)?;
-                warnings.extend(map.warnings.iter().cloned());
-                let v = map
-                    .values
-                    .iter()
-                    .map(|&v| clamp(power_from_roughness((*factor as f64 * v as f64).min(1.0))))
-                    .collect();
-                (Some(v), 0.0)
-            }
+            } => read(path, *channel, &|v| {
+                power_from_roughness((*factor as f64 * v).min(1.0))
+            })?,
             PowerSource::GlossMap { path, channel } => {
-                let map = read_matching(path, *channel, normal, dims, size)?;
-                warnings.extend(map.warnings.iter().cloned());
-                let v = map
-                    .values
-                    .iter()
-                    .map(|&v| clamp(power_from_roughness(1.0 - (v as f64).min(1.0))))
-                    .collect();
-                (Some(v), 0.0)
+                read(path, *channel, &|v| power_from_roughness(1.0 - v.min(1.0)))?
             }
         };
         Ok((

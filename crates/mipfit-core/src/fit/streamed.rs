@@ -157,6 +157,41 @@ fn build_for<M: LobeModel, E>(
     )
 }
 
+/// What builds one part of a level (a band's rows, or a level above the bands) and passes it
+/// on: to the hook, the writer and the distant level.
+struct Part<'a, 'h, M: LobeModel, X, E> {
+    opts: &'a FitOptions,
+    progress: ProgressFn<'a>,
+    then: super::TexelStep<'a, M::Problem, X>,
+    hook: &'h mut LevelHook<'a, X, E>,
+    write: &'h mut WriteRows<'a, E>,
+}
+
+impl<M: LobeModel, X: Send, E> Part<'_, '_, M, X, E> {
+    /// Builds `level` of `plan` from `input`, hands it on, and lifts the lit values (per
+    /// pair) to it on the grid of `size0` (the band's or the whole map's).
+    fn level(
+        self,
+        level: u32,
+        plan: &LevelPlan,
+        input: LevelInputs<'_>,
+        distant: &mut DistantStream,
+        lit: &mut Vec<Level<1>>,
+        size0: (u32, u32),
+    ) -> Result<super::LevelOutput<X>, E> {
+        let mut out = build_level::<M, X>(level, plan, input, self.opts, self.progress, self.then);
+        let stored = (self.hook)(level, &out.lobes, out.step.take().unwrap_or_default())?;
+        let lobes = stored.as_deref().unwrap_or(&out.lobes.lobes);
+        (self.write)(level, lobes)?;
+        *lit = lit_up(lit, size0, plan.dst_w, plan.dst_h);
+        // The distant level sees the lobes as stored.
+        let brdf = M::BRDF;
+        let texels: Vec<[f32; 5]> = lobes.par_iter().map(|l| lobe_texel(brdf, l)).collect();
+        distant.feed(level, &texels, &lit_values(lit));
+        Ok(out)
+    }
+}
+
 /// What a streamed build does with each built part of a level (its rows of a band, or a whole
 /// level above the bands; level 0's rows too, with no steps): it takes the level, the lobes
 /// built and what the texel step gave for each, and returns the lobes to store instead, if
@@ -196,13 +231,6 @@ pub(crate) fn build_then<M: LobeModel, X: Send, E>(
     let top = band.trailing_zeros();
     let texels = |m: &LobeMap| -> Vec<[f32; 5]> {
         m.lobes.par_iter().map(|l| lobe_texel(brdf, l)).collect()
-    };
-    // The distant level sees the lobes as stored.
-    let stored_texels = |m: &LobeMap, stored: Option<Vec<Lobe>>| -> Vec<[f32; 5]> {
-        match stored {
-            Some(lobes) => lobes.par_iter().map(|l| lobe_texel(brdf, l)).collect(),
-            None => texels(m),
-        }
     };
     let mut distant = DistantStream::new(brdf, w0, h0);
     let mut reports: Vec<LevelReport> = (1..n_levels)
@@ -252,23 +280,20 @@ pub(crate) fn build_then<M: LobeModel, X: Send, E>(
         let mut targets: Option<TargetLevel> = None;
         for level in 1..=top {
             let plan = LevelPlan::for_band(w0, h0, band, level);
-            let out = build_level::<M, X>(
-                level,
-                &plan,
-                LevelInputs {
-                    level0: &level0,
-                    finer: finer.as_ref().unwrap_or(&level0),
-                    stats: &stats,
-                    targets: targets.as_ref(),
-                },
+            let input = LevelInputs {
+                level0: &level0,
+                finer: finer.as_ref().unwrap_or(&level0),
+                stats: &stats,
+                targets: targets.as_ref(),
+            };
+            let run: Part<'_, '_, M, X, E> = Part {
                 opts,
                 progress,
                 then,
-            );
-            let stored = hook(level, &out.lobes, out.step.unwrap_or_default())?;
-            write(level, stored.as_deref().unwrap_or(&out.lobes.lobes))?;
-            lit = lit_up(&lit, (w0, band), plan.dst_w, plan.dst_h);
-            distant.feed(level, &stored_texels(&out.lobes, stored), &lit_values(&lit));
+                hook: &mut *hook,
+                write: &mut *write,
+            };
+            let out = run.level(level, &plan, input, &mut distant, &mut lit, (w0, band))?;
             add_report(
                 &mut reports[level as usize - 1],
                 &out.report,
@@ -323,23 +348,20 @@ pub(crate) fn build_then<M: LobeModel, X: Send, E>(
             level == 1 || plan.source_level == level - 1,
             "power-of-two levels nest"
         );
-        let out = build_level::<M, X>(
-            level,
-            &plan,
-            LevelInputs {
-                level0,
-                finer: &finer,
-                stats: &stats,
-                targets: targets.as_ref(),
-            },
+        let input = LevelInputs {
+            level0,
+            finer: &finer,
+            stats: &stats,
+            targets: targets.as_ref(),
+        };
+        let run: Part<'_, '_, M, X, E> = Part {
             opts,
             progress,
             then,
-        );
-        let stored = hook(level, &out.lobes, out.step.unwrap_or_default())?;
-        write(level, stored.as_deref().unwrap_or(&out.lobes.lobes))?;
-        lit = lit_up(&lit, (w0, h0), plan.dst_w, plan.dst_h);
-        distant.feed(level, &stored_texels(&out.lobes, stored), &lit_values(&lit));
+            hook: &mut *hook,
+            write: &mut *write,
+        };
+        let out = run.level(level, &plan, input, &mut distant, &mut lit, (w0, h0))?;
         reports[level as usize - 1] = out.report;
         finer = out.lobes;
         stats = out.stats;
