@@ -537,6 +537,10 @@ pub fn build_chain_aniso(
     (chain, reports, aniso)
 }
 
+/// `write_aniso(level, texels)` of [`build_chain_aniso_streamed`]: the next whole rows of a
+/// level's anisotropy.
+pub type WriteAnisoRows<'a, E> = dyn FnMut(u32, &[Aniso]) -> Result<(), E> + 'a;
+
 /// [`build_chain_aniso`] band by band ([`crate::fit::streamed`]), for power-of-two maps: the
 /// same chain, anisotropy maps, metadata and distant level, byte for byte (tested). `write`
 /// takes the chain's rows as stored (sharpness of `α_b` where anisotropic), `write_aniso` the
@@ -559,7 +563,7 @@ pub fn build_chain_aniso_streamed<E>(
     tolerance: f64,
     read: &mut crate::fit::streamed::ReadRows<'_, E>,
     write: &mut crate::fit::streamed::WriteRows<'_, E>,
-    write_aniso: &mut dyn FnMut(u32, &[Aniso]) -> Result<(), E>,
+    write_aniso: &mut WriteAnisoRows<'_, E>,
     progress: ProgressFn<'_>,
 ) -> Result<(crate::fit::streamed::Streamed, Vec<AnisoLevelReport>), E> {
     assert_eq!(opts.brdf, Brdf::Ggx, "anisotropic lobes are GGX's");
