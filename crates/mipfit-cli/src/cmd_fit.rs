@@ -445,7 +445,7 @@ fn run_streamed(a: &FitArgs, opts: &FitOptions, band: u32, ctx: &Context) -> Res
         quiet,
     );
     let t = Instant::now();
-    let (written, reports, aniso_reports) = mipfit_jobs::fit::fit_streamed(
+    let fitted = mipfit_jobs::fit::fit_streamed(
         &mut rows,
         opts,
         a.lobe,
@@ -464,12 +464,12 @@ fn run_streamed(a: &FitArgs, opts: &FitOptions, band: u32, ctx: &Context) -> Res
     print_result(
         a,
         opts,
-        &written,
+        &fitted.written,
         (w, h, levels),
         &error_integral,
         secs,
-        &reports,
-        &aniso_reports,
+        &fitted.reports,
+        &fitted.aniso_reports,
         quiet,
     )
 }

@@ -125,7 +125,7 @@ pub fn fit_streamed(
     out: &Path,
     force: bool,
     tick: &(dyn Fn(u64) + Sync),
-) -> Result<(Vec<PathBuf>, Vec<LevelReport>, Vec<AnisoLevelReport>), IoError> {
+) -> Result<FittedFile, IoError> {
     let (w, h) = (rows.width(), rows.height());
     let aniso = lobe == LobeShape::Aniso;
     let writer = std::cell::RefCell::new(mipfit_io::ChainWriter::create_with(
@@ -162,7 +162,14 @@ pub fn fit_streamed(
     info.input_convention = input_convention;
     info.power_source = power_source;
     let written = writer.into_inner().finish(&info)?;
-    Ok((written, done.reports, aniso_reports))
+    Ok(FittedFile {
+        written,
+        reports: done.reports,
+        aniso_reports,
+        warnings: Vec::new(),
+        width: w,
+        height: h,
+    })
 }
 
 /// Fits `level0` (moved into the chain as its level 0): the isotropic chain, with
@@ -315,7 +322,7 @@ impl FitJob {
                 self.ks,
                 MapSize::Exact,
             )?;
-            let (written, reports, aniso_reports) = fit_streamed(
+            let fitted = fit_streamed(
                 &mut rows,
                 &self.fit,
                 self.lobe,
@@ -326,14 +333,7 @@ impl FitJob {
                 false,
                 tick,
             )?;
-            return Ok(FittedFile {
-                written,
-                reports,
-                aniso_reports,
-                warnings,
-                width: h.width,
-                height: h.height,
-            });
+            return Ok(FittedFile { warnings, ..fitted });
         }
         let fitted = self.run(tick)?;
         let written = mipfit_io::write_chain(out, &fitted.chain, false)?;
