@@ -275,7 +275,7 @@ struct LevelStream {
 }
 
 /// One row of a level in a [`DistantStream`]: its lobes, and its lit values per pair.
-type Row = (Vec<[f32; 5]>, Vec<Vec<f32>>);
+type Row = (Vec<[f32; 5]>, Vec<Vec<[f32; 1]>>);
 
 impl DistantStream {
     /// A stream for a `width0 × height0` chain of model `brdf`.
@@ -304,33 +304,37 @@ impl DistantStream {
     }
 
     /// Level-0 texels (as [`crate::mip::lobe_chain`] stores them) shaded for every pair: the
-    /// lit level 0 that [`distant_level`] box-filters, per pair.
-    pub fn shade(&self, texels: &[[f32; 5]]) -> Vec<Vec<f32>> {
+    /// lit level 0 that [`distant_level`] box-filters, per pair (as [`Level`] texels).
+    pub fn shade(&self, texels: &[[f32; 5]]) -> Vec<Vec<[f32; 1]>> {
         self.pairs
             .iter()
             .map(|(l, v)| {
                 let h = normalize(add(*l, *v));
                 texels
                     .par_iter()
-                    .map(|t| specular(self.brdf, t, h))
+                    .map(|t| [specular(self.brdf, t, h)])
                     .collect()
             })
             .collect()
     }
 
     /// The next rows of `level`: its lobes (as [`crate::mip::lobe_chain`] stores them), and
-    /// per pair its lit values (the level-0 shading box-filtered to this level). Rows come in
-    /// order.
+    /// per pair its lit values (the level-0 shading box-filtered to this level, the same rows).
+    /// Rows come in order.
     ///
     /// # Panics
     /// If the rows are not whole rows of the level, or run past its last row.
-    pub fn feed(&mut self, level: u32, lobes: &[[f32; 5]], lit: &[Vec<f32>]) {
+    pub fn feed(&mut self, level: u32, lobes: &[[f32; 5]], lit: &[Level<1>]) {
         let brdf = self.brdf;
         let pairs = &self.pairs;
         let s = &mut self.levels[level as usize];
         let w = s.width as usize;
         assert_eq!(lobes.len() % w, 0, "whole rows");
         assert_eq!(lit.len(), pairs.len(), "lit values per pair");
+        assert!(
+            lit.iter().all(|l| l.texels.len() == lobes.len()),
+            "lit values of the same rows"
+        );
         let new_rows = (lobes.len() / w) as u32;
         assert!(s.rows + new_rows <= s.height, "rows past the level's last");
         if new_rows == 0 {
@@ -339,7 +343,7 @@ impl DistantStream {
         if s.rows == 0 {
             s.first = Some((
                 lobes[..w].to_vec(),
-                lit.iter().map(|l| l[..w].to_vec()).collect(),
+                lit.iter().map(|l| l.texels[..w].to_vec()).collect(),
             ));
         }
         // The window: the waiting row, then the new rows; every row but the last is done.
@@ -347,67 +351,69 @@ impl DistantStream {
             Some((row, row_lit)) => {
                 let mut wl = row;
                 wl.extend_from_slice(lobes);
-                let lits = row_lit
+                let lits: Vec<Vec<[f32; 1]>> = row_lit
                     .into_iter()
                     .zip(lit)
                     .map(|(mut r, l)| {
-                        r.extend_from_slice(l);
+                        r.extend_from_slice(&l.texels);
                         r
                     })
                     .collect();
                 (s.rows - 1, wl, lits)
             }
-            None => (s.rows, lobes.to_vec(), lit.to_vec()),
+            None => (
+                s.rows,
+                lobes.to_vec(),
+                lit.iter().map(|l| l.texels.clone()).collect(),
+            ),
         };
         let end = s.rows + new_rows;
         let height = s.height as i64;
+        let last = (end - 1 - start) as usize;
+        let latest = (
+            window_lobes[last * w..].to_vec(),
+            window_lit.iter().map(|l| l[last * w..].to_vec()).collect(),
+        );
         Self::rows_done(
             brdf,
             pairs,
             s,
             level,
-            start,
-            end - 1,
-            &window_lobes,
-            &window_lit,
+            start..end - 1,
+            (window_lobes, window_lit),
             |ty| (ty.rem_euclid(height) as u32 - start) as usize,
         );
-        let last = (end - 1 - start) as usize;
-        s.latest = Some((
-            window_lobes[last * w..].to_vec(),
-            window_lit.iter().map(|l| l[last * w..].to_vec()).collect(),
-        ));
+        s.latest = Some(latest);
         s.rows = end;
     }
 
-    /// Adds the sums of window rows `from..to` (level rows) of level `level` to `s`.
-    #[allow(clippy::too_many_arguments)]
+    /// Adds the sums of level rows `done` of level `level` to `s`, read from `window` (the
+    /// lobes and the lit values per pair of the rows `row_of` maps to).
     fn rows_done(
         brdf: Brdf,
         pairs: &[([f32; 3], [f32; 3])],
         s: &mut LevelStream,
         level: u32,
-        from: u32,
-        to: u32,
-        window_lobes: &[[f32; 5]],
-        window_lit: &[Vec<f32>],
+        done: std::ops::Range<u32>,
+        (window_lobes, window_lit): Row,
         row_of: impl Fn(i64) -> usize + Sync,
     ) {
         let (w, hgt) = (s.width, s.height);
-        let rows = window_lobes.len() / w as usize;
+        let rows = (window_lobes.len() / w as usize) as u32;
         let window = Level {
             width: w,
-            height: rows as u32,
-            texels: window_lobes.to_vec(),
+            height: rows,
+            texels: window_lobes,
         };
-        for (p, (l, v)) in pairs.iter().enumerate() {
+        for (p, ((l, v), texels)) in pairs.iter().zip(window_lit).enumerate() {
             let h = normalize(add(*l, *v));
             let lit = Level {
                 width: w,
-                height: rows as u32,
-                texels: window_lit[p].iter().map(|&g| [g]).collect(),
+                height: rows,
+                texels,
             };
-            let sums: Vec<(f64, f64, f64)> = (from..to)
+            let sums: Vec<(f64, f64, f64)> = done
+                .clone()
                 .into_par_iter()
                 .map(|y| {
                     row_error(
@@ -453,10 +459,8 @@ impl DistantStream {
                 &self.pairs,
                 s,
                 level as u32,
-                last,
-                last + 1,
-                &wl,
-                &wlit,
+                last..last + 1,
+                (wl, wlit),
                 |ty| {
                     if ty.rem_euclid(height as i64) as u32 == last {
                         0

@@ -124,12 +124,6 @@ fn lit_up(fine: &[Level<1>], size0: (u32, u32), w: u32, h: u32) -> Vec<Level<1>>
         .collect()
 }
 
-fn lit_values(lit: &[Level<1>]) -> Vec<Vec<f32>> {
-    lit.iter()
-        .map(|l| l.texels.iter().map(|t| t[0]).collect())
-        .collect()
-}
-
 #[allow(clippy::too_many_arguments)]
 fn build_for<M: LobeModel, E>(
     w0: u32,
@@ -187,7 +181,7 @@ impl<M: LobeModel, X: Send, E> Part<'_, '_, M, X, E> {
         // The distant level sees the lobes as stored.
         let brdf = M::BRDF;
         let texels: Vec<[f32; 5]> = lobes.par_iter().map(|l| lobe_texel(brdf, l)).collect();
-        distant.feed(level, &texels, &lit_values(lit));
+        distant.feed(level, &texels, lit);
         Ok(out)
     }
 }
@@ -266,13 +260,13 @@ pub(crate) fn build_then<M: LobeModel, X: Send, E>(
         let mut lit: Vec<Level<1>> = distant
             .shade(&tex0)
             .into_iter()
-            .map(|v| Level {
+            .map(|texels| Level {
                 width: w0,
                 height: band,
-                texels: v.into_iter().map(|g| [g]).collect(),
+                texels,
             })
             .collect();
-        distant.feed(0, &tex0, &lit_values(&lit));
+        distant.feed(0, &tex0, &lit);
         drop(tex0);
 
         let mut finer: Option<LobeMap> = None;
