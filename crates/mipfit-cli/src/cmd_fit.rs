@@ -413,6 +413,14 @@ fn stream_band(a: &FitArgs, opts: &FitOptions) -> Result<Option<u32>, Fail> {
 fn run_streamed(a: &FitArgs, opts: &FitOptions, band: u32, ctx: &Context) -> Result<(), Fail> {
     let quiet = ctx.quiet;
     a.material.check()?;
+    let job = mipfit_jobs::fit::FitJob {
+        normal: a.normal.clone(),
+        read: a.material.normal_options(),
+        power: a.material.power_source(),
+        ks: a.material.ks(),
+        fit: *opts,
+        lobe: a.lobe,
+    };
     let header = mipfit_io::probe_image(&a.normal)?;
     let maps = a
         .material
@@ -420,23 +428,13 @@ fn run_streamed(a: &FitArgs, opts: &FitOptions, band: u32, ctx: &Context) -> Res
         .into_iter()
         .map(mipfit_io::probe_image)
         .collect::<Result<Vec<_>, _>>()?;
-    let row_by_row = mipfit_io::png_reads_row_by_row(&a.normal)?;
-    let needed = mipfit_jobs::fit::streamed_input_bytes(&header, row_by_row, &maps)
-        + mipfit_jobs::fit::streamed_fit_bytes(header.width, header.height, band);
     mipfit_io::check_memory(
         &a.normal,
         format!("fitting the {} band by band", header.describe()),
-        needed,
+        job.streamed_bytes(&header, &maps, band)?,
         ctx.max_memory,
     )?;
-    let source = a.material.normal_source(&a.normal);
-    let (mut rows, warnings) = mipfit_io::LobeRows::open_streaming(
-        &source.path,
-        &source.read,
-        &source.power,
-        source.ks,
-        source.map_size,
-    )?;
+    let (mut rows, warnings) = job.open_rows()?;
     crate::material::print_warnings(warnings, ctx);
     let (w, h) = (rows.width(), rows.height());
     let pb = bar(
@@ -445,17 +443,7 @@ fn run_streamed(a: &FitArgs, opts: &FitOptions, band: u32, ctx: &Context) -> Res
         quiet,
     );
     let t = Instant::now();
-    let fitted = mipfit_jobs::fit::fit_streamed(
-        &mut rows,
-        opts,
-        a.lobe,
-        band,
-        a.material.convention(),
-        a.material.power_source().describe(),
-        a.out.path(),
-        a.out.force,
-        &|n| pb.inc(n),
-    )?;
+    let fitted = job.fit_rows_into(&mut rows, band, a.out.path(), a.out.force, &|n| pb.inc(n))?;
     pb.finish_and_clear();
     let secs = t.elapsed().as_secs_f64();
     let levels = mipfit_core::level_count(w, h) as usize;

@@ -261,10 +261,7 @@ impl FitJob {
             .map(|m| mipfit_io::probe_image(m))
             .collect::<Result<Vec<_>, _>>()?;
         let needed = match auto_stream_band(h.width, h.height, &self.fit, self.lobe) {
-            Some(band) => {
-                streamed_input_bytes(&h, mipfit_io::png_reads_row_by_row(&self.normal)?, &maps)
-                    + streamed_fit_bytes(h.width, h.height, band)
-            }
+            Some(band) => self.streamed_bytes(&h, &maps, band)?,
             None => {
                 h.normal_map_bytes()
                     + fit_bytes(h.width, h.height)
@@ -315,24 +312,8 @@ impl FitJob {
     pub fn run_into(&self, out: &Path, tick: &(dyn Fn(u64) + Sync)) -> Result<FittedFile, IoError> {
         let h = mipfit_io::probe_image(&self.normal)?;
         if let Some(band) = auto_stream_band(h.width, h.height, &self.fit, self.lobe) {
-            let (mut rows, warnings) = mipfit_io::LobeRows::open_streaming(
-                &self.normal,
-                &self.read,
-                &self.power,
-                self.ks,
-                MapSize::Exact,
-            )?;
-            let fitted = fit_streamed(
-                &mut rows,
-                &self.fit,
-                self.lobe,
-                band,
-                self.read.y.as_convention().to_string(),
-                self.power.describe(),
-                out,
-                false,
-                tick,
-            )?;
+            let (mut rows, warnings) = self.open_rows()?;
+            let fitted = self.fit_rows_into(&mut rows, band, out, false, tick)?;
             return Ok(FittedFile { warnings, ..fitted });
         }
         let fitted = self.run(tick)?;
@@ -345,6 +326,65 @@ impl FitJob {
             aniso_reports: fitted.aniso_reports,
             warnings: fitted.warnings,
         })
+    }
+
+    /// What fitting this job band by band in bands of `band_rows` rows needs, from the
+    /// headers of its normal map (`normal`) and sharpness maps (`maps`):
+    /// [`streamed_input_bytes`] and [`streamed_fit_bytes`].
+    ///
+    /// # Errors
+    /// As [`mipfit_io::png_reads_row_by_row`].
+    pub fn streamed_bytes(
+        &self,
+        normal: &mipfit_io::ImageHeader,
+        maps: &[mipfit_io::ImageHeader],
+        band_rows: u32,
+    ) -> Result<u64, IoError> {
+        let row_by_row = mipfit_io::png_reads_row_by_row(&self.normal)?;
+        Ok(streamed_input_bytes(normal, row_by_row, maps)
+            + streamed_fit_bytes(normal.width, normal.height, band_rows))
+    }
+
+    /// Decodes and checks the inputs of a streamed fit, the normal map row by row where it can
+    /// ([`mipfit_io::LobeRows::open_streaming`]), with the decoders' warnings.
+    ///
+    /// # Errors
+    /// As [`FitJob::load`].
+    pub fn open_rows(&self) -> Result<(mipfit_io::LobeRows, Vec<String>), IoError> {
+        mipfit_io::LobeRows::open_streaming(
+            &self.normal,
+            &self.read,
+            &self.power,
+            self.ks,
+            MapSize::Exact,
+        )
+    }
+
+    /// Fits `rows` (from [`FitJob::open_rows`]) band by band into `out` ([`fit_streamed`]),
+    /// recording what [`FitJob::run`] records. The warnings of the result are empty (the
+    /// caller has them from `open_rows`).
+    ///
+    /// # Errors
+    /// As [`fit_streamed`].
+    pub fn fit_rows_into(
+        &self,
+        rows: &mut mipfit_io::LobeRows,
+        band_rows: u32,
+        out: &Path,
+        force: bool,
+        tick: &(dyn Fn(u64) + Sync),
+    ) -> Result<FittedFile, IoError> {
+        fit_streamed(
+            rows,
+            &self.fit,
+            self.lobe,
+            band_rows,
+            self.read.y.as_convention().to_string(),
+            self.power.describe(),
+            out,
+            force,
+            tick,
+        )
     }
 
     /// The options as one canonical line: every field that changes the output, with the
