@@ -318,11 +318,12 @@ impl PngRows {
             .len();
         let mut head = [0u8; 24];
         {
-            use std::io::Read;
+            use std::io::{Read, Seek};
             let mut f = &file;
             if f.read_exact(&mut head).is_err() || head[..8] != *b"\x89PNG\r\n\x1a\n" {
                 return Ok(None);
             }
+            f.rewind().map_err(|e| IoError::io(path, "read", e))?;
         }
         // A zero size, as `decode_image` reports it (png refuses it as corrupt data).
         if let Some((w, h)) = header_size(ImageFormat::Png, &head) {
@@ -330,7 +331,6 @@ impl PngRows {
                 return Err(IoError::invalid(path, format!("zero-size image ({w}x{h})")));
             }
         }
-        let file = std::fs::File::open(path).map_err(|e| IoError::io(path, "read", e))?;
         let mut decoder = png::Decoder::new(std::io::BufReader::with_capacity(1 << 20, file));
         decoder.set_ignore_text_chunk(true);
         decoder.set_transformations(png::Transformations::IDENTITY);

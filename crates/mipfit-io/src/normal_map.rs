@@ -200,7 +200,6 @@ pub struct NormalRows {
     pub width: u32,
     pub height: u32,
     channels: usize,
-    two_channel: bool,
     signed: bool,
     min_len: f64,
     flip: f64,
@@ -216,7 +215,10 @@ pub struct NormalRows {
 /// Where a [`NormalRows`]'s samples come from.
 enum RowSource {
     /// The image, decoded whole.
-    Whole(image::DynamicImage),
+    Whole {
+        path: std::path::PathBuf,
+        img: image::DynamicImage,
+    },
     /// A PNG decoded row by row, read again from the start when an earlier row is asked for.
     Png {
         path: std::path::PathBuf,
@@ -257,7 +259,7 @@ impl NormalRows {
         let (img, warnings) = decode_image(path)?;
         let px = pixels(path, &img)?;
         let mut rows = Self::start(path, opts, px.channels, px.width, px.height, warnings)?;
-        let used = if rows.two_channel { 2 } else { 3 };
+        let used = if rows.two_channel() { 2 } else { 3 };
         // A float file with any negative value stores signed normals directly.
         rows.signed = px.float && (0..px.len()).any(|t| (0..used).any(|c| px.value(t, c) < 0.0));
         rows.min_len = if rows.grey_rule() {
@@ -268,7 +270,10 @@ impl NormalRows {
         let mut scan = Scan::new();
         rows.scan(&px, 0, &mut scan);
         rows.finish_scan(path, opts, scan)?;
-        rows.source = RowSource::Whole(img);
+        rows.source = RowSource::Whole {
+            path: path.to_path_buf(),
+            img,
+        };
         Ok(rows)
     }
 
@@ -316,15 +321,12 @@ impl NormalRows {
         height: u32,
         warnings: Vec<String>,
     ) -> Result<Self, IoError> {
-        let two_channel =
-            match channels {
-                2 => true,
-                3 | 4 => false,
-                _ => return Err(IoError::unsupported(
-                    path,
-                    "single-channel image cannot be a normal map (need RGB, RGBA or grey+alpha)",
-                )),
-            };
+        if !(2..=4).contains(&channels) {
+            return Err(IoError::unsupported(
+                path,
+                "single-channel image cannot be a normal map (need RGB, RGBA or grey+alpha)",
+            ));
+        }
         Ok(NormalRows {
             source: RowSource::Png {
                 path: path.to_path_buf(),
@@ -333,7 +335,6 @@ impl NormalRows {
             width,
             height,
             channels,
-            two_channel,
             signed: false,
             min_len: 0.0,
             flip: if opts.y == NormalY::Down { -1.0 } else { 1.0 },
@@ -344,9 +345,14 @@ impl NormalRows {
         })
     }
 
+    /// A grey + alpha map (`x`, `y` stored, `z` reconstructed).
+    fn two_channel(&self) -> bool {
+        self.channels == 2
+    }
+
     /// Where the encoded length means something (see the module documentation).
     fn grey_rule(&self) -> bool {
-        !self.two_channel && !self.signed
+        !self.two_channel() && !self.signed
     }
 
     /// Adds the texels of `px` (level-0 texels `first..`) to `scan`.
@@ -424,7 +430,7 @@ impl NormalRows {
         };
         let x = decode(0);
         let y = decode(1);
-        let z = if self.two_channel {
+        let z = if self.two_channel() {
             (1.0 - x * x - y * y).max(0.0).sqrt()
         } else {
             decode(2)
@@ -445,8 +451,8 @@ impl NormalRows {
     pub fn rows(&mut self, y0: u32, rows: u32) -> Result<Vec<[f32; 3]>, IoError> {
         assert!(y0 + rows <= self.height, "rows past the map");
         let w = self.width as usize;
-        if let RowSource::Whole(img) = &self.source {
-            let px = pixels(Path::new(""), img).expect("checked when opened");
+        if let RowSource::Whole { path, img } = &self.source {
+            let px = pixels(path, img).expect("checked when opened");
             return Ok((y0 as usize * w..(y0 + rows) as usize * w)
                 .map(|t| self.unit(&px, t))
                 .collect());
