@@ -41,11 +41,14 @@ fn algorithm_version_pins_a_fit() {
     }
     // fit-2: the Blinn-Phong pair integrals' exp/ln in lanes (chains of real maps move in their
     // last bits; these two small fits happen not to).
+    // fit-3: the polish's line search stops at the objective's resolution and starts from the
+    // travel phase's inverse Hessian; Blinn-Phong's ∫T² takes each component's square in
+    // closed form.
     let pinned = (
-        "mipfit-fit-2",
+        "mipfit-fit-3",
         [
             "8cae0103ed975fd65756c480ca3bba7270eeb034b4bbce87ff6bec7d4e142163",
-            "73462ee8c62a3e0d5bcf304391ae0f560f0fb4df116b3f0d5f2ccc0a4dba504a",
+            "c02b3c3c183f61882b2706edff48a46e4743facbe0332e0098c505569f05f0c9",
         ],
     );
     assert_eq!(

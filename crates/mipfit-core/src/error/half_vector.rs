@@ -28,7 +28,8 @@
 //! nodes (`QuadratureOptions::hemisphere`), and pairs with `s > 40` (product below `e^{−20}` of
 //! its coincident value) are skipped. `A` (target against itself, `K(K+1)/2` pairs) is computed
 //! once per texel; each evaluation costs `K + 1` pair integrals, independent of the footprint's
-//! size.
+//! size. For eq. 4, a lobe's own square (`C`, and each component's in `A`) is the closed form
+//! `∫ (N·H)^{2p} dω = 2π/(2p + 1)` wherever the patch test finds it clear of the horizon.
 //!
 //! Accuracy: `|Δe| ≲ 10⁻⁵ A`, and `10⁻⁴ A` where a lobe has `p < 2` (its clamp at `N·H = 0`
 //! is a kink the hemisphere grid resolves more slowly); see the tests below, against brute
@@ -44,7 +45,7 @@
 
 use super::light_view::eq3_weight;
 use super::quadrature::{
-    for_radial_nodes, frame, gauss_laguerre, hemisphere_patch, horizon_taper, Node,
+    frame, gauss_laguerre, hemisphere_patch, horizon_taper, radial_nodes, Node, MAX_RADIAL_NODES,
 };
 use crate::lanes::{self, dot_lanes, lane, Lane, LANES};
 use crate::lobe::dot;
@@ -273,6 +274,20 @@ fn azimuths(n: usize) -> &'static [(f64, f64)] {
     &t[n.min(64)]
 }
 
+/// [`azimuths`] as separate `sin` and `cos` tables (structure of arrays, so that the node
+/// loops of [`PairNodes::fill`] vectorize).
+fn azimuth_lanes(n: usize) -> (&'static [f64], &'static [f64]) {
+    type Tables = Vec<(Vec<f64>, Vec<f64>)>;
+    static T: OnceLock<Tables> = OnceLock::new();
+    let t = T.get_or_init(|| {
+        (0..=64)
+            .map(|n| azimuths(n).iter().copied().unzip())
+            .collect()
+    });
+    let (s, c) = &t[n.min(64)];
+    (s, c)
+}
+
 /// A hemisphere grid, as nodes and as lanes for the pair integrals.
 struct Hemisphere {
     nodes: Vec<Node>,
@@ -360,7 +375,8 @@ impl PairNodes {
 
     /// The nodes of `(A·H)^a (B·H)^b`: those of [`pair_patch`], with zero weight below the
     /// horizon (so that the lanes need no compaction). The hemisphere grid of eq. 4 is the
-    /// shared one, not a copy.
+    /// shared one, not a copy. Inlined into its callers, so that their AVX2 clones hold it.
+    #[inline(always)]
     fn fill(
         &mut self,
         (a_dir, a): ([f64; 3], f64),
@@ -380,23 +396,26 @@ impl PairNodes {
                 n_phi,
             } => {
                 let dphi = std::f64::consts::TAU / n_phi as f64;
-                let trig = azimuths(n_phi);
+                let (sin, cos) = azimuth_lanes(n_phi);
+                let mut radial = [(0.0, 0.0); MAX_RADIAL_NODES];
+                let n_radial = radial_nodes(lambda, n, &mut radial);
+                self.hold(n_radial * n_phi);
                 let (hx, hy, hz, w) = (&mut self.hx, &mut self.hy, &mut self.hz, &mut self.w);
-                for_radial_nodes(lambda, n, |u, wr| {
+                for &(u, wr) in &radial[..n_radial] {
                     let rr = (1.0 - u * u).max(0.0).sqrt();
-                    for (j, &(sp, cp)) in trig.iter().enumerate() {
-                        let h = [
-                            rr * (cp * e1[0] + sp * e2[0]) + u * z[0],
-                            rr * (cp * e1[1] + sp * e2[1]) + u * z[1],
-                            rr * (cp * e1[2] + sp * e2[2]) + u * z[2],
-                        ];
-                        hx[k + j] = h[0];
-                        hy[k + j] = h[1];
-                        hz[k + j] = h[2];
-                        w[k + j] = if h[2] > 0.0 { wr * dphi } else { 0.0 };
+                    let wphi = wr * dphi;
+                    let (hx, hy) = (&mut hx[k..k + n_phi], &mut hy[k..k + n_phi]);
+                    let (hz, w) = (&mut hz[k..k + n_phi], &mut w[k..k + n_phi]);
+                    for j in 0..n_phi {
+                        let (sp, cp) = (sin[j], cos[j]);
+                        hx[j] = rr * (cp * e1[0] + sp * e2[0]) + u * z[0];
+                        hy[j] = rr * (cp * e1[1] + sp * e2[1]) + u * z[1];
+                        let h2 = rr * (cp * e1[2] + sp * e2[2]) + u * z[2];
+                        hz[j] = h2;
+                        w[j] = if h2 > 0.0 { wphi } else { 0.0 };
                     }
-                    k += trig.len();
-                });
+                    k += n_phi;
+                }
             }
             PairPatch::Hemisphere => {
                 let hemi = &hemisphere_nodes(quad.hemisphere).lanes;
@@ -609,14 +628,19 @@ impl TexelProblem {
             let mut a = 0.0;
             let mut nodes = PairNodes::new(self.quad);
             for (i, ci) in self.comps.iter().enumerate() {
+                // A component's square in closed form where it applies (as `C`).
+                let square = self.closed_form_square(ci.n, ci.p);
                 for (j, cj) in self.comps.iter().enumerate().skip(i) {
-                    let s = pair_integral_on(
-                        &mut nodes,
-                        (ci.n, ci.p),
-                        (cj.n, cj.p),
-                        self.integral,
-                        self.quad,
-                    );
+                    let s = match square {
+                        Some(s) if i == j => s,
+                        _ => pair_integral_on(
+                            &mut nodes,
+                            (ci.n, ci.p),
+                            (cj.n, cj.p),
+                            self.integral,
+                            self.quad,
+                        ),
+                    };
                     a += if i == j { 1.0 } else { 2.0 } * ci.c * cj.c * s;
                 }
             }
@@ -636,6 +660,15 @@ impl TexelProblem {
     /// square is negligible at the horizon (the same test as the sharp product patches); `None`
     /// otherwise.
     fn closed_form_self_term(&self, n: [f64; 3], p: f64) -> Option<(f64, f64)> {
+        self.closed_form_square(n, p)?;
+        let tau = std::f64::consts::TAU;
+        let d = 2.0 * p + 1.0;
+        Some((tau * p * p / d, tau * p * (2.0 * p * p + 2.0 * p) / (d * d)))
+    }
+
+    /// `∫ (N·H)_+^{2p} dω = 2π/(2p + 1)`, for eq. 4 and a lobe whose square is negligible at
+    /// the horizon (the same test as the sharp product patches); `None` otherwise.
+    fn closed_form_square(&self, n: [f64; 3], p: f64) -> Option<f64> {
         if self.integral != ErrorIntegral::Eq4 || n[2] <= 0.0 {
             return None;
         }
@@ -644,9 +677,7 @@ impl TexelProblem {
         if lambda * to_horizon <= SHARP_MARGIN {
             return None;
         }
-        let tau = std::f64::consts::TAU;
-        let d = 2.0 * p + 1.0;
-        Some((tau * p * p / d, tau * p * (2.0 * p * p + 2.0 * p) / (d * d)))
+        Some(std::f64::consts::TAU / (2.0 * p + 1.0))
     }
 
     /// Errors `∫ (T − k p (N·H)^p)² w` of several candidate lobes `(N, p, k)`, integrating the

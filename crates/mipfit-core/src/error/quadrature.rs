@@ -208,22 +208,40 @@ pub fn lobe_patch(z: [f64; 3], lambda: f64, n_s: usize, n_phi: usize, out: &mut 
 /// sphere with the inverse CDF of the truncated weight and Gauss–Legendre.
 #[inline(always)]
 pub fn for_radial_nodes(lambda: f64, n: usize, mut visit: impl FnMut(f64, f64)) {
+    let mut nodes = [(0.0, 0.0); MAX_RADIAL_NODES];
+    let len = radial_nodes(lambda, n, &mut nodes);
+    for &(u, w) in &nodes[..len] {
+        visit(u, w);
+    }
+}
+
+/// Most radial nodes of a lobe patch ([`gauss_laguerre`]'s limit).
+pub const MAX_RADIAL_NODES: usize = 32;
+
+/// [`for_radial_nodes`]'s `(u, w)` written into `out`; returns how many. A loop over an array
+/// rather than a callback, for callers that must stay in one function: a closure is compiled
+/// apart from a [`multiversion`](https://docs.rs/multiversion) clone's AVX2 unless inlined.
+///
+/// # Panics
+/// If `n == 0` or `n > MAX_RADIAL_NODES`.
+#[inline(always)]
+pub fn radial_nodes(lambda: f64, n: usize, out: &mut [(f64, f64); MAX_RADIAL_NODES]) -> usize {
     let lambda = lambda.max(1e-6);
     let lag = gauss_laguerre_times_exp(n);
     let t_last = lag[lag.len() - 1].0;
     if 2.0 * lambda > 1.5 * t_last {
-        for &(t, wt_exp) in lag {
-            let u = 1.0 - t / lambda;
-            visit(u, wt_exp / lambda);
+        for (o, &(t, wt_exp)) in out.iter_mut().zip(lag) {
+            *o = (1.0 - t / lambda, wt_exp / lambda);
         }
     } else {
         let big_e = -(-2.0 * lambda).exp_m1();
-        for &(s, ws) in gauss_legendre_01(n) {
+        for (o, &(s, ws)) in out.iter_mut().zip(gauss_legendre_01(n)) {
             let t = -(-s * big_e).ln_1p();
             let u = (1.0 - t / lambda).clamp(-1.0, 1.0);
-            visit(u, ws * big_e * t.exp() / lambda);
+            *o = (u, ws * big_e * t.exp() / lambda);
         }
     }
+    n
 }
 
 /// Nodes of the hemisphere patch: Gauss–Legendre in `H_z ∈ (0, 1]` and the trapezoid rule in φ.

@@ -10,7 +10,7 @@
 //! any variable changes the lobe by about as much; the objective is divided by `A = ∫T²` so
 //! that it is dimensionless (0 for a perfect fit, 1 for the zero lobe).
 
-use super::bfgs::{minimize, BfgsOptions};
+use super::bfgs::{minimize, minimize_from, BfgsOptions};
 use crate::error::quadrature::frame;
 use crate::error::{Moments, TexelError};
 use crate::lobe::{MAX_POWER, MIN_POWER};
@@ -212,6 +212,66 @@ pub fn fit_texel_sharpness<P: TexelError>(
     )
 }
 
+/// Step for the finite differences of [`travel_inverse_hessian`], in the chart's units (lobe
+/// widths and `ln p`).
+const HESSIAN_STEP: f64 = 1e-4;
+
+/// The inverse Hessian of the travel phase's closed-form objective `sg` at `x`, by forward
+/// differences of its gradient, scaled by `scale` (`A_sg / A`: the two objectives divide the
+/// same error by their own `∫T²`), or `None` where it is not positive definite. The polish
+/// starts from it: the closed form has nearly the accurate error's curvature, so the first
+/// quasi-Newton step lands near the minimum instead of probing with a capped gradient step
+/// and halving it (before this, a polish spent about 1.8 halvings per iteration). With the
+/// normal held, only the `ln p` curvature counts (the other gradient components are zero).
+fn travel_inverse_hessian(
+    sg: impl Fn(&[f64; 3]) -> (f64, [f64; 3]),
+    x: [f64; 3],
+    free_normal: bool,
+    scale: f64,
+) -> Option<[[f64; 3]; 3]> {
+    let g0 = sg(&x).1;
+    let mut hess = [[0.0; 3]; 3];
+    let vars: &[usize] = if free_normal { &[0, 1, 2] } else { &[2] };
+    for &i in vars {
+        let mut xi = x;
+        xi[i] += HESSIAN_STEP;
+        let gi = sg(&xi).1;
+        for j in 0..3 {
+            hess[i][j] = (gi[j] - g0[j]) / HESSIAN_STEP * scale;
+        }
+    }
+    if !free_normal {
+        let h22 = hess[2][2];
+        return (h22 > 0.0 && h22.is_finite())
+            .then(|| [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0 / h22]]);
+    }
+    // A clamped power has no gradient along ln p: keep that variable's unit curvature.
+    if hess[2] == [0.0; 3] {
+        hess[2][2] = 1.0;
+    }
+    let h = |i: usize, j: usize| 0.5 * (hess[i][j] + hess[j][i]);
+    // Positive definite by the leading principal minors (Sylvester).
+    let m1 = h(0, 0);
+    let m2 = h(0, 0) * h(1, 1) - h(0, 1) * h(1, 0);
+    let cof = |i: usize, j: usize| {
+        let (r0, r1) = ((i + 1) % 3, (i + 2) % 3);
+        let (c0, c1) = ((j + 1) % 3, (j + 2) % 3);
+        h(r0, c0) * h(r1, c1) - h(r0, c1) * h(r1, c0)
+    };
+    let det = h(0, 0) * cof(0, 0) + h(0, 1) * cof(0, 1) + h(0, 2) * cof(0, 2);
+    if !(m1 > 0.0 && m2 > 0.0 && det > 0.0 && det.is_finite()) {
+        return None;
+    }
+    // The inverse of a symmetric matrix: its cofactors over the determinant.
+    let mut inv = [[0.0; 3]; 3];
+    for (i, row) in inv.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = cof(j, i) / det;
+        }
+    }
+    Some(inv)
+}
+
 /// The fit of one texel; `free_normal = false` holds the normal at the starts' (the gradient
 /// along `u` and `v` is zero, so BFGS never leaves `u = v = 0`).
 fn fit_texel_impl<P: TexelError>(
@@ -288,32 +348,7 @@ fn fit_texel_impl<P: TexelError>(
         );
     }
     let a = problem.target_energy();
-    // Phase 2: accurate polish from the better of the travelled answer and the baselines.
-    let mut start = LobeParams { n: n1, p: p1 };
-    let mut start_e = relative_error(problem, start, k);
-    evaluations += 1;
-    for s in &starts[..accurate_starts] {
-        let e = relative_error(problem, *s, k);
-        evaluations += 1;
-        if e < start_e {
-            start_e = e;
-            start = *s;
-        }
-    }
-    if start_e < 1e-9 {
-        // Already exact to the default quadrature's accuracy (a nearly homogeneous footprint).
-        return near_exact_choice(
-            problem,
-            &[start],
-            &starts[..accurate_starts],
-            k,
-            a,
-            coarse.iterations,
-            evaluations,
-        );
-    }
-    let chart = Chart::new(start);
-    let objective = |x: &[f64; 3]| {
+    let objective = |chart: &Chart, x: &[f64; 3]| {
         let (n, p, dn, clamped) = chart.at(x);
         let m = problem.moments(n, p, dn);
         let kk = pick_k(&m);
@@ -327,7 +362,40 @@ fn fit_texel_impl<P: TexelError>(
         }
         (m.error(kk) / a, [g[0] / a, g[1] / a, g[2] / a])
     };
-    let r = minimize([0.0, 0.0, start.p.max(MIN_POWER).ln()], objective, opts);
+    // Phase 2: accurate polish from the better of the travelled answer and the baselines,
+    // each scored with its gradient in its own chart, so that the winner's evaluation is also
+    // the polish's first.
+    let mut start = LobeParams { n: n1, p: p1 };
+    let mut start_chart = Chart::new(start);
+    let x0 = |s: &LobeParams| [0.0, 0.0, s.p.max(MIN_POWER).ln()];
+    let mut start_fg = objective(&start_chart, &x0(&start));
+    evaluations += 1;
+    for s in &starts[..accurate_starts] {
+        let chart = Chart::new(*s);
+        let fg = objective(&chart, &x0(s));
+        evaluations += 1;
+        if fg.0 < start_fg.0 {
+            start_fg = fg;
+            start = *s;
+            start_chart = chart;
+        }
+    }
+    if start_fg.0 < 1e-9 {
+        // Already exact to the default quadrature's accuracy (a nearly homogeneous footprint).
+        return near_exact_choice(
+            problem,
+            &[start],
+            &starts[..accurate_starts],
+            k,
+            a,
+            coarse.iterations,
+            evaluations,
+        );
+    }
+    let chart = start_chart;
+    let x_start = x0(&start);
+    let h0 = travel_inverse_hessian(|x| sg(&chart, x), x_start, free_normal, a_sg / a);
+    let r = minimize_from(x_start, Some(start_fg), h0, |x| objective(&chart, x), opts);
     let (n, p, _, _) = chart.at(&r.x);
     if r.f < NEAR_EXACT {
         return near_exact_choice(
