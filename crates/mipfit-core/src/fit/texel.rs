@@ -302,10 +302,8 @@ fn fit_texel_impl<P: TexelError>(
         KMode::Fixed(v) => v,
         KMode::Fit => m.best_k(),
     };
-    // Phase 1: closed-form ranking and travel.
-    let sg = |chart: &Chart, x: &[f64; 3]| {
-        let (n, p, dn, clamped) = chart.at(x);
-        let m = problem.approx_moments(a_sg, n, p, dn);
+    // The objective and its gradient from a lobe's moments, divided by `scale` (an `∫T²`).
+    let normalized = |m: Moments, scale: f64, clamped: bool| {
         let kk = pick_k(&m);
         let mut g = m.gradient(kk);
         if clamped {
@@ -315,7 +313,15 @@ fn fit_texel_impl<P: TexelError>(
             g[0] = 0.0;
             g[1] = 0.0;
         }
-        (m.error(kk) / a_sg, [g[0] / a_sg, g[1] / a_sg, g[2] / a_sg])
+        (
+            m.error(kk) / scale,
+            [g[0] / scale, g[1] / scale, g[2] / scale],
+        )
+    };
+    // Phase 1: closed-form ranking and travel.
+    let sg = |chart: &Chart, x: &[f64; 3]| {
+        let (n, p, dn, clamped) = chart.at(x);
+        normalized(problem.approx_moments(a_sg, n, p, dn), a_sg, clamped)
     };
     let mut best = starts[0];
     let mut best_e = f64::INFINITY;
@@ -350,17 +356,7 @@ fn fit_texel_impl<P: TexelError>(
     let a = problem.target_energy();
     let objective = |chart: &Chart, x: &[f64; 3]| {
         let (n, p, dn, clamped) = chart.at(x);
-        let m = problem.moments(n, p, dn);
-        let kk = pick_k(&m);
-        let mut g = m.gradient(kk);
-        if clamped {
-            g[2] = 0.0;
-        }
-        if !free_normal {
-            g[0] = 0.0;
-            g[1] = 0.0;
-        }
-        (m.error(kk) / a, [g[0] / a, g[1] / a, g[2] / a])
+        normalized(problem.moments(n, p, dn), a, clamped)
     };
     // Phase 2: accurate polish from the better of the travelled answer and the baselines,
     // each scored with its gradient in its own chart, so that the winner's evaluation is also
