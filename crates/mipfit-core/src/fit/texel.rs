@@ -88,20 +88,6 @@ impl Chart {
     }
 }
 
-/// Normalized error of a lobe (no gradient), for ranking candidate starts.
-pub fn relative_error<P: TexelError>(problem: &P, lobe: LobeParams, k: KMode) -> f64 {
-    let a = problem.target_energy();
-    if a <= 0.0 {
-        return 0.0;
-    }
-    let m = problem.moments(lobe.n, lobe.p.clamp(MIN_POWER, MAX_POWER), [[0.0; 3]; 2]);
-    let kk = match k {
-        KMode::Fixed(v) => v,
-        KMode::Fit => m.best_k(),
-    };
-    m.error(kk) / a
-}
-
 /// Below this relative error the default quadrature (accurate to about 10⁻⁵ of `∫T²`) cannot
 /// rank lobes; the answer is then chosen with a dense one.
 const NEAR_EXACT: f64 = 1e-4;
