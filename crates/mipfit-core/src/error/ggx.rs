@@ -86,6 +86,8 @@ const PATCH_SHARE_WIDTH: f64 = 1.4;
 const PATCH_SHARE_ANGLE: f64 = 0.3;
 /// Weight of the hemisphere grid's density away from the horizon band.
 const HEMI_FLOOR: f64 = 1e-6;
+/// [`GgxProblem::axis_of`] of a component without a patch of its own.
+const NO_AXIS: u32 = u32::MAX;
 /// Stored nodes whose share is below this are dropped: adding the candidate's patch only
 /// lowers a share, so they can never carry more than this fraction of the integrand there.
 const MIN_SHARE: f64 = 1e-9;
@@ -204,6 +206,10 @@ pub struct GgxProblem {
     /// The target's patches: axis, `α²`, `1/(π α²)` (one per component, except components
     /// that an earlier, stronger one's patch already fits: [`PATCH_SHARE_ANGLE`]).
     axes: Vec<([f64; 3], f64, f64)>,
+    /// Per component, the index of the patch in `axes` it is the axis of ([`NO_AXIS`] if it
+    /// shares another's): a patch's density is its component's kernel, computed once per node
+    /// for both `T` and `Σ q²` ([`GgxProblem::target_and_density`]).
+    axis_of: Vec<u32>,
     integral: ErrorIntegral,
     fine: OnceLock<NodeSet>,
     coarse: OnceLock<NodeSet>,
@@ -332,6 +338,7 @@ impl GgxProblem {
                 .then(a.cmp(&b))
         });
         let mut axes: Vec<([f64; 3], f64, f64)> = Vec::new();
+        let mut axis_of = vec![NO_AXIS; comps.len()];
         for &j in &order {
             let c = &comps[j];
             let a2 = 2.0 / (c.p + 2.0);
@@ -342,11 +349,13 @@ impl GgxProblem {
                     && 1.0 - dot(n, c.n) < 0.5 * width * width
             });
             if !covered {
+                axis_of[j] = axes.len() as u32;
                 axes.push((c.n, a2, 1.0 / (PI * a2)));
             }
         }
         GgxProblem {
             axes,
+            axis_of,
             comps: comps.to_vec(),
             a2: comps
                 .iter()
@@ -372,20 +381,31 @@ impl GgxProblem {
     }
 
     /// `(T, Σ_j (q_j τ)² + q_grid²)` in every lane (directions above the horizon).
+    /// `kernels` (one lane per patch) is scratch: every patch's axis is a component's, so its
+    /// kernel is kept from `T`'s sum rather than computed again (same values, same sums).
     #[inline(always)]
-    fn target_and_density(&self, h: [&Lane; 3], taper: &Lane) -> (Lane, Lane) {
+    fn target_and_density(
+        &self,
+        h: [&Lane; 3],
+        taper: &Lane,
+        kernels: &mut [Lane],
+    ) -> (Lane, Lane) {
         let mut t = [0.0; LANES];
         let mut q = [0.0; LANES];
-        for (c, &(a2, _)) in self.comps.iter().zip(&self.a2) {
+        for ((c, &(a2, _)), &slot) in self.comps.iter().zip(&self.a2).zip(&self.axis_of) {
             let x = dot_lanes(c.n, h);
+            let mut g = [0.0; LANES];
             for l in 0..LANES {
-                t[l] += c.c * kernel_a2(x[l], a2);
+                g[l] = kernel_a2(x[l], a2);
+                t[l] += c.c * g[l];
+            }
+            if slot != NO_AXIS {
+                kernels[slot as usize] = g;
             }
         }
-        for &(n, a2, inv) in &self.axes {
-            let x = dot_lanes(n, h);
+        for (g, &(_, _, inv)) in kernels.iter().zip(&self.axes) {
             for l in 0..LANES {
-                let qj = kernel_a2(x[l], a2) * inv * taper[l];
+                let qj = g[l] * inv * taper[l];
                 q[l] += qj * qj;
             }
         }
@@ -411,12 +431,19 @@ impl GgxProblem {
     /// Pads `own.nodes` and sets `T` and `Σ q²` at each node.
     #[inline(always)]
     fn finish_patch(&self, own: &mut Patch) {
-        let Patch { nodes, t, qsum } = own;
+        let Patch {
+            nodes,
+            t,
+            qsum,
+            kernels,
+        } = own;
         nodes.pad();
         t.clear();
         qsum.clear();
+        kernels.clear();
+        kernels.resize(self.axes.len(), [0.0; LANES]);
         for i in (0..nodes.hx.len()).step_by(LANES) {
-            let (tl, ql) = self.target_and_density(nodes.h(i), lane(&nodes.taper, i));
+            let (tl, ql) = self.target_and_density(nodes.h(i), lane(&nodes.taper, i), kernels);
             t.extend_from_slice(&tl);
             qsum.extend_from_slice(&ql);
         }
@@ -460,6 +487,8 @@ struct Patch {
     nodes: Nodes,
     t: Vec<f64>,
     qsum: Vec<f64>,
+    /// Scratch of [`GgxProblem::target_and_density`].
+    kernels: Vec<Lane>,
 }
 
 /// The target's nodes of one resolution: every target patch and the grid, each node weighted
@@ -502,6 +531,7 @@ fn node_set(prob: &GgxProblem, patch: (usize, usize), hemi: (usize, usize)) -> N
         nodes: raw,
         t,
         qsum,
+        ..
     } = prob.patch(raw);
     let mut set = NodeSet {
         nodes: Nodes::with_capacity(raw.len),

@@ -14,6 +14,7 @@ use super::bfgs::{minimize, minimize_from, BfgsOptions};
 use crate::error::quadrature::frame;
 use crate::error::{Moments, TexelError};
 use crate::lobe::{MAX_POWER, MIN_POWER};
+use std::cell::RefCell;
 
 /// How `k` is chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -88,6 +89,33 @@ impl Chart {
     }
 }
 
+/// The fitted `k = B/C` of every accurate evaluation of one texel, by its lobe `(N, p)`, so
+/// that the answer's `k` is looked up rather than paid for with one more accurate evaluation
+/// (a sixth of a polished texel's). `A`, `B` and `C` do not depend on the chart's `dn` (only
+/// the gradients do), so the `k` found is the one a fresh evaluation gives, bit for bit.
+#[derive(Default)]
+struct KOfLobe {
+    seen: RefCell<Vec<([f64; 3], f64, f64)>>,
+}
+
+impl KOfLobe {
+    fn record(&self, n: [f64; 3], p: f64, k: f64) {
+        self.seen.borrow_mut().push((n, p, k));
+    }
+
+    /// `k` of lobe `(n, p)`: as recorded, or from its accurate moments.
+    fn k_of<P: TexelError>(&self, problem: &P, n: [f64; 3], p: f64) -> f64 {
+        let seen = self.seen.borrow();
+        let same = |&&(m, q, _): &&([f64; 3], f64, f64)| {
+            m.map(f64::to_bits) == n.map(f64::to_bits) && q.to_bits() == p.to_bits()
+        };
+        match seen.iter().rev().find(same) {
+            Some(&(_, _, k)) => k,
+            None => problem.moments(n, p, [[0.0; 3]; 2]).best_k(),
+        }
+    }
+}
+
 /// Below this relative error the default quadrature (accurate to about 10⁻⁵ of `∫T²`) cannot
 /// rank lobes; the answer is then chosen with a dense one.
 const NEAR_EXACT: f64 = 1e-4;
@@ -98,6 +126,7 @@ const NEAR_EXACT: f64 = 1e-4;
 /// closed-form baselines where all errors are tiny.
 fn near_exact_choice<P: TexelError>(
     problem: &P,
+    seen: &KOfLobe,
     found: &[LobeParams],
     baselines: &[LobeParams],
     k: KMode,
@@ -111,7 +140,7 @@ fn near_exact_choice<P: TexelError>(
         .map(|c| {
             let kk = match k {
                 KMode::Fixed(v) => v,
-                KMode::Fit => problem.moments(c.n, c.p, [[0.0; 3]; 2]).best_k(),
+                KMode::Fit => seen.k_of(problem, c.n, c.p),
             };
             (c.n, c.p, kk)
         })
@@ -331,6 +360,7 @@ fn fit_texel_impl<P: TexelError>(
         // Nearly exact already under the closed form: rank directly, skip the polish.
         return near_exact_choice(
             problem,
+            &KOfLobe::default(),
             &[LobeParams { n: n1, p: p1 }],
             &starts[..accurate_starts],
             k,
@@ -340,9 +370,12 @@ fn fit_texel_impl<P: TexelError>(
         );
     }
     let a = problem.target_energy();
+    let seen = KOfLobe::default();
     let objective = |chart: &Chart, x: &[f64; 3]| {
         let (n, p, dn, clamped) = chart.at(x);
-        normalized(problem.moments(n, p, dn), a, clamped)
+        let m = problem.moments(n, p, dn);
+        seen.record(n, p, pick_k(&m));
+        normalized(m, a, clamped)
     };
     // Phase 2: accurate polish from the better of the travelled answer and the baselines,
     // each scored with its gradient in its own chart, so that the winner's evaluation is also
@@ -366,6 +399,7 @@ fn fit_texel_impl<P: TexelError>(
         // Already exact to the default quadrature's accuracy (a nearly homogeneous footprint).
         return near_exact_choice(
             problem,
+            &seen,
             &[start],
             &starts[..accurate_starts],
             k,
@@ -382,6 +416,7 @@ fn fit_texel_impl<P: TexelError>(
     if r.f < NEAR_EXACT {
         return near_exact_choice(
             problem,
+            &seen,
             &[LobeParams { n, p }],
             &starts[..accurate_starts],
             k,
@@ -392,7 +427,7 @@ fn fit_texel_impl<P: TexelError>(
     }
     let kk = match k {
         KMode::Fixed(v) => v,
-        KMode::Fit => problem.moments(n, p, [[0.0; 3]; 2]).best_k(),
+        KMode::Fit => seen.k_of(problem, n, p),
     };
     TexelFit {
         n,
