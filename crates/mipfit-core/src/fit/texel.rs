@@ -123,7 +123,8 @@ const NEAR_EXACT: f64 = 1e-4;
 /// For a nearly homogeneous footprint: the best of `found` and `baselines` by
 /// [`TexelError::direct_errors`], which stays accurate relative to errors far below what
 /// the expansion used by the optimizer resolves, so that the answer is never worse than the
-/// closed-form baselines where all errors are tiny.
+/// closed-form baselines where all errors are tiny. `(iterations, evaluations)` are those the
+/// fit has spent so far.
 fn near_exact_choice<P: TexelError>(
     problem: &P,
     seen: &KOfLobe,
@@ -131,8 +132,7 @@ fn near_exact_choice<P: TexelError>(
     baselines: &[LobeParams],
     k: KMode,
     a: f64,
-    iterations: usize,
-    evaluations: usize,
+    (iterations, evaluations): (usize, usize),
 ) -> TexelFit {
     let cands: Vec<([f64; 3], f64, f64)> = found
         .iter()
@@ -365,8 +365,7 @@ fn fit_texel_impl<P: TexelError>(
             &starts[..accurate_starts],
             k,
             a_sg,
-            coarse.iterations,
-            0,
+            (coarse.iterations, 0),
         );
     }
     let a = problem.target_energy();
@@ -404,8 +403,7 @@ fn fit_texel_impl<P: TexelError>(
             &starts[..accurate_starts],
             k,
             a,
-            coarse.iterations,
-            evaluations,
+            (coarse.iterations, evaluations),
         );
     }
     let chart = start_chart;
@@ -421,8 +419,10 @@ fn fit_texel_impl<P: TexelError>(
             &starts[..accurate_starts],
             k,
             a,
-            coarse.iterations + r.iterations,
-            evaluations + r.evaluations,
+            (
+                coarse.iterations + r.iterations,
+                evaluations + r.evaluations,
+            ),
         );
     }
     let kk = match k {
