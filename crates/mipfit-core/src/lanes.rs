@@ -38,6 +38,31 @@ pub(crate) fn dot_lanes(a: [f64; 3], h: [&Lane; 3]) -> Lane {
     out
 }
 
+/// `v` where `keep`, else `+0.0`: the value of `if keep { v } else { 0.0 }`, bit for bit, as a
+/// bit mask. A select of two floats after costly arithmetic (a division) is one LLVM tends to
+/// turn into a branch per lane, which makes the whole lane loop scalar; the mask keeps it
+/// vectorized (measured: the GGX candidate's loop went from scalar `vdivsd` to `vdivpd`).
+#[inline(always)]
+pub(crate) fn select_or_zero(keep: bool, v: f64) -> f64 {
+    f64::from_bits(v.to_bits() & (keep as u64).wrapping_neg())
+}
+
+/// `if x <= 0.0 { 0.0 } else { v }` (NaN keeps `v`), bit for bit, by [`select_or_zero`]: a
+/// lobe's value, zero behind its equator.
+#[inline(always)]
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // `x <= 0` is the condition that zeroes, NaN kept.
+pub(crate) fn zero_unless_above_zero(x: f64, v: f64) -> f64 {
+    select_or_zero(!(x <= 0.0), v)
+}
+
+/// `if keep { a } else { b }`, bit for bit, as a bit mask (for the reason of
+/// [`select_or_zero`]).
+#[inline(always)]
+pub(crate) fn select(keep: bool, a: f64, b: f64) -> f64 {
+    let m = (keep as u64).wrapping_neg();
+    f64::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
+}
+
 /// `ln 2` split so that `k · LN2_HI` is exact for `|k| < 2²⁰` (fdlibm's constants).
 const LN2_HI: f64 = 0.6931471803691238;
 const LN2_LO: f64 = 1.9082149292705877e-10;

@@ -52,7 +52,7 @@
 use super::light_view::eq3_weight;
 use super::quadrature::{frame, gauss_legendre_01, horizon_taper, HORIZON_BAND};
 use super::{ErrorIntegral, Moments, QuadratureOptions, TexelError};
-use crate::lanes::{dot_lanes, lane, Lane, LANES};
+use crate::lanes::{dot_lanes, lane, zero_unless_above_zero, Lane, LANES};
 use crate::lobe::dot;
 use crate::model::ggx::{denom, kernel_a2};
 use crate::model::LobeModel;
@@ -603,7 +603,7 @@ impl LaneLobe for Cand {
             let dx = self.dx_k * x * d * iq;
             let dlnp = self.dlnp_k * (q - 2.0 * a2 * x * x) * d * iq;
             // Q > 0 for every |x| ≤ 1, so the values are finite before the select.
-            let keep = |v: f64| if x <= 0.0 { 0.0 } else { v };
+            let keep = |v: f64| zero_unless_above_zero(x, v);
             out[0][l] = keep(d);
             out[1][l] = keep(d * taper[l]);
             out[2][l] = keep(dx);
@@ -803,7 +803,7 @@ impl AnisoCand {
             let (x, y, z) = (x[l] / self.at, y[l] / self.ab, z[l]);
             let q = x * x + y * y + z * z;
             let v = self.inv / (q * q);
-            d[l] = if z <= 0.0 { 0.0 } else { v };
+            d[l] = zero_unless_above_zero(z, v);
         }
         d
     }

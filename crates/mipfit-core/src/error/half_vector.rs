@@ -412,7 +412,7 @@ impl PairNodes {
                         hy[j] = rr * (cp * e1[1] + sp * e2[1]) + u * z[1];
                         let h2 = rr * (cp * e1[2] + sp * e2[2]) + u * z[2];
                         hz[j] = h2;
-                        w[j] = if h2 > 0.0 { wphi } else { 0.0 };
+                        w[j] = lanes::select_or_zero(h2 > 0.0, wphi);
                     }
                     k += n_phi;
                 }
@@ -494,9 +494,9 @@ fn pair_integral_on(
         let mut v = [0.0; LANES];
         for l in 0..LANES {
             let ok = (ca[l] > 0.0) & (cb[l] > 0.0);
-            let (x, y) = if ok { (ca[l], cb[l]) } else { (1.0, 1.0) };
+            let (x, y) = (lanes::select(ok, ca[l], 1.0), lanes::select(ok, cb[l], 1.0));
             let f = w[l] * lanes::exp(a * lanes::ln(x) + b * lanes::ln(y));
-            v[l] = if ok { f } else { 0.0 };
+            v[l] = lanes::select_or_zero(ok, f);
         }
         for &v in &v[..nodes.valid(i)] {
             s += v;
@@ -522,11 +522,14 @@ fn moments_of(prob: &TexelProblem, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Mo
             let mut t = [[0.0; LANES]; 4];
             for l in 0..LANES {
                 let ok = (c[l] > 0.0) & (cj_h[l] > 0.0);
-                let (c, cj_h) = if ok { (c[l], cj_h[l]) } else { (1.0, 1.0) };
+                let (c, cj_h) = (
+                    lanes::select(ok, c[l], 1.0),
+                    lanes::select(ok, cj_h[l], 1.0),
+                );
                 let ln_c = lanes::ln(c);
                 // T·f̂ in one exp: c_j p exp(p_j ln(N_j·H) + p ln(N·H)).
                 let tf = cj.c * p * lanes::exp(cj.p * lanes::ln(cj_h) + p * ln_c);
-                let wtf = if ok { w[l] * tf } else { 0.0 };
+                let wtf = lanes::select_or_zero(ok, w[l] * tf);
                 let k = p / c;
                 t[0][l] = wtf;
                 t[1][l] = wtf * k * h0[l];
@@ -554,9 +557,9 @@ fn moments_of(prob: &TexelProblem, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Mo
         let mut t = [[0.0; LANES]; 4];
         for l in 0..LANES {
             let ok = c[l] > 0.0;
-            let c = if ok { c[l] } else { 1.0 };
+            let c = lanes::select(ok, c[l], 1.0);
             let ln_c = lanes::ln(c);
-            let fh = if ok { p * lanes::exp(p * ln_c) } else { 0.0 };
+            let fh = lanes::select_or_zero(ok, p * lanes::exp(p * ln_c));
             // ∂f̂/∂θ: f̂ p/c (H·∂N/∂θ_i) for the direction, f̂ (1 + p ln c) for ln p.
             let k = fh * p / c;
             let ww = w[l] * 2.0 * fh;

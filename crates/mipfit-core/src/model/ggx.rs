@@ -61,17 +61,13 @@ pub(crate) fn denom(x: f64, a2: f64) -> f64 {
 }
 
 /// The kernel `g(x) = α⁴/(1 − β x²)²` for `x > 0`, else 0 (Walter et al. 2007 eq. 33 over its
-/// peak). Computed before the select, without a branch, so that the error integrals' node loops
-/// vectorize (`crate::lanes`); whatever the discarded value is for `x ≤ 0`, the result is 0.
+/// peak). Computed before the select, which is a bit mask ([`crate::lanes::zero_unless_above_zero`]),
+/// so that the error integrals' node loops vectorize; whatever the discarded value is for
+/// `x ≤ 0`, the result is 0.
 #[inline(always)]
 pub(crate) fn kernel_a2(x: f64, a2: f64) -> f64 {
     let q = a2 / denom(x, a2);
-    let g = q * q;
-    if x <= 0.0 {
-        0.0
-    } else {
-        g
-    }
+    crate::lanes::zero_unless_above_zero(x, q * q)
 }
 
 /// The NDF `D(x; α) = α²/(π (1 − β x²)²)` for `x = N·H > 0`, else 0 (Walter et al. 2007 eq. 33;
