@@ -677,6 +677,31 @@ impl LaneSum for MomentSum {
     }
 }
 
+/// `A`, `B` and `C` alone, each summed as [`MomentSum`] sums it (the same bits).
+struct ValueSum {
+    m: Moments,
+}
+
+impl LaneSum for ValueSum {
+    #[inline(always)]
+    fn add(&mut self, valid: usize, w: &Lane, _: [&Lane; 3], t: &Lane, cv: &[Lane; 4]) {
+        let d = &cv[0];
+        let mut term = [[0.0; LANES]; 3];
+        for l in 0..LANES {
+            let (w, t, d) = (w[l], t[l], d[l]);
+            term[0][l] = w * t * t;
+            term[1][l] = w * t * d;
+            term[2][l] = w * d * d;
+        }
+        let m = &mut self.m;
+        for l in 0..valid {
+            m.a += term[0][l];
+            m.b += term[1][l];
+            m.c += term[2][l];
+        }
+    }
+}
+
 /// Sums over the nodes of `set` joined with the candidate's own patch `own`, [`LANES`] at a
 /// time, the power-heuristic share folded into the weight; the stored nodes first, each part
 /// in node order.
@@ -716,6 +741,20 @@ fn moments_on(prob: &GgxProblem, set: &NodeSet, n: [f64; 3], p: f64, dn: [[f64; 
     let mut sum = MomentSum {
         m: Moments::default(),
         dn,
+    };
+    for_joined_lanes(set, &own, &cand, &mut sum);
+    OWN_PATCH.set(own);
+    sum.m
+}
+
+/// [`TexelError::value_moments`] on `set` joined with the candidate's patch.
+#[multiversion(targets("x86_64+avx2"))]
+fn value_moments_on(prob: &GgxProblem, set: &NodeSet, n: [f64; 3], p: f64) -> Moments {
+    let cand = Cand::new(n, p);
+    let mut own = OWN_PATCH.take();
+    prob.candidate_patch(set, &cand, &mut own);
+    let mut sum = ValueSum {
+        m: Moments::default(),
     };
     for_joined_lanes(set, &own, &cand, &mut sum);
     OWN_PATCH.set(own);
@@ -934,6 +973,11 @@ impl TexelError for GgxProblem {
     /// that `A − 2kB + k²C` is the quadrature of `(T − f)²` (module doc).
     fn moments(&self, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
         moments_on(self, self.fine(), n, p, dn)
+    }
+
+    /// Without the gradient's sums (two thirds of a stored node's terms).
+    fn value_moments(&self, n: [f64; 3], p: f64) -> Moments {
+        value_moments_on(self, self.fine(), n, p)
     }
 
     /// The travel phase's error: `A` and `B` on the coarse target nodes alone (no candidate

@@ -32,6 +32,13 @@ pub trait TexelError: Sync {
     /// sharpness `p`; `dn[i]` is `∂N/∂θ_i` for the two direction parameters.
     fn moments(&self, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments;
 
+    /// `A`, `B` and `C` of [`TexelError::moments`], the same values bit for bit, with the
+    /// gradients left at zero: for scoring starts, of which only the best is followed. By
+    /// default `moments` itself; a model whose gradients cost much overrides it.
+    fn value_moments(&self, n: [f64; 3], p: f64) -> Moments {
+        self.moments(n, p, [[0.0; 3]; 2])
+    }
+
     /// [`TexelError::moments`] from a cheap closed-form approximation, with `A = a` given:
     /// for ranking starts and the optimizer's travel phase, never for a reported error.
     fn approx_moments(&self, a: f64, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments;

@@ -376,23 +376,39 @@ fn fit_texel_impl<P: TexelError>(
         seen.record(n, p, pick_k(&m));
         normalized(m, a, clamped)
     };
-    // Phase 2: accurate polish from the better of the travelled answer and the baselines,
-    // each scored with its gradient in its own chart, so that the winner's evaluation is also
-    // the polish's first.
+    // The objective's value alone (the same bits as `objective`'s), for scoring starts.
+    let value = |chart: &Chart, x: &[f64; 3]| {
+        let (n, p, _, _) = chart.at(x);
+        let m = problem.value_moments(n, p);
+        let kk = pick_k(&m);
+        seen.record(n, p, kk);
+        m.error(kk) / a
+    };
+    // Phase 2: accurate polish from the better of the travelled answer and the baselines.
+    // The travelled answer, which usually wins, is scored with its gradient in its own chart
+    // (its evaluation is then the polish's first); the baselines by value, and a baseline
+    // that wins is evaluated once more with its gradient.
     let mut start = LobeParams { n: n1, p: p1 };
     let mut start_chart = Chart::new(start);
     let x0 = |s: &LobeParams| [0.0, 0.0, s.p.max(MIN_POWER).ln()];
     let mut start_fg = objective(&start_chart, &x0(&start));
     evaluations += 1;
+    let mut best_f = start_fg.0;
+    let mut winner = None;
     for s in &starts[..accurate_starts] {
-        let chart = Chart::new(*s);
-        let fg = objective(&chart, &x0(s));
+        let f = value(&Chart::new(*s), &x0(s));
         evaluations += 1;
-        if fg.0 < start_fg.0 {
-            start_fg = fg;
-            start = *s;
-            start_chart = chart;
+        if f < best_f {
+            best_f = f;
+            winner = Some(*s);
         }
+    }
+    if let Some(s) = winner {
+        start = s;
+        start_chart = Chart::new(s);
+        start_fg = objective(&start_chart, &x0(&s));
+        evaluations += 1;
+        debug_assert_eq!(start_fg.0.to_bits(), best_f.to_bits());
     }
     if start_fg.0 < 1e-9 {
         // Already exact to the default quadrature's accuracy (a nearly homogeneous footprint).
