@@ -52,7 +52,7 @@
 use super::light_view::eq3_weight;
 use super::quadrature::{frame, gauss_legendre_01, horizon_taper, HORIZON_BAND};
 use super::{ErrorIntegral, Moments, QuadratureOptions, TexelError};
-use crate::lanes::{dot_lanes, lane, zero_unless_above_zero, Lane, LANES};
+use crate::lanes::{dot_lanes, lane, select, zero_unless_above_zero, Lane, LANES};
 use crate::lobe::dot;
 use crate::model::ggx::{denom, kernel_a2};
 use crate::model::LobeModel;
@@ -498,13 +498,13 @@ struct Patch {
 fn node_set(prob: &GgxProblem, patch: (usize, usize), hemi: (usize, usize)) -> NodeSet {
     let capacity = prob.axes.len() * patch.0 * patch.1 + 3 * hemi.0 * hemi.1;
     let mut raw = Nodes::with_capacity(capacity);
-    // Whose node: `Some(j)` for target patch `j`, `None` for the grid.
-    let mut own: Vec<Option<usize>> = Vec::with_capacity(capacity);
+    // Whose node: target patch `j` (an index of `axes`), or the grid ([`NO_AXIS`]).
+    let mut own: Vec<u32> = Vec::with_capacity(capacity + LANES);
     for (j, &(n, a2, _)) in prob.axes.iter().enumerate() {
         for_patch_nodes(n, a2, patch, |h, w| {
             if h[2] > 0.0 {
                 raw.push(h, w, prob.weight(h[2]));
-                own.push(Some(j));
+                own.push(j as u32);
             }
         });
     }
@@ -522,7 +522,7 @@ fn node_set(prob: &GgxProblem, patch: (usize, usize), hemi: (usize, usize)) -> N
                 let h = [r * cp, r * sp, hz];
                 if h[2] > 0.0 {
                     raw.push(h, (hi - lo) * wu * dphi, prob.weight(hz));
-                    own.push(None);
+                    own.push(NO_AXIS);
                 }
             }
         }
@@ -542,29 +542,50 @@ fn node_set(prob: &GgxProblem, patch: (usize, usize), hemi: (usize, usize)) -> N
         a: 0.0,
         patch,
     };
-    for (i, &own) in own.iter().enumerate() {
-        let h = [raw.hx[i], raw.hy[i], raw.hz[i]];
-        let taper = raw.taper[i];
-        let q_own = match own {
-            Some(j) => {
-                let (n, a2, inv) = prob.axes[j];
-                let q = kernel_a2(dot(n, h), a2) * inv * taper;
-                q * q
+    // Every node's own density squared, `q_own²`, and `w q_own² w3` alone and over `Σ q²`, in
+    // lanes (the patch's axis gathered per lane); then the nodes whose share is not negligible
+    // are kept.
+    own.resize(raw.hx.len(), NO_AXIS);
+    let padded = raw.hx.len();
+    let (mut q_own, mut wq, mut w_alone) =
+        (vec![0.0; padded], vec![0.0; padded], vec![0.0; padded]);
+    for i in (0..padded).step_by(LANES) {
+        let h = raw.h(i);
+        let (taper, w, w3, qs) = (
+            lane(&raw.taper, i),
+            lane(&raw.w, i),
+            lane(&raw.w3, i),
+            lane(&qsum, i),
+        );
+        let mut axis = [[0.0; LANES]; 3];
+        let (mut a2, mut inv) = ([1.0; LANES], [1.0; LANES]);
+        let mut in_patch = [false; LANES];
+        for l in 0..LANES {
+            if let Some(&(n, b2, b_inv)) = prob.axes.get(own[i + l] as usize) {
+                (axis[0][l], axis[1][l], axis[2][l]) = (n[0], n[1], n[2]);
+                (a2[l], inv[l], in_patch[l]) = (b2, b_inv, true);
             }
-            None => {
-                let q = (1.0 - taper + HEMI_FLOOR) / TAU;
-                q * q
-            }
-        };
-        if q_own <= MIN_SHARE * qsum[i] {
+        }
+        for l in 0..LANES {
+            let x = axis[0][l] * h[0][l] + axis[1][l] * h[1][l] + axis[2][l] * h[2][l];
+            let q_patch = kernel_a2(x, a2[l]) * inv[l] * taper[l];
+            let q_grid = (1.0 - taper[l] + HEMI_FLOOR) / TAU;
+            let q = select(in_patch[l], q_patch, q_grid);
+            q_own[i + l] = q * q;
+            wq[i + l] = w[l] * q_own[i + l] * w3[l];
+            w_alone[i + l] = wq[i + l] / qs[l];
+        }
+    }
+    for i in 0..raw.len {
+        if q_own[i] <= MIN_SHARE * qsum[i] {
             continue;
         }
-        let (w, w3) = (raw.w[i], raw.w3[i]);
-        set.nodes.push_tapered(h, taper, w, w3);
-        set.wq.push(w * q_own * w3);
+        let h = [raw.hx[i], raw.hy[i], raw.hz[i]];
+        set.nodes.push_tapered(h, raw.taper[i], raw.w[i], raw.w3[i]);
+        set.wq.push(wq[i]);
         set.qsum.push(qsum[i]);
         set.t.push(t[i]);
-        set.w_alone.push(w * q_own * w3 / qsum[i]);
+        set.w_alone.push(w_alone[i]);
     }
     set.nodes.pad();
     while set.wq.len() < set.nodes.hx.len() {
