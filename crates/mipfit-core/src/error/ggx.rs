@@ -123,12 +123,28 @@ impl Nodes {
         }
     }
 
+    /// A node whose taper [`Nodes::taper_pushed`] sets later (in
+    /// [`GgxProblem::finish_patch`]).
     #[inline(always)]
     fn push(&mut self, h: [f64; 3], w: f64, w3: f64) {
-        self.push_tapered(h, horizon_taper(h[2]), w, w3);
+        self.hx.push(h[0]);
+        self.hy.push(h[1]);
+        self.hz.push(h[2]);
+        self.w.push(w);
+        self.w3.push(w3);
+        self.len += 1;
     }
 
-    /// [`Nodes::push`] with the taper already known.
+    /// The tapers of the nodes that [`Nodes::push`] left without one, from their `H_z`, in one
+    /// pass that vectorizes (the taper divides by the band's width).
+    #[inline(always)]
+    fn taper_pushed(&mut self) {
+        let done = self.taper.len();
+        self.taper
+            .extend(self.hz[done..].iter().map(|&z| horizon_taper(z)));
+    }
+
+    /// [`Nodes::push`] with the taper already known (do not mix the two in one set).
     #[inline(always)]
     fn push_tapered(&mut self, h: [f64; 3], taper: f64, w: f64, w3: f64) {
         self.hx.push(h[0]);
@@ -437,6 +453,7 @@ impl GgxProblem {
             qsum,
             kernels,
         } = own;
+        nodes.taper_pushed();
         nodes.pad();
         t.clear();
         qsum.clear();
