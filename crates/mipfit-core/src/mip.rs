@@ -161,6 +161,17 @@ impl<const C: usize> MipChain<C> {
     }
 }
 
+/// The weights of [`axis_weights`] when every coarse texel has exactly two fine ones.
+fn two_taps(weights: &[Vec<(u32, f64)>]) -> Option<Vec<[(usize, f64); 2]>> {
+    weights
+        .iter()
+        .map(|w| match w[..] {
+            [(a, wa), (b, wb)] => Some([(a as usize, wa), (b as usize, wb)]),
+            _ => None,
+        })
+        .collect()
+}
+
 /// One coarse level from a fine one: exact fractional box filter (rows in parallel).
 pub(crate) fn box_filter<const C: usize>(
     fine: &Level<C>,
@@ -172,6 +183,35 @@ pub(crate) fn box_filter<const C: usize>(
     let wx = axis_weights(width0, fine.width, w);
     let wy = axis_weights(height0, fine.height, h);
     let mut texels = vec![[0.0f32; C]; w as usize * h as usize];
+    if let (Some(tx), Some(ty)) = (two_taps(&wx), two_taps(&wy)) {
+        // The nesting halvings of a chain (every texel of a power-of-two chain): the loop
+        // below with its two-by-two taps unrolled, the same products summed in the same order
+        // (so the same bits), without the per-texel walk over nested weight lists, which was a
+        // tenth of a Blinn-Phong fit (the distant level filters every light/view pair's values).
+        let fw = fine.width as usize;
+        texels
+            .par_chunks_mut(w as usize)
+            .zip(ty.par_iter())
+            .for_each(|(row, &[(y0, wy0), (y1, wy1)])| {
+                let r0 = &fine.texels[y0 * fw..(y0 + 1) * fw];
+                let r1 = &fine.texels[y1 * fw..(y1 + 1) * fw];
+                for (out, &[(x0, wx0), (x1, wx1)]) in row.iter_mut().zip(&tx) {
+                    for c in 0..C {
+                        let mut acc = 0.0f64;
+                        acc += wy0 * wx0 * r0[x0][c] as f64;
+                        acc += wy0 * wx1 * r0[x1][c] as f64;
+                        acc += wy1 * wx0 * r1[x0][c] as f64;
+                        acc += wy1 * wx1 * r1[x1][c] as f64;
+                        out[c] = acc as f32;
+                    }
+                }
+            });
+        return Level {
+            width: w,
+            height: h,
+            texels,
+        };
+    }
     texels
         .par_chunks_mut(w as usize)
         .enumerate()
