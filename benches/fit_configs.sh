@@ -8,6 +8,8 @@ fit_opts() {
     blinn-phong) ;;
     ggx) printf '%s\n' --brdf ggx ;;
     ggx-aniso) printf '%s\n' --brdf ggx --lobe aniso ;;
-    *) echo "$(basename "$0"): unknown fit configuration '$1' (one of: $FIT_CONFIGS)" >&2; exit 2 ;;
+    # Not in FIT_CONFIGS: the closed-form chain, whose time is mostly the distant level.
+    toksvig) printf '%s\n' --method toksvig ;;
+    *) echo "$(basename "$0"): unknown fit configuration '$1' (one of: $FIT_CONFIGS toksvig)" >&2; exit 2 ;;
   esac
 }

@@ -162,6 +162,34 @@ mod tests {
         ((a - b) / b.abs().max(f64::MIN_POSITIVE) / f64::EPSILON).abs()
     }
 
+    /// The mask selects are the `if` forms they replace, bit for bit: signed zeros, NaN and
+    /// infinities included.
+    #[test]
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    fn mask_selects_are_the_if_forms() {
+        let values = [
+            0.0,
+            -0.0,
+            1.5,
+            -2.25,
+            f64::MIN_POSITIVE,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -f64::NAN,
+        ];
+        for &x in &values {
+            for &v in &values {
+                let same = |a: f64, b: f64| assert_eq!(a.to_bits(), b.to_bits(), "x {x} v {v}");
+                same(zero_unless_above_zero(x, v), if x <= 0.0 { 0.0 } else { v });
+                for keep in [false, true] {
+                    same(select_or_zero(keep, v), if keep { v } else { 0.0 });
+                    same(select(keep, v, x), if keep { v } else { x });
+                }
+            }
+        }
+    }
+
     #[test]
     fn exp_is_within_two_ulp_of_libm() {
         let mut worst: f64 = 0.0;

@@ -180,10 +180,24 @@ pub(crate) fn box_filter<const C: usize>(
     w: u32,
     h: u32,
 ) -> Level<C> {
+    box_filter_with(fine, width0, height0, w, h, true)
+}
+
+/// [`box_filter`], with the two-tap path where it applies (`unrolled`) or the general one
+/// everywhere (for the test that they agree).
+fn box_filter_with<const C: usize>(
+    fine: &Level<C>,
+    width0: u32,
+    height0: u32,
+    w: u32,
+    h: u32,
+    unrolled: bool,
+) -> Level<C> {
     let wx = axis_weights(width0, fine.width, w);
     let wy = axis_weights(height0, fine.height, h);
     let mut texels = vec![[0.0f32; C]; w as usize * h as usize];
-    if let (Some(tx), Some(ty)) = (two_taps(&wx), two_taps(&wy)) {
+    let taps = (two_taps(&wx), two_taps(&wy));
+    if let (true, Some(tx), Some(ty)) = (unrolled, taps.0, taps.1) {
         // The nesting halvings of a chain (every texel of a power-of-two chain): the loop
         // below with its two-by-two taps unrolled, the same products summed in the same order
         // (so the same bits), without the per-texel walk over nested weight lists, which was a
@@ -268,6 +282,31 @@ pub fn lobe_chain(chain: &ParamChain) -> LobeChain {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The unrolled two-tap path of [`box_filter`] gives the general path's bits, on a
+    /// halving (where it applies) and on an odd size (where it does not).
+    #[test]
+    fn the_two_tap_box_filter_is_the_general_one() {
+        for (w0, h0, fw, fh, w, h) in [(32, 16, 32, 16, 16, 8), (12, 10, 6, 5, 3, 2)] {
+            let texels: Vec<[f32; 2]> = (0..fw * fh)
+                .map(|i| {
+                    let x = i as f32;
+                    [(x * 0.37).sin() * 5.0 + 5.0, (x * 1.7).cos() - 0.25]
+                })
+                .collect();
+            let fine = Level {
+                width: fw,
+                height: fh,
+                texels,
+            };
+            let a = box_filter_with(&fine, w0, h0, w, h, true);
+            let b = box_filter_with(&fine, w0, h0, w, h, false);
+            let bits = |l: &Level<2>| -> Vec<u32> {
+                l.texels.iter().flatten().map(|v| v.to_bits()).collect()
+            };
+            assert_eq!(bits(&a), bits(&b), "{fw}x{fh} -> {w}x{h}");
+        }
+    }
 
     /// [`floor`] is `f64::floor` bit for bit, at integers, halves, tiny and huge values and
     /// non-finite ones.

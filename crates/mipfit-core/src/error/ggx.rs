@@ -1054,6 +1054,44 @@ mod tests {
     use crate::model::ggx::ndf;
     use crate::model::{Ggx, LobeModel};
 
+    /// [`TexelError::value_moments`] gives the bits of [`TexelError::moments`]' `A`, `B`, `C`
+    /// (the fitter ranks starts by one and polishes on the other), for simple and general
+    /// targets and under both integrals.
+    #[test]
+    fn value_moments_are_the_moments_values() {
+        let comps = |spread: f64, p: f64| -> Vec<Comp> {
+            (0..5)
+                .map(|i| {
+                    let a = i as f64 * 1.3;
+                    Comp {
+                        n: normalize([spread * a.cos(), spread * a.sin(), 1.0]),
+                        p: p * (1.0 + 0.3 * i as f64),
+                        c: 1.0 + 0.1 * i as f64,
+                    }
+                })
+                .collect()
+        };
+        for (spread, p) in [(0.02, 200.0), (0.4, 8.0), (1.5, 0.8)] {
+            for integral in [ErrorIntegral::Eq4, ErrorIntegral::Eq3] {
+                let prob =
+                    GgxProblem::new(&comps(spread, p), integral, QuadratureOptions::default());
+                for (n, q) in [([0.0, 0.0, 1.0], p), ([0.1, -0.2, 0.97], 0.5 * p)] {
+                    let n = normalize(n);
+                    let dn = [[0.3, 0.1, -0.02], [-0.1, 0.4, 0.05]];
+                    let (m, v) = (prob.moments(n, q, dn), prob.value_moments(n, q));
+                    for (a, b) in [(m.a, v.a), (m.b, v.b), (m.c, v.c)] {
+                        assert_eq!(
+                            a.to_bits(),
+                            b.to_bits(),
+                            "spread {spread} p {p} {integral:?}"
+                        );
+                    }
+                    assert!(m.c > 0.0 && m.a > 0.0);
+                }
+            }
+        }
+    }
+
     /// Brute-force `∫_{H_z>0} (T − k D)² w dω`: the midpoint rule on a grid in `(θ, φ)` about
     /// `+Z` graded towards every lobe by summing over patches of a partition of unity would be
     /// complex; instead a product grid in `(H_z, φ)` fine enough for `α ≥ 0.05`.
