@@ -950,20 +950,30 @@ fn aniso_error_of(
         }
         let tan1 = (1.0 - c1 * c1).max(0.0).sqrt() / c1;
         let w1 = wphi * wv;
-        for &(sp, cp) in trig {
-            let (x, y) = (alpha_t * tan1 * cp, alpha_b * tan1 * sp);
-            let c = 1.0 / (x * x + y * y + 1.0).sqrt();
-            let h = [
-                c * (x * t[0] + y * b[0] + n[0]),
-                c * (x * t[1] + y * b[1] + n[1]),
-                c * (x * t[2] + y * b[2] + n[2]),
-            ];
-            if h[2] <= 0.0 {
-                continue;
+        // The azimuths in lanes (a square root and two divisions per node), then the nodes
+        // above the horizon pushed in order; padding lanes repeat the last azimuth.
+        for chunk in trig.chunks(LANES) {
+            let (mut sp, mut cp) = ([0.0; LANES], [0.0; LANES]);
+            for l in 0..LANES {
+                (sp[l], cp[l]) = chunk[l.min(chunk.len() - 1)];
             }
-            let ratio = c / c1;
-            let w = w1 * alpha_t * alpha_b * ratio * ratio * ratio;
-            nodes.push(h, w, prob.weight(h[2]));
+            let mut h = [[0.0; LANES]; 3];
+            let mut w = [0.0; LANES];
+            for l in 0..LANES {
+                let (x, y) = (alpha_t * tan1 * cp[l], alpha_b * tan1 * sp[l]);
+                let c = 1.0 / (x * x + y * y + 1.0).sqrt();
+                for i in 0..3 {
+                    h[i][l] = c * (x * t[i] + y * b[i] + n[i]);
+                }
+                let ratio = c / c1;
+                w[l] = w1 * alpha_t * alpha_b * ratio * ratio * ratio;
+            }
+            for l in 0..chunk.len() {
+                if h[2][l] <= 0.0 {
+                    continue;
+                }
+                nodes.push([h[0][l], h[1][l], h[2][l]], w[l], prob.weight(h[2][l]));
+            }
         }
     }
     prob.finish_patch(&mut own);
