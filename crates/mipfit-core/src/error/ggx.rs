@@ -677,29 +677,36 @@ impl LaneSum for SquaredError {
     }
 }
 
-/// The moments of an isotropic candidate, `dn` its normal's derivatives.
-struct MomentSum {
+/// The moments of an isotropic candidate, `dn` its normal's derivatives; with `GRADIENT`
+/// false, `A`, `B` and `C` alone (the same sums, so the same bits), for
+/// [`TexelError::value_moments`].
+struct MomentSum<const GRADIENT: bool> {
     m: Moments,
     dn: [[f64; 3]; 2],
 }
 
-impl LaneSum for MomentSum {
+impl<const GRADIENT: bool> LaneSum for MomentSum<GRADIENT> {
     #[inline(always)]
     fn add(&mut self, valid: usize, w: &Lane, h: [&Lane; 3], t: &Lane, cv: &[Lane; 4]) {
         let [d, _, dx, dlnp] = cv;
-        let (h0, h1) = (dot_lanes(self.dn[0], h), dot_lanes(self.dn[1], h));
         // The terms in lanes, then summed in node order. Terms where D = 0 are ±0 and leave
         // the sums as they are.
         let mut term = [[0.0; LANES]; 9];
         for l in 0..LANES {
             let (w, t, d) = (w[l], t[l], d[l]);
-            let g = [dx[l] * h0[l], dx[l] * h1[l], dlnp[l]];
             term[0][l] = w * t * t;
             term[1][l] = w * t * d;
             term[2][l] = w * d * d;
-            for i in 0..3 {
-                term[3 + i][l] = w * t * g[i];
-                term[6 + i][l] = w * 2.0 * d * g[i];
+        }
+        if GRADIENT {
+            let (h0, h1) = (dot_lanes(self.dn[0], h), dot_lanes(self.dn[1], h));
+            for l in 0..LANES {
+                let (w, t, d) = (w[l], t[l], d[l]);
+                let g = [dx[l] * h0[l], dx[l] * h1[l], dlnp[l]];
+                for i in 0..3 {
+                    term[3 + i][l] = w * t * g[i];
+                    term[6 + i][l] = w * 2.0 * d * g[i];
+                }
             }
         }
         let m = &mut self.m;
@@ -707,35 +714,12 @@ impl LaneSum for MomentSum {
             m.a += term[0][l];
             m.b += term[1][l];
             m.c += term[2][l];
-            for i in 0..3 {
-                m.db[i] += term[3 + i][l];
-                m.dc[i] += term[6 + i][l];
+            if GRADIENT {
+                for i in 0..3 {
+                    m.db[i] += term[3 + i][l];
+                    m.dc[i] += term[6 + i][l];
+                }
             }
-        }
-    }
-}
-
-/// `A`, `B` and `C` alone, each summed as [`MomentSum`] sums it (the same bits).
-struct ValueSum {
-    m: Moments,
-}
-
-impl LaneSum for ValueSum {
-    #[inline(always)]
-    fn add(&mut self, valid: usize, w: &Lane, _: [&Lane; 3], t: &Lane, cv: &[Lane; 4]) {
-        let d = &cv[0];
-        let mut term = [[0.0; LANES]; 3];
-        for l in 0..LANES {
-            let (w, t, d) = (w[l], t[l], d[l]);
-            term[0][l] = w * t * t;
-            term[1][l] = w * t * d;
-            term[2][l] = w * d * d;
-        }
-        let m = &mut self.m;
-        for l in 0..valid {
-            m.a += term[0][l];
-            m.b += term[1][l];
-            m.c += term[2][l];
         }
     }
 }
@@ -770,13 +754,20 @@ fn for_joined_lanes(set: &NodeSet, own: &Patch, cand: &impl LaneLobe, sum: &mut 
     }
 }
 
-/// [`TexelError::moments`] on `set` joined with the candidate's patch.
-#[multiversion(targets("x86_64+avx2"))]
-fn moments_on(prob: &GgxProblem, set: &NodeSet, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
+/// [`TexelError::moments`] (or, without `GRADIENT`, [`TexelError::value_moments`]) on `set`
+/// joined with the candidate's patch; inlined into the two AVX2 clones below.
+#[inline(always)]
+fn joined_moments<const GRADIENT: bool>(
+    prob: &GgxProblem,
+    set: &NodeSet,
+    n: [f64; 3],
+    p: f64,
+    dn: [[f64; 3]; 2],
+) -> Moments {
     let cand = Cand::new(n, p);
     let mut own = OWN_PATCH.take();
     prob.candidate_patch(set, &cand, &mut own);
-    let mut sum = MomentSum {
+    let mut sum = MomentSum::<GRADIENT> {
         m: Moments::default(),
         dn,
     };
@@ -785,18 +776,16 @@ fn moments_on(prob: &GgxProblem, set: &NodeSet, n: [f64; 3], p: f64, dn: [[f64; 
     sum.m
 }
 
+/// [`TexelError::moments`] on `set` joined with the candidate's patch.
+#[multiversion(targets("x86_64+avx2"))]
+fn moments_on(prob: &GgxProblem, set: &NodeSet, n: [f64; 3], p: f64, dn: [[f64; 3]; 2]) -> Moments {
+    joined_moments::<true>(prob, set, n, p, dn)
+}
+
 /// [`TexelError::value_moments`] on `set` joined with the candidate's patch.
 #[multiversion(targets("x86_64+avx2"))]
 fn value_moments_on(prob: &GgxProblem, set: &NodeSet, n: [f64; 3], p: f64) -> Moments {
-    let cand = Cand::new(n, p);
-    let mut own = OWN_PATCH.take();
-    prob.candidate_patch(set, &cand, &mut own);
-    let mut sum = ValueSum {
-        m: Moments::default(),
-    };
-    for_joined_lanes(set, &own, &cand, &mut sum);
-    OWN_PATCH.set(own);
-    sum.m
+    joined_moments::<false>(prob, set, n, p, [[0.0; 3]; 2])
 }
 
 /// `A`, `B` and `∂B` of the travel phase on the coarse target nodes alone

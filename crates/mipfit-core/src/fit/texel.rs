@@ -103,7 +103,7 @@ impl KOfLobe {
         self.seen.borrow_mut().push((n, p, k));
     }
 
-    /// `k` of lobe `(n, p)`: as recorded, or from its accurate moments.
+    /// `k` of lobe `(n, p)`: as recorded, or from its accurate `A`, `B`, `C`.
     fn k_of<P: TexelError>(&self, problem: &P, n: [f64; 3], p: f64) -> f64 {
         let seen = self.seen.borrow();
         let same = |&&(m, q, _): &&([f64; 3], f64, f64)| {
@@ -111,7 +111,7 @@ impl KOfLobe {
         };
         match seen.iter().rev().find(same) {
             Some(&(_, _, k)) => k,
-            None => problem.moments(n, p, [[0.0; 3]; 2]).best_k(),
+            None => problem.value_moments(n, p).best_k(),
         }
     }
 }
@@ -378,11 +378,10 @@ fn fit_texel_impl<P: TexelError>(
     };
     // The objective's value alone (the same bits as `objective`'s), for scoring starts.
     let value = |chart: &Chart, x: &[f64; 3]| {
-        let (n, p, _, _) = chart.at(x);
+        let (n, p, _, clamped) = chart.at(x);
         let m = problem.value_moments(n, p);
-        let kk = pick_k(&m);
-        seen.record(n, p, kk);
-        m.error(kk) / a
+        seen.record(n, p, pick_k(&m));
+        normalized(m, a, clamped).0
     };
     // Phase 2: accurate polish from the better of the travelled answer and the baselines.
     // The travelled answer, which usually wins, is scored with its gradient in its own chart
