@@ -33,7 +33,7 @@ use std::time::Instant;
 /// The version of everything that turns inputs into a chain's bytes. Part of every cache key:
 /// bump it with any change that alters a fitted chain (the test `algorithm_version_pins_a_fit`
 /// in `crates/mipfit-jobs/tests/batch.rs` fails until it is bumped).
-pub const ALGORITHM_VERSION: &str = "mipfit-fit-3";
+pub const ALGORITHM_VERSION: &str = "mipfit-fit-4";
 
 /// The cache entry's files: the chain and its companions, as named in an entry.
 const ENTRY_FILES: [(&str, &str); 3] = [

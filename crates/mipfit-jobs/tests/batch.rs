@@ -44,8 +44,11 @@ fn algorithm_version_pins_a_fit() {
     // fit-3: the polish's line search stops at the objective's resolution and starts from the
     // travel phase's inverse Hessian; Blinn-Phong's ∫T² takes each component's square in
     // closed form.
+    // fit-4: under the default objective the baselines' sharpnesses are walked outwards from
+    // the travelled answer instead of all scored (chains of real maps move for a few texels in
+    // 10⁴; these two small fits happen not to).
     let pinned = (
-        "mipfit-fit-3",
+        "mipfit-fit-4",
         [
             "8cae0103ed975fd65756c480ca3bba7270eeb034b4bbce87ff6bec7d4e142163",
             "c02b3c3c183f61882b2706edff48a46e4743facbe0332e0098c505569f05f0c9",

@@ -432,18 +432,6 @@ impl GgxProblem {
         (t, q)
     }
 
-    /// `nodes` padded, with `T` and `Σ q²` at each: a candidate's own patch. Inlined, as
-    /// everything the lane loops call, so that [`node_set`]'s AVX2 clone holds it.
-    #[inline(always)]
-    fn patch(&self, nodes: Nodes) -> Patch {
-        let mut own = Patch {
-            nodes,
-            ..Patch::default()
-        };
-        self.finish_patch(&mut own);
-        own
-    }
-
     /// Pads `own.nodes` and sets `T` and `Σ q²` at each node.
     #[inline(always)]
     fn finish_patch(&self, own: &mut Patch) {
@@ -544,12 +532,10 @@ fn node_set(prob: &GgxProblem, patch: (usize, usize), hemi: (usize, usize)) -> N
             }
         }
     }
-    let Patch {
-        nodes: raw,
-        t,
-        qsum,
-        ..
-    } = prob.patch(raw);
+    raw.taper_pushed();
+    raw.pad();
+    own.resize(raw.hx.len(), NO_AXIS);
+    let padded = raw.hx.len();
     let mut set = NodeSet {
         nodes: Nodes::with_capacity(raw.len),
         wq: Vec::with_capacity(raw.len + LANES),
@@ -559,35 +545,32 @@ fn node_set(prob: &GgxProblem, patch: (usize, usize), hemi: (usize, usize)) -> N
         a: 0.0,
         patch,
     };
-    // Every node's own density squared, `q_own²`, and `w q_own² w3` alone and over `Σ q²`, in
-    // lanes (the patch's axis gathered per lane); then the nodes whose share is not negligible
-    // are kept.
-    own.resize(raw.hx.len(), NO_AXIS);
-    let padded = raw.hx.len();
+    // `T` and `Σ q²` at every node ([`GgxProblem::target_and_density`]), then the node's own
+    // density squared, `q_own²` (its patch's kernel, kept from that sum, or the grid's), and
+    // `w q_own² w3` alone and over `Σ q²`, in lanes; then the nodes whose share is not
+    // negligible are kept.
+    let (mut t, mut qsum) = (vec![0.0; padded], vec![0.0; padded]);
     let (mut q_own, mut wq, mut w_alone) =
         (vec![0.0; padded], vec![0.0; padded], vec![0.0; padded]);
+    let mut kernels = vec![[0.0; LANES]; prob.axes.len()];
     for i in (0..padded).step_by(LANES) {
         let h = raw.h(i);
-        let (taper, w, w3, qs) = (
-            lane(&raw.taper, i),
-            lane(&raw.w, i),
-            lane(&raw.w3, i),
-            lane(&qsum, i),
-        );
-        let mut axis = [[0.0; LANES]; 3];
-        let (mut a2, mut inv) = ([1.0; LANES], [1.0; LANES]);
+        let (taper, w, w3) = (lane(&raw.taper, i), lane(&raw.w, i), lane(&raw.w3, i));
+        let (tl, qs) = prob.target_and_density(h, taper, &mut kernels);
+        let (mut g, mut inv) = ([0.0; LANES], [1.0; LANES]);
         let mut in_patch = [false; LANES];
         for l in 0..LANES {
-            if let Some(&(n, b2, b_inv)) = prob.axes.get(own[i + l] as usize) {
-                (axis[0][l], axis[1][l], axis[2][l]) = (n[0], n[1], n[2]);
-                (a2[l], inv[l], in_patch[l]) = (b2, b_inv, true);
+            let j = own[i + l] as usize;
+            if let (Some(k), Some(&(_, _, b_inv))) = (kernels.get(j), prob.axes.get(j)) {
+                (g[l], inv[l], in_patch[l]) = (k[l], b_inv, true);
             }
         }
         for l in 0..LANES {
-            let x = axis[0][l] * h[0][l] + axis[1][l] * h[1][l] + axis[2][l] * h[2][l];
-            let q_patch = kernel_a2(x, a2[l]) * inv[l] * taper[l];
+            let q_patch = g[l] * inv[l] * taper[l];
             let q_grid = (1.0 - taper[l] + HEMI_FLOOR) / TAU;
             let q = select(in_patch[l], q_patch, q_grid);
+            t[i + l] = tl[l];
+            qsum[i + l] = qs[l];
             q_own[i + l] = q * q;
             wq[i + l] = w[l] * q_own[i + l] * w3[l];
             w_alone[i + l] = wq[i + l] / qs[l];

@@ -616,8 +616,8 @@ fn fit_level<M: LobeModel, X: Send>(
                     converged: true,
                 }
             } else if sampled {
-                // The linear filter's normal (the first start) is held; every baseline's
-                // sharpness is scored accurately.
+                // The linear filter's normal (the first start) is held; the baselines'
+                // sharpnesses are scored accurately, walked outwards from the travelled answer.
                 let mut held = vec![standard(s)];
                 held.extend(starts.iter().copied());
                 fit_texel_sharpness(&prob, &held, 1 + M::BASELINES.len(), k_mode(s), &opts.bfgs)

@@ -196,8 +196,11 @@ pub fn fit_texel_with<P: TexelError>(
 
 /// Fits the sharpness alone, the normal held at `starts[0].n` (every start's normal is
 /// replaced by it, duplicates dropped): the objective [`crate::fit::Objective::Sampled`]. The
-/// same two phases and guarantees as [`fit_texel_with`] (never worse, by the fitter's accurate
-/// error, than the first `accurate_starts` starts), over the one variable `ln p`.
+/// same two phases as [`fit_texel_with`], over the one variable `ln p`. The first
+/// `accurate_starts` starts are scored accurately along each side of the travelled answer,
+/// nearest first, until one does worse than the best so far ([`best_start`]): so the
+/// result is never worse, by the fitter's accurate error, than the travelled answer and the
+/// nearest start on each side, and than every start where that error is unimodal in `ln p`.
 ///
 /// # Panics
 /// If `starts` is empty.
@@ -285,6 +288,67 @@ fn travel_inverse_hessian(
         }
     }
     Some(inv)
+}
+
+/// The start that beats `best_f` (the travelled answer's value) under `score`, and the best
+/// value: of equal values the earliest start wins, as a scan in the starts' order chooses.
+///
+/// With `walk = None` every start is scored. With `walk = Some(p)` (the held-normal fit,
+/// [`fit_texel_sharpness`], whose starts differ only in sharpness; `p` the travelled answer's)
+/// each side of `p` is walked outwards, nearest start first ([`sharpness_sides`]), and a side
+/// stops at the first start that does worse than the best so far. Where the score is unimodal
+/// in `ln p` the choice is the full scan's: a start farther out than one that loses cannot
+/// win. Measured on 256² crops of `../shared/data` (ARCHITECTURE.md, "Starts walked by
+/// sharpness"), the walk scores 1.8–2.9 of GGX's 7 baselines and 2.1 of Blinn-Phong's 4, and
+/// picks another start than the full scan for at most 5 texels in 10⁴ (quadrature noise
+/// between starts within 1 % in `p`, or a second minimum).
+fn best_start(
+    starts: &[LobeParams],
+    mut best_f: f64,
+    walk: Option<f64>,
+    mut score: impl FnMut(&LobeParams) -> f64,
+) -> (Option<LobeParams>, f64) {
+    let mut winner: Option<(usize, LobeParams)> = None;
+    // Scores start `i`; whether it does at least as well as the best so far.
+    let mut try_start = |i: usize, s: &LobeParams| {
+        let f = score(s);
+        let earlier = winner.is_some_and(|(j, _)| i < j);
+        if f < best_f || (f == best_f && earlier) {
+            best_f = f;
+            winner = Some((i, *s));
+        }
+        f <= best_f
+    };
+    match walk {
+        None => {
+            for (i, s) in starts.iter().enumerate() {
+                try_start(i, s);
+            }
+        }
+        Some(p) => {
+            for side in sharpness_sides(starts, p) {
+                for (i, s) in side {
+                    if !try_start(i, &s) {
+                        break;
+                    }
+                }
+            }
+        }
+    }
+    (winner.map(|w| w.1), best_f)
+}
+
+/// `starts` (with their indices) split at the sharpness `p`: those at or above it, nearest
+/// first, and those below it, nearest first.
+fn sharpness_sides(starts: &[LobeParams], p: f64) -> [Vec<(usize, LobeParams)>; 2] {
+    let (mut up, mut down): (Vec<_>, Vec<_>) = starts
+        .iter()
+        .copied()
+        .enumerate()
+        .partition(|(_, s)| s.p >= p);
+    up.sort_by(|a, b| a.1.p.total_cmp(&b.1.p).then(a.0.cmp(&b.0)));
+    down.sort_by(|a, b| b.1.p.total_cmp(&a.1.p).then(a.0.cmp(&b.0)));
+    [up, down]
 }
 
 /// The fit of one texel; `free_normal = false` holds the normal at the starts' (the gradient
@@ -392,16 +456,15 @@ fn fit_texel_impl<P: TexelError>(
     let x0 = |s: &LobeParams| [0.0, 0.0, s.p.max(MIN_POWER).ln()];
     let mut start_fg = objective(&start_chart, &x0(&start));
     evaluations += 1;
-    let mut best_f = start_fg.0;
-    let mut winner = None;
-    for s in &starts[..accurate_starts] {
-        let f = value(&Chart::new(*s), &x0(s));
+    let scored = |s: &LobeParams| {
         evaluations += 1;
-        if f < best_f {
-            best_f = f;
-            winner = Some(*s);
-        }
-    }
+        value(&Chart::new(*s), &x0(s))
+    };
+    let scoring = &starts[..accurate_starts];
+    // With the normal held the starts differ only in sharpness, and are walked outwards from
+    // the travelled answer ([`best_start`]); otherwise every one is scored.
+    let walk = (!free_normal).then_some(p1);
+    let (winner, best_f) = best_start(scoring, start_fg.0, walk, scored);
     if let Some(s) = winner {
         start = s;
         start_chart = Chart::new(s);
@@ -453,5 +516,123 @@ fn fit_texel_impl<P: TexelError>(
         iterations: coarse.iterations + r.iterations,
         evaluations: evaluations + r.evaluations,
         converged: r.converged,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::ggx::GgxProblem;
+    use crate::error::{ErrorIntegral, QuadratureOptions};
+    use crate::target::Comp;
+
+    fn start(p: f64) -> LobeParams {
+        LobeParams {
+            n: [0.0, 0.0, 1.0],
+            p,
+        }
+    }
+
+    /// Each side nearest first, with the starts' own indices; a start at the split belongs to
+    /// the upper side.
+    #[test]
+    fn sharpness_sides_are_nearest_first() {
+        let starts = [
+            start(8.0),
+            start(40.0),
+            start(20.0),
+            start(2.0),
+            start(20.0 + 1e-9),
+        ];
+        let [up, down] = sharpness_sides(&starts, 20.0);
+        let order = |side: &[(usize, LobeParams)]| side.iter().map(|s| s.0).collect::<Vec<_>>();
+        assert_eq!(order(&up), [2, 4, 1]);
+        assert_eq!(order(&down), [0, 3]);
+    }
+
+    /// The walk picks what scoring every start picks where the score is unimodal in `ln p`,
+    /// with fewer scores; of equal scores the earliest start wins either way.
+    #[test]
+    fn the_walk_picks_the_full_scan_s_start_on_unimodal_scores() {
+        let ps = [90.0, 5.0, 2000.0, 30.0, 400.0, 12.0, 150.0, 60.0, 1.0];
+        let starts: Vec<LobeParams> = ps.iter().map(|&p| start(p)).collect();
+        let mut fewer = 0;
+        for optimum in [0.5f64, 3.0, 20.0, 47.0, 55.0, 140.0, 1000.0, 5000.0] {
+            let f = |s: &LobeParams| (s.p.ln() - optimum.ln()).powi(2);
+            for p1 in [1.0f64, 10.0, 50.0, 100.0, 3000.0] {
+                let f1 = (p1.ln() - optimum.ln()).powi(2);
+                let mut n_scan = 0;
+                let scan = best_start(&starts, f1, None, |s| {
+                    n_scan += 1;
+                    f(s)
+                });
+                let mut n_walk = 0;
+                let walk = best_start(&starts, f1, Some(p1), |s| {
+                    n_walk += 1;
+                    f(s)
+                });
+                assert_eq!(walk, scan, "optimum {optimum}, travelled {p1}");
+                assert!(n_walk <= n_scan);
+                fewer += usize::from(n_walk < n_scan);
+            }
+        }
+        assert!(
+            fewer > 20,
+            "the walk scored fewer starts in only {fewer} of 40 cases"
+        );
+        // Equal scores (a flat score, as clamped powers give): the earliest start wins.
+        for walk in [None, Some(100.0)] {
+            let flat = best_start(&starts, 2.0, walk, |s| if s.p > 80.0 { 1.0 } else { 3.0 });
+            assert_eq!(flat, (Some(start(90.0)), 1.0), "walk {walk:?}");
+        }
+        // Nothing beats the travelled answer: no winner, its value kept.
+        assert_eq!(best_start(&starts, 0.5, Some(60.0), |_| 1.0), (None, 0.5));
+    }
+
+    /// The held-normal fit, whose starts are walked outwards from the travelled answer, still
+    /// ends at or below every start's accurate error where that error is unimodal in `ln p`
+    /// (a target of two lobes about one normal, starts on both sides in no order), and at the
+    /// start that scores best when the polish cannot move (no iterations).
+    #[test]
+    fn walked_starts_keep_the_never_worse_guarantee() {
+        let tilt = |a: f64| [a.sin(), 0.0, a.cos()];
+        let comps = [
+            Comp {
+                n: tilt(0.05),
+                p: 300.0,
+                c: 0.6,
+            },
+            Comp {
+                n: tilt(-0.08),
+                p: 60.0,
+                c: 0.4,
+            },
+        ];
+        let prob = GgxProblem::new(&comps, ErrorIntegral::Eq4, QuadratureOptions::default());
+        let n = crate::lobe::normalize([0.0, 0.0, 1.0]);
+        let starts: Vec<LobeParams> = [90.0, 5.0, 2000.0, 30.0, 400.0, 12.0, 150.0]
+            .iter()
+            .map(|&p| LobeParams { n, p })
+            .collect();
+        let error_of = |p: f64| {
+            let m = prob.value_moments(n, p);
+            m.error(m.best_k())
+        };
+        for max_iter in [0, 100] {
+            let opts = BfgsOptions {
+                max_iter,
+                ..BfgsOptions::default()
+            };
+            let f = fit_texel_sharpness(&prob, &starts, starts.len(), KMode::Fit, &opts);
+            for s in &starts {
+                assert!(
+                    f.error <= error_of(s.p) * (1.0 + 1e-12),
+                    "max_iter {max_iter}: fit {} above start p = {}: {}",
+                    f.error,
+                    s.p,
+                    error_of(s.p)
+                );
+            }
+        }
     }
 }
