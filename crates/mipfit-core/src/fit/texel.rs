@@ -300,8 +300,8 @@ fn travel_inverse_hessian(
 /// in `ln p` the choice is the full scan's: a start farther out than one that loses cannot
 /// win. Measured on 256² crops of `../shared/data` (ARCHITECTURE.md, "Starts walked by
 /// sharpness"), the walk scores 1.8–2.9 of GGX's 7 baselines and 2.1 of Blinn-Phong's 4, and
-/// picks another start than the full scan for at most 5 texels in 10⁴ (quadrature noise
-/// between starts within 1 % in `p`, or a second minimum).
+/// picks another start than the full scan for at most 11 of 21 619 texels (5·10⁻⁴; quadrature
+/// noise between starts within 1 % in `p`, or a second minimum).
 fn best_start(
     starts: &[LobeParams],
     mut best_f: f64,
@@ -591,8 +591,8 @@ mod tests {
 
     /// The held-normal fit, whose starts are walked outwards from the travelled answer, still
     /// ends at or below every start's accurate error where that error is unimodal in `ln p`
-    /// (a target of two lobes about one normal, starts on both sides in no order), and at the
-    /// start that scores best when the polish cannot move (no iterations).
+    /// (a target of two lobes near the held normal, starts on both sides in no order), with
+    /// the polish (100 iterations) and without it (0: the answer is then the best start).
     #[test]
     fn walked_starts_keep_the_never_worse_guarantee() {
         let tilt = |a: f64| [a.sin(), 0.0, a.cos()];
